@@ -1,0 +1,54 @@
+//! The `kestrel` command line: parses arguments and calls the library crates, nothing more.
+
+mod eval;
+mod output;
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+/// Kestrel: cooperative multi-UAV inspection, coarse screening first, fine-grained acquisition later.
+#[derive(Parser, Debug)]
+#[command(name = "kestrel", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Evaluate a policy over episodes and print every metric as mean and 95% interval.
+    Eval(eval::EvalArgs),
+    /// Print the mission spec (JSON) a preset generates for a seed.
+    Scenario {
+        /// Preset: small, medium or paper-default.
+        #[arg(long, default_value = "paper-default")]
+        preset: String,
+        /// Seed of the generator.
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// Write to this file instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn main() -> Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    match Cli::parse().command {
+        Command::Eval(args) => eval::run(args),
+        Command::Scenario { preset, seed, out } => {
+            let preset = eval::parse_preset(&preset)?;
+            let json = serde_json::to_string_pretty(&preset.generate(seed))?;
+            match out {
+                Some(path) => std::fs::write(&path, json + "\n")?,
+                None => output::print(&(json + "\n"))?,
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,177 @@
+//! Evaluation over episodes: run a method on a scenario for a set of seeds and summarise every
+//! metric as mean and 95% interval. Episode k uses seed `seed + k` both for the mission layout
+//! (presets) and for the environment's randomness, so a run is reproducible from its arguments.
+
+use serde::Serialize;
+
+use crate::action::Action;
+use crate::env::{EnvOptions, Environment};
+use crate::metrics::EpisodeMetrics;
+use crate::mission::MissionSpec;
+use crate::policy::{GreedyFine, Policy};
+use crate::preset::Preset;
+use crate::stats::{self, Summary};
+use crate::validation::SpecError;
+
+/// A method to evaluate: a policy together with the environment switches it runs under.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Greedy-Fine with coarse screening and the closed loop.
+    GreedyFine,
+    /// Ablation: no coarse screening; Greedy-Fine flight, every image uploaded at one resolution.
+    NoScreening,
+}
+
+impl Method {
+    /// Every rule-based method, in table order.
+    pub const ALL: [Method; 2] = [Method::GreedyFine, Method::NoScreening];
+
+    /// The method's name as the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::GreedyFine => "greedy-fine",
+            Method::NoScreening => "no-screening",
+        }
+    }
+
+    /// Looks a method up by name.
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// The environment switches of this method.
+    pub fn options(self) -> EnvOptions {
+        match self {
+            Method::GreedyFine => EnvOptions { screening: true },
+            Method::NoScreening => EnvOptions { screening: false },
+        }
+    }
+
+    /// A fresh policy for this method.
+    pub fn policy(self) -> Box<dyn Policy> {
+        Box::new(GreedyFine)
+    }
+}
+
+/// Where each episode's mission comes from.
+#[derive(Clone, Debug)]
+pub enum Scenario {
+    /// A preset, generated anew from each episode's seed.
+    Preset(Preset),
+    /// One fixed mission (e.g. read from a file); seeds vary only the randomness.
+    Fixed(Box<MissionSpec>),
+}
+
+impl Scenario {
+    /// Name for tables: the preset name or the mission's name.
+    pub fn name(&self) -> String {
+        match self {
+            Scenario::Preset(p) => p.name().to_string(),
+            Scenario::Fixed(m) => m.name.clone(),
+        }
+    }
+
+    /// The mission for episode seed `seed`.
+    pub fn mission(&self, seed: u64) -> MissionSpec {
+        match self {
+            Scenario::Preset(p) => p.generate(seed),
+            Scenario::Fixed(m) => (**m).clone(),
+        }
+    }
+}
+
+/// Runs one episode to its end and returns its metrics.
+pub fn run_episode(env: &mut Environment, policy: &mut dyn Policy, seed: u64) -> EpisodeMetrics {
+    env.reset(seed);
+    let mut actions = vec![Action::default(); env.agents()];
+    while !env.done() {
+        policy.act(env.observations(), &mut actions);
+        env.step(&actions);
+    }
+    env.metrics()
+}
+
+/// One metric's summary over the episodes.
+#[derive(Clone, Debug, Serialize)]
+pub struct MetricSummary {
+    /// Stable metric name.
+    pub metric: String,
+    /// Its statistics.
+    #[serde(flatten)]
+    pub summary: Summary,
+}
+
+/// The result of an evaluation.
+#[derive(Clone, Debug, Serialize)]
+pub struct EvalReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Method evaluated.
+    pub method: Method,
+    /// Screener used.
+    pub screener: String,
+    /// The seed of each episode, in order.
+    pub seeds: Vec<u64>,
+    /// Per-episode metrics, in seed order.
+    pub episodes: Vec<EpisodeMetrics>,
+    /// Mean and 95% interval of every metric.
+    pub summary: Vec<MetricSummary>,
+}
+
+/// Evaluates `method` on `scenario` for `episodes` seeds starting at `seed`; calls
+/// `on_episode` after each episode (for progress bars).
+pub fn evaluate(
+    scenario: &Scenario,
+    method: Method,
+    episodes: u32,
+    seed: u64,
+    mut on_episode: impl FnMut(u32, &EpisodeMetrics),
+) -> Result<EvalReport, SpecError> {
+    let mut policy = method.policy();
+    let mut results = Vec::with_capacity(episodes as usize);
+    let mut seeds = Vec::with_capacity(episodes as usize);
+    let mut env: Option<Environment> = None;
+    for k in 0..episodes {
+        let s = seed.wrapping_add(u64::from(k));
+        // A fixed mission keeps its environment; a preset builds each episode's mission anew.
+        if env.is_none() || matches!(scenario, Scenario::Preset(_)) {
+            env = Some(Environment::new(scenario.mission(s), method.options())?);
+        }
+        let Some(e) = env.as_mut() else { unreachable!("environment was just built") };
+        let m = run_episode(e, policy.as_mut(), s);
+        on_episode(k, &m);
+        seeds.push(s);
+        results.push(m);
+    }
+    Ok(EvalReport {
+        scenario: scenario.name(),
+        method,
+        screener: "provisional-surrogate".to_string(),
+        seeds,
+        summary: summarize(&results),
+        episodes: results,
+    })
+}
+
+/// Mean and 95% interval of every scalar metric over `episodes`.
+pub fn summarize(episodes: &[EpisodeMetrics]) -> Vec<MetricSummary> {
+    let mut names: Vec<String> = Vec::new();
+    for m in episodes {
+        for (name, _) in m.scalars() {
+            if !names.contains(&name) {
+                names.push(name);
+            }
+        }
+    }
+    names
+        .into_iter()
+        .filter_map(|name| {
+            let values: Vec<f64> = episodes
+                .iter()
+                .filter_map(|m| m.scalars().into_iter().find(|(n, _)| *n == name).map(|(_, v)| v))
+                .collect();
+            stats::summarize(&values).map(|summary| MetricSummary { metric: name, summary })
+        })
+        .collect()
+}

@@ -1,0 +1,50 @@
+//! kestrel-core: the world model of cooperative multi-UAV inspection, pure and deterministic.
+//! No I/O, no async, no clock: the same mission and seed give the same episode, bit for bit.
+//!
+//! # Layout
+//!
+//! - [`mission`]: the mission spec, the JSON document `kestrel eval --mission` and `POST /missions` take.
+//! - [`validation`]: checks a spec; each error names its field.
+//! - [`preset`]: seeded generators for `small`, `medium` and `paper-default`.
+//! - [`defect`]: the defect categories.
+//! - [`sphere`]: sphere mapping, element geometry and the projection F(p, d) (eq 5-7).
+//! - [`imaging`]: Q_fine, Q_shot, the bandwidth factor g, Q_eff and Q_final (eq 8-12).
+//! - [`kinematics`]: moves under a speed limit, separation and keep-out spheres (eq 14).
+//! - [`energy`]: the energy books of a UAV (eq 3, 15).
+//! - [`bandwidth`]: sharing the uplink among UAVs uploading in one step (eq 19).
+//! - [`screening`]: the `Screener` trait, c_coarse and the adaptive threshold (eq 10), and the
+//!   provisional stand-in surrogate.
+//! - [`feedback`]: the closed loop at U0: weight updates and the fine-task priority queue.
+//! - [`allocation`]: the replaceable strategy that hands task points to idle UAVs.
+//! - [`action`], [`observation`], [`reward`]: the composite action, the local state's five groups,
+//!   and the reward (eq 20-23).
+//! - [`env`]: the multi-agent environment that ties them together.
+//! - [`metrics`]: what an episode achieved and cost.
+//! - [`policy`]: the `Policy` trait and the rule-based policies (Greedy-Fine).
+//! - [`eval`] and [`stats`]: evaluation over seeds with means and 95% intervals.
+
+pub mod action;
+pub mod allocation;
+pub mod bandwidth;
+pub mod defect;
+pub mod energy;
+pub mod env;
+pub mod eval;
+pub mod feedback;
+pub mod imaging;
+pub mod kinematics;
+pub mod metrics;
+pub mod mission;
+pub mod observation;
+pub mod policy;
+pub mod preset;
+pub mod reward;
+pub mod screening;
+pub mod sphere;
+pub mod stats;
+pub mod validation;
+
+pub use action::{Action, Coop, Shoot};
+pub use env::{EnvOptions, Environment};
+pub use mission::{MissionSpec, Vec3};
+pub use preset::Preset;

@@ -1,0 +1,215 @@
+//! The mission spec: the one JSON document that describes a mission, read by `kestrel eval --mission`
+//! and (later) accepted by `POST /missions`. Plain data; [`crate::validation`] checks it.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::defect::DefectClass;
+
+/// A point or direction in world coordinates (x east, y north, z up).
+pub type Vec3 = Vector3<f64>;
+
+/// A complete mission: the world, the fleet, the task points and every model parameter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissionSpec {
+    /// Human-readable name, e.g. `paper-default/seed-7`.
+    pub name: String,
+    /// The inspection space: the box from the origin to `size`.
+    pub space: SpaceSpec,
+    /// Position of U0, the data-collection UAV and coordinator (the base).
+    pub base: Vec3,
+    /// The inspection UAVs U1..Ui (eq 1).
+    pub uavs: Vec<UavSpec>,
+    /// The task points T1..Tj (eq 4).
+    pub task_points: Vec<TaskPointSpec>,
+    /// Importance weights of eq 6.
+    pub weights: WeightSpec,
+    /// Adaptive coarse-screening thresholds of eq 10.
+    pub screening: ScreeningSpec,
+    /// Uplink bandwidth model of eq 9 and eq 19.
+    pub bandwidth: BandwidthSpec,
+    /// Energy rates of eq 3 / eq 15.
+    pub energy: EnergySpec,
+    /// Fine-grained acquisition requirements (section 3.3 and 4.1).
+    pub fine: FineSpec,
+    /// Reward weights φ1..φ3 of eq 23.
+    pub reward: RewardSpec,
+    /// Distance within which a UAV hears its neighbours (state group 4).
+    pub communication_range: f64,
+    /// Minimum separation between flying UAVs and between generated entities (paper: 10).
+    pub min_separation: f64,
+    /// Duration of one environment step, Δt of eq 3 and eq 14.
+    pub time_step: f64,
+    /// Maximum number of steps in an episode (paper: T = 500).
+    pub horizon: u32,
+}
+
+/// The axis-aligned inspection box `[0, size.x] x [0, size.y] x [0, size.z]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpaceSpec {
+    /// Extent along x, y and z (paper: 1000 x 1000 x 200).
+    pub size: Vec3,
+}
+
+/// One inspection UAV.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UavSpec {
+    /// Where the UAV starts.
+    pub start: Vec3,
+    /// Energy budget at the start of the mission.
+    pub energy: f64,
+    /// Speed limit, distance per unit time; a move action is clipped to it.
+    pub max_speed: f64,
+    /// The on-board camera.
+    pub camera: CameraSpec,
+}
+
+/// A zoom camera on a gimbal that aims at the UAV's current target.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSpec {
+    /// Full field of view in degrees at the shortest focal length; it narrows as the focal length grows.
+    pub fov_deg: f64,
+    /// Shortest focal length, used for coarse screening.
+    pub focal_min: f64,
+    /// Longest focal length, used for fine-grained acquisition.
+    pub focal_max: f64,
+    /// The ratio f / d at which Q_fine (eq 11) reaches 1; it normalises eq 11 to [0, 1].
+    pub full_quality_ratio: f64,
+    /// Elements farther than this are not resolved in an image (part of F(p, d), eq 5).
+    pub max_range: f64,
+}
+
+/// One task point T_j and its sphere mapping (section 3.2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskPointSpec {
+    /// Centre O_j.
+    pub center: Vec3,
+    /// Inspection radius r_j: the radius of the mapping sphere.
+    pub radius: f64,
+    /// Volume v_j of the object (informational; the paper gives it no role in the dynamics).
+    pub volume: f64,
+    /// Number m of elevation bands of the sphere grid.
+    pub bands: u32,
+    /// Number n of azimuth sectors of the sphere grid.
+    pub sectors: u32,
+    /// Elements `[band, sector]` in key areas (weight ω_major).
+    #[serde(default)]
+    pub key: Vec<[u32; 2]>,
+    /// Elements `[band, sector]` that need no inspection (weight 0); all others are normal.
+    #[serde(default)]
+    pub uninspected: Vec<[u32; 2]>,
+    /// Ground-truth defects planted on elements (what the screener should find).
+    #[serde(default)]
+    pub defects: Vec<DefectSpec>,
+}
+
+/// A planted ground-truth defect on one surface element.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DefectSpec {
+    /// The element `[band, sector]` that carries it.
+    pub element: [u32; 2],
+    /// Its category.
+    pub class: DefectClass,
+    /// For cracks: direction of propagation in the element's tangent plane, degrees from the
+    /// local "east" (azimuth) axis towards local "up". Ignored for other classes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation_deg: Option<f64>,
+}
+
+/// Importance weights of eq 6.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeightSpec {
+    /// ω_major for key areas (paper: 0.8).
+    pub major: f64,
+    /// ω_normal for normal areas (paper: 0.3).
+    pub normal: f64,
+}
+
+/// Adaptive screening thresholds of eq 10.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScreeningSpec {
+    /// ϑ_low, used for key elements.
+    pub threshold_low: f64,
+    /// ϑ_high, used for normal elements.
+    pub threshold_high: f64,
+}
+
+/// Shared uplink to U0.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BandwidthSpec {
+    /// Total uplink rate shared by all UAVs (paper: 100).
+    pub total: f64,
+    /// band_req: rate needed to upload one fine image in one step without loss (paper: 25).
+    pub fine_required: f64,
+    /// Rate needed to send one screening report (confidences, not pixels) in one step.
+    pub report_required: f64,
+}
+
+/// Energy rates of eq 3 / eq 15.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnergySpec {
+    /// e_fly: energy per unit of flight distance (paper: 0.5).
+    pub per_distance: f64,
+    /// e_shoot: energy per imaging operation (paper: 0.2).
+    pub per_shot: f64,
+    /// Energy per unit of time aloft (eq 3's Δt term: hovering).
+    pub per_time: f64,
+}
+
+/// What a fine-grained task asks for.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FineSpec {
+    /// Q_th: a fine view counts only if its effective quality reaches this.
+    pub quality_threshold: f64,
+    /// Number of accepted views a fine task needs.
+    pub views_required: u32,
+    /// Least angle in degrees between any two accepted views of one element.
+    pub min_view_angle_deg: f64,
+    /// Steps from creation after which an unfinished fine task expires (t_deadline).
+    pub deadline: u32,
+    /// N_max of eq 21: the most UAVs that may cooperate on one fine task.
+    pub max_cooperators: u32,
+}
+
+/// Reward weights of eq 23.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardSpec {
+    /// φ1, weight of the imaging-quality reward (eq 20).
+    pub quality: f64,
+    /// φ2, weight of the cooperative-completion reward (eq 21).
+    pub collab: f64,
+    /// φ3, weight of the energy penalty (eq 22).
+    pub energy: f64,
+}
+
+impl MissionSpec {
+    /// Parses a mission from JSON and validates it, so every error names its field.
+    pub fn from_json(text: &str) -> Result<Self, crate::validation::SpecError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let spec: MissionSpec = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." { "(document)".to_string() } else { path };
+            crate::validation::SpecError::new(field, e.into_inner().to_string())
+        })?;
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// Number of elements m x n of task point `j`.
+    pub fn elements_of(&self, j: usize) -> usize {
+        let t = &self.task_points[j];
+        (t.bands * t.sectors) as usize
+    }
+}

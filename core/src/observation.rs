@@ -1,0 +1,167 @@
+//! The local state s_i(t) of one UAV (section 4.1), in the paper's five groups, and its flat
+//! feature vector for learned actors. The joint state S(t) for critics is the concatenation.
+
+use serde::Serialize;
+
+use crate::mission::Vec3;
+
+/// How many neighbours within communication range a UAV hears about (the nearest first).
+pub const MAX_NEIGHBOURS: usize = 3;
+
+/// What a UAV is working on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AssignmentKind {
+    /// Nothing: heading back to base.
+    #[default]
+    Idle,
+    /// Surveying a task point (coarse screening).
+    Coarse,
+    /// Imaging a suspected element (fine-grained acquisition).
+    Fine,
+}
+
+/// Group 4: one neighbour heard over the local link.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Neighbour {
+    /// False for an empty slot (fewer neighbours in range).
+    pub present: bool,
+    /// Its position relative to this UAV.
+    pub offset: Vec3,
+    /// What it is working on.
+    pub assignment: AssignmentKind,
+    /// Views it has completed on its fine task.
+    pub views_done: u32,
+}
+
+/// s_i(t): everything one UAV's actor may see.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct LocalObservation {
+    // Group 1: fine-grained task information.
+    /// Kind of the current assignment.
+    pub assignment: AssignmentKind,
+    /// The next viewpoint to fly to, relative to the UAV.
+    pub target_offset: Vec3,
+    /// Where the gimbal aims (the target element or task point centre), relative to the UAV.
+    pub aim_offset: Vec3,
+    /// Whether the current task calls for the fine (longest) focal length.
+    pub wants_fine_resolution: bool,
+    /// Task priority p (fine: the updated weight; coarse: the task point's mean weight).
+    pub priority: f64,
+    /// Fraction of the deadline left (1 for non-fine assignments).
+    pub deadline_left: f64,
+    /// Completed imaging angles Φ_done: accepted views so far.
+    pub views_done: u32,
+    /// Views the fine task needs.
+    pub views_required: u32,
+    /// Unit direction of the latest accepted view (zero if none).
+    pub last_view_dir: Vec3,
+    // Group 2: target region information.
+    /// Centre of the task point in work, relative to the UAV (zero when idle).
+    pub region_offset: Vec3,
+    /// Its radius (0 when idle).
+    pub region_radius: f64,
+    /// Outward normal of the target element (zero unless fine).
+    pub element_normal: Vec3,
+    /// |U_coop| of the fine task.
+    pub cooperators: u32,
+    // Group 3: self state.
+    /// Position p_i(t).
+    pub position: Vec3,
+    /// The base, relative to the UAV.
+    pub base_offset: Vec3,
+    /// Remaining energy B_i.
+    pub energy: f64,
+    /// Remaining energy as a fraction of the start budget.
+    pub energy_fraction: f64,
+    /// Speed limit.
+    pub max_speed: f64,
+    /// Δt, the duration of one step (a constant, not a feature).
+    pub time_step: f64,
+    /// band_i: the share of the uplink it would get now, as a fraction of band_req.
+    pub bandwidth_available: f64,
+    /// Whether the camera is at the fine (longest) focal length.
+    pub fine_mode: bool,
+    /// False once the battery is empty.
+    pub active: bool,
+    // Group 4: neighbours.
+    /// The nearest UAVs within communication range.
+    pub neighbours: [Neighbour; MAX_NEIGHBOURS],
+    /// Offset to the nearest open help request in range, if any.
+    pub help_request: Option<Vec3>,
+    // Group 5: environment state.
+    /// Fraction of inspected elements captured so far.
+    pub coarse_progress: f64,
+    /// Fraction of created fine tasks resolved (completed or expired); 1 when none exist.
+    pub fine_progress: f64,
+    /// Uplink utilisation in the last step.
+    pub bandwidth_utilisation: f64,
+    /// Energy used by the fleet over its total budget.
+    pub energy_used_fraction: f64,
+    /// Elapsed fraction of the horizon.
+    pub time_fraction: f64,
+}
+
+/// Length of [`LocalObservation::write_features`]' output.
+pub const FEATURES: usize =
+    3 + 1 + 3 + 3 + 1 + 1 + 1 + 3 + 3 + 1 + 3 + 1 + 3 + 3 + 1 + 1 + 1 + 1 + MAX_NEIGHBOURS * 6 + 4 + 5;
+
+fn one_hot(kind: AssignmentKind) -> [f32; 3] {
+    match kind {
+        AssignmentKind::Idle => [1.0, 0.0, 0.0],
+        AssignmentKind::Coarse => [0.0, 1.0, 0.0],
+        AssignmentKind::Fine => [0.0, 0.0, 1.0],
+    }
+}
+
+impl LocalObservation {
+    /// Writes the flat, roughly unit-scaled feature vector (positions divided by `scale`, the
+    /// largest extent of the space) into `out[..FEATURES]`.
+    pub fn write_features(&self, scale: f64, out: &mut [f32]) {
+        let mut k = 0;
+        let mut put = |x: f64| {
+            out[k] = x as f32;
+            k += 1;
+        };
+        let s = 1.0 / scale;
+        for x in one_hot(self.assignment) {
+            put(f64::from(x));
+        }
+        put(if self.wants_fine_resolution { 1.0 } else { 0.0 });
+        self.target_offset.iter().for_each(|x| put(x * s));
+        self.aim_offset.iter().for_each(|x| put(x * s));
+        put(self.priority);
+        put(self.deadline_left);
+        put(f64::from(self.views_done) / f64::from(self.views_required.max(1)));
+        self.last_view_dir.iter().for_each(|&x| put(x));
+        self.region_offset.iter().for_each(|x| put(x * s));
+        put(self.region_radius * s);
+        self.element_normal.iter().for_each(|&x| put(x));
+        put(f64::from(self.cooperators));
+        self.position.iter().for_each(|x| put(x * s));
+        self.base_offset.iter().for_each(|x| put(x * s));
+        put(self.energy_fraction);
+        put(self.bandwidth_available);
+        put(if self.fine_mode { 1.0 } else { 0.0 });
+        put(if self.active { 1.0 } else { 0.0 });
+        for n in &self.neighbours {
+            put(if n.present { 1.0 } else { 0.0 });
+            n.offset.iter().for_each(|x| put(x * s));
+            put(if n.assignment == AssignmentKind::Fine { 1.0 } else { 0.0 });
+            put(f64::from(n.views_done));
+        }
+        match self.help_request {
+            Some(o) => {
+                put(1.0);
+                o.iter().for_each(|x| put(x * s));
+            }
+            None => (0..4).for_each(|_| put(0.0)),
+        }
+        put(self.coarse_progress);
+        put(self.fine_progress);
+        put(self.bandwidth_utilisation);
+        put(self.energy_used_fraction);
+        put(self.time_fraction);
+        debug_assert_eq!(k, FEATURES);
+    }
+}

@@ -1,0 +1,139 @@
+//! Coarse screening (section 3.3, eq 10): a [`Screener`] turns one captured frame into per-class
+//! defect confidences for each element in view; c_coarse is their maximum and a fine task is
+//! triggered above an adaptive threshold. The real YOLO screener and its calibrated surrogate
+//! implement the same trait in later crates; [`ProvisionalSurrogate`] stands in until they land.
+
+use rand::{Rng, RngCore};
+
+use crate::defect::DefectClass;
+use crate::mission::{ScreeningSpec, Vec3};
+
+/// Per-class confidences P_i^k(t), in [`DefectClass::ALL`] order.
+pub type ClassScores = [f64; DefectClass::COUNT];
+
+/// How important an element is (eq 6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ElementClass {
+    /// Key area: weight ω_major, screened against ϑ_low.
+    Key,
+    /// Normal area: weight ω_normal, screened against ϑ_high.
+    Normal,
+    /// Needs no inspection: weight 0.
+    Uninspected,
+}
+
+/// A planted defect as the renderer and the screeners see it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Defect {
+    /// Its category.
+    pub class: DefectClass,
+    /// For cracks, the propagation direction in the tangent plane (radians from local east).
+    pub orientation: f64,
+}
+
+/// One element as it appears in one frame.
+#[derive(Clone, Copy, Debug)]
+pub struct ElementInView {
+    /// Task point index.
+    pub task: u32,
+    /// Element index within the task point's grid.
+    pub element: u32,
+    /// Image quality of this element in this frame (Q_shot, or Q_eff after upload), in [0, 1].
+    pub quality: f64,
+    /// Unit direction from the element to the camera, in the element's tangent frame
+    /// (x along the normal, y local east, z local up).
+    pub view_local: Vec3,
+    /// The ground truth, if the element carries a defect.
+    pub defect: Option<Defect>,
+}
+
+/// Image in, per-class defect confidences per element out.
+pub trait Screener {
+    /// Short name for logs and tables.
+    fn name(&self) -> &str;
+    /// Screens one frame: writes one [`ClassScores`] per element of `frame` into `out`, in order.
+    fn screen(&mut self, frame: &[ElementInView], rng: &mut dyn RngCore, out: &mut Vec<ClassScores>);
+}
+
+/// c_coarse = max_k P^k (eq 10), bounded to [0, 1]; 0 when nothing was detected.
+pub fn c_coarse(scores: &ClassScores) -> f64 {
+    scores.iter().copied().fold(0.0, f64::max).clamp(0.0, 1.0)
+}
+
+/// The class with the highest confidence.
+pub fn top_class(scores: &ClassScores) -> DefectClass {
+    let mut best = 0;
+    for k in 1..DefectClass::COUNT {
+        if scores[k] > scores[best] {
+            best = k;
+        }
+    }
+    DefectClass::ALL[best]
+}
+
+/// The adaptive threshold ϑ of eq 10: ϑ_low for key elements, ϑ_high for normal ones; elements
+/// that need no inspection never trigger.
+pub fn threshold(class: ElementClass, spec: &ScreeningSpec) -> f64 {
+    match class {
+        ElementClass::Key => spec.threshold_low,
+        ElementClass::Normal => spec.threshold_high,
+        ElementClass::Uninspected => f64::INFINITY,
+    }
+}
+
+/// The trigger of eq 10: is this element a suspected defect?
+pub fn is_suspected(scores: &ClassScores, class: ElementClass, spec: &ScreeningSpec) -> bool {
+    c_coarse(scores) > threshold(class, spec)
+}
+
+/// How visible a crack is from a view: 1 head-on, down to 0.6 when seen obliquely along its
+/// propagation direction. Other classes are not directional.
+pub fn crack_visibility(defect: &Defect, view_local: &Vec3) -> f64 {
+    if defect.class != DefectClass::Crack {
+        return 1.0;
+    }
+    let tangential = (view_local.y * view_local.y + view_local.z * view_local.z).sqrt();
+    if tangential < 1e-9 {
+        return 1.0;
+    }
+    let along = (view_local.y * defect.orientation.cos() + view_local.z * defect.orientation.sin()).abs() / tangential;
+    1.0 - 0.4 * tangential * along
+}
+
+/// A STAND-IN screener, not fitted to any detector: its confidence in the true class rises with
+/// image quality (0.1 + 0.85 · sqrt(q), noise σ 0.08), other classes and clean elements get low
+/// noisy scores that grow as quality falls. It exists so the environment runs end to end before
+/// the real detector and its calibrated surrogate land; its numbers are invented, so metrics
+/// computed with it say nothing about the real screener.
+#[derive(Clone, Debug, Default)]
+pub struct ProvisionalSurrogate;
+
+fn normal(rng: &mut dyn RngCore) -> f64 {
+    // Box-Muller on two uniforms: deterministic given the generator.
+    let u1: f64 = rng.random::<f64>().max(1e-300);
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+impl Screener for ProvisionalSurrogate {
+    fn name(&self) -> &str {
+        "provisional-surrogate"
+    }
+
+    fn screen(&mut self, frame: &[ElementInView], rng: &mut dyn RngCore, out: &mut Vec<ClassScores>) {
+        out.clear();
+        for e in frame {
+            let q = e.quality.clamp(0.0, 1.0);
+            let mut scores = [0.0; DefectClass::COUNT];
+            for s in scores.iter_mut() {
+                *s = (0.04 + 0.14 * (1.0 - q) + 0.06 * normal(rng)).clamp(0.0, 1.0);
+            }
+            if let Some(d) = e.defect {
+                let seen = q * crack_visibility(&d, &e.view_local);
+                scores[d.class.index()] = (0.1 + 0.85 * seen.sqrt() + 0.08 * normal(rng)).clamp(0.0, 1.0);
+            }
+            out.push(scores);
+        }
+    }
+}

@@ -1,0 +1,276 @@
+//! Validation of a [`MissionSpec`]: every rule names the field it checks, so a bad mission file
+//! (or, later, a bad `POST /missions` body) gets one clear error instead of a panic downstream.
+
+use std::collections::BTreeSet;
+
+use crate::mission::{MissionSpec, Vec3};
+
+/// Most elements one task point may have (m x n); beyond it a grid is treated as a mistake.
+pub const MAX_ELEMENTS_PER_POINT: u32 = 10_000;
+/// Most UAVs in one mission.
+pub const MAX_UAVS: usize = 256;
+/// Most task points in one mission.
+pub const MAX_TASK_POINTS: usize = 10_000;
+/// Longest horizon in steps.
+pub const MAX_HORIZON: u32 = 1_000_000;
+
+/// A rejected mission: the JSON path of the field at fault and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct SpecError {
+    /// Path of the offending field, e.g. `task_points[3].radius`.
+    pub field: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl SpecError {
+    /// Builds an error for `field`.
+    pub fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        SpecError { field: field.into(), reason: reason.into() }
+    }
+}
+
+type Check = Result<(), SpecError>;
+
+fn finite(field: &str, v: f64) -> Check {
+    if v.is_finite() { Ok(()) } else { Err(SpecError::new(field, format!("must be a finite number, got {v}"))) }
+}
+
+fn positive(field: &str, v: f64) -> Check {
+    finite(field, v)?;
+    if v > 0.0 { Ok(()) } else { Err(SpecError::new(field, format!("must be > 0, got {v}"))) }
+}
+
+fn non_negative(field: &str, v: f64) -> Check {
+    finite(field, v)?;
+    if v >= 0.0 { Ok(()) } else { Err(SpecError::new(field, format!("must be >= 0, got {v}"))) }
+}
+
+fn unit(field: &str, v: f64) -> Check {
+    finite(field, v)?;
+    if (0.0..=1.0).contains(&v) { Ok(()) } else { Err(SpecError::new(field, format!("must lie in [0, 1], got {v}"))) }
+}
+
+fn finite_vec(field: &str, v: &Vec3) -> Check {
+    for (axis, x) in ["x", "y", "z"].iter().zip(v.iter()) {
+        finite(&format!("{field}.{axis}"), *x)?;
+    }
+    Ok(())
+}
+
+fn inside(field: &str, v: &Vec3, size: &Vec3) -> Check {
+    finite_vec(field, v)?;
+    for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+        if v[i] < 0.0 || v[i] > size[i] {
+            return Err(SpecError::new(
+                format!("{field}.{axis}"),
+                format!("{} lies outside the space [0, {}]", v[i], size[i]),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl MissionSpec {
+    /// Checks every field; the first violation found is returned.
+    pub fn validate(&self) -> Check {
+        let size = &self.space.size;
+        finite_vec("space.size", size)?;
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            positive(&format!("space.size.{axis}"), size[i])?;
+        }
+        inside("base", &self.base, size)?;
+        positive("min_separation", self.min_separation)?;
+        positive("communication_range", self.communication_range)?;
+        positive("time_step", self.time_step)?;
+        if self.horizon == 0 || self.horizon > MAX_HORIZON {
+            return Err(SpecError::new("horizon", format!("must be in 1..={MAX_HORIZON}, got {}", self.horizon)));
+        }
+        self.validate_fleet()?;
+        self.validate_task_points()?;
+        self.validate_parameters()
+    }
+
+    fn validate_fleet(&self) -> Check {
+        if self.uavs.is_empty() {
+            return Err(SpecError::new("uavs", "the fleet is empty: at least one UAV is needed"));
+        }
+        if self.uavs.len() > MAX_UAVS {
+            return Err(SpecError::new("uavs", format!("at most {MAX_UAVS} UAVs, got {}", self.uavs.len())));
+        }
+        for (i, u) in self.uavs.iter().enumerate() {
+            let f = |name: &str| format!("uavs[{i}].{name}");
+            inside(&f("start"), &u.start, &self.space.size)?;
+            positive(&f("energy"), u.energy)?;
+            positive(&f("max_speed"), u.max_speed)?;
+            let c = &u.camera;
+            positive(&f("camera.fov_deg"), c.fov_deg)?;
+            if c.fov_deg >= 180.0 {
+                return Err(SpecError::new(f("camera.fov_deg"), format!("must be < 180, got {}", c.fov_deg)));
+            }
+            positive(&f("camera.focal_min"), c.focal_min)?;
+            positive(&f("camera.focal_max"), c.focal_max)?;
+            if c.focal_max < c.focal_min {
+                return Err(SpecError::new(
+                    f("camera.focal_max"),
+                    format!("must be >= focal_min ({}), got {}", c.focal_min, c.focal_max),
+                ));
+            }
+            positive(&f("camera.full_quality_ratio"), c.full_quality_ratio)?;
+            positive(&f("camera.max_range"), c.max_range)?;
+        }
+        for i in 0..self.uavs.len() {
+            for j in 0..i {
+                let d = (self.uavs[i].start - self.uavs[j].start).norm();
+                if d < self.min_separation {
+                    return Err(SpecError::new(
+                        format!("uavs[{i}].start"),
+                        format!("is {d:.3} from uavs[{j}].start, closer than min_separation {}", self.min_separation),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_task_points(&self) -> Check {
+        if self.task_points.len() > MAX_TASK_POINTS {
+            return Err(SpecError::new(
+                "task_points",
+                format!("at most {MAX_TASK_POINTS}, got {}", self.task_points.len()),
+            ));
+        }
+        for (j, t) in self.task_points.iter().enumerate() {
+            let f = |name: &str| format!("task_points[{j}].{name}");
+            inside(&f("center"), &t.center, &self.space.size)?;
+            positive(&f("radius"), t.radius)?;
+            non_negative(&f("volume"), t.volume)?;
+            if t.bands == 0 {
+                return Err(SpecError::new(f("bands"), "must be at least 1"));
+            }
+            if t.sectors == 0 {
+                return Err(SpecError::new(f("sectors"), "must be at least 1"));
+            }
+            let n = u64::from(t.bands) * u64::from(t.sectors);
+            if n > u64::from(MAX_ELEMENTS_PER_POINT) {
+                return Err(SpecError::new(
+                    f("bands"),
+                    format!("a {} x {} grid has {n} elements, more than {MAX_ELEMENTS_PER_POINT}", t.bands, t.sectors),
+                ));
+            }
+            let mut key = BTreeSet::new();
+            for (k, e) in t.key.iter().enumerate() {
+                check_element(&f(&format!("key[{k}]")), e, t.bands, t.sectors)?;
+                if !key.insert(*e) {
+                    return Err(SpecError::new(f(&format!("key[{k}]")), format!("element {e:?} is listed twice")));
+                }
+            }
+            let mut skip = BTreeSet::new();
+            for (k, e) in t.uninspected.iter().enumerate() {
+                let field = f(&format!("uninspected[{k}]"));
+                check_element(&field, e, t.bands, t.sectors)?;
+                if key.contains(e) {
+                    return Err(SpecError::new(field, format!("element {e:?} is also listed as key")));
+                }
+                if !skip.insert(*e) {
+                    return Err(SpecError::new(field, format!("element {e:?} is listed twice")));
+                }
+            }
+            let mut defective = BTreeSet::new();
+            for (k, d) in t.defects.iter().enumerate() {
+                let field = f(&format!("defects[{k}].element"));
+                check_element(&field, &d.element, t.bands, t.sectors)?;
+                if !defective.insert(d.element) {
+                    return Err(SpecError::new(field, format!("element {:?} already carries a defect", d.element)));
+                }
+                if let Some(o) = d.orientation_deg {
+                    finite(&f(&format!("defects[{k}].orientation_deg")), o)?;
+                }
+            }
+            for i in 0..j {
+                let o = &self.task_points[i];
+                let gap = (t.center - o.center).norm() - t.radius - o.radius;
+                if gap < self.min_separation {
+                    return Err(SpecError::new(
+                        f("center"),
+                        format!(
+                            "its sphere is {gap:.3} from task_points[{i}]'s, closer than min_separation {}",
+                            self.min_separation
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_parameters(&self) -> Check {
+        unit("weights.major", self.weights.major)?;
+        unit("weights.normal", self.weights.normal)?;
+        if self.weights.normal <= 0.0 || self.weights.major <= self.weights.normal {
+            return Err(SpecError::new(
+                "weights",
+                format!(
+                    "need major > normal > 0 (eq 6), got major {} and normal {}",
+                    self.weights.major, self.weights.normal
+                ),
+            ));
+        }
+        unit("screening.threshold_low", self.screening.threshold_low)?;
+        unit("screening.threshold_high", self.screening.threshold_high)?;
+        if self.screening.threshold_low > self.screening.threshold_high {
+            return Err(SpecError::new(
+                "screening.threshold_low",
+                format!(
+                    "must not exceed threshold_high ({}), got {}",
+                    self.screening.threshold_high, self.screening.threshold_low
+                ),
+            ));
+        }
+        positive("bandwidth.total", self.bandwidth.total)?;
+        positive("bandwidth.fine_required", self.bandwidth.fine_required)?;
+        non_negative("bandwidth.report_required", self.bandwidth.report_required)?;
+        non_negative("energy.per_distance", self.energy.per_distance)?;
+        non_negative("energy.per_shot", self.energy.per_shot)?;
+        non_negative("energy.per_time", self.energy.per_time)?;
+        unit("fine.quality_threshold", self.fine.quality_threshold)?;
+        if self.fine.views_required == 0 || self.fine.views_required > 16 {
+            return Err(SpecError::new(
+                "fine.views_required",
+                format!("must be in 1..=16, got {}", self.fine.views_required),
+            ));
+        }
+        finite("fine.min_view_angle_deg", self.fine.min_view_angle_deg)?;
+        if !(0.0..=90.0).contains(&self.fine.min_view_angle_deg) {
+            return Err(SpecError::new(
+                "fine.min_view_angle_deg",
+                format!("must lie in [0, 90], got {}", self.fine.min_view_angle_deg),
+            ));
+        }
+        if self.fine.deadline == 0 {
+            return Err(SpecError::new("fine.deadline", "must be at least 1 step"));
+        }
+        if self.fine.max_cooperators == 0 {
+            return Err(SpecError::new("fine.max_cooperators", "must be at least 1"));
+        }
+        for (name, v) in [
+            ("reward.quality", self.reward.quality),
+            ("reward.collab", self.reward.collab),
+            ("reward.energy", self.reward.energy),
+        ] {
+            non_negative(name, v)?;
+        }
+        Ok(())
+    }
+}
+
+fn check_element(field: &str, e: &[u32; 2], bands: u32, sectors: u32) -> Check {
+    if e[0] >= bands {
+        return Err(SpecError::new(field, format!("band {} is outside 0..{bands}", e[0])));
+    }
+    if e[1] >= sectors {
+        return Err(SpecError::new(field, format!("sector {} is outside 0..{sectors}", e[1])));
+    }
+    Ok(())
+}
