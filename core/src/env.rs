@@ -186,6 +186,9 @@ pub struct Environment {
     queue: FineQueue,
     uavs: Vec<UavState>,
     step: u32,
+    /// Inspected elements (weight > 0) in the mission, and how many are captured so far.
+    inspected: usize,
+    captured_inspected: usize,
     completion_step: Option<u32>,
     total_bandwidth: f64,
     last_utilisation: f64,
@@ -266,6 +269,8 @@ impl Environment {
             queue: FineQueue::default(),
             uavs: Vec::new(),
             step: 0,
+            inspected: 0,
+            captured_inspected: 0,
             completion_step: None,
             total_bandwidth: 0.0,
             last_utilisation: 0.0,
@@ -332,7 +337,8 @@ impl Environment {
         let mut add = |p: Vec3, aim: Vec3, focal: f64| {
             let dir = (aim - p).normalize();
             let mut bits = vec![0u64; words(grid.len())];
-            sphere::project(grid, &p, &dir, camera, focal, |e| bits[e / 64] |= 1 << (e % 64));
+            let view = sphere::CameraView::new(p, dir, camera, focal);
+            sphere::project(grid, &view, |e| bits[e / 64] |= 1 << (e % 64));
             viewpoints.push(p);
             aims.push(aim);
             coverage.push(bits);
@@ -421,6 +427,8 @@ impl Environment {
         for j in 0..self.surveys.len() {
             self.update_survey_done(j);
         }
+        self.inspected = self.elements.iter().filter(|e| e.class != ElementClass::Uninspected).count();
+        self.captured_inspected = 0;
         self.fine.clear();
         self.queue.clear();
         self.uavs = self
@@ -655,9 +663,10 @@ impl Environment {
         let dir = if to_aim.norm() > 1e-9 { to_aim.normalize() } else { -Vec3::z() };
         let mut frame = std::mem::take(&mut self.frames[i]);
         frame.clear();
+        let view = sphere::CameraView::new(p, dir, camera, focal);
         for (j, grid) in self.grids.iter().enumerate() {
             let start = self.offsets[j];
-            sphere::project(grid, &p, &dir, camera, focal, |e| {
+            sphere::project(grid, &view, |e| {
                 let to_cam = p - grid.point(e);
                 let dist = to_cam.norm();
                 let unit = to_cam / dist;
@@ -693,6 +702,7 @@ impl Environment {
                 if el.class != ElementClass::Uninspected {
                     let bit = e.element as usize;
                     self.surveys[j].uncaptured[bit / 64] &= !(1 << (bit % 64));
+                    self.captured_inspected += 1;
                     let inspected = self.grids[j].len() - self.spec.task_points[j].uninspected.len();
                     self.r_quality[i] += reward::quality(el.weight, e.quality) / inspected as f64;
                     self.touched.push(j);
@@ -1132,11 +1142,10 @@ impl Environment {
     /// Builds s_i(t) for every UAV.
     fn observe(&mut self) {
         let n = self.uavs.len();
-        let inspected_total = self.elements.iter().filter(|e| e.class != ElementClass::Uninspected).count().max(1);
-        let captured = self.elements.iter().filter(|e| e.class != ElementClass::Uninspected && e.captured).count();
-        let coarse_progress = captured as f64 / inspected_total as f64;
+        let coarse_progress = self.captured_inspected as f64 / self.inspected.max(1) as f64;
         let resolved = self.fine.iter().filter(|f| matches!(f.status, FineStatus::Done | FineStatus::Expired)).count();
         let fine_progress = if self.fine.is_empty() { 1.0 } else { resolved as f64 / self.fine.len() as f64 };
+        let any_request = self.fine.iter().any(|f| f.help_requested);
         let budget: f64 = self.uavs.iter().map(|u| u.ledger.start).sum();
         let used: f64 = self.uavs.iter().map(|u| u.ledger.used()).sum();
         let time_fraction = f64::from(self.step) / f64::from(self.spec.horizon);
@@ -1224,7 +1233,7 @@ impl Environment {
                         Neighbour { present: true, offset: other.position - p, assignment: kind, views_done: views };
                 }
             }
-            if self.fine.iter().any(|f| f.help_requested) {
+            if any_request {
                 o.help_request = self.nearest_request(i).map(|(_, off)| off);
             }
             self.observations[i] = o;

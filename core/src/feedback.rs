@@ -80,3 +80,32 @@ impl FineQueue {
         self.arrivals = 0;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn queue_serves_highest_priority_first_and_ties_in_arrival_order() {
+        let mut q = FineQueue::default();
+        q.push(1, 0.5);
+        q.push(2, 0.9);
+        q.push(3, 0.5);
+        q.push(4, 0.7);
+        assert_eq!(q.ids().collect::<Vec<_>>(), vec![2, 4, 1, 3]);
+        assert_eq!(q.pop_first(|id| id != 2), Some(4));
+        q.remove(1);
+        assert_eq!(q.ids().collect::<Vec<_>>(), vec![2, 3]);
+    }
+
+    proptest! {
+        #[test]
+        fn updated_weight_stays_in_unit_interval_and_never_falls(w in 0.0f64..=1.0, c in -1.0f64..2.0, s: bool) {
+            let u = updated_weight(w, c, s);
+            prop_assert!((0.0..=1.0).contains(&u));
+            prop_assert!(u >= w);
+            if !s || w == 0.0 { prop_assert_eq!(u, w); }
+        }
+    }
+}

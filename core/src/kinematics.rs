@@ -91,3 +91,43 @@ impl Airspace {
         shortened
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn airspace() -> Airspace {
+        Airspace {
+            size: Vec3::new(100.0, 100.0, 100.0),
+            min_separation: 10.0,
+            obstacles: vec![Obstacle { center: Vec3::new(50.0, 80.0, 50.0), radius: 8.0 }],
+        }
+    }
+
+    #[test]
+    fn speed_is_clipped_and_nan_means_stay() {
+        assert_eq!(clip_speed(Vec3::new(30.0, 40.0, 0.0), 10.0), Vec3::new(6.0, 8.0, 0.0));
+        assert_eq!(clip_speed(Vec3::new(f64::NAN, 0.0, 0.0), 10.0), Vec3::zeros());
+    }
+
+    #[test]
+    fn head_on_moves_stop_at_the_separation() {
+        let a = airspace();
+        let current = [Vec3::new(20.0, 20.0, 20.0), Vec3::new(40.0, 20.0, 20.0)];
+        let proposed = [Vec3::new(35.0, 20.0, 20.0), Vec3::new(25.0, 20.0, 20.0)];
+        let mut out = Vec::new();
+        let shortened = a.resolve(&current, &proposed, &mut out);
+        assert!(shortened >= 1);
+        assert!((out[0] - out[1]).norm() >= 10.0 - 1e-9);
+    }
+
+    #[test]
+    fn moves_stay_in_the_box_and_out_of_objects() {
+        let a = airspace();
+        let mut out = Vec::new();
+        a.resolve(&[Vec3::new(5.0, 5.0, 5.0)], &[Vec3::new(-20.0, 5.0, 150.0)], &mut out);
+        assert_eq!(out[0], Vec3::new(0.0, 5.0, 100.0));
+        a.resolve(&[Vec3::new(50.0, 60.0, 50.0)], &[Vec3::new(50.0, 78.0, 50.0)], &mut out);
+        assert!((out[0] - Vec3::new(50.0, 80.0, 50.0)).norm() >= 8.0 - 1e-9);
+    }
+}

@@ -137,3 +137,48 @@ impl Screener for ProvisionalSurrogate {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn c_coarse_is_the_maximum_and_bounded() {
+        assert_eq!(c_coarse(&[0.1, 0.7, 0.3, 0.2]), 0.7);
+        assert_eq!(c_coarse(&[0.0; 4]), 0.0);
+        assert_eq!(top_class(&[0.1, 0.7, 0.3, 0.2]), DefectClass::Corrosion);
+    }
+
+    #[test]
+    fn key_elements_trigger_at_the_lower_threshold() {
+        let spec = ScreeningSpec { threshold_low: 0.3, threshold_high: 0.6 };
+        let s = [0.45, 0.0, 0.0, 0.0];
+        assert!(is_suspected(&s, ElementClass::Key, &spec));
+        assert!(!is_suspected(&s, ElementClass::Normal, &spec));
+        assert!(!is_suspected(&[1.0; 4], ElementClass::Uninspected, &spec));
+    }
+
+    #[test]
+    fn the_stand_in_is_more_confident_on_sharper_images_of_defects() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let defect = Some(Defect { class: DefectClass::Corrosion, orientation: 0.0 });
+        let frame = |q| ElementInView { task: 0, element: 0, quality: q, view_local: Vec3::x(), defect };
+        let mut out = Vec::new();
+        let mean = |q: f64, rng: &mut rand_chacha::ChaCha8Rng, out: &mut Vec<ClassScores>| {
+            let f = vec![frame(q); 2000];
+            ProvisionalSurrogate.screen(&f, rng, out);
+            out.iter().map(|s| s[1]).sum::<f64>() / 2000.0
+        };
+        assert!(mean(0.9, &mut rng, &mut out) > mean(0.2, &mut rng, &mut out) + 0.2);
+    }
+
+    #[test]
+    fn cracks_are_hardest_to_see_along_their_direction() {
+        let d = Defect { class: DefectClass::Crack, orientation: 0.0 };
+        let along = Vec3::new(0.5, 0.866, 0.0);
+        let across = Vec3::new(0.5, 0.0, 0.866);
+        assert!(crack_visibility(&d, &along) < crack_visibility(&d, &across));
+        assert_eq!(crack_visibility(&d, &Vec3::x()), 1.0);
+    }
+}

@@ -107,39 +107,71 @@ pub fn half_fov(camera: &CameraSpec, focal: f64) -> f64 {
     t.atan()
 }
 
-/// F(p, d) of eq 5 for one element: does a camera at `p` aiming along unit `dir` with focal
-/// length `focal` see element `i`? It must face the camera, lie inside the field of view and
-/// within range. A sphere is convex, so facing is also unoccluded by its own surface.
-pub fn sees(grid: &SphereGrid, i: usize, p: &Vec3, dir: &Vec3, camera: &CameraSpec, focal: f64) -> bool {
-    let to_element = grid.point(i) - p;
+/// A camera pose and zoom, with the cosines F(p, d) compares against precomputed.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraView {
+    /// Camera position p.
+    pub position: Vec3,
+    /// Unit aim direction d.
+    pub dir: Vec3,
+    /// Half field of view at this focal length, radians.
+    pub half_fov: f64,
+    /// cos of `half_fov`.
+    cos_half_fov: f64,
+    /// cos of [`MAX_INCIDENCE_DEG`].
+    cos_max_incidence: f64,
+    /// Farthest resolvable distance.
+    pub max_range: f64,
+}
+
+impl CameraView {
+    /// A camera at `position` aiming along unit `dir` with focal length `focal`.
+    pub fn new(position: Vec3, dir: Vec3, camera: &CameraSpec, focal: f64) -> Self {
+        let half = half_fov(camera, focal);
+        CameraView {
+            position,
+            dir,
+            half_fov: half,
+            cos_half_fov: half.cos(),
+            cos_max_incidence: MAX_INCIDENCE_DEG.to_radians().cos(),
+            max_range: camera.max_range,
+        }
+    }
+}
+
+/// F(p, d) of eq 5 for one element: does the camera see element `i`? It must face the camera,
+/// lie inside the field of view and within range. A sphere is convex, so facing also means
+/// unoccluded by its own surface.
+pub fn sees(grid: &SphereGrid, i: usize, view: &CameraView) -> bool {
+    let to_element = grid.point(i) - view.position;
     let dist = to_element.norm();
-    if dist <= 0.0 || dist > camera.max_range {
+    if dist <= 0.0 || dist > view.max_range {
         return false;
     }
     // Facing: the normal points back towards the camera within MAX_INCIDENCE_DEG.
-    if -grid.normals[i].dot(&to_element) < MAX_INCIDENCE_DEG.to_radians().cos() * dist {
+    if -grid.normals[i].dot(&to_element) < view.cos_max_incidence * dist {
         return false;
     }
-    dir.dot(&to_element) >= half_fov(camera, focal).cos() * dist
+    view.dir.dot(&to_element) >= view.cos_half_fov * dist
 }
 
 /// F(p, d) of eq 5 over a whole grid: calls `visit` with each element the camera sees.
-pub fn project(grid: &SphereGrid, p: &Vec3, dir: &Vec3, camera: &CameraSpec, focal: f64, mut visit: impl FnMut(usize)) {
+pub fn project(grid: &SphereGrid, view: &CameraView, mut visit: impl FnMut(usize)) {
     // Cull the whole sphere first: nothing on it can be in range or in view otherwise.
-    let to_center = grid.center - p;
+    let to_center = grid.center - view.position;
     let dc = to_center.norm();
-    if dc - grid.radius > camera.max_range {
+    if dc - grid.radius > view.max_range {
         return;
     }
     if dc > grid.radius {
         let angular_radius = (grid.radius / dc).asin();
-        let off_axis = (dir.dot(&to_center) / dc).clamp(-1.0, 1.0).acos();
-        if off_axis - angular_radius > half_fov(camera, focal) {
+        let off_axis = (view.dir.dot(&to_center) / dc).clamp(-1.0, 1.0).acos();
+        if off_axis - angular_radius > view.half_fov {
             return;
         }
     }
     for i in 0..grid.len() {
-        if sees(grid, i, p, dir, camera, focal) {
+        if sees(grid, i, view) {
             visit(i);
         }
     }

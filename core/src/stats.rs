@@ -48,3 +48,19 @@ pub fn summarize(values: &[f64]) -> Option<Summary> {
     let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     Some(Summary { n, mean, std, ci95, min, max })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interval_of_a_known_sample() {
+        let s = summarize(&[1.0, 2.0, 3.0, 4.0, 5.0]).unwrap();
+        assert_eq!(s.mean, 3.0);
+        assert!((s.std - 2.5f64.sqrt()).abs() < 1e-12);
+        assert!((s.ci95 - 2.776 * 2.5f64.sqrt() / 5f64.sqrt()).abs() < 1e-12);
+        assert_eq!((s.min, s.max), (1.0, 5.0));
+        assert_eq!(summarize(&[7.0]).unwrap().ci95, 0.0);
+        assert!(summarize(&[]).is_none());
+    }
+}

@@ -1,0 +1,140 @@
+//! Invariants of the environment over random scenarios and random joint actions: captures never
+//! revert, the energy books balance, energy never goes negative, UAVs keep their separation and
+//! stay in the space, and the same seed gives the same episode.
+
+use kestrel_core::eval::{self, Method, Scenario, run_episode};
+use kestrel_core::policy::GreedyFine;
+use kestrel_core::{Action, Coop, EnvOptions, Environment, Preset, Shoot, Vec3};
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn random_action(rng: &mut ChaCha8Rng, speed: f64) -> Action {
+    Action {
+        shoot: Shoot::from_index(rng.random_range(0..3)),
+        coop: Coop::from_index(rng.random_range(0..3)),
+        movement: Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+            * speed
+            * 1.5,
+    }
+}
+
+/// Steps `env` with a mix of Greedy-Fine and random actions, checking invariants after each step.
+fn check_invariants(env: &mut Environment, seed: u64, steps: u32, random_share: f64) -> Result<(), TestCaseError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut greedy = GreedyFine;
+    let mut actions = vec![Action::default(); env.agents()];
+    let n_tasks = env.spec().task_points.len();
+    let mut captured: Vec<Vec<bool>> = (0..n_tasks).map(|j| env.captured(j).collect()).collect();
+    let size = env.spec().space.size;
+    let sep = env.spec().min_separation;
+    let speed = env.spec().uavs[0].max_speed;
+    for _ in 0..steps {
+        if env.done() {
+            break;
+        }
+        kestrel_core::policy::Policy::act(&mut greedy, env.observations(), &mut actions);
+        for a in actions.iter_mut() {
+            if rng.random_bool(random_share) {
+                *a = random_action(&mut rng, speed);
+            }
+        }
+        let out = env.step(&actions);
+        prop_assert!(out.rewards.iter().all(|r| r.is_finite()));
+        for (j, before) in captured.iter_mut().enumerate() {
+            let now: Vec<bool> = env.captured(j).collect();
+            for (b, n) in before.iter().zip(&now) {
+                prop_assert!(!(*b && !*n), "a captured element reverted");
+            }
+            *before = now;
+            prop_assert!(env.weights(j).all(|w| (0.0..=1.0).contains(&w)));
+        }
+        for l in env.ledgers() {
+            prop_assert!(l.remaining >= 0.0, "negative energy {}", l.remaining);
+            let balance = l.start - (l.remaining + l.flight + l.hover + l.shots);
+            prop_assert!(balance.abs() <= 1e-9, "energy books off by {}", balance);
+        }
+        let positions: Vec<Vec3> = env.positions().collect();
+        for (i, p) in positions.iter().enumerate() {
+            for k in 0..3 {
+                prop_assert!(p[k] >= 0.0 && p[k] <= size[k], "UAV {} left the space: {:?}", i, p);
+            }
+            for q in &positions[..i] {
+                prop_assert!((p - q).norm() >= sep - 1e-9, "separation violated");
+            }
+        }
+        let m = env.metrics();
+        prop_assert!((0.0..=1.0).contains(&m.image_quality));
+        prop_assert!(m.detection_accuracy.iter().flatten().all(|a| (0.0..=1.0).contains(a)));
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    #[test]
+    fn invariants_hold_under_random_actions(seed in 0u64..10_000, random_share in 0.0f64..1.0, screening: bool) {
+        let mut env = Environment::new(Preset::Small.generate(seed), EnvOptions { screening }).unwrap();
+        env.reset(seed);
+        check_invariants(&mut env, seed, 250, random_share)?;
+    }
+
+    #[test]
+    fn invariants_hold_when_batteries_run_out(seed in 0u64..10_000) {
+        let mut spec = Preset::Small.generate(seed);
+        for u in spec.uavs.iter_mut() {
+            u.energy = 40.0;
+        }
+        let mut env = Environment::new(spec, EnvOptions::default()).unwrap();
+        env.reset(seed);
+        check_invariants(&mut env, seed, 200, 0.3)?;
+        prop_assert!(env.ledgers().any(|l| l.depleted()), "40 units of energy should run out in 200 steps");
+    }
+}
+
+#[test]
+fn same_seed_gives_bit_identical_metrics_and_different_seeds_differ() {
+    let scenario = Scenario::Preset(Preset::PaperDefault);
+    let a = eval::evaluate(&scenario, Method::GreedyFine, 2, 42, |_, _| {}).unwrap();
+    let b = eval::evaluate(&scenario, Method::GreedyFine, 2, 42, |_, _| {}).unwrap();
+    let c = eval::evaluate(&scenario, Method::GreedyFine, 2, 43, |_, _| {}).unwrap();
+    // Bit-identical: compare the serialised floats, not an approximate equality.
+    let json = |m: &[kestrel_core::metrics::EpisodeMetrics]| serde_json::to_string(m).unwrap();
+    assert_eq!(json(&a.episodes), json(&b.episodes));
+    assert_ne!(json(&a.episodes[..1]), json(&c.episodes[..1]));
+    assert_eq!(json(&a.episodes[1..]), json(&c.episodes[..1]), "seed 43 is episode 2 of the run at 42");
+}
+
+#[test]
+fn a_fixed_mission_differs_only_through_the_episode_seed() {
+    let spec = Preset::Small.generate(5);
+    let mut env = Environment::new(spec, EnvOptions::default()).unwrap();
+    let m1 = run_episode(&mut env, &mut GreedyFine, 1);
+    let m1_again = run_episode(&mut env, &mut GreedyFine, 1);
+    let m2 = run_episode(&mut env, &mut GreedyFine, 2);
+    assert_eq!(m1, m1_again, "reset must restore the whole state");
+    assert_ne!(m1, m2, "screening noise should depend on the seed");
+}
+
+#[test]
+fn greedy_fine_finishes_paper_default_missions() {
+    let scenario = Scenario::Preset(Preset::PaperDefault);
+    let report = eval::evaluate(&scenario, Method::GreedyFine, 5, 1000, |_, _| {}).unwrap();
+    for (seed, m) in report.seeds.iter().zip(&report.episodes) {
+        assert!(m.completed, "seed {seed}: not completed in {} steps", m.steps);
+        assert_eq!(m.coverage, 1.0, "seed {seed}");
+        assert!(m.fine_tasks > 0 && m.fine_completed > 0, "seed {seed}: no fine work");
+    }
+}
+
+#[test]
+fn without_screening_the_same_missions_use_more_bandwidth() {
+    let scenario = Scenario::Preset(Preset::PaperDefault);
+    let with = eval::evaluate(&scenario, Method::GreedyFine, 5, 1000, |_, _| {}).unwrap();
+    let without = eval::evaluate(&scenario, Method::NoScreening, 5, 1000, |_, _| {}).unwrap();
+    for ((seed, a), b) in with.seeds.iter().zip(&with.episodes).zip(&without.episodes) {
+        assert!(b.total_bandwidth > a.total_bandwidth, "seed {seed}: {} <= {}", b.total_bandwidth, a.total_bandwidth);
+        assert_eq!(b.fine_tasks, 0, "the ablation creates no fine tasks");
+    }
+}
