@@ -30,9 +30,12 @@ fn presets_round_trip_through_json_and_validate() {
     }
 }
 
+/// An edit that breaks one field.
+type Edit = Box<dyn FnOnce(&mut Value)>;
+
 #[test]
 fn each_bad_field_is_named() {
-    let cases: Vec<(&str, Box<dyn FnOnce(&mut Value)>)> = vec![
+    let cases: Vec<(&str, Edit)> = vec![
         ("task_points[2].radius", Box::new(|v| v["task_points"][2]["radius"] = json!(-1.0))),
         ("task_points[0].center.x", Box::new(|v| v["task_points"][0]["center"][0] = json!(1e9))),
         ("uavs[1].start.z", Box::new(|v| v["uavs"][1]["start"][2] = json!(-5.0))),
