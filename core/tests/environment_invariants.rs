@@ -44,7 +44,7 @@ fn check_invariants(env: &mut Environment, seed: u64, steps: u32, random_share: 
         for (j, before) in captured.iter_mut().enumerate() {
             let now: Vec<bool> = env.captured(j).collect();
             for (b, n) in before.iter().zip(&now) {
-                prop_assert!(!(*b && !*n), "a captured element reverted");
+                prop_assert!(!*b || *n, "a captured element reverted");
             }
             *before = now;
             prop_assert!(env.weights(j).all(|w| (0.0..=1.0).contains(&w)));
