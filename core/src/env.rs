@@ -1098,6 +1098,11 @@ impl Environment {
     fn refresh_targets(&mut self) {
         for i in 0..self.uavs.len() {
             let (viewpoint, aim) = match self.uavs[i].assignment {
+                // Idle UAVs hold position until the mission is over, spread out and ready for
+                // the next fine task, then return to base.
+                Assignment::Idle if self.completion_step.is_none() => {
+                    (self.uavs[i].position, self.uavs[i].position - Vec3::z())
+                }
                 Assignment::Idle => (self.spec.base, self.uavs[i].position - Vec3::z()),
                 Assignment::Coarse(j) => {
                     let s = &self.surveys[j];
@@ -1163,6 +1168,7 @@ impl Environment {
                 energy_fraction: u.ledger.remaining / u.ledger.start,
                 max_speed: self.spec.uavs[i].max_speed,
                 time_step: self.spec.time_step,
+                min_separation: self.spec.min_separation,
                 bandwidth_available: band_available,
                 fine_mode: u.fine_mode,
                 active: !u.ledger.depleted(),

@@ -57,7 +57,8 @@ impl Airspace {
 
     /// Applies proposed moves in UAV order. UAV i checks separation against the new positions of
     /// UAVs before it and the old positions of those after it, so standing still is always safe
-    /// and a conflicting move is shortened (by bisection) to the longest safe fraction found.
+    /// and a conflicting move is shortened (by bisection) to the longest safe fraction found;
+    /// a move blocked outright is turned aside, so two UAVs cannot lock each other in place.
     /// Returns how many moves had to be shortened.
     pub fn resolve(&self, current: &[Vec3], proposed: &[Vec3], out: &mut Vec<Vec3>) -> u32 {
         out.clear();
@@ -86,6 +87,17 @@ impl Airspace {
             let candidate = from + (to - from) * lo;
             if lo > 0.0 && ok(&candidate, out) {
                 out[i] = candidate;
+                continue;
+            }
+            // Blocked outright: sidestep, trying the move turned by 60 and then 120 degrees
+            // either way about the vertical, and straight up or down.
+            let step = to - from;
+            let turned = |deg: f64| nalgebra::Rotation3::from_axis_angle(&Vec3::z_axis(), deg.to_radians()) * step;
+            let len = step.norm();
+            let sidesteps =
+                [turned(60.0), turned(-60.0), turned(120.0), turned(-120.0), Vec3::z() * len, -Vec3::z() * len];
+            if let Some(p) = sidesteps.iter().map(|d| self.push_out(self.clamp_to_box(from + d))).find(|p| ok(p, out)) {
+                out[i] = p;
             }
         }
         shortened

@@ -78,6 +78,8 @@ pub struct LocalObservation {
     pub max_speed: f64,
     /// Δt, the duration of one step (a constant, not a feature).
     pub time_step: f64,
+    /// The least separation between UAVs (a constant, not a feature).
+    pub min_separation: f64,
     /// band_i: the share of the uplink it would get now, as a fraction of band_req.
     pub bandwidth_available: f64,
     /// Whether the camera is at the fine (longest) focal length.
