@@ -2,10 +2,10 @@
 //! Every spend is capped at what remains, so energy never goes negative and
 //! start = remaining + flight + hover + shots holds exactly up to rounding.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One UAV's energy account.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct EnergyLedger {
     /// Energy at the start of the episode.
     pub start: f64,

@@ -13,6 +13,7 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 use crate::action::{Action, Coop, Shoot};
 use crate::allocation::{Allocator, NearestFirst};
@@ -43,6 +44,96 @@ const SLOT_ANGLE_MARGIN_DEG: f64 = 5.0;
 /// A shot within this distance of a coarse viewpoint uses it up.
 const VIEWPOINT_TOLERANCE: f64 = 0.5;
 
+/// Who screens an image: the UAV on board, or U0 after upload.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScreeningStage {
+    /// On-board coarse screening of a captured frame.
+    OnBoard = 0,
+    /// U0's screening of an uploaded image (fine views; every image in the ablation).
+    AtU0 = 1,
+}
+
+/// The screener seed of one image: SplitMix64 over (episode seed, step, UAV, stage).
+pub fn screening_seed(episode_seed: u64, step: u32, uav: usize, stage: ScreeningStage) -> u64 {
+    let mut x = episode_seed ^ 0x6b65_7374_7265_6c00;
+    for v in [u64::from(step), uav as u64, stage as u64] {
+        x = x.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_add(v);
+        x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        x ^= x >> 31;
+    }
+    x
+}
+
+/// A step driven from outside (a networked mission) went wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// `begin_step` and `finish_step` were not called alternately.
+    #[error("{0}")]
+    OutOfOrder(&'static str),
+    /// Not one action per UAV.
+    #[error("expected {expected} actions, one per UAV, got {got}")]
+    ActionCount {
+        /// UAVs in the mission.
+        expected: usize,
+        /// Actions given.
+        got: usize,
+    },
+    /// Screening results do not match the frames.
+    #[error("screening of uav {uav:?}: expected {expected} results, got {got}")]
+    ScreeningCount {
+        /// The UAV whose results are off (None: the outer list).
+        uav: Option<usize>,
+        /// Elements in its frame.
+        expected: usize,
+        /// Results given.
+        got: usize,
+    },
+    /// A confidence outside [0, 1] or not a number.
+    #[error("screening of uav {uav}: confidences must be numbers in [0, 1]")]
+    BadScore {
+        /// The UAV whose results are off.
+        uav: usize,
+    },
+}
+
+/// The dynamic state of an episode between two steps (see [`Environment::snapshot`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EnvSnapshot {
+    seed: u64,
+    step: u32,
+    completion_step: Option<u32>,
+    uavs: Vec<UavState>,
+    elements: Vec<ElementState>,
+    surveys: Vec<CoarseSurvey>,
+    fine: Vec<FineTask>,
+    queue: FineQueue,
+    captured_inspected: usize,
+    total_bandwidth: f64,
+    last_utilisation: f64,
+    uploaders_last_step: usize,
+    shots: u32,
+    interventions: u32,
+}
+
+impl EnvSnapshot {
+    /// The step the snapshot was taken after.
+    pub fn step(&self) -> u32 {
+        self.step
+    }
+}
+
+/// A snapshot that does not belong to the mission it is restored with.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RestoreError {
+    /// The mission itself is invalid.
+    #[error(transparent)]
+    Spec(#[from] SpecError),
+    /// Different numbers of UAVs, elements or viewpoints.
+    #[error("the snapshot does not match the mission (different fleet, grid or viewpoints)")]
+    Mismatch,
+}
+
 /// Switches that turn the method into one of its ablations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct EnvOptions {
@@ -59,14 +150,14 @@ impl Default for EnvOptions {
 }
 
 /// What a UAV is doing, as U0 assigned it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 enum Assignment {
     Idle,
     Coarse(usize),
     Fine { task: u32, slot: usize },
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct UavState {
     position: Vec3,
     ledger: EnergyLedger,
@@ -81,7 +172,7 @@ struct UavState {
     reward_sum: f64,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct ElementState {
     class: ElementClass,
     weight: f64,
@@ -96,12 +187,15 @@ struct ElementState {
     fine_task: Option<u32>,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct CoarseSurvey {
+    #[serde(skip)]
     viewpoints: Vec<Vec3>,
     /// Where the gimbal aims from each viewpoint.
+    #[serde(skip)]
     aims: Vec<Vec3>,
     /// Bitset over elements per viewpoint: what a shot from there would capture.
+    #[serde(skip)]
     coverage: Vec<Vec<u64>>,
     used: Vec<bool>,
     /// Bitset of inspected elements not captured yet.
@@ -112,7 +206,7 @@ struct CoarseSurvey {
 }
 
 /// State of a fine task.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum FineStatus {
     /// Waiting in U0's queue.
     Queued,
@@ -124,7 +218,7 @@ pub enum FineStatus {
     Expired,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct ViewSlot {
     dir: Vec3,
     distance: f64,
@@ -133,7 +227,7 @@ struct ViewSlot {
     attempts: u32,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct FineTask {
     task: u32,
     element: u32,
@@ -177,7 +271,16 @@ pub struct Environment {
     airspace: Airspace,
     screener: Box<dyn Screener>,
     allocator: Box<dyn Allocator>,
-    rng: ChaCha8Rng,
+    /// The episode seed given to [`Environment::reset`].
+    seed: u64,
+    /// True between `begin_step` and `finish_step`.
+    awaiting_screening: bool,
+    /// The step began on a finished episode: nothing happened.
+    finished_early: bool,
+    /// a_coop of the step in progress, applied after U0 took in the uploads.
+    coop_actions: Vec<Coop>,
+    /// Reused per-UAV screening buffers of `step`.
+    screened: Vec<Vec<ClassScores>>,
     /// Element state flattened: task j's elements start at `offsets[j]`.
     elements: Vec<ElementState>,
     offsets: Vec<usize>,
@@ -261,7 +364,11 @@ impl Environment {
             airspace,
             screener,
             allocator,
-            rng: ChaCha8Rng::seed_from_u64(0),
+            seed: 0,
+            awaiting_screening: false,
+            finished_early: false,
+            coop_actions: Vec::with_capacity(n),
+            screened: vec![Vec::new(); n],
             elements: Vec::new(),
             offsets: Vec::new(),
             surveys: Vec::new(),
@@ -374,7 +481,10 @@ impl Environment {
     /// Starts a new episode; `seed` drives everything stochastic (screening noise), so the same
     /// seed gives the same episode bit for bit.
     pub fn reset(&mut self, seed: u64) -> &[LocalObservation] {
-        self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6b65_7374_7265_6c00);
+        self.seed = seed;
+        self.awaiting_screening = false;
+        self.finished_early = false;
+        self.frames.iter_mut().for_each(Vec::clear);
         self.elements.clear();
         for (j, t) in self.spec.task_points.iter().enumerate() {
             let grid = &self.grids[j];
@@ -531,14 +641,52 @@ impl Environment {
         self.spec.space.size.max()
     }
 
-    /// Advances one step under the joint action A(t) = `actions` (one per UAV).
+    /// Advances one step under the joint action A(t) = `actions` (one per UAV), screening
+    /// every image with this environment's own screener. Equal, bit for bit, to
+    /// [`Environment::begin_step`], screening each [`Environment::frames`] entry with the seed it
+    /// names, and [`Environment::finish_step`]: the path a networked mission takes.
     pub fn step(&mut self, actions: &[Action]) -> StepOutcome<'_> {
-        assert_eq!(actions.len(), self.uavs.len(), "one action per UAV");
-        if self.done() {
-            self.rewards.iter_mut().for_each(|r| *r = 0.0);
-            return StepOutcome { observations: &self.observations, rewards: &self.rewards, done: true };
+        if let Err(e) = self.begin_step(actions) {
+            panic!("{e}");
+        }
+        let mut screened = std::mem::take(&mut self.screened);
+        for (i, out) in screened.iter_mut().enumerate() {
+            out.clear();
+            if self.options.screening && !self.frames[i].is_empty() {
+                let mut rng = ChaCha8Rng::seed_from_u64(self.screening_seed(i, ScreeningStage::OnBoard));
+                self.screener.screen(&self.frames[i], &mut rng, out);
+            }
+        }
+        let result = self.finish_step(&screened);
+        if let Err(e) = result {
+            panic!("{e}");
+        }
+        self.screened = screened;
+        StepOutcome { observations: &self.observations, rewards: &self.rewards, done: self.done() }
+    }
+
+    /// First half of a step: resolution changes, moves (eq 14), energy (eq 3 / 15) and captures
+    /// (eq 5, 7, 8). Afterwards [`Environment::frames`] lists the images to screen on board.
+    pub fn begin_step(&mut self, actions: &[Action]) -> Result<(), StepError> {
+        if self.awaiting_screening {
+            return Err(StepError::OutOfOrder("begin_step called twice without finish_step"));
+        }
+        if actions.len() != self.uavs.len() {
+            return Err(StepError::ActionCount { expected: self.uavs.len(), got: actions.len() });
         }
         let n = self.uavs.len();
+        for i in 0..n {
+            self.frames[i].clear();
+        }
+        if self.done() {
+            self.rewards.iter_mut().for_each(|r| *r = 0.0);
+            self.finished_early = true;
+            self.awaiting_screening = true;
+            return Ok(());
+        }
+        self.finished_early = false;
+        self.coop_actions.clear();
+        self.coop_actions.extend(actions.iter().map(|a| a.coop));
         for i in 0..n {
             self.r_quality[i] = 0.0;
             self.r_collab[i] = 0.0;
@@ -546,7 +694,6 @@ impl Environment {
             self.demands[i] = 0.0;
             self.report_demand[i] = 0.0;
             self.pending[i] = None;
-            self.frames[i].clear();
         }
         self.touched.clear();
         let dt = self.spec.time_step;
@@ -600,6 +747,59 @@ impl Environment {
             self.shots += 1;
             self.capture(i);
         }
+        self.awaiting_screening = true;
+        Ok(())
+    }
+
+    /// Images taken in the step begun by [`Environment::begin_step`] that need on-board
+    /// screening: (UAV, seed for the screener's randomness, elements in view). Empty with
+    /// screening off (the ablation uploads its images and U0 screens them itself).
+    pub fn frames(&self) -> impl Iterator<Item = (usize, u64, &[ElementInView])> + '_ {
+        let on = self.options.screening && self.awaiting_screening && !self.finished_early;
+        (0..self.frames.len())
+            .filter(move |&i| on && !self.frames[i].is_empty())
+            .map(|i| (i, self.screening_seed(i, ScreeningStage::OnBoard), self.frames[i].as_slice()))
+    }
+
+    /// Second half of a step: takes the on-board screening of each frame (`screened[i]`: one
+    /// [`ClassScores`] per element of UAV i's frame, empty when it took none), runs the closed
+    /// loop, shares the uplink (eq 19), lets U0 take in fine views (eq 9, 12, 16, 17), handles
+    /// cooperation (eq 18), deadlines and allocation, and pays the rewards (eq 20-23).
+    pub fn finish_step(&mut self, screened: &[Vec<ClassScores>]) -> Result<StepOutcome<'_>, StepError> {
+        if !self.awaiting_screening {
+            return Err(StepError::OutOfOrder("finish_step called before begin_step"));
+        }
+        let n = self.uavs.len();
+        if screened.len() != n {
+            return Err(StepError::ScreeningCount { uav: None, expected: n, got: screened.len() });
+        }
+        let on = self.options.screening && !self.finished_early;
+        for i in 0..n {
+            let expected = if on { self.frames[i].len() } else { 0 };
+            if screened[i].len() != expected {
+                return Err(StepError::ScreeningCount { uav: Some(i), expected, got: screened[i].len() });
+            }
+            if screened[i].iter().flatten().any(|c| !c.is_finite() || !(0.0..=1.0).contains(c)) {
+                return Err(StepError::BadScore { uav: i });
+            }
+        }
+        self.awaiting_screening = false;
+        if self.finished_early {
+            return Ok(StepOutcome { observations: &self.observations, rewards: &self.rewards, done: true });
+        }
+        let dt = self.spec.time_step;
+        // On-board screening results reach U0: the closed loop (eq 10, section 3.3).
+        if on {
+            for i in 0..n {
+                let frame = std::mem::take(&mut self.frames[i]);
+                for (e, s) in frame.iter().zip(&screened[i]) {
+                    let gi = self.offsets[e.task as usize] + e.element as usize;
+                    self.record_screening(gi, e.quality, s);
+                    self.closed_loop(i, e.task, e.element, s);
+                }
+                self.frames[i] = frame;
+            }
+        }
 
         // Uplink (eq 19) and effective quality (eq 9); U0 takes in what arrived.
         bandwidth::allocate(self.spec.bandwidth.total, &self.demands, &mut self.allocations);
@@ -620,7 +820,7 @@ impl Environment {
         }
 
         for i in 0..n {
-            match actions[i].coop {
+            match self.coop_actions[i] {
                 Coop::Request => self.request_help(i),
                 Coop::Accept => self.accept_help(i),
                 Coop::Alone => {}
@@ -648,12 +848,19 @@ impl Environment {
         self.refresh_targets();
         self.observe();
         let done = self.done();
-        StepOutcome { observations: &self.observations, rewards: &self.rewards, done }
+        Ok(StepOutcome { observations: &self.observations, rewards: &self.rewards, done })
+    }
+
+    /// Seed of the screener's randomness for UAV `uav`'s image (or U0's screening of it) in the
+    /// current step: a pure function of the episode seed, step and UAV, so any process that
+    /// screens the image (a worker, or this environment) draws the same numbers.
+    pub fn screening_seed(&self, uav: usize, stage: ScreeningStage) -> u64 {
+        screening_seed(self.seed, self.step, uav, stage)
     }
 
     /// One image by UAV i: F(p, d) over every task point (eq 5), capture (eq 7), Q_shot (eq 8),
-    /// and with screening on, on-board screening, its report, and the fine upload if it shows
-    /// the UAV's fine target.
+    /// and the uplink it will need: with screening on, a report (screened on board in
+    /// [`Environment::finish_step`]) plus the fine upload if it shows the UAV's fine target.
     fn capture(&mut self, i: usize) {
         let u = &self.uavs[i];
         let camera = &self.spec.uavs[i].camera;
@@ -720,16 +927,8 @@ impl Environment {
             self.frames[i] = frame;
             return;
         }
-        let mut scores = std::mem::take(&mut self.scores);
-        self.screener.screen(&frame, &mut self.rng, &mut scores);
         self.report_demand[i] = self.spec.bandwidth.report_required;
         self.demands[i] = self.spec.bandwidth.report_required;
-        for (e, s) in frame.iter().zip(&scores) {
-            let gi = self.offsets[e.task as usize] + e.element as usize;
-            self.record_screening(gi, e.quality, s);
-            self.closed_loop(i, e.task, e.element, s);
-        }
-        self.scores = scores;
         if let Assignment::Fine { task, slot } = self.uavs[i].assignment {
             let f = &self.fine[task as usize];
             if self.uavs[i].fine_mode {
@@ -872,7 +1071,8 @@ impl Environment {
             defect: self.elements[gi].defect,
         }];
         let mut scores = std::mem::take(&mut self.scores);
-        self.screener.screen(&frame, &mut self.rng, &mut scores);
+        let mut rng = ChaCha8Rng::seed_from_u64(self.screening_seed(i, ScreeningStage::AtU0));
+        self.screener.screen(&frame, &mut rng, &mut scores);
         if let Some(s) = scores.first() {
             let s = *s;
             self.record_screening(gi, q, &s);
@@ -930,7 +1130,8 @@ impl Environment {
             e.quality *= factor;
         }
         let mut scores = std::mem::take(&mut self.scores);
-        self.screener.screen(&frame, &mut self.rng, &mut scores);
+        let mut rng = ChaCha8Rng::seed_from_u64(self.screening_seed(i, ScreeningStage::AtU0));
+        self.screener.screen(&frame, &mut rng, &mut scores);
         for (e, s) in frame.iter().zip(&scores) {
             let gi = self.offsets[e.task as usize] + e.element as usize;
             self.record_screening(gi, e.quality, s);
@@ -1244,6 +1445,69 @@ impl Environment {
             }
             self.observations[i] = o;
         }
+    }
+
+    /// Everything that changes during an episode, taken between steps: with the mission and
+    /// options it rebuilds this exact environment ([`Environment::restore`]). The server stores it
+    /// so that a restarted U0 resumes a mission where it was.
+    pub fn snapshot(&self) -> Result<EnvSnapshot, StepError> {
+        if self.awaiting_screening {
+            return Err(StepError::OutOfOrder("snapshot taken in the middle of a step"));
+        }
+        Ok(EnvSnapshot {
+            seed: self.seed,
+            step: self.step,
+            completion_step: self.completion_step,
+            uavs: self.uavs.clone(),
+            elements: self.elements.clone(),
+            surveys: self.surveys.clone(),
+            fine: self.fine.clone(),
+            queue: self.queue.clone(),
+            captured_inspected: self.captured_inspected,
+            total_bandwidth: self.total_bandwidth,
+            last_utilisation: self.last_utilisation,
+            uploaders_last_step: self.uploaders_last_step,
+            shots: self.shots,
+            interventions: self.interventions,
+        })
+    }
+
+    /// Rebuilds an environment from its mission, options and a [`Environment::snapshot`].
+    pub fn restore(spec: MissionSpec, options: EnvOptions, snapshot: EnvSnapshot) -> Result<Self, RestoreError> {
+        let mut env = Environment::new(spec, options)?;
+        let fits = snapshot.uavs.len() == env.uavs.len()
+            && snapshot.elements.len() == env.elements.len()
+            && snapshot.surveys.len() == env.surveys.len()
+            && snapshot
+                .surveys
+                .iter()
+                .zip(&env.surveys)
+                .all(|(a, b)| a.used.len() == b.used.len() && a.uncaptured.len() == b.uncaptured.len());
+        if !fits {
+            return Err(RestoreError::Mismatch);
+        }
+        env.reset(snapshot.seed);
+        for (mine, theirs) in env.surveys.iter_mut().zip(snapshot.surveys) {
+            mine.used = theirs.used;
+            mine.uncaptured = theirs.uncaptured;
+            mine.holder = theirs.holder;
+            mine.done = theirs.done;
+        }
+        env.step = snapshot.step;
+        env.completion_step = snapshot.completion_step;
+        env.uavs = snapshot.uavs;
+        env.elements = snapshot.elements;
+        env.fine = snapshot.fine;
+        env.queue = snapshot.queue;
+        env.captured_inspected = snapshot.captured_inspected;
+        env.total_bandwidth = snapshot.total_bandwidth;
+        env.last_utilisation = snapshot.last_utilisation;
+        env.uploaders_last_step = snapshot.uploaders_last_step;
+        env.shots = snapshot.shots;
+        env.interventions = snapshot.interventions;
+        env.refresh_targets();
+        env.observe();
+        Ok(env)
     }
 
     /// The metrics of the episode so far (final once [`Environment::done`]).

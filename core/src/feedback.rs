@@ -31,7 +31,7 @@ pub fn priority(updated_weight: f64) -> f64 {
 }
 
 /// Fine tasks waiting for a UAV, highest priority first, first come first served among equals.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct FineQueue {
     /// (priority, arrival number, task id), kept sorted best first.
     entries: Vec<(f64, u64, u32)>,

@@ -12,7 +12,7 @@ use crate::mission::{ScreeningSpec, Vec3};
 pub type ClassScores = [f64; DefectClass::COUNT];
 
 /// How important an element is (eq 6).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ElementClass {
     /// Key area: weight ω_major, screened against ϑ_low.
@@ -24,7 +24,7 @@ pub enum ElementClass {
 }
 
 /// A planted defect as the renderer and the screeners see it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Defect {
     /// Its category.
     pub class: DefectClass,
