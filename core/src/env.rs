@@ -97,6 +97,59 @@ pub enum StepError {
     },
 }
 
+/// One element as U0 reports it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ElementReport {
+    /// Task point index.
+    pub task: u32,
+    /// Element index in its grid.
+    pub element: u32,
+    /// Key, normal or uninspected.
+    pub class: ElementClass,
+    /// Current importance weight ω (raised by the closed loop for suspects).
+    pub weight: f64,
+    /// Capture state c_{d,b} (eq 7).
+    pub captured: bool,
+    /// Highest c_coarse screened so far (eq 10).
+    pub c_coarse: f64,
+    /// Quality U0 holds for it (Q_final of eq 12 for fine-imaged elements).
+    pub q_final: f64,
+    /// Flagged as a suspected defect.
+    pub suspected: bool,
+}
+
+/// One fine task as U0 reports it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FineTaskReport {
+    /// Id, its index in creation order.
+    pub id: u32,
+    /// Task point index.
+    pub task: u32,
+    /// Element index.
+    pub element: u32,
+    /// Queue priority.
+    pub priority: f64,
+    /// Queued, active, done or expired.
+    pub status: FineStatus,
+    /// Step by which it must be done.
+    pub deadline: u32,
+    /// Accepted views so far.
+    pub views_done: u32,
+    /// U_coop: the UAVs that worked on it.
+    pub cooperators: Vec<u32>,
+}
+
+/// One UAV as U0 reports it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct UavReport {
+    /// Position.
+    pub position: Vec3,
+    /// Remaining energy.
+    pub energy: f64,
+    /// What it is working on.
+    pub assignment: AssignmentKind,
+}
+
 /// The dynamic state of an episode between two steps (see [`Environment::snapshot`]).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct EnvSnapshot {
@@ -207,6 +260,7 @@ struct CoarseSurvey {
 
 /// State of a fine task.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum FineStatus {
     /// Waiting in U0's queue.
     Queued,
@@ -621,9 +675,69 @@ impl Environment {
         self.elements[start..start + self.grids[j].len()].iter().map(|e| e.weight)
     }
 
-    /// Fine tasks as (task point, element, status) in creation order.
-    pub fn fine_tasks(&self) -> impl Iterator<Item = (u32, u32, FineStatus)> + '_ {
-        self.fine.iter().map(|f| (f.task, f.element, f.status))
+    /// Every element's state, for U0's store and the REST API, task point by task point.
+    pub fn element_reports(&self) -> impl Iterator<Item = ElementReport> + '_ {
+        self.offsets.iter().enumerate().flat_map(move |(j, &start)| {
+            (0..self.grids[j].len()).map(move |e| {
+                let el = &self.elements[start + e];
+                ElementReport {
+                    task: j as u32,
+                    element: e as u32,
+                    class: el.class,
+                    weight: el.weight,
+                    captured: el.captured,
+                    c_coarse: el.c_coarse,
+                    q_final: el.delivered_quality,
+                    suspected: el.suspected,
+                }
+            })
+        })
+    }
+
+    /// Every fine task (U0's queue and its history), in creation order.
+    pub fn fine_task_reports(&self) -> impl Iterator<Item = FineTaskReport> + '_ {
+        self.fine.iter().enumerate().map(|(id, f)| FineTaskReport {
+            id: id as u32,
+            task: f.task,
+            element: f.element,
+            priority: f.priority,
+            status: f.status,
+            deadline: f.deadline,
+            views_done: f.views.len() as u32,
+            cooperators: f.coop.iter().map(|&(u, _)| u as u32).collect(),
+        })
+    }
+
+    /// Each UAV's position, energy and assignment.
+    pub fn uav_reports(&self) -> impl Iterator<Item = UavReport> + '_ {
+        self.uavs.iter().map(|u| UavReport {
+            position: u.position,
+            energy: u.ledger.remaining,
+            assignment: match u.assignment {
+                Assignment::Idle => AssignmentKind::Idle,
+                Assignment::Coarse(_) => AssignmentKind::Coarse,
+                Assignment::Fine { .. } => AssignmentKind::Fine,
+            },
+        })
+    }
+
+    /// The UAVs within communication range of UAV `uav`: (index, position, assignment, unit
+    /// directions of the views completed on its fine task). What the local link carries.
+    pub fn neighbours_of(&self, uav: usize) -> Vec<(usize, Vec3, AssignmentKind, Vec<Vec3>)> {
+        let Some(me) = self.uavs.get(uav) else { return Vec::new() };
+        let reports: Vec<UavReport> = self.uav_reports().collect();
+        let mut out = Vec::new();
+        for (k, other) in self.uavs.iter().enumerate() {
+            if k == uav || (other.position - me.position).norm() > self.spec.communication_range {
+                continue;
+            }
+            let views = match other.assignment {
+                Assignment::Fine { task, .. } => self.fine[task as usize].views.clone(),
+                _ => Vec::new(),
+            };
+            out.push((k, other.position, reports[k].assignment, views));
+        }
+        out
     }
 
     /// The joint state S(t) for centralised critics: every local feature vector, concatenated.
