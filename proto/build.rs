@@ -5,7 +5,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // SAFETY: build scripts are single-threaded; prost-build reads PROTOC.
     unsafe { std::env::set_var("PROTOC", protoc) };
     let out = std::path::PathBuf::from(std::env::var("OUT_DIR")?);
-    let protos = ["kestrel/v1/common.proto", "kestrel/v1/mission.proto", "kestrel/v1/agent.proto", "kestrel/v1/job.proto"];
+    let protos =
+        ["kestrel/v1/common.proto", "kestrel/v1/mission.proto", "kestrel/v1/agent.proto", "kestrel/v1/job.proto"];
     tonic_prost_build::configure()
         .file_descriptor_set_path(out.join("kestrel_descriptor.bin"))
         .compile_protos(&protos, &["."])?;

@@ -74,7 +74,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
             .progress_chars("=> "),
     );
     bar.set_message(format!("{} on {}", method.name(), scenario.name()));
-    let report = eval::evaluate(&scenario, method, args.episodes, args.seed, |_, _| bar.inc(1))?;
+    let report = eval::evaluate(&scenario, method, args.episodes, args.seed, |_, _| {
+        bar.inc(1);
+        true
+    })?;
     bar.finish_and_clear();
     output::write_all(&report, &args.out)?;
     let text = format!("{}wrote {}\n", output::table(&report), args.out.display());

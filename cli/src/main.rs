@@ -1,7 +1,9 @@
 //! The `kestrel` command line: parses arguments and calls the library crates, nothing more.
 
+mod demo;
 mod eval;
 mod output;
+mod service;
 
 use std::path::PathBuf;
 
@@ -18,6 +20,26 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// The main job: U0, workers and a paper-default mission over the network, end to end.
+    Demo(demo::DemoArgs),
+    /// Run U0, the coordinator (REST and gRPC).
+    Serve(service::ServeArgs),
+    /// Run a worker that flies UAV agents and runs jobs for U0.
+    Worker(service::WorkerArgs),
+    /// Submit, follow, list or cancel missions.
+    Mission {
+        #[command(subcommand)]
+        command: service::MissionCommand,
+        #[command(flatten)]
+        endpoint: service::Endpoint,
+    },
+    /// Submit, follow or cancel jobs.
+    Job {
+        #[command(subcommand)]
+        command: service::JobCommand,
+        #[command(flatten)]
+        endpoint: service::Endpoint,
+    },
     /// Evaluate a policy over episodes and print every metric as mean and 95% interval.
     Eval(eval::EvalArgs),
     /// Print the mission spec (JSON) a preset generates for a seed.
@@ -34,13 +56,19 @@ enum Command {
     },
 }
 
-fn main() -> Result<()> {
+#[tokio::main]
+async fn main() -> Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
         .with_writer(std::io::stderr)
         .init();
     match Cli::parse().command {
-        Command::Eval(args) => eval::run(args),
+        Command::Demo(args) => demo::demo(args).await,
+        Command::Serve(args) => service::serve(args).await,
+        Command::Worker(args) => service::worker(args).await,
+        Command::Mission { command, endpoint } => service::mission(command, endpoint).await,
+        Command::Job { command, endpoint } => service::job(command, endpoint).await,
+        Command::Eval(args) => tokio::task::block_in_place(|| eval::run(args)),
         Command::Scenario { preset, seed, out } => {
             let preset = eval::parse_preset(&preset)?;
             let json = serde_json::to_string_pretty(&preset.generate(seed))?;

@@ -4,7 +4,7 @@
 use crate::mission::Vec3;
 
 /// Chooses which open task point an idle UAV surveys next.
-pub trait Allocator {
+pub trait Allocator: Send {
     /// Short name for logs and tables.
     fn name(&self) -> &str;
     /// Picks one of `open` (task point indices with their centres) for a UAV at `position`.

@@ -81,6 +81,55 @@ impl Scenario {
     }
 }
 
+/// Most episodes one evaluation request may ask for.
+pub const MAX_EPISODES: u32 = 100_000;
+
+/// An evaluation as a job asks for it (the JSON of an `eval` job): what `kestrel eval` takes.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalRequest {
+    /// Preset scenario name.
+    pub scenario: String,
+    /// Method name.
+    pub method: String,
+    /// Number of episodes.
+    pub episodes: u32,
+    /// Seed of the first episode.
+    pub seed: u64,
+}
+
+impl EvalRequest {
+    /// Parses the JSON of a request; errors name the field.
+    pub fn from_json(text: &str) -> Result<Self, SpecError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let req: EvalRequest = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            SpecError::new(if path == "." { "(document)".to_string() } else { path }, e.into_inner().to_string())
+        })?;
+        req.resolve()?;
+        Ok(req)
+    }
+
+    /// The scenario and method it names, checked.
+    pub fn resolve(&self) -> Result<(Scenario, Method), SpecError> {
+        let preset = Preset::from_name(&self.scenario).ok_or_else(|| {
+            let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+            SpecError::new(
+                "scenario",
+                format!("unknown scenario '{}'; choose one of {}", self.scenario, names.join(", ")),
+            )
+        })?;
+        let method = Method::from_name(&self.method).ok_or_else(|| {
+            let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+            SpecError::new("method", format!("unknown method '{}'; choose one of {}", self.method, names.join(", ")))
+        })?;
+        if self.episodes == 0 || self.episodes > MAX_EPISODES {
+            return Err(SpecError::new("episodes", format!("must be in 1..={MAX_EPISODES}, got {}", self.episodes)));
+        }
+        Ok((Scenario::Preset(preset), method))
+    }
+}
+
 /// Runs one episode to its end and returns its metrics.
 pub fn run_episode(env: &mut Environment, policy: &mut dyn Policy, seed: u64) -> EpisodeMetrics {
     env.reset(seed);
@@ -120,13 +169,14 @@ pub struct EvalReport {
 }
 
 /// Evaluates `method` on `scenario` for `episodes` seeds starting at `seed`; calls
-/// `on_episode` after each episode (for progress bars).
+/// `on_episode` after each episode (for progress bars and job reports); when it returns false the
+/// evaluation stops there and the report holds the episodes run so far.
 pub fn evaluate(
     scenario: &Scenario,
     method: Method,
     episodes: u32,
     seed: u64,
-    mut on_episode: impl FnMut(u32, &EpisodeMetrics),
+    mut on_episode: impl FnMut(u32, &EpisodeMetrics) -> bool,
 ) -> Result<EvalReport, SpecError> {
     let mut policy = method.policy();
     let mut results = Vec::with_capacity(episodes as usize);
@@ -140,9 +190,12 @@ pub fn evaluate(
         }
         let Some(e) = env.as_mut() else { unreachable!("environment was just built") };
         let m = run_episode(e, policy.as_mut(), s);
-        on_episode(k, &m);
+        let go_on = on_episode(k, &m);
         seeds.push(s);
         results.push(m);
+        if !go_on {
+            break;
+        }
     }
     Ok(EvalReport {
         scenario: scenario.name(),

@@ -49,7 +49,7 @@ pub struct ElementInView {
 }
 
 /// Image in, per-class defect confidences per element out.
-pub trait Screener {
+pub trait Screener: Send {
     /// Short name for logs and tables.
     fn name(&self) -> &str;
     /// Screens one frame: writes one [`ClassScores`] per element of `frame` into `out`, in order.

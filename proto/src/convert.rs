@@ -207,7 +207,14 @@ pub fn from_element_view(e: &v1::ElementView, field: &str) -> Result<ElementInVi
 /// Per-class confidences from the wire: exactly one per class, each a number in [0, 1].
 pub fn scores(values: &[f64], field: &str) -> Result<ClassScores, WireError> {
     let s: ClassScores = values.try_into().map_err(|_| {
-        err(field, format!("needs {} confidences (crack, corrosion, loosening, deformation), got {}", DefectClass::COUNT, values.len()))
+        err(
+            field,
+            format!(
+                "needs {} confidences (crack, corrosion, loosening, deformation), got {}",
+                DefectClass::COUNT,
+                values.len()
+            ),
+        )
     })?;
     if s.iter().any(|c| !c.is_finite() || !(0.0..=1.0).contains(c)) {
         return Err(err(field, "confidences must be numbers in [0, 1]"));

@@ -12,7 +12,7 @@ use crate::action::Action;
 use crate::observation::LocalObservation;
 
 /// Decentralised execution: each action may depend only on that UAV's own observation.
-pub trait Policy {
+pub trait Policy: Send {
     /// Short name for tables and files, e.g. `greedy-fine`.
     fn name(&self) -> &str;
     /// Chooses `actions[i]` from `observations[i]` for every UAV.

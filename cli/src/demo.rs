@@ -1,0 +1,186 @@
+//! `kestrel demo`: the main job on embedded defaults, end to end over the network. Starts U0 on
+//! a local SQLite file, spawns worker processes for the fleet, submits the mission over REST,
+//! shows its progress, and ends with the metrics, a check against the in-process evaluation, and
+//! where the data is.
+
+use std::path::PathBuf;
+use std::process::Stdio;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use kestrel_client::Rest;
+use kestrel_core::Environment;
+use kestrel_core::eval::{Method, run_episode};
+use kestrel_core::metrics::EpisodeMetrics;
+use tokio::io::{AsyncBufReadExt, BufReader};
+use tokio::process::{Child, Command};
+
+use crate::output;
+
+/// Arguments of `kestrel demo`.
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Folder for the database and the process logs (emptied first).
+    #[arg(long, default_value = "out/demo")]
+    dir: PathBuf,
+    /// Scenario preset.
+    #[arg(long, default_value = "paper-default")]
+    scenario: String,
+    /// Seed of the mission and of its episode.
+    #[arg(long, default_value_t = 1000)]
+    seed: u64,
+    /// Worker processes to spawn.
+    #[arg(long, default_value_t = 3)]
+    workers: u32,
+    /// greedy-fine or no-screening.
+    #[arg(long, default_value = "greedy-fine")]
+    policy: String,
+}
+
+fn spawn(args: &[&str], log: &std::path::Path, stdout: Stdio) -> Result<Child> {
+    let exe = std::env::current_exe().context("cannot find the kestrel executable")?;
+    let log = std::fs::File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
+    Command::new(exe)
+        .args(args)
+        .env("RUST_LOG", std::env::var("RUST_LOG").unwrap_or_else(|_| "info".into()))
+        .stdin(Stdio::null())
+        .stdout(stdout)
+        .stderr(log)
+        .kill_on_drop(true)
+        .spawn()
+        .context("cannot start a kestrel process")
+}
+
+/// Runs the demo.
+pub async fn demo(args: DemoArgs) -> Result<()> {
+    let preset = crate::eval::parse_preset(&args.scenario)?;
+    let method = Method::from_name(&args.policy).with_context(|| format!("unknown policy '{}'", args.policy))?;
+    if args.workers == 0 {
+        bail!("--workers must be at least 1");
+    }
+    let _ = std::fs::remove_dir_all(&args.dir);
+    std::fs::create_dir_all(&args.dir).with_context(|| format!("cannot create {}", args.dir.display()))?;
+    let db = args.dir.join("kestrel.db");
+    let db_arg = db.to_string_lossy().to_string();
+
+    let mut server = spawn(
+        &["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"],
+        &args.dir.join("server.log"),
+        Stdio::piped(),
+    )?;
+    let stdout = server.stdout.take().context("no stdout from the server")?;
+    let mut line = String::new();
+    tokio::time::timeout(Duration::from_secs(30), BufReader::new(stdout).read_line(&mut line))
+        .await
+        .context("the server did not start within 30 s (see server.log)")??;
+    let (http, grpc) = parse_listening(&line).with_context(|| format!("unexpected server output '{}'", line.trim()))?;
+    output::print(&format!("U0 listening: REST http://{http}, gRPC http://{grpc}, database {}\n", db.display()))?;
+
+    let spec = preset.generate(args.seed);
+    let per_worker = spec.uavs.len().div_ceil(args.workers as usize).to_string();
+    let grpc_url = format!("http://{grpc}");
+    let mut workers = Vec::new();
+    for k in 0..args.workers {
+        let name = format!("worker-{k}");
+        let log = args.dir.join(format!("{name}.log"));
+        workers.push(spawn(
+            &["worker", "--server", &grpc_url, "--uavs", &per_worker, "--name", &name],
+            &log,
+            Stdio::null(),
+        )?);
+    }
+    output::print(&format!("{} workers for {} UAVs ({} each)\n", args.workers, spec.uavs.len(), per_worker))?;
+
+    let rest = Rest::new(format!("http://{http}"));
+    let body = serde_json::json!({
+        "preset": { "name": preset.name(), "seed": args.seed },
+        "seed": args.seed,
+        "policy": method.name(),
+        "lockstep": true,
+    });
+    let mut submitted = None;
+    for _ in 0..50 {
+        match rest.create_mission(&body, Some(&format!("demo-{}", args.seed))).await {
+            Ok(m) => {
+                submitted = Some(m);
+                break;
+            }
+            Err(kestrel_client::ClientError::Http(_)) => tokio::time::sleep(Duration::from_millis(100)).await,
+            Err(e) => return Err(e.into()),
+        }
+    }
+    let mission = submitted.context("could not submit the mission")?;
+    output::print(&format!("mission {} ({}) submitted over REST, lockstep\n", mission.id, mission.name))?;
+
+    let bar = ProgressBar::new(mission.horizon);
+    bar.set_style(ProgressStyle::with_template("{msg} [{bar:30}] step {pos}/{len} {elapsed}")?.progress_chars("=> "));
+    let done = loop {
+        let m = rest.mission(&mission.id).await?;
+        bar.set_position(m.step);
+        bar.set_message(format!("{} detections", m.detections));
+        if m.status != "running" {
+            break m;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    bar.finish_and_clear();
+    for mut w in workers {
+        let _ = w.kill().await;
+    }
+    let _ = server.kill().await;
+
+    let metrics: EpisodeMetrics = serde_json::from_value(done.metrics.clone()).context("unreadable metrics")?;
+    let mut text = format!(
+        "mission {} {} after {} steps; {} detections stored\n",
+        done.id, done.status, done.step, done.detections
+    );
+    text += &format!("{:<26} {:>14}\n", "metric", "value");
+    for (name, value) in metrics.scalars() {
+        text += &format!("{name:<26} {value:>14.4}\n");
+    }
+    let mut env = Environment::new(spec, method.options())?;
+    let local = run_episode(&mut env, method.policy().as_mut(), args.seed);
+    text += &format!(
+        "equal to `kestrel eval` in-process on the same mission and seed: {}\n",
+        if local == metrics { "yes" } else { "NO" }
+    );
+    text += &format!(
+        "data: {} (SQLite: missions, elements, fine_tasks, detections); logs in {}\n",
+        db.display(),
+        args.dir.display()
+    );
+    output::print(&text)?;
+    if done.status != "completed" {
+        bail!("the mission ended {}: {}", done.status, done.error.unwrap_or_default());
+    }
+    Ok(())
+}
+
+/// Parses `listening http=ADDR grpc=ADDR`.
+pub fn parse_listening(line: &str) -> Option<(String, String)> {
+    let mut http = None;
+    let mut grpc = None;
+    for part in line.split_whitespace() {
+        if let Some(v) = part.strip_prefix("http=") {
+            http = Some(v.to_string());
+        }
+        if let Some(v) = part.strip_prefix("grpc=") {
+            grpc = Some(v.to_string());
+        }
+    }
+    Some((http?, grpc?))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn reads_the_listening_line() {
+        assert_eq!(
+            super::parse_listening("listening http=127.0.0.1:1 grpc=127.0.0.1:2\n"),
+            Some(("127.0.0.1:1".into(), "127.0.0.1:2".into()))
+        );
+        assert_eq!(super::parse_listening("garbage"), None);
+    }
+}

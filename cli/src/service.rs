@@ -1,0 +1,301 @@
+//! `kestrel serve`, `kestrel worker`, `kestrel mission ...` and `kestrel job ...`.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use kestrel_client::{Rest, grpc};
+use tokio_stream::StreamExt;
+
+use crate::output;
+
+/// Arguments of `kestrel serve`.
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    /// SQLite database file (created if missing).
+    #[arg(long, default_value = "kestrel.db")]
+    db: PathBuf,
+    /// REST address (port 0 picks a free one).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    http: SocketAddr,
+    /// gRPC address (port 0 picks a free one).
+    #[arg(long, default_value = "127.0.0.1:50051")]
+    grpc: SocketAddr,
+    /// Lease time of UAVs and jobs, in milliseconds.
+    #[arg(long, default_value_t = 3000)]
+    lease_ttl_ms: u64,
+    /// Without lockstep, how long a step waits for actions, in milliseconds.
+    #[arg(long, default_value_t = 200)]
+    step_timeout_ms: u64,
+}
+
+/// Runs U0 until interrupted. Prints one line `listening http=ADDR grpc=ADDR` once ready.
+pub async fn serve(args: ServeArgs) -> Result<()> {
+    let config = kestrel_server::ServerConfig {
+        database: args.db,
+        http: args.http,
+        grpc: args.grpc,
+        lease_ttl: Duration::from_millis(args.lease_ttl_ms),
+        step_timeout: Duration::from_millis(args.step_timeout_ms),
+        ..Default::default()
+    };
+    let running = kestrel_server::start(config).await?;
+    output::print(&format!("listening http={} grpc={}\n", running.http, running.grpc))?;
+    tokio::select! {
+        r = running.http_task => r??,
+        r = running.grpc_task => r??,
+        _ = shutdown_signal() => tracing::info!("shutting down"),
+    }
+    Ok(())
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        let mut term = match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(s) => s,
+            Err(_) => {
+                let _ = ctrl_c.await;
+                return;
+            }
+        };
+        tokio::select! {
+            _ = ctrl_c => {}
+            _ = term.recv() => {}
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = ctrl_c.await;
+}
+
+/// Arguments of `kestrel worker`.
+#[derive(Args, Debug)]
+pub struct WorkerArgs {
+    /// U0's gRPC address.
+    #[arg(long, default_value = "http://127.0.0.1:50051")]
+    server: String,
+    /// The most UAVs this worker flies.
+    #[arg(long, default_value_t = 4)]
+    uavs: u32,
+    /// Name in U0's logs.
+    #[arg(long, default_value = "worker")]
+    name: String,
+    /// Do not run jobs.
+    #[arg(long)]
+    no_jobs: bool,
+}
+
+/// Runs a worker until interrupted.
+pub async fn worker(args: WorkerArgs) -> Result<()> {
+    let config = kestrel_worker::WorkerConfig {
+        server: args.server,
+        name: args.name,
+        max_uavs: args.uavs,
+        jobs: !args.no_jobs,
+        ..Default::default()
+    };
+    tokio::select! {
+        _ = kestrel_worker::run(config) => {}
+        _ = shutdown_signal() => {}
+    }
+    Ok(())
+}
+
+/// Where U0 listens, for the client commands.
+#[derive(Args, Debug, Clone)]
+pub struct Endpoint {
+    /// U0's REST address.
+    #[arg(long, default_value = "http://127.0.0.1:8080", global = true)]
+    http: String,
+    /// U0's gRPC address.
+    #[arg(long, default_value = "http://127.0.0.1:50051", global = true)]
+    grpc: String,
+}
+
+/// `kestrel mission ...`.
+#[derive(Subcommand, Debug)]
+pub enum MissionCommand {
+    /// Submit a mission (a preset or a spec file) over REST; prints its id.
+    Submit {
+        /// Preset to generate (ignored with --mission).
+        #[arg(long, default_value = "paper-default")]
+        preset: String,
+        /// Preset seed.
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+        /// A mission spec JSON file instead of a preset.
+        #[arg(long)]
+        mission: Option<PathBuf>,
+        /// greedy-fine or no-screening.
+        #[arg(long, default_value = "greedy-fine")]
+        policy: String,
+        /// Wait for every action each step (metrics then equal `kestrel eval`'s).
+        #[arg(long)]
+        lockstep: bool,
+        /// Makes a retry of this submission safe.
+        #[arg(long)]
+        idempotency_key: Option<String>,
+    },
+    /// Print a mission's status and metrics.
+    Status {
+        /// Mission id.
+        id: String,
+    },
+    /// Follow a mission to its end (gRPC stream), with a progress bar.
+    Watch {
+        /// Mission id.
+        id: String,
+    },
+    /// List missions.
+    List,
+    /// Cancel a running mission.
+    Cancel {
+        /// Mission id.
+        id: String,
+    },
+}
+
+/// Builds the `POST /missions` body.
+pub fn mission_body(
+    preset: &str,
+    seed: u64,
+    mission: Option<&PathBuf>,
+    policy: &str,
+    lockstep: bool,
+) -> Result<serde_json::Value> {
+    let mut body = serde_json::json!({ "policy": policy, "lockstep": lockstep, "seed": seed });
+    match mission {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+            body["spec"] = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+        }
+        None => body["preset"] = serde_json::json!({ "name": preset, "seed": seed }),
+    }
+    Ok(body)
+}
+
+/// Runs `kestrel mission ...`.
+pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
+    let rest = Rest::new(&ep.http);
+    match cmd {
+        MissionCommand::Submit { preset, seed, mission, policy, lockstep, idempotency_key } => {
+            let body = mission_body(&preset, seed, mission.as_ref(), &policy, lockstep)?;
+            let m = rest.create_mission(&body, idempotency_key.as_deref()).await?;
+            output::print(&format!("{}\n", m.id))
+        }
+        MissionCommand::Status { id } => {
+            let m = rest.mission(&id).await?;
+            output::print(&(serde_json::to_string_pretty(&m)? + "\n"))
+        }
+        MissionCommand::List => {
+            let mut text =
+                format!("{:<34} {:<28} {:<10} {:>11} {:>11}\n", "id", "name", "status", "step", "detections");
+            for m in rest.missions().await? {
+                text += &format!(
+                    "{:<34} {:<28} {:<10} {:>5}/{:<5} {:>11}\n",
+                    m.id, m.name, m.status, m.step, m.horizon, m.detections
+                );
+            }
+            output::print(&text)
+        }
+        MissionCommand::Cancel { id } => {
+            let m = rest.cancel_mission(&id).await?;
+            output::print(&format!("{} {}\n", m.id, m.status))
+        }
+        MissionCommand::Watch { id } => {
+            let mut client = grpc::missions(&ep.grpc).await.with_context(|| format!("cannot reach {}", ep.grpc))?;
+            let mut stream = client.watch_mission(grpc::WatchMissionRequest { id }).await?.into_inner();
+            let bar = ProgressBar::new(0);
+            bar.set_style(
+                ProgressStyle::with_template("{msg} [{bar:30}] step {pos}/{len} {elapsed}")?.progress_chars("=> "),
+            );
+            let mut last = None;
+            while let Some(m) = stream.next().await {
+                let m = m?;
+                bar.set_length(u64::from(m.horizon));
+                bar.set_position(u64::from(m.step));
+                bar.set_message(format!("{} ({} detections)", m.name, m.detections));
+                last = Some(m);
+            }
+            bar.finish_and_clear();
+            let Some(m) = last else { bail!("the stream ended without a mission") };
+            let status = grpc::MissionStatus::try_from(m.status).map(|s| s.as_str_name()).unwrap_or("unknown");
+            output::print(&format!("{} {} after {} steps, {} detections\n", m.id, status, m.step, m.detections))
+        }
+    }
+}
+
+/// `kestrel job ...`.
+#[derive(Subcommand, Debug)]
+pub enum JobCommand {
+    /// Submit a job; prints its id.
+    Submit {
+        /// eval.
+        #[arg(long, default_value = "eval")]
+        kind: String,
+        /// Scenario preset (eval).
+        #[arg(long, default_value = "small")]
+        scenario: String,
+        /// Method (eval).
+        #[arg(long, default_value = "greedy-fine")]
+        method: String,
+        /// Episodes (eval).
+        #[arg(long, default_value_t = 5)]
+        episodes: u32,
+        /// First seed (eval).
+        #[arg(long, default_value_t = 1000)]
+        seed: u64,
+    },
+    /// Print a job.
+    Status {
+        /// Job id.
+        id: String,
+    },
+    /// Print a job's metrics after a step.
+    Metrics {
+        /// Job id.
+        id: String,
+        /// Only metrics with a greater step.
+        #[arg(long)]
+        after: Option<i64>,
+    },
+    /// Cancel a job.
+    Cancel {
+        /// Job id.
+        id: String,
+    },
+}
+
+/// Runs `kestrel job ...`.
+pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
+    let rest = Rest::new(&ep.http);
+    match cmd {
+        JobCommand::Submit { kind, scenario, method, episodes, seed } => {
+            let body = serde_json::json!({ "kind": kind, "spec": { "scenario": scenario, "method": method, "episodes": episodes, "seed": seed } });
+            let j = rest.post_json("/jobs", &body).await?;
+            output::print(&format!("{}\n", j["id"].as_str().unwrap_or_default()))
+        }
+        JobCommand::Status { id } => {
+            output::print(&(serde_json::to_string_pretty(&rest.get_json(&format!("/jobs/{id}")).await?)? + "\n"))
+        }
+        JobCommand::Metrics { id, after } => {
+            let q = after.map(|a| format!("?after={a}")).unwrap_or_default();
+            output::print(
+                &(serde_json::to_string_pretty(&rest.get_json(&format!("/jobs/{id}/metrics{q}")).await?)? + "\n"),
+            )
+        }
+        JobCommand::Cancel { id } => {
+            let mut client = grpc::jobs(&ep.grpc).await.with_context(|| format!("cannot reach {}", ep.grpc))?;
+            let j = client.cancel_job(grpc::CancelJobRequest { id }).await?.into_inner();
+            output::print(&format!(
+                "{} {}\n",
+                j.id,
+                grpc::JobStatus::try_from(j.status).map(|s| s.as_str_name()).unwrap_or("unknown")
+            ))
+        }
+    }
+}

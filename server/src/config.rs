@@ -1,0 +1,35 @@
+//! Typed server configuration.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Everything `kestrel serve` can be told.
+#[derive(Clone, Debug)]
+pub struct ServerConfig {
+    /// SQLite database file (created if missing).
+    pub database: PathBuf,
+    /// Address of the REST API (port 0 picks a free one).
+    pub http: SocketAddr,
+    /// Address of the gRPC API (port 0 picks a free one).
+    pub grpc: SocketAddr,
+    /// How long a UAV or job lease lasts without a heartbeat.
+    pub lease_ttl: Duration,
+    /// Without lockstep, how long a step waits for actions before missing UAVs hover.
+    pub step_timeout: Duration,
+    /// Largest request body accepted by the REST API, in bytes.
+    pub max_body_bytes: usize,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        ServerConfig {
+            database: PathBuf::from("kestrel.db"),
+            http: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            grpc: SocketAddr::from(([127, 0, 0, 1], 50051)),
+            lease_ttl: Duration::from_secs(3),
+            step_timeout: Duration::from_millis(200),
+            max_body_bytes: 4 * 1024 * 1024,
+        }
+    }
+}

@@ -1,0 +1,107 @@
+//! The one error type of the API: a code, a message and the field at fault, rendered as JSON
+//! with an HTTP status for REST and as a gRPC status for gRPC.
+
+use axum::Json;
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+
+/// What kind of failure, as REST and gRPC both understand it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorCode {
+    /// The request is malformed or a field is invalid (400 / INVALID_ARGUMENT).
+    InvalidArgument,
+    /// No such mission, job or worker (404 / NOT_FOUND).
+    NotFound,
+    /// The request conflicts with the resource's state (409 / FAILED_PRECONDITION).
+    FailedPrecondition,
+    /// The body is too large (413 / RESOURCE_EXHAUSTED).
+    TooLarge,
+    /// Something on our side failed (500 / INTERNAL); never caused by input.
+    Internal,
+}
+
+/// An API error.
+#[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct ApiError {
+    /// Stable error code: invalid_argument, not_found, failed_precondition, too_large, internal.
+    #[schema(value_type = String)]
+    pub code: ErrorCode,
+    /// What went wrong, for people.
+    pub message: String,
+    /// The request field at fault, when one is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+}
+
+impl ApiError {
+    /// An invalid field.
+    pub fn invalid(field: impl Into<String>, message: impl Into<String>) -> Self {
+        ApiError { code: ErrorCode::InvalidArgument, message: message.into(), field: Some(field.into()) }
+    }
+
+    /// An unknown resource.
+    pub fn not_found(what: impl Into<String>) -> Self {
+        ApiError { code: ErrorCode::NotFound, message: what.into(), field: None }
+    }
+
+    /// A request the resource's state does not allow.
+    pub fn precondition(message: impl Into<String>) -> Self {
+        ApiError { code: ErrorCode::FailedPrecondition, message: message.into(), field: None }
+    }
+
+    /// Our failure; the details go to the log, not to the client.
+    pub fn internal(err: impl std::fmt::Display) -> Self {
+        tracing::error!(error = %err, "internal error");
+        ApiError { code: ErrorCode::Internal, message: "internal error".into(), field: None }
+    }
+}
+
+impl From<crate::store::StoreError> for ApiError {
+    fn from(e: crate::store::StoreError) -> Self {
+        ApiError::internal(e)
+    }
+}
+
+impl From<kestrel_core::validation::SpecError> for ApiError {
+    fn from(e: kestrel_core::validation::SpecError) -> Self {
+        ApiError::invalid(e.field, e.reason)
+    }
+}
+
+/// The JSON body of an error response.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct ErrorBody {
+    /// The error.
+    pub error: ApiError,
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = match self.code {
+            ErrorCode::InvalidArgument => StatusCode::BAD_REQUEST,
+            ErrorCode::NotFound => StatusCode::NOT_FOUND,
+            ErrorCode::FailedPrecondition => StatusCode::CONFLICT,
+            ErrorCode::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+            ErrorCode::Internal => StatusCode::INTERNAL_SERVER_ERROR,
+        };
+        (status, Json(ErrorBody { error: self })).into_response()
+    }
+}
+
+impl From<ApiError> for tonic::Status {
+    fn from(e: ApiError) -> Self {
+        let message = match &e.field {
+            Some(f) => format!("{f}: {}", e.message),
+            None => e.message.clone(),
+        };
+        match e.code {
+            ErrorCode::InvalidArgument => tonic::Status::invalid_argument(message),
+            ErrorCode::NotFound => tonic::Status::not_found(message),
+            ErrorCode::FailedPrecondition => tonic::Status::failed_precondition(message),
+            ErrorCode::TooLarge => tonic::Status::resource_exhausted(message),
+            ErrorCode::Internal => tonic::Status::internal(message),
+        }
+    }
+}

@@ -1,0 +1,341 @@
+//! The gRPC API: missions, agents (workers) and jobs, plus the standard health service and
+//! server reflection so `grpcurl` works unconfigured.
+
+use std::pin::Pin;
+use std::sync::Arc;
+
+use futures::Stream;
+use kestrel_core::{MissionSpec, Preset};
+use kestrel_proto::v1::agent_message::Kind as AgentKind;
+use kestrel_proto::v1::agent_service_server::AgentService;
+use kestrel_proto::v1::job_service_server::JobService;
+use kestrel_proto::v1::mission_service_server::MissionService;
+use kestrel_proto::v1::server_message::Kind;
+use kestrel_proto::v1::{self, create_mission_request::Source};
+use tokio::sync::{mpsc, oneshot};
+use tokio_stream::StreamExt;
+use tokio_stream::wrappers::{ReceiverStream, UnboundedReceiverStream};
+use tonic::{Request, Response, Status, Streaming};
+
+use crate::App;
+use crate::error::ApiError;
+use crate::missions::{self, CreateMission};
+use crate::registry::Capabilities;
+use crate::runner::Inbound;
+
+type Boxed<T> = Pin<Box<dyn Stream<Item = Result<T, Status>> + Send + 'static>>;
+
+/// The three Kestrel services over one shared state.
+#[derive(Clone)]
+pub struct Services(pub Arc<App>);
+
+/// Builds a [`CreateMission`] from the wire request, naming the field at fault.
+pub fn create_request(r: v1::CreateMissionRequest) -> Result<CreateMission, ApiError> {
+    let (spec, default_seed) = match r.source {
+        Some(Source::SpecJson(text)) => {
+            let spec = MissionSpec::from_json(&text)
+                .map_err(|e| ApiError::invalid(format!("spec_json.{}", e.field), e.reason))?;
+            (spec, 0)
+        }
+        Some(Source::Preset(p)) => {
+            let preset = Preset::from_name(&p.name).ok_or_else(|| {
+                let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+                ApiError::invalid(
+                    "preset.name",
+                    format!("unknown preset '{}'; choose one of {}", p.name, names.join(", ")),
+                )
+            })?;
+            (preset.generate(p.seed), p.seed)
+        }
+        None => return Err(ApiError::invalid("source", "give spec_json or preset")),
+    };
+    Ok(CreateMission {
+        spec,
+        seed: if r.seed == 0 { default_seed } else { r.seed },
+        policy: if r.policy.is_empty() { "greedy-fine".to_string() } else { r.policy },
+        lockstep: r.lockstep,
+        idempotency_key: (!r.idempotency_key.is_empty()).then_some(r.idempotency_key),
+    })
+}
+
+impl Services {
+    async fn mission_proto(&self, id: &str) -> Result<v1::Mission, ApiError> {
+        let store = &self.0.store;
+        let rec = store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
+        Ok(missions::to_proto(&rec, store.detection_count(id).await?))
+    }
+}
+
+#[tonic::async_trait]
+impl MissionService for Services {
+    async fn create_mission(
+        &self,
+        request: Request<v1::CreateMissionRequest>,
+    ) -> Result<Response<v1::Mission>, Status> {
+        let req = create_request(request.into_inner())?;
+        let (rec, _) = self.0.missions.create(req).await?;
+        Ok(Response::new(self.mission_proto(&rec.id).await?))
+    }
+
+    async fn get_mission(&self, request: Request<v1::GetMissionRequest>) -> Result<Response<v1::Mission>, Status> {
+        Ok(Response::new(self.mission_proto(&request.into_inner().id).await?))
+    }
+
+    async fn list_missions(
+        &self,
+        _: Request<v1::ListMissionsRequest>,
+    ) -> Result<Response<v1::ListMissionsResponse>, Status> {
+        let store = &self.0.store;
+        let mut missions = Vec::new();
+        for rec in store.missions().await.map_err(ApiError::from)? {
+            let n = store.detection_count(&rec.id).await.map_err(ApiError::from)?;
+            missions.push(missions::to_proto(&rec, n));
+        }
+        Ok(Response::new(v1::ListMissionsResponse { missions }))
+    }
+
+    type WatchMissionStream = Boxed<v1::Mission>;
+
+    async fn watch_mission(
+        &self,
+        request: Request<v1::WatchMissionRequest>,
+    ) -> Result<Response<Self::WatchMissionStream>, Status> {
+        let id = request.into_inner().id;
+        let first = self.mission_proto(&id).await?;
+        let (tx, rx) = mpsc::channel(16);
+        let me = self.clone();
+        let mut progress = self.0.missions.subscribe(&id);
+        tokio::spawn(async move {
+            let running = first.status == v1::MissionStatus::Running as i32;
+            if tx.send(Ok(first)).await.is_err() || !running {
+                return;
+            }
+            loop {
+                let more = match progress.as_mut() {
+                    Some(p) => p.changed().await.is_ok(),
+                    None => false,
+                };
+                let m = match me.mission_proto(&id).await {
+                    Ok(m) => m,
+                    Err(e) => {
+                        let _ = tx.send(Err(e.into())).await;
+                        return;
+                    }
+                };
+                let ended = m.status != v1::MissionStatus::Running as i32;
+                if tx.send(Ok(m)).await.is_err() || ended {
+                    return;
+                }
+                if !more {
+                    // The runner is gone but the store still says running (a restart is on
+                    // its way): poll until it says otherwise.
+                    tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+                    progress = me.0.missions.subscribe(&id);
+                }
+            }
+        });
+        Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
+    }
+
+    async fn cancel_mission(
+        &self,
+        request: Request<v1::CancelMissionRequest>,
+    ) -> Result<Response<v1::Mission>, Status> {
+        let id = request.into_inner().id;
+        self.0.missions.cancel(&id).await?;
+        Ok(Response::new(self.mission_proto(&id).await?))
+    }
+}
+
+#[tonic::async_trait]
+impl AgentService for Services {
+    async fn register(&self, request: Request<v1::RegisterRequest>) -> Result<Response<v1::RegisterResponse>, Status> {
+        let r = request.into_inner();
+        if r.name.trim().is_empty() || r.name.len() > 200 {
+            return Err(ApiError::invalid("name", "give the worker a name of 1 to 200 characters").into());
+        }
+        let caps = Capabilities::from(&r.capabilities.unwrap_or_default());
+        if caps.max_uavs > 1024 {
+            return Err(ApiError::invalid("capabilities.max_uavs", "at most 1024").into());
+        }
+        let id = format!("w-{}", uuid::Uuid::new_v4().simple());
+        let caps_json = serde_json::to_string(&caps).map_err(ApiError::internal)?;
+        self.0.store.insert_worker(&id, &r.name, &caps_json).await.map_err(ApiError::from)?;
+        tracing::info!(worker = %id, name = %r.name, max_uavs = caps.max_uavs, "worker registered");
+        Ok(Response::new(v1::RegisterResponse {
+            worker_id: id,
+            lease_ttl_ms: self.0.registry.ttl().as_millis() as u32,
+        }))
+    }
+
+    type SessionStream = Boxed<v1::ServerMessage>;
+
+    async fn session(
+        &self,
+        request: Request<Streaming<v1::AgentMessage>>,
+    ) -> Result<Response<Self::SessionStream>, Status> {
+        let mut inbound = request.into_inner();
+        let hello = match inbound.message().await? {
+            Some(v1::AgentMessage { kind: Some(AgentKind::Hello(h)) }) => h,
+            _ => return Err(ApiError::invalid("kind", "the first message of a session must be hello").into()),
+        };
+        let worker = hello.worker_id;
+        let Some((_, caps_json)) = self.0.store.worker(&worker).await.map_err(ApiError::from)? else {
+            return Err(ApiError::not_found(format!("no worker '{worker}'; register first")).into());
+        };
+        let caps: Capabilities = serde_json::from_str(&caps_json).unwrap_or_default();
+        let (tx, rx) = mpsc::unbounded_channel();
+        let session = self.0.registry.connect(&worker, caps, tx.clone());
+        tracing::info!(%worker, session, "worker connected");
+        let app = self.0.clone();
+        tokio::spawn(async move {
+            loop {
+                let msg = match inbound.next().await {
+                    Some(Ok(m)) => m,
+                    Some(Err(e)) => {
+                        tracing::info!(%worker, status = %e, "worker stream ended");
+                        break;
+                    }
+                    None => break,
+                };
+                app.registry.touch(&worker);
+                match msg.kind {
+                    Some(AgentKind::Hello(_)) | Some(AgentKind::Heartbeat(_)) | None => {}
+                    Some(AgentKind::Actions(batch)) => {
+                        let mission = batch.mission_id.clone();
+                        app.missions.route(&mission, Inbound::Actions { worker: worker.clone(), batch });
+                    }
+                    Some(AgentKind::Detections(batch)) => {
+                        let seq = batch.seq;
+                        let mission = batch.mission_id.clone();
+                        let (reply, answer) = oneshot::channel();
+                        let result = if app.missions.route(&mission, Inbound::Detections { batch, reply }) {
+                            answer.await.unwrap_or_else(|_| Err(ApiError::precondition("the mission ended")))
+                        } else {
+                            match app.store.mission(&mission).await {
+                                // A batch for a mission that has ended was stored before it ended.
+                                Ok(Some(_)) => Ok(()),
+                                _ => Err(ApiError::not_found(format!("no mission '{mission}'"))),
+                            }
+                        };
+                        let reply = match result {
+                            Ok(()) => Kind::Ack(v1::Ack { seq }),
+                            Err(e) => {
+                                Kind::Reject(v1::Reject { seq, field: e.field.unwrap_or_default(), reason: e.message })
+                            }
+                        };
+                        let _ = tx.send(Ok(v1::ServerMessage { kind: Some(reply) }));
+                    }
+                    Some(AgentKind::JobUpdate(u)) => {
+                        if let Err(e) = app.jobs.update(&worker, u).await {
+                            tracing::warn!(%worker, error = %e.message, "job update refused");
+                        }
+                    }
+                }
+            }
+            app.registry.disconnect(&worker, session);
+            tracing::info!(%worker, session, "worker disconnected");
+        });
+        Ok(Response::new(Box::pin(UnboundedReceiverStream::new(rx))))
+    }
+
+    async fn neighbours(
+        &self,
+        request: Request<v1::NeighboursRequest>,
+    ) -> Result<Response<v1::NeighboursResponse>, Status> {
+        let r = request.into_inner();
+        let (reply, answer) = oneshot::channel();
+        if !self.0.missions.route(&r.mission_id, Inbound::Neighbours { uav: r.uav, reply }) {
+            return Err(ApiError::not_found(format!("no running mission '{}'", r.mission_id)).into());
+        }
+        let neighbours = answer.await.map_err(|_| ApiError::precondition("the mission ended"))?;
+        Ok(Response::new(v1::NeighboursResponse { neighbours }))
+    }
+}
+
+#[tonic::async_trait]
+impl JobService for Services {
+    async fn submit_job(&self, request: Request<v1::SubmitJobRequest>) -> Result<Response<v1::Job>, Status> {
+        let r = request.into_inner();
+        let job = self.0.jobs.submit(&r.kind, &r.spec_json).await?;
+        Ok(Response::new(crate::jobs::to_proto(&job)))
+    }
+
+    async fn get_job(&self, request: Request<v1::GetJobRequest>) -> Result<Response<v1::Job>, Status> {
+        Ok(Response::new(crate::jobs::to_proto(&self.0.jobs.get(&request.into_inner().id).await?)))
+    }
+
+    async fn list_jobs(&self, _: Request<v1::ListJobsRequest>) -> Result<Response<v1::ListJobsResponse>, Status> {
+        let jobs = self.0.store.jobs(None).await.map_err(ApiError::from)?;
+        Ok(Response::new(v1::ListJobsResponse { jobs: jobs.iter().map(crate::jobs::to_proto).collect() }))
+    }
+
+    type WatchJobMetricsStream = Boxed<v1::JobMetric>;
+
+    async fn watch_job_metrics(
+        &self,
+        request: Request<v1::WatchJobMetricsRequest>,
+    ) -> Result<Response<Self::WatchJobMetricsStream>, Status> {
+        let r = request.into_inner();
+        self.0.jobs.get(&r.id).await?;
+        let (tx, rx) = mpsc::channel(64);
+        let app = self.0.clone();
+        let mut changed = app.jobs.subscribe();
+        tokio::spawn(async move {
+            let mut after = r.after_step as i64 - i64::from(r.after_step == 0);
+            loop {
+                let job = match app.jobs.get(&r.id).await {
+                    Ok(j) => j,
+                    Err(e) => {
+                        let _ = tx.send(Err(e.into())).await;
+                        return;
+                    }
+                };
+                let metrics = match app.store.job_metrics(&r.id, Some(after), 10_000).await {
+                    Ok(m) => m,
+                    Err(e) => {
+                        let _ = tx.send(Err(ApiError::from(e).into())).await;
+                        return;
+                    }
+                };
+                for m in metrics {
+                    after = after.max(m.step);
+                    let out = v1::JobMetric { step: m.step as u64, name: m.name, value: m.value };
+                    if tx.send(Ok(out)).await.is_err() {
+                        return;
+                    }
+                }
+                if matches!(job.status.as_str(), "succeeded" | "failed" | "cancelled") {
+                    return;
+                }
+                if changed.changed().await.is_err() {
+                    return;
+                }
+            }
+        });
+        Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
+    }
+
+    async fn cancel_job(&self, request: Request<v1::CancelJobRequest>) -> Result<Response<v1::Job>, Status> {
+        Ok(Response::new(crate::jobs::to_proto(&self.0.jobs.cancel(&request.into_inner().id).await?)))
+    }
+}
+
+/// Routes of the gRPC server: Kestrel's services, health and reflection.
+pub fn routes(app: Arc<App>) -> Result<tonic::service::Routes, tonic_reflection::server::Error> {
+    use kestrel_proto::v1::agent_service_server::AgentServiceServer;
+    use kestrel_proto::v1::job_service_server::JobServiceServer;
+    use kestrel_proto::v1::mission_service_server::MissionServiceServer;
+    let services = Services(app);
+    let (_reporter, health) = tonic_health::server::health_reporter();
+    let reflection = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(kestrel_proto::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .build_v1()?;
+    let limit = 16 * 1024 * 1024;
+    Ok(tonic::service::Routes::new(health)
+        .add_service(reflection)
+        .add_service(MissionServiceServer::new(services.clone()).max_decoding_message_size(limit))
+        .add_service(AgentServiceServer::new(services.clone()).max_decoding_message_size(limit))
+        .add_service(JobServiceServer::new(services).max_decoding_message_size(limit)))
+}

@@ -1,0 +1,178 @@
+//! Jobs at U0: a queue in the store, handed to workers that run jobs, watched through their
+//! metrics. A job whose worker goes silent past its lease goes back to the queue and restarts.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use kestrel_core::eval::EvalRequest;
+use kestrel_proto::v1::{self, server_message::Kind};
+use tokio::sync::watch;
+
+use crate::error::ApiError;
+use crate::registry::Registry;
+use crate::store::{JobRecord, Store};
+
+/// Job kinds this U0 accepts.
+pub const KINDS: [&str; 1] = ["eval"];
+
+/// The job queue.
+pub struct Jobs {
+    store: Store,
+    registry: Arc<Registry>,
+    /// Bumped whenever any job or job metric changes, so watchers re-read.
+    changed: watch::Sender<u64>,
+}
+
+/// Stable status name to the wire enum.
+pub fn status_code(status: &str) -> v1::JobStatus {
+    match status {
+        "queued" => v1::JobStatus::Queued,
+        "running" => v1::JobStatus::Running,
+        "succeeded" => v1::JobStatus::Succeeded,
+        "failed" => v1::JobStatus::Failed,
+        "cancelled" => v1::JobStatus::Cancelled,
+        _ => v1::JobStatus::Unspecified,
+    }
+}
+
+/// A stored job on the wire.
+pub fn to_proto(j: &JobRecord) -> v1::Job {
+    v1::Job {
+        id: j.id.clone(),
+        kind: j.kind.clone(),
+        status: status_code(&j.status) as i32,
+        spec_json: j.spec_json.clone(),
+        worker_id: j.worker_id.clone().unwrap_or_default(),
+        result_json: j.result_json.clone().unwrap_or_default(),
+        error: j.error.clone().unwrap_or_default(),
+    }
+}
+
+fn ended(status: &str) -> bool {
+    matches!(status, "succeeded" | "failed" | "cancelled")
+}
+
+impl Jobs {
+    /// An empty queue over `store`.
+    pub fn new(store: Store, registry: Arc<Registry>) -> Self {
+        Jobs { store, registry, changed: watch::channel(0).0 }
+    }
+
+    /// A receiver that changes whenever a job or metric changes.
+    pub fn subscribe(&self) -> watch::Receiver<u64> {
+        self.changed.subscribe()
+    }
+
+    fn bump(&self) {
+        self.changed.send_modify(|n| *n += 1);
+    }
+
+    /// Validates and queues a job.
+    pub async fn submit(&self, kind: &str, spec_json: &str) -> Result<JobRecord, ApiError> {
+        match kind {
+            "eval" => {
+                EvalRequest::from_json(spec_json)
+                    .map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
+            }
+            other => {
+                return Err(ApiError::invalid(
+                    "kind",
+                    format!("unknown job kind '{other}'; choose one of {}", KINDS.join(", ")),
+                ));
+            }
+        }
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        self.store.insert_job(&id, kind, spec_json).await?;
+        self.bump();
+        tracing::info!(job = %id, kind, "job queued");
+        self.get(&id).await
+    }
+
+    /// One job, or NOT_FOUND.
+    pub async fn get(&self, id: &str) -> Result<JobRecord, ApiError> {
+        self.store.job(id).await?.ok_or_else(|| ApiError::not_found(format!("no job '{id}'")))
+    }
+
+    /// Cancels a job that has not ended; its worker is told to stop.
+    pub async fn cancel(&self, id: &str) -> Result<JobRecord, ApiError> {
+        let job = self.get(id).await?;
+        if ended(&job.status) {
+            return Ok(job);
+        }
+        self.store.update_job(id, "cancelled", job.worker_id.as_deref(), None, None).await?;
+        if let Some(w) = &job.worker_id {
+            self.registry.send(w, Kind::JobCancel(v1::JobCancel { job_id: id.to_string() }));
+            self.registry.set_job(w, None);
+        }
+        self.bump();
+        self.get(id).await
+    }
+
+    /// A worker's progress report on the job it runs.
+    pub async fn update(&self, worker: &str, u: v1::JobUpdate) -> Result<(), ApiError> {
+        let job = self.get(&u.job_id).await?;
+        if job.worker_id.as_deref() != Some(worker) || job.status != "running" {
+            // A report from a worker that lost the job (or after a cancel): not its to make.
+            return Ok(());
+        }
+        let metrics: Vec<(u64, String, f64)> = u.metrics.iter().map(|m| (m.step, m.name.clone(), m.value)).collect();
+        if metrics.iter().any(|(_, name, v)| name.is_empty() || !v.is_finite()) {
+            return Err(ApiError::invalid("metrics", "every metric needs a name and a finite value"));
+        }
+        self.store.insert_job_metrics(&job.id, &metrics).await?;
+        if u.done {
+            let status = if u.error.is_some() { "failed" } else { "succeeded" };
+            self.store.update_job(&job.id, status, Some(worker), u.result_json.as_deref(), u.error.as_deref()).await?;
+            self.registry.set_job(worker, None);
+            tracing::info!(job = %job.id, status, "job ended");
+        }
+        self.bump();
+        Ok(())
+    }
+
+    /// Hands queued jobs to free workers and requeues jobs whose worker went silent.
+    pub async fn dispatch(&self) -> Result<(), ApiError> {
+        for job in self.store.jobs(Some("running")).await? {
+            let Some(w) = job.worker_id.as_deref() else { continue };
+            if !self.registry.alive(w) || self.registry.job_of(w).as_deref() != Some(job.id.as_str()) {
+                tracing::warn!(job = %job.id, worker = w, "job lost its worker; requeued");
+                self.registry.set_job(w, None);
+                self.store.update_job(&job.id, "queued", None, None, None).await?;
+                self.bump();
+            }
+        }
+        let mut queued = self.store.jobs(Some("queued")).await?;
+        queued.reverse(); // oldest first
+        for job in queued {
+            let Some(w) = self.registry.free_job_worker() else { break };
+            self.registry.set_job(&w, Some(job.id.clone()));
+            self.store.update_job(&job.id, "running", Some(&w), None, None).await?;
+            let sent = self.registry.send(
+                &w,
+                Kind::Job(v1::JobAssignment {
+                    job_id: job.id.clone(),
+                    kind: job.kind.clone(),
+                    spec_json: job.spec_json.clone(),
+                }),
+            );
+            if !sent {
+                self.registry.set_job(&w, None);
+                self.store.update_job(&job.id, "queued", None, None, None).await?;
+            }
+            tracing::info!(job = %job.id, worker = %w, "job started");
+            self.bump();
+        }
+        Ok(())
+    }
+
+    /// Runs [`Jobs::dispatch`] forever, every `period`.
+    pub async fn dispatch_forever(self: Arc<Self>, period: Duration) {
+        let mut tick = tokio::time::interval(period);
+        loop {
+            tick.tick().await;
+            if let Err(e) = self.dispatch().await {
+                tracing::error!(error = %e.message, "job dispatch failed");
+            }
+        }
+    }
+}

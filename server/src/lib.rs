@@ -1,0 +1,120 @@
+//! kestrel-server: U0, the coordinator, as a service.
+//!
+//! # Layout
+//!
+//! - [`config`]: the typed configuration of `kestrel serve`.
+//! - [`store`]: SQLite through sqlx; every SQL statement lives there.
+//! - [`registry`]: connected workers and their leases on UAVs and jobs.
+//! - [`runner`]: one running mission, stepping the world model with the workers' actions and screenings.
+//! - [`missions`]: creating, resuming, watching and cancelling missions.
+//! - [`jobs`]: the job queue (evaluation now, training later) and its dispatch to workers.
+//! - [`grpc`]: the mission, agent and job services, health and reflection.
+//! - [`rest`]: the REST API and its OpenAPI document.
+//! - [`error`]: the one error type, as JSON for REST and as a status for gRPC.
+
+pub mod config;
+pub mod error;
+pub mod grpc;
+pub mod jobs;
+pub mod missions;
+pub mod registry;
+pub mod rest;
+pub mod runner;
+pub mod store;
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+pub use config::ServerConfig;
+use tokio::net::TcpListener;
+use tokio::task::JoinHandle;
+
+/// Shared state of the services.
+pub struct App {
+    /// The store.
+    pub store: store::Store,
+    /// Workers and leases.
+    pub registry: Arc<registry::Registry>,
+    /// Missions.
+    pub missions: Arc<missions::Missions>,
+    /// Jobs.
+    pub jobs: Arc<jobs::Jobs>,
+}
+
+/// Why the server could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum ServerError {
+    /// The database could not be opened.
+    #[error(transparent)]
+    Store(#[from] store::StoreError),
+    /// An address could not be bound.
+    #[error("cannot listen on {addr}: {source}")]
+    Bind {
+        /// The address.
+        addr: SocketAddr,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Reflection could not be built from the descriptors.
+    #[error(transparent)]
+    Reflection(#[from] tonic_reflection::server::Error),
+    /// Missions could not be resumed.
+    #[error("resuming missions: {0}")]
+    Resume(String),
+}
+
+/// A started server: where it listens, and its tasks.
+pub struct Running {
+    /// REST address.
+    pub http: SocketAddr,
+    /// gRPC address.
+    pub grpc: SocketAddr,
+    /// The REST server task.
+    pub http_task: JoinHandle<std::io::Result<()>>,
+    /// The gRPC server task.
+    pub grpc_task: JoinHandle<Result<(), tonic::transport::Error>>,
+    /// Shared state.
+    pub app: Arc<App>,
+}
+
+/// Opens the store, resumes running missions, and starts both APIs.
+pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
+    let store = store::Store::open(&config.database).await?;
+    let registry = Arc::new(registry::Registry::new(config.lease_ttl));
+    let missions = Arc::new(missions::Missions::new(store.clone(), registry.clone(), config.step_timeout));
+    let jobs = Arc::new(jobs::Jobs::new(store.clone(), registry.clone()));
+    let app = Arc::new(App { store, registry, missions: missions.clone(), jobs: jobs.clone() });
+
+    let resumed = missions.resume_all().await.map_err(|e| ServerError::Resume(e.message))?;
+    if resumed > 0 {
+        tracing::info!(resumed, "resumed running missions");
+    }
+    tokio::spawn(jobs.dispatch_forever(Duration::from_millis(200)));
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(Duration::from_secs(1));
+        loop {
+            tick.tick().await;
+            missions.reap();
+        }
+    });
+
+    let http_listener =
+        TcpListener::bind(config.http).await.map_err(|source| ServerError::Bind { addr: config.http, source })?;
+    let grpc_listener =
+        TcpListener::bind(config.grpc).await.map_err(|source| ServerError::Bind { addr: config.grpc, source })?;
+    let http = http_listener.local_addr().map_err(|source| ServerError::Bind { addr: config.http, source })?;
+    let grpc = grpc_listener.local_addr().map_err(|source| ServerError::Bind { addr: config.grpc, source })?;
+
+    let router = rest::router(app.clone(), config.max_body_bytes).layer(tower_http::trace::TraceLayer::new_for_http());
+    let http_task = tokio::spawn(async move { axum::serve(http_listener, router).await });
+    let routes = grpc::routes(app.clone())?;
+    let grpc_task = tokio::spawn(async move {
+        tonic::transport::Server::builder()
+            .add_routes(routes)
+            .serve_with_incoming(tokio_stream::wrappers::TcpListenerStream::new(grpc_listener))
+            .await
+    });
+    tracing::info!(%http, %grpc, database = %config.database.display(), "U0 listening");
+    Ok(Running { http, grpc, http_task, grpc_task, app })
+}

@@ -1,0 +1,244 @@
+//! Missions at U0: creation (validated, idempotent), the runners that fly them, resumption after
+//! a restart, cancellation, and the channels that let watchers follow them.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use kestrel_core::env::EnvSnapshot;
+use kestrel_core::eval::Method;
+use kestrel_core::metrics::EpisodeMetrics;
+use kestrel_core::{Environment, MissionSpec};
+use kestrel_proto::{convert, v1};
+use tokio::sync::{mpsc, watch};
+use tokio_util::sync::CancellationToken;
+
+use crate::error::ApiError;
+use crate::registry::Registry;
+use crate::runner::{Inbound, Runner};
+use crate::store::{MissionRecord, NewMission, Store};
+
+/// A request to create a mission, already parsed.
+#[derive(Clone, Debug)]
+pub struct CreateMission {
+    /// The mission.
+    pub spec: MissionSpec,
+    /// Episode seed.
+    pub seed: u64,
+    /// Policy name (a [`Method`]).
+    pub policy: String,
+    /// Step only when every action is in.
+    pub lockstep: bool,
+    /// Makes retries safe.
+    pub idempotency_key: Option<String>,
+}
+
+struct Handle {
+    inbox: mpsc::UnboundedSender<Inbound>,
+    progress: watch::Receiver<u32>,
+    cancel: CancellationToken,
+}
+
+/// All missions this U0 runs.
+pub struct Missions {
+    store: Store,
+    registry: Arc<Registry>,
+    step_timeout: Duration,
+    runners: Mutex<HashMap<String, Handle>>,
+}
+
+/// Parses a policy name into the method it stands for.
+pub fn method(policy: &str) -> Result<Method, ApiError> {
+    Method::from_name(policy).ok_or_else(|| {
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        ApiError::invalid("policy", format!("unknown policy '{policy}'; choose one of {}", names.join(", ")))
+    })
+}
+
+impl Missions {
+    /// No missions yet.
+    pub fn new(store: Store, registry: Arc<Registry>, step_timeout: Duration) -> Self {
+        Missions { store, registry, step_timeout, runners: Mutex::new(HashMap::new()) }
+    }
+
+    fn runners(&self) -> std::sync::MutexGuard<'_, HashMap<String, Handle>> {
+        self.runners.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Creates and starts a mission. Returns it and whether it is new (false: an earlier request
+    /// with the same idempotency key created it).
+    pub async fn create(&self, req: CreateMission) -> Result<(MissionRecord, bool), ApiError> {
+        let method = method(&req.policy)?;
+        let mut env = Environment::new(req.spec.clone(), method.options())?;
+        env.reset(req.seed);
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        let spec_json = serde_json::to_string(&req.spec).map_err(ApiError::internal)?;
+        let metrics_json = serde_json::to_string(&env.metrics()).map_err(ApiError::internal)?;
+        let elements: Vec<_> = env.element_reports().collect();
+        let uavs: Vec<_> = env.uav_reports().collect();
+        let new = NewMission {
+            id: &id,
+            name: &req.spec.name,
+            spec_json: &spec_json,
+            seed: req.seed,
+            policy: method.name(),
+            lockstep: req.lockstep,
+            horizon: req.spec.horizon,
+            metrics_json: &metrics_json,
+            idempotency_key: req.idempotency_key.as_deref(),
+        };
+        match self.store.insert_mission(&new, &req.spec, &elements, &uavs).await? {
+            Err(existing) => {
+                let rec = self
+                    .store
+                    .mission(&existing)
+                    .await?
+                    .ok_or_else(|| ApiError::internal("idempotent mission vanished"))?;
+                Ok((rec, false))
+            }
+            Ok(()) => {
+                tracing::info!(mission = %id, name = %req.spec.name, policy = method.name(), lockstep = req.lockstep, "mission created");
+                self.spawn(id.clone(), method.name().to_string(), req.lockstep, env, elements);
+                let rec = self.store.mission(&id).await?.ok_or_else(|| ApiError::internal("new mission vanished"))?;
+                Ok((rec, true))
+            }
+        }
+    }
+
+    fn spawn(
+        &self,
+        id: String,
+        policy: String,
+        lockstep: bool,
+        env: Environment,
+        stored: Vec<kestrel_core::env::ElementReport>,
+    ) {
+        let (inbox_tx, inbox) = mpsc::unbounded_channel();
+        let (progress, progress_rx) = watch::channel(env.steps());
+        let cancel = CancellationToken::new();
+        let runner = Runner {
+            id: id.clone(),
+            policy,
+            lockstep,
+            step_timeout: self.step_timeout,
+            stored_fine: env.fine_task_reports().collect(),
+            env,
+            store: self.store.clone(),
+            registry: self.registry.clone(),
+            inbox,
+            progress,
+            cancel: cancel.clone(),
+            stored_elements: stored,
+        };
+        self.runners().insert(id, Handle { inbox: inbox_tx, progress: progress_rx, cancel });
+        tokio::spawn(runner.run());
+    }
+
+    /// Restarts every mission the store says is running, from its last snapshot.
+    pub async fn resume_all(&self) -> Result<usize, ApiError> {
+        let running = self.store.running_missions().await?;
+        let mut resumed = 0;
+        for (rec, spec_json, snapshot) in running {
+            let result: Result<Environment, String> = (|| {
+                let spec = MissionSpec::from_json(&spec_json).map_err(|e| e.to_string())?;
+                let method = method(&rec.policy).map_err(|e| e.message)?;
+                match snapshot {
+                    Some(s) => {
+                        let snap: EnvSnapshot = serde_json::from_str(&s).map_err(|e| e.to_string())?;
+                        Environment::restore(spec, method.options(), snap).map_err(|e| e.to_string())
+                    }
+                    None => {
+                        let mut env = Environment::new(spec, method.options()).map_err(|e| e.to_string())?;
+                        env.reset(rec.seed as u64);
+                        Ok(env)
+                    }
+                }
+            })();
+            match result {
+                Ok(env) => {
+                    tracing::info!(mission = %rec.id, step = env.steps(), "mission resumed");
+                    let stored = env.element_reports().collect();
+                    self.spawn(rec.id.clone(), rec.policy.clone(), rec.lockstep, env, stored);
+                    resumed += 1;
+                }
+                Err(e) => {
+                    tracing::error!(mission = %rec.id, error = %e, "cannot resume mission");
+                    self.store
+                        .finish_mission(&rec.id, "failed", &rec.metrics_json, Some(&format!("cannot resume: {e}")))
+                        .await?;
+                }
+            }
+        }
+        Ok(resumed)
+    }
+
+    /// Passes a worker's message to the mission's runner; false if the mission is not running.
+    pub fn route(&self, mission: &str, msg: Inbound) -> bool {
+        self.runners().get(mission).is_some_and(|h| h.inbox.send(msg).is_ok())
+    }
+
+    /// A receiver that changes whenever the mission commits a step (closed when it ends).
+    pub fn subscribe(&self, mission: &str) -> Option<watch::Receiver<u32>> {
+        self.runners().get(mission).map(|h| h.progress.clone())
+    }
+
+    /// Stops a running mission and waits (a little) until its end is recorded.
+    pub async fn cancel(&self, id: &str) -> Result<MissionRecord, ApiError> {
+        let rec = self.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
+        if rec.status != "running" {
+            return Ok(rec);
+        }
+        let handle = self.runners().get(id).map(|h| (h.cancel.clone(), h.progress.clone()));
+        if let Some((cancel, mut progress)) = handle {
+            cancel.cancel();
+            let _ =
+                tokio::time::timeout(Duration::from_secs(5), async { while progress.changed().await.is_ok() {} }).await;
+        }
+        self.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
+    }
+
+    /// Forgets runners whose missions ended.
+    pub fn reap(&self) {
+        self.runners().retain(|_, h| !h.inbox.is_closed());
+    }
+
+    /// The store.
+    pub fn store(&self) -> &Store {
+        &self.store
+    }
+}
+
+/// Stable status name to the wire enum.
+pub fn status_code(status: &str) -> v1::MissionStatus {
+    match status {
+        "running" => v1::MissionStatus::Running,
+        "completed" => v1::MissionStatus::Completed,
+        "cancelled" => v1::MissionStatus::Cancelled,
+        "failed" => v1::MissionStatus::Failed,
+        _ => v1::MissionStatus::Unspecified,
+    }
+}
+
+/// The stored metrics, parsed (default if unreadable).
+pub fn metrics_of(rec: &MissionRecord) -> EpisodeMetrics {
+    serde_json::from_str(&rec.metrics_json).unwrap_or_default()
+}
+
+/// A stored mission on the wire.
+pub fn to_proto(rec: &MissionRecord, detections: u64) -> v1::Mission {
+    v1::Mission {
+        id: rec.id.clone(),
+        name: rec.name.clone(),
+        status: status_code(&rec.status) as i32,
+        step: rec.step as u32,
+        horizon: rec.horizon as u32,
+        seed: rec.seed as u64,
+        policy: rec.policy.clone(),
+        lockstep: rec.lockstep,
+        uavs: rec.uavs as u32,
+        task_points: rec.task_points as u32,
+        metrics: Some(convert::metrics(&metrics_of(rec))),
+        detections,
+        error: rec.error.clone().unwrap_or_default(),
+    }
+}

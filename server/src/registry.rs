@@ -1,0 +1,245 @@
+//! Connected workers and the leases they hold: UAVs of running missions, and jobs. A lease
+//! lasts `lease_ttl` past the worker's last message; a worker that goes silent loses its
+//! leases and U0 gives the work to another.
+
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use kestrel_proto::v1::{self, server_message::Kind};
+use tokio::sync::mpsc::UnboundedSender;
+
+/// Outbound half of a worker's session stream.
+pub type Outbox = UnboundedSender<Result<v1::ServerMessage, tonic::Status>>;
+
+/// What a worker said it can do.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct Capabilities {
+    /// Policies it runs; empty means any.
+    pub policies: Vec<String>,
+    /// Screener name.
+    pub screener: String,
+    /// The most UAVs it flies at once.
+    pub max_uavs: u32,
+    /// Whether it runs jobs.
+    pub jobs: bool,
+}
+
+impl From<&v1::Capabilities> for Capabilities {
+    fn from(c: &v1::Capabilities) -> Self {
+        Capabilities { policies: c.policies.clone(), screener: c.screener.clone(), max_uavs: c.max_uavs, jobs: c.jobs }
+    }
+}
+
+#[derive(Debug)]
+struct Worker {
+    capabilities: Capabilities,
+    /// The open session, if any.
+    outbox: Option<Outbox>,
+    /// Identifies the session, so an old stream closing does not drop a newer one.
+    session: u64,
+    last_seen: Instant,
+    job: Option<String>,
+}
+
+#[derive(Debug)]
+struct Lease {
+    worker: String,
+    expires: Instant,
+}
+
+#[derive(Debug, Default)]
+struct Inner {
+    workers: HashMap<String, Worker>,
+    /// (mission, uav) → lease.
+    leases: BTreeMap<(String, u32), Lease>,
+    sessions: u64,
+}
+
+/// The registry; shared by the gRPC services and the mission runners.
+#[derive(Debug)]
+pub struct Registry {
+    inner: Mutex<Inner>,
+    ttl: Duration,
+}
+
+impl Registry {
+    /// An empty registry whose leases last `ttl`.
+    pub fn new(ttl: Duration) -> Self {
+        Registry { inner: Mutex::new(Inner::default()), ttl }
+    }
+
+    /// Lease duration.
+    pub fn ttl(&self) -> Duration {
+        self.ttl
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
+        // A panic while holding the lock leaves plain data behind; keep serving.
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// A worker opened its session; returns the session number.
+    pub fn connect(&self, worker: &str, capabilities: Capabilities, outbox: Outbox) -> u64 {
+        let mut g = self.lock();
+        g.sessions += 1;
+        let session = g.sessions;
+        let now = Instant::now();
+        let w = g.workers.entry(worker.to_string()).or_insert_with(|| Worker {
+            capabilities: capabilities.clone(),
+            outbox: None,
+            session,
+            last_seen: now,
+            job: None,
+        });
+        w.capabilities = capabilities;
+        w.outbox = Some(outbox);
+        w.session = session;
+        w.last_seen = now;
+        for lease in g.leases.values_mut().filter(|l| l.worker == worker) {
+            lease.expires = now + self.ttl;
+        }
+        session
+    }
+
+    /// A session closed. Its leases stay until they expire: the worker may be back in time.
+    pub fn disconnect(&self, worker: &str, session: u64) {
+        let mut g = self.lock();
+        if let Some(w) = g.workers.get_mut(worker) {
+            if w.session == session {
+                w.outbox = None;
+            }
+        }
+    }
+
+    /// The worker spoke: renew it and every lease it holds.
+    pub fn touch(&self, worker: &str) {
+        let mut g = self.lock();
+        let now = Instant::now();
+        if let Some(w) = g.workers.get_mut(worker) {
+            w.last_seen = now;
+        }
+        for lease in g.leases.values_mut().filter(|l| l.worker == worker) {
+            if lease.expires > now {
+                lease.expires = now + self.ttl;
+            }
+        }
+    }
+
+    /// Whether a worker has been heard from within the lease time and has a session open.
+    pub fn alive(&self, worker: &str) -> bool {
+        let g = self.lock();
+        g.workers.get(worker).is_some_and(|w| w.outbox.is_some() && w.last_seen.elapsed() < self.ttl)
+    }
+
+    /// The worker holding a live lease on `uav` of `mission`; an expired lease is dropped here.
+    pub fn holder(&self, mission: &str, uav: u32) -> Option<String> {
+        let mut g = self.lock();
+        let key = (mission.to_string(), uav);
+        match g.leases.get(&key) {
+            Some(l) if l.expires > Instant::now() => Some(l.worker.clone()),
+            Some(l) => {
+                tracing::warn!(mission, uav, worker = %l.worker, "lease expired");
+                g.leases.remove(&key);
+                None
+            }
+            None => None,
+        }
+    }
+
+    /// Sends a message to a worker's open session; false if it has none.
+    pub fn send(&self, worker: &str, kind: Kind) -> bool {
+        let g = self.lock();
+        match g.workers.get(worker).and_then(|w| w.outbox.as_ref()) {
+            Some(tx) => tx.send(Ok(v1::ServerMessage { kind: Some(kind) })).is_ok(),
+            None => false,
+        }
+    }
+
+    /// Leases every UAV in `uavs` that has no live lease to a connected worker that runs `policy`
+    /// and has room, the one with the most room first, and tells each worker what it got.
+    pub fn assign(&self, mission: &str, uavs: &[u32], policy: &str) {
+        let mut g = self.lock();
+        let now = Instant::now();
+        g.leases.retain(|_, l| l.expires > now);
+        let mut load: HashMap<String, u32> = HashMap::new();
+        for l in g.leases.values() {
+            *load.entry(l.worker.clone()).or_default() += 1;
+        }
+        let mut granted: BTreeMap<String, Vec<u32>> = BTreeMap::new();
+        for &uav in uavs {
+            if g.leases.contains_key(&(mission.to_string(), uav)) {
+                continue;
+            }
+            let best = g
+                .workers
+                .iter()
+                .filter(|(_, w)| w.outbox.is_some() && w.last_seen.elapsed() < self.ttl)
+                .filter(|(_, w)| {
+                    w.capabilities.policies.is_empty() || w.capabilities.policies.iter().any(|p| p == policy)
+                })
+                .map(|(id, w)| (id, w.capabilities.max_uavs.saturating_sub(load.get(id).copied().unwrap_or(0))))
+                .filter(|&(_, room)| room > 0)
+                .max_by(|a, b| a.1.cmp(&b.1).then_with(|| b.0.cmp(a.0)))
+                .map(|(id, _)| id.clone());
+            let Some(worker) = best else { break };
+            *load.entry(worker.clone()).or_default() += 1;
+            g.leases.insert((mission.to_string(), uav), Lease { worker: worker.clone(), expires: now + self.ttl });
+            granted.entry(worker).or_default().push(uav);
+        }
+        for (worker, uavs) in granted {
+            tracing::info!(mission, %worker, ?uavs, "leased UAVs");
+            if let Some(tx) = g.workers.get(&worker).and_then(|w| w.outbox.as_ref()) {
+                let grant = v1::LeaseGrant { mission_id: mission.to_string(), uavs, policy: policy.to_string() };
+                let _ = tx.send(Ok(v1::ServerMessage { kind: Some(Kind::Lease(grant)) }));
+            }
+        }
+    }
+
+    /// Ends every lease of a mission and tells the workers why.
+    pub fn release_mission(&self, mission: &str, reason: &str) {
+        let mut g = self.lock();
+        let mut by_worker: BTreeMap<String, Vec<u32>> = BTreeMap::new();
+        g.leases.retain(|(m, uav), l| {
+            if m == mission {
+                by_worker.entry(l.worker.clone()).or_default().push(*uav);
+                false
+            } else {
+                true
+            }
+        });
+        for (worker, uavs) in by_worker {
+            if let Some(tx) = g.workers.get(&worker).and_then(|w| w.outbox.as_ref()) {
+                let revoked = v1::LeaseRevoked { mission_id: mission.to_string(), uavs, reason: reason.to_string() };
+                let _ = tx.send(Ok(v1::ServerMessage { kind: Some(Kind::Revoked(revoked)) }));
+            }
+        }
+    }
+
+    /// A live worker that runs jobs and has none now.
+    pub fn free_job_worker(&self) -> Option<String> {
+        let g = self.lock();
+        let mut free: Vec<&String> = g
+            .workers
+            .iter()
+            .filter(|(_, w)| {
+                w.capabilities.jobs && w.job.is_none() && w.outbox.is_some() && w.last_seen.elapsed() < self.ttl
+            })
+            .map(|(id, _)| id)
+            .collect();
+        free.sort();
+        free.first().map(|s| s.to_string())
+    }
+
+    /// Records which job a worker runs (None: it is free again).
+    pub fn set_job(&self, worker: &str, job: Option<String>) {
+        if let Some(w) = self.lock().workers.get_mut(worker) {
+            w.job = job;
+        }
+    }
+
+    /// The job a worker runs, if any.
+    pub fn job_of(&self, worker: &str) -> Option<String> {
+        self.lock().workers.get(worker).and_then(|w| w.job.clone())
+    }
+}

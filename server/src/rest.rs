@@ -1,0 +1,583 @@
+//! The REST API (axum) and its OpenAPI document, generated from these handlers and types.
+//! Every error is JSON `{"error": {"code", "message", "field"}}` with a 4xx status for bad input.
+
+use std::sync::Arc;
+
+use axum::body::Bytes;
+use axum::extract::rejection::{BytesRejection, PathRejection, QueryRejection};
+use axum::extract::{DefaultBodyLimit, Path, Query, State};
+use axum::http::{HeaderMap, StatusCode};
+use axum::response::IntoResponse;
+use axum::routing::get;
+use axum::{Json, Router};
+use kestrel_core::{MissionSpec, Preset};
+use serde::{Deserialize, Serialize};
+use utoipa::{IntoParams, OpenApi, ToSchema};
+
+use crate::App;
+use crate::error::{ApiError, ErrorBody, ErrorCode};
+use crate::missions::CreateMission;
+use crate::store::{DetectionRecord, ElementRecord, FineTaskRecord, JobMetricRecord, JobRecord, MissionRecord};
+
+/// Body of `POST /missions`: a full mission spec, or a preset and its seed.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateMissionBody {
+    /// A mission spec: the JSON document `kestrel scenario` prints.
+    #[schema(value_type = Option<Object>)]
+    pub spec: Option<serde_json::Value>,
+    /// Or a preset to generate.
+    pub preset: Option<PresetBody>,
+    /// Episode seed (screening randomness); defaults to the preset's seed, or 0.
+    pub seed: Option<u64>,
+    /// greedy-fine (default) or no-screening.
+    pub policy: Option<String>,
+    /// Step only when every UAV's action is in; the metrics then equal `kestrel eval`'s.
+    pub lockstep: Option<bool>,
+}
+
+/// A preset and the seed to generate it with.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PresetBody {
+    /// small, medium or paper-default.
+    pub name: String,
+    /// Generator seed.
+    pub seed: u64,
+}
+
+/// A mission.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct MissionView {
+    /// Mission id.
+    pub id: String,
+    /// Name.
+    pub name: String,
+    /// running, completed, cancelled or failed.
+    pub status: String,
+    /// Steps committed.
+    pub step: i64,
+    /// Most steps the mission may take.
+    pub horizon: i64,
+    /// Episode seed.
+    pub seed: u64,
+    /// Policy.
+    pub policy: String,
+    /// Lockstep stepping.
+    pub lockstep: bool,
+    /// Number of UAVs.
+    pub uavs: i64,
+    /// Number of task points.
+    pub task_points: i64,
+    /// Detections stored.
+    pub detections: u64,
+    /// Metrics so far (final once ended), as `kestrel eval` names them.
+    #[schema(value_type = Object)]
+    pub metrics: serde_json::Value,
+    /// Why it failed.
+    pub error: Option<String>,
+    /// Creation time, UTC.
+    pub created_at: String,
+}
+
+/// A list of missions.
+#[derive(Serialize, ToSchema)]
+pub struct MissionList {
+    /// Newest first.
+    pub missions: Vec<MissionView>,
+}
+
+/// A surface element at U0.
+#[derive(Serialize, ToSchema)]
+pub struct ElementView {
+    /// Task point.
+    pub task: i64,
+    /// Element index (band * sectors + sector).
+    pub element: i64,
+    /// key, normal or uninspected.
+    pub class: String,
+    /// Importance weight ω.
+    pub weight: f64,
+    /// Captured at least once (eq 7).
+    pub captured: bool,
+    /// Highest c_coarse (eq 10).
+    pub c_coarse: f64,
+    /// Q_final (eq 12) or best delivered quality.
+    pub q_final: f64,
+    /// Flagged as a suspected defect.
+    pub suspected: bool,
+}
+
+/// Elements of a mission.
+#[derive(Serialize, ToSchema)]
+pub struct ElementList {
+    /// Task point by task point.
+    pub elements: Vec<ElementView>,
+}
+
+/// A fine task in U0's queue.
+#[derive(Serialize, ToSchema)]
+pub struct TaskView {
+    /// Id within the mission.
+    pub id: i64,
+    /// Task point.
+    pub task: i64,
+    /// Element.
+    pub element: i64,
+    /// Priority.
+    pub priority: f64,
+    /// queued, active, done or expired.
+    pub status: String,
+    /// Deadline step.
+    pub deadline: i64,
+    /// Accepted views.
+    pub views_done: i64,
+    /// U_coop.
+    pub cooperators: Vec<u32>,
+}
+
+/// Fine tasks of a mission.
+#[derive(Serialize, ToSchema)]
+pub struct TaskList {
+    /// In creation order.
+    pub tasks: Vec<TaskView>,
+}
+
+/// One stored detection.
+#[derive(Serialize, ToSchema)]
+pub struct DetectionView {
+    /// Row id (cursor).
+    pub id: i64,
+    /// Step.
+    pub step: i64,
+    /// UAV.
+    pub uav: i64,
+    /// Task point.
+    pub task: i64,
+    /// Element.
+    pub element: i64,
+    /// Image quality of the element.
+    pub quality: f64,
+    /// Confidences: crack, corrosion, loosening, deformation.
+    pub scores: [f64; 4],
+    /// c_coarse.
+    pub c_coarse: f64,
+}
+
+/// A page of detections.
+#[derive(Serialize, ToSchema)]
+pub struct DetectionPage {
+    /// Oldest first.
+    pub detections: Vec<DetectionView>,
+    /// Pass as `cursor` for the next page; absent on the last.
+    pub next_cursor: Option<i64>,
+}
+
+/// Cursor pagination.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+pub struct PageParams {
+    /// Start after this detection id (0: from the start).
+    pub cursor: Option<i64>,
+    /// At most this many (1..=10000, default 1000).
+    pub limit: Option<i64>,
+}
+
+/// Body of `POST /jobs`.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct CreateJobBody {
+    /// eval.
+    pub kind: String,
+    /// Parameters, e.g. {"scenario": "small", "method": "greedy-fine", "episodes": 5, "seed": 1000}.
+    #[schema(value_type = Object)]
+    pub spec: serde_json::Value,
+}
+
+/// A job.
+#[derive(Serialize, ToSchema)]
+pub struct JobView {
+    /// Job id.
+    pub id: String,
+    /// Kind.
+    pub kind: String,
+    /// queued, running, succeeded, failed or cancelled.
+    pub status: String,
+    /// Parameters.
+    #[schema(value_type = Object)]
+    pub spec: serde_json::Value,
+    /// Worker running it.
+    pub worker_id: Option<String>,
+    /// Result when done.
+    #[schema(value_type = Option<Object>)]
+    pub result: Option<serde_json::Value>,
+    /// Error when failed.
+    pub error: Option<String>,
+}
+
+/// Metric query.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+pub struct MetricParams {
+    /// Only metrics with a step greater than this.
+    pub after: Option<i64>,
+}
+
+/// One job metric.
+#[derive(Serialize, ToSchema)]
+pub struct MetricView {
+    /// Step (episode for evaluation jobs).
+    pub step: i64,
+    /// Stable name, e.g. eval/completion_time.
+    pub name: String,
+    /// Value.
+    pub value: f64,
+}
+
+/// Metrics of a job.
+#[derive(Serialize, ToSchema)]
+pub struct MetricList {
+    /// In step order.
+    pub metrics: Vec<MetricView>,
+}
+
+fn mission_view(r: MissionRecord, detections: u64) -> MissionView {
+    MissionView {
+        metrics: serde_json::from_str(&r.metrics_json).unwrap_or(serde_json::Value::Null),
+        id: r.id,
+        name: r.name,
+        status: r.status,
+        step: r.step,
+        horizon: r.horizon,
+        seed: r.seed as u64,
+        policy: r.policy,
+        lockstep: r.lockstep,
+        uavs: r.uavs,
+        task_points: r.task_points,
+        detections,
+        error: r.error,
+        created_at: r.created_at,
+    }
+}
+
+fn job_view(j: JobRecord) -> JobView {
+    JobView {
+        spec: serde_json::from_str(&j.spec_json).unwrap_or(serde_json::Value::Null),
+        result: j.result_json.as_deref().and_then(|r| serde_json::from_str(r).ok()),
+        id: j.id,
+        kind: j.kind,
+        status: j.status,
+        worker_id: j.worker_id,
+        error: j.error,
+    }
+}
+
+fn body_error(r: BytesRejection) -> ApiError {
+    if r.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        ApiError { code: ErrorCode::TooLarge, message: "the request body is too large".into(), field: None }
+    } else {
+        ApiError::invalid("(body)", r.body_text())
+    }
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    let de = &mut serde_json::Deserializer::from_slice(bytes);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        ApiError::invalid(if path == "." { "(body)".to_string() } else { path }, e.into_inner().to_string())
+    })
+}
+
+fn path_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> {
+    p.map(|Path(id)| id).map_err(|e| ApiError::invalid("id", e.body_text()))
+}
+
+fn query<T>(q: Result<Query<T>, QueryRejection>) -> Result<T, ApiError> {
+    q.map(|Query(t)| t).map_err(|e| ApiError::invalid("(query)", e.body_text()))
+}
+
+/// Parses the body of `POST /missions` into a [`CreateMission`].
+pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<CreateMission, ApiError> {
+    let (spec, default_seed) = match (body.spec, body.preset) {
+        (Some(spec), None) => {
+            let text = spec.to_string();
+            let spec =
+                MissionSpec::from_json(&text).map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
+            (spec, 0)
+        }
+        (None, Some(p)) => {
+            let preset = Preset::from_name(&p.name).ok_or_else(|| {
+                let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+                ApiError::invalid(
+                    "preset.name",
+                    format!("unknown preset '{}'; choose one of {}", p.name, names.join(", ")),
+                )
+            })?;
+            (preset.generate(p.seed), p.seed)
+        }
+        (Some(_), Some(_)) => return Err(ApiError::invalid("spec", "give either spec or preset, not both")),
+        (None, None) => return Err(ApiError::invalid("spec", "give spec (a mission spec) or preset")),
+    };
+    if let Some(k) = &key {
+        if k.is_empty() || k.len() > 200 {
+            return Err(ApiError::invalid("Idempotency-Key", "must be 1 to 200 characters"));
+        }
+    }
+    Ok(CreateMission {
+        spec,
+        seed: body.seed.unwrap_or(default_seed),
+        policy: body.policy.unwrap_or_else(|| "greedy-fine".to_string()),
+        lockstep: body.lockstep.unwrap_or(false),
+        idempotency_key: key,
+    })
+}
+
+/// Creates a mission.
+#[utoipa::path(post, path = "/missions", request_body = CreateMissionBody,
+    params(("Idempotency-Key" = Option<String>, Header, description = "Retries with the same key return the first mission")),
+    responses((status = 201, body = MissionView, description = "Created"), (status = 200, body = MissionView, description = "Already created with this Idempotency-Key"),
+              (status = 400, body = ErrorBody), (status = 413, body = ErrorBody)))]
+async fn create_mission(
+    State(app): State<Arc<App>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<impl IntoResponse, ApiError> {
+    let body: CreateMissionBody = parse_json(&body.map_err(body_error)?)?;
+    let key = match headers.get("idempotency-key") {
+        Some(v) => {
+            Some(v.to_str().map_err(|_| ApiError::invalid("Idempotency-Key", "must be visible ASCII"))?.to_string())
+        }
+        None => None,
+    };
+    let (rec, created) = app.missions.create(create_request(body, key)?).await?;
+    let n = app.store.detection_count(&rec.id).await?;
+    let status = if created { StatusCode::CREATED } else { StatusCode::OK };
+    Ok((status, Json(mission_view(rec, n))))
+}
+
+/// Lists missions, newest first.
+#[utoipa::path(get, path = "/missions", responses((status = 200, body = MissionList)))]
+async fn list_missions(State(app): State<Arc<App>>) -> Result<Json<MissionList>, ApiError> {
+    let mut missions = Vec::new();
+    for rec in app.store.missions().await? {
+        let n = app.store.detection_count(&rec.id).await?;
+        missions.push(mission_view(rec, n));
+    }
+    Ok(Json(MissionList { missions }))
+}
+
+async fn find_mission(app: &App, id: &str) -> Result<MissionRecord, ApiError> {
+    app.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
+}
+
+/// One mission: status, progress and metrics.
+#[utoipa::path(get, path = "/missions/{id}", params(("id" = String, Path)),
+    responses((status = 200, body = MissionView), (status = 404, body = ErrorBody)))]
+async fn get_mission(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Json<MissionView>, ApiError> {
+    let id = path_id(id)?;
+    let rec = find_mission(&app, &id).await?;
+    let n = app.store.detection_count(&id).await?;
+    Ok(Json(mission_view(rec, n)))
+}
+
+/// Cancels a running mission (a finished one is returned as it is).
+#[utoipa::path(delete, path = "/missions/{id}", params(("id" = String, Path)),
+    responses((status = 200, body = MissionView), (status = 404, body = ErrorBody)))]
+async fn cancel_mission(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Json<MissionView>, ApiError> {
+    let id = path_id(id)?;
+    let rec = app.missions.cancel(&id).await?;
+    let n = app.store.detection_count(&id).await?;
+    Ok(Json(mission_view(rec, n)))
+}
+
+/// U0's fine tasks for a mission.
+#[utoipa::path(get, path = "/missions/{id}/tasks", params(("id" = String, Path)),
+    responses((status = 200, body = TaskList), (status = 404, body = ErrorBody)))]
+async fn mission_tasks(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Json<TaskList>, ApiError> {
+    let id = path_id(id)?;
+    find_mission(&app, &id).await?;
+    let tasks = app
+        .store
+        .fine_tasks(&id)
+        .await?
+        .into_iter()
+        .map(|t: FineTaskRecord| TaskView {
+            cooperators: serde_json::from_str(&t.cooperators).unwrap_or_default(),
+            id: t.id,
+            task: t.task,
+            element: t.element,
+            priority: t.priority,
+            status: t.status,
+            deadline: t.deadline,
+            views_done: t.views_done,
+        })
+        .collect();
+    Ok(Json(TaskList { tasks }))
+}
+
+/// Every surface element: weight, capture state, c_coarse and Q_final.
+#[utoipa::path(get, path = "/missions/{id}/elements", params(("id" = String, Path)),
+    responses((status = 200, body = ElementList), (status = 404, body = ErrorBody)))]
+async fn mission_elements(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Json<ElementList>, ApiError> {
+    let id = path_id(id)?;
+    find_mission(&app, &id).await?;
+    let elements = app
+        .store
+        .elements(&id)
+        .await?
+        .into_iter()
+        .map(|e: ElementRecord| ElementView {
+            task: e.task,
+            element: e.element,
+            class: e.class,
+            weight: e.weight,
+            captured: e.captured,
+            c_coarse: e.c_coarse,
+            q_final: e.q_final,
+            suspected: e.suspected,
+        })
+        .collect();
+    Ok(Json(ElementList { elements }))
+}
+
+/// Detections, oldest first, a page at a time.
+#[utoipa::path(get, path = "/missions/{id}/detections", params(("id" = String, Path), PageParams),
+    responses((status = 200, body = DetectionPage), (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
+async fn mission_detections(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+    params: Result<Query<PageParams>, QueryRejection>,
+) -> Result<Json<DetectionPage>, ApiError> {
+    let id = path_id(id)?;
+    let p = query(params)?;
+    let limit = p.limit.unwrap_or(1000);
+    if !(1..=10_000).contains(&limit) {
+        return Err(ApiError::invalid("limit", format!("must be in 1..=10000, got {limit}")));
+    }
+    let cursor = p.cursor.unwrap_or(0);
+    if cursor < 0 {
+        return Err(ApiError::invalid("cursor", "must be >= 0"));
+    }
+    find_mission(&app, &id).await?;
+    let rows = app.store.detections(&id, cursor, limit).await?;
+    let next_cursor = (rows.len() as i64 == limit).then(|| rows.last().map(|r| r.id)).flatten();
+    let detections = rows
+        .into_iter()
+        .map(|d: DetectionRecord| DetectionView {
+            id: d.id,
+            step: d.step,
+            uav: d.uav,
+            task: d.task,
+            element: d.element,
+            quality: d.quality,
+            scores: [d.crack, d.corrosion, d.loosening, d.deformation],
+            c_coarse: d.c_coarse,
+        })
+        .collect();
+    Ok(Json(DetectionPage { detections, next_cursor }))
+}
+
+/// Queues a job.
+#[utoipa::path(post, path = "/jobs", request_body = CreateJobBody,
+    responses((status = 201, body = JobView), (status = 400, body = ErrorBody), (status = 413, body = ErrorBody)))]
+async fn create_job(
+    State(app): State<Arc<App>>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<impl IntoResponse, ApiError> {
+    let body: CreateJobBody = parse_json(&body.map_err(body_error)?)?;
+    let job = app.jobs.submit(&body.kind, &body.spec.to_string()).await?;
+    Ok((StatusCode::CREATED, Json(job_view(job))))
+}
+
+/// One job.
+#[utoipa::path(get, path = "/jobs/{id}", params(("id" = String, Path)),
+    responses((status = 200, body = JobView), (status = 404, body = ErrorBody)))]
+async fn get_job(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Json<JobView>, ApiError> {
+    Ok(Json(job_view(app.jobs.get(&path_id(id)?).await?)))
+}
+
+/// A job's metrics after a step, for dashboards that poll.
+#[utoipa::path(get, path = "/jobs/{id}/metrics", params(("id" = String, Path), MetricParams),
+    responses((status = 200, body = MetricList), (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
+async fn job_metrics(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+    params: Result<Query<MetricParams>, QueryRejection>,
+) -> Result<Json<MetricList>, ApiError> {
+    let id = path_id(id)?;
+    let p = query(params)?;
+    app.jobs.get(&id).await?;
+    let metrics = app
+        .store
+        .job_metrics(&id, p.after, 100_000)
+        .await?
+        .into_iter()
+        .map(|m: JobMetricRecord| MetricView { step: m.step, name: m.name, value: m.value })
+        .collect();
+    Ok(Json(MetricList { metrics }))
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(title = "Kestrel", description = "U0, the coordinator of cooperative multi-UAV inspection."),
+    paths(
+        create_mission,
+        list_missions,
+        get_mission,
+        cancel_mission,
+        mission_tasks,
+        mission_elements,
+        mission_detections,
+        create_job,
+        get_job,
+        job_metrics
+    ),
+    components(schemas(ErrorBody, ApiError))
+)]
+struct ApiDoc;
+
+/// The OpenAPI document of this API.
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    ApiDoc::openapi()
+}
+
+async fn openapi_json() -> Json<utoipa::openapi::OpenApi> {
+    Json(openapi())
+}
+
+async fn not_found() -> ApiError {
+    ApiError::not_found("no such route")
+}
+
+/// The REST router.
+pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
+    Router::new()
+        .route("/missions", get(list_missions).post(create_mission))
+        .route("/missions/{id}", get(get_mission).delete(cancel_mission))
+        .route("/missions/{id}/tasks", get(mission_tasks))
+        .route("/missions/{id}/elements", get(mission_elements))
+        .route("/missions/{id}/detections", get(mission_detections))
+        .route("/jobs", axum::routing::post(create_job))
+        .route("/jobs/{id}", get(get_job))
+        .route("/jobs/{id}/metrics", get(job_metrics))
+        .route("/openapi.json", get(openapi_json))
+        .route("/healthz", get(|| async { "ok" }))
+        .fallback(not_found)
+        .layer(DefaultBodyLimit::max(max_body_bytes))
+        .with_state(app)
+}

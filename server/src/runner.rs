@@ -1,0 +1,381 @@
+//! One running mission: U0's side of the loop. Each step it asks the workers holding the UAVs'
+//! leases for actions (decentralised execution from local observations), steps the world
+//! model, asks for the on-board screening of every image taken, stores the detections, finishes
+//! the step (the closed loop, uplink, allocation) and commits it with a snapshot to resume from.
+//! The same `begin_step` / `finish_step` that `kestrel eval` runs in-process.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::Duration;
+
+use kestrel_core::Environment;
+use kestrel_core::action::Action;
+use kestrel_core::env::{ElementReport, FineTaskReport, StepError};
+use kestrel_core::screening::{ClassScores, ElementInView};
+use kestrel_proto::convert;
+use kestrel_proto::v1::{self, server_message::Kind};
+use tokio::sync::{mpsc, oneshot, watch};
+use tokio::time::Instant;
+use tokio_util::sync::CancellationToken;
+
+use crate::error::ApiError;
+use crate::registry::Registry;
+use crate::store::{DetectionRow, Store};
+
+/// A message for a mission's runner, routed from a worker's session.
+#[derive(Debug)]
+pub enum Inbound {
+    /// Actions of some UAVs for one step.
+    Actions {
+        /// Who sent them.
+        worker: String,
+        /// The batch.
+        batch: v1::ActionBatch,
+    },
+    /// The screening of one image; `reply` says whether it is stored.
+    Detections {
+        /// The batch.
+        batch: v1::DetectionBatch,
+        /// Ok once durable; the error names the field at fault otherwise.
+        reply: oneshot::Sender<Result<(), ApiError>>,
+    },
+    /// Who is near a UAV.
+    Neighbours {
+        /// The UAV.
+        uav: u32,
+        /// Its neighbours.
+        reply: oneshot::Sender<Vec<v1::NeighbourState>>,
+    },
+}
+
+/// How a mission ended.
+#[derive(Debug, PartialEq, Eq)]
+pub enum Ending {
+    /// The episode is over (complete, horizon or empty batteries).
+    Completed,
+    /// Cancelled by a user.
+    Cancelled,
+}
+
+/// Why a runner stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The world model refused a step.
+    #[error(transparent)]
+    Step(#[from] StepError),
+    /// The store failed.
+    #[error(transparent)]
+    Store(#[from] crate::store::StoreError),
+    /// The snapshot could not be written.
+    #[error("snapshot: {0}")]
+    Snapshot(#[from] serde_json::Error),
+    /// The server is shutting down.
+    #[error("the runner's inbox closed")]
+    Closed,
+}
+
+/// How often a waiting runner re-checks leases.
+const TICK: Duration = Duration::from_millis(50);
+
+/// The runner of one mission.
+pub struct Runner {
+    /// Mission id.
+    pub id: String,
+    /// Policy the workers run.
+    pub policy: String,
+    /// Wait for every action before stepping.
+    pub lockstep: bool,
+    /// Without lockstep, how long to wait for actions.
+    pub step_timeout: Duration,
+    /// The world model.
+    pub env: Environment,
+    /// The store.
+    pub store: Store,
+    /// Workers and leases.
+    pub registry: Arc<Registry>,
+    /// Messages from workers.
+    pub inbox: mpsc::UnboundedReceiver<Inbound>,
+    /// The step last committed, for watchers.
+    pub progress: watch::Sender<u32>,
+    /// Set to stop the mission.
+    pub cancel: CancellationToken,
+    /// Elements as last written to the store.
+    pub stored_elements: Vec<ElementReport>,
+    /// Fine tasks as last written to the store.
+    pub stored_fine: Vec<FineTaskReport>,
+}
+
+impl Runner {
+    /// Flies the mission to its end and records how it ended.
+    pub async fn run(mut self) {
+        let outcome = self.fly().await;
+        let metrics = serde_json::to_string(&self.env.metrics()).unwrap_or_else(|_| "{}".into());
+        let (status, error) = match &outcome {
+            Ok(Ending::Completed) => ("completed", None),
+            Ok(Ending::Cancelled) => ("cancelled", None),
+            Err(e) => ("failed", Some(e.to_string())),
+        };
+        tracing::info!(mission = %self.id, status, steps = self.env.steps(), "mission ended");
+        if let Err(e) = self.store.finish_mission(&self.id, status, &metrics, error.as_deref()).await {
+            tracing::error!(mission = %self.id, error = %e, "could not record the end of the mission");
+        }
+        self.registry.release_mission(&self.id, status);
+        self.progress.send_replace(self.env.steps());
+    }
+
+    async fn fly(&mut self) -> Result<Ending, RunError> {
+        let n = self.env.agents();
+        loop {
+            if self.cancel.is_cancelled() {
+                return Ok(Ending::Cancelled);
+            }
+            if self.env.done() {
+                return Ok(Ending::Completed);
+            }
+            let step = self.env.steps();
+            let Some(actions) = self.collect_actions(step, n).await? else { return Ok(Ending::Cancelled) };
+            self.env.begin_step(&actions)?;
+            let frames: Vec<(usize, u64, Vec<ElementInView>)> =
+                self.env.frames().map(|(i, seed, f)| (i, seed, f.to_vec())).collect();
+            let Some(screened) = self.collect_screenings(step, n, &frames).await? else {
+                // Finish the step with no screening so the state stays consistent, then stop.
+                return Ok(Ending::Cancelled);
+            };
+            self.env.finish_step(&screened)?;
+            self.commit().await?;
+            self.progress.send_replace(self.env.steps());
+        }
+    }
+
+    fn all_uavs(n: usize) -> Vec<u32> {
+        (0..n as u32).collect()
+    }
+
+    /// Asks each UAV's lease holder for its action; re-asks when a lease moves to another worker.
+    async fn collect_actions(&mut self, step: u32, n: usize) -> Result<Option<Vec<Action>>, RunError> {
+        let mut actions: Vec<Option<Action>> = vec![None; n];
+        let mut asked: Vec<Option<String>> = vec![None; n];
+        let deadline = (!self.lockstep).then(|| Instant::now() + self.step_timeout);
+        let uavs = Self::all_uavs(n);
+        let observations: Vec<v1::Observation> = self.env.observations().iter().map(convert::observation).collect();
+        loop {
+            self.registry.assign(&self.id, &uavs, &self.policy);
+            let mut by_worker: BTreeMap<String, Vec<v1::UavObservation>> = BTreeMap::new();
+            for uav in 0..n {
+                if actions[uav].is_some() {
+                    continue;
+                }
+                if let Some(w) = self.registry.holder(&self.id, uav as u32) {
+                    if asked[uav].as_ref() != Some(&w) {
+                        by_worker
+                            .entry(w.clone())
+                            .or_default()
+                            .push(v1::UavObservation { uav: uav as u32, observation: Some(observations[uav].clone()) });
+                        asked[uav] = Some(w);
+                    }
+                }
+            }
+            for (w, observations) in by_worker {
+                let req = v1::ObserveRequest { mission_id: self.id.clone(), step, observations };
+                self.registry.send(&w, Kind::Observe(req));
+            }
+            if actions.iter().all(Option::is_some) {
+                return Ok(Some(actions.into_iter().map(Option::unwrap_or_default).collect()));
+            }
+            if deadline.is_some_and(|d| Instant::now() >= d) {
+                return Ok(Some(actions.into_iter().map(Option::unwrap_or_default).collect()));
+            }
+            tokio::select! {
+                _ = self.cancel.cancelled() => return Ok(None),
+                msg = self.inbox.recv() => match msg {
+                    None => return Err(RunError::Closed),
+                    Some(Inbound::Actions { worker, batch }) if batch.step == step => {
+                        for (k, a) in batch.actions.iter().enumerate() {
+                            let uav = a.uav as usize;
+                            if uav >= n || self.registry.holder(&self.id, a.uav).as_deref() != Some(worker.as_str()) {
+                                continue;
+                            }
+                            match convert::from_action(a, &format!("actions[{k}]")) {
+                                Ok(action) => actions[uav] = Some(action),
+                                Err(e) => tracing::warn!(mission = %self.id, %worker, error = %e, "bad action ignored"),
+                            }
+                        }
+                    }
+                    Some(other) => {
+                        self.handle_other(other, step, None, &[]).await?;
+                    }
+                },
+                _ = tokio::time::sleep(TICK) => {}
+            }
+        }
+    }
+
+    /// Asks the holder of each UAV that took an image to screen it; stores each answer as it comes.
+    async fn collect_screenings(
+        &mut self,
+        step: u32,
+        n: usize,
+        frames: &[(usize, u64, Vec<ElementInView>)],
+    ) -> Result<Option<Vec<Vec<ClassScores>>>, RunError> {
+        let mut screened: Vec<Vec<ClassScores>> = vec![Vec::new(); n];
+        let mut pending: Vec<bool> = vec![false; n];
+        for (i, _, _) in frames {
+            pending[*i] = true;
+        }
+        let mut asked: Vec<Option<String>> = vec![None; n];
+        let uavs = Self::all_uavs(n);
+        loop {
+            self.registry.assign(&self.id, &uavs, &self.policy);
+            for (i, seed, frame) in frames {
+                if !pending[*i] {
+                    continue;
+                }
+                if let Some(w) = self.registry.holder(&self.id, *i as u32) {
+                    if asked[*i].as_ref() != Some(&w) {
+                        let req = v1::ScreenRequest {
+                            mission_id: self.id.clone(),
+                            step,
+                            uav: *i as u32,
+                            seed: *seed,
+                            elements: frame.iter().map(convert::element_view).collect(),
+                        };
+                        self.registry.send(&w, Kind::Screen(req));
+                        asked[*i] = Some(w);
+                    }
+                }
+            }
+            if !pending.iter().any(|&p| p) {
+                return Ok(Some(screened));
+            }
+            tokio::select! {
+                _ = self.cancel.cancelled() => return Ok(None),
+                msg = self.inbox.recv() => match msg {
+                    None => return Err(RunError::Closed),
+                    Some(m) => {
+                        if let Some((uav, scores)) = self.handle_other(m, step, Some(&pending), frames).await? {
+                            pending[uav] = false;
+                            screened[uav] = scores;
+                        }
+                    }
+                },
+                _ = tokio::time::sleep(TICK) => {}
+            }
+        }
+    }
+
+    /// Detections, neighbour queries and stale actions. With `pending` (the screening phase),
+    /// a batch that screens an awaited image is checked against it, stored, and returned.
+    async fn handle_other(
+        &mut self,
+        msg: Inbound,
+        step: u32,
+        pending: Option<&[bool]>,
+        frames: &[(usize, u64, Vec<ElementInView>)],
+    ) -> Result<Option<(usize, Vec<ClassScores>)>, RunError> {
+        match msg {
+            Inbound::Actions { .. } => Ok(None),
+            Inbound::Neighbours { uav, reply } => {
+                let near = self
+                    .env
+                    .neighbours_of(uav as usize)
+                    .into_iter()
+                    .map(|(k, p, kind, views)| v1::NeighbourState {
+                        uav: k as u32,
+                        position: Some(convert::vec3(&p)),
+                        assignment: convert::assignment_code(kind),
+                        completed_views: views.iter().map(convert::vec3).collect(),
+                    })
+                    .collect();
+                let _ = reply.send(near);
+                Ok(None)
+            }
+            Inbound::Detections { batch, reply } => {
+                // An image of an earlier step was stored before that step was finished.
+                if batch.step < step {
+                    let _ = reply.send(Ok(()));
+                    return Ok(None);
+                }
+                let uav = batch.uav as usize;
+                let awaited = batch.step == step && pending.is_some_and(|p| p.get(uav).copied().unwrap_or(false));
+                if !awaited {
+                    let already = batch.step == step && pending.is_some() && frames.iter().any(|(i, _, _)| *i == uav);
+                    let _ = reply.send(if already {
+                        Ok(())
+                    } else {
+                        Err(ApiError::invalid(
+                            "step",
+                            format!("no image of uav {} at step {} awaits screening", batch.uav, batch.step),
+                        ))
+                    });
+                    return Ok(None);
+                }
+                let Some((_, _, frame)) = frames.iter().find(|(i, _, _)| *i == uav) else {
+                    let _ = reply.send(Err(ApiError::invalid("uav", "no such image")));
+                    return Ok(None);
+                };
+                match check_detections(&batch, frame) {
+                    Err(e) => {
+                        let _ = reply.send(Err(e));
+                        Ok(None)
+                    }
+                    Ok((rows, scores)) => {
+                        self.store.insert_detections(&self.id, batch.step, batch.uav, &rows).await?;
+                        let _ = reply.send(Ok(()));
+                        Ok(Some((uav, scores)))
+                    }
+                }
+            }
+        }
+    }
+
+    /// Writes the step: progress, snapshot, and what changed.
+    async fn commit(&mut self) -> Result<(), RunError> {
+        let elements: Vec<ElementReport> = self.env.element_reports().collect();
+        let changed: Vec<ElementReport> = elements
+            .iter()
+            .zip(self.stored_elements.iter().map(Some).chain(std::iter::repeat(None)))
+            .filter(|(now, before)| before.is_none_or(|b| b != *now))
+            .map(|(now, _)| *now)
+            .collect();
+        let fine: Vec<FineTaskReport> = self.env.fine_task_reports().collect();
+        let fine_changed: Vec<FineTaskReport> =
+            fine.iter().filter(|f| self.stored_fine.get(f.id as usize) != Some(f)).cloned().collect();
+        let uavs: Vec<_> =
+            self.env.uav_reports().enumerate().map(|(i, u)| (i, u, self.registry.holder(&self.id, i as u32))).collect();
+        let snapshot = serde_json::to_string(&self.env.snapshot()?)?;
+        let metrics = serde_json::to_string(&self.env.metrics())?;
+        self.store.commit_step(&self.id, self.env.steps(), &metrics, &snapshot, &changed, &fine_changed, &uavs).await?;
+        self.stored_elements = elements;
+        self.stored_fine = fine;
+        Ok(())
+    }
+}
+
+/// Checks a detection batch against the image it screens: one entry per element in view, in
+/// order, with valid confidences.
+fn check_detections(
+    batch: &v1::DetectionBatch,
+    frame: &[ElementInView],
+) -> Result<(Vec<DetectionRow>, Vec<ClassScores>), ApiError> {
+    if batch.detections.len() != frame.len() {
+        return Err(ApiError::invalid(
+            "detections",
+            format!("the image shows {} elements, the batch screens {}", frame.len(), batch.detections.len()),
+        ));
+    }
+    let mut rows = Vec::with_capacity(frame.len());
+    let mut scores = Vec::with_capacity(frame.len());
+    for (k, (d, e)) in batch.detections.iter().zip(frame).enumerate() {
+        if d.task != e.task || d.element != e.element {
+            return Err(ApiError::invalid(
+                format!("detections[{k}]"),
+                format!("expected task {} element {}, got task {} element {}", e.task, e.element, d.task, d.element),
+            ));
+        }
+        let field = format!("detections[{k}].scores");
+        let s = convert::scores(&d.scores, &field).map_err(|w| ApiError::invalid(w.field, w.reason))?;
+        rows.push((d.task, d.element, e.quality, s));
+        scores.push(s);
+    }
+    Ok((rows, scores))
+}

@@ -1,0 +1,614 @@
+//! The store: every SQL statement Kestrel runs, behind one type, so that moving to another
+//! database (PostgreSQL for several U0 replicas) changes this file and little else.
+//! SQLite in WAL mode with a busy timeout; writes that must not be lost run in transactions,
+//! and `synchronous = FULL` makes a commit durable before anything is acknowledged.
+
+use std::path::Path;
+use std::str::FromStr;
+use std::time::Duration;
+
+use kestrel_core::env::{ElementReport, FineTaskReport, UavReport};
+use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous};
+use sqlx::{FromRow, Row};
+
+/// A database failure.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// A query or connection failed.
+    #[error("database: {0}")]
+    Db(#[from] sqlx::Error),
+    /// The schema could not be brought up to date.
+    #[error("database migration: {0}")]
+    Migrate(#[from] sqlx::migrate::MigrateError),
+}
+
+type Result<T> = std::result::Result<T, StoreError>;
+
+/// Handle to the database; cheap to clone.
+#[derive(Clone, Debug)]
+pub struct Store {
+    /// Connection pool.
+    pool: SqlitePool,
+}
+
+/// A mission as stored.
+#[derive(Clone, Debug, FromRow)]
+pub struct MissionRecord {
+    /// Mission id.
+    pub id: String,
+    /// Mission name.
+    pub name: String,
+    /// Episode seed.
+    pub seed: i64,
+    /// Policy the workers run.
+    pub policy: String,
+    /// Whether steps wait for every action.
+    pub lockstep: bool,
+    /// running | completed | cancelled | failed.
+    pub status: String,
+    /// Steps committed.
+    pub step: i64,
+    /// Most steps the mission may take.
+    pub horizon: i64,
+    /// Number of UAVs.
+    pub uavs: i64,
+    /// Number of task points.
+    pub task_points: i64,
+    /// Metrics after the last committed step, as JSON.
+    pub metrics_json: String,
+    /// Why it failed, if it did.
+    pub error: Option<String>,
+    /// When it was created (UTC, ISO 8601).
+    pub created_at: String,
+}
+
+/// What creating a mission needs.
+#[derive(Clone, Debug)]
+pub struct NewMission<'a> {
+    /// New id.
+    pub id: &'a str,
+    /// Mission name.
+    pub name: &'a str,
+    /// The validated spec, as JSON.
+    pub spec_json: &'a str,
+    /// Episode seed.
+    pub seed: u64,
+    /// Policy name.
+    pub policy: &'a str,
+    /// Lockstep stepping.
+    pub lockstep: bool,
+    /// Horizon in steps.
+    pub horizon: u32,
+    /// Initial metrics as JSON.
+    pub metrics_json: &'a str,
+    /// The client's idempotency key, if it sent one.
+    pub idempotency_key: Option<&'a str>,
+}
+
+/// A stored detection.
+#[derive(Clone, Debug, FromRow)]
+pub struct DetectionRecord {
+    /// Row id, also the pagination cursor.
+    pub id: i64,
+    /// Step of the image.
+    pub step: i64,
+    /// UAV that took it.
+    pub uav: i64,
+    /// Task point.
+    pub task: i64,
+    /// Element.
+    pub element: i64,
+    /// Image quality of the element.
+    pub quality: f64,
+    /// Crack confidence.
+    pub crack: f64,
+    /// Corrosion confidence.
+    pub corrosion: f64,
+    /// Loosening confidence.
+    pub loosening: f64,
+    /// Deformation confidence.
+    pub deformation: f64,
+    /// c_coarse (eq 10).
+    pub c_coarse: f64,
+}
+
+/// One detection to store: (task, element, quality, per-class scores).
+pub type DetectionRow = (u32, u32, f64, [f64; 4]);
+
+/// A stored element.
+#[derive(Clone, Debug, FromRow)]
+pub struct ElementRecord {
+    /// Task point.
+    pub task: i64,
+    /// Element.
+    pub element: i64,
+    /// key | normal | uninspected.
+    pub class: String,
+    /// Importance weight.
+    pub weight: f64,
+    /// Capture state.
+    pub captured: bool,
+    /// Highest c_coarse.
+    pub c_coarse: f64,
+    /// Quality U0 holds.
+    pub q_final: f64,
+    /// Flagged as suspect.
+    pub suspected: bool,
+}
+
+/// A stored fine task.
+#[derive(Clone, Debug, FromRow)]
+pub struct FineTaskRecord {
+    /// Id within the mission.
+    pub id: i64,
+    /// Task point.
+    pub task: i64,
+    /// Element.
+    pub element: i64,
+    /// Queue priority.
+    pub priority: f64,
+    /// queued | active | done | expired.
+    pub status: String,
+    /// Deadline step.
+    pub deadline: i64,
+    /// Accepted views.
+    pub views_done: i64,
+    /// U_coop as a JSON array.
+    pub cooperators: String,
+}
+
+/// A stored job.
+#[derive(Clone, Debug, FromRow)]
+pub struct JobRecord {
+    /// Job id.
+    pub id: String,
+    /// Kind (eval).
+    pub kind: String,
+    /// Parameters as JSON.
+    pub spec_json: String,
+    /// queued | running | succeeded | failed | cancelled.
+    pub status: String,
+    /// Worker running it.
+    pub worker_id: Option<String>,
+    /// Result as JSON when done.
+    pub result_json: Option<String>,
+    /// Error when failed.
+    pub error: Option<String>,
+}
+
+/// One job metric.
+#[derive(Clone, Debug, FromRow)]
+pub struct JobMetricRecord {
+    /// Step (for evaluation jobs: the episode index).
+    pub step: i64,
+    /// Stable metric name.
+    pub name: String,
+    /// Value.
+    pub value: f64,
+}
+
+fn class_name(c: kestrel_core::screening::ElementClass) -> &'static str {
+    match c {
+        kestrel_core::screening::ElementClass::Key => "key",
+        kestrel_core::screening::ElementClass::Normal => "normal",
+        kestrel_core::screening::ElementClass::Uninspected => "uninspected",
+    }
+}
+
+/// Stable name of a fine-task status.
+pub fn fine_status_name(s: kestrel_core::env::FineStatus) -> &'static str {
+    match s {
+        kestrel_core::env::FineStatus::Queued => "queued",
+        kestrel_core::env::FineStatus::Active => "active",
+        kestrel_core::env::FineStatus::Done => "done",
+        kestrel_core::env::FineStatus::Expired => "expired",
+    }
+}
+
+fn assignment_name(k: kestrel_core::observation::AssignmentKind) -> &'static str {
+    match k {
+        kestrel_core::observation::AssignmentKind::Idle => "idle",
+        kestrel_core::observation::AssignmentKind::Coarse => "survey",
+        kestrel_core::observation::AssignmentKind::Fine => "fine",
+    }
+}
+
+impl Store {
+    /// Opens (creating if needed) the database file and brings its schema up to date.
+    pub async fn open(path: &Path) -> Result<Self> {
+        let url = format!("sqlite://{}", path.display());
+        let options = SqliteConnectOptions::from_str(&url)?
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Full)
+            .busy_timeout(Duration::from_secs(10))
+            .foreign_keys(true);
+        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+        sqlx::migrate!("../migrations").run(&pool).await?;
+        Ok(Store { pool })
+    }
+
+    /// A write transaction, taking the write lock up front (BEGIN IMMEDIATE): a deferred one that
+    /// reads first and writes later can fail at once with SQLITE_BUSY instead of waiting.
+    async fn write(&self) -> Result<sqlx::Transaction<'static, sqlx::Sqlite>> {
+        Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?)
+    }
+
+    /// Creates a mission with its task points, elements and UAVs in one transaction. With an
+    /// idempotency key already used, creates nothing and returns the earlier mission's id.
+    pub async fn insert_mission(
+        &self,
+        m: &NewMission<'_>,
+        spec: &kestrel_core::MissionSpec,
+        elements: &[ElementReport],
+        uavs: &[UavReport],
+    ) -> Result<std::result::Result<(), String>> {
+        let mut tx = self.write().await?;
+        if let Some(key) = m.idempotency_key {
+            let existing = sqlx::query("SELECT id FROM missions WHERE idempotency_key = ?")
+                .bind(key)
+                .fetch_optional(&mut *tx)
+                .await?;
+            if let Some(row) = existing {
+                return Ok(Err(row.get::<String, _>(0)));
+            }
+        }
+        sqlx::query(
+            "INSERT INTO missions (id, name, spec_json, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, idempotency_key)
+             VALUES (?, ?, ?, ?, ?, ?, 'running', 0, ?, ?, ?, ?, ?)",
+        )
+        .bind(m.id)
+        .bind(m.name)
+        .bind(m.spec_json)
+        .bind(m.seed as i64)
+        .bind(m.policy)
+        .bind(m.lockstep)
+        .bind(i64::from(m.horizon))
+        .bind(spec.uavs.len() as i64)
+        .bind(spec.task_points.len() as i64)
+        .bind(m.metrics_json)
+        .bind(m.idempotency_key)
+        .execute(&mut *tx)
+        .await?;
+        for (j, t) in spec.task_points.iter().enumerate() {
+            sqlx::query("INSERT INTO task_points (mission_id, task, x, y, z, radius, bands, sectors) VALUES (?, ?, ?, ?, ?, ?, ?, ?)")
+                .bind(m.id)
+                .bind(j as i64)
+                .bind(t.center.x)
+                .bind(t.center.y)
+                .bind(t.center.z)
+                .bind(t.radius)
+                .bind(i64::from(t.bands))
+                .bind(i64::from(t.sectors))
+                .execute(&mut *tx)
+                .await?;
+        }
+        for e in elements {
+            upsert_element(&mut tx, m.id, e).await?;
+        }
+        for (i, u) in uavs.iter().enumerate() {
+            upsert_uav(&mut tx, m.id, i, u, None).await?;
+        }
+        tx.commit().await?;
+        Ok(Ok(()))
+    }
+
+    /// One mission.
+    pub async fn mission(&self, id: &str) -> Result<Option<MissionRecord>> {
+        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, error, created_at FROM missions WHERE id = ?";
+        Ok(sqlx::query_as(sql).bind(id).fetch_optional(&self.pool).await?)
+    }
+
+    /// All missions, newest first.
+    pub async fn missions(&self) -> Result<Vec<MissionRecord>> {
+        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, error, created_at FROM missions ORDER BY created_at DESC, id";
+        Ok(sqlx::query_as(sql).fetch_all(&self.pool).await?)
+    }
+
+    /// Missions still running, with their spec and latest snapshot: what a restart resumes.
+    pub async fn running_missions(&self) -> Result<Vec<(MissionRecord, String, Option<String>)>> {
+        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, error, created_at FROM missions WHERE status = 'running' ORDER BY created_at, id";
+        let records: Vec<MissionRecord> = sqlx::query_as(sql).fetch_all(&self.pool).await?;
+        let mut out = Vec::with_capacity(records.len());
+        for r in records {
+            let spec: String = sqlx::query("SELECT spec_json FROM missions WHERE id = ?")
+                .bind(&r.id)
+                .fetch_one(&self.pool)
+                .await?
+                .get(0);
+            let snap: Option<String> = sqlx::query("SELECT state_json FROM snapshots WHERE mission_id = ?")
+                .bind(&r.id)
+                .fetch_optional(&self.pool)
+                .await?
+                .map(|row| row.get(0));
+            out.push((r, spec, snap));
+        }
+        Ok(out)
+    }
+
+    /// Commits one step: the mission's progress, the snapshot to resume from, and every element,
+    /// fine task and UAV that changed, all or nothing.
+    #[allow(clippy::too_many_arguments)]
+    pub async fn commit_step(
+        &self,
+        id: &str,
+        step: u32,
+        metrics_json: &str,
+        snapshot_json: &str,
+        elements: &[ElementReport],
+        fine: &[FineTaskReport],
+        uavs: &[(usize, UavReport, Option<String>)],
+    ) -> Result<()> {
+        let mut tx = self.write().await?;
+        sqlx::query("UPDATE missions SET step = ?, metrics_json = ? WHERE id = ?")
+            .bind(i64::from(step))
+            .bind(metrics_json)
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("INSERT INTO snapshots (mission_id, step, state_json) VALUES (?, ?, ?) ON CONFLICT (mission_id) DO UPDATE SET step = excluded.step, state_json = excluded.state_json")
+            .bind(id)
+            .bind(i64::from(step))
+            .bind(snapshot_json)
+            .execute(&mut *tx)
+            .await?;
+        for e in elements {
+            upsert_element(&mut tx, id, e).await?;
+        }
+        for f in fine {
+            let coop = serde_json::to_string(&f.cooperators).unwrap_or_else(|_| "[]".into());
+            sqlx::query(
+                "INSERT INTO fine_tasks (mission_id, id, task, element, priority, status, deadline, views_done, cooperators)
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)
+                 ON CONFLICT (mission_id, id) DO UPDATE SET priority = excluded.priority, status = excluded.status,
+                   views_done = excluded.views_done, cooperators = excluded.cooperators",
+            )
+            .bind(id)
+            .bind(i64::from(f.id))
+            .bind(i64::from(f.task))
+            .bind(i64::from(f.element))
+            .bind(f.priority)
+            .bind(fine_status_name(f.status))
+            .bind(i64::from(f.deadline))
+            .bind(i64::from(f.views_done))
+            .bind(coop)
+            .execute(&mut *tx)
+            .await?;
+        }
+        for (i, u, worker) in uavs {
+            upsert_uav(&mut tx, id, *i, u, worker.as_deref()).await?;
+        }
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// Marks a mission ended (completed, cancelled or failed).
+    pub async fn finish_mission(&self, id: &str, status: &str, metrics_json: &str, error: Option<&str>) -> Result<()> {
+        sqlx::query("UPDATE missions SET status = ?, metrics_json = ?, error = ? WHERE id = ?")
+            .bind(status)
+            .bind(metrics_json)
+            .bind(error)
+            .bind(id)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
+    }
+
+    /// Stores one image's detections as a group; a batch stored before is ignored row by row.
+    /// Returns how many rows were new.
+    pub async fn insert_detections(&self, mission: &str, step: u32, uav: u32, rows: &[DetectionRow]) -> Result<u64> {
+        let mut tx = self.write().await?;
+        let mut inserted = 0;
+        for (task, element, quality, s) in rows {
+            let c = s.iter().copied().fold(0.0, f64::max);
+            let r = sqlx::query(
+                "INSERT OR IGNORE INTO detections (mission_id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse)
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            )
+            .bind(mission)
+            .bind(i64::from(step))
+            .bind(i64::from(uav))
+            .bind(i64::from(*task))
+            .bind(i64::from(*element))
+            .bind(quality)
+            .bind(s[0])
+            .bind(s[1])
+            .bind(s[2])
+            .bind(s[3])
+            .bind(c)
+            .execute(&mut *tx)
+            .await?;
+            inserted += r.rows_affected();
+        }
+        tx.commit().await?;
+        Ok(inserted)
+    }
+
+    /// Detections after row id `after`, oldest first, at most `limit`.
+    pub async fn detections(&self, mission: &str, after: i64, limit: i64) -> Result<Vec<DetectionRecord>> {
+        Ok(sqlx::query_as(
+            "SELECT id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse
+             FROM detections WHERE mission_id = ? AND id > ? ORDER BY id LIMIT ?",
+        )
+        .bind(mission)
+        .bind(after)
+        .bind(limit)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// Number of detections of a mission.
+    pub async fn detection_count(&self, mission: &str) -> Result<u64> {
+        let n: i64 = sqlx::query("SELECT COUNT(*) FROM detections WHERE mission_id = ?")
+            .bind(mission)
+            .fetch_one(&self.pool)
+            .await?
+            .get(0);
+        Ok(n as u64)
+    }
+
+    /// Every element of a mission.
+    pub async fn elements(&self, mission: &str) -> Result<Vec<ElementRecord>> {
+        Ok(sqlx::query_as(
+            "SELECT task, element, class, weight, captured, c_coarse, q_final, suspected FROM elements WHERE mission_id = ? ORDER BY task, element",
+        )
+        .bind(mission)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// Every fine task of a mission, in creation order.
+    pub async fn fine_tasks(&self, mission: &str) -> Result<Vec<FineTaskRecord>> {
+        Ok(sqlx::query_as(
+            "SELECT id, task, element, priority, status, deadline, views_done, cooperators FROM fine_tasks WHERE mission_id = ? ORDER BY id",
+        )
+        .bind(mission)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// Records a registered worker.
+    pub async fn insert_worker(&self, id: &str, name: &str, capabilities_json: &str) -> Result<()> {
+        sqlx::query("INSERT INTO workers (id, name, capabilities_json) VALUES (?, ?, ?)")
+            .bind(id)
+            .bind(name)
+            .bind(capabilities_json)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
+    }
+
+    /// A registered worker's name and capabilities.
+    pub async fn worker(&self, id: &str) -> Result<Option<(String, String)>> {
+        Ok(sqlx::query("SELECT name, capabilities_json FROM workers WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?
+            .map(|r| (r.get(0), r.get(1))))
+    }
+
+    /// Creates a queued job.
+    pub async fn insert_job(&self, id: &str, kind: &str, spec_json: &str) -> Result<()> {
+        sqlx::query("INSERT INTO jobs (id, kind, spec_json, status) VALUES (?, ?, ?, 'queued')")
+            .bind(id)
+            .bind(kind)
+            .bind(spec_json)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
+    }
+
+    /// One job.
+    pub async fn job(&self, id: &str) -> Result<Option<JobRecord>> {
+        Ok(sqlx::query_as("SELECT id, kind, spec_json, status, worker_id, result_json, error FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?)
+    }
+
+    /// Jobs, newest first; only those with `status` when given.
+    pub async fn jobs(&self, status: Option<&str>) -> Result<Vec<JobRecord>> {
+        Ok(sqlx::query_as(
+            "SELECT id, kind, spec_json, status, worker_id, result_json, error FROM jobs WHERE ?1 IS NULL OR status = ?1 ORDER BY created_at DESC, id",
+        )
+        .bind(status)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// Sets a job's status, worker, result and error.
+    pub async fn update_job(
+        &self,
+        id: &str,
+        status: &str,
+        worker: Option<&str>,
+        result: Option<&str>,
+        error: Option<&str>,
+    ) -> Result<()> {
+        sqlx::query(
+            "UPDATE jobs SET status = ?, worker_id = ?, result_json = COALESCE(?, result_json), error = ? WHERE id = ?",
+        )
+        .bind(status)
+        .bind(worker)
+        .bind(result)
+        .bind(error)
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    /// Stores job metrics; a metric sent twice is stored once.
+    pub async fn insert_job_metrics(&self, job: &str, metrics: &[(u64, String, f64)]) -> Result<()> {
+        let mut tx = self.write().await?;
+        for (step, name, value) in metrics {
+            sqlx::query("INSERT OR REPLACE INTO job_metrics (job_id, step, name, value) VALUES (?, ?, ?, ?)")
+                .bind(job)
+                .bind(*step as i64)
+                .bind(name)
+                .bind(value)
+                .execute(&mut *tx)
+                .await?;
+        }
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// A job's metrics with step greater than `after` (all when `None`), in step order.
+    pub async fn job_metrics(&self, job: &str, after: Option<i64>, limit: i64) -> Result<Vec<JobMetricRecord>> {
+        Ok(sqlx::query_as(
+            "SELECT step, name, value FROM job_metrics WHERE job_id = ? AND step > ? ORDER BY step, name LIMIT ?",
+        )
+        .bind(job)
+        .bind(after.unwrap_or(-1))
+        .bind(limit)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+}
+
+async fn upsert_element(tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>, mission: &str, e: &ElementReport) -> Result<()> {
+    sqlx::query(
+        "INSERT INTO elements (mission_id, task, element, class, weight, captured, c_coarse, q_final, suspected)
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)
+         ON CONFLICT (mission_id, task, element) DO UPDATE SET weight = excluded.weight, captured = excluded.captured,
+           c_coarse = excluded.c_coarse, q_final = excluded.q_final, suspected = excluded.suspected",
+    )
+    .bind(mission)
+    .bind(i64::from(e.task))
+    .bind(i64::from(e.element))
+    .bind(class_name(e.class))
+    .bind(e.weight)
+    .bind(e.captured)
+    .bind(e.c_coarse)
+    .bind(e.q_final)
+    .bind(e.suspected)
+    .execute(&mut **tx)
+    .await?;
+    Ok(())
+}
+
+async fn upsert_uav(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    mission: &str,
+    i: usize,
+    u: &UavReport,
+    worker: Option<&str>,
+) -> Result<()> {
+    sqlx::query(
+        "INSERT INTO uavs (mission_id, uav, x, y, z, energy, assignment, worker_id) VALUES (?, ?, ?, ?, ?, ?, ?, ?)
+         ON CONFLICT (mission_id, uav) DO UPDATE SET x = excluded.x, y = excluded.y, z = excluded.z,
+           energy = excluded.energy, assignment = excluded.assignment, worker_id = excluded.worker_id",
+    )
+    .bind(mission)
+    .bind(i as i64)
+    .bind(u.position.x)
+    .bind(u.position.y)
+    .bind(u.position.z)
+    .bind(u.energy)
+    .bind(assignment_name(u.assignment))
+    .bind(worker)
+    .execute(&mut **tx)
+    .await?;
+    Ok(())
+}

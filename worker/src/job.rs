@@ -1,0 +1,100 @@
+//! Jobs on a worker: each runs on a blocking thread and reports its metrics as it goes.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use kestrel_core::eval::{self, EvalRequest};
+use kestrel_proto::v1::agent_message::Kind as Out;
+use kestrel_proto::v1::{self, AgentMessage};
+use tokio::sync::mpsc::UnboundedSender;
+
+/// The jobs this worker runs, with their stop flags.
+#[derive(Default)]
+pub(crate) struct JobRunner {
+    running: HashMap<String, Arc<AtomicBool>>,
+}
+
+fn update(
+    job: &str,
+    metrics: Vec<v1::JobMetric>,
+    result: Option<String>,
+    error: Option<String>,
+    done: bool,
+) -> AgentMessage {
+    AgentMessage {
+        kind: Some(Out::JobUpdate(v1::JobUpdate {
+            job_id: job.to_string(),
+            metrics,
+            result_json: result,
+            error,
+            done,
+        })),
+    }
+}
+
+impl JobRunner {
+    /// Starts a job; its reports go out on `tx`.
+    pub(crate) fn start(&mut self, a: v1::JobAssignment, tx: UnboundedSender<AgentMessage>) {
+        let stop = Arc::new(AtomicBool::new(false));
+        self.running.insert(a.job_id.clone(), stop.clone());
+        tracing::info!(job = %a.job_id, kind = %a.kind, "job started");
+        tokio::task::spawn_blocking(move || {
+            let job = a.job_id.clone();
+            let outcome = run_job(&a, &stop, &tx);
+            let msg = match outcome {
+                Ok(result) => update(&job, Vec::new(), Some(result), None, true),
+                Err(e) => update(&job, Vec::new(), None, Some(e), true),
+            };
+            if !stop.load(Ordering::Relaxed) {
+                let _ = tx.send(msg);
+            }
+            tracing::info!(%job, "job finished");
+        });
+    }
+
+    /// Asks a job to stop.
+    pub(crate) fn cancel(&mut self, job: &str) {
+        if let Some(stop) = self.running.remove(job) {
+            stop.store(true, Ordering::Relaxed);
+        }
+    }
+
+    /// Stops every job (the session ended; U0 will hand them out again).
+    pub(crate) fn cancel_all(&mut self) {
+        for (_, stop) in self.running.drain() {
+            stop.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Runs one job to its end; returns its result as JSON.
+fn run_job(a: &v1::JobAssignment, stop: &AtomicBool, tx: &UnboundedSender<AgentMessage>) -> Result<String, String> {
+    match a.kind.as_str() {
+        "eval" => {
+            let req = EvalRequest::from_json(&a.spec_json).map_err(|e| e.to_string())?;
+            let (scenario, method) = req.resolve().map_err(|e| e.to_string())?;
+            let report = eval::evaluate(&scenario, method, req.episodes, req.seed, |k, m| {
+                let metrics = m
+                    .scalars()
+                    .into_iter()
+                    .map(|(name, value)| v1::JobMetric { step: u64::from(k), name: format!("eval/{name}"), value })
+                    .collect();
+                let sent = tx.send(update(&a.job_id, metrics, None, None, false)).is_ok();
+                sent && !stop.load(Ordering::Relaxed)
+            })
+            .map_err(|e| e.to_string())?;
+            if stop.load(Ordering::Relaxed) {
+                return Err("cancelled".into());
+            }
+            serde_json::to_string(&serde_json::json!({
+                "scenario": report.scenario,
+                "method": report.method,
+                "seeds": report.seeds,
+                "summary": report.summary,
+            }))
+            .map_err(|e| e.to_string())
+        }
+        other => Err(format!("this worker does not run '{other}' jobs")),
+    }
+}

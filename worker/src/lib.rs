@@ -1,0 +1,93 @@
+//! kestrel-worker: the UAV agent runtime and job runner.
+//!
+//! A worker registers with U0, opens one session stream, and then does what U0 asks: for each
+//! UAV it holds a lease on, it chooses the action from the UAV's local observation with the
+//! mission's policy (decentralised execution) and screens the UAV's images; it streams the
+//! detections back and keeps each batch until U0 acknowledges it, so nothing is lost when the
+//! connection drops. It renews its leases with heartbeats, reconnects with backoff, and runs
+//! jobs (evaluations) when it offers to.
+//!
+//! # Layout
+//!
+//! - [`WorkerConfig`]: what `kestrel worker` is told.
+//! - [`run`]: the reconnect loop around one session.
+//! - `session`: one session: leases, actions, screenings, acks, heartbeats.
+//! - `job`: running one job on a blocking thread and reporting its metrics.
+
+mod job;
+mod session;
+
+use std::time::Duration;
+
+/// Configuration of one worker process.
+#[derive(Clone, Debug)]
+pub struct WorkerConfig {
+    /// U0's gRPC address, e.g. `http://127.0.0.1:50051`.
+    pub server: String,
+    /// Name shown in U0's logs.
+    pub name: String,
+    /// The most UAVs this worker flies at once.
+    pub max_uavs: u32,
+    /// Whether it also runs jobs.
+    pub jobs: bool,
+    /// First wait before reconnecting; doubles up to `max_backoff`.
+    pub initial_backoff: Duration,
+    /// Longest wait between reconnection attempts.
+    pub max_backoff: Duration,
+}
+
+impl Default for WorkerConfig {
+    fn default() -> Self {
+        WorkerConfig {
+            server: "http://127.0.0.1:50051".into(),
+            name: "worker".into(),
+            max_uavs: 4,
+            jobs: true,
+            initial_backoff: Duration::from_millis(100),
+            max_backoff: Duration::from_secs(5),
+        }
+    }
+}
+
+/// Why a session ended.
+#[derive(Debug, thiserror::Error)]
+pub enum WorkerError {
+    /// Could not reach U0.
+    #[error("cannot connect to {server}: {source}")]
+    Connect {
+        /// Address.
+        server: String,
+        /// Why.
+        source: tonic::transport::Error,
+    },
+    /// U0 answered with an error.
+    #[error("U0 said: {0}")]
+    Status(#[from] tonic::Status),
+    /// The session stream closed.
+    #[error("the session closed")]
+    Closed,
+}
+
+/// Serves U0 until the process is stopped: reconnects with backoff whenever the session ends.
+pub async fn run(config: WorkerConfig) {
+    let mut state = session::State::default();
+    let mut backoff = config.initial_backoff;
+    loop {
+        match session::run_session(&config, &mut state).await {
+            Ok(()) => backoff = config.initial_backoff,
+            Err(e) => {
+                if state.connected_once {
+                    tracing::warn!(error = %e, retry_in = ?backoff, "session ended; reconnecting");
+                } else {
+                    tracing::info!(error = %e, retry_in = ?backoff, "U0 not reachable yet");
+                }
+                if state.session_was_up {
+                    backoff = config.initial_backoff;
+                    state.session_was_up = false;
+                }
+            }
+        }
+        tokio::time::sleep(backoff).await;
+        backoff = (backoff * 2).min(config.max_backoff);
+    }
+}
