@@ -328,13 +328,18 @@ pub fn routes(app: Arc<App>) -> Result<tonic::service::Routes, tonic_reflection:
     use kestrel_proto::v1::mission_service_server::MissionServiceServer;
     let services = Services(app);
     let (_reporter, health) = tonic_health::server::health_reporter();
-    let reflection = tonic_reflection::server::Builder::configure()
-        .register_encoded_file_descriptor_set(kestrel_proto::FILE_DESCRIPTOR_SET)
-        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
-        .build_v1()?;
+    // Both reflection versions: older clients (grpcurl 1.8) speak only v1alpha.
+    let reflection = || {
+        tonic_reflection::server::Builder::configure()
+            .register_encoded_file_descriptor_set(kestrel_proto::FILE_DESCRIPTOR_SET)
+            .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+    };
+    let reflection_v1 = reflection().build_v1()?;
+    let reflection_v1alpha = reflection().build_v1alpha()?;
     let limit = 16 * 1024 * 1024;
     Ok(tonic::service::Routes::new(health)
-        .add_service(reflection)
+        .add_service(reflection_v1)
+        .add_service(reflection_v1alpha)
         .add_service(MissionServiceServer::new(services.clone()).max_decoding_message_size(limit))
         .add_service(AgentServiceServer::new(services.clone()).max_decoding_message_size(limit))
         .add_service(JobServiceServer::new(services).max_decoding_message_size(limit)))

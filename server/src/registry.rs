@@ -161,7 +161,13 @@ impl Registry {
     pub fn assign(&self, mission: &str, uavs: &[u32], policy: &str) {
         let mut g = self.lock();
         let now = Instant::now();
-        g.leases.retain(|_, l| l.expires > now);
+        g.leases.retain(|(m, uav), l| {
+            let live = l.expires > now;
+            if !live {
+                tracing::warn!(mission = %m, uav, worker = %l.worker, "lease expired");
+            }
+            live
+        });
         let mut load: HashMap<String, u32> = HashMap::new();
         for l in g.leases.values() {
             *load.entry(l.worker.clone()).or_default() += 1;

@@ -1,0 +1,202 @@
+//! Real processes on loopback: a `kestrel serve` and `kestrel worker`s, each test in its own
+//! folder with its own SQLite file and ports.
+
+use std::io::{BufRead, BufReader};
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use kestrel_client::Rest;
+
+/// The kestrel binary under test.
+pub fn kestrel() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_kestrel"))
+}
+
+/// A fresh folder for one test.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("kestrel-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// A free loopback port (bound and released; good enough for a test).
+pub fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("free port")
+}
+
+/// A running `kestrel serve`, killed on drop.
+pub struct Server {
+    child: Child,
+    /// REST base URL.
+    pub http: String,
+    /// gRPC URL.
+    pub grpc: String,
+    /// gRPC host:port.
+    pub grpc_addr: String,
+    db: PathBuf,
+    ports: (u16, u16),
+    lease_ttl_ms: u64,
+}
+
+impl Server {
+    /// Starts U0 on `dir/kestrel.db` with fixed ports (so workers find it again after a restart).
+    pub fn start(dir: &Path, lease_ttl_ms: u64) -> Server {
+        Self::start_on(dir.join("kestrel.db"), (free_port(), free_port()), lease_ttl_ms)
+    }
+
+    fn start_on(db: PathBuf, ports: (u16, u16), lease_ttl_ms: u64) -> Server {
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(db.with_extension("server.log"))
+            .expect("log file");
+        let mut child = kestrel()
+            .args(["serve", "--db"])
+            .arg(&db)
+            .args(["--http", &format!("127.0.0.1:{}", ports.0), "--grpc", &format!("127.0.0.1:{}", ports.1)])
+            .args(["--lease-ttl-ms", &lease_ttl_ms.to_string()])
+            .env("RUST_LOG", "info")
+            .stdout(Stdio::piped())
+            .stderr(log)
+            .spawn()
+            .expect("start kestrel serve");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().expect("stdout")).read_line(&mut line).expect("read listening line");
+        assert!(line.starts_with("listening "), "unexpected first line from kestrel serve: {line:?}");
+        let grpc_addr = format!("127.0.0.1:{}", ports.1);
+        Server {
+            child,
+            http: format!("http://127.0.0.1:{}", ports.0),
+            grpc: format!("http://{grpc_addr}"),
+            grpc_addr,
+            db,
+            ports,
+            lease_ttl_ms,
+        }
+    }
+
+    /// SIGKILLs the server and starts it again on the same database and ports.
+    pub fn kill_and_restart(&mut self) {
+        self.child.kill().expect("kill server");
+        let _ = self.child.wait();
+        let again = Self::start_on(self.db.clone(), self.ports, self.lease_ttl_ms);
+        *self = again;
+    }
+
+    /// The REST client.
+    pub fn rest(&self) -> Rest {
+        Rest::new(&self.http)
+    }
+
+    /// The database file.
+    pub fn db(&self) -> &Path {
+        &self.db
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A running `kestrel worker`, killed on drop.
+pub struct Worker(Child);
+
+impl Worker {
+    /// Starts a worker for up to `uavs` UAVs.
+    pub fn start(server: &Server, uavs: u32, name: &str) -> Worker {
+        let log = std::fs::File::create(server.db.with_extension(format!("{name}.log"))).expect("log file");
+        let child = kestrel()
+            .args(["worker", "--server", &server.grpc, "--uavs", &uavs.to_string(), "--name", name])
+            .env("RUST_LOG", "info")
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .expect("start kestrel worker");
+        Worker(child)
+    }
+
+    /// SIGKILL.
+    pub fn kill(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// Polls the mission until `done` says so, or panics after `limit`.
+pub async fn wait_for(
+    rest: &Rest,
+    id: &str,
+    limit: Duration,
+    done: impl Fn(&kestrel_client::Mission) -> bool,
+) -> kestrel_client::Mission {
+    let start = Instant::now();
+    loop {
+        if let Ok(m) = rest.mission(id).await {
+            if done(&m) {
+                return m;
+            }
+            assert!(start.elapsed() < limit, "mission {id} stuck at step {} ({})", m.step, m.status);
+        } else {
+            assert!(start.elapsed() < limit, "U0 unreachable for {limit:?}");
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// Submits a preset mission over REST.
+pub async fn submit(rest: &Rest, preset: &str, seed: u64, lockstep: bool) -> kestrel_client::Mission {
+    let body = serde_json::json!({ "preset": { "name": preset, "seed": seed }, "lockstep": lockstep });
+    for _ in 0..100 {
+        match rest.create_mission(&body, None).await {
+            Ok(m) => return m,
+            Err(kestrel_client::ClientError::Http(_)) => tokio::time::sleep(Duration::from_millis(50)).await,
+            Err(e) => panic!("submit failed: {e}"),
+        }
+    }
+    panic!("U0 never answered");
+}
+
+/// What the same mission gives in-process, and how many detections it stores (one per element in
+/// each on-board screened image).
+pub fn in_process(preset: kestrel_core::Preset, seed: u64) -> (kestrel_core::metrics::EpisodeMetrics, u64) {
+    use kestrel_core::policy::{GreedyFine, Policy};
+    use kestrel_core::screening::{ProvisionalSurrogate, Screener};
+    use rand::SeedableRng;
+    let mut env = kestrel_core::Environment::new(preset.generate(seed), Default::default()).expect("valid preset");
+    env.reset(seed);
+    let mut actions = vec![kestrel_core::Action::default(); env.agents()];
+    let mut detections = 0u64;
+    while !env.done() {
+        GreedyFine.act(env.observations(), &mut actions);
+        env.begin_step(&actions).expect("step");
+        let mut screened = vec![Vec::new(); env.agents()];
+        let frames: Vec<_> = env.frames().map(|(i, s, f)| (i, s, f.to_vec())).collect();
+        for (i, s, f) in frames {
+            detections += f.len() as u64;
+            ProvisionalSurrogate.screen(&f, &mut rand_chacha::ChaCha8Rng::seed_from_u64(s), &mut screened[i]);
+        }
+        env.finish_step(&screened).expect("step");
+    }
+    (env.metrics(), detections)
+}
+
+/// Counts rows in the mission's SQLite file.
+pub async fn count(db: &Path, sql: &'static str, mission: &str) -> i64 {
+    use sqlx::Row;
+    use sqlx::sqlite::SqliteConnectOptions;
+    let options = SqliteConnectOptions::new().filename(db).read_only(true);
+    let mut conn = sqlx::ConnectOptions::connect(&options).await.expect("open db");
+    sqlx::query(sql).bind(mission).fetch_one(&mut conn).await.expect("query").get(0)
+}

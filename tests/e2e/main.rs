@@ -1,0 +1,6 @@
+//! End-to-end tests: the real `kestrel` server and workers as processes on loopback.
+
+mod harness;
+mod missions;
+mod protocol;
+mod resilience;

@@ -1,0 +1,215 @@
+//! Missions over the network: completion, storage, lockstep determinism, bad input, jobs.
+
+use std::time::Duration;
+
+use kestrel_core::Preset;
+
+use crate::harness::*;
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_rest_mission_completes_stores_its_data_and_equals_the_in_process_run() {
+    let dir = temp_dir("complete");
+    let server = Server::start(&dir, 3000);
+    let _w1 = Worker::start(&server, 2, "w1");
+    let _w2 = Worker::start(&server, 2, "w2");
+    let rest = server.rest();
+    let m = submit(&rest, "small", 21, true).await;
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
+    assert_eq!(done.status, "completed", "{:?}", done.error);
+
+    let (expected, expected_detections) = in_process(Preset::Small, 21);
+    let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
+    assert_eq!(got, expected, "lockstep metrics must equal kestrel eval's");
+    assert!(expected.completed);
+
+    // In SQLite: every detection once, elements and fine tasks as U0 ended them.
+    let db = server.db();
+    assert_eq!(
+        count(db, "SELECT COUNT(*) FROM detections WHERE mission_id = ?", &m.id).await as u64,
+        expected_detections
+    );
+    assert_eq!(done.detections, expected_detections);
+    let captured = count(
+        db,
+        "SELECT COUNT(*) FROM elements WHERE mission_id = ? AND captured = 1 AND class != 'uninspected'",
+        &m.id,
+    )
+    .await;
+    let inspected =
+        count(db, "SELECT COUNT(*) FROM elements WHERE mission_id = ? AND class != 'uninspected'", &m.id).await;
+    assert_eq!(captured, inspected, "coverage 1 means every inspected element is captured");
+    let done_tasks = count(db, "SELECT COUNT(*) FROM fine_tasks WHERE mission_id = ? AND status = 'done'", &m.id).await;
+    assert_eq!(done_tasks as u32, expected.fine_completed);
+
+    // The REST views agree with the store.
+    let elements = rest.get_json(&format!("/missions/{}/elements", m.id)).await.unwrap();
+    assert_eq!(
+        elements["elements"].as_array().unwrap().len() as i64,
+        count(db, "SELECT COUNT(*) FROM elements WHERE mission_id = ?", &m.id).await
+    );
+    let tasks = rest.get_json(&format!("/missions/{}/tasks", m.id)).await.unwrap();
+    assert_eq!(tasks["tasks"].as_array().unwrap().len() as u32, expected.fine_tasks);
+    // Cursor pagination walks every detection exactly once.
+    let mut seen = 0u64;
+    let mut cursor = 0i64;
+    loop {
+        let page = rest.get_json(&format!("/missions/{}/detections?cursor={cursor}&limit=500", m.id)).await.unwrap();
+        seen += page["detections"].as_array().unwrap().len() as u64;
+        match page["next_cursor"].as_i64() {
+            Some(c) => cursor = c,
+            None => break,
+        }
+    }
+    assert_eq!(seen, expected_detections);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn bad_requests_get_4xx_json_naming_the_field() {
+    let dir = temp_dir("bad");
+    let server = Server::start(&dir, 3000);
+    let http = reqwest::Client::new();
+    let post = |body: String| {
+        http.post(format!("{}/missions", server.http)).header("content-type", "application/json").body(body).send()
+    };
+
+    let mut spec = serde_json::to_value(Preset::Small.generate(1)).unwrap();
+    spec["task_points"][0]["radius"] = serde_json::json!(-1.0);
+    let cases: Vec<(String, u16, Option<&str>)> = vec![
+        (serde_json::json!({ "spec": spec }).to_string(), 400, Some("spec.task_points[0].radius")),
+        (serde_json::json!({ "preset": { "name": "huge", "seed": 1 } }).to_string(), 400, Some("preset.name")),
+        (
+            serde_json::json!({ "preset": { "name": "small", "seed": 1 }, "policy": "maddpg" }).to_string(),
+            400,
+            Some("policy"),
+        ),
+        (serde_json::json!({ "preset": { "name": "small", "seed": -1 } }).to_string(), 400, Some("preset.seed")),
+        (serde_json::json!({ "bogus": 1 }).to_string(), 400, Some("bogus")),
+        (serde_json::json!({}).to_string(), 400, Some("spec")),
+        ("{ not json".to_string(), 400, None),
+        ("x".repeat(5 * 1024 * 1024), 413, None),
+    ];
+    for (body, status, field) in cases {
+        let r = post(body).await.unwrap();
+        assert_eq!(r.status().as_u16(), status);
+        let err: serde_json::Value = r.json().await.expect("error bodies are JSON");
+        assert!(err["error"]["code"].is_string() && err["error"]["message"].is_string(), "{err}");
+        if let Some(f) = field {
+            assert!(err["error"]["field"].as_str().unwrap_or_default().starts_with(f), "expected field {f}: {err}");
+        }
+    }
+    for path in
+        ["/missions/nope", "/missions/nope/elements", "/missions/nope/detections", "/jobs/nope", "/no/such/route"]
+    {
+        let r = http.get(format!("{}{path}", server.http)).send().await.unwrap();
+        assert_eq!(r.status().as_u16(), 404, "{path}");
+        let err: serde_json::Value = r.json().await.unwrap();
+        assert_eq!(err["error"]["code"], "not_found");
+    }
+    let r = http.delete(format!("{}/missions/nope", server.http)).send().await.unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    let m = submit(&server.rest(), "small", 3, false).await;
+    for (q, field) in
+        [("limit=0", "limit"), ("cursor=-1", "cursor"), ("cursor=abc", "(query)"), ("limit=5&x=1", "(query)")]
+    {
+        let r = http.get(format!("{}/missions/{}/detections?{q}", server.http, m.id)).send().await.unwrap();
+        assert_eq!(r.status().as_u16(), 400, "{q}");
+        let err: serde_json::Value = r.json().await.unwrap();
+        assert_eq!(err["error"]["field"], field, "{q}: {err}");
+    }
+    let r = http
+        .post(format!("{}/jobs", server.http))
+        .json(&serde_json::json!({ "kind": "dance", "spec": {} }))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let r = http.post(format!("{}/jobs", server.http)).json(&serde_json::json!({ "kind": "eval", "spec": { "scenario": "small", "method": "greedy-fine", "episodes": 0, "seed": 1 } })).send().await.unwrap();
+    let err: serde_json::Value = r.json().await.unwrap();
+    assert_eq!(err["error"]["field"], "spec.episodes");
+    // Nothing above was a 500.
+    let openapi: serde_json::Value =
+        http.get(format!("{}/openapi.json", server.http)).send().await.unwrap().json().await.unwrap();
+    assert!(openapi["paths"]["/missions/{id}/detections"].is_object());
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_idempotency_key_makes_a_retry_return_the_first_mission() {
+    let dir = temp_dir("idem");
+    let server = Server::start(&dir, 3000);
+    let http = reqwest::Client::new();
+    let body = serde_json::json!({ "preset": { "name": "small", "seed": 4 } });
+    let first = http
+        .post(format!("{}/missions", server.http))
+        .header("Idempotency-Key", "k-1")
+        .json(&body)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(first.status().as_u16(), 201);
+    let first: serde_json::Value = first.json().await.unwrap();
+    let again = http
+        .post(format!("{}/missions", server.http))
+        .header("Idempotency-Key", "k-1")
+        .json(&body)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(again.status().as_u16(), 200);
+    let again: serde_json::Value = again.json().await.unwrap();
+    assert_eq!(first["id"], again["id"]);
+    assert_eq!(server.rest().missions().await.unwrap().len(), 1);
+    // Cancelling works and is reported.
+    let c = server.rest().cancel_mission(first["id"].as_str().unwrap()).await.unwrap();
+    assert_eq!(c.status, "cancelled");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_evaluation_job_runs_on_a_worker_and_its_metrics_can_be_polled() {
+    let dir = temp_dir("job");
+    let server = Server::start(&dir, 3000);
+    let _w = Worker::start(&server, 1, "jobs");
+    let rest = server.rest();
+    let job = rest
+        .post_json("/jobs", &serde_json::json!({ "kind": "eval", "spec": { "scenario": "small", "method": "greedy-fine", "episodes": 3, "seed": 50 } }))
+        .await
+        .unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+    let start = std::time::Instant::now();
+    let done = loop {
+        let j = rest.get_json(&format!("/jobs/{id}")).await.unwrap();
+        if j["status"] == "succeeded" || j["status"] == "failed" {
+            break j;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "job stuck: {j}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let all = rest.get_json(&format!("/jobs/{id}/metrics")).await.unwrap();
+    let later = rest.get_json(&format!("/jobs/{id}/metrics?after=0")).await.unwrap();
+    let steps = |v: &serde_json::Value| {
+        v["metrics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["step"].as_i64().unwrap())
+            .collect::<std::collections::BTreeSet<_>>()
+    };
+    assert_eq!(steps(&all), [0, 1, 2].into_iter().collect());
+    assert_eq!(steps(&later), [1, 2].into_iter().collect());
+    // The job's numbers are kestrel eval's.
+    let local = kestrel_core::eval::evaluate(
+        &kestrel_core::eval::Scenario::Preset(Preset::Small),
+        kestrel_core::eval::Method::GreedyFine,
+        3,
+        50,
+        |_, _| true,
+    )
+    .unwrap();
+    let ct = all["metrics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["step"] == 2 && m["name"] == "eval/completion_time")
+        .unwrap();
+    assert_eq!(ct["value"].as_f64().unwrap(), local.episodes[2].completion_time);
+}

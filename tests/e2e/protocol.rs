@@ -1,0 +1,94 @@
+//! Peers nobody here wrote: grpcurl (reflection, health) and a Python grpcio client generated from
+//! proto/. Both come from PyPI into a virtual environment under target/ on first use.
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+
+use crate::harness::*;
+
+/// Pinned versions of the Python tools.
+const REQUIREMENTS: &str = "tests/python/requirements.txt";
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A virtual environment with grpcio, grpcio-tools and grpcurl; created once per checkout.
+fn venv() -> &'static PathBuf {
+    static VENV: OnceLock<PathBuf> = OnceLock::new();
+    VENV.get_or_init(|| {
+        let dir = repo().join("target/e2e-venv");
+        let marker = dir.join(".installed");
+        let want = std::fs::read_to_string(repo().join(REQUIREMENTS)).expect("requirements");
+        if std::fs::read_to_string(&marker).ok().as_deref() != Some(want.as_str()) {
+            let ok =
+                Command::new("python3").args(["-m", "venv"]).arg(&dir).status().expect("python3 -m venv").success();
+            assert!(ok, "could not create {}", dir.display());
+            let ok = Command::new(dir.join("bin/pip"))
+                .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
+                .arg(repo().join(REQUIREMENTS))
+                .status()
+                .expect("pip")
+                .success();
+            assert!(ok, "pip install -r {REQUIREMENTS} failed");
+            std::fs::write(&marker, want).expect("marker");
+        }
+        dir
+    })
+}
+
+fn grpcurl(args: &[&str]) -> String {
+    let out = Command::new(venv().join("bin/grpcurl")).args(args).output().expect("grpcurl");
+    assert!(out.status.success(), "grpcurl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).expect("utf-8")
+}
+
+#[test]
+fn grpcurl_lists_the_services_by_reflection_and_health_is_serving() {
+    let dir = temp_dir("grpcurl");
+    let server = Server::start(&dir, 3000);
+    let services = grpcurl(&["-plaintext", &server.grpc_addr, "list"]);
+    for s in ["kestrel.v1.MissionService", "kestrel.v1.AgentService", "kestrel.v1.JobService", "grpc.health.v1.Health"]
+    {
+        assert!(services.contains(s), "{s} missing from:\n{services}");
+    }
+    let health = grpcurl(&["-plaintext", &server.grpc_addr, "grpc.health.v1.Health/Check"]);
+    assert!(health.contains("SERVING"), "{health}");
+    let described = grpcurl(&["-plaintext", &server.grpc_addr, "describe", "kestrel.v1.MissionService"]);
+    assert!(described.contains("WatchMission"), "{described}");
+    // An unknown mission is NOT_FOUND, a bad request INVALID_ARGUMENT.
+    let out = Command::new(venv().join("bin/grpcurl"))
+        .args(["-plaintext", "-d", r#"{"id": "nope"}"#, &server.grpc_addr, "kestrel.v1.MissionService/GetMission"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("NotFound"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(venv().join("bin/grpcurl"))
+        .args([
+            "-plaintext",
+            "-d",
+            r#"{"preset": {"name": "huge"}}"#,
+            &server.grpc_addr,
+            "kestrel.v1.MissionService/CreateMission",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("InvalidArgument") && err.contains("preset.name"), "{err}");
+}
+
+#[test]
+fn a_python_grpcio_client_submits_and_watches_a_mission() {
+    let dir = temp_dir("python");
+    let server = Server::start(&dir, 3000);
+    let _w = Worker::start(&server, 4, "py");
+    let out = Command::new(venv().join("bin/python"))
+        .arg(repo().join("tests/python/mission_client.py"))
+        .args(["--server", &server.grpc_addr, "--proto", repo().join("proto").to_str().unwrap(), "--out"])
+        .arg(&dir)
+        .output()
+        .expect("python client");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "client failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("final MISSION_STATUS_COMPLETED"), "{stdout}");
+}

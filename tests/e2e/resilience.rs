@@ -1,0 +1,49 @@
+//! Failures: a worker SIGKILLed mid-mission, U0 SIGKILLed and restarted mid-mission. Either way
+//! the mission finishes with exactly the in-process metrics and every detection stored once.
+
+use std::time::Duration;
+
+use kestrel_core::Preset;
+
+use crate::harness::*;
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_killed_workers_leases_expire_and_another_worker_finishes_the_mission() {
+    let dir = temp_dir("worker-kill");
+    let server = Server::start(&dir, 600);
+    let mut doomed = Worker::start(&server, 8, "doomed");
+    let rest = server.rest();
+    let m = submit(&rest, "small", 33, true).await;
+    wait_for(&rest, &m.id, Duration::from_secs(60), |m| m.step >= 40).await;
+    doomed.kill();
+    let _rescuer = Worker::start(&server, 8, "rescuer");
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
+    assert_eq!(done.status, "completed");
+    let (expected, expected_detections) = in_process(Preset::Small, 33);
+    let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics).unwrap();
+    assert_eq!(got, expected);
+    let stored = count(server.db(), "SELECT COUNT(*) FROM detections WHERE mission_id = ?", &m.id).await;
+    assert_eq!(stored as u64, expected_detections, "no detection lost or stored twice");
+    let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
+    assert!(log.contains("lease expired"), "the doomed worker's leases should have expired");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn u0_killed_and_restarted_resumes_the_mission_to_completion() {
+    let dir = temp_dir("server-kill");
+    let mut server = Server::start(&dir, 1000);
+    let _w = Worker::start(&server, 8, "steady");
+    let m = submit(&server.rest(), "small", 44, true).await;
+    let before = wait_for(&server.rest(), &m.id, Duration::from_secs(60), |m| m.step >= 50).await;
+    server.kill_and_restart();
+    let done = wait_for(&server.rest(), &m.id, Duration::from_secs(120), |m| m.status != "running").await;
+    assert_eq!(done.status, "completed");
+    assert!(done.step > before.step);
+    let (expected, expected_detections) = in_process(Preset::Small, 44);
+    let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics).unwrap();
+    assert_eq!(got, expected, "the resumed mission must end exactly as an uninterrupted one");
+    let stored = count(server.db(), "SELECT COUNT(*) FROM detections WHERE mission_id = ?", &m.id).await;
+    assert_eq!(stored as u64, expected_detections, "no detection lost or stored twice across the restart");
+    let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
+    assert!(log.contains("mission resumed"));
+}
