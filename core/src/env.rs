@@ -11,8 +11,6 @@
 // Steps index several per-UAV buffers in lockstep; index loops read clearer than zips here.
 #![allow(clippy::needless_range_loop)]
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::action::{Action, Coop, Shoot};
@@ -27,7 +25,9 @@ use crate::metrics::EpisodeMetrics;
 use crate::mission::{MissionSpec, Vec3};
 use crate::observation::{AssignmentKind, LocalObservation, MAX_NEIGHBOURS, Neighbour};
 use crate::reward;
-use crate::screening::{self, ClassScores, Defect, ElementClass, ElementInView, ProvisionalSurrogate, Screener};
+use crate::screening::{
+    self, ClassScores, Defect, ElementClass, ElementInView, ProvisionalSurrogate, Screener, ScreeningRng,
+};
 use crate::sphere::{self, SphereGrid};
 use crate::validation::SpecError;
 
@@ -767,7 +767,7 @@ impl Environment {
         for (i, out) in screened.iter_mut().enumerate() {
             out.clear();
             if self.options.screening && !self.frames[i].is_empty() {
-                let mut rng = ChaCha8Rng::seed_from_u64(self.screening_seed(i, ScreeningStage::OnBoard));
+                let mut rng = ScreeningRng::new(self.screening_seed(i, ScreeningStage::OnBoard));
                 self.screener.screen(&self.frames[i], &mut rng, out);
             }
         }
@@ -1185,7 +1185,7 @@ impl Environment {
             defect: self.elements[gi].defect,
         }];
         let mut scores = std::mem::take(&mut self.scores);
-        let mut rng = ChaCha8Rng::seed_from_u64(self.screening_seed(i, ScreeningStage::AtU0));
+        let mut rng = ScreeningRng::new(self.screening_seed(i, ScreeningStage::AtU0));
         self.screener.screen(&frame, &mut rng, &mut scores);
         if let Some(s) = scores.first() {
             let s = *s;
@@ -1244,7 +1244,7 @@ impl Environment {
             e.quality *= factor;
         }
         let mut scores = std::mem::take(&mut self.scores);
-        let mut rng = ChaCha8Rng::seed_from_u64(self.screening_seed(i, ScreeningStage::AtU0));
+        let mut rng = ScreeningRng::new(self.screening_seed(i, ScreeningStage::AtU0));
         self.screener.screen(&frame, &mut rng, &mut scores);
         for (e, s) in frame.iter().zip(&scores) {
             let gi = self.offsets[e.task as usize] + e.element as usize;

@@ -3,7 +3,7 @@
 //! triggered above an adaptive threshold. The real YOLO screener and its calibrated surrogate
 //! implement the same trait in later crates; [`ProvisionalSurrogate`] stands in until they land.
 
-use rand::{Rng, RngCore};
+use rand::RngCore;
 
 use crate::defect::DefectClass;
 use crate::mission::{ScreeningSpec, Vec3};
@@ -54,6 +54,40 @@ pub trait Screener: Send {
     fn name(&self) -> &str;
     /// Screens one frame: writes one [`ClassScores`] per element of `frame` into `out`, in order.
     fn screen(&mut self, frame: &[ElementInView], rng: &mut dyn RngCore, out: &mut Vec<ClassScores>);
+}
+
+/// The random numbers a screener draws for one image: SplitMix64 from the image's seed (see
+/// `env::screening_seed`). Small and fast to seed, since every image gets its own, and fixed
+/// by this definition, so a worker and U0 draw the same numbers for the same image.
+#[derive(Clone, Debug)]
+pub struct ScreeningRng(u64);
+
+impl ScreeningRng {
+    /// The generator for an image's seed.
+    pub fn new(seed: u64) -> Self {
+        ScreeningRng(seed)
+    }
+}
+
+impl RngCore for ScreeningRng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn next_u32(&mut self) -> u32 {
+        (self.next_u64() >> 32) as u32
+    }
+
+    fn fill_bytes(&mut self, dest: &mut [u8]) {
+        for chunk in dest.chunks_mut(8) {
+            let v = self.next_u64().to_le_bytes();
+            chunk.copy_from_slice(&v[..chunk.len()]);
+        }
+    }
 }
 
 /// c_coarse = max_k P^k (eq 10), bounded to [0, 1]; 0 when nothing was detected.
@@ -110,10 +144,8 @@ pub fn crack_visibility(defect: &Defect, view_local: &Vec3) -> f64 {
 pub struct ProvisionalSurrogate;
 
 fn normal(rng: &mut dyn RngCore) -> f64 {
-    // Box-Muller on two uniforms: deterministic given the generator.
-    let u1: f64 = rng.random::<f64>().max(1e-300);
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    // Ziggurat: deterministic given the generator, and cheap (rarely any transcendental call).
+    rand_distr::Distribution::<f64>::sample(&rand_distr::StandardNormal, rng)
 }
 
 impl Screener for ProvisionalSurrogate {

@@ -6,8 +6,6 @@ use kestrel_core::eval::run_episode;
 use kestrel_core::policy::{GreedyFine, Policy};
 use kestrel_core::screening::{ProvisionalSurrogate, Screener};
 use kestrel_core::{Action, EnvOptions, Environment, Preset};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 
 /// Runs an episode the way a server and its workers do: actions from observations, then each
 /// frame screened by a separate screener seeded as the environment says.
@@ -27,7 +25,7 @@ fn run_split(env: &mut Environment, seed: u64, snapshot_at: Option<u32>) -> kest
         let mut screened = vec![Vec::new(); e.agents()];
         let frames: Vec<(usize, u64, Vec<_>)> = e.frames().map(|(i, s, f)| (i, s, f.to_vec())).collect();
         for (i, s, frame) in frames {
-            let mut rng = ChaCha8Rng::seed_from_u64(s);
+            let mut rng = kestrel_core::screening::ScreeningRng::new(s);
             worker_screener.screen(&frame, &mut rng, &mut screened[i]);
         }
         e.finish_step(&screened).unwrap();

@@ -173,7 +173,6 @@ pub async fn submit(rest: &Rest, preset: &str, seed: u64, lockstep: bool) -> kes
 pub fn in_process(preset: kestrel_core::Preset, seed: u64) -> (kestrel_core::metrics::EpisodeMetrics, u64) {
     use kestrel_core::policy::{GreedyFine, Policy};
     use kestrel_core::screening::{ProvisionalSurrogate, Screener};
-    use rand::SeedableRng;
     let mut env = kestrel_core::Environment::new(preset.generate(seed), Default::default()).expect("valid preset");
     env.reset(seed);
     let mut actions = vec![kestrel_core::Action::default(); env.agents()];
@@ -185,7 +184,7 @@ pub fn in_process(preset: kestrel_core::Preset, seed: u64) -> (kestrel_core::met
         let frames: Vec<_> = env.frames().map(|(i, s, f)| (i, s, f.to_vec())).collect();
         for (i, s, f) in frames {
             detections += f.len() as u64;
-            ProvisionalSurrogate.screen(&f, &mut rand_chacha::ChaCha8Rng::seed_from_u64(s), &mut screened[i]);
+            ProvisionalSurrogate.screen(&f, &mut kestrel_core::screening::ScreeningRng::new(s), &mut screened[i]);
         }
         env.finish_step(&screened).expect("step");
     }

@@ -5,14 +5,12 @@ use std::time::Duration;
 
 use kestrel_core::eval::Method;
 use kestrel_core::policy::Policy;
-use kestrel_core::screening::{ProvisionalSurrogate, Screener};
+use kestrel_core::screening::{ProvisionalSurrogate, Screener, ScreeningRng};
 use kestrel_proto::convert;
 use kestrel_proto::v1::agent_message::Kind as Out;
 use kestrel_proto::v1::agent_service_client::AgentServiceClient;
 use kestrel_proto::v1::server_message::Kind as In;
 use kestrel_proto::v1::{self, AgentMessage};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::UnboundedReceiverStream;
 
@@ -134,7 +132,7 @@ pub(crate) async fn run_session(config: &WorkerConfig, state: &mut State) -> Res
                     tracing::warn!(error = %e, "cannot screen an image U0 described badly");
                     continue;
                 }
-                let mut rng = ChaCha8Rng::seed_from_u64(req.seed);
+                let mut rng = ScreeningRng::new(req.seed);
                 let mut scores = Vec::with_capacity(frame.len());
                 screener.screen(&frame, &mut rng, &mut scores);
                 let seq = state.next_seq;
