@@ -209,22 +209,30 @@ impl AgentService for Services {
                         let seq = batch.seq;
                         let mission = batch.mission_id.clone();
                         let (reply, answer) = oneshot::channel();
-                        let result = if app.missions.route(&mission, Inbound::Detections { batch, reply }) {
-                            answer.await.unwrap_or_else(|_| Err(ApiError::precondition("the mission ended")))
-                        } else {
-                            match app.store.mission(&mission).await {
-                                // A batch for a mission that has ended was stored before it ended.
-                                Ok(Some(_)) => Ok(()),
-                                _ => Err(ApiError::not_found(format!("no mission '{mission}'"))),
-                            }
-                        };
-                        let reply = match result {
-                            Ok(()) => Kind::Ack(v1::Ack { seq }),
-                            Err(e) => {
-                                Kind::Reject(v1::Reject { seq, field: e.field.unwrap_or_default(), reason: e.message })
-                            }
-                        };
-                        let _ = tx.send(Ok(v1::ServerMessage { kind: Some(reply) }));
+                        let routed = app.missions.route(&mission, Inbound::Detections { batch, reply });
+                        let (app, tx) = (app.clone(), tx.clone());
+                        // The ack comes when the step commits: wait for it aside, so the next
+                        // batches of this stream keep flowing meanwhile.
+                        tokio::spawn(async move {
+                            let result = if routed {
+                                answer.await.unwrap_or_else(|_| Err(ApiError::precondition("the mission ended")))
+                            } else {
+                                match app.store.mission(&mission).await {
+                                    // A batch for a mission that has ended was stored before it ended.
+                                    Ok(Some(_)) => Ok(()),
+                                    _ => Err(ApiError::not_found(format!("no mission '{mission}'"))),
+                                }
+                            };
+                            let reply = match result {
+                                Ok(()) => Kind::Ack(v1::Ack { seq }),
+                                Err(e) => Kind::Reject(v1::Reject {
+                                    seq,
+                                    field: e.field.unwrap_or_default(),
+                                    reason: e.message,
+                                }),
+                            };
+                            let _ = tx.send(Ok(v1::ServerMessage { kind: Some(reply) }));
+                        });
                     }
                     Some(AgentKind::JobUpdate(u)) => {
                         if let Err(e) = app.jobs.update(&worker, u).await {

@@ -129,6 +129,7 @@ impl Missions {
             progress,
             cancel: cancel.clone(),
             stored_elements: stored,
+            accepted: Vec::new(),
         };
         self.runners().insert(id, Handle { inbox: inbox_tx, progress: progress_rx, cancel });
         tokio::spawn(runner.run());

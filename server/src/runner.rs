@@ -103,6 +103,21 @@ pub struct Runner {
     pub stored_elements: Vec<ElementReport>,
     /// Fine tasks as last written to the store.
     pub stored_fine: Vec<FineTaskReport>,
+    /// Detection batches of the step in progress, waiting for its commit to be acknowledged.
+    pub accepted: Vec<AcceptedBatch>,
+}
+
+/// A checked detection batch, stored with its step and acknowledged after the commit.
+#[derive(Debug)]
+pub struct AcceptedBatch {
+    /// Step of the image.
+    step: u32,
+    /// UAV that took it.
+    uav: u32,
+    /// Its detections.
+    rows: Vec<DetectionRow>,
+    /// Where the acknowledgement goes.
+    reply: oneshot::Sender<Result<(), ApiError>>,
 }
 
 impl Runner {
@@ -319,8 +334,8 @@ impl Runner {
                         Ok(None)
                     }
                     Ok((rows, scores)) => {
-                        self.store.insert_detections(&self.id, batch.step, batch.uav, &rows).await?;
-                        let _ = reply.send(Ok(()));
+                        // Stored with the step, in one transaction; acknowledged after it commits.
+                        self.accepted.push(AcceptedBatch { step: batch.step, uav: batch.uav, rows, reply });
                         Ok(Some((uav, scores)))
                     }
                 }
@@ -328,7 +343,9 @@ impl Runner {
         }
     }
 
-    /// Writes the step: progress, snapshot, and what changed.
+    /// Writes the step: its detections, progress, snapshot, and what changed; then acknowledges
+    /// the detection batches. A crash before the commit loses nothing acknowledged: the
+    /// restarted U0 re-runs the step and the workers, still holding the batches, resend them.
     async fn commit(&mut self) -> Result<(), RunError> {
         let elements: Vec<ElementReport> = self.env.element_reports().collect();
         let changed: Vec<ElementReport> = elements
@@ -344,7 +361,15 @@ impl Runner {
             self.env.uav_reports().enumerate().map(|(i, u)| (i, u, self.registry.holder(&self.id, i as u32))).collect();
         let snapshot = serde_json::to_string(&self.env.snapshot()?)?;
         let metrics = serde_json::to_string(&self.env.metrics())?;
-        self.store.commit_step(&self.id, self.env.steps(), &metrics, &snapshot, &changed, &fine_changed, &uavs).await?;
+        let accepted = std::mem::take(&mut self.accepted);
+        let detections: Vec<(u32, u32, Vec<DetectionRow>)> =
+            accepted.iter().map(|a| (a.step, a.uav, a.rows.clone())).collect();
+        self.store
+            .commit_step(&self.id, self.env.steps(), &metrics, &snapshot, &detections, &changed, &fine_changed, &uavs)
+            .await?;
+        for a in accepted {
+            let _ = a.reply.send(Ok(()));
+        }
         self.stored_elements = elements;
         self.stored_fine = fine;
         Ok(())

@@ -328,6 +328,8 @@ impl Store {
 
     /// Commits one step: the mission's progress, the snapshot to resume from, and every element,
     /// fine task and UAV that changed, all or nothing.
+    /// The step's detection batches (`(step, uav, rows)`) go in the same transaction: one
+    /// durable commit for the whole step, after which every batch can be acknowledged.
     #[allow(clippy::too_many_arguments)]
     pub async fn commit_step(
         &self,
@@ -335,11 +337,15 @@ impl Store {
         step: u32,
         metrics_json: &str,
         snapshot_json: &str,
+        detections: &[(u32, u32, Vec<DetectionRow>)],
         elements: &[ElementReport],
         fine: &[FineTaskReport],
         uavs: &[(usize, UavReport, Option<String>)],
     ) -> Result<()> {
         let mut tx = self.write().await?;
+        for (image_step, uav, rows) in detections {
+            insert_detection_rows(&mut tx, id, *image_step, *uav, rows).await?;
+        }
         sqlx::query("UPDATE missions SET step = ?, metrics_json = ? WHERE id = ?")
             .bind(i64::from(step))
             .bind(metrics_json)
@@ -398,30 +404,9 @@ impl Store {
     /// Returns how many rows were new.
     pub async fn insert_detections(&self, mission: &str, step: u32, uav: u32, rows: &[DetectionRow]) -> Result<u64> {
         let mut tx = self.write().await?;
-        let mut inserted = 0;
-        for (task, element, quality, s) in rows {
-            let c = s.iter().copied().fold(0.0, f64::max);
-            let r = sqlx::query(
-                "INSERT OR IGNORE INTO detections (mission_id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse)
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            )
-            .bind(mission)
-            .bind(i64::from(step))
-            .bind(i64::from(uav))
-            .bind(i64::from(*task))
-            .bind(i64::from(*element))
-            .bind(quality)
-            .bind(s[0])
-            .bind(s[1])
-            .bind(s[2])
-            .bind(s[3])
-            .bind(c)
-            .execute(&mut *tx)
-            .await?;
-            inserted += r.rows_affected();
-        }
+        let n = insert_detection_rows(&mut tx, mission, step, uav, rows).await?;
         tx.commit().await?;
-        Ok(inserted)
+        Ok(n)
     }
 
     /// Detections after row id `after`, oldest first, at most `limit`.
@@ -565,6 +550,41 @@ impl Store {
         .fetch_all(&self.pool)
         .await?)
     }
+}
+
+/// Rows per multi-row INSERT: 11 parameters a row stays under SQLite's 999-parameter floor.
+const ROWS_PER_INSERT: usize = 90;
+
+/// Inserts detections with multi-row INSERT OR IGNORE statements (one round trip per 90 rows).
+async fn insert_detection_rows(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    mission: &str,
+    step: u32,
+    uav: u32,
+    rows: &[DetectionRow],
+) -> Result<u64> {
+    let mut inserted = 0;
+    for chunk in rows.chunks(ROWS_PER_INSERT) {
+        let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
+            "INSERT OR IGNORE INTO detections (mission_id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
+        );
+        qb.push_values(chunk, |mut b, (task, element, quality, s)| {
+            let c = s.iter().copied().fold(0.0, f64::max);
+            b.push_bind(mission.to_string())
+                .push_bind(i64::from(step))
+                .push_bind(i64::from(uav))
+                .push_bind(i64::from(*task))
+                .push_bind(i64::from(*element))
+                .push_bind(*quality)
+                .push_bind(s[0])
+                .push_bind(s[1])
+                .push_bind(s[2])
+                .push_bind(s[3])
+                .push_bind(c);
+        });
+        inserted += qb.build().execute(&mut **tx).await?.rows_affected();
+    }
+    Ok(inserted)
 }
 
 async fn upsert_element(tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>, mission: &str, e: &ElementReport) -> Result<()> {
