@@ -14,6 +14,7 @@ CREATE TABLE missions (
     uavs            INTEGER NOT NULL,
     task_points     INTEGER NOT NULL,
     metrics_json    TEXT NOT NULL,
+    detections      INTEGER NOT NULL DEFAULT 0,  -- rows in detections, kept with each step's commit
     error           TEXT,
     idempotency_key TEXT UNIQUE,
     created_at      TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))

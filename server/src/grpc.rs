@@ -60,9 +60,8 @@ pub fn create_request(r: v1::CreateMissionRequest) -> Result<CreateMission, ApiE
 
 impl Services {
     async fn mission_proto(&self, id: &str) -> Result<v1::Mission, ApiError> {
-        let store = &self.0.store;
-        let rec = store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
-        Ok(missions::to_proto(&rec, store.detection_count(id).await?))
+        let rec = self.0.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
+        Ok(missions::to_proto(&rec))
     }
 }
 
@@ -85,12 +84,7 @@ impl MissionService for Services {
         &self,
         _: Request<v1::ListMissionsRequest>,
     ) -> Result<Response<v1::ListMissionsResponse>, Status> {
-        let store = &self.0.store;
-        let mut missions = Vec::new();
-        for rec in store.missions().await.map_err(ApiError::from)? {
-            let n = store.detection_count(&rec.id).await.map_err(ApiError::from)?;
-            missions.push(missions::to_proto(&rec, n));
-        }
+        let missions = self.0.store.missions().await.map_err(ApiError::from)?.iter().map(missions::to_proto).collect();
         Ok(Response::new(v1::ListMissionsResponse { missions }))
     }
 

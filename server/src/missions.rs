@@ -226,7 +226,7 @@ pub fn metrics_of(rec: &MissionRecord) -> EpisodeMetrics {
 }
 
 /// A stored mission on the wire.
-pub fn to_proto(rec: &MissionRecord, detections: u64) -> v1::Mission {
+pub fn to_proto(rec: &MissionRecord) -> v1::Mission {
     v1::Mission {
         id: rec.id.clone(),
         name: rec.name.clone(),
@@ -239,7 +239,7 @@ pub fn to_proto(rec: &MissionRecord, detections: u64) -> v1::Mission {
         uavs: rec.uavs as u32,
         task_points: rec.task_points as u32,
         metrics: Some(convert::metrics(&metrics_of(rec))),
-        detections,
+        detections: rec.detections as u64,
         error: rec.error.clone().unwrap_or_default(),
     }
 }

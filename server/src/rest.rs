@@ -241,7 +241,7 @@ pub struct MetricList {
     pub metrics: Vec<MetricView>,
 }
 
-fn mission_view(r: MissionRecord, detections: u64) -> MissionView {
+fn mission_view(r: MissionRecord) -> MissionView {
     MissionView {
         metrics: serde_json::from_str(&r.metrics_json).unwrap_or(serde_json::Value::Null),
         id: r.id,
@@ -254,7 +254,7 @@ fn mission_view(r: MissionRecord, detections: u64) -> MissionView {
         lockstep: r.lockstep,
         uavs: r.uavs,
         task_points: r.task_points,
-        detections,
+        detections: r.detections as u64,
         error: r.error,
         created_at: r.created_at,
     }
@@ -350,19 +350,14 @@ async fn create_mission(
         None => None,
     };
     let (rec, created) = app.missions.create(create_request(body, key)?).await?;
-    let n = app.store.detection_count(&rec.id).await?;
     let status = if created { StatusCode::CREATED } else { StatusCode::OK };
-    Ok((status, Json(mission_view(rec, n))))
+    Ok((status, Json(mission_view(rec))))
 }
 
 /// Lists missions, newest first.
 #[utoipa::path(get, path = "/missions", responses((status = 200, body = MissionList)))]
 async fn list_missions(State(app): State<Arc<App>>) -> Result<Json<MissionList>, ApiError> {
-    let mut missions = Vec::new();
-    for rec in app.store.missions().await? {
-        let n = app.store.detection_count(&rec.id).await?;
-        missions.push(mission_view(rec, n));
-    }
+    let missions = app.store.missions().await?.into_iter().map(mission_view).collect();
     Ok(Json(MissionList { missions }))
 }
 
@@ -378,9 +373,7 @@ async fn get_mission(
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<MissionView>, ApiError> {
     let id = path_id(id)?;
-    let rec = find_mission(&app, &id).await?;
-    let n = app.store.detection_count(&id).await?;
-    Ok(Json(mission_view(rec, n)))
+    Ok(Json(mission_view(find_mission(&app, &id).await?)))
 }
 
 /// Cancels a running mission (a finished one is returned as it is).
@@ -391,9 +384,7 @@ async fn cancel_mission(
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<MissionView>, ApiError> {
     let id = path_id(id)?;
-    let rec = app.missions.cancel(&id).await?;
-    let n = app.store.detection_count(&id).await?;
-    Ok(Json(mission_view(rec, n)))
+    Ok(Json(mission_view(app.missions.cancel(&id).await?)))
 }
 
 /// U0's fine tasks for a mission.

@@ -56,6 +56,8 @@ pub struct MissionRecord {
     pub task_points: i64,
     /// Metrics after the last committed step, as JSON.
     pub metrics_json: String,
+    /// Detections stored.
+    pub detections: i64,
     /// Why it failed, if it did.
     pub error: Option<String>,
     /// When it was created (UTC, ISO 8601).
@@ -295,19 +297,19 @@ impl Store {
 
     /// One mission.
     pub async fn mission(&self, id: &str) -> Result<Option<MissionRecord>> {
-        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, error, created_at FROM missions WHERE id = ?";
+        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at FROM missions WHERE id = ?";
         Ok(sqlx::query_as(sql).bind(id).fetch_optional(&self.pool).await?)
     }
 
     /// All missions, newest first.
     pub async fn missions(&self) -> Result<Vec<MissionRecord>> {
-        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, error, created_at FROM missions ORDER BY created_at DESC, id";
+        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at FROM missions ORDER BY created_at DESC, id";
         Ok(sqlx::query_as(sql).fetch_all(&self.pool).await?)
     }
 
     /// Missions still running, with their spec and latest snapshot: what a restart resumes.
     pub async fn running_missions(&self) -> Result<Vec<(MissionRecord, String, Option<String>)>> {
-        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, error, created_at FROM missions WHERE status = 'running' ORDER BY created_at, id";
+        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at FROM missions WHERE status = 'running' ORDER BY created_at, id";
         let records: Vec<MissionRecord> = sqlx::query_as(sql).fetch_all(&self.pool).await?;
         let mut out = Vec::with_capacity(records.len());
         for r in records {
@@ -343,12 +345,14 @@ impl Store {
         uavs: &[(usize, UavReport, Option<String>)],
     ) -> Result<()> {
         let mut tx = self.write().await?;
+        let mut inserted = 0;
         for (image_step, uav, rows) in detections {
-            insert_detection_rows(&mut tx, id, *image_step, *uav, rows).await?;
+            inserted += insert_detection_rows(&mut tx, id, *image_step, *uav, rows).await?;
         }
-        sqlx::query("UPDATE missions SET step = ?, metrics_json = ? WHERE id = ?")
+        sqlx::query("UPDATE missions SET step = ?, metrics_json = ?, detections = detections + ? WHERE id = ?")
             .bind(i64::from(step))
             .bind(metrics_json)
+            .bind(inserted as i64)
             .bind(id)
             .execute(&mut *tx)
             .await?;
@@ -405,6 +409,11 @@ impl Store {
     pub async fn insert_detections(&self, mission: &str, step: u32, uav: u32, rows: &[DetectionRow]) -> Result<u64> {
         let mut tx = self.write().await?;
         let n = insert_detection_rows(&mut tx, mission, step, uav, rows).await?;
+        sqlx::query("UPDATE missions SET detections = detections + ? WHERE id = ?")
+            .bind(n as i64)
+            .bind(mission)
+            .execute(&mut *tx)
+            .await?;
         tx.commit().await?;
         Ok(n)
     }
@@ -420,16 +429,6 @@ impl Store {
         .bind(limit)
         .fetch_all(&self.pool)
         .await?)
-    }
-
-    /// Number of detections of a mission.
-    pub async fn detection_count(&self, mission: &str) -> Result<u64> {
-        let n: i64 = sqlx::query("SELECT COUNT(*) FROM detections WHERE mission_id = ?")
-            .bind(mission)
-            .fetch_one(&self.pool)
-            .await?
-            .get(0);
-        Ok(n as u64)
     }
 
     /// Every element of a mission.
