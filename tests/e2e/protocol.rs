@@ -92,3 +92,25 @@ fn a_python_grpcio_client_submits_and_watches_a_mission() {
     assert!(out.status.success(), "client failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("final MISSION_STATUS_COMPLETED"), "{stdout}");
 }
+
+#[test]
+fn schemathesis_finds_no_server_error_and_no_response_off_the_openapi_document() {
+    let dir = temp_dir("schemathesis");
+    let server = Server::start(&dir, 3000);
+    let out = Command::new(venv().join("bin/schemathesis"))
+        .args(["run", &format!("{}/openapi.json", server.http)])
+        .args([
+            "--checks",
+            "not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance,response_headers_conformance",
+            "--max-examples",
+            "40",
+            "--seed",
+            "1",
+        ])
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("schemathesis");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "schemathesis failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("passed"), "{stdout}");
+}
