@@ -5,7 +5,6 @@ use std::pin::Pin;
 use std::sync::Arc;
 
 use futures::Stream;
-use kestrel_core::{MissionSpec, Preset};
 use kestrel_proto::v1::agent_message::Kind as AgentKind;
 use kestrel_proto::v1::agent_service_server::AgentService;
 use kestrel_proto::v1::job_service_server::JobService;
@@ -32,21 +31,8 @@ pub struct Services(pub Arc<App>);
 /// Builds a [`CreateMission`] from the wire request, naming the field at fault.
 pub fn create_request(r: v1::CreateMissionRequest) -> Result<CreateMission, ApiError> {
     let (spec, default_seed) = match r.source {
-        Some(Source::SpecJson(text)) => {
-            let spec = MissionSpec::from_json(&text)
-                .map_err(|e| ApiError::invalid(format!("spec_json.{}", e.field), e.reason))?;
-            (spec, 0)
-        }
-        Some(Source::Preset(p)) => {
-            let preset = Preset::from_name(&p.name).ok_or_else(|| {
-                let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-                ApiError::invalid(
-                    "preset.name",
-                    format!("unknown preset '{}'; choose one of {}", p.name, names.join(", ")),
-                )
-            })?;
-            (preset.generate(p.seed), p.seed)
-        }
+        Some(Source::SpecJson(text)) => (missions::spec_from_json(&text, "spec_json")?, 0),
+        Some(Source::Preset(p)) => (missions::preset_mission(&p.name, p.seed)?, p.seed),
         None => return Err(ApiError::invalid("source", "give spec_json or preset")),
     };
     Ok(CreateMission {

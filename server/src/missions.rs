@@ -47,6 +47,20 @@ pub struct Missions {
     runners: Mutex<HashMap<String, Handle>>,
 }
 
+/// A mission spec from JSON; errors name the field under `prefix` (the request field holding it).
+pub fn spec_from_json(text: &str, prefix: &str) -> Result<MissionSpec, ApiError> {
+    MissionSpec::from_json(text).map_err(|e| ApiError::invalid(format!("{prefix}.{}", e.field), e.reason))
+}
+
+/// The mission a preset generates for `seed`; an unknown name is an error on `preset.name`.
+pub fn preset_mission(name: &str, seed: u64) -> Result<MissionSpec, ApiError> {
+    let preset = kestrel_core::Preset::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = kestrel_core::Preset::ALL.iter().map(|p| p.name()).collect();
+        ApiError::invalid("preset.name", format!("unknown preset '{name}'; choose one of {}", names.join(", ")))
+    })?;
+    Ok(preset.generate(seed))
+}
+
 /// Parses a policy name into the method it stands for.
 pub fn method(policy: &str) -> Result<Method, ApiError> {
     Method::from_name(policy).ok_or_else(|| {

@@ -10,13 +10,12 @@ use axum::http::{HeaderMap, StatusCode};
 use axum::response::IntoResponse;
 use axum::routing::get;
 use axum::{Json, Router};
-use kestrel_core::{MissionSpec, Preset};
 use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, OpenApi, ToSchema};
 
 use crate::App;
 use crate::error::{ApiError, ErrorBody, ErrorCode};
-use crate::missions::CreateMission;
+use crate::missions::{self, CreateMission};
 use crate::store::{DetectionRecord, ElementRecord, FineTaskRecord, JobMetricRecord, JobRecord, MissionRecord};
 
 /// Body of `POST /missions`: a full mission spec, or a preset and its seed.
@@ -299,22 +298,8 @@ fn query<T>(q: Result<Query<T>, QueryRejection>) -> Result<T, ApiError> {
 /// Parses the body of `POST /missions` into a [`CreateMission`].
 pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<CreateMission, ApiError> {
     let (spec, default_seed) = match (body.spec, body.preset) {
-        (Some(spec), None) => {
-            let text = spec.to_string();
-            let spec =
-                MissionSpec::from_json(&text).map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
-            (spec, 0)
-        }
-        (None, Some(p)) => {
-            let preset = Preset::from_name(&p.name).ok_or_else(|| {
-                let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-                ApiError::invalid(
-                    "preset.name",
-                    format!("unknown preset '{}'; choose one of {}", p.name, names.join(", ")),
-                )
-            })?;
-            (preset.generate(p.seed), p.seed)
-        }
+        (Some(spec), None) => (missions::spec_from_json(&spec.to_string(), "spec")?, 0),
+        (None, Some(p)) => (missions::preset_mission(&p.name, p.seed)?, p.seed),
         (Some(_), Some(_)) => return Err(ApiError::invalid("spec", "give either spec or preset, not both")),
         (None, None) => return Err(ApiError::invalid("spec", "give spec (a mission spec) or preset")),
     };
