@@ -30,6 +30,9 @@ pub struct ServeArgs {
     /// Without lockstep, how long a step waits for actions, in milliseconds.
     #[arg(long, default_value_t = 200)]
     step_timeout_ms: u64,
+    /// Store each mission's snapshot every this many steps; a restart replays the steps since.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    snapshot_every: u32,
 }
 
 /// Runs U0 until interrupted. Prints one line `listening http=ADDR grpc=ADDR` once ready.
@@ -40,6 +43,7 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
         grpc: args.grpc,
         lease_ttl: Duration::from_millis(args.lease_ttl_ms),
         step_timeout: Duration::from_millis(args.step_timeout_ms),
+        snapshot_every: args.snapshot_every,
         ..Default::default()
     };
     let running = kestrel_server::start(config).await?;

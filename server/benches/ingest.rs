@@ -62,7 +62,7 @@ fn ingest(c: &mut Criterion) {
         b.iter(|| {
             let images: Vec<(u32, u32, Vec<DetectionRow>)> =
                 (0..IMAGES as u32).map(|uav| (step, uav, rows(step))).collect();
-            rt.block_on(store.commit_step("bench", 1, "{}", "{}", &images, &[], &[], &[])).expect("commit");
+            rt.block_on(store.commit_step("bench", 1, "{}", Some("{}"), &images, &[], &[], &[])).expect("commit");
             step += 1;
         })
     });

@@ -19,6 +19,9 @@ pub struct ServerConfig {
     pub step_timeout: Duration,
     /// Largest request body accepted by the REST API, in bytes.
     pub max_body_bytes: usize,
+    /// Store a mission's snapshot every this many steps (and at its end). A restarted U0 replays
+    /// the steps since the last one; 1 replays nothing.
+    pub snapshot_every: u32,
 }
 
 impl Default for ServerConfig {
@@ -30,6 +33,7 @@ impl Default for ServerConfig {
             lease_ttl: Duration::from_secs(3),
             step_timeout: Duration::from_millis(200),
             max_body_bytes: 4 * 1024 * 1024,
+            snapshot_every: 1,
         }
     }
 }

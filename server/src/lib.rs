@@ -82,7 +82,8 @@ pub struct Running {
 pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     let store = store::Store::open(&config.database).await?;
     let registry = Arc::new(registry::Registry::new(config.lease_ttl));
-    let missions = Arc::new(missions::Missions::new(store.clone(), registry.clone(), config.step_timeout));
+    let missions =
+        Arc::new(missions::Missions::new(store.clone(), registry.clone(), config.step_timeout, config.snapshot_every));
     let jobs = Arc::new(jobs::Jobs::new(store.clone(), registry.clone()));
     let app = Arc::new(App { store, registry, missions: missions.clone(), jobs: jobs.clone() });
 

@@ -44,6 +44,7 @@ pub struct Missions {
     store: Store,
     registry: Arc<Registry>,
     step_timeout: Duration,
+    snapshot_every: u32,
     runners: Mutex<HashMap<String, Handle>>,
 }
 
@@ -71,8 +72,14 @@ pub fn method(policy: &str) -> Result<Method, ApiError> {
 
 impl Missions {
     /// No missions yet.
-    pub fn new(store: Store, registry: Arc<Registry>, step_timeout: Duration) -> Self {
-        Missions { store, registry, step_timeout, runners: Mutex::new(HashMap::new()) }
+    pub fn new(store: Store, registry: Arc<Registry>, step_timeout: Duration, snapshot_every: u32) -> Self {
+        Missions {
+            store,
+            registry,
+            step_timeout,
+            snapshot_every: snapshot_every.max(1),
+            runners: Mutex::new(HashMap::new()),
+        }
     }
 
     fn runners(&self) -> std::sync::MutexGuard<'_, HashMap<String, Handle>> {
@@ -135,7 +142,8 @@ impl Missions {
             policy,
             lockstep,
             step_timeout: self.step_timeout,
-            stored_fine: env.fine_task_reports().collect(),
+            snapshot_every: self.snapshot_every,
+            stored_fine: if stored.is_empty() { Vec::new() } else { env.fine_task_reports().collect() },
             env,
             store: self.store.clone(),
             registry: self.registry.clone(),
@@ -172,8 +180,8 @@ impl Missions {
             match result {
                 Ok(env) => {
                     tracing::info!(mission = %rec.id, step = env.steps(), "mission resumed");
-                    let stored = env.element_reports().collect();
-                    self.spawn(rec.id.clone(), rec.policy.clone(), rec.lockstep, env, stored);
+                    // The store may be ahead of the snapshot: rewrite every element at the first commit.
+                    self.spawn(rec.id.clone(), rec.policy.clone(), rec.lockstep, env, Vec::new());
                     resumed += 1;
                 }
                 Err(e) => {

@@ -102,12 +102,15 @@ impl Registry {
         session
     }
 
-    /// A session closed. Its leases stay until they expire: the worker may be back in time.
+    /// A session closed. Its UAV leases stay until they expire: the worker may be back in time.
+    /// Its job does not: the worker stops its jobs when its session ends, so U0 hands the job
+    /// out again.
     pub fn disconnect(&self, worker: &str, session: u64) {
         let mut g = self.lock();
         if let Some(w) = g.workers.get_mut(worker) {
             if w.session == session {
                 w.outbox = None;
+                w.job = None;
             }
         }
     }

@@ -87,6 +87,8 @@ pub struct Runner {
     pub lockstep: bool,
     /// Without lockstep, how long to wait for actions.
     pub step_timeout: Duration,
+    /// Snapshot every this many steps.
+    pub snapshot_every: u32,
     /// The world model.
     pub env: Environment,
     /// The store.
@@ -359,13 +361,23 @@ impl Runner {
             fine.iter().filter(|f| self.stored_fine.get(f.id as usize) != Some(f)).cloned().collect();
         let uavs: Vec<_> =
             self.env.uav_reports().enumerate().map(|(i, u)| (i, u, self.registry.holder(&self.id, i as u32))).collect();
-        let snapshot = serde_json::to_string(&self.env.snapshot()?)?;
+        let due = self.env.steps() % self.snapshot_every.max(1) == 0 || self.env.done();
+        let snapshot = if due { Some(serde_json::to_string(&self.env.snapshot()?)?) } else { None };
         let metrics = serde_json::to_string(&self.env.metrics())?;
         let accepted = std::mem::take(&mut self.accepted);
         let detections: Vec<(u32, u32, Vec<DetectionRow>)> =
             accepted.iter().map(|a| (a.step, a.uav, a.rows.clone())).collect();
         self.store
-            .commit_step(&self.id, self.env.steps(), &metrics, &snapshot, &detections, &changed, &fine_changed, &uavs)
+            .commit_step(
+                &self.id,
+                self.env.steps(),
+                &metrics,
+                snapshot.as_deref(),
+                &detections,
+                &changed,
+                &fine_changed,
+                &uavs,
+            )
             .await?;
         for a in accepted {
             let _ = a.reply.send(Ok(()));

@@ -328,8 +328,8 @@ impl Store {
         Ok(out)
     }
 
-    /// Commits one step: the mission's progress, the snapshot to resume from, and every element,
-    /// fine task and UAV that changed, all or nothing.
+    /// Commits one step: the mission's progress, the snapshot to resume from (when one is due),
+    /// and every element, fine task and UAV that changed, all or nothing.
     /// The step's detection batches (`(step, uav, rows)`) go in the same transaction: one
     /// durable commit for the whole step, after which every batch can be acknowledged.
     #[allow(clippy::too_many_arguments)]
@@ -338,7 +338,7 @@ impl Store {
         id: &str,
         step: u32,
         metrics_json: &str,
-        snapshot_json: &str,
+        snapshot_json: Option<&str>,
         detections: &[(u32, u32, Vec<DetectionRow>)],
         elements: &[ElementReport],
         fine: &[FineTaskReport],
@@ -356,12 +356,14 @@ impl Store {
             .bind(id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("INSERT INTO snapshots (mission_id, step, state_json) VALUES (?, ?, ?) ON CONFLICT (mission_id) DO UPDATE SET step = excluded.step, state_json = excluded.state_json")
-            .bind(id)
-            .bind(i64::from(step))
-            .bind(snapshot_json)
-            .execute(&mut *tx)
-            .await?;
+        if let Some(snapshot) = snapshot_json {
+            sqlx::query("INSERT INTO snapshots (mission_id, step, state_json) VALUES (?, ?, ?) ON CONFLICT (mission_id) DO UPDATE SET step = excluded.step, state_json = excluded.state_json")
+                .bind(id)
+                .bind(i64::from(step))
+                .bind(snapshot)
+                .execute(&mut *tx)
+                .await?;
+        }
         for e in elements {
             upsert_element(&mut tx, id, e).await?;
         }

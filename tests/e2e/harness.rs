@@ -39,15 +39,21 @@ pub struct Server {
     db: PathBuf,
     ports: (u16, u16),
     lease_ttl_ms: u64,
+    snapshot_every: u32,
 }
 
 impl Server {
     /// Starts U0 on `dir/kestrel.db` with fixed ports (so workers find it again after a restart).
     pub fn start(dir: &Path, lease_ttl_ms: u64) -> Server {
-        Self::start_on(dir.join("kestrel.db"), (free_port(), free_port()), lease_ttl_ms)
+        Self::start_with(dir, lease_ttl_ms, 1)
     }
 
-    fn start_on(db: PathBuf, ports: (u16, u16), lease_ttl_ms: u64) -> Server {
+    /// As [`Server::start`], storing snapshots only every `snapshot_every` steps.
+    pub fn start_with(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32) -> Server {
+        Self::start_on(dir.join("kestrel.db"), (free_port(), free_port()), lease_ttl_ms, snapshot_every)
+    }
+
+    fn start_on(db: PathBuf, ports: (u16, u16), lease_ttl_ms: u64, snapshot_every: u32) -> Server {
         let log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
@@ -57,7 +63,7 @@ impl Server {
             .args(["serve", "--db"])
             .arg(&db)
             .args(["--http", &format!("127.0.0.1:{}", ports.0), "--grpc", &format!("127.0.0.1:{}", ports.1)])
-            .args(["--lease-ttl-ms", &lease_ttl_ms.to_string()])
+            .args(["--lease-ttl-ms", &lease_ttl_ms.to_string(), "--snapshot-every", &snapshot_every.to_string()])
             .env("RUST_LOG", "info")
             .stdout(Stdio::piped())
             .stderr(log)
@@ -75,6 +81,7 @@ impl Server {
             db,
             ports,
             lease_ttl_ms,
+            snapshot_every,
         }
     }
 
@@ -82,7 +89,7 @@ impl Server {
     pub fn kill_and_restart(&mut self) {
         self.child.kill().expect("kill server");
         let _ = self.child.wait();
-        let again = Self::start_on(self.db.clone(), self.ports, self.lease_ttl_ms);
+        let again = Self::start_on(self.db.clone(), self.ports, self.lease_ttl_ms, self.snapshot_every);
         *self = again;
     }
 

@@ -30,8 +30,17 @@ async fn a_killed_workers_leases_expire_and_another_worker_finishes_the_mission(
 
 #[tokio::test(flavor = "multi_thread")]
 async fn u0_killed_and_restarted_resumes_the_mission_to_completion() {
-    let dir = temp_dir("server-kill");
-    let mut server = Server::start(&dir, 1000);
+    restart_mid_mission("server-kill", 1).await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn u0_restarted_from_an_older_snapshot_replays_the_steps_since_exactly() {
+    restart_mid_mission("server-kill-replay", 7).await;
+}
+
+async fn restart_mid_mission(name: &str, snapshot_every: u32) {
+    let dir = temp_dir(name);
+    let mut server = Server::start_with(&dir, 1000, snapshot_every);
     let _w = Worker::start(&server, 8, "steady");
     let m = submit(&server.rest(), "small", 44, true).await;
     let before = wait_for(&server.rest(), &m.id, Duration::from_secs(60), |m| m.step >= 50).await;
@@ -45,5 +54,13 @@ async fn u0_killed_and_restarted_resumes_the_mission_to_completion() {
     let stored = count(server.db(), "SELECT COUNT(*) FROM detections WHERE mission_id = ?", &m.id).await;
     assert_eq!(stored as u64, expected_detections, "no detection lost or stored twice across the restart");
     let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
-    assert!(log.contains("mission resumed"));
+    let resumed = log.lines().find(|l| l.contains("mission resumed")).expect("the restarted U0 resumed the mission");
+    let step: u32 = resumed
+        .split("step=")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.parse().ok())
+        .expect("step");
+    assert_eq!(step % snapshot_every, 0, "resumed from the last snapshot: {resumed}");
+    assert!(step + snapshot_every > 50, "the mission had passed step 50 before the kill: {resumed}");
 }
