@@ -64,3 +64,45 @@ async fn restart_mid_mission(name: &str, snapshot_every: u32) {
     assert_eq!(step % snapshot_every, 0, "resumed from the last snapshot: {resumed}");
     assert!(step + snapshot_every > 50, "the mission had passed step 50 before the kill: {resumed}");
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_job_whose_worker_dies_is_restarted_by_another_and_succeeds() {
+    let dir = temp_dir("job-kill");
+    let server = Server::start(&dir, 600);
+    let mut doomed = Worker::start(&server, 1, "doomed");
+    let rest = server.rest();
+    let spec = serde_json::json!({ "scenario": "small", "method": "greedy-fine", "episodes": 60, "seed": 7 });
+    let job = rest.post_json("/jobs", &serde_json::json!({ "kind": "eval", "spec": spec })).await.unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+    let start = std::time::Instant::now();
+    loop {
+        let m = rest.get_json(&format!("/jobs/{id}/metrics")).await.unwrap();
+        if !m["metrics"].as_array().unwrap().is_empty() {
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "the job never reported");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let first_worker = rest.get_json(&format!("/jobs/{id}")).await.unwrap()["worker_id"].clone();
+    assert!(first_worker.is_string());
+    doomed.kill();
+    let _rescuer = Worker::start(&server, 1, "rescuer");
+    let done = loop {
+        let j = rest.get_json(&format!("/jobs/{id}")).await.unwrap();
+        if j["status"] != "running" && j["status"] != "queued" {
+            break j;
+        }
+        assert!(start.elapsed() < Duration::from_secs(180), "job stuck: {j}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_ne!(done["worker_id"], first_worker, "a second worker finished it");
+    let steps: std::collections::BTreeSet<i64> =
+        rest.get_json(&format!("/jobs/{id}/metrics")).await.unwrap()["metrics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["step"].as_i64().unwrap())
+            .collect();
+    assert_eq!(steps, (0..60).collect(), "every episode reported once");
+}
