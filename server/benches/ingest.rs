@@ -90,7 +90,7 @@ fn ingest(c: &mut Criterion) {
             rt.block_on(async {
                 let all: Vec<(u32, DetectionRow)> = (0..IMAGES as u32).flat_map(|uav| rows(step).into_iter().map(move |r| (uav, r))).collect();
                 let mut tx = pool.begin().await.expect("tx");
-                for chunk in all.chunks(90) {
+                for chunk in all.chunks(2_900) {
                     let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
                         "INSERT OR IGNORE INTO detections (mission_id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
                     );

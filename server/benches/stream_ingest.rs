@@ -197,7 +197,7 @@ async fn ceiling_rows_per_second(dir: &std::path::Path, rows: usize) -> f64 {
     let all: Vec<u32> = (0..rows as u32).collect();
     let start = Instant::now();
     let mut tx = pool.begin().await.expect("tx");
-    for chunk in all.chunks(90) {
+    for chunk in all.chunks(2_900) {
         let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
             "INSERT OR IGNORE INTO detections (mission_id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
         );

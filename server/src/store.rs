@@ -285,9 +285,7 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
         }
-        for e in elements {
-            upsert_element(&mut tx, m.id, e).await?;
-        }
+        upsert_elements(&mut tx, m.id, elements).await?;
         for (i, u) in uavs.iter().enumerate() {
             upsert_uav(&mut tx, m.id, i, u, None).await?;
         }
@@ -345,10 +343,9 @@ impl Store {
         uavs: &[(usize, UavReport, Option<String>)],
     ) -> Result<()> {
         let mut tx = self.write().await?;
-        let mut inserted = 0;
-        for (image_step, uav, rows) in detections {
-            inserted += insert_detection_rows(&mut tx, id, *image_step, *uav, rows).await?;
-        }
+        let flat: Vec<(u32, u32, &DetectionRow)> =
+            detections.iter().flat_map(|(step, uav, rows)| rows.iter().map(move |r| (*step, *uav, r))).collect();
+        let inserted = insert_detections_flat(&mut tx, id, &flat).await?;
         sqlx::query("UPDATE missions SET step = ?, metrics_json = ?, detections = detections + ? WHERE id = ?")
             .bind(i64::from(step))
             .bind(metrics_json)
@@ -364,9 +361,7 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
         }
-        for e in elements {
-            upsert_element(&mut tx, id, e).await?;
-        }
+        upsert_elements(&mut tx, id, elements).await?;
         for f in fine {
             let coop = serde_json::to_string(&f.cooperators).unwrap_or_else(|_| "[]".into());
             sqlx::query(
@@ -553,10 +548,11 @@ impl Store {
     }
 }
 
-/// Rows per multi-row INSERT: 11 parameters a row stays under SQLite's 999-parameter floor.
-const ROWS_PER_INSERT: usize = 90;
+/// Rows per multi-row INSERT: 11 parameters a row, under the 32,766 bound parameters SQLite allows
+/// since 3.32 (the bundled library is newer).
+const ROWS_PER_INSERT: usize = 2_900;
 
-/// Inserts detections with multi-row INSERT OR IGNORE statements (one round trip per 90 rows).
+/// Inserts detections of one image with multi-row INSERT OR IGNORE statements.
 async fn insert_detection_rows(
     tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
     mission: &str,
@@ -564,16 +560,27 @@ async fn insert_detection_rows(
     uav: u32,
     rows: &[DetectionRow],
 ) -> Result<u64> {
+    let flat: Vec<(u32, u32, &DetectionRow)> = rows.iter().map(|r| (step, uav, r)).collect();
+    insert_detections_flat(tx, mission, &flat).await
+}
+
+/// Inserts (step, uav, detection) rows of any number of images, up to [`ROWS_PER_INSERT`] a
+/// statement: the fewer round trips, the closer to SQLite's own speed.
+async fn insert_detections_flat(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    mission: &str,
+    rows: &[(u32, u32, &DetectionRow)],
+) -> Result<u64> {
     let mut inserted = 0;
     for chunk in rows.chunks(ROWS_PER_INSERT) {
         let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
             "INSERT OR IGNORE INTO detections (mission_id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
         );
-        qb.push_values(chunk, |mut b, (task, element, quality, s)| {
+        qb.push_values(chunk, |mut b, (step, uav, (task, element, quality, s))| {
             let c = s.iter().copied().fold(0.0, f64::max);
-            b.push_bind(mission.to_string())
-                .push_bind(i64::from(step))
-                .push_bind(i64::from(uav))
+            b.push_bind(mission)
+                .push_bind(i64::from(*step))
+                .push_bind(i64::from(*uav))
                 .push_bind(i64::from(*task))
                 .push_bind(i64::from(*element))
                 .push_bind(*quality)
@@ -588,24 +595,33 @@ async fn insert_detection_rows(
     Ok(inserted)
 }
 
-async fn upsert_element(tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>, mission: &str, e: &ElementReport) -> Result<()> {
-    sqlx::query(
-        "INSERT INTO elements (mission_id, task, element, class, weight, captured, c_coarse, q_final, suspected)
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)
-         ON CONFLICT (mission_id, task, element) DO UPDATE SET weight = excluded.weight, captured = excluded.captured,
-           c_coarse = excluded.c_coarse, q_final = excluded.q_final, suspected = excluded.suspected",
-    )
-    .bind(mission)
-    .bind(i64::from(e.task))
-    .bind(i64::from(e.element))
-    .bind(class_name(e.class))
-    .bind(e.weight)
-    .bind(e.captured)
-    .bind(e.c_coarse)
-    .bind(e.q_final)
-    .bind(e.suspected)
-    .execute(&mut **tx)
-    .await?;
+/// Upserts elements, many a statement (9 parameters a row).
+async fn upsert_elements(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    mission: &str,
+    elements: &[ElementReport],
+) -> Result<()> {
+    for chunk in elements.chunks(3_600) {
+        let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
+            "INSERT INTO elements (mission_id, task, element, class, weight, captured, c_coarse, q_final, suspected) ",
+        );
+        qb.push_values(chunk, |mut b, e| {
+            b.push_bind(mission)
+                .push_bind(i64::from(e.task))
+                .push_bind(i64::from(e.element))
+                .push_bind(class_name(e.class))
+                .push_bind(e.weight)
+                .push_bind(e.captured)
+                .push_bind(e.c_coarse)
+                .push_bind(e.q_final)
+                .push_bind(e.suspected);
+        });
+        qb.push(
+            " ON CONFLICT (mission_id, task, element) DO UPDATE SET weight = excluded.weight, captured = excluded.captured,
+               c_coarse = excluded.c_coarse, q_final = excluded.q_final, suspected = excluded.suspected",
+        );
+        qb.build().execute(&mut **tx).await?;
+    }
     Ok(())
 }
 
