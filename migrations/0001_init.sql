@@ -2,7 +2,8 @@
 -- detections, workers, jobs and job metrics.
 
 CREATE TABLE missions (
-    id              TEXT PRIMARY KEY,
+    seq             INTEGER PRIMARY KEY,         -- compact key for the detections of the mission
+    id              TEXT NOT NULL UNIQUE,
     name            TEXT NOT NULL,
     spec_json       TEXT NOT NULL,
     seed            INTEGER NOT NULL,
@@ -84,8 +85,8 @@ CREATE TABLE uavs (
 -- One row per element per screened image; (mission, step, uav, task, element) is unique, so a
 -- batch sent twice is stored once.
 CREATE TABLE detections (
-    id          INTEGER PRIMARY KEY AUTOINCREMENT,
-    mission_id  TEXT NOT NULL REFERENCES missions (id),
+    id          INTEGER PRIMARY KEY,              -- rowid: increasing, the pagination cursor
+    mission     INTEGER NOT NULL REFERENCES missions (seq),
     step        INTEGER NOT NULL,
     uav         INTEGER NOT NULL,
     task        INTEGER NOT NULL,
@@ -96,7 +97,7 @@ CREATE TABLE detections (
     loosening   REAL NOT NULL,
     deformation REAL NOT NULL,
     c_coarse    REAL NOT NULL,
-    UNIQUE (mission_id, step, uav, task, element)
+    UNIQUE (mission, step, uav, task, element)
 );
 
 CREATE TABLE workers (

@@ -77,9 +77,9 @@ fn ingest(c: &mut Criterion) {
     let pool = rt.block_on(SqlitePoolOptions::new().max_connections(1).connect_with(options)).expect("raw db");
     rt.block_on(
         sqlx::query(
-            "CREATE TABLE detections (id INTEGER PRIMARY KEY AUTOINCREMENT, mission_id TEXT, step INTEGER, uav INTEGER, task INTEGER,
+            "CREATE TABLE detections (id INTEGER PRIMARY KEY, mission INTEGER, step INTEGER, uav INTEGER, task INTEGER,
              element INTEGER, quality REAL, crack REAL, corrosion REAL, loosening REAL, deformation REAL, c_coarse REAL,
-             UNIQUE (mission_id, step, uav, task, element))",
+             UNIQUE (mission, step, uav, task, element))",
         )
         .execute(&pool),
     )
@@ -92,10 +92,10 @@ fn ingest(c: &mut Criterion) {
                 let mut tx = pool.begin().await.expect("tx");
                 for chunk in all.chunks(2_900) {
                     let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-                        "INSERT OR IGNORE INTO detections (mission_id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
+                        "INSERT OR IGNORE INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
                     );
                     qb.push_values(chunk, |mut b, (uav, (task, element, q, s))| {
-                        b.push_bind("bench").push_bind(step).push_bind(*uav).push_bind(*task).push_bind(*element).push_bind(*q)
+                        b.push_bind(1i64).push_bind(step).push_bind(*uav).push_bind(*task).push_bind(*element).push_bind(*q)
                             .push_bind(s[0]).push_bind(s[1]).push_bind(s[2]).push_bind(s[3]).push_bind(s[3]);
                     });
                     qb.build().execute(&mut *tx).await.expect("insert");

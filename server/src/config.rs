@@ -19,8 +19,9 @@ pub struct ServerConfig {
     pub step_timeout: Duration,
     /// Largest request body accepted by the REST API, in bytes.
     pub max_body_bytes: usize,
-    /// Store a mission's snapshot every this many steps (and at its end). A restarted U0 replays
-    /// the steps since the last one; 1 replays nothing.
+    /// Store a mission's snapshot and derived state (elements, fine tasks, UAVs) every this many
+    /// steps and at its end; detections and progress go in every step. A restarted U0 replays the
+    /// steps since the last snapshot; 1 replays nothing and keeps every view current.
     pub snapshot_every: u32,
 }
 

@@ -345,24 +345,35 @@ impl Runner {
         }
     }
 
-    /// Writes the step: its detections, progress, snapshot, and what changed; then acknowledges
+    /// Writes the step: its detections and progress, and when due the snapshot and what changed; then acknowledges
     /// the detection batches. A crash before the commit loses nothing acknowledged: the
     /// restarted U0 re-runs the step and the workers, still holding the batches, resend them.
     async fn commit(&mut self) -> Result<(), RunError> {
-        let elements: Vec<ElementReport> = self.env.element_reports().collect();
-        let changed: Vec<ElementReport> = elements
-            .iter()
-            .zip(self.stored_elements.iter().map(Some).chain(std::iter::repeat(None)))
-            .filter(|(now, before)| before.is_none_or(|b| b != *now))
-            .map(|(now, _)| *now)
-            .collect();
-        let fine: Vec<FineTaskReport> = self.env.fine_task_reports().collect();
-        let fine_changed: Vec<FineTaskReport> =
-            fine.iter().filter(|f| self.stored_fine.get(f.id as usize) != Some(f)).cloned().collect();
-        let uavs: Vec<_> =
-            self.env.uav_reports().enumerate().map(|(i, u)| (i, u, self.registry.holder(&self.id, i as u32))).collect();
+        // The mission's derived state (snapshot, elements, fine tasks, UAVs) is written every
+        // `snapshot_every` steps and at the end; its detections and progress every step.
         let due = self.env.steps() % self.snapshot_every.max(1) == 0 || self.env.done();
-        let snapshot = if due { Some(serde_json::to_string(&self.env.snapshot()?)?) } else { None };
+        let (snapshot, changed, fine_changed, uavs, elements, fine) = if due {
+            let elements: Vec<ElementReport> = self.env.element_reports().collect();
+            let changed: Vec<ElementReport> = elements
+                .iter()
+                .zip(self.stored_elements.iter().map(Some).chain(std::iter::repeat(None)))
+                .filter(|(now, before)| before.is_none_or(|b| b != *now))
+                .map(|(now, _)| *now)
+                .collect();
+            let fine: Vec<FineTaskReport> = self.env.fine_task_reports().collect();
+            let fine_changed: Vec<FineTaskReport> =
+                fine.iter().filter(|f| self.stored_fine.get(f.id as usize) != Some(f)).cloned().collect();
+            let uavs: Vec<_> = self
+                .env
+                .uav_reports()
+                .enumerate()
+                .map(|(i, u)| (i, u, self.registry.holder(&self.id, i as u32)))
+                .collect();
+            let snapshot = Some(serde_json::to_string(&self.env.snapshot()?)?);
+            (snapshot, changed, fine_changed, uavs, Some(elements), Some(fine))
+        } else {
+            (None, Vec::new(), Vec::new(), Vec::new(), None, None)
+        };
         let metrics = serde_json::to_string(&self.env.metrics())?;
         let accepted = std::mem::take(&mut self.accepted);
         let detections: Vec<(u32, u32, Vec<DetectionRow>)> =
@@ -382,8 +393,12 @@ impl Runner {
         for a in accepted {
             let _ = a.reply.send(Ok(()));
         }
-        self.stored_elements = elements;
-        self.stored_fine = fine;
+        if let Some(e) = elements {
+            self.stored_elements = e;
+        }
+        if let Some(f) = fine {
+            self.stored_fine = f;
+        }
         Ok(())
     }
 }

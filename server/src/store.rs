@@ -419,7 +419,7 @@ impl Store {
     pub async fn detections(&self, mission: &str, after: i64, limit: i64) -> Result<Vec<DetectionRecord>> {
         Ok(sqlx::query_as(
             "SELECT id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse
-             FROM detections WHERE mission_id = ? AND id > ? ORDER BY id LIMIT ?",
+             FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND id > ? ORDER BY id LIMIT ?",
         )
         .bind(mission)
         .bind(after)
@@ -571,14 +571,19 @@ async fn insert_detections_flat(
     mission: &str,
     rows: &[(u32, u32, &DetectionRow)],
 ) -> Result<u64> {
+    if rows.is_empty() {
+        return Ok(0);
+    }
+    let seq: i64 =
+        sqlx::query("SELECT seq FROM missions WHERE id = ?").bind(mission).fetch_one(&mut **tx).await?.get(0);
     let mut inserted = 0;
     for chunk in rows.chunks(ROWS_PER_INSERT) {
         let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-            "INSERT OR IGNORE INTO detections (mission_id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
+            "INSERT OR IGNORE INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
         );
         qb.push_values(chunk, |mut b, (step, uav, (task, element, quality, s))| {
             let c = s.iter().copied().fold(0.0, f64::max);
-            b.push_bind(mission)
+            b.push_bind(seq)
                 .push_bind(i64::from(*step))
                 .push_bind(i64::from(*uav))
                 .push_bind(i64::from(*task))

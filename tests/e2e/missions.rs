@@ -25,7 +25,8 @@ async fn a_rest_mission_completes_stores_its_data_and_equals_the_in_process_run(
     // In SQLite: every detection once, elements and fine tasks as U0 ended them.
     let db = server.db();
     assert_eq!(
-        count(db, "SELECT COUNT(*) FROM detections WHERE mission_id = ?", &m.id).await as u64,
+        count(db, "SELECT COUNT(*) FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?)", &m.id)
+            .await as u64,
         expected_detections
     );
     assert_eq!(done.detections, expected_detections);
@@ -67,7 +68,8 @@ async fn a_rest_mission_completes_stores_its_data_and_equals_the_in_process_run(
 async fn bad_requests_get_4xx_json_naming_the_field() {
     let dir = temp_dir("bad");
     let server = Server::start(&dir, 3000);
-    let http = reqwest::Client::new();
+    // No connection reuse: a server that refuses an oversized body early closes that connection.
+    let http = reqwest::Client::builder().pool_max_idle_per_host(0).build().unwrap();
     let post = |body: String| {
         http.post(format!("{}/missions", server.http)).header("content-type", "application/json").body(body).send()
     };
