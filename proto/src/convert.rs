@@ -204,6 +204,15 @@ pub fn from_element_view(e: &v1::ElementView, field: &str) -> Result<ElementInVi
     })
 }
 
+/// The detections of one screened image to the wire: one entry per element in view, in order.
+pub fn detections(frame: &[ElementInView], scores: &[ClassScores]) -> Vec<v1::Detection> {
+    frame
+        .iter()
+        .zip(scores)
+        .map(|(e, s)| v1::Detection { task: e.task, element: e.element, quality: e.quality, scores: s.to_vec() })
+        .collect()
+}
+
 /// Per-class confidences from the wire: exactly one per class, each a number in [0, 1].
 pub fn scores(values: &[f64], field: &str) -> Result<ClassScores, WireError> {
     let s: ClassScores = values.try_into().map_err(|_| {

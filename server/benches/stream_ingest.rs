@@ -111,16 +111,7 @@ async fn bench_worker(grpc: String) -> (u64, Duration) {
                 ProvisionalSurrogate.screen(&frame, &mut ScreeningRng::new(req.seed), &mut scores);
                 seq += 1;
                 sizes.insert(seq, frame.len() as u64);
-                let detections = frame
-                    .iter()
-                    .zip(&scores)
-                    .map(|(e, s)| v1::Detection {
-                        task: e.task,
-                        element: e.element,
-                        quality: e.quality,
-                        scores: s.to_vec(),
-                    })
-                    .collect();
+                let detections = convert::detections(&frame, &scores);
                 let batch =
                     v1::DetectionBatch { seq, mission_id: req.mission_id, step: req.step, uav: req.uav, detections };
                 let _ = tx.send(AgentMessage { kind: Some(Out::Detections(batch)) });

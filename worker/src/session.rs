@@ -142,16 +142,7 @@ pub(crate) async fn run_session(config: &WorkerConfig, state: &mut State) -> Res
                     mission_id: req.mission_id,
                     step: req.step,
                     uav: req.uav,
-                    detections: frame
-                        .iter()
-                        .zip(&scores)
-                        .map(|(e, s)| v1::Detection {
-                            task: e.task,
-                            element: e.element,
-                            quality: e.quality,
-                            scores: s.to_vec(),
-                        })
-                        .collect(),
+                    detections: convert::detections(&frame, &scores),
                 };
                 state.unacked.insert(seq, batch.clone());
                 send(&tx, Out::Detections(batch))?;
