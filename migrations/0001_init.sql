@@ -82,8 +82,16 @@ CREATE TABLE uavs (
     PRIMARY KEY (mission_id, uav)
 ) WITHOUT ROWID;
 
--- One row per element per screened image; (mission, step, uav, task, element) is unique, so a
--- batch sent twice is stored once.
+-- Each screened image once: (mission, step, uav). Its detections are stored with it, in the same
+-- transaction, so a batch sent twice is stored once without a unique check on every detection.
+CREATE TABLE images (
+    mission INTEGER NOT NULL REFERENCES missions (seq),
+    step    INTEGER NOT NULL,
+    uav     INTEGER NOT NULL,
+    PRIMARY KEY (mission, step, uav)
+) WITHOUT ROWID;
+
+-- One row per element per screened image.
 CREATE TABLE detections (
     id          INTEGER PRIMARY KEY,              -- rowid: increasing, the pagination cursor
     mission     INTEGER NOT NULL REFERENCES missions (seq),
@@ -96,9 +104,9 @@ CREATE TABLE detections (
     corrosion   REAL NOT NULL,
     loosening   REAL NOT NULL,
     deformation REAL NOT NULL,
-    c_coarse    REAL NOT NULL,
-    UNIQUE (mission, step, uav, task, element)
+    c_coarse    REAL NOT NULL
 );
+CREATE INDEX detections_by_mission ON detections (mission, id);
 
 CREATE TABLE workers (
     id                TEXT PRIMARY KEY,

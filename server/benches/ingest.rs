@@ -78,8 +78,8 @@ fn ingest(c: &mut Criterion) {
     rt.block_on(
         sqlx::query(
             "CREATE TABLE detections (id INTEGER PRIMARY KEY, mission INTEGER, step INTEGER, uav INTEGER, task INTEGER,
-             element INTEGER, quality REAL, crack REAL, corrosion REAL, loosening REAL, deformation REAL, c_coarse REAL,
-             UNIQUE (mission, step, uav, task, element))",
+             element INTEGER, quality REAL, crack REAL, corrosion REAL, loosening REAL, deformation REAL, c_coarse REAL);
+             CREATE INDEX detections_by_mission ON detections (mission, id)",
         )
         .execute(&pool),
     )
@@ -92,7 +92,7 @@ fn ingest(c: &mut Criterion) {
                 let mut tx = pool.begin().await.expect("tx");
                 for chunk in all.chunks(2_900) {
                     let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-                        "INSERT OR IGNORE INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
+                        "INSERT INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
                     );
                     qb.push_values(chunk, |mut b, (uav, (task, element, q, s))| {
                         b.push_bind(1i64).push_bind(step).push_bind(*uav).push_bind(*task).push_bind(*element).push_bind(*q)

@@ -179,8 +179,8 @@ async fn ceiling_rows_per_second(dir: &std::path::Path, rows: usize) -> f64 {
     let pool = SqlitePoolOptions::new().max_connections(1).connect_with(options).await.expect("raw db");
     sqlx::query(
         "CREATE TABLE detections (id INTEGER PRIMARY KEY, mission INTEGER, step INTEGER, uav INTEGER, task INTEGER,
-         element INTEGER, quality REAL, crack REAL, corrosion REAL, loosening REAL, deformation REAL, c_coarse REAL,
-         UNIQUE (mission, step, uav, task, element))",
+         element INTEGER, quality REAL, crack REAL, corrosion REAL, loosening REAL, deformation REAL, c_coarse REAL);
+         CREATE INDEX detections_by_mission ON detections (mission, id)",
     )
     .execute(&pool)
     .await
@@ -190,7 +190,7 @@ async fn ceiling_rows_per_second(dir: &std::path::Path, rows: usize) -> f64 {
     let mut tx = pool.begin().await.expect("tx");
     for chunk in all.chunks(2_900) {
         let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-            "INSERT OR IGNORE INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
+            "INSERT INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
         );
         qb.push_values(chunk, |mut b, i| {
             b.push_bind("bench")

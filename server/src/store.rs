@@ -564,8 +564,9 @@ async fn insert_detection_rows(
     insert_detections_flat(tx, mission, &flat).await
 }
 
-/// Inserts (step, uav, detection) rows of any number of images, up to [`ROWS_PER_INSERT`] a
-/// statement: the fewer round trips, the closer to SQLite's own speed.
+/// Inserts (step, uav, detection) rows of any number of images, each image at most once (the
+/// `images` table says which are stored), up to [`ROWS_PER_INSERT`] rows a statement: the fewer
+/// round trips, the closer to SQLite's own speed.
 async fn insert_detections_flat(
     tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
     mission: &str,
@@ -576,10 +577,27 @@ async fn insert_detections_flat(
     }
     let seq: i64 =
         sqlx::query("SELECT seq FROM missions WHERE id = ?").bind(mission).fetch_one(&mut **tx).await?.get(0);
+    // Which images are new: claim each (step, uav) once, in one statement; RETURNING lists the
+    // rows actually inserted (those not stored before).
+    let images: std::collections::BTreeSet<(u32, u32)> = rows.iter().map(|(s, u, _)| (*s, *u)).collect();
+    let images: Vec<(u32, u32)> = images.into_iter().collect();
+    let mut new_images = std::collections::BTreeSet::new();
+    for chunk in images.chunks(10_000) {
+        let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new("INSERT OR IGNORE INTO images (mission, step, uav) ");
+        qb.push_values(chunk, |mut b, (step, uav)| {
+            b.push_bind(seq).push_bind(i64::from(*step)).push_bind(i64::from(*uav));
+        });
+        qb.push(" RETURNING step, uav");
+        for row in qb.build().fetch_all(&mut **tx).await? {
+            new_images.insert((row.get::<i64, _>(0) as u32, row.get::<i64, _>(1) as u32));
+        }
+    }
+    let fresh: Vec<&(u32, u32, &DetectionRow)> =
+        rows.iter().filter(|(s, u, _)| new_images.contains(&(*s, *u))).collect();
     let mut inserted = 0;
-    for chunk in rows.chunks(ROWS_PER_INSERT) {
+    for chunk in fresh.chunks(ROWS_PER_INSERT) {
         let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-            "INSERT OR IGNORE INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
+            "INSERT INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
         );
         qb.push_values(chunk, |mut b, (step, uav, (task, element, quality, s))| {
             let c = s.iter().copied().fold(0.0, f64::max);
