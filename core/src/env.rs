@@ -210,6 +210,17 @@ enum Assignment {
     Fine { task: u32, slot: usize },
 }
 
+impl Assignment {
+    /// What kind of work it is, as observations and reports name it.
+    fn kind(self) -> AssignmentKind {
+        match self {
+            Assignment::Idle => AssignmentKind::Idle,
+            Assignment::Coarse(_) => AssignmentKind::Coarse,
+            Assignment::Fine { .. } => AssignmentKind::Fine,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct UavState {
     position: Vec3,
@@ -713,29 +724,28 @@ impl Environment {
         self.uavs.iter().map(|u| UavReport {
             position: u.position,
             energy: u.ledger.remaining,
-            assignment: match u.assignment {
-                Assignment::Idle => AssignmentKind::Idle,
-                Assignment::Coarse(_) => AssignmentKind::Coarse,
-                Assignment::Fine { .. } => AssignmentKind::Fine,
-            },
+            assignment: u.assignment.kind(),
         })
+    }
+
+    /// Unit directions of the views completed on the fine task of an assignment (none otherwise).
+    fn completed_views(&self, a: Assignment) -> &[Vec3] {
+        match a {
+            Assignment::Fine { task, .. } => &self.fine[task as usize].views,
+            _ => &[],
+        }
     }
 
     /// The UAVs within communication range of UAV `uav`: (index, position, assignment, unit
     /// directions of the views completed on its fine task). What the local link carries.
     pub fn neighbours_of(&self, uav: usize) -> Vec<(usize, Vec3, AssignmentKind, Vec<Vec3>)> {
         let Some(me) = self.uavs.get(uav) else { return Vec::new() };
-        let reports: Vec<UavReport> = self.uav_reports().collect();
         let mut out = Vec::new();
         for (k, other) in self.uavs.iter().enumerate() {
             if k == uav || (other.position - me.position).norm() > self.spec.communication_range {
                 continue;
             }
-            let views = match other.assignment {
-                Assignment::Fine { task, .. } => self.fine[task as usize].views.clone(),
-                _ => Vec::new(),
-            };
-            out.push((k, other.position, reports[k].assignment, views));
+            out.push((k, other.position, other.assignment.kind(), self.completed_views(other.assignment).to_vec()));
         }
         out
     }
@@ -1543,15 +1553,12 @@ impl Environment {
             for (slot, &(d, k)) in o.neighbours.iter_mut().zip(&near) {
                 if d.is_finite() {
                     let other = &self.uavs[k];
-                    let (kind, views) = match other.assignment {
-                        Assignment::Idle => (AssignmentKind::Idle, 0),
-                        Assignment::Coarse(_) => (AssignmentKind::Coarse, 0),
-                        Assignment::Fine { task, .. } => {
-                            (AssignmentKind::Fine, self.fine[task as usize].views.len() as u32)
-                        }
+                    *slot = Neighbour {
+                        present: true,
+                        offset: other.position - p,
+                        assignment: other.assignment.kind(),
+                        views_done: self.completed_views(other.assignment).len() as u32,
                     };
-                    *slot =
-                        Neighbour { present: true, offset: other.position - p, assignment: kind, views_done: views };
                 }
             }
             if any_request {

@@ -376,8 +376,8 @@ impl Runner {
         };
         let metrics = serde_json::to_string(&self.env.metrics())?;
         let accepted = std::mem::take(&mut self.accepted);
-        let detections: Vec<(u32, u32, Vec<DetectionRow>)> =
-            accepted.iter().map(|a| (a.step, a.uav, a.rows.clone())).collect();
+        let detections: Vec<(u32, u32, &[DetectionRow])> =
+            accepted.iter().map(|a| (a.step, a.uav, a.rows.as_slice())).collect();
         self.store
             .commit_step(
                 &self.id,

@@ -337,7 +337,7 @@ impl Store {
         step: u32,
         metrics_json: &str,
         snapshot_json: Option<&str>,
-        detections: &[(u32, u32, Vec<DetectionRow>)],
+        detections: &[(u32, u32, &[DetectionRow])],
         elements: &[ElementReport],
         fine: &[FineTaskReport],
         uavs: &[(usize, UavReport, Option<String>)],
