@@ -3,6 +3,7 @@
 mod demo;
 mod eval;
 mod output;
+mod screener;
 mod service;
 
 use std::path::PathBuf;
@@ -42,6 +43,8 @@ enum Command {
     },
     /// Evaluate a policy over episodes and print every metric as mean and 95% interval.
     Eval(eval::EvalArgs),
+    /// Write a YOLO-format data set of rendered defect images.
+    Dataset(screener::DatasetArgs),
     /// Print the mission spec (JSON) a preset generates for a seed.
     Scenario {
         /// Preset: small, medium or paper-default.
@@ -69,6 +72,7 @@ async fn main() -> Result<()> {
         Command::Worker(args) => service::worker(args).await,
         Command::Mission { command, endpoint } => service::mission(command, endpoint).await,
         Command::Job { command, endpoint } => service::job(command, endpoint).await,
+        Command::Dataset(args) => tokio::task::block_in_place(|| screener::dataset(args)),
         Command::Eval(args) => tokio::task::block_in_place(|| eval::run(args)),
         Command::Scenario { preset, seed, out } => {
             let preset = eval::parse_preset(&preset)?;

@@ -1,0 +1,84 @@
+//! The real screener: each element in a frame is rendered as the camera saw it (its quality
+//! and view) and run through the ONNX detector; an element's score for a class is the highest
+//! confidence of any detection of that class (0 if none), so c_coarse (eq 10) is the detector's
+//! best guess that the element is defective.
+
+use std::path::Path;
+
+use kestrel_core::defect::DefectClass;
+use kestrel_core::screening::{ClassScores, ElementInView, Screener};
+use rand::RngCore;
+
+use crate::ScreenerError;
+use crate::detector::{Detector, DetectorOptions};
+use crate::render::{self, Scene, Shot};
+
+/// The shipped FP32 model (see `screener/models/README.md`).
+pub const SHIPPED_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/kestrelnet-256.onnx");
+/// The shipped INT8 model.
+pub const SHIPPED_MODEL_INT8: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/kestrelnet-256-int8.onnx");
+
+/// A [`Screener`] backed by an ONNX detector and the renderer.
+pub struct OnnxScreener {
+    detector: Detector,
+    /// Side of the rendered element images (the detector's input size).
+    size: u32,
+    name: String,
+}
+
+impl OnnxScreener {
+    /// Loads a detector whose classes are Kestrel's four defect classes, in order.
+    pub fn load(path: &Path, options: DetectorOptions) -> Result<OnnxScreener, ScreenerError> {
+        let detector = Detector::load(path, options)?;
+        let expected: Vec<&str> = DefectClass::ALL.iter().map(|c| c.name()).collect();
+        if detector.names() != expected.as_slice() {
+            return Err(ScreenerError::Model {
+                path: path.to_path_buf(),
+                reason: format!("classes are {:?}; the screener needs {expected:?} in that order", detector.names()),
+            });
+        }
+        let (h, w) = detector.input_size();
+        let name = format!("onnx:{}", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());
+        Ok(OnnxScreener { detector, size: h.min(w) as u32, name })
+    }
+
+    /// Per-class scores of one rendered image.
+    pub fn score_image(&mut self, rgb: &[u8], size: u32) -> Result<ClassScores, ScreenerError> {
+        let dets = self.detector.detect(rgb, size as usize, size as usize)?;
+        let mut scores: ClassScores = [0.0; DefectClass::COUNT];
+        for d in dets {
+            if d.class < DefectClass::COUNT {
+                scores[d.class] = scores[d.class].max(f64::from(d.score));
+            }
+        }
+        Ok(scores)
+    }
+
+    /// Renders one element as shot and scores it.
+    pub fn score_element(&mut self, e: &ElementInView, rng: &mut dyn RngCore) -> Result<ClassScores, ScreenerError> {
+        let scene = Scene::for_element(e.task, e.element, e.defect.as_ref());
+        let img = render::render(&scene, &Shot { quality: e.quality, view_local: e.view_local }, self.size, rng);
+        self.score_image(&img.rgb, img.size)
+    }
+}
+
+impl Screener for OnnxScreener {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn screen(&mut self, frame: &[ElementInView], rng: &mut dyn RngCore, out: &mut Vec<ClassScores>) {
+        out.clear();
+        for e in frame {
+            match self.score_element(e, rng) {
+                Ok(s) => out.push(s),
+                Err(err) => {
+                    // The model loaded and checked its input at start, so this is a runtime fault;
+                    // an element we could not screen reads as nothing detected, and says so.
+                    tracing::error!(task = e.task, element = e.element, "screening failed: {err}");
+                    out.push([0.0; DefectClass::COUNT]);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,761 @@
+//! The synthetic camera: what a UAV sees of one surface patch (a task point's element), with its
+//! planted defects drawn so that each class looks like itself, degraded by the shot's image
+//! quality. Deterministic from a seed: the same scene and shot give the same pixels.
+//!
+//! Geometry: the image shows the patch in normalised coordinates p ∈ [-0.5, 0.5]² (x right,
+//! y down). A shot from off the normal foreshortens the surface along the tilt direction, so a
+//! surface point s appears at p = s − (1 − cos ι)(s·u)u, u the tilt direction in the image.
+//! Quality (Q_shot or Q_eff, in [0, 1]) sets the sampling resolution, the blur and the noise.
+
+use kestrel_core::defect::DefectClass;
+use kestrel_core::mission::Vec3;
+use rand::{Rng, RngCore};
+use rand_distr::{Distribution, StandardNormal};
+
+/// An RGB colour, components in [0, 1].
+type Rgb = [f32; 3];
+
+/// The surface a patch is made of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Material {
+    /// Brushed grey metal.
+    Metal,
+    /// Speckled concrete.
+    Concrete,
+    /// Painted steel (green, blue, grey or yellow paint).
+    PaintedSteel,
+    /// Glazed ceramic, as on insulators.
+    InsulatorGlaze,
+}
+
+impl Material {
+    /// All materials.
+    pub const ALL: [Material; 4] = [Material::Metal, Material::Concrete, Material::PaintedSteel, Material::InsulatorGlaze];
+}
+
+/// One defect placed on the patch, in surface coordinates.
+#[derive(Clone, Debug)]
+pub struct PlacedDefect {
+    /// Its class.
+    pub class: DefectClass,
+    /// Centre on the surface.
+    pub centre: [f32; 2],
+    /// Extent on the surface (fraction of the patch width).
+    pub size: f32,
+    /// Direction in the image plane (radians, x right, counter-clockwise with y up).
+    pub orientation: f32,
+    /// Per-defect seed for its shape.
+    pub seed: u64,
+    /// Crack polyline segments (surface coordinates, with their half width).
+    segments: Vec<([f32; 2], [f32; 2], f32)>,
+    /// Loosening: displaced (true) or missing (false) fastener; deformation: ellipse axis ratio.
+    variant: f32,
+}
+
+/// A fastener that is as it should be: a distractor the detector must not flag.
+#[derive(Clone, Copy, Debug)]
+struct Bolt {
+    centre: [f32; 2],
+    radius: f32,
+    angle: f32,
+}
+
+/// A surface patch: material, lighting, defects and distractors.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// What the surface is made of.
+    pub material: Material,
+    /// Seed of the texture.
+    pub texture_seed: u64,
+    /// Base colour (paint, glaze or stone tone).
+    base: Rgb,
+    /// Direction of the light in the image plane, for shading relief.
+    light: [f32; 2],
+    /// Overall exposure gain.
+    exposure: f32,
+    /// The planted defects.
+    pub defects: Vec<PlacedDefect>,
+    /// Intact fasteners.
+    bolts: Vec<Bolt>,
+    /// A panel seam (a straight line, another distractor): offset and angle.
+    seam: Option<(f32, f32)>,
+}
+
+/// How a patch is photographed.
+#[derive(Clone, Copy, Debug)]
+pub struct Shot {
+    /// Image quality in [0, 1] (Q_shot, or Q_eff after upload).
+    pub quality: f64,
+    /// Unit direction from the element to the camera in the element's tangent frame
+    /// (x normal, y east, z up), as in [`kestrel_core::screening::ElementInView`].
+    pub view_local: Vec3,
+}
+
+impl Shot {
+    /// A head-on shot of the given quality.
+    pub fn head_on(quality: f64) -> Self {
+        Shot { quality, view_local: Vec3::x() }
+    }
+}
+
+/// A ground-truth box in normalised image coordinates (YOLO convention).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LabelBox {
+    /// The defect's class.
+    pub class: DefectClass,
+    /// Centre x in [0, 1].
+    pub cx: f32,
+    /// Centre y in [0, 1].
+    pub cy: f32,
+    /// Width in [0, 1].
+    pub w: f32,
+    /// Height in [0, 1].
+    pub h: f32,
+}
+
+/// A rendered image: interleaved RGB bytes, row-major, and the boxes of the defects in it.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    /// Side in pixels (images are square).
+    pub size: u32,
+    /// `size * size * 3` bytes.
+    pub rgb: Vec<u8>,
+    /// One box per visible defect.
+    pub labels: Vec<LabelBox>,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Noise
+
+fn hash2(ix: i32, iy: i32, seed: u64) -> f32 {
+    let mut x = seed ^ (ix as u32 as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ((iy as u32 as u64) << 32);
+    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^= x >> 31;
+    (x >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// Value noise in [0, 1], smooth at scale 1.
+fn value_noise(x: f32, y: f32, seed: u64) -> f32 {
+    let (fx, fy) = (x.floor(), y.floor());
+    let (ix, iy) = (fx as i32, fy as i32);
+    let (tx, ty) = (x - fx, y - fy);
+    let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+    let a = hash2(ix, iy, seed);
+    let b = hash2(ix + 1, iy, seed);
+    let c = hash2(ix, iy + 1, seed);
+    let d = hash2(ix + 1, iy + 1, seed);
+    let top = a + (b - a) * sx;
+    let bottom = c + (d - c) * sx;
+    top + (bottom - top) * sy
+}
+
+/// Fractal noise in [0, 1]: `octaves` of value noise, each twice the frequency, half the weight.
+fn fbm(x: f32, y: f32, seed: u64, octaves: u32) -> f32 {
+    let (mut sum, mut amp, mut freq, mut norm) = (0.0, 1.0, 1.0, 0.0);
+    for o in 0..octaves {
+        sum += amp * value_noise(x * freq, y * freq, seed.wrapping_add(u64::from(o) * 7919));
+        norm += amp;
+        amp *= 0.5;
+        freq *= 2.0;
+    }
+    sum / norm
+}
+
+fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+fn lerp3(a: Rgb, b: Rgb, t: f32) -> Rgb {
+    [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
+}
+
+fn scale3(a: Rgb, k: f32) -> Rgb {
+    [a[0] * k, a[1] * k, a[2] * k]
+}
+
+fn dist_to_segment(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
+    let (abx, aby) = (b[0] - a[0], b[1] - a[1]);
+    let (apx, apy) = (p[0] - a[0], p[1] - a[1]);
+    let len2 = abx * abx + aby * aby;
+    let t = if len2 > 0.0 { ((apx * abx + apy * aby) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let (dx, dy) = (apx - t * abx, apy - t * aby);
+    (dx * dx + dy * dy).sqrt()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scene construction
+
+/// Paint and glaze colours; none of them rust-coloured, so corrosion stays its own class.
+const PAINTS: [Rgb; 4] = [[0.22, 0.38, 0.26], [0.25, 0.34, 0.5], [0.5, 0.52, 0.55], [0.78, 0.68, 0.22]];
+const GLAZES: [Rgb; 3] = [[0.42, 0.26, 0.16], [0.85, 0.84, 0.8], [0.3, 0.32, 0.36]];
+
+impl Scene {
+    /// A random patch of a random material with the given defects (class and crack orientation
+    /// in radians), placed so that they do not overlap and lie inside the image.
+    pub fn random(rng: &mut dyn RngCore, defects: &[(DefectClass, f64)]) -> Scene {
+        let material = Material::ALL[rng.random_range(0..Material::ALL.len())];
+        let base = match material {
+            Material::Metal => {
+                let g = rng.random_range(0.5..0.68);
+                [g, g, g * 1.02]
+            }
+            Material::Concrete => {
+                let g = rng.random_range(0.55..0.7);
+                [g, g * 0.98, g * 0.93]
+            }
+            Material::PaintedSteel => PAINTS[rng.random_range(0..PAINTS.len())],
+            Material::InsulatorGlaze => GLAZES[rng.random_range(0..GLAZES.len())],
+        };
+        let la: f32 = rng.random_range(0.0..std::f32::consts::TAU);
+        let mut scene = Scene {
+            material,
+            texture_seed: rng.next_u64(),
+            base,
+            light: [la.cos(), la.sin()],
+            exposure: rng.random_range(0.85..1.15),
+            defects: Vec::new(),
+            bolts: Vec::new(),
+            seam: None,
+        };
+        let mut occupied: Vec<([f32; 2], f32)> = Vec::new();
+        for &(class, orientation) in defects {
+            let size: f32 = match class {
+                DefectClass::Crack => rng.random_range(0.22..0.42),
+                DefectClass::Corrosion => rng.random_range(0.16..0.34),
+                DefectClass::Loosening => rng.random_range(0.13..0.2),
+                DefectClass::Deformation => rng.random_range(0.2..0.36),
+            };
+            let reach = size * 0.55 + 0.02;
+            let mut centre = [0.0, 0.0];
+            for _ in 0..40 {
+                let limit = (0.5f32 - reach).max(0.0);
+                centre = [rng.random_range(-limit..=limit), rng.random_range(-limit..=limit)];
+                if occupied.iter().all(|(c, r)| ((c[0] - centre[0]).powi(2) + (c[1] - centre[1]).powi(2)).sqrt() > r + reach)
+                {
+                    break;
+                }
+            }
+            occupied.push((centre, reach));
+            let mut d = PlacedDefect {
+                class,
+                centre,
+                size,
+                orientation: orientation as f32,
+                seed: rng.next_u64(),
+                segments: Vec::new(),
+                variant: rng.random_range(0.0..1.0),
+            };
+            if class == DefectClass::Crack {
+                d.segments = crack_segments(&d, rng);
+            }
+            scene.defects.push(d);
+        }
+        // Distractors: intact fasteners on metal and painted steel, a seam anywhere.
+        if matches!(material, Material::Metal | Material::PaintedSteel) && rng.random_bool(0.5) {
+            let n = rng.random_range(1..=4);
+            for _ in 0..n {
+                let radius = rng.random_range(0.035..0.055);
+                let reach = radius * 1.6;
+                let limit = 0.5 - reach;
+                let centre = [rng.random_range(-limit..=limit), rng.random_range(-limit..=limit)];
+                let free = occupied
+                    .iter()
+                    .all(|(c, r)| ((c[0] - centre[0]).powi(2) + (c[1] - centre[1]).powi(2)).sqrt() > r + reach);
+                if free {
+                    occupied.push((centre, reach));
+                    scene.bolts.push(Bolt { centre, radius, angle: rng.random_range(0.0..1.0) });
+                }
+            }
+        }
+        if rng.random_bool(0.3) {
+            scene.seam = Some((rng.random_range(-0.45..0.45), rng.random_range(0.0..std::f32::consts::PI)));
+        }
+        scene
+    }
+}
+
+impl Scene {
+    /// The patch of one mission element: the same (task, element, defect) always gives the same
+    /// surface and defect shape, so every view of an element shows the same thing.
+    pub fn for_element(task: u32, element: u32, defect: Option<&kestrel_core::screening::Defect>) -> Scene {
+        use rand::SeedableRng;
+        let seed = (u64::from(task) << 32 | u64::from(element)) ^ 0x6b65_7374_7265_6c73;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let defects: Vec<(DefectClass, f64)> = defect.iter().map(|d| (d.class, d.orientation)).collect();
+        Scene::random(&mut rng, &defects)
+    }
+}
+
+/// A crack: a jittered walk both ways from the centre along its orientation, with a few branches.
+fn crack_segments(d: &PlacedDefect, rng: &mut dyn RngCore) -> Vec<([f32; 2], [f32; 2], f32)> {
+    let mut segs = Vec::new();
+    let half = d.size * 0.5;
+    let width = rng.random_range(0.0045..0.009f32);
+    let steps = 10;
+    let step_len = half / steps as f32;
+    let mut trunk = Vec::new();
+    for sign in [1.0f32, -1.0] {
+        let mut p = d.centre;
+        let mut a = d.orientation + if sign < 0.0 { std::f32::consts::PI } else { 0.0 };
+        for i in 0..steps {
+            a += rng.random_range(-0.35..0.35);
+            // Pull back towards the main direction so the crack keeps its orientation.
+            let main = d.orientation + if sign < 0.0 { std::f32::consts::PI } else { 0.0 };
+            a = main + (a - main) * 0.7;
+            let q = [p[0] + step_len * a.cos(), p[1] - step_len * a.sin()];
+            let taper = 1.0 - 0.7 * (i as f32 / steps as f32);
+            segs.push((p, q, width * taper));
+            trunk.push((q, a, taper));
+            p = q;
+        }
+    }
+    let branches = rng.random_range(1..=3);
+    for _ in 0..branches {
+        let (start, a0, taper) = trunk[rng.random_range(0..trunk.len())];
+        let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        let mut a = a0 + side * rng.random_range(0.4..1.0f32);
+        let mut p = start;
+        let n = rng.random_range(3..7);
+        for i in 0..n {
+            a += rng.random_range(-0.3..0.3);
+            let q = [p[0] + step_len * 0.8 * a.cos(), p[1] - step_len * 0.8 * a.sin()];
+            segs.push((p, q, width * taper * 0.6 * (1.0 - 0.5 * i as f32 / n as f32)));
+            p = q;
+        }
+    }
+    segs
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shading
+
+impl Scene {
+    /// The undamaged surface at surface point s.
+    fn texture(&self, s: [f32; 2]) -> Rgb {
+        let seed = self.texture_seed;
+        let [x, y] = s;
+        let mut c = match self.material {
+            Material::Metal => {
+                let streak = fbm(x * 3.0, y * 90.0, seed, 3) - 0.5;
+                let mottle = fbm(x * 6.0, y * 6.0, seed ^ 1, 3) - 0.5;
+                scale3(self.base, 1.0 + 0.16 * streak + 0.12 * mottle)
+            }
+            Material::Concrete => {
+                let mottle = fbm(x * 9.0, y * 9.0, seed, 4) - 0.5;
+                let grain = hash2((x * 300.0) as i32, (y * 300.0) as i32, seed ^ 2);
+                let pit = if grain > 0.975 { 0.6 } else { 1.0 };
+                scale3(self.base, (1.0 + 0.22 * mottle + 0.08 * (grain - 0.5)) * pit)
+            }
+            Material::PaintedSteel => {
+                let mottle = fbm(x * 5.0, y * 5.0, seed, 3) - 0.5;
+                let chip = fbm(x * 25.0, y * 25.0, seed ^ 3, 2);
+                let c = scale3(self.base, 1.0 + 0.1 * mottle);
+                if chip > 0.8 { lerp3(c, [0.75, 0.75, 0.75], 0.5) } else { c }
+            }
+            Material::InsulatorGlaze => {
+                let band = (y * 14.0 + 2.0 * fbm(x * 2.0, y * 2.0, seed, 2)).sin();
+                let spec = (-(((y + 0.2 * x) - 0.1).powi(2)) / 0.01).exp();
+                let c = scale3(self.base, 1.0 + 0.08 * band);
+                lerp3(c, [1.0, 1.0, 1.0], 0.35 * spec)
+            }
+        };
+        if let Some((offset, angle)) = self.seam {
+            let d = x * angle.sin() + y * angle.cos() - offset;
+            let line = (-(d / 0.006).powi(2)).exp();
+            let shade = (-((d - 0.01) / 0.006).powi(2)).exp();
+            c = scale3(c, 1.0 - 0.3 * line + 0.15 * shade);
+        }
+        c
+    }
+
+    /// Height relief of deformations at s (for the shading and the warp), and the warp offset.
+    fn relief(&self, s: [f32; 2]) -> ([f32; 2], f32) {
+        let mut warp = [0.0f32, 0.0];
+        let mut shade = 0.0f32;
+        for d in self.defects.iter().filter(|d| d.class == DefectClass::Deformation) {
+            let (ca, sa) = (d.orientation.cos(), d.orientation.sin());
+            let (dx, dy) = (s[0] - d.centre[0], s[1] - d.centre[1]);
+            let a = d.size * 0.5;
+            let b = a * (0.55 + 0.4 * d.variant);
+            let (u, v) = ((dx * ca - dy * sa) / a, (dx * sa + dy * ca) / b);
+            let r2 = u * u + v * v;
+            if r2 > 2.5 {
+                continue;
+            }
+            let g = (-r2 * 2.2).exp();
+            // A dent: texture pulled towards the centre, lit on one side and shadowed on the other.
+            warp[0] += dx * 0.35 * g;
+            warp[1] += dy * 0.35 * g;
+            let grad = [dx / (a * a) * g, dy / (b * b) * g];
+            let slope = (grad[0] * self.light[0] + grad[1] * self.light[1]) * a;
+            shade += 1.3 * slope;
+            // A crease along the major axis.
+            shade -= 0.25 * (-(v * v) / 0.01).exp() * g;
+        }
+        (warp, shade)
+    }
+
+    /// The surface colour at s, with every defect and fastener drawn.
+    fn shade(&self, s: [f32; 2]) -> Rgb {
+        let (warp, relief) = self.relief(s);
+        let ws = [s[0] - warp[0], s[1] - warp[1]];
+        let mut c = self.texture(ws);
+        c = scale3(c, (1.0 + relief).max(0.05));
+        for b in &self.bolts {
+            c = draw_bolt(c, s, b.centre, b.radius, b.angle, self.light, None);
+        }
+        for d in &self.defects {
+            let (dx, dy) = (s[0] - d.centre[0], s[1] - d.centre[1]);
+            let reach = d.size * 0.75 + 0.02;
+            if dx.abs() > reach || dy.abs() > reach {
+                continue;
+            }
+            match d.class {
+                DefectClass::Crack => {
+                    let mut dark = 0.0f32;
+                    for &(a, b, w) in &d.segments {
+                        let dist = dist_to_segment(s, a, b);
+                        if dist < 4.0 * w {
+                            dark = dark.max((-(dist / w).powi(2)).exp());
+                        }
+                    }
+                    // Crack interiors are dark whatever the surface; a faint light lip beside them.
+                    c = lerp3(c, [0.06, 0.05, 0.05], 0.88 * dark);
+                }
+                DefectClass::Corrosion => {
+                    let r = d.size * 0.5;
+                    let dist = (dx * dx + dy * dy).sqrt() / r;
+                    let edge = fbm(s[0] * 14.0, s[1] * 14.0, d.seed, 4);
+                    let f = 1.0 - dist + 0.7 * (edge - 0.5);
+                    let m = smoothstep(0.0, 0.12, f);
+                    if m > 0.0 {
+                        let tone = fbm(s[0] * 40.0, s[1] * 40.0, d.seed ^ 5, 3);
+                        let rust = lerp3([0.36, 0.15, 0.05], [0.72, 0.38, 0.12], tone);
+                        let pit = if hash2((s[0] * 220.0) as i32, (s[1] * 220.0) as i32, d.seed) > 0.9 { 0.55 } else { 1.0 };
+                        c = lerp3(c, scale3(rust, pit), 0.92 * m);
+                        // Rust stains run down from the blotch.
+                        let _ = edge;
+                    }
+                    let below = s[1] - d.centre[1];
+                    if below > 0.0 && below < r * 1.6 && dx.abs() < r * 0.5 {
+                        let streak = fbm(s[0] * 60.0, 0.0, d.seed ^ 9, 2);
+                        let k = 0.35 * smoothstep(0.55, 0.8, streak) * (1.0 - below / (r * 1.6)) * (1.0 - m);
+                        c = lerp3(c, [0.55, 0.3, 0.12], k);
+                    }
+                }
+                DefectClass::Loosening => {
+                    let r = d.size * 0.3;
+                    // Displaced: the head sits off its hole, showing a dark crescent; missing: a
+                    // bare hole with a ring of unpainted metal.
+                    let missing = d.variant < 0.4;
+                    c = draw_bolt(c, s, d.centre, r, d.orientation, self.light, Some((missing, d.orientation)));
+                }
+                DefectClass::Deformation => {}
+            }
+        }
+        scale3(c, self.exposure)
+    }
+}
+
+/// Draws a fastener (washer ring and hexagonal head) of radius `r` at `centre`. `loose` is
+/// `Some((missing, direction))` for a loosening defect.
+fn draw_bolt(mut c: Rgb, s: [f32; 2], centre: [f32; 2], r: f32, angle: f32, light: [f32; 2], loose: Option<(bool, f32)>) -> Rgb {
+    let (dx, dy) = (s[0] - centre[0], s[1] - centre[1]);
+    let dist = (dx * dx + dy * dy).sqrt();
+    if dist > r * 2.2 {
+        return c;
+    }
+    let washer = [0.62, 0.62, 0.6];
+    let head = [0.5, 0.5, 0.48];
+    // Washer ring.
+    if dist < r * 1.35 {
+        c = washer;
+    }
+    let (hx, hy) = match loose {
+        Some((false, dir)) => (dx - 0.55 * r * dir.cos(), dy + 0.55 * r * dir.sin()),
+        _ => (dx, dy),
+    };
+    if let Some((missing, _)) = loose {
+        // The hole.
+        if dist < r * 0.75 {
+            c = [0.04, 0.04, 0.04];
+        } else if missing && dist < r * 1.35 {
+            c = [0.8, 0.78, 0.74];
+        }
+        if missing {
+            return c;
+        }
+    }
+    // Hexagonal head: distance in the hexagon metric.
+    let a = hy.atan2(hx) - angle * std::f32::consts::TAU;
+    let sector = std::f32::consts::PI / 3.0;
+    let local = (a.rem_euclid(sector) - sector / 2.0).cos();
+    let hd = (hx * hx + hy * hy).sqrt() * local;
+    if hd < r * 0.85 {
+        let lit = 1.0 + 0.35 * (hx * light[0] + hy * light[1]) / r;
+        c = scale3(head, lit);
+    } else if hd < r * 1.0 {
+        c = scale3(head, 0.55);
+    }
+    // Cast shadow.
+    let (sx, sy) = (hx + light[0] * r * 0.3, hy + light[1] * r * 0.3);
+    if loose.is_none() && (sx * sx + sy * sy).sqrt() < r && hd >= r {
+        c = scale3(c, 0.75);
+    }
+    c
+}
+
+// ---------------------------------------------------------------------------------------------
+// The camera
+
+/// The image-to-surface map of a tilted shot: returns (u, 1/cos ι − 1), u the tilt direction.
+fn tilt(view_local: &Vec3) -> ([f32; 2], f32) {
+    let cos = view_local.x.clamp(0.3, 1.0) as f32;
+    let (ty, tz) = (view_local.y as f32, view_local.z as f32);
+    let t = (ty * ty + tz * tz).sqrt();
+    if t < 1e-6 {
+        return ([1.0, 0.0], 0.0);
+    }
+    // Image x is local east, image y is down = -local up.
+    ([ty / t, -tz / t], 1.0 / cos - 1.0)
+}
+
+fn image_to_surface(p: [f32; 2], u: [f32; 2], k: f32) -> [f32; 2] {
+    let d = p[0] * u[0] + p[1] * u[1];
+    [p[0] + k * d * u[0], p[1] + k * d * u[1]]
+}
+
+fn surface_to_image(s: [f32; 2], u: [f32; 2], k: f32) -> [f32; 2] {
+    let d = s[0] * u[0] + s[1] * u[1];
+    let f = k / (1.0 + k);
+    [s[0] - f * d * u[0], s[1] - f * d * u[1]]
+}
+
+/// Points on a defect's outline (surface coordinates), whose image gives its box.
+fn outline(d: &PlacedDefect) -> Vec<[f32; 2]> {
+    match d.class {
+        DefectClass::Crack => d.segments.iter().flat_map(|&(a, b, _)| [a, b]).collect(),
+        DefectClass::Corrosion => {
+            let r = d.size * 0.5;
+            let mut pts = Vec::new();
+            for i in 0..48 {
+                for j in 0..48 {
+                    let s = [d.centre[0] + r * 1.4 * (i as f32 / 23.5 - 1.0), d.centre[1] + r * 1.4 * (j as f32 / 23.5 - 1.0)];
+                    let dist = ((s[0] - d.centre[0]).powi(2) + (s[1] - d.centre[1]).powi(2)).sqrt() / r;
+                    let edge = fbm(s[0] * 14.0, s[1] * 14.0, d.seed, 4);
+                    if 1.0 - dist + 0.7 * (edge - 0.5) > 0.06 {
+                        pts.push(s);
+                    }
+                }
+            }
+            if pts.is_empty() {
+                pts.push(d.centre);
+            }
+            pts
+        }
+        DefectClass::Loosening => {
+            let r = d.size * 0.3 * 1.35;
+            let mut pts: Vec<[f32; 2]> = (0..16)
+                .map(|i| {
+                    let a = i as f32 / 16.0 * std::f32::consts::TAU;
+                    [d.centre[0] + r * a.cos(), d.centre[1] + r * a.sin()]
+                })
+                .collect();
+            if d.variant >= 0.4 {
+                let (ox, oy) = (0.55 * d.size * 0.3 * d.orientation.cos(), -0.55 * d.size * 0.3 * d.orientation.sin());
+                let hr = d.size * 0.3;
+                pts.extend((0..16).map(|i| {
+                    let a = i as f32 / 16.0 * std::f32::consts::TAU;
+                    [d.centre[0] + ox + hr * a.cos(), d.centre[1] + oy + hr * a.sin()]
+                }));
+            }
+            pts
+        }
+        DefectClass::Deformation => {
+            let a = d.size * 0.5;
+            let b = a * (0.55 + 0.4 * d.variant);
+            let (ca, sa) = (d.orientation.cos(), d.orientation.sin());
+            (0..32)
+                .map(|i| {
+                    let t = i as f32 / 32.0 * std::f32::consts::TAU;
+                    // Inverse of the rotation in `relief`.
+                    let (u, v) = (a * 0.9 * t.cos(), b * 0.9 * t.sin());
+                    [d.centre[0] + u * ca + v * sa, d.centre[1] - u * sa + v * ca]
+                })
+                .collect()
+        }
+    }
+}
+
+/// Renders `scene` as photographed by `shot` into a `size`×`size` image. `rng` draws the
+/// sensor noise; everything else follows from the scene.
+pub fn render(scene: &Scene, shot: &Shot, size: u32, rng: &mut dyn RngCore) -> Rendered {
+    let q = shot.quality.clamp(0.0, 1.0) as f32;
+    let (u, k) = tilt(&shot.view_local);
+    // Sampling resolution falls with quality: a poor shot has fewer pixels on the element.
+    let n = ((size as f32) * (0.18 + 0.82 * q)).round().max(16.0) as usize;
+    let mut low = vec![[0.0f32; 3]; n * n];
+    for j in 0..n {
+        for i in 0..n {
+            let p = [(i as f32 + 0.5) / n as f32 - 0.5, (j as f32 + 0.5) / n as f32 - 0.5];
+            low[j * n + i] = scene.shade(image_to_surface(p, u, k));
+        }
+    }
+    // Bilinear upsampling to the output size.
+    let s = size as usize;
+    let mut img = vec![[0.0f32; 3]; s * s];
+    let scale = n as f32 / s as f32;
+    for y in 0..s {
+        let fy = ((y as f32 + 0.5) * scale - 0.5).clamp(0.0, (n - 1) as f32);
+        let (y0, ty) = (fy.floor() as usize, fy - fy.floor());
+        let y1 = (y0 + 1).min(n - 1);
+        for x in 0..s {
+            let fx = ((x as f32 + 0.5) * scale - 0.5).clamp(0.0, (n - 1) as f32);
+            let (x0, tx) = (fx.floor() as usize, fx - fx.floor());
+            let x1 = (x0 + 1).min(n - 1);
+            let top = lerp3(low[y0 * n + x0], low[y0 * n + x1], tx);
+            let bottom = lerp3(low[y1 * n + x0], low[y1 * n + x1], tx);
+            img[y * s + x] = lerp3(top, bottom, ty);
+        }
+    }
+    // Defocus and motion: a Gaussian blur that grows as quality falls.
+    let sigma = 1.6 * (1.0 - q) + 0.3;
+    gaussian_blur(&mut img, s, sigma);
+    // Sensor noise.
+    let noise = 0.012 + 0.055 * (1.0 - q);
+    let mut rgb = Vec::with_capacity(s * s * 3);
+    for px in &img {
+        let grain: f32 = StandardNormal.sample(rng);
+        for ch in px {
+            let chroma: f32 = StandardNormal.sample(rng);
+            let v = ch + noise * (0.8 * grain + 0.35 * chroma);
+            rgb.push((v.clamp(0.0, 1.0) * 255.0).round() as u8);
+        }
+    }
+    let labels = scene
+        .defects
+        .iter()
+        .filter_map(|d| {
+            let pts: Vec<[f32; 2]> = outline(d).into_iter().map(|s| surface_to_image(s, u, k)).collect();
+            let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+            for p in pts {
+                x0 = x0.min(p[0]);
+                y0 = y0.min(p[1]);
+                x1 = x1.max(p[0]);
+                y1 = y1.max(p[1]);
+            }
+            // Pad by the line width so thin cracks get a box of at least a few pixels.
+            let pad = 0.012;
+            let (x0, y0) = ((x0 - pad + 0.5).clamp(0.0, 1.0), (y0 - pad + 0.5).clamp(0.0, 1.0));
+            let (x1, y1) = ((x1 + pad + 0.5).clamp(0.0, 1.0), (y1 + pad + 0.5).clamp(0.0, 1.0));
+            (x1 > x0 && y1 > y0).then(|| LabelBox {
+                class: d.class,
+                cx: (x0 + x1) / 2.0,
+                cy: (y0 + y1) / 2.0,
+                w: x1 - x0,
+                h: y1 - y0,
+            })
+        })
+        .collect();
+    Rendered { size, rgb, labels }
+}
+
+/// Separable Gaussian blur in place.
+fn gaussian_blur(img: &mut [[f32; 3]], s: usize, sigma: f32) {
+    let radius = (sigma * 2.5).ceil() as isize;
+    let kernel: Vec<f32> = (-radius..=radius).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+    let total: f32 = kernel.iter().sum();
+    let kernel: Vec<f32> = kernel.iter().map(|w| w / total).collect();
+    let mut tmp = vec![[0.0f32; 3]; s * s];
+    for y in 0..s {
+        for x in 0..s {
+            let mut acc = [0.0f32; 3];
+            for (ki, w) in kernel.iter().enumerate() {
+                let xx = (x as isize + ki as isize - radius).clamp(0, s as isize - 1) as usize;
+                let p = img[y * s + xx];
+                acc = [acc[0] + w * p[0], acc[1] + w * p[1], acc[2] + w * p[2]];
+            }
+            tmp[y * s + x] = acc;
+        }
+    }
+    for y in 0..s {
+        for x in 0..s {
+            let mut acc = [0.0f32; 3];
+            for (ki, w) in kernel.iter().enumerate() {
+                let yy = (y as isize + ki as isize - radius).clamp(0, s as isize - 1) as usize;
+                let p = tmp[yy * s + x];
+                acc = [acc[0] + w * p[0], acc[1] + w * p[1], acc[2] + w * p[2]];
+            }
+            img[y * s + x] = acc;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn scene(seed: u64, defects: &[(DefectClass, f64)]) -> Scene {
+        Scene::random(&mut ChaCha8Rng::seed_from_u64(seed), defects)
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_pixels() {
+        let s = scene(3, &[(DefectClass::Crack, 0.4)]);
+        let a = render(&s, &Shot::head_on(0.8), 64, &mut ChaCha8Rng::seed_from_u64(1));
+        let b = render(&s, &Shot::head_on(0.8), 64, &mut ChaCha8Rng::seed_from_u64(1));
+        assert_eq!(a.rgb, b.rgb);
+        assert_eq!(a.labels, b.labels);
+    }
+
+    #[test]
+    fn every_defect_gets_a_box_inside_the_image() {
+        for seed in 0..30 {
+            let classes: Vec<(DefectClass, f64)> = DefectClass::ALL.iter().map(|&c| (c, seed as f64)).collect();
+            let s = scene(seed, &classes);
+            let view = Vec3::new(0.7, 0.5, 0.5).normalize();
+            let r = render(&s, &Shot { quality: 0.7, view_local: view }, 32, &mut ChaCha8Rng::seed_from_u64(seed));
+            assert_eq!(r.labels.len(), 4);
+            for l in &r.labels {
+                assert!(l.w > 0.02 && l.h > 0.02, "{l:?}");
+                assert!(l.cx - l.w / 2.0 >= -1e-6 && l.cx + l.w / 2.0 <= 1.0 + 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn defects_change_the_pixels_inside_their_box() {
+        let clean = scene(5, &[]);
+        let mut damaged = clean.clone();
+        let with = scene(5, &[(DefectClass::Corrosion, 0.0)]);
+        damaged.defects = with.defects;
+        let a = render(&clean, &Shot::head_on(1.0), 64, &mut ChaCha8Rng::seed_from_u64(2));
+        let b = render(&damaged, &Shot::head_on(1.0), 64, &mut ChaCha8Rng::seed_from_u64(2));
+        let diff: u32 = a.rgb.iter().zip(&b.rgb).map(|(x, y)| u32::from(x.abs_diff(*y))).sum();
+        assert!(diff > 64 * 64 * 3, "corrosion barely changed the image: {diff}");
+    }
+
+    #[test]
+    fn poorer_shots_wash_out_a_crack() {
+        // The darkest pixel inside the crack's box is darker in a sharp shot than in a poor one.
+        let s = scene(7, &[(DefectClass::Crack, 1.0)]);
+        let darkest = |q: f64| {
+            let r = render(&s, &Shot::head_on(q), 96, &mut ChaCha8Rng::seed_from_u64(0));
+            let l = r.labels[0];
+            let (x0, x1) = (((l.cx - l.w / 2.0) * 96.0) as usize, ((l.cx + l.w / 2.0) * 96.0) as usize);
+            let (y0, y1) = (((l.cy - l.h / 2.0) * 96.0) as usize, ((l.cy + l.h / 2.0) * 96.0) as usize);
+            let mut m = 255u8;
+            for y in y0..y1.min(96) {
+                for x in x0..x1.min(96) {
+                    m = m.min(r.rgb[(y * 96 + x) * 3]);
+                }
+            }
+            m
+        };
+        assert!(darkest(1.0) + 40 < darkest(0.1), "sharp {} poor {}", darkest(1.0), darkest(0.1));
+    }
+}
