@@ -45,6 +45,11 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Write a YOLO-format data set of rendered defect images.
     Dataset(screener::DatasetArgs),
+    /// The screener's tools: evaluate a detector, calibrate the surrogate.
+    Screener {
+        #[command(subcommand)]
+        command: screener::ScreenerCommand,
+    },
     /// Print the mission spec (JSON) a preset generates for a seed.
     Scenario {
         /// Preset: small, medium or paper-default.
@@ -73,6 +78,7 @@ async fn main() -> Result<()> {
         Command::Mission { command, endpoint } => service::mission(command, endpoint).await,
         Command::Job { command, endpoint } => service::job(command, endpoint).await,
         Command::Dataset(args) => tokio::task::block_in_place(|| screener::dataset(args)),
+        Command::Screener { command } => tokio::task::block_in_place(|| screener::screener(command)),
         Command::Eval(args) => tokio::task::block_in_place(|| eval::run(args)),
         Command::Scenario { preset, seed, out } => {
             let preset = eval::parse_preset(&preset)?;

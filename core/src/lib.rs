@@ -42,6 +42,7 @@ pub mod reward;
 pub mod screening;
 pub mod sphere;
 pub mod stats;
+pub mod surrogate;
 pub mod validation;
 
 pub use action::{Action, Coop, Shoot};

@@ -10,6 +10,7 @@
 //! - [`map`]: mAP@0.5 and mAP@0.5:0.95 as pycocotools computes them, per-class precision and recall.
 //! - [`onnx_screener`]: the real [`kestrel_core::screening::Screener`]: render each element, detect, score.
 
+pub mod calibrate;
 pub mod dataset;
 pub mod decode;
 pub mod detector;

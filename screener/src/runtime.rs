@@ -1,7 +1,7 @@
 //! Locating ONNX Runtime. `ort` loads it dynamically; we look, in order, at `ORT_DYLIB_PATH`,
 //! then the cache (`$KESTREL_CACHE_DIR`, else `$XDG_CACHE_HOME/kestrel`, else
 //! `~/.cache/kestrel`), and otherwise fetch the library once from the PyPI wheel
-//! `onnxruntime==1.31.1` (checked against PyPI's SHA-256) into the cache. So a fresh clone needs
+//! `onnxruntime==1.31.1` (checked against the SHA-256 in PyPI's index) into the cache. So a fresh clone needs
 //! no manual step, and an offline machine can point `ORT_DYLIB_PATH` at its own copy.
 
 use std::io::{Read, Write};
@@ -95,26 +95,38 @@ fn fetch(dir: &Path, lib: &Path) -> Result<(), ScreenerError> {
     let tag = platform_tag()?;
     let arch = std::env::consts::ARCH;
     tracing::info!("fetching ONNX Runtime {ORT_VERSION} from PyPI into {}", dir.display());
-    let text = ureq::get(format!("https://pypi.org/pypi/onnxruntime/{ORT_VERSION}/json"))
+    // The platform's roots (SSL_CERT_FILE, /etc/ssl), so a TLS-intercepting proxy with its own CA works.
+    let agent: ureq::Agent = ureq::Agent::config_builder()
+        .tls_config(ureq::tls::TlsConfig::builder().root_certs(ureq::tls::RootCerts::PlatformVerifier).build())
+        .build()
+        .into();
+    // PyPI's JSON simple index (PEP 691): every file of the project with its SHA-256.
+    let text = agent
+        .get("https://pypi.org/simple/onnxruntime/")
+        .header("Accept", "application/vnd.pypi.simple.v1+json")
         .call()
         .map_err(|e| fail("release index", &e))?
         .body_mut()
+        .with_config()
+        .limit(64 * 1024 * 1024)
         .read_to_string()
         .map_err(|e| fail("release index", &e))?;
     let index: serde_json::Value = serde_json::from_str(&text).map_err(|e| fail("release index", &e))?;
-    let wheel = index["urls"]
+    let prefix = format!("onnxruntime-{ORT_VERSION}-");
+    let wheel = index["files"]
         .as_array()
         .into_iter()
         .flatten()
         .find(|u| {
             let name = u["filename"].as_str().unwrap_or("");
-            name.ends_with(".whl") && name.contains(tag) && name.contains(arch)
+            name.starts_with(&prefix) && name.ends_with(".whl") && name.contains(tag) && name.contains(arch)
         })
-        .ok_or_else(|| fail("release index", &format!("no {tag} {arch} wheel listed")))?;
+        .ok_or_else(|| fail("release index", &format!("no {tag} {arch} wheel of {ORT_VERSION} listed")))?;
     let url = wheel["url"].as_str().ok_or_else(|| fail("release index", &"wheel without url"))?;
-    let sha = wheel["digests"]["sha256"].as_str().ok_or_else(|| fail("release index", &"wheel without sha256"))?;
+    let sha = wheel["hashes"]["sha256"].as_str().ok_or_else(|| fail("release index", &"wheel without sha256"))?;
     let mut bytes = Vec::new();
-    ureq::get(url)
+    agent
+        .get(url)
         .call()
         .map_err(|e| fail("wheel", &e))?
         .into_body()
