@@ -34,6 +34,9 @@ pub struct EvalArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// The screener.
+    #[command(flatten)]
+    screener: crate::screener::ScreenerChoice,
 }
 
 /// Parses a preset name with an error that lists the choices.
@@ -74,7 +77,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
             .progress_chars("=> "),
     );
     bar.set_message(format!("{} on {}", method.name(), scenario.name()));
-    let report = eval::evaluate(&scenario, method, args.episodes, args.seed, |_, _| {
+    let screener = args.screener.build()?;
+    let report = eval::evaluate(&scenario, method, args.episodes, args.seed, screener, |_, _| {
         bar.inc(1);
         true
     })?;

@@ -155,12 +155,15 @@ fn eval(args: EvalArgs) -> Result<()> {
     let (mut gts, mut dets) = (Vec::new(), Vec::new());
     for (i, (split, path)) in files.iter().enumerate() {
         let (w, h, rgb) = kestrel_screener::dataset::read_png(path).map_err(anyhow::Error::msg)?;
-        let label = args.data.join("labels").join(split).join(path.with_extension("txt").file_name().unwrap_or_default());
+        let label =
+            args.data.join("labels").join(split).join(path.with_extension("txt").file_name().unwrap_or_default());
         let text = std::fs::read_to_string(&label).with_context(|| format!("reading {}", label.display()))?;
         for (ln, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-            let v: Vec<f64> = line.split_whitespace().map(str::parse).collect::<Result<_, _>>().with_context(|| {
-                format!("{}:{}: expected 'class cx cy w h'", label.display(), ln + 1)
-            })?;
+            let v: Vec<f64> = line
+                .split_whitespace()
+                .map(str::parse)
+                .collect::<Result<_, _>>()
+                .with_context(|| format!("{}:{}: expected 'class cx cy w h'", label.display(), ln + 1))?;
             anyhow::ensure!(v.len() == 5, "{}:{}: expected 5 fields, got {}", label.display(), ln + 1, v.len());
             let (fw, fh) = (f64::from(w), f64::from(h));
             gts.push(CocoBox {
@@ -235,4 +238,38 @@ fn calibrate(args: CalibrateArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// Which screener a command uses: `--screener surrogate|onnx` and `--model`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ScreenerChoice {
+    /// surrogate (the calibrated table, fast; the default) or onnx (render each element and
+    /// run the real detector).
+    #[arg(long, default_value = "surrogate")]
+    screener: String,
+    /// The ONNX model for --screener onnx (default: the shipped FP32 model).
+    #[arg(long)]
+    model: Option<PathBuf>,
+}
+
+impl ScreenerChoice {
+    /// The ONNX model to load, or `None` for the surrogate.
+    pub fn model(&self) -> Result<Option<PathBuf>> {
+        match self.screener.as_str() {
+            "surrogate" => {
+                anyhow::ensure!(self.model.is_none(), "--model: only used with --screener onnx");
+                Ok(None)
+            }
+            "onnx" => Ok(Some(model_or_shipped(self.model.clone()))),
+            other => anyhow::bail!("--screener: expected surrogate or onnx, got {other:?}"),
+        }
+    }
+
+    /// Builds the screener.
+    pub fn build(&self) -> Result<Box<dyn kestrel_core::screening::Screener>> {
+        Ok(match self.model()? {
+            None => Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+            Some(path) => Box::new(kestrel_screener::onnx_screener::OnnxScreener::load(&path, Default::default())?),
+        })
+    }
 }

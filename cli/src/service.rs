@@ -91,6 +91,9 @@ pub struct WorkerArgs {
     /// Do not run jobs.
     #[arg(long)]
     no_jobs: bool,
+    /// The on-board screener.
+    #[command(flatten)]
+    screener: crate::screener::ScreenerChoice,
 }
 
 /// Runs a worker until interrupted.
@@ -100,10 +103,11 @@ pub async fn worker(args: WorkerArgs) -> Result<()> {
         name: args.name,
         max_uavs: args.uavs,
         jobs: !args.no_jobs,
+        screener_model: args.screener.model()?,
         ..Default::default()
     };
     tokio::select! {
-        _ = kestrel_worker::run(config) => {}
+        r = kestrel_worker::run(config) => r?,
         _ = shutdown_signal() => {}
     }
     Ok(())

@@ -25,10 +25,9 @@ use crate::metrics::EpisodeMetrics;
 use crate::mission::{MissionSpec, Vec3};
 use crate::observation::{AssignmentKind, LocalObservation, MAX_NEIGHBOURS, Neighbour};
 use crate::reward;
-use crate::screening::{
-    self, ClassScores, Defect, ElementClass, ElementInView, ProvisionalSurrogate, Screener, ScreeningRng,
-};
+use crate::screening::{self, ClassScores, Defect, ElementClass, ElementInView, Screener, ScreeningRng};
 use crate::sphere::{self, SphereGrid};
+use crate::surrogate::CalibratedSurrogate;
 use crate::validation::SpecError;
 
 /// Coarse viewpoints per task point: directions spread over the sphere (Fibonacci lattice).
@@ -401,10 +400,20 @@ fn fibonacci_directions(n: usize) -> impl Iterator<Item = Vec3> {
 }
 
 impl Environment {
-    /// Builds the environment for a validated mission with the stand-in screener and the
-    /// nearest-first allocator. Call [`Environment::reset`] before stepping.
+    /// Builds the environment for a validated mission with the calibrated surrogate screener
+    /// and the nearest-first allocator. Call [`Environment::reset`] before stepping.
     pub fn new(spec: MissionSpec, options: EnvOptions) -> Result<Self, SpecError> {
-        Self::with_parts(spec, options, Box::new(ProvisionalSurrogate), Box::new(NearestFirst))
+        Self::with_parts(spec, options, Box::new(CalibratedSurrogate::embedded()), Box::new(NearestFirst))
+    }
+
+    /// Swaps in another screener (between episodes), returning the one it replaces.
+    pub fn replace_screener(&mut self, screener: Box<dyn Screener>) -> Box<dyn Screener> {
+        std::mem::replace(&mut self.screener, screener)
+    }
+
+    /// The name of the screener in use.
+    pub fn screener_name(&self) -> &str {
+        self.screener.name()
     }
 
     /// Builds the environment with a chosen screener and allocation strategy.

@@ -5,12 +5,15 @@
 use serde::Serialize;
 
 use crate::action::Action;
+use crate::allocation::NearestFirst;
 use crate::env::{EnvOptions, Environment};
 use crate::metrics::EpisodeMetrics;
 use crate::mission::MissionSpec;
 use crate::policy::{GreedyFine, Policy};
 use crate::preset::Preset;
+use crate::screening::Screener;
 use crate::stats::{self, Summary};
+use crate::surrogate::CalibratedSurrogate;
 use crate::validation::SpecError;
 
 /// A method to evaluate: a policy together with the environment switches it runs under.
@@ -168,7 +171,8 @@ pub struct EvalReport {
     pub summary: Vec<MetricSummary>,
 }
 
-/// Evaluates `method` on `scenario` for `episodes` seeds starting at `seed`; calls
+/// Evaluates `method` on `scenario` for `episodes` seeds starting at `seed`, screening with
+/// `screener` (the calibrated surrogate unless the real detector is wanted); calls
 /// `on_episode` after each episode (for progress bars and job reports); when it returns false the
 /// evaluation stops there and the report holds the episodes run so far.
 pub fn evaluate(
@@ -176,8 +180,11 @@ pub fn evaluate(
     method: Method,
     episodes: u32,
     seed: u64,
+    screener: Box<dyn Screener>,
     mut on_episode: impl FnMut(u32, &EpisodeMetrics) -> bool,
 ) -> Result<EvalReport, SpecError> {
+    let screener_name = screener.name().to_string();
+    let mut spare = Some(screener);
     let mut policy = method.policy();
     let mut results = Vec::with_capacity(episodes as usize);
     let mut seeds = Vec::with_capacity(episodes as usize);
@@ -186,7 +193,13 @@ pub fn evaluate(
         let s = seed.wrapping_add(u64::from(k));
         // A fixed mission keeps its environment; a preset builds each episode's mission anew.
         if env.is_none() || matches!(scenario, Scenario::Preset(_)) {
-            env = Some(Environment::new(scenario.mission(s), method.options())?);
+            let screener = match (spare.take(), env.take()) {
+                (Some(s), _) => s,
+                (None, Some(mut old)) => old.replace_screener(Box::new(CalibratedSurrogate::embedded())),
+                (None, None) => unreachable!("the screener is either spare or in the last environment"),
+            };
+            env =
+                Some(Environment::with_parts(scenario.mission(s), method.options(), screener, Box::new(NearestFirst))?);
         }
         let Some(e) = env.as_mut() else { unreachable!("environment was just built") };
         let m = run_episode(e, policy.as_mut(), s);
@@ -200,7 +213,7 @@ pub fn evaluate(
     Ok(EvalReport {
         scenario: scenario.name(),
         method,
-        screener: "provisional-surrogate".to_string(),
+        screener: screener_name,
         seeds,
         summary: summarize(&results),
         episodes: results,

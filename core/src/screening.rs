@@ -1,7 +1,7 @@
 //! Coarse screening (section 3.3, eq 10): a [`Screener`] turns one captured frame into per-class
 //! defect confidences for each element in view; c_coarse is their maximum and a fine task is
-//! triggered above an adaptive threshold. The real YOLO screener and its calibrated surrogate
-//! implement the same trait in later crates; [`ProvisionalSurrogate`] stands in until they land.
+//! triggered above an adaptive threshold. The real YOLO screener (`kestrel_screener`) and its
+//! calibrated surrogate ([`crate::surrogate`]) implement the same trait.
 
 use rand::RngCore;
 
@@ -121,55 +121,6 @@ pub fn is_suspected(scores: &ClassScores, class: ElementClass, spec: &ScreeningS
     c_coarse(scores) > threshold(class, spec)
 }
 
-/// How visible a crack is from a view: 1 head-on, down to 0.6 when seen obliquely along its
-/// propagation direction. Other classes are not directional.
-pub fn crack_visibility(defect: &Defect, view_local: &Vec3) -> f64 {
-    if defect.class != DefectClass::Crack {
-        return 1.0;
-    }
-    let tangential = (view_local.y * view_local.y + view_local.z * view_local.z).sqrt();
-    if tangential < 1e-9 {
-        return 1.0;
-    }
-    let along = (view_local.y * defect.orientation.cos() + view_local.z * defect.orientation.sin()).abs() / tangential;
-    1.0 - 0.4 * tangential * along
-}
-
-/// A STAND-IN screener, not fitted to any detector: its confidence in the true class rises with
-/// image quality (0.1 + 0.85 · sqrt(q), noise σ 0.08), other classes and clean elements get low
-/// noisy scores that grow as quality falls. It exists so the environment runs end to end before
-/// the real detector and its calibrated surrogate land; its numbers are invented, so metrics
-/// computed with it say nothing about the real screener.
-#[derive(Clone, Debug, Default)]
-pub struct ProvisionalSurrogate;
-
-fn normal(rng: &mut dyn RngCore) -> f64 {
-    // Ziggurat: deterministic given the generator, and cheap (rarely any transcendental call).
-    rand_distr::Distribution::<f64>::sample(&rand_distr::StandardNormal, rng)
-}
-
-impl Screener for ProvisionalSurrogate {
-    fn name(&self) -> &str {
-        "provisional-surrogate"
-    }
-
-    fn screen(&mut self, frame: &[ElementInView], rng: &mut dyn RngCore, out: &mut Vec<ClassScores>) {
-        out.clear();
-        for e in frame {
-            let q = e.quality.clamp(0.0, 1.0);
-            let mut scores = [0.0; DefectClass::COUNT];
-            for s in scores.iter_mut() {
-                *s = (0.04 + 0.14 * (1.0 - q) + 0.06 * normal(rng)).clamp(0.0, 1.0);
-            }
-            if let Some(d) = e.defect {
-                let seen = q * crack_visibility(&d, &e.view_local);
-                scores[d.class.index()] = (0.1 + 0.85 * seen.sqrt() + 0.08 * normal(rng)).clamp(0.0, 1.0);
-            }
-            out.push(scores);
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,29 +139,5 @@ mod tests {
         assert!(is_suspected(&s, ElementClass::Key, &spec));
         assert!(!is_suspected(&s, ElementClass::Normal, &spec));
         assert!(!is_suspected(&[1.0; 4], ElementClass::Uninspected, &spec));
-    }
-
-    #[test]
-    fn the_stand_in_is_more_confident_on_sharper_images_of_defects() {
-        use rand::SeedableRng;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let defect = Some(Defect { class: DefectClass::Corrosion, orientation: 0.0 });
-        let frame = |q| ElementInView { task: 0, element: 0, quality: q, view_local: Vec3::x(), defect };
-        let mut out = Vec::new();
-        let mean = |q: f64, rng: &mut rand_chacha::ChaCha8Rng, out: &mut Vec<ClassScores>| {
-            let f = vec![frame(q); 2000];
-            ProvisionalSurrogate.screen(&f, rng, out);
-            out.iter().map(|s| s[1]).sum::<f64>() / 2000.0
-        };
-        assert!(mean(0.9, &mut rng, &mut out) > mean(0.2, &mut rng, &mut out) + 0.2);
-    }
-
-    #[test]
-    fn cracks_are_hardest_to_see_along_their_direction() {
-        let d = Defect { class: DefectClass::Crack, orientation: 0.0 };
-        let along = Vec3::new(0.5, 0.866, 0.0);
-        let across = Vec3::new(0.5, 0.0, 0.866);
-        assert!(crack_visibility(&d, &along) < crack_visibility(&d, &across));
-        assert_eq!(crack_visibility(&d, &Vec3::x()), 1.0);
     }
 }

@@ -52,7 +52,11 @@ impl CalibrationTable {
             return Err(TableError::Shape("bins: must be > 0".into()));
         }
         if t.cells.len() != STATES * t.bins {
-            return Err(TableError::Shape(format!("cells: expected {} (states x bins), got {}", STATES * t.bins, t.cells.len())));
+            return Err(TableError::Shape(format!(
+                "cells: expected {} (states x bins), got {}",
+                STATES * t.bins,
+                t.cells.len()
+            )));
         }
         if let Some(i) = t.cells.iter().position(Vec::is_empty) {
             return Err(TableError::Shape(format!("cells[{i}]: empty")));

@@ -96,9 +96,33 @@ proptest! {
 #[test]
 fn same_seed_gives_bit_identical_metrics_and_different_seeds_differ() {
     let scenario = Scenario::Preset(Preset::PaperDefault);
-    let a = eval::evaluate(&scenario, Method::GreedyFine, 2, 42, |_, _| true).unwrap();
-    let b = eval::evaluate(&scenario, Method::GreedyFine, 2, 42, |_, _| true).unwrap();
-    let c = eval::evaluate(&scenario, Method::GreedyFine, 2, 43, |_, _| true).unwrap();
+    let a = eval::evaluate(
+        &scenario,
+        Method::GreedyFine,
+        2,
+        42,
+        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+        |_, _| true,
+    )
+    .unwrap();
+    let b = eval::evaluate(
+        &scenario,
+        Method::GreedyFine,
+        2,
+        42,
+        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+        |_, _| true,
+    )
+    .unwrap();
+    let c = eval::evaluate(
+        &scenario,
+        Method::GreedyFine,
+        2,
+        43,
+        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+        |_, _| true,
+    )
+    .unwrap();
     // Bit-identical: compare the serialised floats, not an approximate equality.
     let json = |m: &[kestrel_core::metrics::EpisodeMetrics]| serde_json::to_string(m).unwrap();
     assert_eq!(json(&a.episodes), json(&b.episodes));
@@ -120,7 +144,15 @@ fn a_fixed_mission_differs_only_through_the_episode_seed() {
 #[test]
 fn greedy_fine_finishes_paper_default_missions() {
     let scenario = Scenario::Preset(Preset::PaperDefault);
-    let report = eval::evaluate(&scenario, Method::GreedyFine, 5, 1000, |_, _| true).unwrap();
+    let report = eval::evaluate(
+        &scenario,
+        Method::GreedyFine,
+        5,
+        1000,
+        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+        |_, _| true,
+    )
+    .unwrap();
     for (seed, m) in report.seeds.iter().zip(&report.episodes) {
         assert!(m.completed, "seed {seed}: not completed in {} steps", m.steps);
         assert_eq!(m.coverage, 1.0, "seed {seed}");
@@ -131,8 +163,24 @@ fn greedy_fine_finishes_paper_default_missions() {
 #[test]
 fn without_screening_the_same_missions_use_more_bandwidth() {
     let scenario = Scenario::Preset(Preset::PaperDefault);
-    let with = eval::evaluate(&scenario, Method::GreedyFine, 5, 1000, |_, _| true).unwrap();
-    let without = eval::evaluate(&scenario, Method::NoScreening, 5, 1000, |_, _| true).unwrap();
+    let with = eval::evaluate(
+        &scenario,
+        Method::GreedyFine,
+        5,
+        1000,
+        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+        |_, _| true,
+    )
+    .unwrap();
+    let without = eval::evaluate(
+        &scenario,
+        Method::NoScreening,
+        5,
+        1000,
+        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+        |_, _| true,
+    )
+    .unwrap();
     for ((seed, a), b) in with.seeds.iter().zip(&with.episodes).zip(&without.episodes) {
         assert!(b.total_bandwidth > a.total_bandwidth, "seed {seed}: {} <= {}", b.total_bandwidth, a.total_bandwidth);
         assert_eq!(b.fine_tasks, 0, "the ablation creates no fine tasks");

@@ -4,7 +4,8 @@
 use kestrel_core::env::{EnvSnapshot, StepError};
 use kestrel_core::eval::run_episode;
 use kestrel_core::policy::{GreedyFine, Policy};
-use kestrel_core::screening::{ProvisionalSurrogate, Screener};
+use kestrel_core::screening::Screener;
+use kestrel_core::surrogate::CalibratedSurrogate;
 use kestrel_core::{Action, EnvOptions, Environment, Preset};
 
 /// Runs an episode the way a server and its workers do: actions from observations, then each
@@ -12,7 +13,7 @@ use kestrel_core::{Action, EnvOptions, Environment, Preset};
 fn run_split(env: &mut Environment, seed: u64, snapshot_at: Option<u32>) -> kestrel_core::metrics::EpisodeMetrics {
     env.reset(seed);
     let mut policy = GreedyFine;
-    let mut worker_screener = ProvisionalSurrogate;
+    let mut worker_screener = CalibratedSurrogate::embedded();
     let mut actions = vec![Action::default(); env.agents()];
     let mut owned: Option<Environment> = None;
     loop {

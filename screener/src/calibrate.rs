@@ -67,7 +67,13 @@ pub fn score_many(model: &Path, jobs: &[(usize, f64, u64)], threads: usize) -> R
 }
 
 /// Measures the table: `per_cell` elements per (state, quality bin), qualities uniform in the bin.
-pub fn measure(model: &Path, bins: usize, per_cell: usize, seed: u64, threads: usize) -> Result<CalibrationTable, ScreenerError> {
+pub fn measure(
+    model: &Path,
+    bins: usize,
+    per_cell: usize,
+    seed: u64,
+    threads: usize,
+) -> Result<CalibrationTable, ScreenerError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut jobs = Vec::with_capacity(STATES * bins * per_cell);
     for state in 0..STATES {
@@ -83,7 +89,8 @@ pub fn measure(model: &Path, bins: usize, per_cell: usize, seed: u64, threads: u
         .chunks(per_cell)
         .map(|c| c.iter().map(|s| s.map(|v| ((v * 1000.0).round() / 1000.0) as f32)).collect())
         .collect();
-    let bytes = std::fs::read(model).map_err(|e| ScreenerError::Model { path: model.to_path_buf(), reason: e.to_string() })?;
+    let bytes =
+        std::fs::read(model).map_err(|e| ScreenerError::Model { path: model.to_path_buf(), reason: e.to_string() })?;
     Ok(CalibrationTable {
         model: model.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
         model_sha256: Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect(),

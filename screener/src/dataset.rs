@@ -61,7 +61,9 @@ pub fn sample(spec: &DatasetSpec, index: usize) -> Sample {
         _ => 3,
     };
     let defects: Vec<(DefectClass, f64)> = (0..count)
-        .map(|_| (DefectClass::ALL[rng.random_range(0..DefectClass::COUNT)], rng.random_range(0.0..std::f64::consts::PI)))
+        .map(|_| {
+            (DefectClass::ALL[rng.random_range(0..DefectClass::COUNT)], rng.random_range(0.0..std::f64::consts::PI))
+        })
         .collect();
     let scene = Scene::random(&mut rng, &defects);
     let quality = rng.random_range(spec.min_quality..=1.0);
@@ -180,7 +182,14 @@ pub fn write(spec: &DatasetSpec, out: &Path, threads: usize, progress: &(dyn Fn(
                         let lbl = out.join("labels").join(split).join(format!("{stem}.txt"));
                         let mut text = String::new();
                         for l in &s.image.labels {
-                            text.push_str(&format!("{} {:.6} {:.6} {:.6} {:.6}\n", l.class.index(), l.cx, l.cy, l.w, l.h));
+                            text.push_str(&format!(
+                                "{} {:.6} {:.6} {:.6} {:.6}\n",
+                                l.class.index(),
+                                l.cx,
+                                l.cy,
+                                l.w,
+                                l.h
+                            ));
                         }
                         std::fs::write(&lbl, text).map_err(io(&lbl))?;
                         meta.push(format!(

@@ -91,7 +91,14 @@ pub fn candidates(layout: Layout, data: &[f32], conf: f32) -> Vec<Detection> {
     let mut out = Vec::new();
     let push = |out: &mut Vec<Detection>, cx: f32, cy: f32, w: f32, h: f32, class: usize, score: f32| {
         if score > conf && w > 0.0 && h > 0.0 {
-            out.push(Detection { x0: cx - w / 2.0, y0: cy - h / 2.0, x1: cx + w / 2.0, y1: cy + h / 2.0, class, score });
+            out.push(Detection {
+                x0: cx - w / 2.0,
+                y0: cy - h / 2.0,
+                x1: cx + w / 2.0,
+                y1: cy + h / 2.0,
+                class,
+                score,
+            });
         }
     };
     match layout {

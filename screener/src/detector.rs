@@ -159,7 +159,10 @@ impl Detector {
     pub fn run_raw(&mut self, tensor: &[f32]) -> Result<(Vec<i64>, Vec<f32>), ScreenerError> {
         let (h, w) = self.input_hw;
         if tensor.len() != 3 * h * w {
-            return Err(ScreenerError::Input(format!("tensor has {} values, the model takes 1x3x{h}x{w}", tensor.len())));
+            return Err(ScreenerError::Input(format!(
+                "tensor has {} values, the model takes 1x3x{h}x{w}",
+                tensor.len()
+            )));
         }
         let run = |e: ort::Error| ScreenerError::Runtime(format!("inference: {e}"));
         let input = TensorRef::from_array_view(([1usize, 3, h, w], tensor)).map_err(run)?;
@@ -188,7 +191,8 @@ impl Detector {
             Some(l) => l,
             None => Layout::from_shape(&shape, Some(self.names.len())).map_err(ScreenerError::Input)?,
         };
-        let dets = decode::nms(decode::candidates(layout, &data, self.options.conf), self.options.iou, self.options.max_det);
+        let dets =
+            decode::nms(decode::candidates(layout, &data, self.options.conf), self.options.iou, self.options.max_det);
         Ok(dets
             .into_iter()
             .map(|d| Detection {

@@ -141,7 +141,11 @@ fn average_precision(scored: &[(f64, bool)], n_gt: usize) -> f64 {
     let mut recall = Vec::with_capacity(scored.len());
     let mut precision = Vec::with_capacity(scored.len());
     for &(_, is_tp) in scored {
-        if is_tp { tp += 1.0 } else { fp += 1.0 }
+        if is_tp {
+            tp += 1.0
+        } else {
+            fp += 1.0
+        }
         recall.push(tp / n_gt as f64);
         precision.push(tp / (tp + fp + f64::EPSILON));
     }

@@ -30,7 +30,8 @@ pub enum Material {
 
 impl Material {
     /// All materials.
-    pub const ALL: [Material; 4] = [Material::Metal, Material::Concrete, Material::PaintedSteel, Material::InsulatorGlaze];
+    pub const ALL: [Material; 4] =
+        [Material::Metal, Material::Concrete, Material::PaintedSteel, Material::InsulatorGlaze];
 }
 
 /// One defect placed on the patch, in surface coordinates.
@@ -232,7 +233,9 @@ impl Scene {
             for _ in 0..40 {
                 let limit = (0.5f32 - reach).max(0.0);
                 centre = [rng.random_range(-limit..=limit), rng.random_range(-limit..=limit)];
-                if occupied.iter().all(|(c, r)| ((c[0] - centre[0]).powi(2) + (c[1] - centre[1]).powi(2)).sqrt() > r + reach)
+                if occupied
+                    .iter()
+                    .all(|(c, r)| ((c[0] - centre[0]).powi(2) + (c[1] - centre[1]).powi(2)).sqrt() > r + reach)
                 {
                     break;
                 }
@@ -433,7 +436,8 @@ impl Scene {
                     if m > 0.0 {
                         let tone = fbm(s[0] * 40.0, s[1] * 40.0, d.seed ^ 5, 3);
                         let rust = lerp3([0.36, 0.15, 0.05], [0.72, 0.38, 0.12], tone);
-                        let pit = if hash2((s[0] * 220.0) as i32, (s[1] * 220.0) as i32, d.seed) > 0.9 { 0.55 } else { 1.0 };
+                        let pit =
+                            if hash2((s[0] * 220.0) as i32, (s[1] * 220.0) as i32, d.seed) > 0.9 { 0.55 } else { 1.0 };
                         c = lerp3(c, scale3(rust, pit), 0.92 * m);
                         // Rust stains run down from the blotch.
                         let _ = edge;
@@ -461,7 +465,15 @@ impl Scene {
 
 /// Draws a fastener (washer ring and hexagonal head) of radius `r` at `centre`. `loose` is
 /// `Some((missing, direction))` for a loosening defect.
-fn draw_bolt(mut c: Rgb, s: [f32; 2], centre: [f32; 2], r: f32, angle: f32, light: [f32; 2], loose: Option<(bool, f32)>) -> Rgb {
+fn draw_bolt(
+    mut c: Rgb,
+    s: [f32; 2],
+    centre: [f32; 2],
+    r: f32,
+    angle: f32,
+    light: [f32; 2],
+    loose: Option<(bool, f32)>,
+) -> Rgb {
     let (dx, dy) = (s[0] - centre[0], s[1] - centre[1]);
     let dist = (dx * dx + dy * dy).sqrt();
     if dist > r * 2.2 {
@@ -542,7 +554,10 @@ fn outline(d: &PlacedDefect) -> Vec<[f32; 2]> {
             let mut pts = Vec::new();
             for i in 0..48 {
                 for j in 0..48 {
-                    let s = [d.centre[0] + r * 1.4 * (i as f32 / 23.5 - 1.0), d.centre[1] + r * 1.4 * (j as f32 / 23.5 - 1.0)];
+                    let s = [
+                        d.centre[0] + r * 1.4 * (i as f32 / 23.5 - 1.0),
+                        d.centre[1] + r * 1.4 * (j as f32 / 23.5 - 1.0),
+                    ];
                     let dist = ((s[0] - d.centre[0]).powi(2) + (s[1] - d.centre[1]).powi(2)).sqrt() / r;
                     let edge = fbm(s[0] * 14.0, s[1] * 14.0, d.seed, 4);
                     if 1.0 - dist + 0.7 * (edge - 0.5) > 0.06 {

@@ -10,7 +10,8 @@
 use std::time::{Duration, Instant};
 
 use kestrel_core::Preset;
-use kestrel_core::screening::{ProvisionalSurrogate, Screener, ScreeningRng};
+use kestrel_core::screening::{Screener, ScreeningRng};
+use kestrel_core::surrogate::CalibratedSurrogate;
 use kestrel_proto::convert;
 use kestrel_proto::v1::agent_message::Kind as Out;
 use kestrel_proto::v1::agent_service_client::AgentServiceClient;
@@ -108,7 +109,7 @@ async fn bench_worker(grpc: String) -> (u64, Duration) {
                 let frame: Vec<_> =
                     req.elements.iter().map(|e| convert::from_element_view(e, "e").expect("element")).collect();
                 let mut scores = Vec::new();
-                ProvisionalSurrogate.screen(&frame, &mut ScreeningRng::new(req.seed), &mut scores);
+                CalibratedSurrogate::embedded().screen(&frame, &mut ScreeningRng::new(req.seed), &mut scores);
                 seq += 1;
                 sizes.insert(seq, frame.len() as u64);
                 let detections = convert::detections(&frame, &scores);

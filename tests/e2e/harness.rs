@@ -179,7 +179,8 @@ pub async fn submit(rest: &Rest, preset: &str, seed: u64, lockstep: bool) -> kes
 /// each on-board screened image).
 pub fn in_process(preset: kestrel_core::Preset, seed: u64) -> (kestrel_core::metrics::EpisodeMetrics, u64) {
     use kestrel_core::policy::{GreedyFine, Policy};
-    use kestrel_core::screening::{ProvisionalSurrogate, Screener};
+    use kestrel_core::screening::Screener;
+    let mut screener = kestrel_core::surrogate::CalibratedSurrogate::embedded();
     let mut env = kestrel_core::Environment::new(preset.generate(seed), Default::default()).expect("valid preset");
     env.reset(seed);
     let mut actions = vec![kestrel_core::Action::default(); env.agents()];
@@ -191,7 +192,7 @@ pub fn in_process(preset: kestrel_core::Preset, seed: u64) -> (kestrel_core::met
         let frames: Vec<_> = env.frames().map(|(i, s, f)| (i, s, f.to_vec())).collect();
         for (i, s, f) in frames {
             detections += f.len() as u64;
-            ProvisionalSurrogate.screen(&f, &mut kestrel_core::screening::ScreeningRng::new(s), &mut screened[i]);
+            screener.screen(&f, &mut kestrel_core::screening::ScreeningRng::new(s), &mut screened[i]);
         }
         env.finish_step(&screened).expect("step");
     }

@@ -4,3 +4,4 @@ mod harness;
 mod missions;
 mod protocol;
 mod resilience;
+mod screener;

@@ -5,6 +5,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use kestrel_core::eval::{self, EvalRequest};
+use kestrel_core::surrogate::CalibratedSurrogate;
 use kestrel_proto::v1::agent_message::Kind as Out;
 use kestrel_proto::v1::{self, AgentMessage};
 use tokio::sync::mpsc::UnboundedSender;
@@ -74,15 +75,22 @@ fn run_job(a: &v1::JobAssignment, stop: &AtomicBool, tx: &UnboundedSender<AgentM
         "eval" => {
             let req = EvalRequest::from_json(&a.spec_json).map_err(|e| e.to_string())?;
             let (scenario, method) = req.resolve().map_err(|e| e.to_string())?;
-            let report = eval::evaluate(&scenario, method, req.episodes, req.seed, |k, m| {
-                let metrics = m
-                    .scalars()
-                    .into_iter()
-                    .map(|(name, value)| v1::JobMetric { step: u64::from(k), name: format!("eval/{name}"), value })
-                    .collect();
-                let sent = tx.send(update(&a.job_id, metrics, None, None, false)).is_ok();
-                sent && !stop.load(Ordering::Relaxed)
-            })
+            let report = eval::evaluate(
+                &scenario,
+                method,
+                req.episodes,
+                req.seed,
+                Box::new(CalibratedSurrogate::embedded()),
+                |k, m| {
+                    let metrics = m
+                        .scalars()
+                        .into_iter()
+                        .map(|(name, value)| v1::JobMetric { step: u64::from(k), name: format!("eval/{name}"), value })
+                        .collect();
+                    let sent = tx.send(update(&a.job_id, metrics, None, None, false)).is_ok();
+                    sent && !stop.load(Ordering::Relaxed)
+                },
+            )
             .map_err(|e| e.to_string())?;
             if stop.load(Ordering::Relaxed) {
                 return Err("cancelled".into());

@@ -34,6 +34,9 @@ pub struct WorkerConfig {
     pub initial_backoff: Duration,
     /// Longest wait between reconnection attempts.
     pub max_backoff: Duration,
+    /// Screen with this ONNX detector (rendering each element as shot); `None` uses the
+    /// calibrated surrogate, as U0 and training do.
+    pub screener_model: Option<std::path::PathBuf>,
 }
 
 impl Default for WorkerConfig {
@@ -45,6 +48,7 @@ impl Default for WorkerConfig {
             jobs: true,
             initial_backoff: Duration::from_millis(100),
             max_backoff: Duration::from_secs(5),
+            screener_model: None,
         }
     }
 }
@@ -66,14 +70,27 @@ pub enum WorkerError {
     /// The session stream closed.
     #[error("the session closed")]
     Closed,
+    /// The screener could not be loaded.
+    #[error("screener: {0}")]
+    Screener(#[from] kestrel_screener::ScreenerError),
+}
+
+/// The screener a worker's UAVs use on board.
+pub fn screener(config: &WorkerConfig) -> Result<Box<dyn kestrel_core::screening::Screener>, WorkerError> {
+    Ok(match &config.screener_model {
+        Some(path) => Box::new(kestrel_screener::onnx_screener::OnnxScreener::load(path, Default::default())?),
+        None => Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+    })
 }
 
 /// Serves U0 until the process is stopped: reconnects with backoff whenever the session ends.
-pub async fn run(config: WorkerConfig) {
+/// Fails at once only if the screener cannot be loaded.
+pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
+    let mut screener = screener(&config)?;
     let mut state = session::State::default();
     let mut backoff = config.initial_backoff;
     loop {
-        match session::run_session(&config, &mut state).await {
+        match session::run_session(&config, &mut state, screener.as_mut()).await {
             Ok(()) => backoff = config.initial_backoff,
             Err(e) => {
                 if state.connected_once {

@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use kestrel_core::eval::Method;
 use kestrel_core::policy::Policy;
-use kestrel_core::screening::{ProvisionalSurrogate, Screener, ScreeningRng};
+use kestrel_core::screening::{Screener, ScreeningRng};
 use kestrel_proto::convert;
 use kestrel_proto::v1::agent_message::Kind as Out;
 use kestrel_proto::v1::agent_service_client::AgentServiceClient;
@@ -37,12 +37,16 @@ fn send(tx: &mpsc::UnboundedSender<AgentMessage>, kind: Out) -> Result<(), Worke
 }
 
 /// Runs one session until it ends.
-pub(crate) async fn run_session(config: &WorkerConfig, state: &mut State) -> Result<(), WorkerError> {
+pub(crate) async fn run_session(
+    config: &WorkerConfig,
+    state: &mut State,
+    screener: &mut dyn Screener,
+) -> Result<(), WorkerError> {
     let mut client = AgentServiceClient::connect(config.server.clone())
         .await
         .map_err(|source| WorkerError::Connect { server: config.server.clone(), source })?
         .max_decoding_message_size(16 * 1024 * 1024);
-    let screener_name = ProvisionalSurrogate.name().to_string();
+    let screener_name = screener.name().to_string();
     if state.worker_id.is_none() {
         let reply = client
             .register(v1::RegisterRequest {
@@ -90,7 +94,6 @@ pub(crate) async fn run_session(config: &WorkerConfig, state: &mut State) -> Res
 
     // mission → policy; UAVs leased per mission.
     let mut policies: BTreeMap<String, Box<dyn Policy>> = BTreeMap::new();
-    let mut screener = ProvisionalSurrogate;
     let mut jobs = JobRunner::default();
     let result = loop {
         let msg = match inbound.message().await {

@@ -1,0 +1,65 @@
+//! The Rust detector's raw outputs equal Python onnxruntime's on the same input tensor (to 1e-5),
+//! for the shipped FP32 and INT8 models (fixture from `screener/train/make_ort_fixture.py`).
+
+use std::path::Path;
+
+use kestrel_screener::detector::{Detector, DetectorOptions, letterbox};
+
+fn fixture(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
+}
+
+fn check(model: &str) {
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("ort_outputs.json")).expect("fixture")).expect("json");
+    let entry = &meta["outputs"][model];
+    let want_shape: Vec<i64> = entry["shape"].as_array().expect("shape").iter().filter_map(|v| v.as_i64()).collect();
+    let bytes = std::fs::read(fixture(entry["file"].as_str().expect("file"))).expect("output fixture");
+    let want: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(model);
+    let mut det = Detector::load(&path, DetectorOptions::default()).expect("model loads");
+    let (w, h, rgb) = kestrel_screener::dataset::read_png(&fixture("sample.png")).expect("sample image");
+    let (ih, iw) = det.input_size();
+    let mut input = Vec::new();
+    letterbox(&rgb, w as usize, h as usize, iw, ih, &mut input);
+    let (shape, got) = det.run_raw(&input).expect("inference");
+    assert_eq!(shape, want_shape);
+    let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    // Box coordinates are in pixels (up to 256), scores in [0, 1]: compare relative to magnitude.
+    let worst_rel = got.iter().zip(&want).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0f32, f32::max);
+    assert!(worst_rel <= 1e-5, "{model}: largest difference {worst} (relative {worst_rel})");
+}
+
+#[test]
+fn fp32_outputs_equal_python_onnxruntime() {
+    check("kestrelnet-256.onnx");
+}
+
+#[test]
+fn int8_outputs_equal_python_onnxruntime() {
+    check("kestrelnet-256-int8.onnx");
+}
+
+#[test]
+fn a_missing_or_corrupt_model_is_a_clear_error() {
+    let missing =
+        Detector::load(Path::new("/nonexistent/model.onnx"), DetectorOptions::default()).err().expect("error");
+    assert!(missing.to_string().contains("no such file"), "{missing}");
+    let dir = std::env::temp_dir().join(format!("kestrel-corrupt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let bad = dir.join("bad.onnx");
+    std::fs::write(&bad, b"not an onnx model").expect("write");
+    let err = Detector::load(&bad, DetectorOptions::default()).err().expect("error");
+    assert!(err.to_string().contains("bad.onnx") && err.to_string().contains("not a loadable ONNX model"), "{err}");
+}
+
+#[test]
+fn a_wrong_input_size_is_a_clear_error() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/kestrelnet-256.onnx");
+    let mut det = Detector::load(&path, DetectorOptions::default()).expect("model loads");
+    let err = det.run_raw(&[0.0; 10]).expect_err("error").to_string();
+    assert!(err.contains("1x3x256x256"), "{err}");
+    let err = det.detect(&[0; 5], 2, 2).expect_err("error").to_string();
+    assert!(err.contains("12 RGB bytes"), "{err}");
+}
