@@ -12,8 +12,8 @@
 //! - [`kinematics`]: moves under a speed limit, separation and keep-out spheres (eq 14).
 //! - [`energy`]: the energy books of a UAV (eq 3, 15).
 //! - [`bandwidth`]: sharing the uplink among UAVs uploading in one step (eq 19).
-//! - [`screening`]: the `Screener` trait, c_coarse and the adaptive threshold (eq 10), and the
-//!   provisional stand-in surrogate.
+//! - [`screening`]: the `Screener` trait, c_coarse and the adaptive threshold (eq 10).
+//! - [`surrogate`]: the training-time screener, sampling the real detector's measured scores.
 //! - [`feedback`]: the closed loop at U0: weight updates and the fine-task priority queue.
 //! - [`allocation`]: the replaceable strategy that hands task points to idle UAVs.
 //! - [`action`], [`observation`], [`reward`]: the composite action, the local state's five groups,

@@ -28,7 +28,10 @@ fn time_model(path: &Path, input: &[f32]) -> Option<(f64, f64)> {
         }
     };
     for _ in 0..30 {
-        det.run_raw(input).ok()?;
+        if let Err(e) = det.run_raw(input) {
+            eprintln!("skipping {}: {e}", path.display());
+            return None;
+        }
     }
     let mut times = Vec::with_capacity(RUNS);
     for _ in 0..RUNS {

@@ -97,7 +97,8 @@ pub fn candidates(layout: Layout, data: &[f32], conf: f32) -> Vec<Detection> {
                 x1: cx + w / 2.0,
                 y1: cy + h / 2.0,
                 class,
-                score,
+                // Quantised outputs can overshoot 1 a little; a confidence stays a probability.
+                score: score.min(1.0),
             });
         }
     };

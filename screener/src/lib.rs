@@ -8,6 +8,7 @@
 //! - [`detector`]: an ONNX YOLO model: letterbox, inference, decoding, NMS.
 //! - [`decode`]: the YOLOv5 and YOLOv8 output layouts and NMS, pure functions.
 //! - [`map`]: mAP@0.5 and mAP@0.5:0.95 as pycocotools computes them, per-class precision and recall.
+//! - [`calibrate`]: measures the detector for the surrogate table in `kestrel_core::surrogate`.
 //! - [`onnx_screener`]: the real [`kestrel_core::screening::Screener`]: render each element, detect, score.
 
 pub mod calibrate;

@@ -21,25 +21,34 @@ pub const SHIPPED_MODEL_INT8: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/model
 /// A [`Screener`] backed by an ONNX detector and the renderer.
 pub struct OnnxScreener {
     detector: Detector,
+    /// For each of the model's classes, the defect class it scores (by name), if any.
+    class_map: Vec<Option<usize>>,
     /// Side of the rendered element images (the detector's input size).
     size: u32,
     name: String,
 }
 
 impl OnnxScreener {
-    /// Loads a detector whose classes are Kestrel's four defect classes, in order.
+    /// Loads a detector. Its classes are matched to Kestrel's four defect classes by name (any
+    /// order, case-insensitive; extra classes are ignored); each of the four must be there.
     pub fn load(path: &Path, options: DetectorOptions) -> Result<OnnxScreener, ScreenerError> {
         let detector = Detector::load(path, options)?;
-        let expected: Vec<&str> = DefectClass::ALL.iter().map(|c| c.name()).collect();
-        if detector.names() != expected.as_slice() {
+        let class_map: Vec<Option<usize>> = detector
+            .names()
+            .iter()
+            .map(|n| DefectClass::ALL.iter().position(|c| c.name().eq_ignore_ascii_case(n.trim())))
+            .collect();
+        let missing: Vec<&str> =
+            DefectClass::ALL.iter().filter(|c| !class_map.contains(&Some(c.index()))).map(|c| c.name()).collect();
+        if !missing.is_empty() {
             return Err(ScreenerError::Model {
                 path: path.to_path_buf(),
-                reason: format!("classes are {:?}; the screener needs {expected:?} in that order", detector.names()),
+                reason: format!("classes are {:?}; missing {missing:?}", detector.names()),
             });
         }
         let (h, w) = detector.input_size();
         let name = format!("onnx:{}", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());
-        Ok(OnnxScreener { detector, size: h.min(w) as u32, name })
+        Ok(OnnxScreener { detector, class_map, size: h.min(w) as u32, name })
     }
 
     /// Per-class scores of one rendered image.
@@ -47,8 +56,8 @@ impl OnnxScreener {
         let dets = self.detector.detect(rgb, size as usize, size as usize)?;
         let mut scores: ClassScores = [0.0; DefectClass::COUNT];
         for d in dets {
-            if d.class < DefectClass::COUNT {
-                scores[d.class] = scores[d.class].max(f64::from(d.score));
+            if let Some(&Some(k)) = self.class_map.get(d.class) {
+                scores[k] = scores[k].max(f64::from(d.score));
             }
         }
         Ok(scores)

@@ -63,3 +63,24 @@ fn a_wrong_input_size_is_a_clear_error() {
     let err = det.detect(&[0; 5], 2, 2).expect_err("error").to_string();
     assert!(err.contains("12 RGB bytes"), "{err}");
 }
+
+#[test]
+fn a_yolov5_layout_export_gives_the_same_detections() {
+    // The same network exported as [1, N, 5 + nc] with objectness 1 (export.py --layout v5):
+    // the layout is told from the shape and decoding must agree with the YOLOv8 reading.
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let (w, h, rgb) = kestrel_screener::dataset::read_png(&fixture("sample.png")).expect("sample image");
+    let mut v8 = Detector::load(&models.join("kestrelnet-256.onnx"), DetectorOptions::default()).expect("v8");
+    let mut v5 = Detector::load(&fixture("kestrelnet-256-v5.onnx"), DetectorOptions::default()).expect("v5");
+    let a = v8.detect(&rgb, w as usize, h as usize).expect("v8 detects");
+    let b = v5.detect(&rgb, w as usize, h as usize).expect("v5 detects");
+    assert!(!a.is_empty());
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.class, y.class);
+        assert!(
+            (x.score - y.score).abs() < 1e-5 && (x.x0 - y.x0).abs() < 1e-3 && (x.y1 - y.y1).abs() < 1e-3,
+            "{x:?} vs {y:?}"
+        );
+    }
+}

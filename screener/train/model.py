@@ -12,14 +12,19 @@ NAMES = ["crack", "corrosion", "loosening", "deformation"]
 STRIDES = (8, 16, 32)
 
 
+# Activation after every convolution: "relu" fuses into ONNX Runtime's QLinearConv, so the INT8
+# model needs no dequantise/quantise pair around each activation (SiLU does; see model card).
+ACTIVATION = {"act": "relu"}
+
+
 class Conv(nn.Module):
-    """Convolution, batch norm, SiLU."""
+    """Convolution, batch norm, activation (ReLU, or SiLU as YOLOv8 uses)."""
 
     def __init__(self, c1, c2, k=3, s=1, g=1):
         super().__init__()
         self.conv = nn.Conv2d(c1, c2, k, s, k // 2, groups=g, bias=False)
         self.bn = nn.BatchNorm2d(c2)
-        self.act = nn.SiLU()
+        self.act = nn.ReLU() if ACTIVATION["act"] == "relu" else nn.SiLU()
 
     def forward(self, x):
         return self.act(self.bn(self.conv(x)))

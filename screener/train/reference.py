@@ -90,9 +90,9 @@ class YOLOv8n(nn.Module):
         for i, (f, s) in enumerate(zip((h15, h18, h21), (8, 16, 32))):
             outs.append(torch.cat([self.cv2[i](f), self.cv3[i](f)], 1).flatten(2))
             H, W = f.shape[2:]
-            gy, gx = torch.meshgrid(torch.arange(H) + 0.5, torch.arange(W) + 0.5, indexing="ij")
+            gy, gx = torch.meshgrid(torch.arange(H, dtype=x.dtype) + 0.5, torch.arange(W, dtype=x.dtype) + 0.5, indexing="ij")
             anchors.append(torch.stack([gx, gy]).reshape(2, -1))
-            strides.append(torch.full((1, H * W), float(s)))
+            strides.append(torch.full((1, H * W), float(s), dtype=x.dtype))
         out = torch.cat(outs, 2)
         a, st = torch.cat(anchors, 1), torch.cat(strides, 1)
         box, cls = out.split([4 * self.reg_max, self.nc], 1)

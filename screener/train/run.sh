@@ -20,6 +20,7 @@ KESTREL=target/release/kestrel
 mkdir -p "$RUNS"
 (cd screener/train && "$PY" train.py --data "../../$DATA" --out "../../$RUNS" --epochs "$EPOCHS") | tee "$RUNS/train.out"
 (cd screener/train && "$PY" export.py --weights "../../$RUNS/last.pt" --out "../../$MODELS/kestrelnet-256.onnx")
+(cd screener/train && "$PY" export.py --weights "../../$RUNS/last.pt" --out ../tests/fixtures/kestrelnet-256-v5.onnx --layout v5)
 mkdir -p "$MODELS/reference"
 (cd screener/train && "$PY" quantize.py --model "../../$MODELS/kestrelnet-256.onnx" --data "../../$DATA" --out "../../$MODELS/kestrelnet-256-int8.onnx" --activations uint8)
 (cd screener/train && "$PY" quantize.py --model "../../$MODELS/kestrelnet-256.onnx" --data "../../$DATA" --out "../../$MODELS/reference/kestrelnet-256-int8-s8s8.onnx" --activations int8)

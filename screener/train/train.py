@@ -19,6 +19,7 @@ import torch
 import torch.nn.functional as F
 from PIL import Image
 
+import model as model_module
 from model import NAMES, KestrelNet, parameters
 
 # Box size (longest side, px at 256 input) each level is responsible for; overlapping on purpose.
@@ -246,7 +247,9 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--val-every", type=int, default=4)
+    ap.add_argument("--act", choices=["relu", "silu"], default="relu", help="activation after each convolution")
     args = ap.parse_args()
+    model_module.ACTIVATION["act"] = args.act
 
     random.seed(args.seed)
     np.random.seed(args.seed)
