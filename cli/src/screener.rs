@@ -83,7 +83,7 @@ pub struct EvalArgs {
     #[arg(long)]
     model: Option<PathBuf>,
     /// Operating threshold for precision and recall (default: ϑ_low of the presets).
-    #[arg(long, default_value_t = 0.35)]
+    #[arg(long, default_value_t = 0.6)]
     conf: f64,
     /// Write the report as JSON here too.
     #[arg(long)]

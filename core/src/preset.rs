@@ -116,7 +116,8 @@ impl Preset {
             uavs,
             task_points,
             weights: WeightSpec { major: 0.8, normal: 0.3 },
-            screening: ScreeningSpec { threshold_low: 0.35, threshold_high: 0.55 },
+            // Set from the shipped detector's calibration (docs/model.md, "Screening").
+            screening: ScreeningSpec { threshold_low: 0.6, threshold_high: 0.8 },
             bandwidth: BandwidthSpec { total: 100.0, fine_required: 25.0, report_required: 0.5 },
             energy: EnergySpec { per_distance: 0.5, per_shot: 0.2, per_time: 0.1 },
             fine: FineSpec {
