@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Rebuilds the shipped screener from nothing: data set, training, ONNX export, INT8
 # quantisation, the timing reference, the test fixtures and the surrogate's calibration table.
-# CI does not run this; it takes about 45 minutes on 2 CPU cores. Progress: $RUNS/train.out.
+# CI does not run this; it takes about 35 minutes on 2 CPU cores. Progress: $RUNS/train.out.
 #
 #   screener/train/run.sh            # from the repository root
 set -euo pipefail
@@ -9,7 +9,7 @@ cd "$(dirname "$0")/../.."
 VENV=${VENV:-target/screener-venv}
 DATA=${DATA:-target/screener-data}
 RUNS=${RUNS:-target/screener-runs}
-EPOCHS=${EPOCHS:-24}
+EPOCHS=${EPOCHS:-16}
 MODELS=screener/models
 [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
 "$VENV/bin/pip" install -q -r screener/train/requirements.txt

@@ -240,7 +240,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", required=True, help="data set folder written by `kestrel dataset`")
     ap.add_argument("--out", default="runs/kestrelnet", help="folder for checkpoints and the log")
-    ap.add_argument("--epochs", type=int, default=24)
+    ap.add_argument("--epochs", type=int, default=16)
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--lr", type=float, default=3e-3)
     ap.add_argument("--size", type=int, default=256, help="input side in pixels")
