@@ -84,3 +84,24 @@ fn a_yolov5_layout_export_gives_the_same_detections() {
         );
     }
 }
+
+#[test]
+fn class_names_come_from_a_sidecar_when_the_model_has_no_metadata() {
+    // The shipped model with its metadata stripped, beside `<model>.json` naming the classes.
+    let with_sidecar = fixture("kestrelnet-256-nometa.onnx");
+    let det = Detector::load(&with_sidecar, DetectorOptions::default()).expect("loads");
+    assert_eq!(det.names(), ["crack", "corrosion", "loosening", "deformation"]);
+    assert_eq!(det.input_size(), (256, 256));
+    // Without metadata or sidecar the classes are unnamed, and the screener says which it misses.
+    let dir = std::env::temp_dir().join(format!("kestrel-nometa-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let bare = dir.join("bare.onnx");
+    std::fs::copy(&with_sidecar, &bare).expect("copy");
+    let det = Detector::load(&bare, DetectorOptions::default()).expect("loads");
+    assert_eq!(det.names(), ["class0", "class1", "class2", "class3"]);
+    let err = kestrel_screener::onnx_screener::OnnxScreener::load(&bare, DetectorOptions::default())
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(err.contains("missing") && err.contains("crack"), "{err}");
+}
