@@ -155,3 +155,64 @@ impl SimpleSpread {
         self.t >= self.config.max_cycles
     }
 }
+
+/// A uniform-random action in [0, 1]^5, as `action_space.sample()` draws.
+pub fn random_action(rng: &mut impl Rng) -> [f64; ACTION_DIM] {
+    std::array::from_fn(|_| rng.random_range(0.0..1.0))
+}
+
+/// The scripted reference: agent i steers to landmark i with a proportional-derivative law on
+/// its own observation (relative landmark position, velocity), clipped to the action bounds.
+pub fn scripted_action(obs: &[f64], i: usize) -> [f64; ACTION_DIM] {
+    let (vx, vy) = (obs[0], obs[1]);
+    let (dx, dy) = (obs[4 + 2 * i], obs[5 + 2 * i]);
+    let ux = (4.0 * dx - 1.5 * vx).clamp(-1.0, 1.0);
+    let uy = (4.0 * dy - 1.5 * vy).clamp(-1.0, 1.0);
+    [0.0, (-ux).max(0.0), ux.max(0.0), (-uy).max(0.0), uy.max(0.0)]
+}
+
+/// Mean team-sum return (all agents' rewards over the episode) of a policy over `episodes`
+/// episodes from seeds `seed..`; `act(env, agent, obs, rng)` chooses each action.
+pub fn mean_team_return(
+    config: SpreadConfig,
+    episodes: u32,
+    seed: u64,
+    mut act: impl FnMut(usize, &[f64], &mut ChaCha8Rng) -> [f64; ACTION_DIM],
+) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xac7);
+    let (mut total, mut rewards, mut obs) = (0.0, Vec::new(), Vec::new());
+    for e in 0..episodes {
+        let mut env = SimpleSpread::reset(config, seed + u64::from(e));
+        loop {
+            let actions: Vec<[f64; ACTION_DIM]> = (0..config.n)
+                .map(|i| {
+                    env.observe(i, &mut obs);
+                    act(i, &obs, &mut rng)
+                })
+                .collect();
+            let done = env.step(&actions, &mut rewards);
+            total += rewards.iter().sum::<f64>();
+            if done {
+                break;
+            }
+        }
+    }
+    total / f64::from(episodes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn returns_match_the_issue_s_python_measurements_in_scale() {
+        // Measured on mpe2 by the MADDPG issue, 100 episodes: uniform-random -77.9, a scripted
+        // policy steering each agent to its own landmark -17.9. Our seeds differ from numpy's, so
+        // only the scale can agree: random within ±8, scripted far better than random.
+        let random = mean_team_return(SpreadConfig::default(), 100, 0, |_, _, rng| random_action(rng));
+        let scripted = mean_team_return(SpreadConfig::default(), 100, 0, |i, obs, _| scripted_action(obs, i));
+        eprintln!("team-sum return over 100 episodes: random {random:.1}, scripted {scripted:.1}");
+        assert!((random - -77.9).abs() < 8.0, "random {random}");
+        assert!(scripted > random + 40.0 && scripted < 0.0, "scripted {scripted}, random {random}");
+    }
+}
