@@ -9,6 +9,12 @@ use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// Evaluates with the default (calibrated surrogate) screener, running every episode.
+fn run(scenario: &Scenario, method: Method, episodes: u32, seed: u64) -> eval::EvalReport {
+    let screener = Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded());
+    eval::evaluate(scenario, method, episodes, seed, screener, |_, _| true).unwrap()
+}
+
 fn random_action(rng: &mut ChaCha8Rng, speed: f64) -> Action {
     Action {
         shoot: Shoot::from_index(rng.random_range(0..3)),
@@ -96,33 +102,9 @@ proptest! {
 #[test]
 fn same_seed_gives_bit_identical_metrics_and_different_seeds_differ() {
     let scenario = Scenario::Preset(Preset::PaperDefault);
-    let a = eval::evaluate(
-        &scenario,
-        Method::GreedyFine,
-        2,
-        42,
-        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-        |_, _| true,
-    )
-    .unwrap();
-    let b = eval::evaluate(
-        &scenario,
-        Method::GreedyFine,
-        2,
-        42,
-        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-        |_, _| true,
-    )
-    .unwrap();
-    let c = eval::evaluate(
-        &scenario,
-        Method::GreedyFine,
-        2,
-        43,
-        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-        |_, _| true,
-    )
-    .unwrap();
+    let a = run(&scenario, Method::GreedyFine, 2, 42);
+    let b = run(&scenario, Method::GreedyFine, 2, 42);
+    let c = run(&scenario, Method::GreedyFine, 2, 43);
     // Bit-identical: compare the serialised floats, not an approximate equality.
     let json = |m: &[kestrel_core::metrics::EpisodeMetrics]| serde_json::to_string(m).unwrap();
     assert_eq!(json(&a.episodes), json(&b.episodes));
@@ -144,15 +126,7 @@ fn a_fixed_mission_differs_only_through_the_episode_seed() {
 #[test]
 fn greedy_fine_mostly_finishes_paper_default_missions() {
     let scenario = Scenario::Preset(Preset::PaperDefault);
-    let report = eval::evaluate(
-        &scenario,
-        Method::GreedyFine,
-        5,
-        1000,
-        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-        |_, _| true,
-    )
-    .unwrap();
+    let report = run(&scenario, Method::GreedyFine, 5, 1000);
     // With the real detector's calibrated scores a few missions run out of horizon with fine
     // work left (its suspects are many); most must finish, and every one must screen nearly all
     // of its key elements and do fine work.
@@ -167,24 +141,8 @@ fn greedy_fine_mostly_finishes_paper_default_missions() {
 #[test]
 fn without_screening_the_same_missions_use_more_bandwidth() {
     let scenario = Scenario::Preset(Preset::PaperDefault);
-    let with = eval::evaluate(
-        &scenario,
-        Method::GreedyFine,
-        5,
-        1000,
-        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-        |_, _| true,
-    )
-    .unwrap();
-    let without = eval::evaluate(
-        &scenario,
-        Method::NoScreening,
-        5,
-        1000,
-        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-        |_, _| true,
-    )
-    .unwrap();
+    let with = run(&scenario, Method::GreedyFine, 5, 1000);
+    let without = run(&scenario, Method::NoScreening, 5, 1000);
     for ((seed, a), b) in with.seeds.iter().zip(&with.episodes).zip(&without.episodes) {
         assert!(b.total_bandwidth > a.total_bandwidth, "seed {seed}: {} <= {}", b.total_bandwidth, a.total_bandwidth);
         assert_eq!(b.fine_tasks, 0, "the ablation creates no fine tasks");
