@@ -27,6 +27,8 @@ mkdir -p "$MODELS/reference"
 (cd screener/train && "$PY" reference.py --out "../../$MODELS/reference/yolov8n-arch-256.onnx")
 (cd screener/train && "$PY" quantize.py --model "../../$MODELS/reference/yolov8n-arch-256.onnx" --data "../../$DATA" --out "../../$MODELS/reference/yolov8n-arch-256-int8.onnx" --activations uint8)
 (cd screener/train && "$PY" make_ort_fixture.py && "$PY" make_map_fixture.py)
+# The same FP32 model without metadata, for the sidecar test.
+"$PY" -c "import onnx; m = onnx.load('$MODELS/kestrelnet-256.onnx'); del m.metadata_props[:]; onnx.save(m, 'screener/tests/fixtures/kestrelnet-256-nometa.onnx')"
 cargo build --release -p kestrel-cli   # embeds nothing new yet; calibrate measures the new model
 $KESTREL screener calibrate --out core/data/screener_calibration.json
 echo "done: commit $MODELS, screener/tests/fixtures and core/data/screener_calibration.json"
