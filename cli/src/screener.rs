@@ -1,7 +1,6 @@
 //! `kestrel dataset` and `kestrel screener ...`: the synthetic data set and the detector's tools.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Context, Result};
 use kestrel_screener::dataset::{self, DatasetSpec};
@@ -50,14 +49,10 @@ pub fn dataset(args: DatasetArgs) -> Result<()> {
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} images {per_sec} eta {eta}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let done = AtomicU64::new(0);
-    dataset::write(&spec, &args.out, threads, &|| {
-        done.fetch_add(1, Ordering::Relaxed);
-        bar.inc(1);
-    })
-    .with_context(|| format!("writing the data set to {}", args.out.display()))?;
+    dataset::write(&spec, &args.out, threads, &|| bar.inc(1))
+        .with_context(|| format!("writing the data set to {}", args.out.display()))?;
     bar.finish_and_clear();
-    eprintln!("wrote {} images to {}", done.load(Ordering::Relaxed), args.out.display());
+    eprintln!("wrote {} images to {}", spec.images, args.out.display());
     Ok(())
 }
 
@@ -267,9 +262,6 @@ impl ScreenerChoice {
 
     /// Builds the screener.
     pub fn build(&self) -> Result<Box<dyn kestrel_core::screening::Screener>> {
-        Ok(match self.model()? {
-            None => Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-            Some(path) => Box::new(kestrel_screener::onnx_screener::OnnxScreener::load(&path, Default::default())?),
-        })
+        Ok(kestrel_screener::onnx_screener::load_or_surrogate(self.model()?.as_deref())?)
     }
 }

@@ -406,9 +406,9 @@ impl Environment {
         Self::with_parts(spec, options, Box::new(CalibratedSurrogate::embedded()), Box::new(NearestFirst))
     }
 
-    /// Swaps in another screener (between episodes), returning the one it replaces.
-    pub fn replace_screener(&mut self, screener: Box<dyn Screener>) -> Box<dyn Screener> {
-        std::mem::replace(&mut self.screener, screener)
+    /// Gives back the screener, so the next environment can use it.
+    pub fn into_screener(self) -> Box<dyn Screener> {
+        self.screener
     }
 
     /// The name of the screener in use.

@@ -13,7 +13,6 @@ use crate::policy::{GreedyFine, Policy};
 use crate::preset::Preset;
 use crate::screening::Screener;
 use crate::stats::{self, Summary};
-use crate::surrogate::CalibratedSurrogate;
 use crate::validation::SpecError;
 
 /// A method to evaluate: a policy together with the environment switches it runs under.
@@ -193,10 +192,8 @@ pub fn evaluate(
         let s = seed.wrapping_add(u64::from(k));
         // A fixed mission keeps its environment; a preset builds each episode's mission anew.
         if env.is_none() || matches!(scenario, Scenario::Preset(_)) {
-            let screener = match (spare.take(), env.take()) {
-                (Some(s), _) => s,
-                (None, Some(mut old)) => old.replace_screener(Box::new(CalibratedSurrogate::embedded())),
-                (None, None) => unreachable!("the screener is either spare or in the last environment"),
+            let Some(screener) = spare.take().or_else(|| env.take().map(Environment::into_screener)) else {
+                unreachable!("the screener is either spare or in the last environment")
             };
             env =
                 Some(Environment::with_parts(scenario.mission(s), method.options(), screener, Box::new(NearestFirst))?);

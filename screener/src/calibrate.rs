@@ -4,7 +4,6 @@
 use std::path::Path;
 
 use kestrel_core::defect::DefectClass;
-use kestrel_core::mission::Vec3;
 use kestrel_core::screening::{ClassScores, Defect, ElementInView};
 use kestrel_core::surrogate::{CalibrationTable, STATES};
 use rand::{Rng, SeedableRng};
@@ -12,25 +11,17 @@ use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
 use crate::ScreenerError;
+use crate::dataset::random_view;
 use crate::detector::DetectorOptions;
 use crate::onnx_screener::OnnxScreener;
 
 /// A random element of truth state `state` (class index, or [`DefectClass::COUNT`] for clean)
 /// at quality `q`, seen from a direction whose incidence cosine is at least q (Q_shot ≤ cos ι).
 pub fn draw_element(rng: &mut impl Rng, state: usize, q: f64) -> ElementInView {
-    let min_cos = q.clamp(0.3, 1.0);
-    let cos = rng.random_range(min_cos..=1.0);
-    let sin = (1.0 - cos * cos).max(0.0).sqrt();
-    let az = rng.random_range(0.0..std::f64::consts::TAU);
+    let view_local = random_view(rng, q.clamp(0.3, 1.0));
     let defect = (state < DefectClass::COUNT)
         .then(|| Defect { class: DefectClass::ALL[state], orientation: rng.random_range(0.0..std::f64::consts::PI) });
-    ElementInView {
-        task: rng.random(),
-        element: rng.random(),
-        quality: q,
-        view_local: Vec3::new(cos, sin * az.cos(), sin * az.sin()),
-        defect,
-    }
+    ElementInView { task: rng.random(), element: rng.random(), quality: q, view_local, defect }
 }
 
 /// Scores `jobs` (state, quality, seed) with the model at `model` on `threads` threads, one

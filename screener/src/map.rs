@@ -118,7 +118,7 @@ pub fn evaluate(gts: &[CocoBox], dets: &[CocoBox], classes: usize, max_dets: usi
             if (t - 0.5).abs() < 1e-9 {
                 let kept: Vec<&(f64, bool)> = scored.iter().filter(|(s, _)| *s >= conf).collect();
                 let tp = kept.iter().filter(|(_, tp)| *tp).count();
-                report.precision[c] = (!kept.is_empty()).then(|| tp as f64 / kept.len() as f64).or(Some(0.0));
+                report.precision[c] = Some(if kept.is_empty() { 0.0 } else { tp as f64 / kept.len() as f64 });
                 report.recall[c] = Some(tp as f64 / n_gt as f64);
             }
         }

@@ -15,8 +15,14 @@ use crate::render::{self, Scene, Shot};
 
 /// The shipped FP32 model (see `screener/models/README.md`).
 pub const SHIPPED_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/kestrelnet-256.onnx");
-/// The shipped INT8 model.
-pub const SHIPPED_MODEL_INT8: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/kestrelnet-256-int8.onnx");
+
+/// The screener to use: the detector in `model`, or the calibrated surrogate when `None`.
+pub fn load_or_surrogate(model: Option<&Path>) -> Result<Box<dyn Screener>, ScreenerError> {
+    Ok(match model {
+        Some(path) => Box::new(OnnxScreener::load(path, DetectorOptions::default())?),
+        None => Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+    })
+}
 
 /// A [`Screener`] backed by an ONNX detector and the renderer.
 pub struct OnnxScreener {

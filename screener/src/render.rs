@@ -429,19 +429,15 @@ impl Scene {
                 }
                 DefectClass::Corrosion => {
                     let r = d.size * 0.5;
-                    let dist = (dx * dx + dy * dy).sqrt() / r;
-                    let edge = fbm(s[0] * 14.0, s[1] * 14.0, d.seed, 4);
-                    let f = 1.0 - dist + 0.7 * (edge - 0.5);
-                    let m = smoothstep(0.0, 0.12, f);
+                    let m = smoothstep(0.0, 0.12, corrosion_field(d, s));
                     if m > 0.0 {
                         let tone = fbm(s[0] * 40.0, s[1] * 40.0, d.seed ^ 5, 3);
                         let rust = lerp3([0.36, 0.15, 0.05], [0.72, 0.38, 0.12], tone);
                         let pit =
                             if hash2((s[0] * 220.0) as i32, (s[1] * 220.0) as i32, d.seed) > 0.9 { 0.55 } else { 1.0 };
                         c = lerp3(c, scale3(rust, pit), 0.92 * m);
-                        // Rust stains run down from the blotch.
-                        let _ = edge;
                     }
+                    // Rust stains run down from the blotch.
                     let below = s[1] - d.centre[1];
                     if below > 0.0 && below < r * 1.6 && dx.abs() < r * 0.5 {
                         let streak = fbm(s[0] * 60.0, 0.0, d.seed ^ 9, 2);
@@ -545,6 +541,14 @@ fn surface_to_image(s: [f32; 2], u: [f32; 2], k: f32) -> [f32; 2] {
     [s[0] - f * d * u[0], s[1] - f * d * u[1]]
 }
 
+/// The corrosion blotch at surface point s: positive inside, a noisy-edged disc of radius size/2.
+fn corrosion_field(d: &PlacedDefect, s: [f32; 2]) -> f32 {
+    let (dx, dy) = (s[0] - d.centre[0], s[1] - d.centre[1]);
+    let dist = (dx * dx + dy * dy).sqrt() / (d.size * 0.5);
+    let edge = fbm(s[0] * 14.0, s[1] * 14.0, d.seed, 4);
+    1.0 - dist + 0.7 * (edge - 0.5)
+}
+
 /// Points on a defect's outline (surface coordinates), whose image gives its box.
 fn outline(d: &PlacedDefect) -> Vec<[f32; 2]> {
     match d.class {
@@ -558,9 +562,7 @@ fn outline(d: &PlacedDefect) -> Vec<[f32; 2]> {
                         d.centre[0] + r * 1.4 * (i as f32 / 23.5 - 1.0),
                         d.centre[1] + r * 1.4 * (j as f32 / 23.5 - 1.0),
                     ];
-                    let dist = ((s[0] - d.centre[0]).powi(2) + (s[1] - d.centre[1]).powi(2)).sqrt() / r;
-                    let edge = fbm(s[0] * 14.0, s[1] * 14.0, d.seed, 4);
-                    if 1.0 - dist + 0.7 * (edge - 0.5) > 0.06 {
+                    if corrosion_field(d, s) > 0.06 {
                         pts.push(s);
                     }
                 }
@@ -684,26 +686,23 @@ fn gaussian_blur(img: &mut [[f32; 3]], s: usize, sigma: f32) {
     let total: f32 = kernel.iter().sum();
     let kernel: Vec<f32> = kernel.iter().map(|w| w / total).collect();
     let mut tmp = vec![[0.0f32; 3]; s * s];
-    for y in 0..s {
-        for x in 0..s {
+    blur_pass(img, &mut tmp, s, &kernel, 1, s);
+    blur_pass(&tmp, img, s, &kernel, s, 1);
+}
+
+/// One 1-D pass of the blur: `step` is the stride between neighbours along the blurred axis
+/// (1 for rows, s for columns), `line` the stride between the lines, clamped at the edges.
+fn blur_pass(src: &[[f32; 3]], dst: &mut [[f32; 3]], s: usize, kernel: &[f32], step: usize, line: usize) {
+    let radius = (kernel.len() / 2) as isize;
+    for l in 0..s {
+        for i in 0..s {
             let mut acc = [0.0f32; 3];
             for (ki, w) in kernel.iter().enumerate() {
-                let xx = (x as isize + ki as isize - radius).clamp(0, s as isize - 1) as usize;
-                let p = img[y * s + xx];
+                let j = (i as isize + ki as isize - radius).clamp(0, s as isize - 1) as usize;
+                let p = src[l * line + j * step];
                 acc = [acc[0] + w * p[0], acc[1] + w * p[1], acc[2] + w * p[2]];
             }
-            tmp[y * s + x] = acc;
-        }
-    }
-    for y in 0..s {
-        for x in 0..s {
-            let mut acc = [0.0f32; 3];
-            for (ki, w) in kernel.iter().enumerate() {
-                let yy = (y as isize + ki as isize - radius).clamp(0, s as isize - 1) as usize;
-                let p = tmp[yy * s + x];
-                acc = [acc[0] + w * p[0], acc[1] + w * p[1], acc[2] + w * p[2]];
-            }
-            img[y * s + x] = acc;
+            dst[l * line + i * step] = acc;
         }
     }
 }

@@ -77,10 +77,7 @@ pub enum WorkerError {
 
 /// The screener a worker's UAVs use on board.
 pub fn screener(config: &WorkerConfig) -> Result<Box<dyn kestrel_core::screening::Screener>, WorkerError> {
-    Ok(match &config.screener_model {
-        Some(path) => Box::new(kestrel_screener::onnx_screener::OnnxScreener::load(path, Default::default())?),
-        None => Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-    })
+    Ok(kestrel_screener::onnx_screener::load_or_surrogate(config.screener_model.as_deref())?)
 }
 
 /// Serves U0 until the process is stopped: reconnects with backoff whenever the session ends.
