@@ -1,6 +1,6 @@
 //! `kestrel eval`: run a method over seeds, print the table, write JSON and CSV.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -19,9 +19,13 @@ pub struct EvalArgs {
     /// A mission spec JSON file to run instead of a preset.
     #[arg(long)]
     mission: Option<PathBuf>,
-    /// Policy: greedy-fine, or no-screening (the ablation).
+    /// Policy: greedy-fine, no-screening or no-feedback (the ablations), or a learned one:
+    /// maddpg, iql or cddpg.
     #[arg(long, default_value = "greedy-fine")]
     policy: String,
+    /// With a learned policy: its file (default: the shipped policy for the scenario).
+    #[arg(long)]
+    policy_file: Option<PathBuf>,
     /// Number of episodes.
     #[arg(long, default_value_t = 20)]
     episodes: u32,
@@ -47,11 +51,38 @@ pub fn parse_preset(name: &str) -> Result<Preset> {
     })
 }
 
-fn parse_method(name: &str) -> Result<Method> {
-    Method::from_name(name).with_context(|| {
-        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-        format!("unknown policy '{name}'; choose one of {}", names.join(", "))
-    })
+/// A policy to evaluate: a rule-based method, or a learned policy from its file.
+pub enum Contender {
+    /// Greedy-Fine or an ablation.
+    Rule(Method),
+    /// A trained policy and the switches it runs under.
+    Learned(Box<kestrel_learn::policy::LearnedPolicy>, kestrel_core::EnvOptions),
+}
+
+/// Resolves `--policy` (and `--policy-file`) for `scenario`.
+pub fn parse_policy(name: &str, file: Option<&Path>, scenario: &str) -> Result<Contender> {
+    if let Some(m) = Method::from_name(name) {
+        if file.is_some() {
+            bail!("--policy-file goes with a learned policy (maddpg, iql, cddpg), not {name}");
+        }
+        return Ok(Contender::Rule(m));
+    }
+    let Some(algo) = kestrel_learn::trainer::Algo::from_name(name) else {
+        let mut names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        names.extend(kestrel_learn::trainer::Algo::ALL.iter().map(|a| a.name()));
+        bail!("unknown policy '{name}'; choose one of {}", names.join(", "));
+    };
+    let path = match file {
+        Some(p) => p.to_path_buf(),
+        None => kestrel_learn::policy::shipped_path(name, scenario),
+    };
+    let policy = kestrel_learn::policy::LearnedPolicy::load(&path).with_context(|| {
+        format!("cannot load the {name} policy {} (train one with `kestrel train --algo {name} --scenario {scenario}` and pass --policy-file)", path.display())
+    })?;
+    if policy.info().algo != name {
+        bail!("{} holds a {} policy, not {name}", path.display(), policy.info().algo);
+    }
+    Ok(Contender::Learned(Box::new(policy), algo.env_options()))
 }
 
 /// Runs `kestrel eval`.
@@ -59,7 +90,6 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let method = parse_method(&args.policy)?;
     let scenario = match &args.mission {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -76,12 +106,26 @@ pub fn run(args: EvalArgs) -> Result<()> {
             .context("progress bar template")?
             .progress_chars("=> "),
     );
-    bar.set_message(format!("{} on {}", method.name(), scenario.name()));
+    let contender = parse_policy(&args.policy, args.policy_file.as_deref(), &scenario.name())?;
+    bar.set_message(format!("{} on {}", args.policy, scenario.name()));
     let screener = args.screener.build()?;
-    let report = eval::evaluate(&scenario, method, args.episodes, args.seed, screener, |_, _| {
+    let progress = |_: u32, _: &kestrel_core::metrics::EpisodeMetrics| {
         bar.inc(1);
         true
-    })?;
+    };
+    let report = match contender {
+        Contender::Rule(method) => eval::evaluate(&scenario, method, args.episodes, args.seed, screener, progress)?,
+        Contender::Learned(mut policy, options) => eval::evaluate_policy(
+            &scenario,
+            &args.policy,
+            options,
+            policy.as_mut(),
+            args.episodes,
+            args.seed,
+            screener,
+            progress,
+        )?,
+    };
     bar.finish_and_clear();
     output::write_all(&report, &args.out)?;
     let text = format!("{}wrote {}\n", output::table(&report), args.out.display());

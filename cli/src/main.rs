@@ -5,6 +5,10 @@ mod eval;
 mod output;
 mod screener;
 mod service;
+mod train;
+
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use std::path::PathBuf;
 
@@ -43,6 +47,8 @@ enum Command {
     },
     /// Evaluate a policy over episodes and print every metric as mean and 95% interval.
     Eval(eval::EvalArgs),
+    /// Train a learner (MADDPG-Fine) in-process; resumes from the run folder's checkpoint.
+    Train(train::TrainArgs),
     /// Write a YOLO-format data set of rendered defect images.
     Dataset(screener::DatasetArgs),
     /// The screener's tools: evaluate a detector, calibrate the surrogate.
@@ -80,6 +86,7 @@ async fn main() -> Result<()> {
         Command::Dataset(args) => tokio::task::block_in_place(|| screener::dataset(args)),
         Command::Screener { command } => tokio::task::block_in_place(|| screener::screener(command)),
         Command::Eval(args) => tokio::task::block_in_place(|| eval::run(args)),
+        Command::Train(args) => tokio::task::block_in_place(|| train::run(args)),
         Command::Scenario { preset, seed, out } => {
             let preset = eval::parse_preset(&preset)?;
             let json = serde_json::to_string_pretty(&preset.generate(seed))?;

@@ -21,7 +21,7 @@ pub fn table(report: &EvalReport) -> String {
     let _ = writeln!(
         s,
         "{} on {}, {} episodes (seeds {}..={}), screener {}",
-        report.method.name(),
+        report.method,
         report.scenario,
         report.episodes.len(),
         report.seeds.first().copied().unwrap_or(0),

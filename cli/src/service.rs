@@ -91,6 +91,9 @@ pub struct WorkerArgs {
     /// Do not run jobs.
     #[arg(long)]
     no_jobs: bool,
+    /// Folder for train jobs' run folders; workers that share it can take over each other's jobs.
+    #[arg(long, default_value = "out/jobs")]
+    runs_dir: PathBuf,
     /// The on-board screener.
     #[command(flatten)]
     screener: crate::screener::ScreenerChoice,
@@ -104,6 +107,7 @@ pub async fn worker(args: WorkerArgs) -> Result<()> {
         max_uavs: args.uavs,
         jobs: !args.no_jobs,
         screener_model: args.screener.model()?,
+        runs_dir: args.runs_dir,
         ..Default::default()
     };
     tokio::select! {

@@ -67,6 +67,24 @@ fn unknown_names_list_the_choices() {
     let out = kestrel().args(["eval", "--scenario", "huge"]).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("small, medium, paper-default"));
-    let out = kestrel().args(["eval", "--policy", "maddpg"]).output().unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("greedy-fine, no-screening"));
+    let out = kestrel().args(["eval", "--policy", "ppo"]).output().unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("greedy-fine, no-screening, no-feedback, maddpg, iql, cddpg")
+    );
+    let out =
+        kestrel().args(["eval", "--policy", "maddpg", "--policy-file", "/nonexistent/p.safetensors"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("/nonexistent/p.safetensors") && err.contains("kestrel train"),
+        "{err}"
+    );
+    let out = kestrel().args(["train", "--algo", "ppo"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("maddpg, iql, cddpg"));
+    let out = kestrel()
+        .args(["train", "--scenario", "huge", "--out"])
+        .arg(std::env::temp_dir().join("kestrel-huge"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("scenario") && !err.contains("panicked"), "{err}");
 }

@@ -193,11 +193,19 @@ pub struct EnvOptions {
     /// to tell suspects apart, every inspected element is imaged at one (the fine) resolution and
     /// every image is uploaded and analysed at U0; no fine tasks are created.
     pub screening: bool,
+    /// The closed loop at U0 (the method). `false` is the no-feedback ablation: screening results
+    /// raise no importance weight and reorder nothing; fine tasks wait, in the order they arose,
+    /// until the coarse survey is finished, and are then served (survey first, revisit after).
+    pub feedback: bool,
+    /// Centralised control (Centralized-DDPG): every active UAV uplinks its state to the
+    /// controller each step, a message the size of a screening report, sharing the channel
+    /// with images and counted in the total bandwidth. `false` for decentralised execution.
+    pub control_uplink: bool,
 }
 
 impl Default for EnvOptions {
     fn default() -> Self {
-        EnvOptions { screening: true }
+        EnvOptions { screening: true, feedback: true, control_uplink: false }
     }
 }
 
@@ -934,6 +942,12 @@ impl Environment {
             }
         }
 
+        if self.options.control_uplink {
+            for i in (0..n).filter(|&i| !self.uavs[i].ledger.depleted()) {
+                self.demands[i] += self.spec.bandwidth.report_required;
+                self.report_demand[i] += self.spec.bandwidth.report_required;
+            }
+        }
         // Uplink (eq 19) and effective quality (eq 9); U0 takes in what arrived.
         bandwidth::allocate(self.spec.bandwidth.total, &self.demands, &mut self.allocations);
         let used: f64 = self.allocations.iter().sum();
@@ -1043,8 +1057,7 @@ impl Environment {
                     let bit = e.element as usize;
                     self.surveys[j].uncaptured[bit / 64] &= !(1 << (bit % 64));
                     self.captured_inspected += 1;
-                    let inspected = self.grids[j].len() - self.spec.task_points[j].uninspected.len();
-                    self.r_quality[i] += reward::quality(el.weight, e.quality) / inspected as f64;
+                    self.r_quality[i] += reward::quality(el.weight, e.quality);
                     self.touched.push(j);
                 }
             }
@@ -1095,13 +1108,16 @@ impl Environment {
             return;
         }
         el.suspected = true;
-        el.weight = feedback::updated_weight(el.weight, screening::c_coarse(scores), true);
+        if self.options.feedback {
+            el.weight = feedback::updated_weight(el.weight, screening::c_coarse(scores), true);
+        }
         if el.fine_task.is_some() {
             return;
         }
         let id = self.fine.len() as u32;
         el.fine_task = Some(id);
-        let priority = feedback::priority(el.weight);
+        // Without the loop no priority is known: every task ranks alike, oldest first.
+        let priority = if self.options.feedback { feedback::priority(el.weight) } else { 0.0 };
         let slots = self.view_slots(task as usize, element as usize);
         self.fine.push(FineTask {
             task,
@@ -1115,7 +1131,7 @@ impl Environment {
             help_requested: false,
         });
         let u = &self.uavs[detector];
-        if !u.ledger.depleted() && !matches!(u.assignment, Assignment::Fine { .. }) {
+        if self.options.feedback && !u.ledger.depleted() && !matches!(u.assignment, Assignment::Fine { .. }) {
             self.assign_fine(detector, id);
         } else {
             self.queue.push(id, priority);
@@ -1184,8 +1200,9 @@ impl Environment {
     }
 
     /// U0 receives a fine image with effective quality `q` (eq 9): keeps each UAV's best (eq 17),
-    /// accepts it as a view if good enough and far enough from earlier views (eq 16), and closes
-    /// the task when all views are in, paying the cooperative reward (eq 21).
+    /// accepts it as a view if good enough and far enough from earlier views (eq 16), paying eq 20
+    /// for an accepted view, and closes the task when all views are in, paying the cooperative
+    /// reward (eq 21).
     fn receive_fine_view(&mut self, i: usize, view: PendingView, q: f64) {
         let id = view.task as usize;
         let f = &self.fine[id];
@@ -1194,7 +1211,6 @@ impl Environment {
         }
         let gi = self.offsets[f.task as usize] + f.element as usize;
         let weight = self.elements[gi].weight;
-        self.r_quality[i] += reward::quality(weight, q);
         // U0 screens the fine image too: it refines the identification.
         let frame = [ElementInView {
             task: f.task,
@@ -1226,6 +1242,8 @@ impl Environment {
             slot.attempts += 1;
             return;
         }
+        // Eq 20 for a view U0 keeps; a rejected or repeated shot earns nothing.
+        self.r_quality[i] += reward::quality(weight, q);
         f.views.push(view.dir);
         slot.done = true;
         slot.holder = None;
@@ -1394,12 +1412,14 @@ impl Environment {
 
     /// Idle UAVs get work: the most important queued fine task first (the closed loop serves
     /// suspected regions first), else a survey chosen by the allocation strategy.
+    /// Without the closed loop, fine tasks wait until no survey is open.
     fn allocate_idle(&mut self) {
         for i in 0..self.uavs.len() {
             if self.uavs[i].assignment != Assignment::Idle || self.uavs[i].ledger.depleted() {
                 continue;
             }
-            if let Some(id) = self.queue.pop_first(|_| true) {
+            let fine_allowed = self.options.feedback || self.surveys.iter().all(|s| s.done || s.holder.is_some());
+            if let Some(id) = self.queue.pop_first(|_| fine_allowed) {
                 self.assign_fine(i, id);
                 continue;
             }
@@ -1503,6 +1523,7 @@ impl Environment {
                 max_speed: self.spec.uavs[i].max_speed,
                 time_step: self.spec.time_step,
                 min_separation: self.spec.min_separation,
+                space_scale: self.scale(),
                 bandwidth_available: band_available,
                 fine_mode: u.fine_mode,
                 active: !u.ledger.depleted(),

@@ -23,17 +23,21 @@ pub enum Method {
     GreedyFine,
     /// Ablation: no coarse screening; Greedy-Fine flight, every image uploaded at one resolution.
     NoScreening,
+    /// Ablation: no closed-loop feedback; screening on board, but fine tasks wait unranked
+    /// until the survey is done.
+    NoFeedback,
 }
 
 impl Method {
     /// Every rule-based method, in table order.
-    pub const ALL: [Method; 2] = [Method::GreedyFine, Method::NoScreening];
+    pub const ALL: [Method; 3] = [Method::GreedyFine, Method::NoScreening, Method::NoFeedback];
 
     /// The method's name as the command line spells it.
     pub fn name(self) -> &'static str {
         match self {
             Method::GreedyFine => "greedy-fine",
             Method::NoScreening => "no-screening",
+            Method::NoFeedback => "no-feedback",
         }
     }
 
@@ -45,8 +49,9 @@ impl Method {
     /// The environment switches of this method.
     pub fn options(self) -> EnvOptions {
         match self {
-            Method::GreedyFine => EnvOptions { screening: true },
-            Method::NoScreening => EnvOptions { screening: false },
+            Method::GreedyFine => EnvOptions { screening: true, feedback: true, control_uplink: false },
+            Method::NoScreening => EnvOptions { screening: false, feedback: true, control_uplink: false },
+            Method::NoFeedback => EnvOptions { screening: true, feedback: false, control_uplink: false },
         }
     }
 
@@ -103,11 +108,7 @@ pub struct EvalRequest {
 impl EvalRequest {
     /// Parses the JSON of a request; errors name the field.
     pub fn from_json(text: &str) -> Result<Self, SpecError> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let req: EvalRequest = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            SpecError::new(if path == "." { "(document)".to_string() } else { path }, e.into_inner().to_string())
-        })?;
+        let req: EvalRequest = crate::validation::parse_json(text)?;
         req.resolve()?;
         Ok(req)
     }
@@ -158,8 +159,8 @@ pub struct MetricSummary {
 pub struct EvalReport {
     /// Scenario name.
     pub scenario: String,
-    /// Method evaluated.
-    pub method: Method,
+    /// Name of the method evaluated (`greedy-fine`, `maddpg`, ...).
+    pub method: String,
     /// Screener used.
     pub screener: String,
     /// The seed of each episode, in order.
@@ -180,11 +181,27 @@ pub fn evaluate(
     episodes: u32,
     seed: u64,
     screener: Box<dyn Screener>,
+    on_episode: impl FnMut(u32, &EpisodeMetrics) -> bool,
+) -> Result<EvalReport, SpecError> {
+    let mut policy = method.policy();
+    evaluate_policy(scenario, method.name(), method.options(), policy.as_mut(), episodes, seed, screener, on_episode)
+}
+
+/// [`evaluate`] for any policy (a learned one from kestrel-learn), named `name`, run under
+/// the environment switches `options`.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_policy(
+    scenario: &Scenario,
+    name: &str,
+    options: EnvOptions,
+    policy: &mut dyn Policy,
+    episodes: u32,
+    seed: u64,
+    screener: Box<dyn Screener>,
     mut on_episode: impl FnMut(u32, &EpisodeMetrics) -> bool,
 ) -> Result<EvalReport, SpecError> {
     let screener_name = screener.name().to_string();
     let mut spare = Some(screener);
-    let mut policy = method.policy();
     let mut results = Vec::with_capacity(episodes as usize);
     let mut seeds = Vec::with_capacity(episodes as usize);
     let mut env: Option<Environment> = None;
@@ -195,11 +212,10 @@ pub fn evaluate(
             let Some(screener) = spare.take().or_else(|| env.take().map(Environment::into_screener)) else {
                 unreachable!("the screener is either spare or in the last environment")
             };
-            env =
-                Some(Environment::with_parts(scenario.mission(s), method.options(), screener, Box::new(NearestFirst))?);
+            env = Some(Environment::with_parts(scenario.mission(s), options, screener, Box::new(NearestFirst))?);
         }
         let Some(e) = env.as_mut() else { unreachable!("environment was just built") };
-        let m = run_episode(e, policy.as_mut(), s);
+        let m = run_episode(e, policy, s);
         let go_on = on_episode(k, &m);
         seeds.push(s);
         results.push(m);
@@ -209,7 +225,7 @@ pub fn evaluate(
     }
     Ok(EvalReport {
         scenario: scenario.name(),
-        method,
+        method: name.to_string(),
         screener: screener_name,
         seeds,
         summary: summarize(&results),

@@ -22,6 +22,7 @@
 //! - [`metrics`]: what an episode achieved and cost.
 //! - [`policy`]: the `Policy` trait and the rule-based policies (Greedy-Fine).
 //! - [`eval`] and [`stats`]: evaluation over seeds with means and 95% intervals.
+//! - [`train`]: a training run as a job asks for it (the learners are kestrel-learn's).
 
 pub mod action;
 pub mod allocation;
@@ -43,6 +44,7 @@ pub mod screening;
 pub mod sphere;
 pub mod stats;
 pub mod surrogate;
+pub mod train;
 pub mod validation;
 
 pub use action::{Action, Coop, Shoot};

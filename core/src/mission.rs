@@ -197,12 +197,7 @@ pub struct RewardSpec {
 impl MissionSpec {
     /// Parses a mission from JSON and validates it, so every error names its field.
     pub fn from_json(text: &str) -> Result<Self, crate::validation::SpecError> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let spec: MissionSpec = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let field = if path == "." { "(document)".to_string() } else { path };
-            crate::validation::SpecError::new(field, e.into_inner().to_string())
-        })?;
+        let spec: MissionSpec = crate::validation::parse_json(text)?;
         spec.validate()?;
         Ok(spec)
     }

@@ -80,6 +80,9 @@ pub struct LocalObservation {
     pub time_step: f64,
     /// The least separation between UAVs (a constant, not a feature).
     pub min_separation: f64,
+    /// The largest extent of the space, the unit of [`LocalObservation::write_features`]
+    /// (a constant, not a feature; an on-board actor needs it to scale its inputs).
+    pub space_scale: f64,
     /// band_i: the share of the uplink it would get now, as a fraction of band_req.
     pub bandwidth_available: f64,
     /// Whether the camera is at the fine (longest) focal length.

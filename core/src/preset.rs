@@ -127,7 +127,7 @@ impl Preset {
                 deadline: 150,
                 max_cooperators: 3,
             },
-            reward: RewardSpec { quality: 1.0, collab: 1.0, energy: 0.05 },
+            reward: RewardSpec { quality: 1.0, collab: 1.0, energy: 0.01 },
             communication_range: 300.0,
             min_separation,
             time_step: 1.0,

@@ -31,6 +31,16 @@ impl SpecError {
     }
 }
 
+/// Deserialises a JSON document so that a type or shape error names its field's path
+/// (`(document)` for the whole), as every request and spec of the API reports them.
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SpecError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        SpecError::new(if path == "." { "(document)".to_string() } else { path }, e.into_inner().to_string())
+    })
+}
+
 type Check = Result<(), SpecError>;
 
 fn finite(field: &str, v: f64) -> Check {

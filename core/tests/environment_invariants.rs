@@ -81,7 +81,7 @@ proptest! {
 
     #[test]
     fn invariants_hold_under_random_actions(seed in 0u64..10_000, random_share in 0.0f64..1.0, screening: bool) {
-        let mut env = Environment::new(Preset::Small.generate(seed), EnvOptions { screening }).unwrap();
+        let mut env = Environment::new(Preset::Small.generate(seed), EnvOptions { screening, ..EnvOptions::default() }).unwrap();
         env.reset(seed);
         check_invariants(&mut env, seed, 250, random_share)?;
     }

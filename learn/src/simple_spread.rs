@@ -200,6 +200,67 @@ pub fn mean_team_return(
     total / f64::from(episodes)
 }
 
+/// [`SimpleSpread`] as a learner sees it: one discrete head of 5 whose (relaxed) one-hot is the
+/// continuous action in [0, 1]^5, as the original MADDPG feeds MPE.
+#[derive(Debug)]
+pub struct SpreadEnv {
+    /// Configuration of every episode.
+    pub config: SpreadConfig,
+    /// The current episode.
+    world: SimpleSpread,
+    /// Scratch for one agent's observation.
+    scratch: Vec<f64>,
+    /// Scratch for rewards.
+    rewards: Vec<f64>,
+}
+
+impl SpreadEnv {
+    /// An environment of `config` (reset before use).
+    pub fn new(config: SpreadConfig) -> Self {
+        SpreadEnv { config, world: SimpleSpread::reset(config, 0), scratch: Vec::new(), rewards: Vec::new() }
+    }
+
+    fn write_obs(&mut self, obs: &mut [f32]) {
+        let d = self.world.obs_dim();
+        for i in 0..self.config.n {
+            self.world.observe(i, &mut self.scratch);
+            for (dst, src) in obs[i * d..(i + 1) * d].iter_mut().zip(&self.scratch) {
+                *dst = *src as f32;
+            }
+        }
+    }
+}
+
+impl crate::env::MultiAgentEnv for SpreadEnv {
+    fn n_agents(&self) -> usize {
+        self.config.n
+    }
+
+    fn obs_dim(&self) -> usize {
+        self.world.obs_dim()
+    }
+
+    fn action_spec(&self) -> crate::env::ActionSpec {
+        crate::env::ActionSpec { discrete: vec![ACTION_DIM], continuous: 0 }
+    }
+
+    fn reset(&mut self, seed: u64, obs: &mut [f32]) {
+        self.world = SimpleSpread::reset(self.config, seed);
+        self.write_obs(obs);
+    }
+
+    fn step(&mut self, actions: &[f32], obs: &mut [f32], rewards: &mut [f32]) -> crate::env::StepEnd {
+        let joint: Vec<[f64; ACTION_DIM]> =
+            actions.chunks_exact(ACTION_DIM).map(|a| std::array::from_fn(|k| f64::from(a[k]))).collect();
+        let truncated = self.world.step(&joint, &mut self.rewards);
+        for (dst, src) in rewards.iter_mut().zip(&self.rewards) {
+            *dst = *src as f32;
+        }
+        self.write_obs(obs);
+        crate::env::StepEnd { terminal: false, truncated }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,6 +5,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use kestrel_core::eval::EvalRequest;
+use kestrel_core::train::TrainRequest;
 use kestrel_proto::v1::{self, server_message::Kind};
 use tokio::sync::watch;
 
@@ -13,7 +14,7 @@ use crate::registry::Registry;
 use crate::store::{JobRecord, Store};
 
 /// Job kinds this U0 accepts.
-pub const KINDS: [&str; 1] = ["eval"];
+pub const KINDS: [&str; 2] = ["eval", "train"];
 
 /// The job queue.
 pub struct Jobs {
@@ -72,6 +73,10 @@ impl Jobs {
         match kind {
             "eval" => {
                 EvalRequest::from_json(spec_json)
+                    .map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
+            }
+            "train" => {
+                TrainRequest::from_json(spec_json)
                     .map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
             }
             other => {

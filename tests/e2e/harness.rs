@@ -118,8 +118,12 @@ impl Worker {
     /// Starts a worker for up to `uavs` UAVs.
     pub fn start(server: &Server, uavs: u32, name: &str) -> Worker {
         let log = std::fs::File::create(server.db.with_extension(format!("{name}.log"))).expect("log file");
+        // Workers of one U0 share a runs folder, as workers that may take over train jobs must.
+        let runs = server.db.with_file_name("runs");
         let child = kestrel()
             .args(["worker", "--server", &server.grpc, "--uavs", &uavs.to_string(), "--name", name])
+            .arg("--runs-dir")
+            .arg(&runs)
             .env("RUST_LOG", "info")
             .stdout(Stdio::null())
             .stderr(log)

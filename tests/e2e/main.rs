@@ -5,3 +5,4 @@ mod missions;
 mod protocol;
 mod resilience;
 mod screener;
+mod training;

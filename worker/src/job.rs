@@ -1,19 +1,27 @@
-//! Jobs on a worker: each runs on a blocking thread and reports its metrics as it goes.
+//! Jobs on a worker: each runs on a blocking thread and reports its metrics as it goes. Train
+//! jobs keep their run folder (checkpoint, metrics, policy) under the worker's runs directory.
 
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
 use kestrel_core::eval::{self, EvalRequest};
 use kestrel_core::surrogate::CalibratedSurrogate;
+use kestrel_core::train::TrainRequest;
+use kestrel_learn::trainer::{self, TrainSpec};
 use kestrel_proto::v1::agent_message::Kind as Out;
 use kestrel_proto::v1::{self, AgentMessage};
 use tokio::sync::mpsc::UnboundedSender;
 
 /// The jobs this worker runs, with their stop flags.
-#[derive(Default)]
 pub(crate) struct JobRunner {
+    /// Stop flag of each running job.
     running: HashMap<String, Arc<AtomicBool>>,
+    /// Where train jobs keep their run folders.
+    runs_dir: PathBuf,
 }
 
 fn update(
@@ -35,14 +43,20 @@ fn update(
 }
 
 impl JobRunner {
+    /// No jobs yet; train jobs' run folders go under `runs_dir`.
+    pub(crate) fn new(runs_dir: PathBuf) -> Self {
+        JobRunner { running: HashMap::new(), runs_dir }
+    }
+
     /// Starts a job; its reports go out on `tx`.
     pub(crate) fn start(&mut self, a: v1::JobAssignment, tx: UnboundedSender<AgentMessage>) {
         let stop = Arc::new(AtomicBool::new(false));
         self.running.insert(a.job_id.clone(), stop.clone());
         tracing::info!(job = %a.job_id, kind = %a.kind, "job started");
+        let runs_dir = self.runs_dir.clone();
         tokio::task::spawn_blocking(move || {
             let job = a.job_id.clone();
-            let outcome = run_job(&a, &stop, &tx);
+            let outcome = run_job(&a, &stop, &tx, &runs_dir);
             let msg = match outcome {
                 Ok(result) => update(&job, Vec::new(), Some(result), None, true),
                 Err(e) => update(&job, Vec::new(), None, Some(e), true),
@@ -70,8 +84,38 @@ impl JobRunner {
 }
 
 /// Runs one job to its end; returns its result as JSON.
-fn run_job(a: &v1::JobAssignment, stop: &AtomicBool, tx: &UnboundedSender<AgentMessage>) -> Result<String, String> {
+fn run_job(
+    a: &v1::JobAssignment,
+    stop: &AtomicBool,
+    tx: &UnboundedSender<AgentMessage>,
+    runs_dir: &Path,
+) -> Result<String, String> {
     match a.kind.as_str() {
+        "train" => {
+            let req = TrainRequest::from_json(&a.spec_json).map_err(|e| e.to_string())?;
+            let spec = TrainSpec::from_request(&req).map_err(|e| e.to_string())?;
+            // The job id is U0's: hex only, so it is a safe folder name.
+            let dir = runs_dir.join(&a.job_id);
+            let summary = trainer::run(&spec, &dir, &mut |r| {
+                let metrics = r
+                    .metrics
+                    .iter()
+                    .filter(|(_, v)| v.is_finite())
+                    .map(|(name, value)| v1::JobMetric { step: r.episode, name: name.clone(), value: *value })
+                    .collect();
+                let sent = tx.send(update(&a.job_id, metrics, None, None, false)).is_ok();
+                if sent && !stop.load(Ordering::Relaxed) { ControlFlow::Continue(()) } else { ControlFlow::Break(()) }
+            })
+            .map_err(|e| e.to_string())?;
+            if stop.load(Ordering::Relaxed) {
+                return Err("cancelled".into());
+            }
+            serde_json::to_string(&serde_json::json!({
+                "summary": summary,
+                "policy": trainer::RunDir { dir: dir.clone() }.policy(),
+            }))
+            .map_err(|e| e.to_string())
+        }
         "eval" => {
             let req = EvalRequest::from_json(&a.spec_json).map_err(|e| e.to_string())?;
             let (scenario, method) = req.resolve().map_err(|e| e.to_string())?;

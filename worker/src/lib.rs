@@ -37,6 +37,9 @@ pub struct WorkerConfig {
     /// Screen with this ONNX detector (rendering each element as shot); `None` uses the
     /// calibrated surrogate, as U0 and training do.
     pub screener_model: Option<std::path::PathBuf>,
+    /// Folder of train jobs' run folders (`<runs_dir>/<job id>`): checkpoints live there, so a
+    /// job restarted on any worker that shares the folder resumes from its last checkpoint.
+    pub runs_dir: std::path::PathBuf,
 }
 
 impl Default for WorkerConfig {
@@ -49,6 +52,7 @@ impl Default for WorkerConfig {
             initial_backoff: Duration::from_millis(100),
             max_backoff: Duration::from_secs(5),
             screener_model: None,
+            runs_dir: "out/jobs".into(),
         }
     }
 }

@@ -94,7 +94,7 @@ pub(crate) async fn run_session(
 
     // mission → policy; UAVs leased per mission.
     let mut policies: BTreeMap<String, Box<dyn Policy>> = BTreeMap::new();
-    let mut jobs = JobRunner::default();
+    let mut jobs = JobRunner::new(config.runs_dir.clone());
     let result = loop {
         let msg = match inbound.message().await {
             Ok(Some(m)) => m,

@@ -1,0 +1,105 @@
+//! `kestrel train`: one training run in-process, with a progress bar; the run folder holds the
+//! checkpoint (a rerun resumes from it), metrics.jsonl, policy.safetensors and summary.json.
+
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use kestrel_learn::run::{ACTOR_LOSS, CRITIC_LOSS, EPISODIC_RETURN, EpisodeRecord};
+use kestrel_learn::trainer::{self, Algo, TrainSpec};
+
+/// Arguments of `kestrel train`.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Learner: maddpg, iql or cddpg.
+    #[arg(long, default_value = "maddpg")]
+    algo: String,
+    /// Scenario: simple_spread (the peer benchmark), small, medium or paper-default.
+    #[arg(long, default_value = "paper-default")]
+    scenario: String,
+    /// Seed of networks, exploration, replay sampling and training missions.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Episodes (default: the algorithm's setting for the scenario, e.g. the paper's 2000).
+    #[arg(long)]
+    episodes: Option<u64>,
+    /// Episodes between checkpoints.
+    #[arg(long, default_value_t = 50)]
+    checkpoint_every: u64,
+    /// Episodes played by Greedy-Fine first to fill the replay buffer, followed by behaviour
+    /// cloning (0, the paper's setting: learn from ε-greedy exploration alone).
+    #[arg(long, default_value_t = 0)]
+    demo_episodes: u64,
+    /// Run folder (default out/train/<algo>-<scenario>-seed<seed>); a checkpoint in it is resumed.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Runs `kestrel train`.
+pub fn run(args: TrainArgs) -> Result<()> {
+    let algo = Algo::from_name(&args.algo).with_context(|| {
+        let names: Vec<&str> = Algo::ALL.iter().map(|a| a.name()).collect();
+        format!("unknown --algo '{}'; choose one of {}", args.algo, names.join(", "))
+    })?;
+    if args.episodes == Some(0) {
+        bail!("--episodes must be at least 1");
+    }
+    if args.checkpoint_every == 0 {
+        bail!("--checkpoint-every must be at least 1");
+    }
+    let spec = TrainSpec {
+        algo,
+        scenario: args.scenario.clone(),
+        seed: args.seed,
+        episodes: args.episodes,
+        checkpoint_every: args.checkpoint_every,
+        demo_episodes: args.demo_episodes,
+    };
+    let dir =
+        args.out.unwrap_or_else(|| format!("out/train/{}-{}-seed{}", algo.name(), args.scenario, args.seed).into());
+    let total = spec.episodes.unwrap_or_else(|| algo.default_episodes(&spec.scenario));
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")
+            .context("progress bar template")?
+            .progress_chars("=> "),
+    );
+    let mut on_episode = |r: &EpisodeRecord| {
+        bar.set_position(r.episode + 1);
+        let metric = |name: &str| r.get(name).map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
+        bar.set_message(format!(
+            "{} on {}: return {} actor {} critic {}",
+            algo.name(),
+            spec.scenario,
+            metric(EPISODIC_RETURN),
+            metric(ACTOR_LOSS),
+            metric(CRITIC_LOSS)
+        ));
+        ControlFlow::Continue(())
+    };
+    let summary = trainer::run(&spec, &dir, &mut on_episode)?;
+    bar.finish_and_clear();
+    let mut text = format!(
+        "{} on {}, seed {}: {} episodes, {} environment steps, {:.1} s{}\n",
+        algo.name(),
+        spec.scenario,
+        spec.seed,
+        summary.episodes,
+        summary.steps,
+        summary.wall_s,
+        summary.resumed_from.map_or_else(String::new, |e| format!(" (resumed at episode {e})"))
+    );
+    if let Some(ret) = summary.eval_return {
+        text += &format!("held-out evaluation, 100 episodes: team-sum return {ret:.2}\n");
+    }
+    text += &format!(
+        "run folder {}: policy.safetensors, metrics.jsonl, checkpoint.safetensors, summary.json\n",
+        dir.display()
+    );
+    crate::output::print(&text)
+}

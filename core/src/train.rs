@@ -1,0 +1,106 @@
+//! A training run as a job asks for it (the JSON of a `train` job): what `kestrel train` takes.
+//! It lives here, not with the learners, so U0 can check a submission without the network
+//! library; kestrel-learn turns it into a run.
+
+use serde::{Deserialize, Serialize};
+
+use crate::preset::Preset;
+use crate::validation::SpecError;
+
+/// The learners, by the names jobs and the command line use.
+pub const ALGORITHMS: [&str; 3] = ["maddpg", "iql", "cddpg"];
+/// The peer benchmark's scenario, besides the inspection presets.
+pub const SIMPLE_SPREAD: &str = "simple_spread";
+/// Most episodes one request may ask for.
+pub const MAX_EPISODES: u64 = 1_000_000;
+
+fn default_seed() -> u64 {
+    1
+}
+
+fn default_checkpoint_every() -> u64 {
+    50
+}
+
+/// What to train.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainRequest {
+    /// `maddpg`, `iql` or `cddpg`.
+    pub algo: String,
+    /// `simple_spread`, `small`, `medium` or `paper-default`.
+    pub scenario: String,
+    /// Seed of networks, exploration, replay and training missions.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Episodes (default: the algorithm's setting for the scenario).
+    #[serde(default)]
+    pub episodes: Option<u64>,
+    /// Episodes between checkpoints.
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: u64,
+    /// Episodes played by the demonstrator (Greedy-Fine) first; 0 for none (the paper).
+    #[serde(default)]
+    pub demo_episodes: u64,
+}
+
+impl TrainRequest {
+    /// Parses and checks the JSON of a request; errors name the field.
+    pub fn from_json(text: &str) -> Result<Self, SpecError> {
+        let req: TrainRequest = crate::validation::parse_json(text)?;
+        req.validate()?;
+        Ok(req)
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), SpecError> {
+        if !ALGORITHMS.contains(&self.algo.as_str()) {
+            return Err(SpecError::new(
+                "algo",
+                format!("unknown algorithm '{}'; choose one of {}", self.algo, ALGORITHMS.join(", ")),
+            ));
+        }
+        if self.scenario != SIMPLE_SPREAD && Preset::from_name(&self.scenario).is_none() {
+            let mut names: Vec<&str> = vec![SIMPLE_SPREAD];
+            names.extend(Preset::ALL.iter().map(|p| p.name()));
+            return Err(SpecError::new(
+                "scenario",
+                format!("unknown scenario '{}'; choose one of {}", self.scenario, names.join(", ")),
+            ));
+        }
+        if let Some(e) = self.episodes {
+            if e == 0 || e > MAX_EPISODES {
+                return Err(SpecError::new("episodes", format!("must be in 1..={MAX_EPISODES}, got {e}")));
+            }
+        }
+        if self.checkpoint_every == 0 {
+            return Err(SpecError::new("checkpoint_every", "must be at least 1"));
+        }
+        if self.demo_episodes > MAX_EPISODES {
+            return Err(SpecError::new("demo_episodes", format!("must be at most {MAX_EPISODES}")));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_request_takes_defaults_and_names_the_bad_field() {
+        let r = TrainRequest::from_json(r#"{"algo": "maddpg", "scenario": "small"}"#).unwrap();
+        assert_eq!((r.seed, r.episodes, r.checkpoint_every, r.demo_episodes), (1, None, 50, 0));
+        for (json, field) in [
+            (r#"{"algo": "ppo", "scenario": "small"}"#, "algo"),
+            (r#"{"algo": "iql", "scenario": "huge"}"#, "scenario"),
+            (r#"{"algo": "iql", "scenario": "small", "episodes": 0}"#, "episodes"),
+            (r#"{"algo": "iql", "scenario": "small", "checkpoint_every": 0}"#, "checkpoint_every"),
+            (r#"{"algo": "iql", "scenario": "small", "seed": -1}"#, "seed"),
+            (r#"{"algo": "iql", "scenario": "small", "lr": 1}"#, "lr"),
+        ] {
+            let e = TrainRequest::from_json(json).unwrap_err();
+            assert_eq!(e.field, field, "{json}: {e}");
+        }
+    }
+}

@@ -1,0 +1,182 @@
+//! Centralized-DDPG (the paper's centralised baseline): one controller for the whole fleet. A
+//! single actor maps the joint observation S = (o_1..o_N) to the joint action, a single critic
+//! Q(S, A) learns the team reward (the mean of the UAVs' rewards). Executing it needs every
+//! UAV's state at the controller each step; evaluation counts that uplink as bandwidth
+//! (`EnvOptions::control_uplink`).
+//!
+//! Read top to bottom: [`CddpgArgs`], the learner [`Cddpg`] and its [`Cddpg::update`], then
+//! [`train`], which hands it to [`run::train_loop`].
+
+use std::path::Path;
+
+use candle_core::Tensor;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::actor_critic::ActorCritic;
+use crate::adam::Adam;
+use crate::checkpoint;
+use crate::env::{ActionSpec, MultiAgentEnv};
+use crate::error::Result;
+use crate::maddpg::MaddpgArgs;
+use crate::nn::MlpSnapshot;
+use crate::policy_head::{self, Sampling};
+use crate::replay::{Batch, ReplayBuffer};
+use crate::run::{self, Learner, RunHooks, TrainState};
+
+/// Algorithm name in checkpoints, jobs and metrics.
+pub const ALGO: &str = "cddpg";
+
+/// Centralized-DDPG takes MADDPG's hyperparameters ([`MaddpgArgs`]): the same learning rates,
+/// exploration, batch, replay and update cadence, so the comparison isolates centralisation.
+pub type CddpgArgs = MaddpgArgs;
+
+/// One actor and one critic over the whole fleet (stacks of one member).
+pub struct Cddpg {
+    /// Its hyperparameters.
+    args: CddpgArgs,
+    /// Agents.
+    n: usize,
+    /// One agent's action shape.
+    spec: ActionSpec,
+    /// π(S) → the joint raw action and Q(S, A) (one member each), targets and optimizers.
+    nets: ActorCritic,
+    /// Plain copy of the actor for acting.
+    snapshot: MlpSnapshot,
+}
+
+impl Cddpg {
+    /// Fresh networks for a fleet of `n`.
+    pub fn new(n: usize, obs_dim: usize, spec: ActionSpec, args: CddpgArgs, rng: &mut ChaCha8Rng) -> Result<Self> {
+        let joint_act = n * spec.dim();
+        let nets = ActorCritic::new(1, (n * obs_dim, joint_act), n * obs_dim + joint_act, &args, rng)?;
+        Ok(Cddpg { snapshot: nets.actors.snapshot(0)?, nets, args, n, spec })
+    }
+
+    /// The joint action for the joint observation, every UAV's slice through the action heads.
+    pub fn act(&self, joint_obs: &[f32], explore: Option<(&mut ChaCha8Rng, f64, f64)>) -> Vec<f32> {
+        joint_action(&self.spec, &self.snapshot.forward(joint_obs), explore)
+    }
+
+    /// The relaxed joint action of raw outputs `[1, B, N·act]`.
+    fn relaxed(&self, raw: &Tensor, rng: &mut ChaCha8Rng) -> Result<Tensor> {
+        let (b, ad) = (raw.dim(1)?, self.spec.dim());
+        let per_uav = raw.reshape((1, b * self.n, ad))?;
+        let noise = policy_head::gumbel_noise(&self.spec, 1, b * self.n, rng)?;
+        Ok(policy_head::act_tensor(&self.spec, &per_uav, Some(&noise))?.reshape((1, b, self.n * ad))?)
+    }
+
+    /// One DDPG update on the team reward: the critic toward y = r̄ + γ (1 − done) Q'(S', π'(S')),
+    /// the actor along ∇ Q(S, π(S)), soft target updates. Returns (actor loss, critic loss).
+    pub fn update(&mut self, batch: &Batch, rng: &mut ChaCha8Rng) -> Result<(f64, f64)> {
+        let critic_loss = self.critic_step(batch, rng)?;
+        let args = &self.args;
+        let obs = batch.obs.unsqueeze(0)?;
+        let raw = self.nets.actors.forward(&obs)?;
+        let act = self.relaxed(&raw, rng)?;
+        let q_pi = self.nets.critics.forward_frozen(&Tensor::cat(&[&obs, &act], 2)?)?;
+        let actor_loss = (q_pi.mean_all()?.neg()? + raw.sqr()?.mean_all()?.affine(args.actor_reg, 0.0)?)?;
+        self.nets.actor_opt.step(&actor_loss.backward()?)?;
+        self.nets.soft_update(args.tau)?;
+        self.snapshot = self.nets.actors.snapshot(0)?;
+        Ok((f64::from(actor_loss.to_scalar::<f32>()?), critic_loss))
+    }
+
+    /// The critic half of [`Self::update`] (targets not moved); returns its TD loss.
+    fn critic_step(&mut self, batch: &Batch, rng: &mut ChaCha8Rng) -> Result<f64> {
+        let one = |t: &Tensor| -> Result<Tensor> { Ok(t.unsqueeze(0)?) };
+        let next_act = self.relaxed(&self.nets.target_actors.forward_frozen(&one(&batch.next_obs)?)?, rng)?;
+        let q_next = self.nets.target_critics.forward_frozen(&Tensor::cat(&[&one(&batch.next_obs)?, &next_act], 2)?)?;
+        let team = one(&batch.rew.mean_keepdim(1)?)?;
+        let not_done = one(&(1.0 - &batch.done)?)?;
+        let y = (team + (q_next * not_done)?.affine(self.args.gamma, 0.0)?)?.detach();
+        let q = self.nets.critics.forward(&one(&Tensor::cat(&[&batch.obs, &batch.act], 1)?)?)?;
+        let critic_loss = (q - y)?.sqr()?.mean_all()?;
+        self.nets.critic_opt.step(&critic_loss.backward()?)?;
+        Ok(f64::from(critic_loss.to_scalar::<f32>()?))
+    }
+
+    /// Behaviour cloning of the joint actor on the demonstrations, then critic-only TD steps,
+    /// as [`crate::maddpg::Maddpg`] pretrains.
+    fn pretrain_from(&mut self, buffer: &ReplayBuffer, rng: &mut ChaCha8Rng) -> Result<()> {
+        let (b, ad) = (self.args.batch_size, self.spec.dim());
+        let mut bc = Adam::new(self.nets.actors.vars(), 1, self.args.bc_lr, Some(self.args.max_grad_norm));
+        for _ in 0..self.args.pretrain_steps {
+            let batch = buffer.sample(b, rng)?;
+            let raw = self.nets.actors.forward(&batch.obs.unsqueeze(0)?)?.reshape((1, b * self.n, ad))?;
+            let got = policy_head::act_tensor(&self.spec, &raw, None)?.reshape((1, b, self.n * ad))?;
+            let loss = (got - batch.act.unsqueeze(0)?)?.sqr()?.mean_all()?;
+            bc.step(&loss.backward()?)?;
+        }
+        self.nets.target_actors.soft_update(&self.nets.actors, 1.0)?;
+        self.snapshot = self.nets.actors.snapshot(0)?;
+        for _ in 0..self.args.pretrain_steps {
+            let batch = buffer.sample(b, rng)?;
+            self.critic_step(&batch, rng)?;
+        }
+        self.nets.target_critics.soft_update(&self.nets.critics, 1.0)?;
+        Ok(())
+    }
+
+    /// The joint actor for execution.
+    pub fn actor(&self) -> &MlpSnapshot {
+        &self.snapshot
+    }
+}
+
+impl Learner for Cddpg {
+    const ALGO: &'static str = ALGO;
+
+    fn stored_action_dim(&self) -> usize {
+        self.spec.dim()
+    }
+
+    fn explore(&self, joint_obs: &[f32], episode: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<f32>) {
+        let a = self.act(joint_obs, Some((rng, self.args.epsilon_at(episode), self.args.noise_std)));
+        (a.clone(), a)
+    }
+
+    fn update(&mut self, batch: &Batch, rng: &mut ChaCha8Rng) -> Result<(Option<f64>, f64)> {
+        let (a, c) = Cddpg::update(self, batch, rng)?;
+        Ok((Some(a), c))
+    }
+
+    fn pretrain(&mut self, buffer: &ReplayBuffer, rng: &mut ChaCha8Rng) -> Result<()> {
+        self.pretrain_from(buffer, rng)
+    }
+
+    fn save(&self, path: &Path, state: &TrainState) -> Result<()> {
+        checkpoint::write(path, &self.nets.tensors()?, &serde_json::json!({ "state": state, "args": self.args }))
+    }
+
+    fn restore(&mut self, path: &Path) -> Result<TrainState> {
+        let (t, meta) = checkpoint::read(path)?;
+        let state = run::read_state(path, &meta, ALGO)?;
+        self.nets.load(&t)?;
+        self.snapshot = self.nets.actors.snapshot(0)?;
+        Ok(state)
+    }
+}
+
+/// Every UAV's slice of a joint raw action through the action heads (greedy without `explore`).
+pub fn joint_action(spec: &ActionSpec, raw: &[f32], explore: Option<(&mut ChaCha8Rng, f64, f64)>) -> Vec<f32> {
+    let mut explore = explore;
+    raw.chunks_exact(spec.dim())
+        .flat_map(|slice| match explore.as_mut() {
+            Some((rng, epsilon, noise_std)) => policy_head::act(
+                spec,
+                slice,
+                Sampling::Explore { rng: &mut **rng, epsilon: *epsilon, noise_std: *noise_std },
+            ),
+            None => policy_head::act::<ChaCha8Rng>(spec, slice, Sampling::Greedy),
+        })
+        .collect()
+}
+
+/// Train Centralized-DDPG on `env` (seeding first, then [`run::train_loop`]).
+pub fn train<E: MultiAgentEnv>(env: &mut E, args: &CddpgArgs, hooks: &mut RunHooks<'_>) -> Result<Cddpg> {
+    let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+    let mut learner = Cddpg::new(env.n_agents(), env.obs_dim(), env.action_spec(), args.clone(), &mut rng)?;
+    run::train_loop(env, &mut learner, rng, args.loop_args(), hooks)?;
+    Ok(learner)
+}

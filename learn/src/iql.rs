@@ -1,0 +1,341 @@
+//! IQL, independent Q-learning (Tan 1993; the paper's baseline [19]): each UAV learns its own
+//! Q_i(o_i, a) over a discretised action set by DQN, treating the others as part of the
+//! environment. No centralised critic, no cooperation modelled.
+//!
+//! Read top to bottom: [`IqlArgs`], the discretised action set ([`IqlActions`]), the learner
+//! [`Iql`] and its [`Iql::update`], then [`train`], which hands it to [`run::train_loop`].
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use candle_core::{DType, Tensor};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::adam::Adam;
+use crate::checkpoint;
+use crate::env::{ActionSpec, MultiAgentEnv};
+use crate::error::Result;
+use crate::nn::{MlpSnapshot, MlpStack};
+use crate::replay::{Batch, ReplayBuffer};
+use crate::run::{self, Learner, LoopArgs, RunHooks, TrainState};
+
+/// Algorithm name in checkpoints, jobs and metrics.
+pub const ALGO: &str = "iql";
+
+/// IQL's hyperparameters (the paper gives its own learner's; IQL takes the same where they apply).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct IqlArgs {
+    /// Seed of initialisation, exploration, replay sampling and training missions.
+    pub seed: u64,
+    /// Training episodes (paper: 2000).
+    pub episodes: u64,
+    /// Discount factor γ (paper: 0.95).
+    pub gamma: f64,
+    /// Q-network learning rate (the paper's critic rate, 1e-3).
+    pub lr: f64,
+    /// Soft target update rate τ.
+    pub tau: f64,
+    /// Minibatch size.
+    pub batch_size: usize,
+    /// Replay capacity in joint transitions.
+    pub buffer_size: usize,
+    /// Environment steps stored before the first update.
+    pub learning_starts: u64,
+    /// Environment steps between updates (as MADDPG, so both get the same number of updates).
+    pub update_every: u64,
+    /// Hidden widths of the Q-networks.
+    pub hidden: Vec<usize>,
+    /// Global gradient-norm clip per agent.
+    pub max_grad_norm: f64,
+    /// ε of ε-greedy exploration (paper: 0.2), constant.
+    pub epsilon: f64,
+    /// Episodes played by the environment's demonstrator before learning, as for MADDPG.
+    pub demo_episodes: u64,
+    /// TD steps on the demonstrations before the first regular update.
+    pub pretrain_steps: u64,
+}
+
+impl IqlArgs {
+    /// The paper's setting, shared with [`crate::maddpg::MaddpgArgs::paper`] where it applies.
+    pub fn paper(seed: u64) -> Self {
+        IqlArgs {
+            seed,
+            episodes: 2000,
+            gamma: 0.95,
+            lr: 1e-3,
+            tau: 0.01,
+            batch_size: 1024,
+            buffer_size: 1_000_000,
+            learning_starts: 25_600,
+            update_every: 100,
+            hidden: vec![64, 64],
+            max_grad_norm: 0.5,
+            epsilon: 0.2,
+            demo_episodes: 0,
+            pretrain_steps: 2000,
+        }
+    }
+
+    /// The loop's share of the settings.
+    pub fn loop_args(&self) -> LoopArgs {
+        LoopArgs {
+            seed: self.seed,
+            episodes: self.episodes,
+            batch_size: self.batch_size,
+            buffer_size: self.buffer_size,
+            learning_starts: self.learning_starts,
+            update_every: self.update_every,
+            demo_episodes: self.demo_episodes,
+        }
+    }
+}
+
+/// The discretised action set: every discrete head's choices × a move among the 26 unit
+/// directions of the 3×3×3 grid (normalised) and "hold", at full speed.
+#[derive(Clone, Debug)]
+pub struct IqlActions {
+    /// The continuous-action shape it covers.
+    spec: ActionSpec,
+    /// Move directions (the first is hold).
+    moves: Vec<[f32; 3]>,
+}
+
+impl IqlActions {
+    /// The set for `spec` (continuous part of width 3, or none).
+    pub fn new(spec: ActionSpec) -> Self {
+        let mut moves = vec![[0.0; 3]];
+        if spec.continuous == 3 {
+            for x in -1i8..=1 {
+                for y in -1i8..=1 {
+                    for z in -1i8..=1 {
+                        if (x, y, z) != (0, 0, 0) {
+                            let v = [f32::from(x), f32::from(y), f32::from(z)];
+                            let norm = v.iter().map(|c| c * c).sum::<f32>().sqrt();
+                            moves.push(v.map(|c| c / norm));
+                        }
+                    }
+                }
+            }
+        }
+        IqlActions { spec, moves }
+    }
+
+    /// Number of discrete actions.
+    pub fn len(&self) -> usize {
+        self.spec.discrete.iter().product::<usize>() * self.moves.len()
+    }
+
+    /// True if there is no action (never, for a valid spec).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The index of the action closest to `a` (same heads, nearest move direction).
+    pub fn nearest(&self, a: &[f32]) -> usize {
+        let mut k = 0;
+        let mut stride = self.moves.len();
+        for (o, n) in self.spec.heads() {
+            k += argmax(&a[o..o + n]) * stride;
+            stride *= n;
+        }
+        let c = self.spec.continuous_offset();
+        let mv = if self.spec.continuous == 3 {
+            let m = &a[c..c + 3];
+            let speed = m.iter().map(|x| x * x).sum::<f32>().sqrt();
+            if speed < 0.5 {
+                0
+            } else {
+                let score: Vec<f32> = self.moves.iter().map(|d| d.iter().zip(m).map(|(p, q)| p * q).sum()).collect();
+                argmax(&score)
+            }
+        } else {
+            0
+        };
+        k + mv
+    }
+
+    /// The action vector (shape `spec`) of action index `k`.
+    pub fn vector(&self, k: usize) -> Vec<f32> {
+        let mut a = vec![0.0; self.spec.dim()];
+        let (mut rest, mv) = (k / self.moves.len(), k % self.moves.len());
+        for (o, n) in self.spec.heads() {
+            a[o + rest % n] = 1.0;
+            rest /= n;
+        }
+        let c = self.spec.continuous_offset();
+        if self.spec.continuous == 3 {
+            a[c..c + 3].copy_from_slice(&self.moves[mv]);
+        }
+        a
+    }
+}
+
+/// Index of the largest value.
+fn argmax(x: &[f32]) -> usize {
+    x.iter().enumerate().fold(0, |best, (k, v)| if *v > x[best] { k } else { best })
+}
+
+/// Independent Q-learners, one per agent (member i of each stack).
+pub struct Iql {
+    /// Its hyperparameters.
+    args: IqlArgs,
+    /// Agents.
+    n: usize,
+    /// One agent's observation width.
+    obs_dim: usize,
+    /// The discretised actions.
+    actions: IqlActions,
+    /// Q_i(o_i, ·).
+    q: MlpStack,
+    /// Target Q'_i.
+    target_q: MlpStack,
+    /// Adam of the Q-networks.
+    opt: Adam,
+    /// Plain copies for acting.
+    snapshots: Vec<MlpSnapshot>,
+}
+
+impl Iql {
+    /// Fresh networks for `n` agents.
+    pub fn new(n: usize, obs_dim: usize, spec: ActionSpec, args: IqlArgs, rng: &mut ChaCha8Rng) -> Result<Self> {
+        let actions = IqlActions::new(spec);
+        let sizes: Vec<usize> =
+            std::iter::once(obs_dim).chain(args.hidden.iter().copied()).chain(std::iter::once(actions.len())).collect();
+        let q = MlpStack::new(n, &sizes, rng)?;
+        Ok(Iql {
+            opt: Adam::new(q.vars(), n, args.lr, Some(args.max_grad_norm)),
+            args,
+            n,
+            obs_dim,
+            target_q: q.duplicate()?,
+            snapshots: q.snapshots()?,
+            q,
+            actions,
+        })
+    }
+
+    /// Each agent's action index: greedy in its own Q, or uniform with probability `epsilon`.
+    pub fn choose(&self, joint_obs: &[f32], explore: Option<(&mut ChaCha8Rng, f64)>) -> Vec<usize> {
+        let mut explore = explore;
+        (0..self.n)
+            .map(|i| {
+                if let Some((rng, eps)) = explore.as_mut() {
+                    if rng.random_bool(eps.clamp(0.0, 1.0)) {
+                        return rng.random_range(0..self.actions.len());
+                    }
+                }
+                argmax(&self.snapshots[i].forward(&joint_obs[i * self.obs_dim..(i + 1) * self.obs_dim]))
+            })
+            .collect()
+    }
+
+    /// One DQN update of every agent: Q_i(o_i, a_i) toward r_i + γ (1 − done) max_a Q'_i(o'_i, a)
+    /// by mean squared error, then soft target updates. `batch.act` holds action indices.
+    /// Returns the mean TD loss over the agents.
+    pub fn update(&mut self, batch: &Batch) -> Result<f64> {
+        let (n, od) = (self.n, self.obs_dim);
+        let args = &self.args;
+        let b = batch.obs.dim(0)?;
+        let per_agent =
+            |t: &Tensor, w: usize| -> Result<Tensor> { Ok(t.reshape((b, n, w))?.transpose(0, 1)?.contiguous()?) };
+        let q_next = self.target_q.forward_frozen(&per_agent(&batch.next_obs, od)?)?.max_keepdim(2)?;
+        let rew = batch.rew.t()?.unsqueeze(2)?;
+        let not_done = (1.0 - &batch.done)?.unsqueeze(0)?;
+        let y = (rew + q_next.broadcast_mul(&not_done)?.affine(args.gamma, 0.0)?)?.detach();
+        let idx = batch.act.t()?.unsqueeze(2)?.to_dtype(DType::U32)?.contiguous()?;
+        let q = self.q.forward(&per_agent(&batch.obs, od)?)?.gather(&idx, 2)?;
+        let loss = (q - y)?.sqr()?.mean(1)?.sum_all()?;
+        self.opt.step(&loss.backward()?)?;
+        self.target_q.soft_update(&self.q, args.tau)?;
+        self.snapshots = self.q.snapshots()?;
+        Ok(f64::from(loss.to_scalar::<f32>()?) / n as f64)
+    }
+
+    /// The Q-networks for execution, one per agent.
+    pub fn q_networks(&self) -> &[MlpSnapshot] {
+        &self.snapshots
+    }
+
+    /// The discretised action set.
+    pub fn action_set(&self) -> &IqlActions {
+        &self.actions
+    }
+}
+
+impl Learner for Iql {
+    const ALGO: &'static str = ALGO;
+
+    fn stored_action_dim(&self) -> usize {
+        1
+    }
+
+    fn explore(&self, joint_obs: &[f32], _episode: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<f32>) {
+        let chosen = self.choose(joint_obs, Some((rng, self.args.epsilon)));
+        let actions = chosen.iter().flat_map(|&k| self.actions.vector(k)).collect();
+        (actions, chosen.iter().map(|&k| k as f32).collect())
+    }
+
+    fn update(&mut self, batch: &Batch, _rng: &mut ChaCha8Rng) -> Result<(Option<f64>, f64)> {
+        Ok((None, Iql::update(self, batch)?))
+    }
+
+    /// A demonstrated action is stored as the index of the nearest discretised action.
+    fn stored_demonstration(&self, demo: &[f32]) -> Vec<f32> {
+        demo.chunks_exact(self.actions.spec.dim()).map(|a| self.actions.nearest(a) as f32).collect()
+    }
+
+    fn pretrain(&mut self, buffer: &ReplayBuffer, rng: &mut ChaCha8Rng) -> Result<()> {
+        for _ in 0..self.args.pretrain_steps {
+            Iql::update(self, &buffer.sample(self.args.batch_size, rng)?)?;
+        }
+        Ok(())
+    }
+
+    fn save(&self, path: &Path, state: &TrainState) -> Result<()> {
+        let mut t = HashMap::new();
+        self.q.named_tensors("q", &mut t);
+        self.target_q.named_tensors("target_q", &mut t);
+        self.opt.named_tensors("q_opt", &mut t)?;
+        checkpoint::write(path, &t, &serde_json::json!({ "state": state, "args": self.args }))
+    }
+
+    fn restore(&mut self, path: &Path) -> Result<TrainState> {
+        let (t, meta) = checkpoint::read(path)?;
+        let state = run::read_state(path, &meta, ALGO)?;
+        self.q.load_named("q", &t)?;
+        self.target_q.load_named("target_q", &t)?;
+        self.opt.load_named("q_opt", &t)?;
+        self.snapshots = self.q.snapshots()?;
+        Ok(state)
+    }
+}
+
+/// Train IQL on `env` (seeding first, then [`run::train_loop`]).
+pub fn train<E: MultiAgentEnv>(env: &mut E, args: &IqlArgs, hooks: &mut RunHooks<'_>) -> Result<Iql> {
+    let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+    let mut learner = Iql::new(env.n_agents(), env.obs_dim(), env.action_spec(), args.clone(), &mut rng)?;
+    run::train_loop(env, &mut learner, rng, args.loop_args(), hooks)?;
+    Ok(learner)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_index_is_a_distinct_valid_action() {
+        let set = IqlActions::new(ActionSpec { discrete: vec![3, 3], continuous: 3 });
+        assert_eq!(set.len(), 3 * 3 * 27);
+        let mut seen = std::collections::HashSet::new();
+        for k in 0..set.len() {
+            let a = set.vector(k);
+            assert_eq!(a[..3].iter().sum::<f32>(), 1.0);
+            assert_eq!(a[3..6].iter().sum::<f32>(), 1.0);
+            let speed = a[6..].iter().map(|c| c * c).sum::<f32>().sqrt();
+            assert!(speed < 1e-6 || (speed - 1.0).abs() < 1e-5);
+            assert!(seen.insert(a.iter().map(|v| (v * 1000.0) as i32).collect::<Vec<_>>()));
+            assert_eq!(set.nearest(&a), k, "the nearest action of action {k} is itself");
+        }
+    }
+}

@@ -1,0 +1,227 @@
+//! A trained policy for execution, as plain forward passes, saved as safetensors with what it
+//! was trained on. MADDPG-Fine runs one actor per UAV on that UAV's own observation
+//! (decentralised); IQL one Q-network per UAV, greedy over its discretised actions
+//! (decentralised); Centralized-DDPG one actor on the joint observation (centralised: it needs
+//! every UAV's state each step, which its evaluation counts as uplink). It implements core's
+//! [`Policy`], so evaluation, missions and workers run it like Greedy-Fine.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use kestrel_core::Action;
+use kestrel_core::observation::{FEATURES, LocalObservation};
+use kestrel_core::policy::Policy;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::cddpg;
+use crate::checkpoint;
+use crate::env::ActionSpec;
+use crate::error::{LearnError, Result};
+use crate::inspection_env::decode_action;
+use crate::iql::IqlActions;
+use crate::nn::MlpSnapshot;
+use crate::policy_head::{self, Sampling};
+
+/// Where the policy shipped for `algo` on `scenario` lives: `learn/policies/<algo>-<scenario>.safetensors`
+/// in the source tree (the README there says how each was trained).
+pub fn shipped_path(algo: &str, scenario: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("policies").join(format!("{algo}-{scenario}.safetensors"))
+}
+
+/// What a policy file says about itself.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PolicyInfo {
+    /// Algorithm that trained it (`maddpg`, `iql`, `cddpg`).
+    pub algo: String,
+    /// Scenario it was trained on.
+    pub scenario: String,
+    /// Training seed.
+    pub seed: u64,
+    /// Training episodes.
+    pub episodes: u64,
+    /// Environment steps of training.
+    pub steps: u64,
+    /// Wall time of training, seconds.
+    pub wall_s: f64,
+    /// Width of one UAV's observation.
+    pub obs_dim: usize,
+    /// UAVs it was trained for.
+    pub n_agents: usize,
+    /// Discrete heads of one UAV's action.
+    pub discrete: Vec<usize>,
+    /// Continuous width of one UAV's action.
+    pub continuous: usize,
+}
+
+impl PolicyInfo {
+    /// One UAV's action shape.
+    pub fn spec(&self) -> ActionSpec {
+        ActionSpec { discrete: self.discrete.clone(), continuous: self.continuous }
+    }
+}
+
+/// How the networks turn observations into actions.
+#[derive(Clone, Debug)]
+pub enum Executor {
+    /// One actor per UAV on its own observation (MADDPG-Fine).
+    Actors(Vec<MlpSnapshot>),
+    /// One Q-network per UAV, greedy over the discretised actions (IQL).
+    QNetworks(Vec<MlpSnapshot>),
+    /// One actor on the joint observation (Centralized-DDPG).
+    Joint(MlpSnapshot),
+}
+
+impl Executor {
+    fn kind(&self) -> &'static str {
+        match self {
+            Executor::Actors(_) => "actors",
+            Executor::QNetworks(_) => "q_networks",
+            Executor::Joint(_) => "joint",
+        }
+    }
+
+    fn nets(&self) -> Vec<&MlpSnapshot> {
+        match self {
+            Executor::Actors(v) | Executor::QNetworks(v) => v.iter().collect(),
+            Executor::Joint(a) => vec![a],
+        }
+    }
+}
+
+/// A trained policy.
+#[derive(Clone, Debug)]
+pub struct LearnedPolicy {
+    /// Provenance and shapes.
+    info: PolicyInfo,
+    /// The networks.
+    executor: Executor,
+    /// IQL's action set (empty for the others).
+    iql_actions: IqlActions,
+    /// Scratch joint feature vector.
+    features: Vec<f32>,
+}
+
+fn mismatch(reason: String) -> LearnError {
+    LearnError::Mismatch { field: "policy", reason }
+}
+
+impl LearnedPolicy {
+    /// Networks with their provenance, checked against the shapes `info` names.
+    pub fn new(info: PolicyInfo, executor: Executor) -> Result<Self> {
+        let spec = info.spec();
+        let iql_actions = IqlActions::new(spec.clone());
+        let (input, output) = match &executor {
+            Executor::Actors(_) => (info.obs_dim, spec.dim()),
+            Executor::QNetworks(_) => (info.obs_dim, iql_actions.len()),
+            Executor::Joint(_) => (info.n_agents * info.obs_dim, info.n_agents * spec.dim()),
+        };
+        let nets = executor.nets();
+        if nets.is_empty() {
+            return Err(mismatch("a policy needs at least one network".into()));
+        }
+        for net in nets {
+            if net.input_dim() != input || net.output_dim() != output {
+                return Err(mismatch(format!(
+                    "a network maps {} inputs to {} outputs; this policy needs {input} to {output}",
+                    net.input_dim(),
+                    net.output_dim()
+                )));
+            }
+        }
+        Ok(LearnedPolicy { features: vec![0.0; info.n_agents.max(1) * info.obs_dim], info, executor, iql_actions })
+    }
+
+    /// Provenance and shapes.
+    pub fn info(&self) -> &PolicyInfo {
+        &self.info
+    }
+
+    /// The networks.
+    pub fn executor(&self) -> &Executor {
+        &self.executor
+    }
+
+    /// Write the policy file.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let mut tensors = HashMap::new();
+        let nets = self.executor.nets();
+        for (i, net) in nets.iter().enumerate() {
+            net.named_tensors(&format!("net{i}"), &mut tensors)?;
+        }
+        let meta = serde_json::json!({ "policy": self.info, "kind": self.executor.kind(), "nets": nets.len() });
+        checkpoint::write(path, &tensors, &meta)
+    }
+
+    /// Read a policy file written by [`Self::save`].
+    pub fn load(path: &Path) -> Result<Self> {
+        let (tensors, meta) = checkpoint::read(path)?;
+        let bad = |reason: String| LearnError::Checkpoint { path: path.to_path_buf(), reason };
+        let info: PolicyInfo =
+            serde_json::from_value(meta["policy"].clone()).map_err(|e| bad(format!("not a policy file: {e}")))?;
+        let count = meta["nets"].as_u64().ok_or_else(|| bad("no network count".into()))?;
+        let nets =
+            (0..count).map(|i| MlpSnapshot::from_named(&format!("net{i}"), &tensors)).collect::<Result<Vec<_>>>()?;
+        let executor = match meta["kind"].as_str() {
+            Some("actors") => Executor::Actors(nets),
+            Some("q_networks") => Executor::QNetworks(nets),
+            Some("joint") => Executor::Joint(nets.into_iter().next().ok_or_else(|| bad("no network".into()))?),
+            other => return Err(bad(format!("unknown policy kind {other:?}"))),
+        };
+        LearnedPolicy::new(info, executor)
+    }
+
+    /// The joint action vector (agent-major) for the joint feature vector, without exploration.
+    /// UAV i of a fleet larger than the one trained uses network i mod N.
+    pub fn act_features(&self, joint_features: &[f32]) -> Vec<f32> {
+        let spec = self.info.spec();
+        let od = self.info.obs_dim;
+        match &self.executor {
+            Executor::Actors(actors) => joint_features
+                .chunks_exact(od)
+                .enumerate()
+                .flat_map(|(i, o)| {
+                    policy_head::act::<ChaCha8Rng>(&spec, &actors[i % actors.len()].forward(o), Sampling::Greedy)
+                })
+                .collect(),
+            Executor::QNetworks(nets) => joint_features
+                .chunks_exact(od)
+                .enumerate()
+                .flat_map(|(i, o)| {
+                    let q = nets[i % nets.len()].forward(o);
+                    let best = q.iter().enumerate().fold(0, |b, (k, v)| if *v > q[b] { k } else { b });
+                    self.iql_actions.vector(best)
+                })
+                .collect(),
+            Executor::Joint(actor) => cddpg::joint_action(&spec, &actor.forward(joint_features), None),
+        }
+    }
+}
+
+impl Policy for LearnedPolicy {
+    fn name(&self) -> &str {
+        &self.info.algo
+    }
+
+    fn act(&mut self, observations: &[LocalObservation], actions: &mut [Action]) {
+        let mut features = std::mem::take(&mut self.features);
+        features.clear();
+        // A joint actor takes exactly the fleet it was trained for: missing UAVs read as zeros,
+        // extra ones hold position.
+        let slots = match self.executor {
+            Executor::Joint(_) => self.info.n_agents,
+            _ => observations.len(),
+        };
+        features.resize(slots * FEATURES, 0.0);
+        for (o, chunk) in observations.iter().zip(features.chunks_mut(FEATURES)) {
+            o.write_features(o.space_scale, chunk);
+        }
+        let d = self.info.spec().dim();
+        let joint = self.act_features(&features);
+        actions.iter_mut().for_each(|a| *a = Action::default());
+        for ((o, a), v) in observations.iter().zip(actions.iter_mut()).zip(joint.chunks_exact(d)) {
+            *a = decode_action(v, o.max_speed);
+        }
+        self.features = features;
+    }
+}

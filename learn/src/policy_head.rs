@@ -1,0 +1,163 @@
+//! How an actor's raw outputs become an action ([`ActionSpec`]): each discrete head through a
+//! Gumbel-softmax (a relaxed one-hot the critic can differentiate through, as MADDPG does for
+//! discrete actions), the continuous part through tanh into [-1, 1]. The same function exists
+//! twice: on tensors for training and on plain floats for execution.
+
+use candle_core::{Device, Tensor};
+use rand::Rng;
+
+use crate::env::ActionSpec;
+use crate::error::Result;
+
+/// How [`act`] turns raw outputs into an action.
+pub enum Sampling<'a, R: Rng> {
+    /// Evaluation: each discrete head's softmax, the continuous part's tanh; no noise.
+    Greedy,
+    /// Training: with probability `epsilon` a uniform-random action, else a Gumbel-softmax
+    /// sample of each head and the continuous part plus N(0, `noise_std`), clipped.
+    Explore {
+        /// The run's generator.
+        rng: &'a mut R,
+        /// Probability of a uniform-random action (the paper's ε-greedy).
+        epsilon: f64,
+        /// Standard deviation of the Gaussian added to the continuous part.
+        noise_std: f64,
+    },
+}
+
+/// Numerically stable softmax of `x` in place.
+fn softmax_in_place(x: &mut [f32]) {
+    let max = x.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let mut sum = 0.0;
+    for v in x.iter_mut() {
+        *v = (*v - max).exp();
+        sum += *v;
+    }
+    x.iter_mut().for_each(|v| *v /= sum);
+}
+
+/// A standard Gumbel draw, −ln(−ln u).
+fn gumbel(rng: &mut impl Rng) -> f32 {
+    let u: f32 = rng.random_range(1e-10..1.0);
+    -(-u.ln()).ln()
+}
+
+/// One agent's action from its actor's raw output.
+pub fn act<R: Rng>(spec: &ActionSpec, raw: &[f32], sampling: Sampling<'_, R>) -> Vec<f32> {
+    let mut a = raw.to_vec();
+    let cont = spec.continuous_offset();
+    match sampling {
+        Sampling::Greedy => {
+            for (o, n) in spec.heads() {
+                softmax_in_place(&mut a[o..o + n]);
+            }
+            a[cont..].iter_mut().for_each(|v| *v = v.tanh());
+        }
+        Sampling::Explore { rng, epsilon, noise_std } => {
+            if epsilon > 0.0 && rng.random_bool(epsilon.min(1.0)) {
+                for (o, n) in spec.heads() {
+                    let pick = rng.random_range(0..n);
+                    a[o..o + n].iter_mut().enumerate().for_each(|(k, v)| *v = f32::from(u8::from(k == pick)));
+                }
+                a[cont..].iter_mut().for_each(|v| *v = rng.random_range(-1.0..1.0));
+            } else {
+                for (o, n) in spec.heads() {
+                    a[o..o + n].iter_mut().for_each(|v| *v += gumbel(rng));
+                    softmax_in_place(&mut a[o..o + n]);
+                }
+                for v in &mut a[cont..] {
+                    let z: f64 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, rng);
+                    *v = (v.tanh() + (noise_std * z) as f32).clamp(-1.0, 1.0);
+                }
+            }
+        }
+    }
+    a
+}
+
+/// Gumbel noise for raw outputs of shape `[members, batch, spec.dim()]` (zeros on the
+/// continuous part).
+pub fn gumbel_noise(spec: &ActionSpec, members: usize, batch: usize, rng: &mut impl Rng) -> Result<Tensor> {
+    let dim = spec.dim();
+    let cont = spec.continuous_offset();
+    let mut g = vec![0.0f32; members * batch * dim];
+    for row in g.chunks_exact_mut(dim) {
+        row[..cont].iter_mut().for_each(|v| *v = gumbel(rng));
+    }
+    Ok(Tensor::from_vec(g, (members, batch, dim), &Device::Cpu)?)
+}
+
+/// The differentiable action of raw outputs (actions along the last dimension):
+/// softmax(raw + g) per discrete head, tanh(raw) on the continuous part. `noise` from
+/// [`gumbel_noise`]; None gives the softmax.
+pub fn act_tensor(spec: &ActionSpec, raw: &Tensor, noise: Option<&Tensor>) -> Result<Tensor> {
+    let last = raw.rank() - 1;
+    let logits = match noise {
+        Some(g) => (raw + g)?,
+        None => raw.clone(),
+    };
+    let mut parts = Vec::with_capacity(spec.discrete.len() + 1);
+    for (o, n) in spec.heads() {
+        // candle_nn's fused softmax_last_dim has no backward pass: it would cut the critic's
+        // gradient off from the actor without an error.
+        parts.push(candle_nn::ops::softmax(&logits.narrow(last, o, n)?, last)?);
+    }
+    if spec.continuous > 0 {
+        parts.push(raw.narrow(last, spec.continuous_offset(), spec.continuous)?.tanh()?);
+    }
+    Ok(Tensor::cat(&parts, last)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn spec() -> ActionSpec {
+        ActionSpec { discrete: vec![3, 2], continuous: 2 }
+    }
+
+    #[test]
+    fn greedy_actions_are_the_tensor_actions() {
+        let raw = vec![0.5f32, -1.0, 2.0, 0.1, 0.3, 0.7, -3.0];
+        let plain = act::<ChaCha8Rng>(&spec(), &raw, Sampling::Greedy);
+        let t = Tensor::from_vec(raw, (1, 7), &Device::Cpu).unwrap();
+        let tensor = act_tensor(&spec(), &t, None).unwrap().to_vec2::<f32>().unwrap();
+        for (p, q) in plain.iter().zip(&tensor[0]) {
+            assert!((p - q).abs() < 1e-6);
+        }
+        assert!((plain[0] + plain[1] + plain[2] - 1.0).abs() < 1e-6);
+        assert!(plain[6] > -1.0 && plain[6] < -0.99);
+    }
+
+    #[test]
+    fn gradients_pass_through_every_head() {
+        let raw = candle_core::Var::from_tensor(
+            &Tensor::new(&[[0.5f32, -1.0, 2.0, 0.1, 0.3, 0.7, -3.0]], &Device::Cpu).unwrap(),
+        )
+        .unwrap();
+        let weights = Tensor::new(&[[1.0f32, -2.0, 0.5, 1.5, -1.0, 2.0, 1.0]], &Device::Cpu).unwrap();
+        let a = act_tensor(&spec(), raw.as_tensor(), None).unwrap();
+        let grads = (a * weights).unwrap().sum_all().unwrap().backward().unwrap();
+        let g = grads.get(raw.as_tensor()).expect("a gradient").to_vec2::<f32>().unwrap();
+        assert!(g[0].iter().all(|v| v.abs() > 1e-4), "every raw output moves the action: {g:?}");
+    }
+
+    #[test]
+    fn exploration_keeps_heads_on_the_simplex_and_motion_in_bounds() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let raw = vec![0.0f32, 0.0, 0.0, 5.0, -5.0, 3.0, 0.0];
+        let mut random_one_hots = 0;
+        for _ in 0..2000 {
+            let a = act(&spec(), &raw, Sampling::Explore { rng: &mut rng, epsilon: 0.2, noise_std: 0.3 });
+            assert!((a[0] + a[1] + a[2] - 1.0).abs() < 1e-5 && (a[3] + a[4] - 1.0).abs() < 1e-5);
+            assert!(a[5..].iter().all(|v| (-1.0..=1.0).contains(v)));
+            if a[..3].iter().all(|v| *v == 0.0 || *v == 1.0) {
+                random_one_hots += 1;
+            }
+        }
+        // ε = 0.2 of 2000 draws: about 400 uniform-random actions.
+        assert!((300..500).contains(&random_one_hots), "{random_one_hots}");
+    }
+}

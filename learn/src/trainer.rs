@@ -1,0 +1,320 @@
+//! One training run as `kestrel train` and a worker's train job start it: algorithm, scenario
+//! and seed in; a run folder out, holding the checkpoint (resumed when present), the metrics of
+//! every episode (`metrics.jsonl`), the trained policy (`policy.safetensors`) and a summary.
+
+use std::io::Write as _;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use kestrel_core::{EnvOptions, Preset};
+use serde::{Deserialize, Serialize};
+
+use crate::cddpg;
+use crate::checkpoint;
+use crate::env::MultiAgentEnv;
+use crate::error::{LearnError, Result};
+use crate::inspection_env::InspectionEnv;
+use crate::iql::{self, IqlArgs};
+use crate::maddpg::{self, MaddpgArgs};
+use crate::policy::{Executor, LearnedPolicy, PolicyInfo};
+use crate::run::{EpisodeRecord, RunHooks, TrainState};
+use crate::simple_spread::{SpreadConfig, SpreadEnv};
+
+/// The peer benchmark's scenario name.
+pub const SIMPLE_SPREAD: &str = kestrel_core::train::SIMPLE_SPREAD;
+/// Held-out evaluation episodes of simple_spread after training.
+const SPREAD_EVAL_EPISODES: u32 = 100;
+/// First held-out seed of that evaluation (training seeds are ≥ 2³²).
+const SPREAD_EVAL_SEED: u64 = 1_000;
+
+/// The learners.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Algo {
+    /// MADDPG-Fine.
+    Maddpg,
+    /// Independent Q-learning.
+    Iql,
+    /// Centralized-DDPG.
+    Cddpg,
+}
+
+impl Algo {
+    /// Every learner, in table order.
+    pub const ALL: [Algo; 3] = [Algo::Maddpg, Algo::Iql, Algo::Cddpg];
+
+    /// Its name on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::Maddpg => maddpg::ALGO,
+            Algo::Iql => iql::ALGO,
+            Algo::Cddpg => cddpg::ALGO,
+        }
+    }
+
+    /// The environment switches it trains and runs under: Centralized-DDPG pays for its
+    /// state uplink, the others run decentralised.
+    pub fn env_options(self) -> EnvOptions {
+        EnvOptions { control_uplink: self == Algo::Cddpg, ..EnvOptions::default() }
+    }
+
+    /// Episodes it trains for by default on `scenario`.
+    pub fn default_episodes(self, scenario: &str) -> u64 {
+        if scenario == SIMPLE_SPREAD { MaddpgArgs::simple_spread(0).episodes } else { MaddpgArgs::paper(0).episodes }
+    }
+
+    /// Looks an algorithm up by name.
+    pub fn from_name(name: &str) -> Option<Algo> {
+        Algo::ALL.into_iter().find(|a| a.name() == name)
+    }
+}
+
+/// What to train.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainSpec {
+    /// The learner.
+    pub algo: Algo,
+    /// `simple_spread`, or an inspection preset (`small`, `medium`, `paper-default`).
+    pub scenario: String,
+    /// Seed of networks, exploration, replay and training missions.
+    pub seed: u64,
+    /// Episodes, overriding the algorithm's default for the scenario.
+    pub episodes: Option<u64>,
+    /// Episodes between checkpoints.
+    pub checkpoint_every: u64,
+    /// Episodes played by the demonstrator (Greedy-Fine) before learning; 0 (the paper) for none.
+    #[serde(default)]
+    pub demo_episodes: u64,
+}
+
+impl TrainSpec {
+    /// The run a `train` job asks for (checked by [`kestrel_core::train::TrainRequest::from_json`]).
+    pub fn from_request(r: &kestrel_core::train::TrainRequest) -> Result<Self> {
+        let algo = Algo::from_name(&r.algo)
+            .ok_or_else(|| LearnError::Mismatch { field: "algo", reason: format!("unknown algorithm '{}'", r.algo) })?;
+        Ok(TrainSpec {
+            algo,
+            scenario: r.scenario.clone(),
+            seed: r.seed,
+            episodes: r.episodes,
+            checkpoint_every: r.checkpoint_every,
+            demo_episodes: r.demo_episodes,
+        })
+    }
+}
+
+/// What a finished (or stopped) run reports.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainSummary {
+    /// The run.
+    pub spec: TrainSpec,
+    /// Episodes done.
+    pub episodes: u64,
+    /// Environment steps done.
+    pub steps: u64,
+    /// Wall time of this invocation, seconds (a resumed run counts from its resumption).
+    pub wall_s: f64,
+    /// The episode it resumed from, if it found a checkpoint.
+    pub resumed_from: Option<u64>,
+    /// True when every planned episode ran (false: stopped early).
+    pub finished: bool,
+    /// simple_spread only: mean team-sum return of the trained actors over 100 held-out episodes.
+    pub eval_return: Option<f64>,
+}
+
+/// Files of a run folder.
+pub struct RunDir {
+    /// The folder.
+    pub dir: PathBuf,
+}
+
+impl RunDir {
+    /// The checkpoint, rewritten as training goes.
+    pub fn checkpoint(&self) -> PathBuf {
+        self.dir.join("checkpoint.safetensors")
+    }
+    /// One JSON [`EpisodeRecord`] per line.
+    pub fn metrics(&self) -> PathBuf {
+        self.dir.join("metrics.jsonl")
+    }
+    /// The trained policy for execution.
+    pub fn policy(&self) -> PathBuf {
+        self.dir.join("policy.safetensors")
+    }
+    /// The [`TrainSummary`].
+    pub fn summary(&self) -> PathBuf {
+        self.dir.join("summary.json")
+    }
+}
+
+fn io_error(path: &Path, e: impl std::fmt::Display) -> LearnError {
+    LearnError::Checkpoint { path: path.to_path_buf(), reason: e.to_string() }
+}
+
+/// Keep only the metric lines of episodes before `episode` (those after the last checkpoint
+/// are replayed by the resumed run).
+fn truncate_metrics(path: &Path, episode: u64) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+    let kept: String = text
+        .lines()
+        .filter(|line| serde_json::from_str::<EpisodeRecord>(line).is_ok_and(|r| r.episode < episode))
+        .map(|line| format!("{line}\n"))
+        .collect();
+    std::fs::write(path, kept).map_err(|e| io_error(path, e))
+}
+
+/// The episode and step a checkpoint resumes at, if there is one.
+fn resume_point(path: &Path) -> Result<Option<(u64, u64)>> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let (_, meta) = checkpoint::read(path)?;
+    let state: TrainState = serde_json::from_value(meta["state"].clone()).map_err(|e| io_error(path, e))?;
+    Ok(Some((state.episode, state.global_step)))
+}
+
+/// Train `spec` in `dir`, calling `on_episode` after every episode (`Break` stops the run after a
+/// checkpoint). Unknown scenarios are refused before anything is written.
+pub fn run(
+    spec: &TrainSpec,
+    dir: &Path,
+    on_episode: &mut dyn FnMut(&EpisodeRecord) -> ControlFlow<()>,
+) -> Result<TrainSummary> {
+    let preset = if spec.scenario == SIMPLE_SPREAD {
+        None
+    } else {
+        Some(Preset::from_name(&spec.scenario).ok_or_else(|| LearnError::Mismatch {
+            field: "scenario",
+            reason: format!(
+                "unknown scenario '{}'; choose simple_spread, small, medium or paper-default",
+                spec.scenario
+            ),
+        })?)
+    };
+    let files = RunDir { dir: dir.to_path_buf() };
+    std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
+    let resumed = resume_point(&files.checkpoint())?;
+    let resumed_from = resumed.map(|(episode, _)| episode);
+    truncate_metrics(&files.metrics(), resumed_from.unwrap_or(0))?;
+    let metrics_path = files.metrics();
+    let mut metrics = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&metrics_path)
+        .map_err(|e| io_error(&metrics_path, e))?;
+    let mut write_error = None;
+    let mut last = resumed.unwrap_or((0, 0));
+    let mut report = |r: &EpisodeRecord| {
+        last = (r.episode + 1, r.global_step);
+        let line = serde_json::to_string(r).unwrap_or_default();
+        if let Err(e) = writeln!(metrics, "{line}") {
+            write_error = Some(io_error(&metrics_path, e));
+            return ControlFlow::Break(());
+        }
+        on_episode(r)
+    };
+    let mut hooks = RunHooks {
+        checkpoint: Some(files.checkpoint()),
+        checkpoint_every: spec.checkpoint_every,
+        on_episode: Some(&mut report),
+    };
+    let start = Instant::now();
+    let episodes_planned = spec.episodes.unwrap_or_else(|| spec.algo.default_episodes(&spec.scenario));
+    let (n_agents, obs_dim, action) = match preset {
+        None => {
+            let env = SpreadEnv::new(SpreadConfig::default());
+            (env.n_agents(), env.obs_dim(), env.action_spec())
+        }
+        Some(p) => {
+            let env = InspectionEnv::new(p, spec.algo.env_options());
+            (env.n_agents(), env.obs_dim(), env.action_spec())
+        }
+    };
+    let executor = match preset {
+        None => train_on(&mut SpreadEnv::new(SpreadConfig::default()), spec, episodes_planned, true, &mut hooks)?,
+        Some(p) => {
+            train_on(&mut InspectionEnv::new(p, spec.algo.env_options()), spec, episodes_planned, false, &mut hooks)?
+        }
+    };
+    drop(hooks);
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    let (episodes, steps) = last;
+    let info = PolicyInfo {
+        algo: spec.algo.name().to_string(),
+        scenario: spec.scenario.clone(),
+        seed: spec.seed,
+        episodes,
+        steps,
+        wall_s,
+        obs_dim,
+        n_agents,
+        discrete: action.discrete,
+        continuous: action.continuous,
+    };
+    let policy = LearnedPolicy::new(info, executor)?;
+    policy.save(&files.policy())?;
+    let eval_return = preset.is_none().then(|| spread_return(&policy));
+    let summary = TrainSummary {
+        spec: spec.clone(),
+        episodes,
+        steps,
+        wall_s,
+        resumed_from,
+        finished: episodes >= episodes_planned,
+        eval_return,
+    };
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| io_error(&files.summary(), e))?;
+    std::fs::write(files.summary(), text + "\n").map_err(|e| io_error(&files.summary(), e))?;
+    Ok(summary)
+}
+
+/// Train `spec.algo` on `env` for `episodes` with the algorithm's arguments for the scenario
+/// (the reference setting on simple_spread, the paper's on inspection); returns its executor.
+fn train_on<E: MultiAgentEnv>(
+    env: &mut E,
+    spec: &TrainSpec,
+    episodes: u64,
+    spread: bool,
+    hooks: &mut RunHooks<'_>,
+) -> Result<Executor> {
+    let maddpg_args = || {
+        let mut a = if spread { MaddpgArgs::simple_spread(spec.seed) } else { MaddpgArgs::paper(spec.seed) };
+        a.episodes = episodes;
+        a.demo_episodes = spec.demo_episodes;
+        a
+    };
+    Ok(match spec.algo {
+        Algo::Maddpg => Executor::Actors(maddpg::train(env, &maddpg_args(), hooks)?.actors().to_vec()),
+        Algo::Cddpg => Executor::Joint(cddpg::train(env, &maddpg_args(), hooks)?.actor().clone()),
+        Algo::Iql => {
+            let mut a = IqlArgs::paper(spec.seed);
+            a.episodes = episodes;
+            a.demo_episodes = spec.demo_episodes;
+            Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec())
+        }
+    })
+}
+
+/// Mean team-sum return of a simple_spread policy over the held-out episodes.
+fn spread_return(policy: &LearnedPolicy) -> f64 {
+    let mut env = SpreadEnv::new(SpreadConfig::default());
+    let (n, od) = (env.n_agents(), env.obs_dim());
+    let (mut obs, mut next, mut rewards) = (vec![0.0f32; n * od], vec![0.0f32; n * od], vec![0.0f32; n]);
+    let mut total = 0.0;
+    for e in 0..SPREAD_EVAL_EPISODES {
+        env.reset(SPREAD_EVAL_SEED + u64::from(e), &mut obs);
+        loop {
+            let end = env.step(&policy.act_features(&obs), &mut next, &mut rewards);
+            total += rewards.iter().map(|r| f64::from(*r)).sum::<f64>();
+            std::mem::swap(&mut obs, &mut next);
+            if end.terminal || end.truncated {
+                break;
+            }
+        }
+    }
+    total / f64::from(SPREAD_EVAL_EPISODES)
+}
