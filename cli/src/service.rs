@@ -101,6 +101,10 @@ pub struct WorkerArgs {
 
 /// Runs a worker until interrupted.
 pub async fn worker(args: WorkerArgs) -> Result<()> {
+    // Train jobs' tensor kernels: one thread, the fastest on small networks (`kestrel train`).
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        crate::train::set_kernel_threads(1);
+    }
     let config = kestrel_worker::WorkerConfig {
         server: args.server,
         name: args.name,
@@ -246,21 +250,24 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
 pub enum JobCommand {
     /// Submit a job; prints its id.
     Submit {
-        /// eval.
+        /// eval or train.
         #[arg(long, default_value = "eval")]
         kind: String,
-        /// Scenario preset (eval).
+        /// Scenario preset (train also takes simple_spread).
         #[arg(long, default_value = "small")]
         scenario: String,
         /// Method (eval).
         #[arg(long, default_value = "greedy-fine")]
         method: String,
-        /// Episodes (eval).
-        #[arg(long, default_value_t = 5)]
-        episodes: u32,
-        /// First seed (eval).
-        #[arg(long, default_value_t = 1000)]
-        seed: u64,
+        /// Learner (train): maddpg, iql or cddpg.
+        #[arg(long, default_value = "maddpg")]
+        algo: String,
+        /// Episodes (eval: default 5; train: the learner's default, the paper's 2000).
+        #[arg(long)]
+        episodes: Option<u64>,
+        /// Seed (eval: of the first episode, default 1000; train: of the run, default 1).
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Print a job.
     Status {
@@ -286,8 +293,13 @@ pub enum JobCommand {
 pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
     let rest = Rest::new(&ep.http);
     match cmd {
-        JobCommand::Submit { kind, scenario, method, episodes, seed } => {
-            let body = serde_json::json!({ "kind": kind, "spec": { "scenario": scenario, "method": method, "episodes": episodes, "seed": seed } });
+        JobCommand::Submit { kind, scenario, method, algo, episodes, seed } => {
+            let spec = if kind == "train" {
+                serde_json::json!({ "algo": algo, "scenario": scenario, "seed": seed.unwrap_or(1), "episodes": episodes })
+            } else {
+                serde_json::json!({ "scenario": scenario, "method": method, "episodes": episodes.unwrap_or(5), "seed": seed.unwrap_or(1000) })
+            };
+            let body = serde_json::json!({ "kind": kind, "spec": spec });
             let j = rest.post_json("/jobs", &body).await?;
             output::print(&format!("{}\n", j["id"].as_str().unwrap_or_default()))
         }

@@ -35,9 +35,21 @@ pub struct TrainArgs {
     /// Run folder (default out/train/<algo>-<scenario>-seed<seed>); a checkpoint in it is resumed.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Threads for the tensor kernels. One is fastest for these small networks on 2 cores
+    /// (simple_spread: 83 s on one thread, 133 s on two; docs/benchmarks.md).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+/// candle and its matrix kernels read their thread count from `RAYON_NUM_THREADS` (each call,
+/// and rayon's pool when it first starts, which training has not done yet).
+pub(crate) fn set_kernel_threads(n: usize) {
+    // SAFETY: called before training starts any thread that reads the environment; the tokio
+    // workers that exist are idle and read no variables.
+    unsafe { std::env::set_var("RAYON_NUM_THREADS", n.to_string()) };
 }
 
 /// Runs `kestrel train`.
@@ -52,6 +64,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
     if args.checkpoint_every == 0 {
         bail!("--checkpoint-every must be at least 1");
     }
+    if args.threads == 0 {
+        bail!("--threads must be at least 1");
+    }
+    set_kernel_threads(args.threads);
     let spec = TrainSpec {
         algo,
         scenario: args.scenario.clone(),

@@ -12,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 
 fn batch(n: usize, od: usize, ad: usize, rng: &mut ChaCha8Rng) -> Batch {
     let b = 1024;
+    let zeros = || Tensor::zeros((b, 1), candle_core::DType::F32, &Device::Cpu).unwrap();
     let mut t = |w: usize, lo: f32, hi: f32| {
         Tensor::from_vec((0..b * w).map(|_| rng.random_range(lo..hi)).collect::<Vec<f32>>(), (b, w), &Device::Cpu)
             .unwrap()
@@ -21,8 +22,8 @@ fn batch(n: usize, od: usize, ad: usize, rng: &mut ChaCha8Rng) -> Batch {
         act: t(n * ad, 0.0, 1.0),
         rew: t(n, -1.0, 0.0),
         next_obs: t(n * od, -1.0, 1.0),
-        done: t(1, 0.0, 0.0),
-        demo: t(1, 0.0, 0.0),
+        done: zeros(),
+        demo: zeros(),
     }
 }
 

@@ -3,20 +3,21 @@
 //! # Layout
 //!
 //! - [`env`]: the interface learners train on ([`env::MultiAgentEnv`], [`env::ActionSpec`]).
-//! - [`nn`]: MLPs trained through candle ([`nn::Mlp`]) and their plain forward pass for
-//!   on-board execution ([`nn::MlpSnapshot`]).
+//! - [`nn`]: stacks of MLPs trained through candle ([`nn::MlpStack`]) and their plain forward
+//!   pass for on-board execution ([`nn::MlpSnapshot`]).
 //! - [`actor_critic`]: actor and critic stacks with targets and optimizers (MADDPG, CDDPG).
 //! - [`adam`]: Adam with global gradient-norm clipping, its moments checkpointable.
 //! - [`policy_head`]: raw actor outputs → actions (Gumbel-softmax heads, tanh move).
 //! - [`replay`]: the replay buffer.
 //! - [`checkpoint`]: safetensors checkpoint files with the run's state.
-//! - [`run`]: per-episode records, hooks and resumable state shared by the training loops.
+//! - [`run`]: the training loop every learner shares ([`run::train_loop`]), its per-episode
+//!   records under stable metric names, hooks, and the state a checkpoint resumes.
 //! - [`maddpg`]: MADDPG-Fine, the paper's learner.
 //! - [`iql`]: independent Q-learning, the decentralised baseline.
 //! - [`cddpg`]: Centralized-DDPG, the centralised baseline.
 //! - [`inspection_env`]: Kestrel's mission as a [`env::MultiAgentEnv`].
-//! - [`policy`]: a trained policy for decentralised execution ([`policy::LearnedPolicy`]),
-//!   core's `Policy` on plain forward passes, and its file.
+//! - [`policy`]: a trained policy for execution ([`policy::LearnedPolicy`]), core's `Policy`
+//!   on plain forward passes, and its file.
 //! - [`trainer`]: one training run as the CLI and workers start it (run folder, resume).
 //! - [`simple_spread`]: a port of PettingZoo/MPE2 `simple_spread_v3`, equal to the Python
 //!   environment step for step, the peer environment the learners are proven on.
