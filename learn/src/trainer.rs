@@ -221,17 +221,7 @@ pub fn run(
     };
     let start = Instant::now();
     let episodes_planned = spec.episodes.unwrap_or_else(|| spec.algo.default_episodes(&spec.scenario));
-    let (n_agents, obs_dim, action) = match preset {
-        None => {
-            let env = SpreadEnv::new(SpreadConfig::default());
-            (env.n_agents(), env.obs_dim(), env.action_spec())
-        }
-        Some(p) => {
-            let env = InspectionEnv::new(p, spec.algo.env_options());
-            (env.n_agents(), env.obs_dim(), env.action_spec())
-        }
-    };
-    let executor = match preset {
+    let (executor, (n_agents, obs_dim, action)) = match preset {
         None => train_on(&mut SpreadEnv::new(SpreadConfig::default()), spec, episodes_planned, true, &mut hooks)?,
         Some(p) => {
             train_on(&mut InspectionEnv::new(p, spec.algo.env_options()), spec, episodes_planned, false, &mut hooks)?
@@ -273,21 +263,22 @@ pub fn run(
 }
 
 /// Train `spec.algo` on `env` for `episodes` with the algorithm's arguments for the scenario
-/// (the reference setting on simple_spread, the paper's on inspection); returns its executor.
+/// (the reference setting on simple_spread, the paper's on inspection); returns its executor and
+/// the environment's shapes (agents, observation width, action).
 fn train_on<E: MultiAgentEnv>(
     env: &mut E,
     spec: &TrainSpec,
     episodes: u64,
     spread: bool,
     hooks: &mut RunHooks<'_>,
-) -> Result<Executor> {
+) -> Result<(Executor, (usize, usize, crate::env::ActionSpec))> {
     let maddpg_args = || {
         let mut a = if spread { MaddpgArgs::simple_spread(spec.seed) } else { MaddpgArgs::paper(spec.seed) };
         a.episodes = episodes;
         a.demo_episodes = spec.demo_episodes;
         a
     };
-    Ok(match spec.algo {
+    let executor = match spec.algo {
         Algo::Maddpg => Executor::Actors(maddpg::train(env, &maddpg_args(), hooks)?.actors().to_vec()),
         Algo::Cddpg => Executor::Joint(cddpg::train(env, &maddpg_args(), hooks)?.actor().clone()),
         Algo::Iql => {
@@ -296,7 +287,8 @@ fn train_on<E: MultiAgentEnv>(
             a.demo_episodes = spec.demo_episodes;
             Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec())
         }
-    })
+    };
+    Ok((executor, (env.n_agents(), env.obs_dim(), env.action_spec())))
 }
 
 /// Mean team-sum return of a simple_spread policy over the held-out episodes.
