@@ -109,7 +109,10 @@ pub struct LocalObservation {
 
 /// Length of [`LocalObservation::write_features`]' output.
 pub const FEATURES: usize =
-    3 + 1 + 3 + 3 + 1 + 1 + 1 + 3 + 3 + 1 + 3 + 1 + 3 + 3 + 1 + 1 + 1 + 1 + MAX_NEIGHBOURS * 6 + 4 + 5;
+    3 + 1 + 3 + 2 + 3 + 1 + 1 + 1 + 3 + 3 + 1 + 3 + 1 + 3 + 3 + 1 + 1 + 1 + 1 + MAX_NEIGHBOURS * 6 + 4 + 5;
+
+/// Steps of flight beyond which [`LocalObservation::write_features`]' distance feature saturates.
+const REACH_STEPS: f64 = 20.0;
 
 fn one_hot(kind: AssignmentKind) -> [f32; 3] {
     match kind {
@@ -120,6 +123,11 @@ fn one_hot(kind: AssignmentKind) -> [f32; 3] {
 }
 
 impl LocalObservation {
+    /// Whether the UAV is on its viewpoint (steering brings it there exactly).
+    pub fn at_target(&self) -> bool {
+        self.target_offset.norm() <= 1e-6
+    }
+
     /// Writes the flat, roughly unit-scaled feature vector (positions divided by `scale`, the
     /// largest extent of the space) into `out[..FEATURES]`.
     pub fn write_features(&self, scale: f64, out: &mut [f32]) {
@@ -134,6 +142,12 @@ impl LocalObservation {
         }
         put(if self.wants_fine_resolution { 1.0 } else { 0.0 });
         self.target_offset.iter().for_each(|x| put(x * s));
+        // Offsets over the space's extent are ~0.01 near a viewpoint; the steps still to fly
+        // (saturating) and an arrival flag say what capture decisions need at a usable scale.
+        let step = (self.max_speed * self.time_step).max(1e-9);
+        let steps = self.target_offset.norm() / step;
+        put(steps.min(REACH_STEPS) / REACH_STEPS);
+        put(if self.at_target() { 1.0 } else { 0.0 });
         self.aim_offset.iter().for_each(|x| put(x * s));
         put(self.priority);
         put(self.deadline_left);

@@ -1,11 +1,12 @@
 //! Kestrel's inspection mission ([`kestrel_core::Environment`]) as a learner sees it: each UAV's
 //! 61 local features (section 4.1's local state) in, the composite action out — shoot and coop
-//! as discrete heads of 3, move as a velocity in [-1, 1]³ times the UAV's speed limit.
+//! as discrete heads of 3, move as a velocity in [-1, 1]³ in the frame of the UAV's steering
+//! velocity to its viewpoint ([`MoveFrame`]).
 
 use kestrel_core::allocation::NearestFirst;
 use kestrel_core::env::StepOutcome;
-use kestrel_core::observation::FEATURES;
-use kestrel_core::policy::{GreedyFine, Policy};
+use kestrel_core::observation::{FEATURES, LocalObservation};
+use kestrel_core::policy::{GreedyFine, Policy, steer};
 use kestrel_core::{Action, Coop, EnvOptions, Environment, MissionSpec, Preset, Shoot, Vec3};
 
 use crate::env::{ActionSpec, MultiAgentEnv, StepEnd};
@@ -18,14 +19,63 @@ pub fn action_spec() -> ActionSpec {
     ActionSpec { discrete: vec![HEAD, HEAD], continuous: 3 }
 }
 
-/// The action vector (shape [`action_spec`]) of a UAV's [`Action`]: one-hot heads, the move
-/// as a fraction of the speed limit, clipped to [-1, 1].
-pub fn encode_action(a: &Action, max_speed: f64) -> Vec<f32> {
+/// The move head's frame (docs/model.md, "Learning"): axis 1 is the steering velocity to the
+/// assigned viewpoint (the one Greedy-Fine flies, arriving exactly), axes 2 and 3 are unit
+/// directions across it at full speed. Any velocity is reachable, as in a fixed frame, but
+/// "go to the viewpoint" is a constant output (saturated along axis 1) instead of a function of
+/// the offset.
+#[derive(Clone, Copy, Debug)]
+pub struct MoveFrame {
+    /// Velocity of m = (1, 0, 0): `steer` to the target offset (shorter than the speed limit
+    /// when the viewpoint is less than one step away, zero on it).
+    toward: Vec3,
+    /// Unit direction of axis 2, horizontal and across `toward`.
+    side: Vec3,
+    /// Unit direction of axis 3, across both.
+    up: Vec3,
+    /// The speed limit, the length of axes 2 and 3.
+    speed: f64,
+}
+
+/// Move-head outputs at or beyond ± this count as ±1: a tanh head reaches 1 only in the
+/// limit, and without this margin a learned actor could never land exactly on its viewpoint.
+const SATURATION: f64 = 0.95;
+
+impl MoveFrame {
+    /// The frame of a UAV from its local observation only.
+    pub fn of(o: &LocalObservation) -> Self {
+        let toward = steer(o, o.target_offset);
+        let dir = toward.try_normalize(1e-9).or_else(|| o.target_offset.try_normalize(1e-9)).unwrap_or_else(Vec3::x);
+        let side = dir.cross(&Vec3::z()).try_normalize(1e-6).unwrap_or_else(|| dir.cross(&Vec3::x()).normalize());
+        MoveFrame { toward, side, up: side.cross(&dir), speed: o.max_speed }
+    }
+
+    /// The velocity of move-head output `m`, each coordinate in [-1, 1] (beyond ±[`SATURATION`]
+    /// is full scale).
+    pub fn velocity(&self, m: [f64; 3]) -> Vec3 {
+        let m = m.map(|x| (x / SATURATION).clamp(-1.0, 1.0));
+        self.toward * m[0] + (self.side * m[1] + self.up * m[2]) * self.speed
+    }
+
+    /// The move-head output of velocity `v`, within ±[`SATURATION`]: (0.95, 0, 0) for the
+    /// steering velocity.
+    pub fn coordinates(&self, v: Vec3) -> [f64; 3] {
+        let t = self.toward.norm_squared();
+        let along = if t > 1e-12 { v.dot(&self.toward) / t } else { 0.0 };
+        let rest = v - self.toward * along;
+        let s = self.speed.max(1e-9);
+        [along, rest.dot(&self.side) / s, rest.dot(&self.up) / s].map(|x| x.clamp(-1.0, 1.0) * SATURATION)
+    }
+}
+
+/// The action vector (shape [`action_spec`]) of a UAV's [`Action`] taken at observation `o`:
+/// one-hot heads, the move in `o`'s [`MoveFrame`].
+pub fn encode_action(a: &Action, o: &LocalObservation) -> Vec<f32> {
     let mut v = vec![0.0; action_spec().dim()];
     v[a.shoot as usize] = 1.0;
     v[HEAD + a.coop as usize] = 1.0;
-    for k in 0..3 {
-        v[2 * HEAD + k] = (a.movement[k] / max_speed.max(1e-9)).clamp(-1.0, 1.0) as f32;
+    for (k, m) in MoveFrame::of(o).coordinates(a.movement).into_iter().enumerate() {
+        v[2 * HEAD + k] = m as f32;
     }
     v
 }
@@ -35,13 +85,13 @@ fn argmax(x: &[f32]) -> usize {
     x.iter().enumerate().fold(0, |best, (k, v)| if *v > x[best] { k } else { best })
 }
 
-/// One UAV's [`Action`] from its action vector (shape [`action_spec`]).
-pub fn decode_action(a: &[f32], max_speed: f64) -> Action {
+/// One UAV's [`Action`] from its action vector (shape [`action_spec`]) at observation `o`.
+pub fn decode_action(a: &[f32], o: &LocalObservation) -> Action {
     let m = &a[2 * HEAD..2 * HEAD + 3];
     Action {
         shoot: Shoot::from_index(argmax(&a[..HEAD])),
         coop: Coop::from_index(argmax(&a[HEAD..2 * HEAD])),
-        movement: Vec3::new(f64::from(m[0]), f64::from(m[1]), f64::from(m[2])) * max_speed,
+        movement: MoveFrame::of(o).velocity([m[0], m[1], m[2]].map(f64::from)),
     }
 }
 
@@ -114,8 +164,8 @@ impl MultiAgentEnv for InspectionEnv {
         };
         let d = action_spec().dim();
         self.actions.clear();
-        for (a, uav) in actions.chunks_exact(d).zip(&env.spec().uavs) {
-            self.actions.push(decode_action(a, uav.max_speed));
+        for (a, o) in actions.chunks_exact(d).zip(env.observations()) {
+            self.actions.push(decode_action(a, o));
         }
         let StepOutcome { rewards: r, done, .. } = env.step(&self.actions);
         for (dst, src) in rewards.iter_mut().zip(r) {
@@ -130,7 +180,7 @@ impl MultiAgentEnv for InspectionEnv {
         let env = self.env.as_ref()?;
         let mut joint = vec![Action::default(); env.agents()];
         self.greedy.act(env.observations(), &mut joint);
-        Some(joint.iter().zip(env.observations()).flat_map(|(a, o)| encode_action(a, o.max_speed)).collect())
+        Some(joint.iter().zip(env.observations()).flat_map(|(a, o)| encode_action(a, o)).collect())
     }
 
     fn episode_metrics(&self) -> Vec<(String, f64)> {
@@ -144,11 +194,46 @@ impl MultiAgentEnv for InspectionEnv {
 mod tests {
     use super::*;
 
+    fn observation(target: Vec3) -> LocalObservation {
+        LocalObservation { target_offset: target, max_speed: 15.0, time_step: 1.0, ..Default::default() }
+    }
+
     #[test]
     fn an_encoded_action_decodes_to_itself() {
-        let a = Action { shoot: Shoot::AdjustResolution, coop: Coop::Request, movement: Vec3::new(3.0, -15.0, 0.5) };
-        let back = decode_action(&encode_action(&a, 15.0), 15.0);
+        let o = observation(Vec3::new(100.0, 40.0, -20.0));
+        let a = Action { shoot: Shoot::AdjustResolution, coop: Coop::Request, movement: Vec3::new(3.0, -10.0, 0.5) };
+        let back = decode_action(&encode_action(&a, &o), &o);
         assert_eq!((back.shoot, back.coop), (a.shoot, a.coop));
-        assert!((back.movement - a.movement).norm() < 1e-5);
+        assert!((back.movement - a.movement).norm() < 1e-5, "{:?} vs {:?}", back.movement, a.movement);
+    }
+
+    #[test]
+    fn greedy_fine_moves_are_the_frame_first_axis() {
+        for target in
+            [Vec3::new(300.0, -20.0, 5.0), Vec3::new(4.0, 3.0, 0.0), Vec3::new(0.0, 0.0, -50.0), Vec3::zeros()]
+        {
+            let o = observation(target);
+            let greedy = steer(&o, o.target_offset);
+            let m = MoveFrame::of(&o).coordinates(greedy);
+            if target.norm() > 0.0 {
+                assert!(
+                    (m[0] - SATURATION).abs() < 1e-9 && m[1].abs() < 1e-9 && m[2].abs() < 1e-9,
+                    "{target:?}: {m:?}"
+                );
+            }
+            for full in [SATURATION, 0.99, 1.0] {
+                let v = MoveFrame::of(&o).velocity([full, 0.0, 0.0]);
+                assert!((v - greedy).norm() < 1e-9, "{target:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_frame_axes_are_orthonormal_and_across_the_steering_direction() {
+        let f = MoveFrame::of(&observation(Vec3::new(0.0, 0.0, 80.0)));
+        assert!((f.side.norm() - 1.0).abs() < 1e-9 && (f.up.norm() - 1.0).abs() < 1e-9);
+        assert!(
+            f.side.dot(&f.up).abs() < 1e-9 && f.side.dot(&f.toward).abs() < 1e-9 && f.up.dot(&f.toward).abs() < 1e-9
+        );
     }
 }
