@@ -3,6 +3,7 @@
 mod demo;
 mod eval;
 mod output;
+mod report;
 mod screener;
 mod service;
 mod train;
@@ -47,6 +48,8 @@ enum Command {
     },
     /// Evaluate a policy over episodes and print every metric as mean and 95% interval.
     Eval(eval::EvalArgs),
+    /// Evaluate every method and ablation on held-out seeds at each scale: figures 4-10, CSV, summary.
+    Report(report::ReportArgs),
     /// Train a learner (MADDPG-Fine) in-process; resumes from the run folder's checkpoint.
     Train(train::TrainArgs),
     /// Write a YOLO-format data set of rendered defect images.
@@ -86,6 +89,7 @@ async fn main() -> Result<()> {
         Command::Dataset(args) => tokio::task::block_in_place(|| screener::dataset(args)),
         Command::Screener { command } => tokio::task::block_in_place(|| screener::screener(command)),
         Command::Eval(args) => tokio::task::block_in_place(|| eval::run(args)),
+        Command::Report(args) => tokio::task::block_in_place(|| report::run(args)),
         Command::Train(args) => tokio::task::block_in_place(|| train::run(args)),
         Command::Scenario { preset, seed, out } => {
             let preset = eval::parse_preset(&preset)?;

@@ -1,0 +1,316 @@
+//! `kestrel report`: every method of the paper's section 5.3 and both ablations, evaluated on
+//! held-out seeds at each scenario scale, written as the paper's figures 4-10 (PNG), CSV files
+//! and a markdown summary with means and 95% intervals.
+//!
+//! # Layout
+//!
+//! - [`sources`]: where a learned method's policy file and training curve are found.
+//! - [`plot`]: the figures: training curves (4-6), bars with 95% intervals (7-10).
+//! - [`table`]: the CSV files and the markdown summary.
+//! - this file: [`ReportConfig`], [`build`] (runs the evaluations) and [`Report::write`].
+
+pub mod plot;
+pub mod sources;
+pub mod table;
+
+use std::path::{Path, PathBuf};
+
+use kestrel_core::Preset;
+use kestrel_core::eval::{self, EvalReport, Method, Scenario};
+use kestrel_core::screening::Screener;
+use kestrel_learn::trainer::Algo;
+use serde::Serialize;
+
+pub use sources::Curve;
+
+/// Why a report could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A setting is out of range.
+    #[error("{field}: {reason}")]
+    Invalid {
+        /// The setting.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The screener could not be built.
+    #[error("screener: {0}")]
+    Screener(String),
+    /// An evaluation failed.
+    #[error("evaluating {method} on {scenario}: {reason}")]
+    Eval {
+        /// Method being evaluated.
+        method: String,
+        /// Scenario it ran on.
+        scenario: String,
+        /// The failure.
+        reason: String,
+    },
+    /// Writing an output file failed.
+    #[error("writing {path}: {reason}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The failure.
+        reason: String,
+    },
+}
+
+/// Training seeds start at 2^32 (`kestrel_learn::run::training_seed`); held-out seeds stay below.
+pub const FIRST_TRAINING_SEED: u64 = 1 << 32;
+
+/// What a report covers.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReportConfig {
+    /// Scenario presets, in table order.
+    pub scenarios: Vec<Preset>,
+    /// Held-out episodes per method and scenario.
+    pub episodes: u32,
+    /// Seed of the first held-out episode; episode k uses seed + k.
+    pub seed: u64,
+    /// Folder where learned policies and their training curves are looked up ([`sources`]).
+    pub policies: PathBuf,
+}
+
+impl ReportConfig {
+    /// The paper's three scales, 20 held-out episodes from seed 1000, the shipped policies.
+    pub fn paper() -> Self {
+        ReportConfig {
+            scenarios: Preset::ALL.to_vec(),
+            episodes: 20,
+            seed: 1000,
+            policies: kestrel_learn::policy::shipped_dir(),
+        }
+    }
+
+    /// Checks the settings: at least two episodes (an interval needs two) and seeds that
+    /// training never uses.
+    pub fn validate(&self) -> Result<(), ReportError> {
+        if self.scenarios.is_empty() {
+            return Err(ReportError::Invalid { field: "scenarios", reason: "name at least one".into() });
+        }
+        if !(2..=eval::MAX_EPISODES).contains(&self.episodes) {
+            return Err(ReportError::Invalid {
+                field: "episodes",
+                reason: format!("must be in 2..={} (an interval needs two), got {}", eval::MAX_EPISODES, self.episodes),
+            });
+        }
+        if self.seed.saturating_add(u64::from(self.episodes)) > FIRST_TRAINING_SEED {
+            return Err(ReportError::Invalid {
+                field: "seed",
+                reason: format!("held-out seeds must stay below {FIRST_TRAINING_SEED}, where training seeds start"),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A row of the report: a rule-based method or a learned one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Contender {
+    /// Greedy-Fine or an ablation.
+    Rule(Method),
+    /// MADDPG-Fine, IQL or Centralized-DDPG.
+    Learned(Algo),
+}
+
+impl Contender {
+    /// The report's rows in order: the four methods of figures 7-10, then the two ablations.
+    pub const ALL: [Contender; 6] = [
+        Contender::Learned(Algo::Maddpg),
+        Contender::Rule(Method::GreedyFine),
+        Contender::Learned(Algo::Iql),
+        Contender::Learned(Algo::Cddpg),
+        Contender::Rule(Method::NoScreening),
+        Contender::Rule(Method::NoFeedback),
+    ];
+
+    /// Name as the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Contender::Rule(m) => m.name(),
+            Contender::Learned(a) => a.name(),
+        }
+    }
+
+    /// Name as the paper writes it.
+    pub fn label(self) -> &'static str {
+        match self {
+            Contender::Learned(Algo::Maddpg) => "MADDPG-Fine",
+            Contender::Learned(Algo::Iql) => "IQL",
+            Contender::Learned(Algo::Cddpg) => "Centralized-DDPG",
+            Contender::Rule(Method::GreedyFine) => "Greedy-Fine",
+            Contender::Rule(Method::NoScreening) => "no screening",
+            Contender::Rule(Method::NoFeedback) => "no feedback",
+        }
+    }
+}
+
+/// One method on one scenario: its evaluation, or why there is none.
+#[derive(Clone, Debug, Serialize)]
+pub struct Cell {
+    /// Scenario name.
+    pub scenario: String,
+    /// Method name.
+    pub method: String,
+    /// The paper's label of the method.
+    pub label: String,
+    /// The policy file a learned method ran (None for rule-based ones).
+    pub policy: Option<PathBuf>,
+    /// The evaluation, when the method could run.
+    pub eval: Option<EvalReport>,
+    /// Why it did not (no trained policy, say).
+    pub missing: Option<String>,
+}
+
+impl Cell {
+    /// Mean and 95% half-width of `metric`, when evaluated.
+    pub fn stat(&self, metric: &str) -> Option<(f64, f64)> {
+        let eval = self.eval.as_ref()?;
+        eval.summary.iter().find(|m| m.metric == metric).map(|m| (m.summary.mean, m.summary.ci95))
+    }
+}
+
+/// Everything a report shows.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// What was asked.
+    pub config: ReportConfig,
+    /// Screener of every evaluation.
+    pub screener: String,
+    /// Every (scenario, method) pair, scenario-major in [`Contender::ALL`] order.
+    pub cells: Vec<Cell>,
+    /// MADDPG-Fine's training curve per scenario, where one was found.
+    pub curves: Vec<Curve>,
+}
+
+/// Runs every evaluation of `config`. `screener` builds a fresh screener per evaluation;
+/// `progress(scenario, method, episode)` is called after each episode, and a false answer
+/// stops the report (what ran so far is kept, the rest is marked as cancelled).
+pub fn build(
+    config: &ReportConfig,
+    screener: &mut dyn FnMut() -> Result<Box<dyn Screener>, String>,
+    progress: &mut dyn FnMut(&str, &str, u32) -> bool,
+) -> Result<Report, ReportError> {
+    config.validate()?;
+    let mut cells = Vec::new();
+    let mut curves = Vec::new();
+    let mut screener_name = String::new();
+    let mut stopped = false;
+    for &preset in &config.scenarios {
+        let scenario = Scenario::Preset(preset);
+        if let Some(curve) = sources::curve(&config.policies, Algo::Maddpg, preset.name()) {
+            curves.push(curve);
+        }
+        for contender in Contender::ALL {
+            let mut cell = Cell {
+                scenario: preset.name().to_string(),
+                method: contender.name().to_string(),
+                label: contender.label().to_string(),
+                policy: None,
+                eval: None,
+                missing: None,
+            };
+            if stopped {
+                cell.missing = Some("cancelled".into());
+                cells.push(cell);
+                continue;
+            }
+            let fail = |reason: String| ReportError::Eval {
+                method: contender.name().into(),
+                scenario: preset.name().into(),
+                reason,
+            };
+            let mut on_episode = |k: u32, _: &kestrel_core::metrics::EpisodeMetrics| {
+                let go_on = progress(preset.name(), contender.name(), k + 1);
+                stopped |= !go_on;
+                go_on
+            };
+            let result = match contender {
+                Contender::Rule(method) => {
+                    let s = screener().map_err(ReportError::Screener)?;
+                    Some(eval::evaluate(&scenario, method, config.episodes, config.seed, s, &mut on_episode))
+                }
+                Contender::Learned(algo) => match sources::policy(&config.policies, algo, preset.name()) {
+                    Ok((path, mut policy)) => {
+                        cell.policy = Some(path);
+                        let s = screener().map_err(ReportError::Screener)?;
+                        Some(eval::evaluate_policy(
+                            &scenario,
+                            algo.name(),
+                            algo.env_options(),
+                            &mut policy,
+                            config.episodes,
+                            config.seed,
+                            s,
+                            &mut on_episode,
+                        ))
+                    }
+                    Err(why) => {
+                        cell.missing = Some(why);
+                        None
+                    }
+                },
+            };
+            if let Some(result) = result {
+                let report = result.map_err(|e| fail(e.to_string()))?;
+                screener_name.clone_from(&report.screener);
+                cell.eval = Some(report);
+            }
+            cells.push(cell);
+        }
+    }
+    Ok(Report { config: config.clone(), screener: screener_name, cells, curves })
+}
+
+/// The figures, in the paper's numbering: file name, the metric, its axis label.
+pub const COMPARISONS: [(&str, &str, &str); 4] = [
+    ("fig7_completion_time.png", "completion_time", "task completion time (steps)"),
+    ("fig8_total_bandwidth.png", "total_bandwidth", "total bandwidth (upload units)"),
+    ("fig9_avg_movement_distance.png", "avg_movement_distance", "average movement distance per UAV"),
+    ("fig10_image_quality.png", "image_quality", "image quality score"),
+];
+
+/// The training-curve figures: file name, the metric in `metrics.jsonl`, its axis label.
+pub const CURVES: [(&str, &str, &str); 3] = [
+    ("fig4_reward.png", kestrel_learn::run::EPISODIC_RETURN, "episode reward (team sum)"),
+    ("fig5_actor_loss.png", kestrel_learn::run::ACTOR_LOSS, "actor loss"),
+    ("fig6_critic_loss.png", kestrel_learn::run::CRITIC_LOSS, "critic loss"),
+];
+
+impl Report {
+    /// Writes `report.json`, `summary.csv`, `episodes.csv`, `curves.csv`, `summary.md` and the
+    /// figures into `dir`; returns the files written.
+    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+        let io = |path: &Path, e: &dyn std::fmt::Display| ReportError::Write {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, &e))?;
+        let mut written = Vec::new();
+        let mut put = |name: &str, bytes: Vec<u8>| -> Result<(), ReportError> {
+            let path = dir.join(name);
+            std::fs::write(&path, bytes).map_err(|e| io(&path, &e))?;
+            written.push(path);
+            Ok(())
+        };
+        let json = serde_json::to_vec_pretty(self).map_err(|e| io(&dir.join("report.json"), &e))?;
+        put("report.json", json)?;
+        put("summary.csv", table::summary_csv(self).into_bytes())?;
+        put("episodes.csv", table::episodes_csv(self).into_bytes())?;
+        put("curves.csv", table::curves_csv(self).into_bytes())?;
+        put("summary.md", table::markdown(self).into_bytes())?;
+        for (file, metric, label) in CURVES {
+            let path = dir.join(file);
+            plot::curves(&path, &self.curves, metric, label).map_err(|e| io(&path, &e))?;
+            written.push(path);
+        }
+        for (file, metric, label) in COMPARISONS {
+            let path = dir.join(file);
+            plot::bars(&path, self, metric, label).map_err(|e| io(&path, &e))?;
+            written.push(path);
+        }
+        Ok(written)
+    }
+}

@@ -1,0 +1,216 @@
+//! The figures as PNG: training curves over episodes (figures 4-6, one line per scale) and
+//! per-method bars with 95% intervals (figures 7-10, one panel per scale). Text uses the
+//! embedded DejaVu Sans, so no system font is needed.
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::{Contender, Curve, Report};
+
+/// Pixel size of every figure.
+const SIZE: (u32, u32) = (1500, 540);
+
+/// The font every label is drawn with (DejaVu Sans, its licence beside it).
+static FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+
+/// One colour per row of [`Contender::ALL`], and per scale in the curve figures.
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        if plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_err() {
+            tracing::warn!("the embedded font did not load; figures will have no text");
+        }
+    });
+}
+
+fn text<E: std::fmt::Debug>(e: E) -> String {
+    format!("{e:?}")
+}
+
+/// Trailing moving average over `window` points, so a noisy per-episode curve reads as a trend.
+pub fn smooth(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
+    let w = window.max(1);
+    let mut sum = 0.0;
+    points
+        .iter()
+        .enumerate()
+        .map(|(k, &(x, y))| {
+            sum += y;
+            if k >= w {
+                sum -= points[k - w].1;
+            }
+            (x, sum / (k + 1).min(w) as f64)
+        })
+        .collect()
+}
+
+/// Lowest and highest of `values`, padded so a flat series still gets an axis.
+fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return None;
+    }
+    let pad = ((hi - lo) * 0.05).max(hi.abs().max(1e-3) * 0.01);
+    Some((lo - pad, hi + pad))
+}
+
+fn empty(root: &DrawingArea<BitMapBackend<'_>, Shift>, title: &str) -> Result<(), String> {
+    root.draw(&Text::new(format!("{title}: nothing to plot"), (40, 40), ("sans-serif", 24).into_font())).map_err(text)
+}
+
+/// Figures 4-6: `metric` of each curve over its episodes, smoothed (raw values faint behind).
+pub fn curves(path: &Path, curves: &[Curve], metric: &str, label: &str) -> Result<(), String> {
+    register_font();
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(text)?;
+    let series: Vec<(&Curve, Vec<(f64, f64)>)> =
+        curves.iter().map(|c| (c, c.series(metric))).filter(|(_, s)| !s.is_empty()).collect();
+    let x_max = series.iter().flat_map(|(_, s)| s.iter().map(|p| p.0)).fold(1.0, f64::max);
+    let Some((y0, y1)) = range(series.iter().flat_map(|(_, s)| s.iter().map(|p| p.1))) else {
+        empty(&root, label)?;
+        return root.present().map_err(text);
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("MADDPG-Fine: {label}"), ("sans-serif", 24))
+        .margin(16)
+        .x_label_area_size(44)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..x_max, y0..y1)
+        .map_err(text)?;
+    chart.configure_mesh().x_desc("episode").y_desc(label).label_style(("sans-serif", 16)).draw().map_err(text)?;
+    for (k, (curve, points)) in series.iter().enumerate() {
+        let colour = COLOURS[k % COLOURS.len()];
+        chart.draw_series(LineSeries::new(points.iter().copied(), colour.mix(0.2))).map_err(text)?;
+        let window = (points.len() / 40).max(1);
+        chart
+            .draw_series(LineSeries::new(smooth(points, window), colour.stroke_width(2)))
+            .map_err(text)?
+            .label(format!("{} (mean of {window})", curve.scenario))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(text)?;
+    root.present().map_err(text)
+}
+
+/// Short names under the bars.
+fn short(c: Contender) -> &'static str {
+    match c.label() {
+        "MADDPG-Fine" => "MADDPG",
+        "Centralized-DDPG" => "C-DDPG",
+        "Greedy-Fine" => "Greedy",
+        "no screening" => "no-scr",
+        "no feedback" => "no-fb",
+        other => other,
+    }
+}
+
+/// Figures 7-10: one panel per scenario, one bar per method (mean) with its 95% interval;
+/// a method that could not run is marked "n/a".
+pub fn bars(path: &Path, report: &Report, metric: &str, label: &str) -> Result<(), String> {
+    register_font();
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(text)?;
+    let (title, body) = root.split_vertically(44);
+    title.draw(&Text::new(label.to_string(), (16, 10), ("sans-serif", 24).into_font())).map_err(text)?;
+    let scenarios: Vec<&str> = report.config.scenarios.iter().map(|p| p.name()).collect();
+    let panels = body.split_evenly((1, scenarios.len().max(1)));
+    let m = Contender::ALL.len() as i32;
+    for (panel, scenario) in panels.iter().zip(&scenarios) {
+        let row = |c: Contender| report.cells.iter().find(|x| x.scenario == *scenario && x.method == c.name());
+        let stats: Vec<Option<(f64, f64)>> =
+            Contender::ALL.iter().map(|&c| row(c).and_then(|x| x.stat(metric))).collect();
+        let top = stats.iter().flatten().map(|(mean, ci)| mean + ci).fold(0.0, f64::max);
+        let top = if top > 0.0 { top * 1.12 } else { 1.0 };
+        let mut chart = ChartBuilder::on(panel)
+            .caption(*scenario, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(34)
+            .y_label_area_size(70)
+            .build_cartesian_2d((0..m - 1).into_segmented(), 0.0..top)
+            .map_err(text)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .label_style(("sans-serif", 14))
+            .x_label_formatter(&|x| match x {
+                SegmentValue::CenterOf(j) => {
+                    Contender::ALL.get(*j as usize).map_or_else(String::new, |&c| short(c).into())
+                }
+                _ => String::new(),
+            })
+            .draw()
+            .map_err(text)?;
+        for (j, stat) in stats.iter().enumerate() {
+            let j = j as i32;
+            let colour = COLOURS[j as usize % COLOURS.len()];
+            match stat {
+                Some((mean, ci)) => {
+                    let mut bar = Rectangle::new(
+                        [(SegmentValue::Exact(j), 0.0), (SegmentValue::Exact(j + 1), *mean)],
+                        colour.filled(),
+                    );
+                    bar.set_margin(0, 0, 6, 6);
+                    chart.draw_series(std::iter::once(bar)).map_err(text)?;
+                    chart
+                        .draw_series(std::iter::once(ErrorBar::new_vertical(
+                            SegmentValue::CenterOf(j),
+                            (mean - ci).max(0.0),
+                            *mean,
+                            mean + ci,
+                            BLACK.stroke_width(2),
+                            12,
+                        )))
+                        .map_err(text)?;
+                }
+                None => {
+                    chart
+                        .draw_series(std::iter::once(Text::new(
+                            "n/a",
+                            (SegmentValue::CenterOf(j), top * 0.03),
+                            ("sans-serif", 14).into_font(),
+                        )))
+                        .map_err(text)?;
+                }
+            }
+        }
+    }
+    root.present().map_err(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smoothing_averages_the_trailing_window() {
+        let points: Vec<(f64, f64)> = (0..5).map(|k| (k as f64, k as f64)).collect();
+        let s = smooth(&points, 2);
+        assert_eq!(s.iter().map(|p| p.1).collect::<Vec<_>>(), vec![0.0, 0.5, 1.5, 2.5, 3.5]);
+    }
+
+    #[test]
+    fn a_flat_series_still_gets_an_axis() {
+        let (lo, hi) = range([5.0, 5.0].into_iter()).unwrap();
+        assert!(lo < 5.0 && hi > 5.0);
+        assert!(range(std::iter::empty()).is_none());
+    }
+}

@@ -1,0 +1,188 @@
+//! The report's numbers as text: `summary.csv` (one row per scenario, method and metric),
+//! `episodes.csv` (one row per held-out episode), `curves.csv` (training curves) and
+//! `summary.md` (the tables a reader looks at).
+
+use std::fmt::Write;
+
+use crate::{COMPARISONS, CURVES, Cell, Report};
+
+/// Metrics of `episodes.csv`, after the figures' four.
+const EXTRA: [&str; 5] = ["completed", "energy_used", "coverage", "key_coverage", "episode_return"];
+
+/// Every metric summary: `scenario,method,metric,n,mean,std,ci95,min,max`.
+pub fn summary_csv(report: &Report) -> String {
+    let mut out = String::from("scenario,method,metric,n,mean,std,ci95,min,max\n");
+    for cell in &report.cells {
+        let Some(eval) = &cell.eval else { continue };
+        for m in &eval.summary {
+            let s = &m.summary;
+            let _ = writeln!(
+                out,
+                "{},{},{},{},{},{},{},{},{}",
+                cell.scenario, cell.method, m.metric, s.n, s.mean, s.std, s.ci95, s.min, s.max
+            );
+        }
+    }
+    out
+}
+
+/// Every held-out episode: `scenario,method,seed,<metrics>`.
+pub fn episodes_csv(report: &Report) -> String {
+    let metrics: Vec<&str> = COMPARISONS.iter().map(|c| c.1).chain(EXTRA).collect();
+    let mut out = format!("scenario,method,seed,{}\n", metrics.join(","));
+    for cell in &report.cells {
+        let Some(eval) = &cell.eval else { continue };
+        for (seed, episode) in eval.seeds.iter().zip(&eval.episodes) {
+            let scalars = episode.scalars();
+            let values: Vec<String> = metrics
+                .iter()
+                .map(|m| scalars.iter().find(|(k, _)| k == m).map_or_else(String::new, |(_, v)| v.to_string()))
+                .collect();
+            let _ = writeln!(out, "{},{},{seed},{}", cell.scenario, cell.method, values.join(","));
+        }
+    }
+    out
+}
+
+/// Training curves: `algo,scenario,episode,<curve metrics>`.
+pub fn curves_csv(report: &Report) -> String {
+    let names: Vec<&str> = CURVES.iter().map(|c| c.1).collect();
+    let mut out = format!("algo,scenario,episode,{}\n", names.join(","));
+    for curve in &report.curves {
+        for r in &curve.episodes {
+            let values: Vec<String> =
+                names.iter().map(|m| r.get(m).map_or_else(String::new, |v| v.to_string())).collect();
+            let _ = writeln!(out, "{},{},{},{}", curve.algo, curve.scenario, r.episode, values.join(","));
+        }
+    }
+    out
+}
+
+/// `mean ± ci95` with a precision that suits the magnitude.
+fn pm(stat: Option<(f64, f64)>) -> String {
+    match stat {
+        None => "—".into(),
+        Some((mean, ci)) => {
+            let digits = if mean.abs() >= 100.0 {
+                0
+            } else if mean.abs() >= 1.0 {
+                1
+            } else {
+                3
+            };
+            format!("{mean:.digits$} ± {ci:.digits$}")
+        }
+    }
+}
+
+/// Missions finished within the horizon, as `k/n`.
+fn completed(cell: &Cell) -> String {
+    let n = cell.eval.as_ref().map_or(0, |e| e.episodes.len());
+    let k = cell.eval.as_ref().map_or(0, |e| e.episodes.iter().filter(|m| m.completed).count());
+    format!("{k}/{n}")
+}
+
+/// Whether `a`'s 95% interval lies wholly below `b`'s.
+fn below(a: (f64, f64), b: (f64, f64)) -> bool {
+    a.0 + a.1 < b.0 - b.1
+}
+
+/// One scenario's comparison of MADDPG-Fine with Greedy-Fine, in words.
+fn headline(cells: &[&Cell]) -> Option<String> {
+    let find = |m: &str| cells.iter().find(|c| c.method == m).copied();
+    let ours = find("maddpg")?.stat("completion_time")?;
+    let greedy = find("greedy-fine")?.stat("completion_time")?;
+    let change = 100.0 * (ours.0 - greedy.0) / greedy.0;
+    let apart = if below(ours, greedy) { "intervals apart" } else { "intervals overlap" };
+    Some(format!("MADDPG-Fine's completion time is {change:+.1}% of Greedy-Fine's ({apart})."))
+}
+
+/// The markdown summary: settings, one table per scenario, what could not run.
+pub fn markdown(report: &Report) -> String {
+    let c = &report.config;
+    let mut out = String::from("# Kestrel report\n\n");
+    let _ = writeln!(
+        out,
+        "Held-out seeds {}..{} ({} episodes per method and scenario; training seeds start at 2^32), \
+         screener `{}`. Each cell: mean ± half-width of the 95% interval (Student's t).\n",
+        c.seed,
+        c.seed + u64::from(c.episodes) - 1,
+        c.episodes,
+        report.screener
+    );
+    let mut scenarios: Vec<&str> = Vec::new();
+    for cell in &report.cells {
+        if !scenarios.contains(&cell.scenario.as_str()) {
+            scenarios.push(&cell.scenario);
+        }
+    }
+    for scenario in scenarios {
+        let cells: Vec<&Cell> = report.cells.iter().filter(|c| c.scenario == scenario).collect();
+        let _ = writeln!(out, "## {scenario}\n");
+        out.push_str("| method | completed | completion time | total bandwidth | movement per UAV | image quality |\n");
+        out.push_str("|---|---|---|---|---|---|\n");
+        for cell in &cells {
+            if cell.eval.is_none() {
+                continue;
+            }
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {} | {} | {} |",
+                cell.label,
+                completed(cell),
+                pm(cell.stat("completion_time")),
+                pm(cell.stat("total_bandwidth")),
+                pm(cell.stat("avg_movement_distance")),
+                pm(cell.stat("image_quality")),
+            );
+        }
+        out.push('\n');
+        if let Some(line) = headline(&cells) {
+            let _ = writeln!(out, "{line}\n");
+        }
+        for cell in cells.iter().filter(|c| c.eval.is_none()) {
+            let _ = writeln!(out, "- {} not evaluated: {}", cell.label, cell.missing.as_deref().unwrap_or("unknown"));
+        }
+        for cell in cells.iter().filter(|c| c.policy.is_some()) {
+            if let Some(p) = &cell.policy {
+                let _ = writeln!(out, "- {} policy: `{}`", cell.label, p.display());
+            }
+        }
+        out.push('\n');
+    }
+    if report.curves.is_empty() {
+        out.push_str("No MADDPG-Fine training curve was found: figures 4-6 are empty.\n");
+    } else {
+        out.push_str("Training curves (figures 4-6):\n\n");
+        for curve in &report.curves {
+            let _ = writeln!(
+                out,
+                "- {} on {}: {} episodes, `{}`",
+                curve.algo,
+                curve.scenario,
+                curve.episodes.len(),
+                curve.source.display()
+            );
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn intervals_are_apart_only_when_they_do_not_touch() {
+        assert!(below((10.0, 1.0), (13.0, 1.5)));
+        assert!(!below((10.0, 2.0), (13.0, 1.5)));
+        assert!(!below((13.0, 0.1), (10.0, 0.1)));
+    }
+
+    #[test]
+    fn numbers_keep_a_precision_that_suits_them() {
+        assert_eq!(pm(Some((473.72, 14.04))), "474 ± 14");
+        assert_eq!(pm(Some((0.7641, 0.0123))), "0.764 ± 0.012");
+        assert_eq!(pm(None), "—");
+    }
+}

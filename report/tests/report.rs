@@ -1,0 +1,103 @@
+//! A report over real evaluations: rule-based methods run, a learned method runs from a
+//! `kestrel train` run folder (policy and curve), the others say why they are missing, and
+//! every file is written and readable.
+
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+use kestrel_core::Preset;
+use kestrel_core::screening::Screener;
+use kestrel_core::surrogate::CalibratedSurrogate;
+use kestrel_learn::trainer::{self, Algo, TrainSpec};
+use kestrel_report::{Contender, ReportConfig, ReportError};
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("kestrel-report-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    dir
+}
+
+fn surrogate() -> Result<Box<dyn Screener>, String> {
+    Ok(Box::new(CalibratedSurrogate::embedded()))
+}
+
+#[test]
+fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
+    let policies = temp("policies");
+    // Two episodes of MADDPG-Fine on small: a real (untrained) policy file and a real curve.
+    let spec = TrainSpec {
+        algo: Algo::Maddpg,
+        scenario: "small".into(),
+        seed: 3,
+        episodes: Some(2),
+        checkpoint_every: 50,
+        demo_episodes: 0,
+    };
+    trainer::run(&spec, &policies.join("maddpg-small-seed3"), &mut |_| ControlFlow::Continue(())).unwrap();
+
+    let config = ReportConfig { scenarios: vec![Preset::Small], episodes: 3, seed: 1000, policies: policies.clone() };
+    let mut seen = 0;
+    let report = kestrel_report::build(&config, &mut surrogate, &mut |_, _, _| {
+        seen += 1;
+        true
+    })
+    .unwrap();
+    let evaluated: Vec<&str> = report.cells.iter().filter(|c| c.eval.is_some()).map(|c| c.method.as_str()).collect();
+    assert_eq!(evaluated, ["maddpg", "greedy-fine", "no-screening", "no-feedback"]);
+    assert_eq!(seen, 4 * 3, "progress after every episode");
+    for cell in report.cells.iter().filter(|c| c.eval.is_none()) {
+        let why = cell.missing.as_deref().unwrap();
+        assert!(why.contains("kestrel train --algo") && why.contains(&cell.method), "{why}");
+    }
+    let greedy = report.cells.iter().find(|c| c.method == "greedy-fine").unwrap();
+    assert_eq!(greedy.eval.as_ref().unwrap().seeds, [1000, 1001, 1002]);
+    assert_eq!(report.curves.len(), 1);
+    assert_eq!(report.curves[0].episodes.len(), 2);
+
+    let out = temp("out");
+    let files = report.write(&out).unwrap();
+    assert_eq!(files.len(), 5 + 7, "report.json, 3 CSV, summary.md, figures 4-10");
+    for file in &files {
+        let bytes = std::fs::read(file).unwrap();
+        if file.extension().is_some_and(|e| e == "png") {
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{}", file.display());
+            assert!(bytes.len() > 5_000, "{} looks blank", file.display());
+        }
+    }
+    let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    assert_eq!(episodes.lines().count(), 1 + 4 * 3);
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    for c in Contender::ALL {
+        assert!(md.contains(c.label()), "summary names {}", c.label());
+    }
+    assert!(md.contains("MADDPG-Fine's completion time is"), "{md}");
+    let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
+    assert_eq!(curves.lines().count(), 1 + 2);
+}
+
+#[test]
+fn a_report_refuses_training_seeds_and_single_episodes() {
+    let mut config = ReportConfig::paper();
+    config.seed = (1 << 32) - 2;
+    config.episodes = 5;
+    let err = kestrel_report::build(&config, &mut surrogate, &mut |_, _, _| true).unwrap_err();
+    assert!(matches!(err, ReportError::Invalid { field: "seed", .. }), "{err}");
+    config.seed = 1000;
+    config.episodes = 1;
+    let err = kestrel_report::build(&config, &mut surrogate, &mut |_, _, _| true).unwrap_err();
+    assert!(matches!(err, ReportError::Invalid { field: "episodes", .. }), "{err}");
+}
+
+#[test]
+fn a_cancelled_report_keeps_what_ran() {
+    let config = ReportConfig { scenarios: vec![Preset::Small], episodes: 2, seed: 1000, policies: temp("none") };
+    let mut left = 3;
+    let report = kestrel_report::build(&config, &mut surrogate, &mut |_, _, _| {
+        left -= 1;
+        left > 0
+    })
+    .unwrap();
+    let ran: usize = report.cells.iter().filter_map(|c| c.eval.as_ref()).map(|e| e.episodes.len()).sum();
+    assert_eq!(ran, 3);
+    assert!(report.cells.iter().any(|c| c.missing.as_deref() == Some("cancelled")));
+}
