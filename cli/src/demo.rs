@@ -34,7 +34,8 @@ pub struct DemoArgs {
     /// Worker processes to spawn.
     #[arg(long, default_value_t = 3)]
     workers: u32,
-    /// greedy-fine or no-screening.
+    /// greedy-fine, an ablation (no-screening, no-feedback), or a shipped learned policy flown
+    /// by the workers from local observations (maddpg, iql).
     #[arg(long, default_value = "greedy-fine")]
     policy: String,
 }
@@ -56,7 +57,27 @@ fn spawn(args: &[&str], log: &std::path::Path, stdout: Stdio) -> Result<Child> {
 /// Runs the demo.
 pub async fn demo(args: DemoArgs) -> Result<()> {
     let preset = crate::eval::parse_preset(&args.scenario)?;
-    let method = Method::from_name(&args.policy).with_context(|| format!("unknown policy '{}'", args.policy))?;
+    let spec = preset.generate(args.seed);
+    let options = kestrel_core::eval::policy_options(&args.policy).with_context(|| {
+        format!("unknown policy '{}'; choose one of {}", args.policy, kestrel_core::eval::policy_names().join(", "))
+    })?;
+    // The policy the workers will fly, picked as they pick it, for the in-process check.
+    let mut local_policy: Box<dyn kestrel_core::policy::Policy> = match Method::from_name(&args.policy) {
+        Some(method) => method.policy(),
+        None => {
+            let library = kestrel_learn::policy::PolicyLibrary::load(&kestrel_learn::policy::shipped_dir());
+            let (path, policy) = library.pick(&args.policy, spec.uavs.len()).with_context(|| {
+                format!("no shipped {} policy in {}", args.policy, kestrel_learn::policy::shipped_dir().display())
+            })?;
+            anyhow::ensure!(
+                policy.decentralised(),
+                "{} needs every UAV's observation; workers fly decentralised policies only",
+                args.policy
+            );
+            output::print(&format!("learned policy: {}\n", path.display()))?;
+            Box::new(policy.clone())
+        }
+    };
     if args.workers == 0 {
         bail!("--workers must be at least 1");
     }
@@ -78,7 +99,6 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let (http, grpc) = parse_listening(&line).with_context(|| format!("unexpected server output '{}'", line.trim()))?;
     output::print(&format!("U0 listening: REST http://{http}, gRPC http://{grpc}, database {}\n", db.display()))?;
 
-    let spec = preset.generate(args.seed);
     let per_worker = spec.uavs.len().div_ceil(args.workers as usize).to_string();
     let grpc_url = format!("http://{grpc}");
     let mut workers = Vec::new();
@@ -97,7 +117,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let body = serde_json::json!({
         "preset": { "name": preset.name(), "seed": args.seed },
         "seed": args.seed,
-        "policy": method.name(),
+        "policy": args.policy,
         "lockstep": true,
     });
     let mut submitted = None;
@@ -140,8 +160,8 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     for (name, value) in metrics.scalars() {
         text += &format!("{name:<26} {value:>14.4}\n");
     }
-    let mut env = Environment::new(spec, method.options())?;
-    let local = run_episode(&mut env, method.policy().as_mut(), args.seed);
+    let mut env = Environment::new(spec, options)?;
+    let local = run_episode(&mut env, local_policy.as_mut(), args.seed);
     text += &format!(
         "equal to `kestrel eval` in-process on the same mission and seed: {}\n",
         if local == metrics { "yes" } else { "NO" }

@@ -76,7 +76,7 @@ pub fn parse_policy(name: &str, file: Option<&Path>, scenario: &str) -> Result<C
         Some(p) => p.to_path_buf(),
         None => kestrel_learn::policy::shipped_path(name, scenario),
     };
-    let policy = kestrel_learn::policy::LearnedPolicy::load(&path).with_context(|| {
+    let policy = kestrel_learn::policy::LearnedPolicy::load_for_missions(&path).with_context(|| {
         format!("cannot load the {name} policy {} (train one with `kestrel train --algo {name} --scenario {scenario}` and pass --policy-file)", path.display())
     })?;
     if policy.info().algo != name {

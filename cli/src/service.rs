@@ -94,6 +94,10 @@ pub struct WorkerArgs {
     /// Folder for train jobs' run folders; workers that share it can take over each other's jobs.
     #[arg(long, default_value = "out/jobs")]
     runs_dir: PathBuf,
+    /// Folder of learned policies (`<algo>-<scenario>.safetensors`) to fly missions with
+    /// (default: the shipped ones).
+    #[arg(long)]
+    policies: Option<PathBuf>,
     /// The on-board screener.
     #[command(flatten)]
     screener: crate::screener::ScreenerChoice,
@@ -112,6 +116,7 @@ pub async fn worker(args: WorkerArgs) -> Result<()> {
         jobs: !args.no_jobs,
         screener_model: args.screener.model()?,
         runs_dir: args.runs_dir,
+        policies_dir: args.policies.unwrap_or_else(kestrel_learn::policy::shipped_dir),
         ..Default::default()
     };
     tokio::select! {

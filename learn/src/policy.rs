@@ -26,7 +26,12 @@ use crate::policy_head::{self, Sampling};
 /// Where the policy shipped for `algo` on `scenario` lives: `learn/policies/<algo>-<scenario>.safetensors`
 /// in the source tree (the README there says how each was trained).
 pub fn shipped_path(algo: &str, scenario: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("policies").join(format!("{algo}-{scenario}.safetensors"))
+    shipped_dir().join(format!("{algo}-{scenario}.safetensors"))
+}
+
+/// The folder of the shipped policies and their training curves, `learn/policies/`.
+pub fn shipped_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("policies")
 }
 
 /// What a policy file says about itself.
@@ -171,30 +176,124 @@ impl LearnedPolicy {
         LearnedPolicy::new(info, executor)
     }
 
-    /// The joint action vector (agent-major) for the joint feature vector, without exploration.
-    /// UAV i of a fleet larger than the one trained uses network i mod N.
-    pub fn act_features(&self, joint_features: &[f32]) -> Vec<f32> {
-        let spec = self.info.spec();
-        let od = self.info.obs_dim;
-        match &self.executor {
-            Executor::Actors(actors) => joint_features
-                .chunks_exact(od)
-                .enumerate()
-                .flat_map(|(i, o)| {
-                    policy_head::act::<ChaCha8Rng>(&spec, &actors[i % actors.len()].forward(o), Sampling::Greedy)
-                })
-                .collect(),
-            Executor::QNetworks(nets) => joint_features
-                .chunks_exact(od)
-                .enumerate()
-                .flat_map(|(i, o)| {
-                    let q = nets[i % nets.len()].forward(o);
-                    let best = q.iter().enumerate().fold(0, |b, (k, v)| if *v > q[b] { k } else { b });
-                    self.iql_actions.vector(best)
-                })
-                .collect(),
-            Executor::Joint(actor) => cddpg::joint_action(&spec, &actor.forward(joint_features), None),
+    /// Read a policy file that flies inspection missions: [`Self::load`], then checked to take
+    /// this build's local observation (a file from a build with other features is refused).
+    pub fn load_for_missions(path: &Path) -> Result<Self> {
+        let policy = Self::load(path)?;
+        if policy.info.obs_dim != FEATURES {
+            return Err(mismatch(format!(
+                "{} was trained on {}-wide observations ({}); this build's local observation has {FEATURES} features",
+                path.display(),
+                policy.info.obs_dim,
+                policy.info.scenario
+            )));
         }
+        Ok(policy)
+    }
+
+    /// UAV `i`'s action vector from its own features, for decentralised executors (None for a
+    /// joint actor). UAV i of a fleet larger than the one trained uses network i mod N.
+    fn own_action(&self, i: usize, features: &[f32]) -> Option<Vec<f32>> {
+        let spec = self.info.spec();
+        match &self.executor {
+            Executor::Actors(actors) => Some(policy_head::act::<ChaCha8Rng>(
+                &spec,
+                &actors[i % actors.len()].forward(features),
+                Sampling::Greedy,
+            )),
+            Executor::QNetworks(nets) => {
+                let q = nets[i % nets.len()].forward(features);
+                let best = q.iter().enumerate().fold(0, |b, (k, v)| if *v > q[b] { k } else { b });
+                Some(self.iql_actions.vector(best))
+            }
+            Executor::Joint(_) => None,
+        }
+    }
+
+    /// The joint action vector (agent-major) for the joint feature vector, without exploration.
+    pub fn act_features(&self, joint_features: &[f32]) -> Vec<f32> {
+        match &self.executor {
+            Executor::Joint(actor) => cddpg::joint_action(&self.info.spec(), &actor.forward(joint_features), None),
+            _ => joint_features
+                .chunks_exact(self.info.obs_dim)
+                .enumerate()
+                .flat_map(|(i, o)| self.own_action(i, o).unwrap_or_default())
+                .collect(),
+        }
+    }
+
+    /// Whether each UAV acts on its own observation alone (MADDPG-Fine, IQL), so a worker can
+    /// fly any subset of the fleet; a joint actor (Centralized-DDPG) needs every observation.
+    pub fn decentralised(&self) -> bool {
+        !matches!(self.executor, Executor::Joint(_))
+    }
+
+    /// UAV `uav`'s action from its local observation only (decentralised execution); None for
+    /// a joint actor.
+    pub fn act_uav(&mut self, uav: usize, o: &LocalObservation) -> Option<Action> {
+        let mut features = std::mem::take(&mut self.features);
+        features.clear();
+        features.resize(FEATURES, 0.0);
+        o.write_features(o.space_scale, &mut features);
+        let action = self.own_action(uav, &features).map(|v| decode_action(&v, o));
+        self.features = features;
+        action
+    }
+}
+
+/// The learned policies of a folder in the shipped layout (`<algo>-<scenario>.safetensors`),
+/// for picking one per mission by its fleet size.
+#[derive(Clone, Debug, Default)]
+pub struct PolicyLibrary {
+    /// Every policy that loaded, with its file.
+    policies: Vec<(std::path::PathBuf, LearnedPolicy)>,
+}
+
+impl PolicyLibrary {
+    /// Loads every `*.safetensors` policy in `dir` that flies missions; files that do not load
+    /// are skipped with a warning (a missing folder is an empty library).
+    pub fn load(dir: &Path) -> Self {
+        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|e| e == "safetensors"))
+            .collect();
+        files.sort();
+        let policies = files
+            .into_iter()
+            .filter_map(|path| match LearnedPolicy::load_for_missions(&path) {
+                Ok(p) => Some((path, p)),
+                Err(e) => {
+                    tracing::warn!(file = %path.display(), error = %e, "skipping a policy file");
+                    None
+                }
+            })
+            .collect();
+        PolicyLibrary { policies }
+    }
+
+    /// Algorithms with a decentralised policy here, each once, in file order.
+    pub fn decentralised_algos(&self) -> Vec<String> {
+        let mut algos: Vec<String> = Vec::new();
+        for (_, p) in self.policies.iter().filter(|(_, p)| p.decentralised()) {
+            if !algos.contains(&p.info.algo) {
+                algos.push(p.info.algo.clone());
+            }
+        }
+        algos
+    }
+
+    /// The `algo` policy trained for a fleet of `fleet` UAVs, else the one trained for the
+    /// largest fleet; with its file.
+    pub fn pick(&self, algo: &str, fleet: usize) -> Option<(&Path, &LearnedPolicy)> {
+        let of_algo = self.policies.iter().filter(|(_, p)| p.info.algo == algo);
+        of_algo
+            .clone()
+            .find(|(_, p)| p.info.n_agents == fleet)
+            .or_else(|| of_algo.max_by_key(|(_, p)| p.info.n_agents))
+            .map(|(path, p)| (path.as_path(), p))
     }
 }
 
@@ -220,7 +319,7 @@ impl Policy for LearnedPolicy {
         let joint = self.act_features(&features);
         actions.iter_mut().for_each(|a| *a = Action::default());
         for ((o, a), v) in observations.iter().zip(actions.iter_mut()).zip(joint.chunks_exact(d)) {
-            *a = decode_action(v, o.max_speed);
+            *a = decode_action(v, o);
         }
         self.features = features;
     }

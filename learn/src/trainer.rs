@@ -56,7 +56,7 @@ impl Algo {
     /// The environment switches it trains and runs under: Centralized-DDPG pays for its
     /// state uplink, the others run decentralised.
     pub fn env_options(self) -> EnvOptions {
-        EnvOptions { control_uplink: self == Algo::Cddpg, ..EnvOptions::default() }
+        kestrel_core::eval::policy_options(self.name()).unwrap_or_default()
     }
 
     /// Episodes it trains for by default on `scenario`.

@@ -5,8 +5,8 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use kestrel_core::EnvOptions;
 use kestrel_core::env::EnvSnapshot;
-use kestrel_core::eval::Method;
 use kestrel_core::metrics::EpisodeMetrics;
 use kestrel_core::{Environment, MissionSpec};
 use kestrel_proto::{convert, v1};
@@ -25,7 +25,7 @@ pub struct CreateMission {
     pub spec: MissionSpec,
     /// Episode seed.
     pub seed: u64,
-    /// Policy name (a [`Method`]).
+    /// Policy name: a rule-based method or a learned policy (`kestrel_core::eval::policy_names`).
     pub policy: String,
     /// Step only when every action is in.
     pub lockstep: bool,
@@ -62,10 +62,10 @@ pub fn preset_mission(name: &str, seed: u64) -> Result<MissionSpec, ApiError> {
     Ok(preset.generate(seed))
 }
 
-/// Parses a policy name into the method it stands for.
-pub fn method(policy: &str) -> Result<Method, ApiError> {
-    Method::from_name(policy).ok_or_else(|| {
-        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+/// The environment switches of a mission flown by `policy`; an unknown name is a 400.
+pub fn policy_options(policy: &str) -> Result<EnvOptions, ApiError> {
+    kestrel_core::eval::policy_options(policy).ok_or_else(|| {
+        let names = kestrel_core::eval::policy_names();
         ApiError::invalid("policy", format!("unknown policy '{policy}'; choose one of {}", names.join(", ")))
     })
 }
@@ -89,8 +89,8 @@ impl Missions {
     /// Creates and starts a mission. Returns it and whether it is new (false: an earlier request
     /// with the same idempotency key created it).
     pub async fn create(&self, req: CreateMission) -> Result<(MissionRecord, bool), ApiError> {
-        let method = method(&req.policy)?;
-        let mut env = Environment::new(req.spec.clone(), method.options())?;
+        let options = policy_options(&req.policy)?;
+        let mut env = Environment::new(req.spec.clone(), options)?;
         env.reset(req.seed);
         let id = uuid::Uuid::new_v4().simple().to_string();
         let spec_json = serde_json::to_string(&req.spec).map_err(ApiError::internal)?;
@@ -102,7 +102,7 @@ impl Missions {
             name: &req.spec.name,
             spec_json: &spec_json,
             seed: req.seed,
-            policy: method.name(),
+            policy: &req.policy,
             lockstep: req.lockstep,
             horizon: req.spec.horizon,
             metrics_json: &metrics_json,
@@ -118,8 +118,8 @@ impl Missions {
                 Ok((rec, false))
             }
             Ok(()) => {
-                tracing::info!(mission = %id, name = %req.spec.name, policy = method.name(), lockstep = req.lockstep, "mission created");
-                self.spawn(id.clone(), method.name().to_string(), req.lockstep, env, elements);
+                tracing::info!(mission = %id, name = %req.spec.name, policy = %req.policy, lockstep = req.lockstep, "mission created");
+                self.spawn(id.clone(), req.policy.clone(), req.lockstep, env, elements);
                 let rec = self.store.mission(&id).await?.ok_or_else(|| ApiError::internal("new mission vanished"))?;
                 Ok((rec, true))
             }
@@ -164,14 +164,14 @@ impl Missions {
         for (rec, spec_json, snapshot) in running {
             let result: Result<Environment, String> = (|| {
                 let spec = MissionSpec::from_json(&spec_json).map_err(|e| e.to_string())?;
-                let method = method(&rec.policy).map_err(|e| e.message)?;
+                let options = policy_options(&rec.policy).map_err(|e| e.message)?;
                 match snapshot {
                     Some(s) => {
                         let snap: EnvSnapshot = serde_json::from_str(&s).map_err(|e| e.to_string())?;
-                        Environment::restore(spec, method.options(), snap).map_err(|e| e.to_string())
+                        Environment::restore(spec, options, snap).map_err(|e| e.to_string())
                     }
                     None => {
-                        let mut env = Environment::new(spec, method.options()).map_err(|e| e.to_string())?;
+                        let mut env = Environment::new(spec, options).map_err(|e| e.to_string())?;
                         env.reset(rec.seed as u64);
                         Ok(env)
                     }

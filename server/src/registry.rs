@@ -159,9 +159,10 @@ impl Registry {
         }
     }
 
-    /// Leases every UAV in `uavs` that has no live lease to a connected worker that runs `policy`
-    /// and has room, the one with the most room first, and tells each worker what it got.
-    pub fn assign(&self, mission: &str, uavs: &[u32], policy: &str) {
+    /// Leases every UAV in `uavs` (of a mission of `fleet` UAVs) that has no live lease to a
+    /// connected worker that runs `policy` and has room, the one with the most room first, and
+    /// tells each worker what it got.
+    pub fn assign(&self, mission: &str, uavs: &[u32], fleet: u32, policy: &str) {
         let mut g = self.lock();
         let now = Instant::now();
         g.leases.retain(|(m, uav), l| {
@@ -199,7 +200,7 @@ impl Registry {
         for (worker, uavs) in granted {
             tracing::info!(mission, %worker, ?uavs, "leased UAVs");
             if let Some(tx) = g.workers.get(&worker).and_then(|w| w.outbox.as_ref()) {
-                let grant = v1::LeaseGrant { mission_id: mission.to_string(), uavs, policy: policy.to_string() };
+                let grant = v1::LeaseGrant { mission_id: mission.to_string(), uavs, policy: policy.to_string(), fleet };
                 let _ = tx.send(Ok(v1::ServerMessage { kind: Some(Kind::Lease(grant)) }));
             }
         }

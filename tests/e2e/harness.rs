@@ -117,6 +117,11 @@ pub struct Worker(Child);
 impl Worker {
     /// Starts a worker for up to `uavs` UAVs.
     pub fn start(server: &Server, uavs: u32, name: &str) -> Worker {
+        Worker::start_with_policies(server, uavs, name, None)
+    }
+
+    /// [`Worker::start`], flying learned policies from `policies` (default: the shipped ones).
+    pub fn start_with_policies(server: &Server, uavs: u32, name: &str, policies: Option<&Path>) -> Worker {
         let log = std::fs::File::create(server.db.with_extension(format!("{name}.log"))).expect("log file");
         // Workers of one U0 share a runs folder, as workers that may take over train jobs must.
         let runs = server.db.with_file_name("runs");
@@ -124,6 +129,7 @@ impl Worker {
             .args(["worker", "--server", &server.grpc, "--uavs", &uavs.to_string(), "--name", name])
             .arg("--runs-dir")
             .arg(&runs)
+            .args(policies.map(|p| vec!["--policies".into(), p.as_os_str().to_owned()]).unwrap_or_default())
             .env("RUST_LOG", "info")
             .stdout(Stdio::null())
             .stderr(log)

@@ -1,6 +1,7 @@
 //! End-to-end tests: the real `kestrel` server and workers as processes on loopback.
 
 mod harness;
+mod learned;
 mod missions;
 mod protocol;
 mod resilience;

@@ -40,6 +40,9 @@ pub struct WorkerConfig {
     /// Folder of train jobs' run folders (`<runs_dir>/<job id>`): checkpoints live there, so a
     /// job restarted on any worker that shares the folder resumes from its last checkpoint.
     pub runs_dir: std::path::PathBuf,
+    /// Folder of learned policies (`<algo>-<scenario>.safetensors`) the worker can fly
+    /// missions with, besides the rule-based methods; by default the shipped ones.
+    pub policies_dir: std::path::PathBuf,
 }
 
 impl Default for WorkerConfig {
@@ -53,6 +56,7 @@ impl Default for WorkerConfig {
             max_backoff: Duration::from_secs(5),
             screener_model: None,
             runs_dir: "out/jobs".into(),
+            policies_dir: kestrel_learn::policy::shipped_dir(),
         }
     }
 }
@@ -88,10 +92,12 @@ pub fn screener(config: &WorkerConfig) -> Result<Box<dyn kestrel_core::screening
 /// Fails at once only if the screener cannot be loaded.
 pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
     let mut screener = screener(&config)?;
+    let library = kestrel_learn::policy::PolicyLibrary::load(&config.policies_dir);
+    tracing::info!(dir = %config.policies_dir.display(), learned = ?library.decentralised_algos(), "learned policies");
     let mut state = session::State::default();
     let mut backoff = config.initial_backoff;
     loop {
-        match session::run_session(&config, &mut state, screener.as_mut()).await {
+        match session::run_session(&config, &library, &mut state, screener.as_mut()).await {
             Ok(()) => backoff = config.initial_backoff,
             Err(e) => {
                 if state.connected_once {

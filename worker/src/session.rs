@@ -4,8 +4,10 @@ use std::collections::BTreeMap;
 use std::time::Duration;
 
 use kestrel_core::eval::Method;
+use kestrel_core::observation::LocalObservation;
 use kestrel_core::policy::Policy;
 use kestrel_core::screening::{Screener, ScreeningRng};
+use kestrel_learn::policy::{LearnedPolicy, PolicyLibrary};
 use kestrel_proto::convert;
 use kestrel_proto::v1::agent_message::Kind as Out;
 use kestrel_proto::v1::agent_service_client::AgentServiceClient;
@@ -32,6 +34,38 @@ pub(crate) struct State {
     pub(crate) session_was_up: bool,
 }
 
+/// How a worker flies one mission's UAVs.
+enum MissionPolicy {
+    /// Greedy-Fine or an ablation.
+    Rule(Box<dyn Policy>),
+    /// A learned policy, each UAV from its own observation.
+    Learned(Box<LearnedPolicy>),
+}
+
+impl MissionPolicy {
+    /// The policy a lease asks for: a learned one from the library, picked for the mission's
+    /// fleet, or a rule-based method (Greedy-Fine for a name the worker does not know).
+    fn for_grant(grant: &v1::LeaseGrant, library: &PolicyLibrary) -> Self {
+        if let Some((path, p)) = library.pick(&grant.policy, grant.fleet as usize) {
+            tracing::info!(mission = %grant.mission_id, file = %path.display(), "flying a learned policy");
+            return MissionPolicy::Learned(Box::new(p.clone()));
+        }
+        MissionPolicy::Rule(Method::from_name(&grant.policy).unwrap_or(Method::GreedyFine).policy())
+    }
+
+    /// UAV `uav`'s action from its local observation.
+    fn act(&mut self, uav: u32, o: &LocalObservation) -> kestrel_core::Action {
+        match self {
+            MissionPolicy::Rule(p) => {
+                let mut a = [kestrel_core::Action::default()];
+                p.act(std::slice::from_ref(o), &mut a);
+                a[0]
+            }
+            MissionPolicy::Learned(p) => p.act_uav(uav as usize, o).unwrap_or_default(),
+        }
+    }
+}
+
 fn send(tx: &mpsc::UnboundedSender<AgentMessage>, kind: Out) -> Result<(), WorkerError> {
     tx.send(AgentMessage { kind: Some(kind) }).map_err(|_| WorkerError::Closed)
 }
@@ -39,6 +73,7 @@ fn send(tx: &mpsc::UnboundedSender<AgentMessage>, kind: Out) -> Result<(), Worke
 /// Runs one session until it ends.
 pub(crate) async fn run_session(
     config: &WorkerConfig,
+    library: &PolicyLibrary,
     state: &mut State,
     screener: &mut dyn Screener,
 ) -> Result<(), WorkerError> {
@@ -52,7 +87,11 @@ pub(crate) async fn run_session(
             .register(v1::RegisterRequest {
                 name: config.name.clone(),
                 capabilities: Some(v1::Capabilities {
-                    policies: Method::ALL.iter().map(|m| m.name().to_string()).collect(),
+                    policies: Method::ALL
+                        .iter()
+                        .map(|m| m.name().to_string())
+                        .chain(library.decentralised_algos())
+                        .collect(),
                     screener: screener_name.clone(),
                     max_uavs: config.max_uavs,
                     jobs: config.jobs,
@@ -93,7 +132,7 @@ pub(crate) async fn run_session(
     });
 
     // mission → policy; UAVs leased per mission.
-    let mut policies: BTreeMap<String, Box<dyn Policy>> = BTreeMap::new();
+    let mut policies: BTreeMap<String, MissionPolicy> = BTreeMap::new();
     let mut jobs = JobRunner::new(config.runs_dir.clone());
     let result = loop {
         let msg = match inbound.message().await {
@@ -103,22 +142,23 @@ pub(crate) async fn run_session(
         };
         match msg.kind {
             Some(In::Lease(grant)) => {
-                let method = Method::from_name(&grant.policy).unwrap_or(Method::GreedyFine);
-                tracing::info!(mission = %grant.mission_id, uavs = ?grant.uavs, policy = method.name(), "leased");
-                policies.entry(grant.mission_id).or_insert_with(|| method.policy());
+                tracing::info!(mission = %grant.mission_id, uavs = ?grant.uavs, policy = %grant.policy, "leased");
+                if let std::collections::btree_map::Entry::Vacant(slot) = policies.entry(grant.mission_id.clone()) {
+                    slot.insert(MissionPolicy::for_grant(&grant, library));
+                }
             }
             Some(In::Revoked(r)) => {
                 tracing::info!(mission = %r.mission_id, uavs = ?r.uavs, reason = %r.reason, "lease ended");
                 policies.remove(&r.mission_id);
             }
             Some(In::Observe(req)) => {
-                let policy = policies.entry(req.mission_id.clone()).or_insert_with(|| Method::GreedyFine.policy());
+                let policy = policies
+                    .entry(req.mission_id.clone())
+                    .or_insert_with(|| MissionPolicy::Rule(Method::GreedyFine.policy()));
                 let mut actions = Vec::with_capacity(req.observations.len());
                 for o in &req.observations {
                     let obs = convert::from_observation(&o.observation.clone().unwrap_or_default());
-                    let mut a = [kestrel_core::Action::default()];
-                    policy.act(std::slice::from_ref(&obs), &mut a);
-                    actions.push(convert::action(o.uav, &a[0]));
+                    actions.push(convert::action(o.uav, &policy.act(o.uav, &obs)));
                 }
                 send(&tx, Out::Actions(v1::ActionBatch { mission_id: req.mission_id, step: req.step, actions }))?;
             }

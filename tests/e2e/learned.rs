@@ -1,0 +1,109 @@
+//! Missions flown by a learned policy: workers load it from their policies folder, pick it for
+//! the mission's fleet and act for each leased UAV from its local observation alone; the result
+//! equals the same policy run in-process. `kestrel report` and `kestrel eval` read it too.
+
+use std::time::Duration;
+
+use kestrel_core::Preset;
+use kestrel_core::eval::{Scenario, evaluate_policy, policy_options};
+use kestrel_learn::policy::LearnedPolicy;
+
+use crate::harness::{Server, Worker, kestrel, temp_dir, wait_for};
+
+/// Trains MADDPG-Fine on `small` for two episodes and lays its policy and curve out as shipped.
+fn train_small(dir: &std::path::Path) -> std::path::PathBuf {
+    let run = dir.join("run");
+    let out = kestrel()
+        .args(["train", "--algo", "maddpg", "--scenario", "small", "--seed", "9", "--episodes", "2", "--quiet"])
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .expect("run kestrel train");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let policies = dir.join("policies");
+    std::fs::create_dir_all(&policies).unwrap();
+    std::fs::copy(run.join("policy.safetensors"), policies.join("maddpg-small.safetensors")).unwrap();
+    std::fs::copy(run.join("metrics.jsonl"), policies.join("maddpg-small.metrics.jsonl")).unwrap();
+    policies
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn workers_fly_a_learned_policy_decentralised_and_match_in_process() {
+    let dir = temp_dir("learned-mission");
+    let policies = train_small(&dir);
+    let server = Server::start(&dir, 2000);
+    // Three UAVs over two workers: each acts only for the UAVs it holds.
+    let _a = Worker::start_with_policies(&server, 2, "a", Some(&policies));
+    let _b = Worker::start_with_policies(&server, 2, "b", Some(&policies));
+    let rest = server.rest();
+    let body = serde_json::json!({ "preset": { "name": "small", "seed": 1000 }, "seed": 1000, "policy": "maddpg", "lockstep": true });
+    let mut created = None;
+    for _ in 0..100 {
+        match rest.create_mission(&body, None).await {
+            Ok(m) => {
+                created = Some(m);
+                break;
+            }
+            Err(kestrel_client::ClientError::Http(_)) => tokio::time::sleep(Duration::from_millis(50)).await,
+            Err(e) => panic!("submit failed: {e}"),
+        }
+    }
+    let mission = created.expect("U0 answered");
+    let done = wait_for(&rest, &mission.id, Duration::from_secs(120), |m| m.status != "running").await;
+    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let remote: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
+
+    let mut policy = LearnedPolicy::load_for_missions(&policies.join("maddpg-small.safetensors")).unwrap();
+    let local = evaluate_policy(
+        &Scenario::Preset(Preset::Small),
+        "maddpg",
+        policy_options("maddpg").unwrap(),
+        &mut policy,
+        1,
+        1000,
+        Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
+        |_, _| true,
+    )
+    .unwrap();
+    assert_eq!(remote, local.episodes[0], "lockstep over two workers equals in-process");
+
+    // The same folder feeds `kestrel report`: MADDPG-Fine is evaluated and its curve drawn.
+    let report = dir.join("report");
+    let out = kestrel()
+        .args(["report", "--episodes", "2", "--scenarios", "small", "--quiet"])
+        .arg("--policies")
+        .arg(&policies)
+        .arg("--out")
+        .arg(&report)
+        .output()
+        .expect("run kestrel report");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(report.join("summary.csv")).unwrap();
+    assert!(csv.lines().any(|l| l.starts_with("small,maddpg,completion_time,2,")), "{csv}");
+    let curves = std::fs::read_to_string(report.join("curves.csv")).unwrap();
+    assert_eq!(curves.lines().count(), 1 + 2, "{curves}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn unknown_policies_are_refused_by_name() {
+    let dir = temp_dir("learned-bad");
+    let server = Server::start(&dir, 2000);
+    let rest = server.rest();
+    let body = serde_json::json!({ "preset": { "name": "small", "seed": 1 }, "policy": "ppo" });
+    let mut answer = None;
+    for _ in 0..100 {
+        match rest.create_mission(&body, None).await {
+            Err(kestrel_client::ClientError::Http(_)) => tokio::time::sleep(Duration::from_millis(50)).await,
+            other => {
+                answer = Some(other);
+                break;
+            }
+        }
+    }
+    let err = answer.expect("U0 answered").unwrap_err().to_string();
+    assert!(err.contains("policy") && err.contains("maddpg"), "{err}");
+    // A report over seeds that training uses is refused, naming the field.
+    let out = kestrel().args(["report", "--seed", "4294967290", "--quiet"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("seed"));
+}
