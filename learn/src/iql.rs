@@ -48,8 +48,10 @@ pub struct IqlArgs {
     pub hidden: Vec<usize>,
     /// Global gradient-norm clip per agent.
     pub max_grad_norm: f64,
-    /// ε of ε-greedy exploration (paper: 0.2), constant.
+    /// ε of ε-greedy exploration at the start (paper: 0.2, the initial rate).
     pub epsilon: f64,
+    /// ε at the last episode, reached linearly (as MADDPG's, docs/model.md "Exploration").
+    pub epsilon_final: f64,
     /// Episodes played by the environment's demonstrator before learning, as for MADDPG.
     pub demo_episodes: u64,
     /// TD steps on the demonstrations before the first regular update.
@@ -72,6 +74,7 @@ impl IqlArgs {
             hidden: vec![64, 64],
             max_grad_norm: 0.5,
             epsilon: 0.2,
+            epsilon_final: 0.0,
             demo_episodes: 0,
             pretrain_steps: 2000,
         }
@@ -270,8 +273,10 @@ impl Learner for Iql {
         1
     }
 
-    fn explore(&self, joint_obs: &[f32], _episode: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<f32>) {
-        let chosen = self.choose(joint_obs, Some((rng, self.args.epsilon)));
+    fn explore(&self, joint_obs: &[f32], episode: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<f32>) {
+        let frac = (episode as f64 / self.args.episodes.max(1) as f64).min(1.0);
+        let epsilon = self.args.epsilon + (self.args.epsilon_final - self.args.epsilon) * frac;
+        let chosen = self.choose(joint_obs, Some((rng, epsilon)));
         let actions = chosen.iter().flat_map(|&k| self.actions.vector(k)).collect();
         (actions, chosen.iter().map(|&k| k as f32).collect())
     }

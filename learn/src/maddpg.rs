@@ -68,7 +68,7 @@ pub struct MaddpgArgs {
     pub max_grad_norm: f64,
     /// Probability of a uniform-random action at the start (paper: ε-greedy, 0.2).
     pub epsilon: f64,
-    /// ε at the end of training, reached linearly (paper: silent).
+    /// ε at the end of training, reached linearly (paper: 0.2 is the *initial* rate; we decay to 0).
     pub epsilon_final: f64,
     /// Standard deviation of the Gaussian on the move head while exploring.
     pub noise_std: f64,
@@ -106,7 +106,7 @@ impl MaddpgArgs {
             hidden: vec![64, 64],
             max_grad_norm: 0.5,
             epsilon: 0.2,
-            epsilon_final: 0.2,
+            epsilon_final: 0.0,
             noise_std: 0.1,
             actor_reg: 1e-3,
             demo_episodes: 0,
