@@ -151,7 +151,7 @@ pub enum MissionCommand {
         /// A mission spec JSON file instead of a preset.
         #[arg(long)]
         mission: Option<PathBuf>,
-        /// greedy-fine or no-screening.
+        /// greedy-fine, no-screening, no-feedback, or a learned policy the workers hold (maddpg, iql).
         #[arg(long, default_value = "greedy-fine")]
         policy: String,
         /// Wait for every action each step (metrics then equal `kestrel eval`'s).
@@ -255,19 +255,21 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
 pub enum JobCommand {
     /// Submit a job; prints its id.
     Submit {
-        /// eval or train.
+        /// eval, report or train.
         #[arg(long, default_value = "eval")]
         kind: String,
-        /// Scenario preset (train also takes simple_spread).
-        #[arg(long, default_value = "small")]
-        scenario: String,
+        /// Scenario preset (train also takes simple_spread; report takes a comma-separated list,
+        /// all three scales when left out).
+        #[arg(long)]
+        scenario: Option<String>,
         /// Method (eval).
         #[arg(long, default_value = "greedy-fine")]
         method: String,
         /// Learner (train): maddpg, iql or cddpg.
         #[arg(long, default_value = "maddpg")]
         algo: String,
-        /// Episodes (eval: default 5; train: the learner's default, the paper's 2000).
+        /// Episodes (eval: default 5; report: per method and scale, default 20; train: the
+        /// learner's default, the paper's 2000).
         #[arg(long)]
         episodes: Option<u64>,
         /// Seed (eval: of the first episode, default 1000; train: of the run, default 1).
@@ -299,10 +301,23 @@ pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
     let rest = Rest::new(&ep.http);
     match cmd {
         JobCommand::Submit { kind, scenario, method, algo, episodes, seed } => {
-            let spec = if kind == "train" {
-                serde_json::json!({ "algo": algo, "scenario": scenario, "seed": seed.unwrap_or(1), "episodes": episodes })
-            } else {
-                serde_json::json!({ "scenario": scenario, "method": method, "episodes": episodes.unwrap_or(5), "seed": seed.unwrap_or(1000) })
+            let spec = match kind.as_str() {
+                "train" => {
+                    let scenario = scenario.unwrap_or_else(|| "small".into());
+                    serde_json::json!({ "algo": algo, "scenario": scenario, "seed": seed.unwrap_or(1), "episodes": episodes })
+                }
+                "report" => {
+                    let mut spec =
+                        serde_json::json!({ "episodes": episodes.unwrap_or(20), "seed": seed.unwrap_or(1000) });
+                    if let Some(list) = scenario {
+                        spec["scenarios"] = list.split(',').map(str::trim).collect::<Vec<_>>().into();
+                    }
+                    spec
+                }
+                _ => {
+                    let scenario = scenario.unwrap_or_else(|| "small".into());
+                    serde_json::json!({ "scenario": scenario, "method": method, "episodes": episodes.unwrap_or(5), "seed": seed.unwrap_or(1000) })
+                }
             };
             let body = serde_json::json!({ "kind": kind, "spec": spec });
             let j = rest.post_json("/jobs", &body).await?;

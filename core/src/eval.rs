@@ -150,6 +150,81 @@ impl EvalRequest {
     }
 }
 
+/// Held-out evaluation seeds stay below this; training seeds start here
+/// (`kestrel_learn::run::training_seed`).
+pub const FIRST_TRAINING_SEED: u64 = 1 << 32;
+
+fn default_report_scenarios() -> Vec<String> {
+    Preset::ALL.iter().map(|p| p.name().to_string()).collect()
+}
+
+fn default_report_episodes() -> u32 {
+    20
+}
+
+fn default_report_seed() -> u64 {
+    1000
+}
+
+/// A report as a job asks for it (the JSON of a `report` job): what `kestrel report` takes.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportRequest {
+    /// Preset scenario names, in table order (default: all three scales).
+    #[serde(default = "default_report_scenarios")]
+    pub scenarios: Vec<String>,
+    /// Held-out episodes per method and scenario (default 20; at least 2, for an interval).
+    #[serde(default = "default_report_episodes")]
+    pub episodes: u32,
+    /// Seed of the first held-out episode (default 1000).
+    #[serde(default = "default_report_seed")]
+    pub seed: u64,
+}
+
+impl ReportRequest {
+    /// Parses the JSON of a request; errors name the field.
+    pub fn from_json(text: &str) -> Result<Self, SpecError> {
+        let req: ReportRequest = crate::validation::parse_json(text)?;
+        req.presets()?;
+        Ok(req)
+    }
+
+    /// The presets it names, checked with the episodes and seeds: at least two episodes, and
+    /// seeds that training never uses.
+    pub fn presets(&self) -> Result<Vec<Preset>, SpecError> {
+        if self.scenarios.is_empty() {
+            return Err(SpecError::new("scenarios", "name at least one scenario"));
+        }
+        let presets = self
+            .scenarios
+            .iter()
+            .enumerate()
+            .map(|(k, name)| {
+                Preset::from_name(name).ok_or_else(|| {
+                    let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+                    SpecError::new(
+                        format!("scenarios[{k}]"),
+                        format!("unknown scenario '{name}'; choose one of {}", names.join(", ")),
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        if !(2..=MAX_EPISODES).contains(&self.episodes) {
+            return Err(SpecError::new(
+                "episodes",
+                format!("must be in 2..={MAX_EPISODES} (an interval needs two), got {}", self.episodes),
+            ));
+        }
+        if self.seed.saturating_add(u64::from(self.episodes)) > FIRST_TRAINING_SEED {
+            return Err(SpecError::new(
+                "seed",
+                format!("held-out seeds must stay below {FIRST_TRAINING_SEED}, where training seeds start"),
+            ));
+        }
+        Ok(presets)
+    }
+}
+
 /// Runs one episode to its end and returns its metrics.
 pub fn run_episode(env: &mut Environment, policy: &mut dyn Policy, seed: u64) -> EpisodeMetrics {
     env.reset(seed);

@@ -16,7 +16,7 @@ pub mod table;
 use std::path::{Path, PathBuf};
 
 use kestrel_core::Preset;
-use kestrel_core::eval::{self, EvalReport, Method, Scenario};
+use kestrel_core::eval::{self, EvalReport, Method, ReportRequest, Scenario};
 use kestrel_core::screening::Screener;
 use kestrel_learn::trainer::Algo;
 use serde::Serialize;
@@ -30,7 +30,7 @@ pub enum ReportError {
     #[error("{field}: {reason}")]
     Invalid {
         /// The setting.
-        field: &'static str,
+        field: String,
         /// What is wrong with it.
         reason: String,
     },
@@ -57,9 +57,6 @@ pub enum ReportError {
     },
 }
 
-/// Training seeds start at 2^32 (`kestrel_learn::run::training_seed`); held-out seeds stay below.
-pub const FIRST_TRAINING_SEED: u64 = 1 << 32;
-
 /// What a report covers.
 #[derive(Clone, Debug, Serialize)]
 pub struct ReportConfig {
@@ -84,25 +81,25 @@ impl ReportConfig {
         }
     }
 
-    /// Checks the settings: at least two episodes (an interval needs two) and seeds that
-    /// training never uses.
+    /// The report a `report` job asks for, with policies from `policies`; errors name the field.
+    pub fn from_request(req: &ReportRequest, policies: PathBuf) -> Result<Self, ReportError> {
+        let scenarios = req.presets().map_err(|e| ReportError::Invalid { field: e.field, reason: e.reason })?;
+        Ok(ReportConfig { scenarios, episodes: req.episodes, seed: req.seed, policies })
+    }
+
+    /// The request that asks for this report.
+    pub fn request(&self) -> ReportRequest {
+        ReportRequest {
+            scenarios: self.scenarios.iter().map(|p| p.name().to_string()).collect(),
+            episodes: self.episodes,
+            seed: self.seed,
+        }
+    }
+
+    /// Checks the settings as a `report` job's are checked ([`ReportRequest::presets`]): at
+    /// least two episodes (an interval needs two) and seeds that training never uses.
     pub fn validate(&self) -> Result<(), ReportError> {
-        if self.scenarios.is_empty() {
-            return Err(ReportError::Invalid { field: "scenarios", reason: "name at least one".into() });
-        }
-        if !(2..=eval::MAX_EPISODES).contains(&self.episodes) {
-            return Err(ReportError::Invalid {
-                field: "episodes",
-                reason: format!("must be in 2..={} (an interval needs two), got {}", eval::MAX_EPISODES, self.episodes),
-            });
-        }
-        if self.seed.saturating_add(u64::from(self.episodes)) > FIRST_TRAINING_SEED {
-            return Err(ReportError::Invalid {
-                field: "seed",
-                reason: format!("held-out seeds must stay below {FIRST_TRAINING_SEED}, where training seeds start"),
-            });
-        }
-        Ok(())
+        self.request().presets().map(|_| ()).map_err(|e| ReportError::Invalid { field: e.field, reason: e.reason })
     }
 }
 

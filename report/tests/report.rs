@@ -81,11 +81,11 @@ fn a_report_refuses_training_seeds_and_single_episodes() {
     config.seed = (1 << 32) - 2;
     config.episodes = 5;
     let err = kestrel_report::build(&config, &mut surrogate, &mut |_, _, _| true).unwrap_err();
-    assert!(matches!(err, ReportError::Invalid { field: "seed", .. }), "{err}");
+    assert!(matches!(&err, ReportError::Invalid { field, .. } if field == "seed"), "{err}");
     config.seed = 1000;
     config.episodes = 1;
     let err = kestrel_report::build(&config, &mut surrogate, &mut |_, _, _| true).unwrap_err();
-    assert!(matches!(err, ReportError::Invalid { field: "episodes", .. }), "{err}");
+    assert!(matches!(&err, ReportError::Invalid { field, .. } if field == "episodes"), "{err}");
 }
 
 #[test]

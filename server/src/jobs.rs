@@ -14,7 +14,7 @@ use crate::registry::Registry;
 use crate::store::{JobRecord, Store};
 
 /// Job kinds this U0 accepts.
-pub const KINDS: [&str; 2] = ["eval", "train"];
+pub const KINDS: [&str; 3] = ["eval", "report", "train"];
 
 /// The job queue.
 pub struct Jobs {
@@ -73,6 +73,10 @@ impl Jobs {
         match kind {
             "eval" => {
                 EvalRequest::from_json(spec_json)
+                    .map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
+            }
+            "report" => {
+                kestrel_core::eval::ReportRequest::from_json(spec_json)
                     .map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
             }
             "train" => {

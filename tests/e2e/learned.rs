@@ -107,3 +107,44 @@ async fn unknown_policies_are_refused_by_name() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("seed"));
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_report_job_runs_on_a_worker_and_writes_the_figures() {
+    let dir = temp_dir("report-job");
+    let policies = train_small(&dir);
+    let server = Server::start(&dir, 2000);
+    let _w = Worker::start_with_policies(&server, 2, "w", Some(&policies));
+    let rest = server.rest();
+    let err = rest
+        .post_json("/jobs", &serde_json::json!({ "kind": "report", "spec": { "scenarios": ["small", "huge"] } }))
+        .await
+        .unwrap_err();
+    assert!(err.to_string().contains("spec.scenarios[1]"), "{err}");
+    let spec = serde_json::json!({ "scenarios": ["small"], "episodes": 2, "seed": 1000 });
+    let job = rest.post_json("/jobs", &serde_json::json!({ "kind": "report", "spec": spec })).await.unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+    let start = std::time::Instant::now();
+    let done = loop {
+        let j = rest.get_json(&format!("/jobs/{id}")).await.unwrap();
+        if j["status"] != "running" && j["status"] != "queued" {
+            break j;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "report job stuck: {j}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let result = &done["result"];
+    let files: Vec<&str> = result["files"].as_array().unwrap().iter().filter_map(|f| f.as_str()).collect();
+    assert!(files.iter().any(|f| f.ends_with("fig7_completion_time.png")), "{files:?}");
+    for f in &files {
+        assert!(std::path::Path::new(f).is_file(), "{f} written");
+    }
+    let cells = result["cells"].as_array().unwrap();
+    let maddpg = cells.iter().find(|c| c["method"] == "maddpg").unwrap();
+    assert!(maddpg["stats"]["completion_time"]["mean"].is_number(), "{maddpg}");
+    let iql = cells.iter().find(|c| c["method"] == "iql").unwrap();
+    assert!(iql["missing"].as_str().unwrap().contains("kestrel train --algo iql"), "{iql}");
+    // Progress was streamed: one row per episode of the four methods that ran.
+    let page = rest.get_json(&format!("/jobs/{id}/metrics")).await.unwrap();
+    assert_eq!(page["metrics"].as_array().unwrap().len(), 4 * 2);
+}

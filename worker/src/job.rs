@@ -8,20 +8,23 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-use kestrel_core::eval::{self, EvalRequest};
+use kestrel_core::eval::{self, EvalRequest, ReportRequest};
 use kestrel_core::surrogate::CalibratedSurrogate;
 use kestrel_core::train::TrainRequest;
 use kestrel_learn::trainer::{self, TrainSpec};
 use kestrel_proto::v1::agent_message::Kind as Out;
 use kestrel_proto::v1::{self, AgentMessage};
+use kestrel_report::ReportConfig;
 use tokio::sync::mpsc::UnboundedSender;
 
 /// The jobs this worker runs, with their stop flags.
 pub(crate) struct JobRunner {
     /// Stop flag of each running job.
     running: HashMap<String, Arc<AtomicBool>>,
-    /// Where train jobs keep their run folders.
+    /// Where train jobs keep their run folders and report jobs their files.
     runs_dir: PathBuf,
+    /// Learned policies report jobs evaluate.
+    policies_dir: PathBuf,
 }
 
 fn update(
@@ -43,9 +46,10 @@ fn update(
 }
 
 impl JobRunner {
-    /// No jobs yet; train jobs' run folders go under `runs_dir`.
-    pub(crate) fn new(runs_dir: PathBuf) -> Self {
-        JobRunner { running: HashMap::new(), runs_dir }
+    /// No jobs yet; train jobs' run folders and reports go under `runs_dir`, reports evaluate
+    /// the learned policies in `policies_dir`.
+    pub(crate) fn new(runs_dir: PathBuf, policies_dir: PathBuf) -> Self {
+        JobRunner { running: HashMap::new(), runs_dir, policies_dir }
     }
 
     /// Starts a job; its reports go out on `tx`.
@@ -53,10 +57,10 @@ impl JobRunner {
         let stop = Arc::new(AtomicBool::new(false));
         self.running.insert(a.job_id.clone(), stop.clone());
         tracing::info!(job = %a.job_id, kind = %a.kind, "job started");
-        let runs_dir = self.runs_dir.clone();
+        let (runs_dir, policies_dir) = (self.runs_dir.clone(), self.policies_dir.clone());
         tokio::task::spawn_blocking(move || {
             let job = a.job_id.clone();
-            let outcome = run_job(&a, &stop, &tx, &runs_dir);
+            let outcome = run_job(&a, &stop, &tx, &runs_dir, &policies_dir);
             let msg = match outcome {
                 Ok(result) => update(&job, Vec::new(), Some(result), None, true),
                 Err(e) => update(&job, Vec::new(), None, Some(e), true),
@@ -89,6 +93,7 @@ fn run_job(
     stop: &AtomicBool,
     tx: &UnboundedSender<AgentMessage>,
     runs_dir: &Path,
+    policies_dir: &Path,
 ) -> Result<String, String> {
     match a.kind.as_str() {
         "train" => {
@@ -146,6 +151,41 @@ fn run_job(
                 "summary": report.summary,
             }))
             .map_err(|e| e.to_string())
+        }
+        "report" => {
+            let req = ReportRequest::from_json(&a.spec_json).map_err(|e| e.to_string())?;
+            let config = ReportConfig::from_request(&req, policies_dir.to_path_buf()).map_err(|e| e.to_string())?;
+            let mut episodes = 0u64;
+            let mut surrogate =
+                || Ok(Box::new(CalibratedSurrogate::embedded()) as Box<dyn kestrel_core::screening::Screener>);
+            let report = kestrel_report::build(&config, &mut surrogate, &mut |_, _, _| {
+                episodes += 1;
+                let metric = v1::JobMetric { step: episodes, name: "report/episodes".into(), value: episodes as f64 };
+                let sent = tx.send(update(&a.job_id, vec![metric], None, None, false)).is_ok();
+                sent && !stop.load(Ordering::Relaxed)
+            })
+            .map_err(|e| e.to_string())?;
+            if stop.load(Ordering::Relaxed) {
+                return Err("cancelled".into());
+            }
+            // The job id is U0's: hex only, so it is a safe folder name.
+            let dir = runs_dir.join(&a.job_id);
+            let files = report.write(&dir).map_err(|e| e.to_string())?;
+            let cells: Vec<serde_json::Value> = report
+                .cells
+                .iter()
+                .map(|c| {
+                    let stats: serde_json::Map<String, serde_json::Value> = kestrel_report::COMPARISONS
+                        .iter()
+                        .map(|(_, m, _)| *m)
+                        .chain(["completed"])
+                        .filter_map(|m| c.stat(m).map(|(mean, ci95)| (m.to_string(), serde_json::json!({ "mean": mean, "ci95": ci95 }))))
+                        .collect();
+                    serde_json::json!({ "scenario": c.scenario, "method": c.method, "missing": c.missing, "stats": stats })
+                })
+                .collect();
+            serde_json::to_string(&serde_json::json!({ "dir": dir, "files": files, "cells": cells }))
+                .map_err(|e| e.to_string())
         }
         other => Err(format!("this worker does not run '{other}' jobs")),
     }

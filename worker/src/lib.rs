@@ -5,7 +5,7 @@
 //! mission's policy (decentralised execution) and screens the UAV's images; it streams the
 //! detections back and keeps each batch until U0 acknowledges it, so nothing is lost when the
 //! connection drops. It renews its leases with heartbeats, reconnects with backoff, and runs
-//! jobs (evaluations) when it offers to.
+//! jobs (evaluations, reports, training) when it offers to.
 //!
 //! # Layout
 //!

@@ -133,7 +133,7 @@ pub(crate) async fn run_session(
 
     // mission → policy; UAVs leased per mission.
     let mut policies: BTreeMap<String, MissionPolicy> = BTreeMap::new();
-    let mut jobs = JobRunner::new(config.runs_dir.clone());
+    let mut jobs = JobRunner::new(config.runs_dir.clone(), config.policies_dir.clone());
     let result = loop {
         let msg = match inbound.message().await {
             Ok(Some(m)) => m,
