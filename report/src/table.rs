@@ -87,7 +87,12 @@ fn below(a: (f64, f64), b: (f64, f64)) -> bool {
     a.0 + a.1 < b.0 - b.1
 }
 
-/// One scenario's comparison of MADDPG-Fine with Greedy-Fine, in words.
+/// Whether a larger value of `metric` is better (image quality) or a smaller one (the rest).
+fn higher_is_better(metric: &str) -> bool {
+    metric == "image_quality"
+}
+
+/// One scenario's comparison of MADDPG-Fine with Greedy-Fine's completion time, in words.
 fn headline(cells: &[&Cell]) -> Option<String> {
     let find = |m: &str| cells.iter().find(|c| c.method == m).copied();
     let ours = find("maddpg")?.stat("completion_time")?;
@@ -95,6 +100,38 @@ fn headline(cells: &[&Cell]) -> Option<String> {
     let change = 100.0 * (ours.0 - greedy.0) / greedy.0;
     let apart = if below(ours, greedy) { "intervals apart" } else { "intervals overlap" };
     Some(format!("MADDPG-Fine's completion time is {change:+.1}% of Greedy-Fine's ({apart})."))
+}
+
+/// MADDPG-Fine against each of the other three methods on each figure's metric: "better",
+/// "better, apart" (95% intervals do not overlap), "worse" or "—".
+fn versus(cells: &[&Cell]) -> Option<String> {
+    let ours = cells.iter().find(|c| c.method == "maddpg" && c.eval.is_some())?;
+    let mut out = String::from("| MADDPG-Fine vs | ");
+    out.push_str(&COMPARISONS.iter().map(|c| c.1).collect::<Vec<_>>().join(" | "));
+    out.push_str(" |\n|---|");
+    out.push_str(&"---|".repeat(COMPARISONS.len()));
+    out.push('\n');
+    for rival in ["greedy-fine", "iql", "cddpg"] {
+        let Some(other) = cells.iter().find(|c| c.method == rival && c.eval.is_some()) else { continue };
+        let verdicts: Vec<String> = COMPARISONS
+            .iter()
+            .map(|(_, metric, _)| match (ours.stat(metric), other.stat(metric)) {
+                (Some(a), Some(b)) => {
+                    let (good, bad) = if higher_is_better(metric) { (b, a) } else { (a, b) };
+                    if below(good, bad) {
+                        "better, apart".to_string()
+                    } else if good.0 < bad.0 {
+                        "better".to_string()
+                    } else {
+                        "worse".to_string()
+                    }
+                }
+                _ => "—".to_string(),
+            })
+            .collect();
+        let _ = writeln!(out, "| {} | {} |", other.label, verdicts.join(" | "));
+    }
+    Some(out)
 }
 
 /// The markdown summary: settings, one table per scenario, what could not run.
@@ -139,6 +176,9 @@ pub fn markdown(report: &Report) -> String {
         out.push('\n');
         if let Some(line) = headline(&cells) {
             let _ = writeln!(out, "{line}\n");
+        }
+        if let Some(table) = versus(&cells) {
+            let _ = writeln!(out, "{table}");
         }
         for cell in cells.iter().filter(|c| c.eval.is_none()) {
             let _ = writeln!(out, "- {} not evaluated: {}", cell.label, cell.missing.as_deref().unwrap_or("unknown"));

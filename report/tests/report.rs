@@ -71,6 +71,8 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
         assert!(md.contains(c.label()), "summary names {}", c.label());
     }
     assert!(md.contains("MADDPG-Fine's completion time is"), "{md}");
+    let versus = md.lines().find(|l| l.starts_with("| Greedy-Fine | better") || l.starts_with("| Greedy-Fine | worse"));
+    assert!(versus.is_some(), "a verdict per metric against Greedy-Fine: {md}");
     let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
     assert_eq!(curves.lines().count(), 1 + 2);
 }
