@@ -80,7 +80,7 @@ async fn bad_requests_get_4xx_json_naming_the_field() {
         (serde_json::json!({ "spec": spec }).to_string(), 400, Some("spec.task_points[0].radius")),
         (serde_json::json!({ "preset": { "name": "huge", "seed": 1 } }).to_string(), 400, Some("preset.name")),
         (
-            serde_json::json!({ "preset": { "name": "small", "seed": 1 }, "policy": "maddpg" }).to_string(),
+            serde_json::json!({ "preset": { "name": "small", "seed": 1 }, "policy": "ppo" }).to_string(),
             400,
             Some("policy"),
         ),

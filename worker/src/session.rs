@@ -46,7 +46,7 @@ impl MissionPolicy {
     /// The policy a lease asks for: a learned one from the library, picked for the mission's
     /// fleet, or a rule-based method (Greedy-Fine for a name the worker does not know).
     fn for_grant(grant: &v1::LeaseGrant, library: &PolicyLibrary) -> Self {
-        if let Some((path, p)) = library.pick(&grant.policy, grant.fleet as usize) {
+        if let Some((path, p)) = library.pick(&grant.policy, grant.fleet as usize).filter(|(_, p)| p.decentralised()) {
             tracing::info!(mission = %grant.mission_id, file = %path.display(), "flying a learned policy");
             return MissionPolicy::Learned(Box::new(p.clone()));
         }
