@@ -98,8 +98,12 @@ fn headline(cells: &[&Cell]) -> Option<String> {
     let ours = find("maddpg")?.stat("completion_time")?;
     let greedy = find("greedy-fine")?.stat("completion_time")?;
     let change = 100.0 * (ours.0 - greedy.0) / greedy.0;
-    let apart = if below(ours, greedy) { "intervals apart" } else { "intervals overlap" };
-    Some(format!("MADDPG-Fine's completion time is {change:+.1}% of Greedy-Fine's ({apart})."))
+    let apart = if below(ours, greedy) || below(greedy, ours) { "intervals apart" } else { "intervals overlap" };
+    let side = if change < 0.0 { "shorter" } else { "longer" };
+    Some(format!(
+        "MADDPG-Fine's completion time is {:.1}% {side} than Greedy-Fine's ({apart}; the paper's headline is at least 25% shorter).",
+        change.abs()
+    ))
 }
 
 /// MADDPG-Fine against each of the other three methods on each figure's metric: "better",
