@@ -15,9 +15,11 @@
 //! - [`maddpg`]: MADDPG-Fine, the paper's learner.
 //! - [`iql`]: independent Q-learning, the decentralised baseline.
 //! - [`cddpg`]: Centralized-DDPG, the centralised baseline.
-//! - [`inspection_env`]: Kestrel's mission as a [`env::MultiAgentEnv`].
+//! - [`inspection_env`]: Kestrel's mission as a [`env::MultiAgentEnv`], the move head in the
+//!   steering frame ([`inspection_env::MoveFrame`]).
 //! - [`policy`]: a trained policy for execution ([`policy::LearnedPolicy`]), core's `Policy`
-//!   on plain forward passes, and its file.
+//!   on plain forward passes, per UAV for workers, its file, and the folder of shipped ones
+//!   ([`policy::PolicyLibrary`]).
 //! - [`trainer`]: one training run as the CLI and workers start it (run folder, resume).
 //! - [`simple_spread`]: a port of PettingZoo/MPE2 `simple_spread_v3`, equal to the Python
 //!   environment step for step, the peer environment the learners are proven on.
