@@ -107,7 +107,7 @@ fn headline(cells: &[&Cell]) -> Option<String> {
 }
 
 /// MADDPG-Fine against each of the other three methods on each figure's metric: "better",
-/// "better, apart" (95% intervals do not overlap), "worse" or "—".
+/// "better, apart" (95% intervals do not overlap), "equal", "worse" or "—".
 fn versus(cells: &[&Cell]) -> Option<String> {
     let ours = cells.iter().find(|c| c.method == "maddpg" && c.eval.is_some())?;
     let mut out = String::from("| MADDPG-Fine vs | ");
@@ -124,6 +124,8 @@ fn versus(cells: &[&Cell]) -> Option<String> {
                     let (good, bad) = if higher_is_better(metric) { (b, a) } else { (a, b) };
                     if below(good, bad) {
                         "better, apart".to_string()
+                    } else if (good.0 - bad.0).abs() <= 1e-9 * bad.0.abs().max(1.0) {
+                        "equal".to_string()
                     } else if good.0 < bad.0 {
                         "better".to_string()
                     } else {
