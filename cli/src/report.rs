@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use kestrel_report::{Contender, ReportConfig};
+use kestrel_report::{ReportConfig, Row};
 
 use crate::output;
 
@@ -48,7 +48,7 @@ pub fn run(args: ReportArgs) -> Result<()> {
         config.policies = dir;
     }
     config.validate()?;
-    let total = config.scenarios.len() as u64 * Contender::ALL.len() as u64 * u64::from(config.episodes);
+    let total = config.scenarios.len() as u64 * Row::ALL.len() as u64 * u64::from(config.episodes);
     let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
     bar.set_style(
         ProgressStyle::with_template("{msg:32} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")

@@ -3,6 +3,11 @@
 //! `learn/reference/maddpg_torch.py update` with the same shapes in one go.
 
 use candle_core::{Device, Tensor};
+
+// As in the `kestrel` binary that trains (cli/src/main.rs).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use kestrel_learn::env::ActionSpec;
 use kestrel_learn::maddpg::{Maddpg, MaddpgArgs};
@@ -28,9 +33,10 @@ fn batch(n: usize, od: usize, ad: usize, rng: &mut ChaCha8Rng) -> Batch {
 }
 
 fn update(c: &mut Criterion) {
+    let od = kestrel_core::observation::FEATURES;
     for (name, n, od, spec) in [
-        ("paper-default 7x(61 obs, 9 act)", 7, 61, ActionSpec { discrete: vec![3, 3], continuous: 3 }),
-        ("simple_spread 3x(18 obs, 5 act)", 3, 18, ActionSpec { discrete: vec![5], continuous: 0 }),
+        (format!("paper-default 7x({od} obs, 9 act)"), 7, od, ActionSpec { discrete: vec![3, 3], continuous: 3 }),
+        ("simple_spread 3x(18 obs, 5 act)".to_string(), 3, 18, ActionSpec { discrete: vec![5], continuous: 0 }),
     ] {
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let args = MaddpgArgs::paper(0);

@@ -11,7 +11,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use candle_core::{Device, Tensor};
+use candle_core::Tensor;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -28,12 +28,6 @@ use crate::run::{self, Learner, LoopArgs, RunHooks, TrainState};
 /// `[B, N·w]` (agent-major) → `[N, B, w]`: agent i's own slice as stack member i.
 fn per_agent(t: &Tensor, n: usize, w: usize) -> Result<Tensor> {
     Ok(t.reshape((t.dim(0)?, n, w))?.transpose(0, 1)?.contiguous()?)
-}
-
-/// The same `[B, w]` input for all `n` members: a stride-0 view, which candle's batched
-/// product reads without a copy.
-fn shared(t: &Tensor, n: usize) -> Result<Tensor> {
-    Ok(t.unsqueeze(0)?.broadcast_as((n, t.dim(0)?, t.dim(1)?))?)
 }
 
 /// Algorithm name in checkpoints, jobs and metrics.
@@ -167,10 +161,6 @@ pub struct Maddpg {
     /// Actor π_i(o_i) and centralised critic Q_i(o_1..o_N, a_1..a_N) of each agent (member i),
     /// targets and optimizers.
     nets: ActorCritic,
-    /// `[N, 1, N·act_dim]`: 1 on agent i's own action block in row i, for the actor update.
-    own_block: Tensor,
-    /// 1 − `own_block`: the other agents' blocks.
-    other_blocks: Tensor,
     /// Plain copies of the actors, refreshed after each update, for acting.
     snapshots: Vec<MlpSnapshot>,
 }
@@ -180,20 +170,7 @@ impl Maddpg {
     pub fn new(n: usize, obs_dim: usize, spec: ActionSpec, args: MaddpgArgs, rng: &mut ChaCha8Rng) -> Result<Self> {
         let act_dim = spec.dim();
         let nets = ActorCritic::new(n, (obs_dim, act_dim), n * (obs_dim + act_dim), &args, rng)?;
-        let mut mask = vec![0.0f32; n * n * act_dim];
-        for i in 0..n {
-            mask[i * n * act_dim + i * act_dim..i * n * act_dim + (i + 1) * act_dim].fill(1.0);
-        }
-        Ok(Maddpg {
-            n,
-            obs_dim,
-            own_block: Tensor::from_vec(mask.clone(), (n, 1, n * act_dim), &Device::Cpu)?,
-            other_blocks: Tensor::from_vec(mask.iter().map(|m| 1.0 - m).collect(), (n, 1, n * act_dim), &Device::Cpu)?,
-            snapshots: nets.actors.snapshots()?,
-            nets,
-            spec,
-            args,
-        })
+        Ok(Maddpg { n, obs_dim, snapshots: nets.actors.snapshots()?, nets, spec, args })
     }
 
     /// The joint action for a joint observation; each agent sees only its own slice.
@@ -226,15 +203,19 @@ impl Maddpg {
         let args = &self.args;
         let b = batch.obs.dim(0)?;
         let per_agent = |t: &Tensor, w: usize| per_agent(t, n, w);
-        let shared = |t: &Tensor| shared(t, n);
         // Actor: agent i's own action re-chosen (relaxed) in row i, the others' from the buffer.
         let raw = self.nets.actors.forward(&per_agent(&batch.obs, od)?)?;
         let noise = policy_head::gumbel_noise(&self.spec, n, b, rng)?;
-        let own = policy_head::act_tensor(&self.spec, &raw, Some(&noise))?.repeat((1, 1, n))?;
-        let replayed = batch.act.unsqueeze(0)?;
-        let joint_act = (replayed.broadcast_mul(&self.other_blocks)? + own.broadcast_mul(&self.own_block)?)?;
-        let joint = Tensor::cat(&[&shared(&batch.obs)?, &joint_act], 2)?;
-        let q_pi = self.nets.critics.forward_frozen(&joint)?;
+        let own = policy_head::act_tensor(&self.spec, &raw, Some(&noise))?;
+        // Critic i's first layer is linear in its input, so on (o, a_1..π_i..a_N) it is its value
+        // on the replayed (o, a), shared by every critic and one product for all, plus its
+        // weights on agent i's action block times (π_i − a_i): no joint input per critic.
+        let replayed = Tensor::cat(&[&batch.obs, &batch.act], 1)?;
+        let base = self.nets.critics.first_layer_shared(&replayed, true)?;
+        let own_cols = self.nets.critics.first_layer_columns(|i| n * od + i * ad, ad, true)?;
+        let change = (own - per_agent(&batch.act, ad)?)?;
+        let first = (base + change.matmul(&own_cols.transpose(1, 2)?)?)?;
+        let q_pi = self.nets.critics.forward_from_first(first, true)?;
         let reg = raw.sqr()?.mean(2)?.mean(1)?.sum_all()?.affine(args.actor_reg, 0.0)?;
         let actor_loss = if args.bc_alpha > 0.0 {
             // TD3+BC: λ Q with λ = α / mean|Q|, plus the squared distance to the demonstrated
@@ -260,18 +241,16 @@ impl Maddpg {
         let args = &self.args;
         let b = batch.obs.dim(0)?;
         let per_agent = |t: &Tensor, w: usize| per_agent(t, n, w);
-        let shared = |t: &Tensor| shared(t, n);
         // Critic target from the target networks, held constant.
         let raw_next = self.nets.target_actors.forward_frozen(&per_agent(&batch.next_obs, od)?)?;
         let noise = policy_head::gumbel_noise(&self.spec, n, b, rng)?;
         let next_act =
             policy_head::act_tensor(&self.spec, &raw_next, Some(&noise))?.transpose(0, 1)?.reshape((b, n * ad))?;
-        let q_next =
-            self.nets.target_critics.forward_frozen(&shared(&Tensor::cat(&[&batch.next_obs, &next_act], 1)?)?)?;
+        let q_next = self.nets.target_critics.forward_shared(&Tensor::cat(&[&batch.next_obs, &next_act], 1)?, true)?;
         let rew = batch.rew.t()?.unsqueeze(2)?;
         let not_done = (1.0 - &batch.done)?.unsqueeze(0)?;
         let y = (rew + q_next.broadcast_mul(&not_done)?.affine(args.gamma, 0.0)?)?.detach();
-        let q = self.nets.critics.forward(&shared(&Tensor::cat(&[&batch.obs, &batch.act], 1)?)?)?;
+        let q = self.nets.critics.forward_shared(&Tensor::cat(&[&batch.obs, &batch.act], 1)?, false)?;
         let critic_loss = (q - y)?.sqr()?.mean(1)?.sum_all()?;
         self.nets.critic_opt.step(&critic_loss.backward()?)?;
         Ok(f64::from(critic_loss.to_scalar::<f32>()?) / n as f64)

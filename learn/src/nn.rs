@@ -85,21 +85,79 @@ impl MlpStack {
     /// over the batch, several times slower than the product's.
     /// Held constant, the bias is broadcast (no reduction follows).
     fn forward_with(&self, x: &Tensor, frozen: bool) -> Result<Tensor> {
-        let (members, batch) = (x.dim(0)?, x.dim(1)?);
-        let ones = if frozen { None } else { Some(Tensor::ones((members, batch, 1), DType::F32, &Device::Cpu)?) };
-        let mut h = x.clone();
-        for (k, layer) in self.layers.iter().enumerate() {
-            let (w, b) = (layer.weight.as_tensor(), layer.bias.as_tensor());
-            let wx = if frozen { h.matmul(&w.detach().transpose(1, 2)?)? } else { h.matmul(&w.transpose(1, 2)?)? };
-            h = match &ones {
-                Some(ones) => (wx + ones.matmul(b)?)?,
-                None => wx.broadcast_add(&b.detach())?,
-            };
-            if k + 1 < self.layers.len() {
-                h = h.relu()?;
-            }
+        let ones = self.ones(x.dim(0)?, x.dim(1)?, frozen)?;
+        let first = self.affine(0, &x.matmul(&self.weight(0, frozen)?.transpose(1, 2)?)?, ones.as_ref())?;
+        self.forward_after_first(first, ones.as_ref(), frozen)
+    }
+
+    /// The column of ones a trainable bias is multiplied by (none when `frozen`).
+    fn ones(&self, members: usize, batch: usize, frozen: bool) -> Result<Option<Tensor>> {
+        Ok(if frozen { None } else { Some(Tensor::ones((members, batch, 1), DType::F32, &Device::Cpu)?) })
+    }
+
+    /// Layer `k`'s weights, detached when `frozen`.
+    fn weight(&self, k: usize, frozen: bool) -> Result<Tensor> {
+        let w = self.layers[k].weight.as_tensor();
+        Ok(if frozen { w.detach() } else { w.clone() })
+    }
+
+    /// `wx + b_k` for `wx` of shape `[members, B, out_k]`: `wx + ones · b_k` when trainable
+    /// (see [`Self::forward_with`] for why), a broadcast of the detached bias when `ones` is None.
+    fn affine(&self, k: usize, wx: &Tensor, ones: Option<&Tensor>) -> Result<Tensor> {
+        let b = self.layers[k].bias.as_tensor();
+        Ok(match ones {
+            Some(ones) => (wx + ones.matmul(b)?)?,
+            None => wx.broadcast_add(&b.detach())?,
+        })
+    }
+
+    /// The layers after the first, from the first layer's output before its activation.
+    fn forward_after_first(&self, first: Tensor, ones: Option<&Tensor>, frozen: bool) -> Result<Tensor> {
+        let mut h = first;
+        for k in 1..self.layers.len() {
+            h = h.relu()?;
+            h = self.affine(k, &h.matmul(&self.weight(k, frozen)?.transpose(1, 2)?)?, ones)?;
         }
         Ok(h)
+    }
+
+    /// The first layer of every member on one input `[B, in]` that they all see (MADDPG's
+    /// critics on the joint state and action), before its activation: `[members, B, out]`. One
+    /// product `[B, in] × [in, members · out]` where a batched product would run one per member.
+    pub fn first_layer_shared(&self, x: &Tensor, frozen: bool) -> Result<Tensor> {
+        self.affine(0, &self.shared_product(x, frozen)?, self.ones(self.members, x.dim(0)?, frozen)?.as_ref())
+    }
+
+    /// `x W_kᵀ` of the first layer for every member k at once, `[members, B, out]`.
+    fn shared_product(&self, x: &Tensor, frozen: bool) -> Result<Tensor> {
+        let (members, out, input) = (self.members, self.sizes[1], self.sizes[0]);
+        let w = self.weight(0, frozen)?.reshape((members * out, input))?;
+        Ok(x.matmul(&w.t()?)?.reshape((x.dim(0)?, members, out))?.transpose(0, 1)?.contiguous()?)
+    }
+
+    /// [`Self::forward`] (or, `frozen`, [`Self::forward_frozen`]) of one input `[B, in]` that
+    /// every member sees: `[members, B, out]`.
+    pub fn forward_shared(&self, x: &Tensor, frozen: bool) -> Result<Tensor> {
+        let ones = self.ones(self.members, x.dim(0)?, frozen)?;
+        let first = self.affine(0, &self.shared_product(x, frozen)?, ones.as_ref())?;
+        self.forward_after_first(first, ones.as_ref(), frozen)
+    }
+
+    /// The rest of a forward pass from a first-layer output computed elsewhere (a shared first
+    /// layer with a per-member correction), held constant when `frozen`.
+    pub fn forward_from_first(&self, first: Tensor, frozen: bool) -> Result<Tensor> {
+        let ones = self.ones(first.dim(0)?, first.dim(1)?, frozen)?;
+        self.forward_after_first(first, ones.as_ref(), frozen)
+    }
+
+    /// Member k's first-layer weights on inputs `offset(k) .. offset(k) + width`, stacked:
+    /// `[members, out, width]`, detached when `frozen`.
+    pub fn first_layer_columns(&self, offset: impl Fn(usize) -> usize, width: usize, frozen: bool) -> Result<Tensor> {
+        let w = self.weight(0, frozen)?;
+        let cols = (0..self.members)
+            .map(|k| w.get(k)?.narrow(1, offset(k), width))
+            .collect::<candle_core::Result<Vec<_>>>()?;
+        Ok(Tensor::stack(&cols, 0)?)
     }
 
     /// The trainable variables, in a fixed order (weight, bias per layer), each with the
@@ -321,5 +379,53 @@ mod tests {
         assert!((after - (0.75 * before + 0.25 * source)).abs() < 1e-6);
         let copy = online.duplicate().unwrap();
         assert_eq!(copy.snapshot(0).unwrap().weights_t, online.snapshot(0).unwrap().weights_t);
+    }
+
+    fn close(a: &Tensor, b: &Tensor) -> f32 {
+        (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap()
+    }
+
+    #[test]
+    fn a_shared_input_gives_each_member_s_forward_pass() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let stack = MlpStack::new(4, &[11, 16, 8, 1], &mut rng).unwrap();
+        let x: Vec<f32> = (0..5 * 11).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let x = Tensor::from_vec(x, (5, 11), &Device::Cpu).unwrap();
+        let each = x.unsqueeze(0).unwrap().repeat((4, 1, 1)).unwrap();
+        for frozen in [false, true] {
+            let want = if frozen { stack.forward_frozen(&each) } else { stack.forward(&each) }.unwrap();
+            assert!(close(&stack.forward_shared(&x, frozen).unwrap(), &want) < 1e-5);
+        }
+    }
+
+    #[test]
+    fn a_first_layer_correction_equals_the_forward_pass_on_the_changed_input() {
+        // Member k sees the shared input with its own block (columns 3 + 2k, 3 + 2k + 1) replaced:
+        // MADDPG's critic on (o, a_1..π_k..a_N).
+        let mut rng = ChaCha8Rng::seed_from_u64(10);
+        let (members, width, input) = (3, 2, 3 + 3 * 2);
+        let stack = MlpStack::new(members, &[input, 16, 1], &mut rng).unwrap();
+        let x: Vec<f32> = (0..4 * input).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let x = Tensor::from_vec(x, (4, input), &Device::Cpu).unwrap();
+        let z: Vec<f32> = (0..members * 4 * width).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let z = Tensor::from_vec(z, (members, 4, width), &Device::Cpu).unwrap();
+        let offset = |k: usize| 3 + k * width;
+        let changed: Vec<Tensor> = (0..members)
+            .map(|k| {
+                let (before, after) = (
+                    x.narrow(1, 0, offset(k)).unwrap(),
+                    x.narrow(1, offset(k) + width, input - offset(k) - width).unwrap(),
+                );
+                Tensor::cat(&[&before, &z.get(k).unwrap(), &after], 1).unwrap()
+            })
+            .collect();
+        let want = stack.forward_frozen(&Tensor::stack(&changed, 0).unwrap()).unwrap();
+        let own: Vec<Tensor> = (0..members).map(|k| x.narrow(1, offset(k), width).unwrap()).collect();
+        let change = (z - Tensor::stack(&own, 0).unwrap()).unwrap();
+        let cols = stack.first_layer_columns(offset, width, true).unwrap();
+        let first = (stack.first_layer_shared(&x, true).unwrap()
+            + change.matmul(&cols.transpose(1, 2).unwrap()).unwrap())
+        .unwrap();
+        assert!(close(&stack.forward_from_first(first, true).unwrap(), &want) < 1e-5);
     }
 }

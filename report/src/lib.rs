@@ -105,41 +105,41 @@ impl ReportConfig {
 
 /// A row of the report: a rule-based method or a learned one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Contender {
+pub enum Row {
     /// Greedy-Fine or an ablation.
     Rule(Method),
     /// MADDPG-Fine, IQL or Centralized-DDPG.
     Learned(Algo),
 }
 
-impl Contender {
+impl Row {
     /// The report's rows in order: the four methods of figures 7-10, then the two ablations.
-    pub const ALL: [Contender; 6] = [
-        Contender::Learned(Algo::Maddpg),
-        Contender::Rule(Method::GreedyFine),
-        Contender::Learned(Algo::Iql),
-        Contender::Learned(Algo::Cddpg),
-        Contender::Rule(Method::NoScreening),
-        Contender::Rule(Method::NoFeedback),
+    pub const ALL: [Row; 6] = [
+        Row::Learned(Algo::Maddpg),
+        Row::Rule(Method::GreedyFine),
+        Row::Learned(Algo::Iql),
+        Row::Learned(Algo::Cddpg),
+        Row::Rule(Method::NoScreening),
+        Row::Rule(Method::NoFeedback),
     ];
 
     /// Name as the command line spells it.
     pub fn name(self) -> &'static str {
         match self {
-            Contender::Rule(m) => m.name(),
-            Contender::Learned(a) => a.name(),
+            Row::Rule(m) => m.name(),
+            Row::Learned(a) => a.name(),
         }
     }
 
     /// Name as the paper writes it.
     pub fn label(self) -> &'static str {
         match self {
-            Contender::Learned(Algo::Maddpg) => "MADDPG-Fine",
-            Contender::Learned(Algo::Iql) => "IQL",
-            Contender::Learned(Algo::Cddpg) => "Centralized-DDPG",
-            Contender::Rule(Method::GreedyFine) => "Greedy-Fine",
-            Contender::Rule(Method::NoScreening) => "no screening",
-            Contender::Rule(Method::NoFeedback) => "no feedback",
+            Row::Learned(Algo::Maddpg) => "MADDPG-Fine",
+            Row::Learned(Algo::Iql) => "IQL",
+            Row::Learned(Algo::Cddpg) => "Centralized-DDPG",
+            Row::Rule(Method::GreedyFine) => "Greedy-Fine",
+            Row::Rule(Method::NoScreening) => "no screening",
+            Row::Rule(Method::NoFeedback) => "no feedback",
         }
     }
 }
@@ -176,7 +176,7 @@ pub struct Report {
     pub config: ReportConfig,
     /// Screener of every evaluation.
     pub screener: String,
-    /// Every (scenario, method) pair, scenario-major in [`Contender::ALL`] order.
+    /// Every (scenario, method) pair, scenario-major in [`Row::ALL`] order.
     pub cells: Vec<Cell>,
     /// MADDPG-Fine's training curve per scenario, where one was found.
     pub curves: Vec<Curve>,
@@ -200,7 +200,7 @@ pub fn build(
         if let Some(curve) = sources::curve(&config.policies, Algo::Maddpg, preset.name()) {
             curves.push(curve);
         }
-        for contender in Contender::ALL {
+        for contender in Row::ALL {
             let mut cell = Cell {
                 scenario: preset.name().to_string(),
                 method: contender.name().to_string(),
@@ -225,11 +225,11 @@ pub fn build(
                 go_on
             };
             let result = match contender {
-                Contender::Rule(method) => {
+                Row::Rule(method) => {
                     let s = screener().map_err(ReportError::Screener)?;
                     Some(eval::evaluate(&scenario, method, config.episodes, config.seed, s, &mut on_episode))
                 }
-                Contender::Learned(algo) => match sources::policy(&config.policies, algo, preset.name()) {
+                Row::Learned(algo) => match sources::policy(&config.policies, algo, preset.name()) {
                     Ok((path, mut policy)) => {
                         cell.policy = Some(path);
                         let s = screener().map_err(ReportError::Screener)?;

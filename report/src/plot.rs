@@ -8,7 +8,7 @@ use std::sync::Once;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::{Contender, Curve, Report};
+use crate::{Curve, Report, Row};
 
 /// Pixel size of every figure.
 const SIZE: (u32, u32) = (1500, 540);
@@ -16,7 +16,7 @@ const SIZE: (u32, u32) = (1500, 540);
 /// The font every label is drawn with (DejaVu Sans, its licence beside it).
 static FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
-/// One colour per row of [`Contender::ALL`], and per scale in the curve figures.
+/// One colour per row of [`Row::ALL`], and per scale in the curve figures.
 const COLOURS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
@@ -112,7 +112,7 @@ pub fn curves(path: &Path, curves: &[Curve], metric: &str, label: &str) -> Resul
 }
 
 /// Short names under the bars.
-fn short(c: Contender) -> &'static str {
+fn short(c: Row) -> &'static str {
     match c.label() {
         "MADDPG-Fine" => "MADDPG",
         "Centralized-DDPG" => "C-DDPG",
@@ -133,11 +133,10 @@ pub fn bars(path: &Path, report: &Report, metric: &str, label: &str) -> Result<(
     title.draw(&Text::new(label.to_string(), (16, 10), ("sans-serif", 24).into_font())).map_err(text)?;
     let scenarios: Vec<&str> = report.config.scenarios.iter().map(|p| p.name()).collect();
     let panels = body.split_evenly((1, scenarios.len().max(1)));
-    let m = Contender::ALL.len() as i32;
+    let m = Row::ALL.len() as i32;
     for (panel, scenario) in panels.iter().zip(&scenarios) {
-        let row = |c: Contender| report.cells.iter().find(|x| x.scenario == *scenario && x.method == c.name());
-        let stats: Vec<Option<(f64, f64)>> =
-            Contender::ALL.iter().map(|&c| row(c).and_then(|x| x.stat(metric))).collect();
+        let row = |c: Row| report.cells.iter().find(|x| x.scenario == *scenario && x.method == c.name());
+        let stats: Vec<Option<(f64, f64)>> = Row::ALL.iter().map(|&c| row(c).and_then(|x| x.stat(metric))).collect();
         let top = stats.iter().flatten().map(|(mean, ci)| mean + ci).fold(0.0, f64::max);
         let top = if top > 0.0 { top * 1.12 } else { 1.0 };
         let mut chart = ChartBuilder::on(panel)
@@ -152,9 +151,7 @@ pub fn bars(path: &Path, report: &Report, metric: &str, label: &str) -> Result<(
             .disable_x_mesh()
             .label_style(("sans-serif", 14))
             .x_label_formatter(&|x| match x {
-                SegmentValue::CenterOf(j) => {
-                    Contender::ALL.get(*j as usize).map_or_else(String::new, |&c| short(c).into())
-                }
+                SegmentValue::CenterOf(j) => Row::ALL.get(*j as usize).map_or_else(String::new, |&c| short(c).into()),
                 _ => String::new(),
             })
             .draw()

@@ -9,7 +9,7 @@ use kestrel_core::Preset;
 use kestrel_core::screening::Screener;
 use kestrel_core::surrogate::CalibratedSurrogate;
 use kestrel_learn::trainer::{self, Algo, TrainSpec};
-use kestrel_report::{Contender, ReportConfig, ReportError};
+use kestrel_report::{ReportConfig, ReportError, Row};
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("kestrel-report-{name}-{}", std::process::id()));
@@ -67,7 +67,7 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
     let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     assert_eq!(episodes.lines().count(), 1 + 4 * 3);
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
-    for c in Contender::ALL {
+    for c in Row::ALL {
         assert!(md.contains(c.label()), "summary names {}", c.label());
     }
     assert!(md.contains("MADDPG-Fine's completion time is"), "{md}");
