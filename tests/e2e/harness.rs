@@ -172,6 +172,19 @@ pub async fn wait_for(
     }
 }
 
+/// Polls a job until it is neither queued nor running, or panics after `limit`; returns it.
+pub async fn wait_job(rest: &Rest, id: &str, limit: Duration) -> serde_json::Value {
+    let start = Instant::now();
+    loop {
+        let j = rest.get_json(&format!("/jobs/{id}")).await.unwrap();
+        if j["status"] != "running" && j["status"] != "queued" {
+            return j;
+        }
+        assert!(start.elapsed() < limit, "job stuck: {j}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
 /// Submits a preset mission over REST.
 pub async fn submit(rest: &Rest, preset: &str, seed: u64, lockstep: bool) -> kestrel_client::Mission {
     let body = serde_json::json!({ "preset": { "name": preset, "seed": seed }, "lockstep": lockstep });

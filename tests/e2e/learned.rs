@@ -8,7 +8,7 @@ use kestrel_core::Preset;
 use kestrel_core::eval::{Scenario, evaluate_policy, policy_options};
 use kestrel_learn::policy::LearnedPolicy;
 
-use crate::harness::{Server, Worker, kestrel, temp_dir, wait_for};
+use crate::harness::{Server, Worker, kestrel, temp_dir, wait_for, wait_job};
 
 /// Trains MADDPG-Fine on `small` for two episodes and lays its policy and curve out as shipped.
 fn train_small(dir: &std::path::Path) -> std::path::PathBuf {
@@ -123,15 +123,7 @@ async fn a_report_job_runs_on_a_worker_and_writes_the_figures() {
     let spec = serde_json::json!({ "scenarios": ["small"], "episodes": 2, "seed": 1000 });
     let job = rest.post_json("/jobs", &serde_json::json!({ "kind": "report", "spec": spec })).await.unwrap();
     let id = job["id"].as_str().unwrap().to_string();
-    let start = std::time::Instant::now();
-    let done = loop {
-        let j = rest.get_json(&format!("/jobs/{id}")).await.unwrap();
-        if j["status"] != "running" && j["status"] != "queued" {
-            break j;
-        }
-        assert!(start.elapsed() < Duration::from_secs(120), "report job stuck: {j}");
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    };
+    let done = wait_job(&rest, &id, Duration::from_secs(120)).await;
     assert_eq!(done["status"], "succeeded", "{done}");
     let result = &done["result"];
     let files: Vec<&str> = result["files"].as_array().unwrap().iter().filter_map(|f| f.as_str()).collect();

@@ -97,14 +97,7 @@ async fn a_job_whose_worker_dies_is_restarted_by_another_and_succeeds() {
     assert!(first_worker.is_string());
     doomed.kill();
     let _rescuer = Worker::start(&server, 1, "rescuer");
-    let done = loop {
-        let j = rest.get_json(&format!("/jobs/{id}")).await.unwrap();
-        if j["status"] != "running" && j["status"] != "queued" {
-            break j;
-        }
-        assert!(start.elapsed() < Duration::from_secs(180), "job stuck: {j}");
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    };
+    let done = wait_job(&rest, &id, Duration::from_secs(180)).await;
     assert_eq!(done["status"], "succeeded", "{done}");
     assert_ne!(done["worker_id"], first_worker, "a second worker finished it");
     let steps: std::collections::BTreeSet<i64> =

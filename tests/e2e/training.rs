@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use kestrel_client::Rest;
 use kestrel_client::grpc;
 
-use crate::harness::{Server, Worker, temp_dir};
+use crate::harness::{Server, Worker, temp_dir, wait_job};
 
 /// The job's metric rows (one page holds up to 100,000: every row of these jobs).
 async fn metrics(rest: &Rest, id: &str) -> Vec<serde_json::Value> {
@@ -19,18 +19,6 @@ async fn metrics(rest: &Rest, id: &str) -> Vec<serde_json::Value> {
 /// Highest episode reported so far.
 async fn last_episode(rest: &Rest, id: &str) -> Option<i64> {
     metrics(rest, id).await.iter().filter_map(|m| m["step"].as_i64()).max()
-}
-
-async fn wait_status(rest: &Rest, id: &str, limit: Duration) -> serde_json::Value {
-    let start = Instant::now();
-    loop {
-        let j = rest.get_json(&format!("/jobs/{id}")).await.unwrap();
-        if j["status"] != "running" && j["status"] != "queued" {
-            return j;
-        }
-        assert!(start.elapsed() < limit, "job stuck: {j}");
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -49,7 +37,7 @@ async fn a_train_job_survives_its_worker_dying_and_resumes_from_the_checkpoint()
     }
     doomed.kill();
     let _rescuer = Worker::start(&server, 1, "rescuer");
-    let done = wait_status(&rest, &id, Duration::from_secs(240)).await;
+    let done = wait_job(&rest, &id, Duration::from_secs(240)).await;
     assert_eq!(done["status"], "succeeded", "{done}");
     let result = &done["result"];
     let resumed = result["summary"]["resumed_from"].as_u64().expect("the rescuer resumed from a checkpoint");
