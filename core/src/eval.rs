@@ -73,6 +73,16 @@ pub fn policy_options(policy: &str) -> Option<EnvOptions> {
         .then(|| EnvOptions { control_uplink: policy == "cddpg", ..EnvOptions::default() })
 }
 
+/// The learned policies a worker flies per UAV from its local observation alone; Centralized-DDPG's
+/// joint actor needs every UAV's observation at once, so it runs in-process only.
+pub const DECENTRALISED_LEARNERS: [&str; 2] = ["maddpg", "iql"];
+
+/// The policies a networked mission can be flown with: the rule-based methods and
+/// [`DECENTRALISED_LEARNERS`].
+pub fn mission_policy_names() -> Vec<&'static str> {
+    Method::ALL.iter().map(|m| m.name()).chain(DECENTRALISED_LEARNERS).collect()
+}
+
 /// Every name [`policy_options`] knows, rule-based first.
 pub fn policy_names() -> Vec<&'static str> {
     Method::ALL.iter().map(|m| m.name()).chain(crate::train::ALGORITHMS).collect()

@@ -90,6 +90,18 @@ impl Missions {
     /// with the same idempotency key created it).
     pub async fn create(&self, req: CreateMission) -> Result<(MissionRecord, bool), ApiError> {
         let options = policy_options(&req.policy)?;
+        if !kestrel_core::eval::mission_policy_names().contains(&req.policy.as_str()) {
+            return Err(ApiError::invalid(
+                "policy",
+                format!(
+                    "'{}' needs every UAV's observation at one controller, and workers fly each UAV from its own; \
+                     choose one of {} (evaluate '{}' with `kestrel eval`)",
+                    req.policy,
+                    kestrel_core::eval::mission_policy_names().join(", "),
+                    req.policy
+                ),
+            ));
+        }
         let mut env = Environment::new(req.spec.clone(), options)?;
         env.reset(req.seed);
         let id = uuid::Uuid::new_v4().simple().to_string();

@@ -102,6 +102,10 @@ async fn unknown_policies_are_refused_by_name() {
     }
     let err = answer.expect("U0 answered").unwrap_err().to_string();
     assert!(err.contains("policy") && err.contains("maddpg"), "{err}");
+    // Centralized-DDPG's joint actor cannot be flown UAV by UAV: refused, not left waiting.
+    let body = serde_json::json!({ "preset": { "name": "small", "seed": 1 }, "policy": "cddpg" });
+    let err = rest.create_mission(&body, None).await.unwrap_err().to_string();
+    assert!(err.contains("policy") && err.contains("every UAV"), "{err}");
     // A report over seeds that training uses is refused, naming the field.
     let out = kestrel().args(["report", "--seed", "4294967290", "--quiet"]).output().unwrap();
     assert!(!out.status.success());
