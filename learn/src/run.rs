@@ -163,7 +163,7 @@ pub struct LoopArgs {
 /// Seed of training episode `episode` of run `seed`: at or above 2³², so no training mission is
 /// one of the held-out evaluation seeds (which are below 2³²).
 pub fn training_seed(seed: u64, episode: u64) -> u64 {
-    (1 << 32) + seed.wrapping_mul(1 << 20).wrapping_add(episode)
+    kestrel_core::eval::FIRST_TRAINING_SEED + seed.wrapping_mul(1 << 20).wrapping_add(episode)
 }
 
 /// The training loop (algorithm 1's outer loops): episodes of acting with exploration and

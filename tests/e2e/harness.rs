@@ -188,11 +188,19 @@ pub async fn wait_job(rest: &Rest, id: &str, limit: Duration) -> serde_json::Val
 /// Submits a preset mission over REST.
 pub async fn submit(rest: &Rest, preset: &str, seed: u64, lockstep: bool) -> kestrel_client::Mission {
     let body = serde_json::json!({ "preset": { "name": preset, "seed": seed }, "lockstep": lockstep });
+    create_mission(rest, &body).await.unwrap_or_else(|e| panic!("submit failed: {e}"))
+}
+
+/// `POST /missions` with `body` once U0 answers (retrying while it is not reachable yet); U0's
+/// answer, a refusal included.
+pub async fn create_mission(
+    rest: &Rest,
+    body: &serde_json::Value,
+) -> Result<kestrel_client::Mission, kestrel_client::ClientError> {
     for _ in 0..100 {
-        match rest.create_mission(&body, None).await {
-            Ok(m) => return m,
+        match rest.create_mission(body, None).await {
             Err(kestrel_client::ClientError::Http(_)) => tokio::time::sleep(Duration::from_millis(50)).await,
-            Err(e) => panic!("submit failed: {e}"),
+            answer => return answer,
         }
     }
     panic!("U0 never answered");

@@ -8,7 +8,7 @@ use kestrel_core::Preset;
 use kestrel_core::eval::{Scenario, evaluate_policy, policy_options};
 use kestrel_learn::policy::LearnedPolicy;
 
-use crate::harness::{Server, Worker, kestrel, temp_dir, wait_for, wait_job};
+use crate::harness::{Server, Worker, create_mission, kestrel, temp_dir, wait_for, wait_job};
 
 /// Trains MADDPG-Fine on `small` for two episodes and lays its policy and curve out as shipped.
 fn train_small(dir: &std::path::Path) -> std::path::PathBuf {
@@ -37,18 +37,7 @@ async fn workers_fly_a_learned_policy_decentralised_and_match_in_process() {
     let _b = Worker::start_with_policies(&server, 2, "b", Some(&policies));
     let rest = server.rest();
     let body = serde_json::json!({ "preset": { "name": "small", "seed": 1000 }, "seed": 1000, "policy": "maddpg", "lockstep": true });
-    let mut created = None;
-    for _ in 0..100 {
-        match rest.create_mission(&body, None).await {
-            Ok(m) => {
-                created = Some(m);
-                break;
-            }
-            Err(kestrel_client::ClientError::Http(_)) => tokio::time::sleep(Duration::from_millis(50)).await,
-            Err(e) => panic!("submit failed: {e}"),
-        }
-    }
-    let mission = created.expect("U0 answered");
+    let mission = create_mission(&rest, &body).await.expect("U0 accepts a maddpg mission");
     let done = wait_for(&rest, &mission.id, Duration::from_secs(120), |m| m.status != "running").await;
     assert_eq!(done.status, "completed", "{:?}", done.error);
     let remote: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
@@ -90,17 +79,7 @@ async fn unknown_policies_are_refused_by_name() {
     let server = Server::start(&dir, 2000);
     let rest = server.rest();
     let body = serde_json::json!({ "preset": { "name": "small", "seed": 1 }, "policy": "ppo" });
-    let mut answer = None;
-    for _ in 0..100 {
-        match rest.create_mission(&body, None).await {
-            Err(kestrel_client::ClientError::Http(_)) => tokio::time::sleep(Duration::from_millis(50)).await,
-            other => {
-                answer = Some(other);
-                break;
-            }
-        }
-    }
-    let err = answer.expect("U0 answered").unwrap_err().to_string();
+    let err = create_mission(&rest, &body).await.unwrap_err().to_string();
     assert!(err.contains("policy") && err.contains("maddpg"), "{err}");
     // Centralized-DDPG's joint actor cannot be flown UAV by UAV: refused, not left waiting.
     let body = serde_json::json!({ "preset": { "name": "small", "seed": 1 }, "policy": "cddpg" });
