@@ -103,9 +103,9 @@ impl Cddpg {
         let mut bc = Adam::new(self.nets.actors.vars(), 1, self.args.bc_lr, Some(self.args.max_grad_norm));
         for _ in 0..self.args.pretrain_steps {
             let batch = buffer.sample(b, rng)?;
-            let raw = self.nets.actors.forward(&batch.obs.unsqueeze(0)?)?.reshape((1, b * self.n, ad))?;
-            let got = policy_head::act_tensor(&self.spec, &raw, None)?.reshape((1, b, self.n * ad))?;
-            let loss = (got - batch.act.unsqueeze(0)?)?.sqr()?.mean_all()?;
+            let raw = self.nets.actors.forward(&batch.obs.unsqueeze(0)?)?.reshape((b * self.n, ad))?;
+            let want = batch.act.reshape((b * self.n, ad))?;
+            let loss = policy_head::imitation_loss(&self.spec, &raw, &want)?.mean_all()?;
             bc.step(&loss.backward()?)?;
         }
         self.nets.target_actors.soft_update(&self.nets.actors, 1.0)?;

@@ -41,6 +41,10 @@ pub struct MoveFrame {
 /// limit, and without this margin a learned actor could never land exactly on its viewpoint.
 const SATURATION: f64 = 0.95;
 
+/// Move-head outputs within ± this count as 0: a tanh head is never exactly 0 either, and a
+/// residual sideways drift of millimetres keeps a UAV off the viewpoint it must image from.
+const DEAD_ZONE: f64 = 0.05;
+
 impl MoveFrame {
     /// The frame of a UAV from its local observation only.
     pub fn of(o: &LocalObservation) -> Self {
@@ -50,21 +54,32 @@ impl MoveFrame {
         MoveFrame { toward, side, up: side.cross(&dir), speed: o.max_speed }
     }
 
-    /// The velocity of move-head output `m`, each coordinate in [-1, 1] (beyond ±[`SATURATION`]
-    /// is full scale).
+    /// The velocity of move-head output `m`, each coordinate in [-1, 1]: within ±[`DEAD_ZONE`]
+    /// none, beyond ±[`SATURATION`] full scale, linear between.
     pub fn velocity(&self, m: [f64; 3]) -> Vec3 {
-        let m = m.map(|x| (x / SATURATION).clamp(-1.0, 1.0));
+        let m = m.map(|x| x.signum() * ((x.abs() - DEAD_ZONE) / (SATURATION - DEAD_ZONE)).clamp(0.0, 1.0));
         self.toward * m[0] + (self.side * m[1] + self.up * m[2]) * self.speed
     }
 
-    /// The move-head output of velocity `v`, within ±[`SATURATION`]: (0.95, 0, 0) for the
-    /// steering velocity.
+    /// The move-head output of velocity `v`: 0 where a coordinate is 0, ±1 where it is full
+    /// (so (1, 0, 0) for the steering velocity), between the thresholds where it is partial. A
+    /// demonstration stored at a threshold itself would pull a cloned tanh head to just inside
+    /// it (0.945: 0.5% short of the viewpoint every step, never landing); ±1 pulls it past.
     pub fn coordinates(&self, v: Vec3) -> [f64; 3] {
         let t = self.toward.norm_squared();
         let along = if t > 1e-12 { v.dot(&self.toward) / t } else { 0.0 };
         let rest = v - self.toward * along;
         let s = self.speed.max(1e-9);
-        [along, rest.dot(&self.side) / s, rest.dot(&self.up) / s].map(|x| x.clamp(-1.0, 1.0) * SATURATION)
+        [along, rest.dot(&self.side) / s, rest.dot(&self.up) / s].map(|x| {
+            let x = x.clamp(-1.0, 1.0);
+            if x.abs() >= 1.0 - 1e-9 {
+                x.signum()
+            } else if x.abs() <= 1e-12 {
+                0.0
+            } else {
+                x.signum() * (DEAD_ZONE + x.abs() * (SATURATION - DEAD_ZONE))
+            }
+        })
     }
 }
 
@@ -217,12 +232,12 @@ mod tests {
             let m = MoveFrame::of(&o).coordinates(greedy);
             if target.norm() > 0.0 {
                 assert!(
-                    (m[0] - SATURATION).abs() < 1e-9 && m[1].abs() < 1e-9 && m[2].abs() < 1e-9,
+                    (m[0] - 1.0).abs() < 1e-9 && m[1].abs() < 1e-9 && m[2].abs() < 1e-9,
                     "{target:?}: {m:?}"
                 );
             }
-            for full in [SATURATION, 0.99, 1.0] {
-                let v = MoveFrame::of(&o).velocity([full, 0.0, 0.0]);
+            for (full, drift) in [(SATURATION, 0.0), (0.99, DEAD_ZONE), (1.0, -0.01)] {
+                let v = MoveFrame::of(&o).velocity([full, drift, -drift]);
                 assert!((v - greedy).norm() < 1e-9, "{target:?}");
             }
         }

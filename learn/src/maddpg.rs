@@ -222,9 +222,9 @@ impl Maddpg {
             // action on demonstrated rows.
             let lambda = (q_pi.abs()?.mean(1)?.detach().affine(1.0, 1e-6)?.recip()? * args.bc_alpha)?;
             let q_term = (q_pi.mean(1)? * lambda)?.sum_all()?.neg()?;
-            let greedy = policy_head::act_tensor(&self.spec, &raw, None)?;
-            let want = batch.act.reshape((b, n, ad))?.transpose(0, 1)?;
-            let gap = (greedy - want)?.sqr()?.mean(2)?.unsqueeze(2)?.broadcast_mul(&batch.demo.unsqueeze(0)?)?;
+            let want = per_agent(&batch.act, ad)?;
+            let gap = policy_head::imitation_loss(&self.spec, &raw, &want)?.unsqueeze(2)?;
+            let gap = gap.broadcast_mul(&batch.demo.unsqueeze(0)?)?;
             (q_term + gap.mean(1)?.sum_all()? + reg)?
         } else {
             (q_pi.mean(1)?.sum_all()?.neg()? + reg)?
@@ -256,17 +256,17 @@ impl Maddpg {
         Ok(f64::from(critic_loss.to_scalar::<f32>()?) / n as f64)
     }
 
-    /// Behaviour cloning (the actors toward the stored demonstrated actions, mean squared error
-    /// of the greedy action), then critic-only TD steps so Q first learns the cloned policy.
+    /// Behaviour cloning (the actors toward the stored demonstrated actions,
+    /// [`policy_head::imitation_loss`]), then critic-only TD steps so Q first learns the cloned policy.
     fn pretrain_from(&mut self, buffer: &ReplayBuffer, rng: &mut ChaCha8Rng) -> Result<()> {
         let (n, od, b) = (self.n, self.obs_dim, self.args.batch_size);
         let mut bc = Adam::new(self.nets.actors.vars(), n, self.args.bc_lr, Some(self.args.max_grad_norm));
         for _ in 0..self.args.pretrain_steps {
             let batch = buffer.sample(b, rng)?;
             let obs = batch.obs.reshape((b, n, od))?.transpose(0, 1)?.contiguous()?;
-            let want = batch.act.reshape((b, n, self.spec.dim()))?.transpose(0, 1)?;
-            let got = policy_head::act_tensor(&self.spec, &self.nets.actors.forward(&obs)?, None)?;
-            let loss = (got - want)?.sqr()?.mean(2)?.mean(1)?.sum_all()?;
+            let want = per_agent(&batch.act, n, self.spec.dim())?;
+            let loss = policy_head::imitation_loss(&self.spec, &self.nets.actors.forward(&obs)?, &want)?;
+            let loss = loss.mean(1)?.sum_all()?;
             bc.step(&loss.backward()?)?;
         }
         self.nets.target_actors.soft_update(&self.nets.actors, 1.0)?;

@@ -108,6 +108,33 @@ pub fn act_tensor(spec: &ActionSpec, raw: &Tensor, noise: Option<&Tensor>) -> Re
     Ok(Tensor::cat(&parts, last)?)
 }
 
+/// Behaviour-cloning loss of raw outputs toward demonstrated actions (both `[..., spec.dim()]`,
+/// the demonstrations' discrete heads one-hot), one value per row: the cross-entropy of each
+/// discrete head plus the squared error of the continuous part, summed. Cross-entropy rather
+/// than squared error on the softmax: a rare choice (Greedy-Fine shoots on one step in seven)
+/// still wins its argmax where the demonstrator took it (docs/model.md, "Demonstrations").
+pub fn imitation_loss(spec: &ActionSpec, raw: &Tensor, want: &Tensor) -> Result<Tensor> {
+    let last = raw.rank() - 1;
+    let mut loss: Option<Tensor> = None;
+    let mut add = |t: Tensor| -> Result<()> {
+        loss = Some(match loss.take() {
+            Some(l) => (l + t)?,
+            None => t,
+        });
+        Ok(())
+    };
+    for (o, n) in spec.heads() {
+        let log_p = candle_nn::ops::log_softmax(&raw.narrow(last, o, n)?, last)?;
+        add((log_p * want.narrow(last, o, n)?)?.sum(last)?.neg()?)?;
+    }
+    if spec.continuous > 0 {
+        let c = spec.continuous_offset();
+        let got = raw.narrow(last, c, spec.continuous)?.tanh()?;
+        add((got - want.narrow(last, c, spec.continuous)?)?.sqr()?.sum(last)?)?;
+    }
+    loss.ok_or_else(|| candle_core::Error::Msg("an action spec with no heads".into()).into())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -142,6 +169,21 @@ mod tests {
         let grads = (a * weights).unwrap().sum_all().unwrap().backward().unwrap();
         let g = grads.get(raw.as_tensor()).expect("a gradient").to_vec2::<f32>().unwrap();
         assert!(g[0].iter().all(|v| v.abs() > 1e-4), "every raw output moves the action: {g:?}");
+    }
+
+    #[test]
+    fn imitation_loss_is_cross_entropy_plus_squared_error_and_least_at_the_demonstration() {
+        let raw = Tensor::new(&[[0.5f32, -1.0, 2.0, 0.1, 0.3, 0.2, -0.4]], &Device::Cpu).unwrap();
+        let want = Tensor::new(&[[1.0f32, 0.0, 0.0, 0.0, 1.0, 0.0, 0.5]], &Device::Cpu).unwrap();
+        let got = imitation_loss(&spec(), &raw, &want).unwrap().to_vec1::<f32>().unwrap();
+        let ce = |x: &[f32], k: usize| -(x[k] - x.iter().map(|v| v.exp()).sum::<f32>().ln());
+        let expected =
+            ce(&[0.5, -1.0, 2.0], 0) + ce(&[0.1, 0.3], 1) + (0.2f32.tanh() - 0.0).powi(2) + ((-0.4f32).tanh() - 0.5).powi(2);
+        assert!((got[0] - expected).abs() < 1e-5, "{got:?} against {expected}");
+        // Raw outputs that pick the demonstrated action cost less.
+        let close = Tensor::new(&[[4.0f32, -4.0, -4.0, -4.0, 4.0, 0.0, 0.549]], &Device::Cpu).unwrap();
+        let near = imitation_loss(&spec(), &close, &want).unwrap().to_vec1::<f32>().unwrap();
+        assert!(near[0] < 0.01 && near[0] < got[0], "{near:?}");
     }
 
     #[test]
