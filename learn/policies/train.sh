@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # Trains the shipped policies and lays them out here: <algo>-<scenario>.safetensors (the actors,
-# or IQL's Q-networks, or Centralized-DDPG's joint actor) and, for MADDPG-Fine, whose curves are
-# figures 4-6, <algo>-<scenario>.metrics.jsonl (the run's per-episode curve, cut to those metrics
-# and the mission's coverage).
+# or IQL's Q-networks, or Centralized-DDPG's joint actor) and <algo>-<scenario>.metrics.jsonl
+# (the run's per-episode curve, cut by cut_metrics.py to what `kestrel report` draws).
 # Usage: learn/policies/train.sh [algo ...]   (default: maddpg iql cddpg; every scale)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -17,15 +16,6 @@ for algo in $algos; do
     # Greedy-Fine demonstration episodes (docs/model.md, "Learning").
     "$kestrel" train --algo "$algo" --scenario "$scenario" --seed 1 --demo-episodes 50 --out "$run" --quiet
     cp "$run/policy.safetensors" "$here/$algo-$scenario.safetensors"
-    [ "$algo" = maddpg ] || continue
-    python3 - "$run/metrics.jsonl" "$here/$algo-$scenario.metrics.jsonl" <<'PY'
-import json, sys
-keep = {"charts/episodic_return", "losses/actor_loss", "losses/critic_loss", "mission/coverage", "mission/completed"}
-with open(sys.argv[1]) as src, open(sys.argv[2], "w") as dst:
-    for line in src:
-        r = json.loads(line)
-        r["metrics"] = [[k, round(v, 5)] for k, v in r["metrics"] if k in keep and v is not None]
-        dst.write(json.dumps(r, separators=(",", ":")) + "\n")
-PY
+    python3 "$here/cut_metrics.py" "$run/metrics.jsonl" "$here/$algo-$scenario.metrics.jsonl"
   done
 done

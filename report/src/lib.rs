@@ -178,7 +178,7 @@ pub struct Report {
     pub screener: String,
     /// Every (scenario, method) pair, scenario-major in [`Row::ALL`] order.
     pub cells: Vec<Cell>,
-    /// MADDPG-Fine's training curve per scenario, where one was found.
+    /// Each learner's training curve per scenario, where one was found.
     pub curves: Vec<Curve>,
 }
 
@@ -197,9 +197,7 @@ pub fn build(
     let mut stopped = false;
     for &preset in &config.scenarios {
         let scenario = Scenario::Preset(preset);
-        if let Some(curve) = sources::curve(&config.policies, Algo::Maddpg, preset.name()) {
-            curves.push(curve);
-        }
+        curves.extend(Algo::ALL.iter().filter_map(|&algo| sources::curve(&config.policies, algo, preset.name())));
         for contender in Row::ALL {
             let mut cell = Cell {
                 scenario: preset.name().to_string(),
@@ -269,7 +267,26 @@ pub const COMPARISONS: [(&str, &str, &str); 4] = [
     ("fig10_image_quality.png", "image_quality", "image quality score"),
 ];
 
-/// The training-curve figures: file name, the metric in `metrics.jsonl`, its axis label.
+/// Figures 7-10 over training: file name, the mission metric in `metrics.jsonl`, the same
+/// metric in an evaluation (for Greedy-Fine's line), its axis label.
+pub const TRAINING: [(&str, &str, &str, &str); 4] = [
+    ("fig7_completion_time_training.png", "mission/completion_time", "completion_time", "task completion time (steps)"),
+    (
+        "fig8_total_bandwidth_training.png",
+        "mission/total_bandwidth",
+        "total_bandwidth",
+        "total bandwidth (upload units)",
+    ),
+    (
+        "fig9_avg_movement_distance_training.png",
+        "mission/avg_movement_distance",
+        "avg_movement_distance",
+        "average movement distance per UAV",
+    ),
+    ("fig10_image_quality_training.png", "mission/image_quality", "image_quality", "image quality score"),
+];
+
+/// MADDPG-Fine's training-curve figures: file name, the metric in `metrics.jsonl`, its axis label.
 pub const CURVES: [(&str, &str, &str); 3] = [
     ("fig4_reward.png", kestrel_learn::run::EPISODIC_RETURN, "episode reward (team sum)"),
     ("fig5_actor_loss.png", kestrel_learn::run::ACTOR_LOSS, "actor loss"),
@@ -298,9 +315,15 @@ impl Report {
         put("episodes.csv", table::episodes_csv(self).into_bytes())?;
         put("curves.csv", table::curves_csv(self).into_bytes())?;
         put("summary.md", table::markdown(self).into_bytes())?;
+        let maddpg: Vec<Curve> = self.curves.iter().filter(|c| c.algo == Algo::Maddpg.name()).cloned().collect();
         for (file, metric, label) in CURVES {
             let path = dir.join(file);
-            plot::curves(&path, &self.curves, metric, label).map_err(|e| io(&path, &e))?;
+            plot::curves(&path, &maddpg, metric, label).map_err(|e| io(&path, &e))?;
+            written.push(path);
+        }
+        for (file, metric, eval_metric, label) in TRAINING {
+            let path = dir.join(file);
+            plot::training(&path, self, metric, eval_metric, label).map_err(|e| io(&path, &e))?;
             written.push(path);
         }
         for (file, metric, label) in COMPARISONS {

@@ -1,12 +1,16 @@
-//! The figures as PNG: training curves over episodes (figures 4-6, one line per scale) and
-//! per-method bars with 95% intervals (figures 7-10, one panel per scale). Text uses the
-//! embedded DejaVu Sans, so no system font is needed.
+//! The figures as PNG: training curves over episodes (figures 4-6, one line per scale),
+//! per-method bars with 95% intervals on held-out seeds (figures 7-10, one panel per scale), and
+//! figures 7-10 over training (each learner's curve against Greedy-Fine's held-out mean). Text
+//! uses the embedded DejaVu Sans, so no system font is needed.
 
 use std::path::Path;
 use std::sync::Once;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+
+use kestrel_core::eval::Method;
+use kestrel_learn::trainer::Algo;
 
 use crate::{Curve, Report, Row};
 
@@ -90,7 +94,14 @@ pub fn curves(path: &Path, curves: &[Curve], metric: &str, label: &str) -> Resul
         .y_label_area_size(80)
         .build_cartesian_2d(0.0..x_max, y0..y1)
         .map_err(text)?;
-    chart.configure_mesh().x_desc("episode").y_desc(label).label_style(("sans-serif", 16)).draw().map_err(text)?;
+    chart
+        .configure_mesh()
+        .x_desc("episode")
+        .y_desc(label)
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(text)?;
     for (k, (curve, points)) in series.iter().enumerate() {
         let colour = COLOURS[k % COLOURS.len()];
         chart.draw_series(LineSeries::new(points.iter().copied(), colour.mix(0.2))).map_err(text)?;
@@ -108,6 +119,87 @@ pub fn curves(path: &Path, curves: &[Curve], metric: &str, label: &str) -> Resul
         .border_style(BLACK)
         .draw()
         .map_err(text)?;
+    root.present().map_err(text)
+}
+
+/// The colour of `row`, the same in every figure.
+fn colour_of(row: Row) -> RGBColor {
+    COLOURS[Row::ALL.iter().position(|r| *r == row).unwrap_or(0) % COLOURS.len()]
+}
+
+/// Figures 7-10 over training: one panel per scenario, each learner's `metric` (a mission
+/// metric of `metrics.jsonl`) over its training episodes, smoothed, and Greedy-Fine's held-out
+/// mean of `eval_metric` as a dashed line. Training episodes explore and fly training seeds, so
+/// the curves show the trend; the bars are the held-out comparison.
+pub fn training(path: &Path, report: &Report, metric: &str, eval_metric: &str, label: &str) -> Result<(), String> {
+    register_font();
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(text)?;
+    let (title, body) = root.split_vertically(44);
+    title.draw(&Text::new(format!("{label} over training"), (16, 10), ("sans-serif", 24).into_font())).map_err(text)?;
+    let scenarios: Vec<&str> = report.config.scenarios.iter().map(|p| p.name()).collect();
+    let panels = body.split_evenly((1, scenarios.len().max(1)));
+    for (panel, scenario) in panels.iter().zip(&scenarios) {
+        let series: Vec<(Row, Vec<(f64, f64)>)> = report
+            .curves
+            .iter()
+            .filter(|c| c.scenario == *scenario)
+            .filter_map(|c| Some((Row::Learned(Algo::from_name(&c.algo)?), c.series(metric))))
+            .filter(|(_, s)| !s.is_empty())
+            .map(|(row, s)| (row, smooth(&s, (s.len() / 40).max(1))))
+            .collect();
+        let greedy = report
+            .cells
+            .iter()
+            .find(|c| c.scenario == *scenario && c.method == Method::GreedyFine.name())
+            .and_then(|c| c.stat(eval_metric))
+            .map(|(mean, _)| mean);
+        let values = series.iter().flat_map(|(_, s)| s.iter().map(|p| p.1)).chain(greedy);
+        let Some((y0, y1)) = range(values) else {
+            empty(panel, scenario)?;
+            continue;
+        };
+        let x_max = series.iter().flat_map(|(_, s)| s.iter().map(|p| p.0)).fold(1.0, f64::max);
+        let mut chart = ChartBuilder::on(panel)
+            .caption(*scenario, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(34)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..x_max, y0..y1)
+            .map_err(text)?;
+        chart
+            .configure_mesh()
+            .x_desc("training episode")
+            .x_labels(5)
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(text)?;
+        for (row, points) in &series {
+            let colour = colour_of(*row);
+            chart
+                .draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(2)))
+                .map_err(text)?
+                .label(short(*row))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2)));
+        }
+        if let Some(g) = greedy {
+            let colour = colour_of(Row::Rule(Method::GreedyFine));
+            let style = colour.stroke_width(2);
+            chart
+                .draw_series(DashedLineSeries::new([(0.0, g), (x_max, g)], 10, 6, style))
+                .map_err(text)?
+                .label("Greedy (held-out)")
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+        }
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(text)?;
+    }
     root.present().map_err(text)
 }
 
@@ -158,7 +250,7 @@ pub fn bars(path: &Path, report: &Report, metric: &str, label: &str) -> Result<(
             .map_err(text)?;
         for (j, stat) in stats.iter().enumerate() {
             let j = j as i32;
-            let colour = COLOURS[j as usize % COLOURS.len()];
+            let colour = colour_of(Row::ALL[j as usize]);
             match stat {
                 Some((mean, ci)) => {
                     let mut bar = Rectangle::new(

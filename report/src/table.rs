@@ -4,7 +4,7 @@
 
 use std::fmt::Write;
 
-use crate::{COMPARISONS, CURVES, Cell, Report};
+use crate::{COMPARISONS, CURVES, Cell, Report, TRAINING};
 
 /// Metrics of `episodes.csv`, after the figures' four.
 const EXTRA: [&str; 5] = ["completed", "energy_used", "coverage", "key_coverage", "episode_return"];
@@ -46,7 +46,7 @@ pub fn episodes_csv(report: &Report) -> String {
 
 /// Training curves: `algo,scenario,episode,<curve metrics>`.
 pub fn curves_csv(report: &Report) -> String {
-    let names: Vec<&str> = CURVES.iter().map(|c| c.1).collect();
+    let names: Vec<&str> = CURVES.iter().map(|c| c.1).chain(TRAINING.iter().map(|c| c.1)).collect();
     let mut out = format!("algo,scenario,episode,{}\n", names.join(","));
     for curve in &report.curves {
         for r in &curve.episodes {

@@ -56,7 +56,7 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
 
     let out = temp("out");
     let files = report.write(&out).unwrap();
-    assert_eq!(files.len(), 5 + 7, "report.json, 3 CSV, summary.md, figures 4-10");
+    assert_eq!(files.len(), 5 + 7 + 4, "report.json, 3 CSV, summary.md, figures 4-10, figures 7-10 over training");
     for file in &files {
         let bytes = std::fs::read(file).unwrap();
         if file.extension().is_some_and(|e| e == "png") {
