@@ -231,10 +231,7 @@ mod tests {
             let greedy = steer(&o, o.target_offset);
             let m = MoveFrame::of(&o).coordinates(greedy);
             if target.norm() > 0.0 {
-                assert!(
-                    (m[0] - 1.0).abs() < 1e-9 && m[1].abs() < 1e-9 && m[2].abs() < 1e-9,
-                    "{target:?}: {m:?}"
-                );
+                assert!((m[0] - 1.0).abs() < 1e-9 && m[1].abs() < 1e-9 && m[2].abs() < 1e-9, "{target:?}: {m:?}");
             }
             for (full, drift) in [(SATURATION, 0.0), (0.99, DEAD_ZONE), (1.0, -0.01)] {
                 let v = MoveFrame::of(&o).velocity([full, drift, -drift]);

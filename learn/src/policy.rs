@@ -11,7 +11,6 @@ use std::path::Path;
 use kestrel_core::Action;
 use kestrel_core::observation::{FEATURES, LocalObservation};
 use kestrel_core::policy::Policy;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::cddpg;
@@ -21,7 +20,7 @@ use crate::error::{LearnError, Result};
 use crate::inspection_env::decode_action;
 use crate::iql::IqlActions;
 use crate::nn::MlpSnapshot;
-use crate::policy_head::{self, Sampling};
+use crate::policy_head;
 
 /// Where the policy shipped for `algo` on `scenario` lives: `learn/policies/<algo>-<scenario>.safetensors`
 /// in the source tree (the README there says how each was trained).
@@ -55,6 +54,10 @@ pub struct PolicyInfo {
     pub n_agents: usize,
     /// Discrete heads of one UAV's action.
     pub discrete: Vec<usize>,
+    /// Standard deviation of the Gaussian on the move head when executing (the training
+    /// noise; 0 for IQL and files from before it was recorded), see [`policy_head::execute`].
+    #[serde(default)]
+    pub move_noise_std: f64,
     /// Continuous width of one UAV's action.
     pub continuous: usize,
 }
@@ -196,10 +199,12 @@ impl LearnedPolicy {
     fn own_action(&self, i: usize, features: &[f32]) -> Option<Vec<f32>> {
         let spec = self.info.spec();
         match &self.executor {
-            Executor::Actors(actors) => Some(policy_head::act::<ChaCha8Rng>(
+            Executor::Actors(actors) => Some(policy_head::execute(
                 &spec,
                 &actors[i % actors.len()].forward(features),
-                Sampling::Greedy,
+                features,
+                i,
+                self.info.move_noise_std,
             )),
             Executor::QNetworks(nets) => {
                 let q = nets[i % nets.len()].forward(features);
@@ -213,7 +218,11 @@ impl LearnedPolicy {
     /// The joint action vector (agent-major) for the joint feature vector, without exploration.
     pub fn act_features(&self, joint_features: &[f32]) -> Vec<f32> {
         match &self.executor {
-            Executor::Joint(actor) => cddpg::joint_action(&self.info.spec(), &actor.forward(joint_features), None),
+            Executor::Joint(actor) => {
+                let (spec, raw) = (self.info.spec(), actor.forward(joint_features));
+                let mut rng = policy_head::observation_rng(joint_features, 0);
+                cddpg::joint_action(&spec, &raw, Some((&mut rng, 0.0, self.info.move_noise_std)))
+            }
             _ => joint_features
                 .chunks_exact(self.info.obs_dim)
                 .enumerate()

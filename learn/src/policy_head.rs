@@ -4,7 +4,8 @@
 //! twice: on tensors for training and on plain floats for execution.
 
 use candle_core::{Device, Tensor};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use crate::env::ActionSpec;
 use crate::error::Result;
@@ -73,6 +74,25 @@ pub fn act<R: Rng>(spec: &ActionSpec, raw: &[f32], sampling: Sampling<'_, R>) ->
         }
     }
     a
+}
+
+/// A generator seeded by what an agent sees (its feature vector's bits, FNV-1a, and its index):
+/// the same observation gives the same draw, so a stochastic policy executes reproducibly and a
+/// worker flying one UAV acts exactly as the in-process run, with no seed to hand around.
+pub fn observation_rng(features: &[f32], agent: usize) -> ChaCha8Rng {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for f in features {
+        h = (h ^ u64::from(f.to_bits())).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    ChaCha8Rng::seed_from_u64(h ^ (agent as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15))
+}
+
+/// How a trained actor acts on board (docs/model.md, "Execution"): the behaviour policy it was
+/// trained as, without ε: a Gumbel-softmax sample of each head and the move plus
+/// N(0, `noise_std`), clipped, drawn from [`observation_rng`] of `features`.
+pub fn execute(spec: &ActionSpec, raw: &[f32], features: &[f32], agent: usize, noise_std: f64) -> Vec<f32> {
+    let mut rng = observation_rng(features, agent);
+    act(spec, raw, Sampling::Explore { rng: &mut rng, epsilon: 0.0, noise_std })
 }
 
 /// Gumbel noise for raw outputs of shape `[members, batch, spec.dim()]` (zeros on the
@@ -177,13 +197,27 @@ mod tests {
         let want = Tensor::new(&[[1.0f32, 0.0, 0.0, 0.0, 1.0, 0.0, 0.5]], &Device::Cpu).unwrap();
         let got = imitation_loss(&spec(), &raw, &want).unwrap().to_vec1::<f32>().unwrap();
         let ce = |x: &[f32], k: usize| -(x[k] - x.iter().map(|v| v.exp()).sum::<f32>().ln());
-        let expected =
-            ce(&[0.5, -1.0, 2.0], 0) + ce(&[0.1, 0.3], 1) + (0.2f32.tanh() - 0.0).powi(2) + ((-0.4f32).tanh() - 0.5).powi(2);
+        let expected = ce(&[0.5, -1.0, 2.0], 0)
+            + ce(&[0.1, 0.3], 1)
+            + (0.2f32.tanh() - 0.0).powi(2)
+            + ((-0.4f32).tanh() - 0.5).powi(2);
         assert!((got[0] - expected).abs() < 1e-5, "{got:?} against {expected}");
         // Raw outputs that pick the demonstrated action cost less.
         let close = Tensor::new(&[[4.0f32, -4.0, -4.0, -4.0, 4.0, 0.0, 0.549]], &Device::Cpu).unwrap();
         let near = imitation_loss(&spec(), &close, &want).unwrap().to_vec1::<f32>().unwrap();
         assert!(near[0] < 0.01 && near[0] < got[0], "{near:?}");
+    }
+
+    #[test]
+    fn execution_is_a_function_of_the_observation() {
+        let raw = vec![0.2f32, 0.1, 0.0, 0.3, -0.2, 0.5, -0.4];
+        let (a, b) = ([1.0f32, 2.0, 3.0], [1.0f32, 2.0, 3.0001]);
+        let once = execute(&spec(), &raw, &a, 0, 0.1);
+        assert_eq!(once, execute(&spec(), &raw, &a, 0, 0.1), "same observation, same action");
+        let draws: Vec<Vec<f32>> = (0..20).map(|k| execute(&spec(), &raw, &[k as f32], 0, 0.1)).collect();
+        assert!(draws.iter().any(|d| *d != draws[0]), "other observations, other draws");
+        assert_ne!(once, execute(&spec(), &raw, &b, 0, 0.1));
+        assert_ne!(once, execute(&spec(), &raw, &a, 1, 0.1), "each agent its own draw");
     }
 
     #[test]

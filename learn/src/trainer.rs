@@ -221,7 +221,7 @@ pub fn run(
     };
     let start = Instant::now();
     let episodes_planned = spec.episodes.unwrap_or_else(|| spec.algo.default_episodes(&spec.scenario));
-    let (executor, (n_agents, obs_dim, action)) = match preset {
+    let (executor, move_noise_std, (n_agents, obs_dim, action)) = match preset {
         None => train_on(&mut SpreadEnv::new(SpreadConfig::default()), spec, episodes_planned, true, &mut hooks)?,
         Some(p) => {
             train_on(&mut InspectionEnv::new(p, spec.algo.env_options()), spec, episodes_planned, false, &mut hooks)?
@@ -243,6 +243,7 @@ pub fn run(
         obs_dim,
         n_agents,
         discrete: action.discrete,
+        move_noise_std,
         continuous: action.continuous,
     };
     let policy = LearnedPolicy::new(info, executor)?;
@@ -264,31 +265,33 @@ pub fn run(
 
 /// Train `spec.algo` on `env` for `episodes` with the algorithm's arguments for the scenario
 /// (the reference setting on simple_spread, the paper's on inspection); returns its executor and
-/// the environment's shapes (agents, observation width, action).
+/// the move noise it executes with (its training noise) and the environment's shapes (agents,
+/// observation width, action).
 fn train_on<E: MultiAgentEnv>(
     env: &mut E,
     spec: &TrainSpec,
     episodes: u64,
     spread: bool,
     hooks: &mut RunHooks<'_>,
-) -> Result<(Executor, (usize, usize, crate::env::ActionSpec))> {
+) -> Result<(Executor, f64, (usize, usize, crate::env::ActionSpec))> {
     let maddpg_args = || {
         let mut a = if spread { MaddpgArgs::simple_spread(spec.seed) } else { MaddpgArgs::paper(spec.seed) };
         a.episodes = episodes;
         a.demo_episodes = spec.demo_episodes;
         a
     };
-    let executor = match spec.algo {
-        Algo::Maddpg => Executor::Actors(maddpg::train(env, &maddpg_args(), hooks)?.actors().to_vec()),
-        Algo::Cddpg => Executor::Joint(cddpg::train(env, &maddpg_args(), hooks)?.actor().clone()),
+    let noise = maddpg_args().noise_std;
+    let (executor, noise) = match spec.algo {
+        Algo::Maddpg => (Executor::Actors(maddpg::train(env, &maddpg_args(), hooks)?.actors().to_vec()), noise),
+        Algo::Cddpg => (Executor::Joint(cddpg::train(env, &maddpg_args(), hooks)?.actor().clone()), noise),
         Algo::Iql => {
             let mut a = IqlArgs::paper(spec.seed);
             a.episodes = episodes;
             a.demo_episodes = spec.demo_episodes;
-            Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec())
+            (Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec()), 0.0)
         }
     };
-    Ok((executor, (env.n_agents(), env.obs_dim(), env.action_spec())))
+    Ok((executor, noise, (env.n_agents(), env.obs_dim(), env.action_spec())))
 }
 
 /// Mean team-sum return of a simple_spread policy over the held-out episodes.

@@ -56,4 +56,3 @@ fn the_clone_shoots_where_greedy_fine_shoots_and_surveys_alone() {
     assert!(recall > 0.8, "the clone takes {clone_shots_there} of Greedy-Fine's {demo_shots} shots");
     assert!(coverage > 0.9, "the clone alone covers {coverage:.3} of the elements");
 }
-
