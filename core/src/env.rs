@@ -40,8 +40,6 @@ const FINE_QUALITY_MARGIN: f64 = 0.1;
 const RETRY_CLOSER: f64 = 0.85;
 /// Extra angle in degrees added to the least view separation when laying out view slots.
 const SLOT_ANGLE_MARGIN_DEG: f64 = 5.0;
-/// A shot within this distance of a coarse viewpoint uses it up.
-const VIEWPOINT_TOLERANCE: f64 = 0.5;
 
 /// Who screens an image: the UAV on board, or U0 after upload.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -1040,7 +1038,7 @@ impl Environment {
         if let Assignment::Coarse(j) = u.assignment {
             let survey = &mut self.surveys[j];
             for (k, vp) in survey.viewpoints.iter().enumerate() {
-                if !survey.used[k] && (vp - p).norm() <= VIEWPOINT_TOLERANCE {
+                if !survey.used[k] && (vp - p).norm() <= crate::observation::ARRIVAL_TOLERANCE {
                     survey.used[k] = true;
                     self.touched.push(j);
                 }

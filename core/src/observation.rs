@@ -122,10 +122,16 @@ fn one_hot(kind: AssignmentKind) -> [f32; 3] {
     }
 }
 
+/// How close to a viewpoint (metres) counts as on it: a survey shot taken this close uses the
+/// viewpoint up, and [`LocalObservation::at_target`] says so.
+pub const ARRIVAL_TOLERANCE: f64 = 0.5;
+
 impl LocalObservation {
-    /// Whether the UAV is on its viewpoint (steering brings it there exactly).
+    /// Whether the UAV is on its viewpoint: within [`ARRIVAL_TOLERANCE`], where a shot uses the
+    /// viewpoint up (steering brings Greedy-Fine there exactly; a learned actor's noisy move
+    /// lands close).
     pub fn at_target(&self) -> bool {
-        self.target_offset.norm() <= 1e-6
+        self.target_offset.norm() <= ARRIVAL_TOLERANCE
     }
 
     /// Writes the flat, roughly unit-scaled feature vector (positions divided by `scale`, the
