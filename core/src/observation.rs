@@ -128,10 +128,16 @@ pub const ARRIVAL_TOLERANCE: f64 = 0.5;
 
 impl LocalObservation {
     /// Whether the UAV is on its viewpoint: within [`ARRIVAL_TOLERANCE`], where a shot uses the
-    /// viewpoint up (steering brings Greedy-Fine there exactly; a learned actor's noisy move
-    /// lands close).
+    /// viewpoint up (a learned actor's noisy move lands close, not exactly).
     pub fn at_target(&self) -> bool {
         self.target_offset.norm() <= ARRIVAL_TOLERANCE
+    }
+
+    /// Whether the UAV has landed exactly on its viewpoint, where steering brings it: Greedy-Fine
+    /// shoots from there (from up to [`ARRIVAL_TOLERANCE`] off, it completed fewer
+    /// `paper-default` missions: 11 of 20 validation seeds 5000.. against 13).
+    pub fn landed(&self) -> bool {
+        self.target_offset.norm() <= 1e-6
     }
 
     /// Writes the flat, roughly unit-scaled feature vector (positions divided by `scale`, the

@@ -32,7 +32,7 @@ fn act_one(o: &LocalObservation) -> Action {
     if o.assignment == AssignmentKind::Idle {
         return Action { movement: idle_movement(o), ..Default::default() };
     }
-    let arrived = o.at_target();
+    let arrived = o.landed();
     let shoot = if o.fine_mode != o.wants_fine_resolution {
         Shoot::AdjustResolution
     } else if arrived {
