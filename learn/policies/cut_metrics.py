@@ -12,8 +12,6 @@ KEEP = {
     "charts/episodic_return",
     "losses/actor_loss",
     "losses/critic_loss",
-    "mission/coverage",
-    "mission/completed",
     "mission/completion_time",
     "mission/total_bandwidth",
     "mission/avg_movement_distance",
