@@ -1,6 +1,6 @@
 //! A trained policy for execution, as plain forward passes, saved as safetensors with what it
 //! was trained on. MADDPG-Fine runs one actor per UAV on that UAV's own observation
-//! (decentralised); IQL one Q-network per UAV, greedy over its discretised actions
+//! (decentralised), sampled as it was trained ([`policy_head::execute`]); IQL one Q-network per UAV, greedy over its discretised actions
 //! (decentralised); Centralized-DDPG one actor on the joint observation (centralised: it needs
 //! every UAV's state each step, which its evaluation counts as uplink). It implements core's
 //! [`Policy`], so evaluation, missions and workers run it like Greedy-Fine.

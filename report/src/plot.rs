@@ -7,6 +7,7 @@ use std::path::Path;
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use kestrel_core::eval::Method;
@@ -105,21 +106,34 @@ pub fn curves(path: &Path, curves: &[Curve], metric: &str, label: &str) -> Resul
     for (k, (curve, points)) in series.iter().enumerate() {
         let colour = COLOURS[k % COLOURS.len()];
         chart.draw_series(LineSeries::new(points.iter().copied(), colour.mix(0.2))).map_err(text)?;
-        let window = (points.len() / 40).max(1);
+        let window = trend_window(points);
         chart
             .draw_series(LineSeries::new(smooth(points, window), colour.stroke_width(2)))
             .map_err(text)?
             .label(format!("{} (mean of {window})", curve.scenario))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2)));
     }
+    legend(&mut chart, 16)?;
+    root.present().map_err(text)
+}
+
+/// The line chart every curve figure draws on: episodes across, the metric up.
+type LineChart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The series labels of `chart`, boxed, in text of `size`.
+fn legend<'a, 'b: 'a>(chart: &mut LineChart<'a, 'b>, size: u32) -> Result<(), String> {
     chart
         .configure_series_labels()
-        .label_font(("sans-serif", 16))
+        .label_font(("sans-serif", size))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()
-        .map_err(text)?;
-    root.present().map_err(text)
+        .map_err(text)
+}
+
+/// The smoothing window of a curve of `points` (a fortieth of it), so every figure reads alike.
+fn trend_window(points: &[(f64, f64)]) -> usize {
+    (points.len() / 40).max(1)
 }
 
 /// The colour of `row`, the same in every figure.
@@ -146,7 +160,7 @@ pub fn training(path: &Path, report: &Report, metric: &str, eval_metric: &str, l
             .filter(|c| c.scenario == *scenario)
             .filter_map(|c| Some((Row::Learned(Algo::from_name(&c.algo)?), c.series(metric))))
             .filter(|(_, s)| !s.is_empty())
-            .map(|(row, s)| (row, smooth(&s, (s.len() / 40).max(1))))
+            .map(|(row, s)| (row, smooth(&s, trend_window(&s))))
             .collect();
         let greedy = report
             .cells
@@ -192,13 +206,7 @@ pub fn training(path: &Path, report: &Report, metric: &str, eval_metric: &str, l
                 .label("Greedy (held-out)")
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
         }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(text)?;
+        legend(&mut chart, 14)?;
     }
     root.present().map_err(text)
 }
