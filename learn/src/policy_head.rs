@@ -135,24 +135,17 @@ pub fn act_tensor(spec: &ActionSpec, raw: &Tensor, noise: Option<&Tensor>) -> Re
 /// still wins its argmax where the demonstrator took it (docs/model.md, "Demonstrations").
 pub fn imitation_loss(spec: &ActionSpec, raw: &Tensor, want: &Tensor) -> Result<Tensor> {
     let last = raw.rank() - 1;
-    let mut loss: Option<Tensor> = None;
-    let mut add = |t: Tensor| -> Result<()> {
-        loss = Some(match loss.take() {
-            Some(l) => (l + t)?,
-            None => t,
-        });
-        Ok(())
-    };
+    let mut parts = Vec::with_capacity(spec.discrete.len() + 1);
     for (o, n) in spec.heads() {
         let log_p = candle_nn::ops::log_softmax(&raw.narrow(last, o, n)?, last)?;
-        add((log_p * want.narrow(last, o, n)?)?.sum(last)?.neg()?)?;
+        parts.push((log_p * want.narrow(last, o, n)?)?.sum(last)?.neg()?);
     }
     if spec.continuous > 0 {
         let c = spec.continuous_offset();
         let got = raw.narrow(last, c, spec.continuous)?.tanh()?;
-        add((got - want.narrow(last, c, spec.continuous)?)?.sqr()?.sum(last)?)?;
+        parts.push((got - want.narrow(last, c, spec.continuous)?)?.sqr()?.sum(last)?);
     }
-    loss.ok_or_else(|| candle_core::Error::Msg("an action spec with no heads".into()).into())
+    Ok(Tensor::stack(&parts, 0)?.sum(0)?)
 }
 
 #[cfg(test)]

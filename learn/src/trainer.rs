@@ -280,17 +280,18 @@ fn train_on<E: MultiAgentEnv>(
         a.demo_episodes = spec.demo_episodes;
         a
     };
-    let noise = maddpg_args().noise_std;
-    let (executor, noise) = match spec.algo {
-        Algo::Maddpg => (Executor::Actors(maddpg::train(env, &maddpg_args(), hooks)?.actors().to_vec()), noise),
-        Algo::Cddpg => (Executor::Joint(cddpg::train(env, &maddpg_args(), hooks)?.actor().clone()), noise),
+    let executor = match spec.algo {
+        Algo::Maddpg => Executor::Actors(maddpg::train(env, &maddpg_args(), hooks)?.actors().to_vec()),
+        Algo::Cddpg => Executor::Joint(cddpg::train(env, &maddpg_args(), hooks)?.actor().clone()),
         Algo::Iql => {
             let mut a = IqlArgs::paper(spec.seed);
             a.episodes = episodes;
             a.demo_episodes = spec.demo_episodes;
-            (Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec()), 0.0)
+            Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec())
         }
     };
+    // The actor-critics execute with their training noise; IQL acts greedily.
+    let noise = if spec.algo == Algo::Iql { 0.0 } else { maddpg_args().noise_std };
     Ok((executor, noise, (env.n_agents(), env.obs_dim(), env.action_spec())))
 }
 
