@@ -32,6 +32,10 @@ pub struct TrainArgs {
     /// cloning (0, the paper's setting: learn from ε-greedy exploration alone).
     #[arg(long, default_value_t = 0)]
     demo_episodes: u64,
+    /// Episodes between validations: the policy is flown on the validation missions and the
+    /// best so far is the run's policy (inspection scenarios; 0 keeps the last policy).
+    #[arg(long, default_value_t = kestrel_core::train::DEFAULT_VALIDATE_EVERY)]
+    validate_every: u64,
     /// Run folder (default out/train/<algo>-<scenario>-seed<seed>); a checkpoint in it is resumed.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -75,6 +79,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         episodes: args.episodes,
         checkpoint_every: args.checkpoint_every,
         demo_episodes: args.demo_episodes,
+        validate_every: args.validate_every,
     };
     let dir =
         args.out.unwrap_or_else(|| format!("out/train/{}-{}-seed{}", algo.name(), args.scenario, args.seed).into());
@@ -110,6 +115,14 @@ pub fn run(args: TrainArgs) -> Result<()> {
         summary.wall_s,
         summary.resumed_from.map_or_else(String::new, |e| format!(" (resumed at episode {e})"))
     );
+    if let (Some(episode), Some(v)) = (summary.selected_episode, summary.validation) {
+        text += &format!(
+            "policy kept from episode {episode} by validation: completion time {:.1}, {:.0}% completed, coverage {:.3}\n",
+            v.completion_time,
+            100.0 * v.completed,
+            v.coverage
+        );
+    }
     if let Some(ret) = summary.eval_return {
         text += &format!("held-out evaluation, 100 episodes: team-sum return {ret:.2}\n");
     }

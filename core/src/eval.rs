@@ -164,6 +164,10 @@ impl EvalRequest {
 /// (`kestrel_learn::run::training_seed`).
 pub const FIRST_TRAINING_SEED: u64 = 1 << 32;
 
+/// Validation seeds: training picks its policy on these missions (`kestrel_learn::validation`),
+/// so a report, which must measure on missions nothing was chosen on, refuses them.
+pub const VALIDATION_SEEDS: std::ops::Range<u64> = 5000..5020;
+
 fn default_report_scenarios() -> Vec<String> {
     Preset::ALL.iter().map(|p| p.name().to_string()).collect()
 }
@@ -229,6 +233,16 @@ impl ReportRequest {
             return Err(SpecError::new(
                 "seed",
                 format!("held-out seeds must stay below {FIRST_TRAINING_SEED}, where training seeds start"),
+            ));
+        }
+        let end = self.seed + u64::from(self.episodes);
+        if self.seed < VALIDATION_SEEDS.end && VALIDATION_SEEDS.start < end {
+            return Err(SpecError::new(
+                "seed",
+                format!(
+                    "seeds {}..{end} overlap the validation seeds {}..{} that training selects its policy on",
+                    self.seed, VALIDATION_SEEDS.start, VALIDATION_SEEDS.end
+                ),
             ));
         }
         Ok(presets)
@@ -355,4 +369,21 @@ pub fn summarize(episodes: &[EpisodeMetrics]) -> Vec<MetricSummary> {
             stats::summarize(&values).map(|summary| MetricSummary { metric: name, summary })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_report_refuses_training_and_validation_seeds() {
+        let req = |seed: u64, episodes: u32| ReportRequest { scenarios: vec!["small".into()], episodes, seed };
+        assert!(req(1000, 20).presets().is_ok());
+        assert!(req(VALIDATION_SEEDS.end, 20).presets().is_ok());
+        assert!(req(VALIDATION_SEEDS.start - 20, 20).presets().is_ok());
+        for (seed, episodes) in [(VALIDATION_SEEDS.start - 19, 20), (5010, 2), (FIRST_TRAINING_SEED - 1, 2)] {
+            let e = req(seed, episodes).presets().unwrap_err();
+            assert_eq!(e.field, "seed", "{seed}: {e}");
+        }
+    }
 }

@@ -22,6 +22,13 @@ fn default_checkpoint_every() -> u64 {
     50
 }
 
+/// Episodes between validations of a training run unless it asks otherwise.
+pub const DEFAULT_VALIDATE_EVERY: u64 = 50;
+
+fn default_validate_every() -> u64 {
+    DEFAULT_VALIDATE_EVERY
+}
+
 /// What to train.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -42,6 +49,10 @@ pub struct TrainRequest {
     /// Episodes played by the demonstrator (Greedy-Fine) first; 0 for none (the paper).
     #[serde(default)]
     pub demo_episodes: u64,
+    /// Episodes between validations on the validation missions, which pick the run's policy
+    /// (default 50; 0: the last policy is the run's).
+    #[serde(default = "default_validate_every")]
+    pub validate_every: u64,
 }
 
 impl TrainRequest {
@@ -90,7 +101,7 @@ mod tests {
     #[test]
     fn a_request_takes_defaults_and_names_the_bad_field() {
         let r = TrainRequest::from_json(r#"{"algo": "maddpg", "scenario": "small"}"#).unwrap();
-        assert_eq!((r.seed, r.episodes, r.checkpoint_every, r.demo_episodes), (1, None, 50, 0));
+        assert_eq!((r.seed, r.episodes, r.checkpoint_every, r.demo_episodes, r.validate_every), (1, None, 50, 0, 50));
         for (json, field) in [
             (r#"{"algo": "ppo", "scenario": "small"}"#, "algo"),
             (r#"{"algo": "iql", "scenario": "huge"}"#, "scenario"),

@@ -20,6 +20,7 @@ use crate::env::{ActionSpec, MultiAgentEnv};
 use crate::error::Result;
 use crate::maddpg::MaddpgArgs;
 use crate::nn::MlpSnapshot;
+use crate::policy::Executor;
 use crate::policy_head::{self, Sampling};
 use crate::replay::{Batch, ReplayBuffer};
 use crate::run::{self, Learner, RunHooks, TrainState};
@@ -145,6 +146,10 @@ impl Learner for Cddpg {
         self.pretrain_from(buffer, rng)
     }
 
+    fn executor(&self) -> Executor {
+        Executor::Joint(self.actor().clone())
+    }
+
     fn save(&self, path: &Path, state: &TrainState) -> Result<()> {
         checkpoint::write(path, &self.nets.tensors()?, &serde_json::json!({ "state": state, "args": self.args }))
     }
@@ -174,7 +179,7 @@ pub fn joint_action(spec: &ActionSpec, raw: &[f32], explore: Option<(&mut ChaCha
 }
 
 /// Train Centralized-DDPG on `env` (seeding first, then [`run::train_loop`]).
-pub fn train<E: MultiAgentEnv>(env: &mut E, args: &CddpgArgs, hooks: &mut RunHooks<'_>) -> Result<Cddpg> {
+pub fn train<E: MultiAgentEnv + ?Sized>(env: &mut E, args: &CddpgArgs, hooks: &mut RunHooks<'_>) -> Result<Cddpg> {
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     let mut learner = Cddpg::new(env.n_agents(), env.obs_dim(), env.action_spec(), args.clone(), &mut rng)?;
     run::train_loop(env, &mut learner, rng, args.loop_args(), hooks)?;

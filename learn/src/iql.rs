@@ -17,6 +17,7 @@ use crate::checkpoint;
 use crate::env::{ActionSpec, MultiAgentEnv};
 use crate::error::Result;
 use crate::nn::{MlpSnapshot, MlpStack};
+use crate::policy::Executor;
 use crate::replay::{Batch, ReplayBuffer};
 use crate::run::{self, Learner, LoopArgs, RunHooks, TrainState};
 
@@ -297,6 +298,10 @@ impl Learner for Iql {
         Ok(())
     }
 
+    fn executor(&self) -> Executor {
+        Executor::QNetworks(self.q_networks().to_vec())
+    }
+
     fn save(&self, path: &Path, state: &TrainState) -> Result<()> {
         let mut t = HashMap::new();
         self.q.named_tensors("q", &mut t);
@@ -317,7 +322,7 @@ impl Learner for Iql {
 }
 
 /// Train IQL on `env` (seeding first, then [`run::train_loop`]).
-pub fn train<E: MultiAgentEnv>(env: &mut E, args: &IqlArgs, hooks: &mut RunHooks<'_>) -> Result<Iql> {
+pub fn train<E: MultiAgentEnv + ?Sized>(env: &mut E, args: &IqlArgs, hooks: &mut RunHooks<'_>) -> Result<Iql> {
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     let mut learner = Iql::new(env.n_agents(), env.obs_dim(), env.action_spec(), args.clone(), &mut rng)?;
     run::train_loop(env, &mut learner, rng, args.loop_args(), hooks)?;

@@ -20,6 +20,7 @@
 //! - [`policy`]: a trained policy for execution ([`policy::LearnedPolicy`]), core's `Policy`
 //!   on plain forward passes, per UAV for workers, its file, and the folder of shipped ones
 //!   ([`policy::PolicyLibrary`]).
+//! - [`validation`]: model selection, the run's policy scored on validation missions.
 //! - [`trainer`]: one training run as the CLI and workers start it (run folder, resume).
 //! - [`simple_spread`]: a port of PettingZoo/MPE2 `simple_spread_v3`, equal to the Python
 //!   environment step for step, the peer environment the learners are proven on.
@@ -40,5 +41,6 @@ pub mod replay;
 pub mod run;
 pub mod simple_spread;
 pub mod trainer;
+pub mod validation;
 
 pub use error::{LearnError, Result};

@@ -21,6 +21,7 @@ use crate::checkpoint;
 use crate::env::{ActionSpec, MultiAgentEnv};
 use crate::error::Result;
 use crate::nn::MlpSnapshot;
+use crate::policy::Executor;
 use crate::policy_head::{self, Sampling};
 use crate::replay::{Batch, ReplayBuffer};
 use crate::run::{self, Learner, LoopArgs, RunHooks, TrainState};
@@ -318,6 +319,10 @@ impl Learner for Maddpg {
         self.pretrain_from(buffer, rng)
     }
 
+    fn executor(&self) -> Executor {
+        Executor::Actors(self.snapshots.clone())
+    }
+
     fn save(&self, path: &Path, state: &TrainState) -> Result<()> {
         let meta = serde_json::json!({ "state": state, "args": self.args, "n_agents": self.n, "obs_dim": self.obs_dim,
             "discrete": self.spec.discrete, "continuous": self.spec.continuous });
@@ -333,7 +338,7 @@ impl Learner for Maddpg {
 }
 
 /// Train MADDPG on `env` (seeding first, then [`run::train_loop`]).
-pub fn train<E: MultiAgentEnv>(env: &mut E, args: &MaddpgArgs, hooks: &mut RunHooks<'_>) -> Result<Maddpg> {
+pub fn train<E: MultiAgentEnv + ?Sized>(env: &mut E, args: &MaddpgArgs, hooks: &mut RunHooks<'_>) -> Result<Maddpg> {
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     let mut learner = Maddpg::new(env.n_agents(), env.obs_dim(), env.action_spec(), args.clone(), &mut rng)?;
     run::train_loop(env, &mut learner, rng, args.loop_args(), hooks)?;

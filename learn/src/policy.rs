@@ -60,6 +60,10 @@ pub struct PolicyInfo {
     pub move_noise_std: f64,
     /// Continuous width of one UAV's action.
     pub continuous: usize,
+    /// Its score on the validation missions when the run selected it (None: the run's last
+    /// policy, not selected; see [`crate::validation`]).
+    #[serde(default)]
+    pub validation: Option<crate::validation::Score>,
 }
 
 impl PolicyInfo {

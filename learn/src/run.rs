@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::env::MultiAgentEnv;
 use crate::error::{LearnError, Result};
+use crate::policy::Executor;
 use crate::replay::{Batch, ReplayBuffer};
 
 /// Metric name of the team-sum episode return.
@@ -44,6 +45,11 @@ impl EpisodeRecord {
 /// The per-episode callback: `Break` asks the loop to stop.
 pub type OnEpisode<'a> = &'a mut dyn FnMut(&EpisodeRecord) -> ControlFlow<()>;
 
+/// The validation callback ([`crate::validation`]): given the episodes done, the environment
+/// steps so far and the learner's current policy, it scores the policy and returns the
+/// metrics to add to that episode's record.
+pub type OnValidate<'a> = &'a mut dyn FnMut(u64, u64, Executor) -> Result<Vec<(String, f64)>>;
+
 /// What a caller hands a training loop.
 #[derive(Default)]
 pub struct RunHooks<'a> {
@@ -54,12 +60,25 @@ pub struct RunHooks<'a> {
     pub checkpoint_every: u64,
     /// Called after every episode; `Break` stops the run after writing a checkpoint (cancel).
     pub on_episode: Option<OnEpisode<'a>>,
+    /// Episodes between validations (after the demonstrations, and at the last episode).
+    pub validate_every: u64,
+    /// Scores the current policy when a validation is due.
+    pub on_validate: Option<OnValidate<'a>>,
 }
 
 impl RunHooks<'_> {
     /// Report an episode; true when the caller asks to stop.
     pub fn report(&mut self, record: &EpisodeRecord) -> bool {
         self.on_episode.as_mut().is_some_and(|f| f(record).is_break())
+    }
+
+    /// True when a validation is due after `episodes_done` of `planned` episodes, the first
+    /// `demo_episodes` of them demonstrated (their policy is not the learner's).
+    pub fn validation_due(&self, episodes_done: u64, planned: u64, demo_episodes: u64) -> bool {
+        self.on_validate.is_some()
+            && self.validate_every > 0
+            && episodes_done > demo_episodes
+            && (episodes_done % self.validate_every == 0 || episodes_done == planned)
     }
 
     /// True when a checkpoint is due after `episodes_done` episodes.
@@ -134,6 +153,8 @@ pub trait Learner: Sized {
     fn pretrain(&mut self, _buffer: &ReplayBuffer, _rng: &mut ChaCha8Rng) -> Result<()> {
         Ok(())
     }
+    /// The current policy for execution (what validation scores and the run ships).
+    fn executor(&self) -> Executor;
     /// Write a checkpoint with `state`.
     fn save(&self, path: &Path, state: &TrainState) -> Result<()>;
     /// Restore a checkpoint of the same algorithm and shapes.
@@ -168,10 +189,10 @@ pub fn training_seed(seed: u64, episode: u64) -> u64 {
 
 /// The training loop (algorithm 1's outer loops): episodes of acting with exploration and
 /// storing transitions, an update every `update_every` steps once `learning_starts` are stored,
-/// a record per episode to `hooks`, checkpoints as it asks. Resumes from `hooks.checkpoint`
+/// a record per episode to `hooks`, checkpoints and validations as it asks. Resumes from `hooks.checkpoint`
 /// when it exists; the replay buffer is not checkpointed (it is up to a million transitions),
 /// so a resumed run refills `learning_starts` steps before it updates again.
-pub fn train_loop<E: MultiAgentEnv, L: Learner>(
+pub fn train_loop<E: MultiAgentEnv + ?Sized, L: Learner>(
     env: &mut E,
     learner: &mut L,
     mut rng: ChaCha8Rng,
@@ -235,6 +256,11 @@ pub fn train_loop<E: MultiAgentEnv, L: Learner>(
         let elapsed = start.elapsed().as_secs_f64().max(1e-9);
         metrics.push((SPS.to_string(), (global_step - start_step) as f64 / elapsed));
         metrics.extend(env.episode_metrics());
+        if hooks.validation_due(episode, args.episodes, args.demo_episodes) {
+            if let Some(validate) = hooks.on_validate.as_mut() {
+                metrics.extend(validate(episode, global_step, learner.executor())?);
+            }
+        }
         let stop = hooks.report(&EpisodeRecord { episode: episode - 1, global_step, metrics });
         if let Some(path) = hooks.checkpoint.clone() {
             if stop || episode == args.episodes || hooks.checkpoint_due(episode) {

@@ -20,6 +20,7 @@ use crate::maddpg::{self, MaddpgArgs};
 use crate::policy::{Executor, LearnedPolicy, PolicyInfo};
 use crate::run::{EpisodeRecord, RunHooks, TrainState};
 use crate::simple_spread::{SpreadConfig, SpreadEnv};
+use crate::validation::{Score, Validation};
 
 /// The peer benchmark's scenario name.
 pub const SIMPLE_SPREAD: &str = kestrel_core::train::SIMPLE_SPREAD;
@@ -86,6 +87,10 @@ pub struct TrainSpec {
     /// Episodes played by the demonstrator (Greedy-Fine) before learning; 0 (the paper) for none.
     #[serde(default)]
     pub demo_episodes: u64,
+    /// Episodes between validations, which pick the run's policy (inspection scenarios; 0: no
+    /// validation, the last policy is the run's).
+    #[serde(default)]
+    pub validate_every: u64,
 }
 
 impl TrainSpec {
@@ -100,6 +105,7 @@ impl TrainSpec {
             episodes: r.episodes,
             checkpoint_every: r.checkpoint_every,
             demo_episodes: r.demo_episodes,
+            validate_every: r.validate_every,
         })
     }
 }
@@ -121,6 +127,12 @@ pub struct TrainSummary {
     pub finished: bool,
     /// simple_spread only: mean team-sum return of the trained actors over 100 held-out episodes.
     pub eval_return: Option<f64>,
+    /// The episode whose policy the run kept, by validation (None: the last, not validated).
+    #[serde(default)]
+    pub selected_episode: Option<u64>,
+    /// That policy's validation score.
+    #[serde(default)]
+    pub validation: Option<Score>,
 }
 
 /// Files of a run folder.
@@ -214,40 +226,84 @@ pub fn run(
         }
         on_episode(r)
     };
+    let start = Instant::now();
+    let episodes_planned = spec.episodes.unwrap_or_else(|| spec.algo.default_episodes(&spec.scenario));
+    let mut spread_env;
+    let mut inspection_env;
+    let env: &mut dyn MultiAgentEnv = match preset {
+        None => {
+            spread_env = SpreadEnv::new(SpreadConfig::default());
+            &mut spread_env
+        }
+        Some(p) => {
+            inspection_env = InspectionEnv::new(p, spec.algo.env_options());
+            &mut inspection_env
+        }
+    };
+    let shapes = (env.n_agents(), env.obs_dim(), env.action_spec());
+    let move_noise_std = execution_noise(spec, preset.is_none());
+    let info_at = |episodes: u64, steps: u64, validation: Option<Score>| PolicyInfo {
+        algo: spec.algo.name().to_string(),
+        scenario: spec.scenario.clone(),
+        seed: spec.seed,
+        episodes,
+        steps,
+        wall_s: start.elapsed().as_secs_f64(),
+        obs_dim: shapes.1,
+        n_agents: shapes.0,
+        discrete: shapes.2.discrete.clone(),
+        move_noise_std,
+        continuous: shapes.2.continuous,
+        validation,
+    };
+    // Validation (inspection only): the best policy so far is the run's policy file; a resumed
+    // run goes on comparing against the one its earlier part kept.
+    let validation = preset.filter(|_| spec.validate_every > 0).map(|p| Validation::new(p, spec.algo.env_options()));
+    let mut best: Option<(u64, Score)> = match (&validation, resumed) {
+        (Some(_), Some(_)) => LearnedPolicy::load(&files.policy())
+            .ok()
+            .and_then(|p| p.info().validation.map(|score| (p.info().episodes, score))),
+        _ => None,
+    };
+    let policy_path = files.policy();
+    let mut validate = |episode: u64, steps: u64, executor: Executor| -> Result<Vec<(String, f64)>> {
+        let Some(validation) = &validation else { return Ok(Vec::new()) };
+        let mut policy = LearnedPolicy::new(info_at(episode, steps, None), executor)?;
+        let score = validation.score(&mut policy)?;
+        if best.is_none_or(|(_, b)| score.better_than(&b)) {
+            LearnedPolicy::new(info_at(episode, steps, Some(score)), policy.executor().clone())?.save(&policy_path)?;
+            best = Some((episode, score));
+            tracing::info!(
+                episode,
+                completion_time = score.completion_time,
+                coverage = score.coverage,
+                "kept as the run's policy"
+            );
+        }
+        Ok(score.metrics())
+    };
     let mut hooks = RunHooks {
         checkpoint: Some(files.checkpoint()),
         checkpoint_every: spec.checkpoint_every,
         on_episode: Some(&mut report),
+        validate_every: spec.validate_every,
+        on_validate: Some(&mut validate),
     };
-    let start = Instant::now();
-    let episodes_planned = spec.episodes.unwrap_or_else(|| spec.algo.default_episodes(&spec.scenario));
-    let (executor, move_noise_std, (n_agents, obs_dim, action)) = match preset {
-        None => train_on(&mut SpreadEnv::new(SpreadConfig::default()), spec, episodes_planned, true, &mut hooks)?,
-        Some(p) => {
-            train_on(&mut InspectionEnv::new(p, spec.algo.env_options()), spec, episodes_planned, false, &mut hooks)?
-        }
-    };
+    let executor = train_on(env, spec, episodes_planned, preset.is_none(), &mut hooks)?;
     drop(hooks);
     if let Some(e) = write_error {
         return Err(e);
     }
     let wall_s = start.elapsed().as_secs_f64();
     let (episodes, steps) = last;
-    let info = PolicyInfo {
-        algo: spec.algo.name().to_string(),
-        scenario: spec.scenario.clone(),
-        seed: spec.seed,
-        episodes,
-        steps,
-        wall_s,
-        obs_dim,
-        n_agents,
-        discrete: action.discrete,
-        move_noise_std,
-        continuous: action.continuous,
+    let policy = match best {
+        Some(_) => LearnedPolicy::load(&files.policy())?,
+        None => {
+            let policy = LearnedPolicy::new(info_at(episodes, steps, None), executor)?;
+            policy.save(&files.policy())?;
+            policy
+        }
     };
-    let policy = LearnedPolicy::new(info, executor)?;
-    policy.save(&files.policy())?;
     let eval_return = preset.is_none().then(|| spread_return(&policy));
     let summary = TrainSummary {
         spec: spec.clone(),
@@ -257,42 +313,50 @@ pub fn run(
         resumed_from,
         finished: episodes >= episodes_planned,
         eval_return,
+        selected_episode: best.map(|(episode, _)| episode),
+        validation: best.map(|(_, score)| score),
     };
     let text = serde_json::to_string_pretty(&summary).map_err(|e| io_error(&files.summary(), e))?;
     std::fs::write(files.summary(), text + "\n").map_err(|e| io_error(&files.summary(), e))?;
     Ok(summary)
 }
 
-/// Train `spec.algo` on `env` for `episodes` with the algorithm's arguments for the scenario
-/// (the reference setting on simple_spread, the paper's on inspection); returns its executor and
-/// the move noise it executes with (its training noise) and the environment's shapes (agents,
-/// observation width, action).
-fn train_on<E: MultiAgentEnv>(
+/// The move noise a learner's policy executes with: the actor-critics their training noise
+/// ([`policy_head::execute`](crate::policy_head::execute)), IQL none (it acts greedily).
+fn execution_noise(spec: &TrainSpec, spread: bool) -> f64 {
+    if spec.algo == Algo::Iql { 0.0 } else { maddpg_args(spec, 0, spread).noise_std }
+}
+
+/// MADDPG's (and Centralized-DDPG's) arguments for `spec`: the reference setting on
+/// simple_spread, the paper's on inspection.
+fn maddpg_args(spec: &TrainSpec, episodes: u64, spread: bool) -> MaddpgArgs {
+    let mut a = if spread { MaddpgArgs::simple_spread(spec.seed) } else { MaddpgArgs::paper(spec.seed) };
+    a.episodes = episodes;
+    a.demo_episodes = spec.demo_episodes;
+    a
+}
+
+/// Train `spec.algo` on `env` for `episodes` with the algorithm's arguments for the scenario;
+/// returns its last policy's executor.
+fn train_on<E: MultiAgentEnv + ?Sized>(
     env: &mut E,
     spec: &TrainSpec,
     episodes: u64,
     spread: bool,
     hooks: &mut RunHooks<'_>,
-) -> Result<(Executor, f64, (usize, usize, crate::env::ActionSpec))> {
-    let maddpg_args = || {
-        let mut a = if spread { MaddpgArgs::simple_spread(spec.seed) } else { MaddpgArgs::paper(spec.seed) };
-        a.episodes = episodes;
-        a.demo_episodes = spec.demo_episodes;
-        a
-    };
-    let executor = match spec.algo {
-        Algo::Maddpg => Executor::Actors(maddpg::train(env, &maddpg_args(), hooks)?.actors().to_vec()),
-        Algo::Cddpg => Executor::Joint(cddpg::train(env, &maddpg_args(), hooks)?.actor().clone()),
+) -> Result<Executor> {
+    Ok(match spec.algo {
+        Algo::Maddpg => {
+            Executor::Actors(maddpg::train(env, &maddpg_args(spec, episodes, spread), hooks)?.actors().to_vec())
+        }
+        Algo::Cddpg => Executor::Joint(cddpg::train(env, &maddpg_args(spec, episodes, spread), hooks)?.actor().clone()),
         Algo::Iql => {
             let mut a = IqlArgs::paper(spec.seed);
             a.episodes = episodes;
             a.demo_episodes = spec.demo_episodes;
             Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec())
         }
-    };
-    // The actor-critics execute with their training noise; IQL acts greedily.
-    let noise = if spec.algo == Algo::Iql { 0.0 } else { maddpg_args().noise_std };
-    Ok((executor, noise, (env.n_agents(), env.obs_dim(), env.action_spec())))
+    })
 }
 
 /// Mean team-sum return of a simple_spread policy over the held-out episodes.

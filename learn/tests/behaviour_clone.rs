@@ -12,7 +12,7 @@ use kestrel_learn::run::RunHooks;
 fn the_clone_shoots_where_greedy_fine_shoots_and_surveys_alone() {
     let mut env = InspectionEnv::new(Preset::Small, EnvOptions::default());
     let args = MaddpgArgs { episodes: 11, demo_episodes: 10, learning_starts: u64::MAX, ..MaddpgArgs::paper(7) };
-    let mut hooks = RunHooks { checkpoint: None, checkpoint_every: 0, on_episode: None };
+    let mut hooks = RunHooks::default();
     let learner = maddpg::train(&mut env, &args, &mut hooks).expect("training");
     let (n, od) = (env.n_agents(), env.obs_dim());
     let d = env.action_spec().dim();

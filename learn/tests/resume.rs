@@ -15,6 +15,7 @@ fn spec(episodes: u64) -> TrainSpec {
         episodes: Some(episodes),
         checkpoint_every: 400,
         demo_episodes: 0,
+        validate_every: 0,
     }
 }
 

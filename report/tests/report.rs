@@ -32,6 +32,7 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
         episodes: Some(2),
         checkpoint_every: 50,
         demo_episodes: 0,
+        validate_every: 0,
     };
     trainer::run(&spec, &policies.join("maddpg-small-seed3"), &mut |_| ControlFlow::Continue(())).unwrap();
 
