@@ -2,7 +2,8 @@
 
 Usage: python3 learn/policies/cut_metrics.py RUN/metrics.jsonl learn/policies/<algo>-<scenario>.metrics.jsonl
 Figures 4-6 use MADDPG-Fine's reward and losses, figures 7-10 over training every learner's mission
-metrics; values are rounded to 4 significant digits.
+metrics; the validations that picked the shipped policy are kept too. Values are rounded to 4
+significant digits.
 """
 
 import json
@@ -16,6 +17,9 @@ KEEP = {
     "mission/total_bandwidth",
     "mission/avg_movement_distance",
     "mission/image_quality",
+    "validation/completion_time",
+    "validation/completed",
+    "validation/coverage",
 }
 
 with open(sys.argv[1]) as src, open(sys.argv[2], "w") as dst:

@@ -61,7 +61,9 @@ pub struct MaddpgArgs {
     pub hidden: Vec<usize>,
     /// Global gradient-norm clip of every update (original MADDPG: 0.5).
     pub max_grad_norm: f64,
-    /// Probability of a uniform-random action at the start (paper: ε-greedy, 0.2).
+    /// Probability of a uniform-random action at the start (paper: ε-greedy, 0.2; 0 here: the
+    /// Gumbel sample and move noise explore, and uniform actions flood the shared uplink; see
+    /// docs/model.md, "Exploration").
     pub epsilon: f64,
     /// ε at the end of training, reached linearly (paper: 0.2 is the *initial* rate; we decay to 0).
     pub epsilon_final: f64,
@@ -79,7 +81,8 @@ pub struct MaddpgArgs {
     /// Learning rate of behaviour cloning.
     pub bc_lr: f64,
     /// Weight α of the Q term against behaviour cloning on demonstrated rows in the actor loss,
-    /// with Q scaled by its mean magnitude (TD3+BC, Fujimoto & Gu 2021); 0 turns the BC term off.
+    /// with Q scaled by its mean magnitude (TD3+BC, Fujimoto & Gu 2021: 2.5; 0.5 here, chosen
+    /// on validation missions, docs/model.md "Demonstrations"); 0 turns the BC term off.
     pub bc_alpha: f64,
 }
 
@@ -100,14 +103,14 @@ impl MaddpgArgs {
             update_every: 100,
             hidden: vec![64, 64],
             max_grad_norm: 0.5,
-            epsilon: 0.2,
+            epsilon: 0.0,
             epsilon_final: 0.0,
             noise_std: 0.1,
             actor_reg: 1e-3,
             demo_episodes: 0,
             pretrain_steps: 2000,
             bc_lr: 1e-3,
-            bc_alpha: 2.5,
+            bc_alpha: 0.5,
         }
     }
 
