@@ -29,7 +29,7 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 50)]
     checkpoint_every: u64,
     /// Episodes played by Greedy-Fine first to fill the replay buffer, followed by behaviour
-    /// cloning (0, the paper's setting: learn from ε-greedy exploration alone).
+    /// cloning (0, the paper's setting: learn from exploration alone).
     #[arg(long, default_value_t = 0)]
     demo_episodes: u64,
     /// Episodes between validations: the policy is flown on the validation missions and the

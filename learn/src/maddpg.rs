@@ -65,7 +65,8 @@ pub struct MaddpgArgs {
     /// Gumbel sample and move noise explore, and uniform actions flood the shared uplink; see
     /// docs/model.md, "Exploration").
     pub epsilon: f64,
-    /// ε at the end of training, reached linearly (paper: 0.2 is the *initial* rate; we decay to 0).
+    /// ε at the end of training, reached linearly (paper: 0.2 is the *initial* rate, so a run
+    /// with ε > 0 decays it to 0).
     pub epsilon_final: f64,
     /// Standard deviation of the Gaussian on the move head while exploring.
     pub noise_std: f64,
