@@ -149,6 +149,11 @@ impl LearnedPolicy {
         &self.info
     }
 
+    /// Record the score the policy flew on the validation missions ([`PolicyInfo::validation`]).
+    pub fn set_validation(&mut self, score: crate::validation::Score) {
+        self.info.validation = Some(score);
+    }
+
     /// The networks.
     pub fn executor(&self) -> &Executor {
         &self.executor

@@ -242,7 +242,7 @@ pub fn run(
     };
     let shapes = (env.n_agents(), env.obs_dim(), env.action_spec());
     let move_noise_std = execution_noise(spec, preset.is_none());
-    let info_at = |episodes: u64, steps: u64, validation: Option<Score>| PolicyInfo {
+    let info_at = |episodes: u64, steps: u64| PolicyInfo {
         algo: spec.algo.name().to_string(),
         scenario: spec.scenario.clone(),
         seed: spec.seed,
@@ -254,7 +254,7 @@ pub fn run(
         discrete: shapes.2.discrete.clone(),
         move_noise_std,
         continuous: shapes.2.continuous,
-        validation,
+        validation: None,
     };
     // Validation (inspection only): the best policy so far is the run's policy file; a resumed
     // run goes on comparing against the one its earlier part kept.
@@ -268,10 +268,11 @@ pub fn run(
     let policy_path = files.policy();
     let mut validate = |episode: u64, steps: u64, executor: Executor| -> Result<Vec<(String, f64)>> {
         let Some(validation) = &validation else { return Ok(Vec::new()) };
-        let mut policy = LearnedPolicy::new(info_at(episode, steps, None), executor)?;
+        let mut policy = LearnedPolicy::new(info_at(episode, steps), executor)?;
         let score = validation.score(&mut policy)?;
         if best.is_none_or(|(_, b)| score.better_than(&b)) {
-            LearnedPolicy::new(info_at(episode, steps, Some(score)), policy.executor().clone())?.save(&policy_path)?;
+            policy.set_validation(score);
+            policy.save(&policy_path)?;
             best = Some((episode, score));
             tracing::info!(
                 episode,
@@ -296,15 +297,15 @@ pub fn run(
     }
     let wall_s = start.elapsed().as_secs_f64();
     let (episodes, steps) = last;
-    let policy = match best {
-        Some(_) => LearnedPolicy::load(&files.policy())?,
+    // With a validated policy kept, that file is the run's policy; otherwise the last one is.
+    let eval_return = match best {
+        Some(_) => None,
         None => {
-            let policy = LearnedPolicy::new(info_at(episodes, steps, None), executor)?;
+            let policy = LearnedPolicy::new(info_at(episodes, steps), executor)?;
             policy.save(&files.policy())?;
-            policy
+            preset.is_none().then(|| spread_return(&policy))
         }
     };
-    let eval_return = preset.is_none().then(|| spread_return(&policy));
     let summary = TrainSummary {
         spec: spec.clone(),
         episodes,
