@@ -9,6 +9,7 @@
 //! - [`adam`]: Adam with global gradient-norm clipping, its moments checkpointable.
 //! - [`policy_head`]: raw actor outputs → actions (Gumbel-softmax heads, tanh move).
 //! - [`replay`]: the replay buffer.
+//! - [`replay_log`]: the replay buffer on disk, appended at checkpoints, so a resumed run is exact.
 //! - [`checkpoint`]: safetensors checkpoint files with the run's state.
 //! - [`run`]: the training loop every learner shares ([`run::train_loop`]), its per-episode
 //!   records under stable metric names, hooks, and the state a checkpoint resumes.
@@ -38,6 +39,7 @@ pub mod nn;
 pub mod policy;
 pub mod policy_head;
 pub mod replay;
+pub mod replay_log;
 pub mod run;
 pub mod simple_spread;
 pub mod trainer;

@@ -14,6 +14,8 @@ pub struct ReplayBuffer {
     len: usize,
     /// Row written next.
     next: usize,
+    /// Rows pushed since the buffer was made (push `k` sits in row `k % capacity`).
+    pushed: u64,
     /// Joint observation width.
     obs_width: usize,
     /// Joint action width.
@@ -58,6 +60,7 @@ impl ReplayBuffer {
             capacity: capacity.max(1),
             len: 0,
             next: 0,
+            pushed: 0,
             obs_width: n_agents * obs_dim,
             act_width: n_agents * act_dim,
             n_agents,
@@ -73,6 +76,70 @@ impl ReplayBuffer {
     /// Rows stored.
     pub fn len(&self) -> usize {
         self.len
+    }
+
+    /// Rows pushed since the buffer was made; the newest `len()` of them are held.
+    pub fn pushed(&self) -> u64 {
+        self.pushed
+    }
+
+    /// Rows it holds at most.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Widths of one row's fields: joint observation, joint action, rewards.
+    pub(crate) fn widths(&self) -> (usize, usize, usize) {
+        (self.obs_width, self.act_width, self.n_agents)
+    }
+
+    /// Floats in one row: observation, action, rewards, next observation, done, demo.
+    pub(crate) fn row_floats(&self) -> usize {
+        2 * self.obs_width + self.act_width + self.n_agents + 2
+    }
+
+    /// Push `k`'s row in the order of [`Self::row_floats`], if the ring still holds it.
+    pub(crate) fn row_of_push(&self, k: u64) -> Option<Vec<f32>> {
+        if k >= self.pushed || self.pushed - k > self.len as u64 {
+            return None;
+        }
+        let row = (k % self.capacity as u64) as usize;
+        let mut out = Vec::with_capacity(self.row_floats());
+        for (store, width) in [(&self.obs, self.obs_width), (&self.act, self.act_width), (&self.rew, self.n_agents)] {
+            out.extend_from_slice(&store[row * width..(row + 1) * width]);
+        }
+        out.extend_from_slice(&self.next_obs[row * self.obs_width..(row + 1) * self.obs_width]);
+        out.push(self.done[row]);
+        out.push(self.demo[row]);
+        Some(out)
+    }
+
+    /// Empty the buffer and size it to hold the newest rows of `pushed` pushes, each then
+    /// written by [`Self::set_row_of_push`]: how a replay log restores it.
+    pub(crate) fn prepare_restore(&mut self, pushed: u64) {
+        let len = pushed.min(self.capacity as u64) as usize;
+        let (ow, aw, n) = (self.obs_width, self.act_width, self.n_agents);
+        self.obs = vec![0.0; len * ow];
+        self.act = vec![0.0; len * aw];
+        self.rew = vec![0.0; len * n];
+        self.next_obs = vec![0.0; len * ow];
+        self.done = vec![0.0; len];
+        self.demo = vec![0.0; len];
+        (self.len, self.pushed, self.next) = (len, pushed, (pushed % self.capacity as u64) as usize);
+    }
+
+    /// Write push `k`'s row (laid out as [`Self::row_of_push`] gives it) into its place.
+    pub(crate) fn set_row_of_push(&mut self, k: u64, values: &[f32]) {
+        debug_assert_eq!(values.len(), self.row_floats());
+        let row = (k % self.capacity as u64) as usize;
+        let mut at = 0;
+        let (ow, aw, n) = (self.obs_width, self.act_width, self.n_agents);
+        for (store, width) in [(&mut self.obs, ow), (&mut self.act, aw), (&mut self.rew, n), (&mut self.next_obs, ow)] {
+            store[row * width..(row + 1) * width].copy_from_slice(&values[at..at + width]);
+            at += width;
+        }
+        self.done[row] = values[at];
+        self.demo[row] = values[at + 1];
     }
 
     /// True before the first push.
@@ -106,6 +173,7 @@ impl ReplayBuffer {
         }
         self.next = (row + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
+        self.pushed += 1;
     }
 
     /// `batch` rows drawn uniformly with replacement.

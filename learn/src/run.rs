@@ -14,6 +14,7 @@ use crate::env::MultiAgentEnv;
 use crate::error::{LearnError, Result};
 use crate::policy::Executor;
 use crate::replay::{Batch, ReplayBuffer};
+use crate::replay_log::ReplayLog;
 
 /// Metric name of the team-sum episode return.
 pub const EPISODIC_RETURN: &str = "charts/episodic_return";
@@ -58,6 +59,9 @@ pub struct RunHooks<'a> {
     pub checkpoint: Option<PathBuf>,
     /// Episodes between checkpoints.
     pub checkpoint_every: u64,
+    /// Replay log beside the checkpoint ([`ReplayLog`]): the buffer's rows, appended at each
+    /// checkpoint and read back on resume; deleted when the run finishes.
+    pub replay_log: Option<PathBuf>,
     /// Called after every episode; `Break` stops the run after writing a checkpoint (cancel).
     pub on_episode: Option<OnEpisode<'a>>,
     /// Episodes between validations (after the demonstrations, and at the last episode).
@@ -102,15 +106,20 @@ pub struct TrainState {
     pub rng_stream: u64,
     /// Its word position, decimal (a u128).
     pub rng_word_pos: String,
+    /// Rows the replay buffer had taken ([`ReplayBuffer::pushed`]), the replay log's rows this
+    /// checkpoint resumes with (0 in checkpoints from before the log: the buffer refills).
+    #[serde(default)]
+    pub replay_rows: u64,
 }
 
 impl TrainState {
     /// Capture counters and generator.
-    pub fn capture(algo: &str, episode: u64, global_step: u64, rng: &ChaCha8Rng) -> Self {
+    pub fn capture(algo: &str, episode: u64, global_step: u64, replay_rows: u64, rng: &ChaCha8Rng) -> Self {
         TrainState {
             algo: algo.to_string(),
             episode,
             global_step,
+            replay_rows,
             rng_seed: rng.get_seed().iter().map(|b| format!("{b:02x}")).collect(),
             rng_stream: rng.get_stream(),
             rng_word_pos: rng.get_word_pos().to_string(),
@@ -190,8 +199,9 @@ pub fn training_seed(seed: u64, episode: u64) -> u64 {
 /// The training loop (algorithm 1's outer loops): episodes of acting with exploration and
 /// storing transitions, an update every `update_every` steps once `learning_starts` are stored,
 /// a record per episode to `hooks`, checkpoints and validations as it asks. Resumes from `hooks.checkpoint`
-/// when it exists; the replay buffer is not checkpointed (it is up to a million transitions),
-/// so a resumed run refills `learning_starts` steps before it updates again.
+/// when it exists, with the replay buffer read back from `hooks.replay_log`, so the resumed run
+/// goes on as the uninterrupted one would; without a usable log it refills `learning_starts`
+/// steps before it updates again.
 pub fn train_loop<E: MultiAgentEnv + ?Sized, L: Learner>(
     env: &mut E,
     learner: &mut L,
@@ -200,13 +210,29 @@ pub fn train_loop<E: MultiAgentEnv + ?Sized, L: Learner>(
     hooks: &mut RunHooks<'_>,
 ) -> Result<()> {
     let (n, od) = (env.n_agents(), env.obs_dim());
-    let (mut episode, mut global_step) = (0, 0);
+    let (mut episode, mut global_step, mut replay_rows) = (0, 0, None);
     if let Some(path) = hooks.checkpoint.as_deref().filter(|p| p.exists()) {
         let state = learner.restore(path)?;
         (episode, global_step, rng) = (state.episode, state.global_step, state.rng()?);
+        replay_rows = Some(state.replay_rows);
         tracing::info!(path = %path.display(), episode, global_step, "resumed from checkpoint");
     }
-    let mut buffer = ReplayBuffer::new(args.buffer_size, n, od, learner.stored_action_dim());
+    let new_buffer = || ReplayBuffer::new(args.buffer_size, n, od, learner.stored_action_dim());
+    let mut buffer = new_buffer();
+    let mut log = match hooks.replay_log.as_deref().filter(|_| episode < args.episodes) {
+        None => None,
+        Some(path) => Some(match replay_rows {
+            None => ReplayLog::create(path, &buffer)?,
+            Some(rows) => match ReplayLog::resume(path, &mut buffer, rows) {
+                Ok(log) => log,
+                Err(e) => {
+                    tracing::warn!(error = %e, "replay log unusable: the buffer refills before updates resume");
+                    buffer = new_buffer();
+                    ReplayLog::create(path, &buffer)?
+                }
+            },
+        }),
+    };
     let (mut obs, mut next_obs) = (vec![0.0f32; n * od], vec![0.0f32; n * od]);
     let mut rewards = vec![0.0f32; n];
     let (start, start_step) = (Instant::now(), global_step);
@@ -264,12 +290,19 @@ pub fn train_loop<E: MultiAgentEnv + ?Sized, L: Learner>(
         let stop = hooks.report(&EpisodeRecord { episode: episode - 1, global_step, metrics });
         if let Some(path) = hooks.checkpoint.clone() {
             if stop || episode == args.episodes || hooks.checkpoint_due(episode) {
-                learner.save(&path, &TrainState::capture(L::ALGO, episode, global_step, &rng))?;
+                if let Some(log) = log.as_mut() {
+                    log.sync(&buffer)?;
+                }
+                let state = TrainState::capture(L::ALGO, episode, global_step, buffer.pushed(), &rng);
+                learner.save(&path, &state)?;
             }
         }
         if stop {
             break;
         }
+    }
+    if let Some(log) = log.filter(|_| episode >= args.episodes) {
+        log.remove()?;
     }
     Ok(())
 }
@@ -298,7 +331,7 @@ mod tests {
         for _ in 0..1001 {
             let _: u32 = rng.random();
         }
-        let state = TrainState::capture("maddpg", 3, 75, &rng);
+        let state = TrainState::capture("maddpg", 3, 75, 75, &rng);
         let json = serde_json::to_value(&state).unwrap();
         let mut back = serde_json::from_value::<TrainState>(json).unwrap().rng().unwrap();
         let want: Vec<u64> = (0..8).map(|_| rng.random()).collect();

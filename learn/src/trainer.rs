@@ -146,6 +146,10 @@ impl RunDir {
     pub fn checkpoint(&self) -> PathBuf {
         self.dir.join("checkpoint.safetensors")
     }
+    /// The replay buffer's rows while the run is unfinished ([`crate::replay_log`]).
+    pub fn replay_log(&self) -> PathBuf {
+        self.dir.join("replay.log")
+    }
     /// One JSON [`EpisodeRecord`] per line.
     pub fn metrics(&self) -> PathBuf {
         self.dir.join("metrics.jsonl")
@@ -286,6 +290,7 @@ pub fn run(
     let mut hooks = RunHooks {
         checkpoint: Some(files.checkpoint()),
         checkpoint_every: spec.checkpoint_every,
+        replay_log: Some(files.replay_log()),
         on_episode: Some(&mut report),
         validate_every: spec.validate_every,
         on_validate: Some(&mut validate),

@@ -1,10 +1,11 @@
-//! A run stopped mid-training resumes from its checkpoint: the counters, the networks and the
-//! metric history continue where the checkpoint left them.
+//! A run stopped mid-training resumes from its checkpoint: the counters, the networks, the
+//! replay buffer and the metric history continue where the checkpoint left them.
 
 use std::ops::ControlFlow;
+use std::path::Path;
 
 use kestrel_learn::policy::LearnedPolicy;
-use kestrel_learn::run::EpisodeRecord;
+use kestrel_learn::run::{CRITIC_LOSS, EpisodeRecord, SPS};
 use kestrel_learn::trainer::{self, Algo, RunDir, TrainSpec};
 
 fn spec(episodes: u64) -> TrainSpec {
@@ -19,36 +20,71 @@ fn spec(episodes: u64) -> TrainSpec {
     }
 }
 
+/// A run's records without the wall-clock rate, which no two runs share.
+fn records(dir: &Path) -> Vec<EpisodeRecord> {
+    let lines = std::fs::read_to_string(RunDir { dir: dir.to_path_buf() }.metrics()).unwrap();
+    lines
+        .lines()
+        .map(|l| {
+            let mut r = serde_json::from_str::<EpisodeRecord>(l).unwrap();
+            r.metrics.retain(|(name, _)| name != SPS);
+            r
+        })
+        .collect()
+}
+
+fn stop_at(episode: u64) -> impl FnMut(&EpisodeRecord) -> ControlFlow<()> {
+    move |r| if r.episode + 1 == episode { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+}
+
 #[test]
-fn a_stopped_run_resumes_at_its_last_checkpoint() {
-    let dir = std::env::temp_dir().join(format!("kestrel-resume-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    // Stop after episode 1,500 of 3,000: the checkpoint at 1,200 is the last periodic one, but
-    // stopping writes one too. The replay buffer is not checkpointed: the resumed run refills
-    // 25,600 steps (1,024 episodes) before it updates again, so it runs 1,500 more episodes.
-    let first = trainer::run(&spec(3000), &dir, &mut |r| {
-        if r.episode + 1 == 1500 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
-    })
-    .unwrap();
+fn a_stopped_run_resumes_at_its_last_checkpoint_as_if_never_stopped() {
+    let root = std::env::temp_dir().join(format!("kestrel-resume-{}", std::process::id()));
+    std::fs::remove_dir_all(&root).ok();
+    let (whole, split, refilled) = (root.join("whole"), root.join("split"), root.join("refilled"));
+    let probe = vec![0.1f32; 3 * 18];
+    let uninterrupted = trainer::run(&spec(2000), &whole, &mut |_| ControlFlow::Continue(())).unwrap();
+    assert_eq!((uninterrupted.episodes, uninterrupted.finished), (2000, true));
+
+    // Stop after episode 1,500 of 2,000: the checkpoint at 1,200 is the last periodic one, but
+    // stopping writes one too, with the replay log (updates began at episode 1,024, once 25,600
+    // steps were stored).
+    let first = trainer::run(&spec(2000), &split, &mut stop_at(1500)).unwrap();
     assert_eq!((first.episodes, first.finished), (1500, false));
-    let stopped = LearnedPolicy::load(&RunDir { dir: dir.clone() }.policy()).unwrap();
+    let files = RunDir { dir: split.clone() };
+    assert!(files.replay_log().exists(), "an unfinished run keeps its replay log");
+    let stopped = LearnedPolicy::load(&files.policy()).unwrap();
     let mut seen = Vec::new();
-    let second = trainer::run(&spec(3000), &dir, &mut |r| {
+    let second = trainer::run(&spec(2000), &split, &mut |r| {
         seen.push(r.episode);
         ControlFlow::Continue(())
     })
     .unwrap();
     assert_eq!(second.resumed_from, Some(1500));
     assert_eq!(seen.first(), Some(&1500), "the resumed run starts after the checkpoint");
-    assert_eq!((second.episodes, second.steps, second.finished), (3000, 75_000, true));
-    let lines = std::fs::read_to_string(RunDir { dir: dir.clone() }.metrics()).unwrap();
-    let episodes: Vec<u64> = lines.lines().map(|l| serde_json::from_str::<EpisodeRecord>(l).unwrap().episode).collect();
-    assert_eq!(episodes, (0..3000).collect::<Vec<_>>(), "one record per episode, none lost or repeated");
-    // The resumed networks started from the stopped ones and trained on: not the same weights.
-    let done = LearnedPolicy::load(&RunDir { dir: dir.clone() }.policy()).unwrap();
-    let probe = vec![0.1f32; 3 * 18];
-    assert_ne!(stopped.act_features(&probe), done.act_features(&probe));
-    std::fs::remove_dir_all(dir).ok();
+    assert_eq!((second.episodes, second.steps, second.finished), (2000, 50_000, true));
+    assert!(!files.replay_log().exists(), "a finished run deletes its replay log");
+    let resumed = records(&split);
+    assert_eq!(resumed.iter().map(|r| r.episode).collect::<Vec<_>>(), (0..2000).collect::<Vec<_>>());
+    // Networks, optimizer moments, generator and replay rows came back: every record and the
+    // final policy are those of the run that was never stopped.
+    assert_eq!(resumed, records(&whole), "the resumed run's records are the uninterrupted run's");
+    let done = LearnedPolicy::load(&files.policy()).unwrap();
+    let reference = LearnedPolicy::load(&RunDir { dir: whole.clone() }.policy()).unwrap();
+    assert_eq!(done.act_features(&probe), reference.act_features(&probe));
+    assert_ne!(stopped.act_features(&probe), done.act_features(&probe), "it trained on after resuming");
+
+    // Without its replay log a run still resumes, refilling 25,600 steps (1,024 episodes)
+    // before it updates again (an update comes every 100 steps: every fourth episode).
+    trainer::run(&spec(2000), &refilled, &mut stop_at(1500)).unwrap();
+    std::fs::remove_file(RunDir { dir: refilled.clone() }.replay_log()).unwrap();
+    let third = trainer::run(&spec(2000), &refilled, &mut |_| ControlFlow::Continue(())).unwrap();
+    assert_eq!((third.resumed_from, third.episodes, third.finished), (Some(1500), 2000, true));
+    let updated = |r: &EpisodeRecord| r.get(CRITIC_LOSS).is_some();
+    let after = records(&refilled);
+    assert_eq!(after[1024..1500].iter().filter(|r| updated(r)).count(), 119, "updates before the stop");
+    assert!(!after[1500..2000].iter().any(updated), "no updates while the buffer refills");
+    std::fs::remove_dir_all(root).ok();
 }
 
 #[test]
