@@ -1,7 +1,10 @@
 //! The Rust detector's raw outputs equal Python onnxruntime's on the same input tensor (to 1e-5),
-//! for the shipped FP32 and INT8 models (fixture from `screener/train/make_ort_fixture.py`).
+//! for the shipped FP32 and INT8 models (`screener/train/make_ort_fixture.py`). FP32 against the
+//! committed fixture; INT8 against Python onnxruntime run here, in a virtual environment under
+//! target/ made on first use, because ONNX Runtime's integer kernels differ between CPUs.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 use kestrel_screener::detector::{Detector, DetectorOptions, letterbox};
 
@@ -9,12 +12,49 @@ fn fixture(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
 }
 
-fn check(model: &str) {
+/// Pinned Python packages of the live reference.
+const REQUIREMENTS: &str = "tests/ort-python-requirements.txt";
+
+/// A folder holding `make_ort_fixture.py`'s outputs computed on this machine by Python
+/// onnxruntime, from a virtual environment created (once per requirements) under target/.
+fn python_reference() -> PathBuf {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let venv = tmp.join("ort-python-venv");
+    let marker = venv.join(".installed");
+    let want = std::fs::read_to_string(manifest.join(REQUIREMENTS)).expect("requirements");
+    if std::fs::read_to_string(&marker).ok().as_deref() != Some(want.as_str()) {
+        let ok = Command::new("python3").args(["-m", "venv"]).arg(&venv).status().expect("python3 -m venv").success();
+        assert!(ok, "could not create {}", venv.display());
+        let ok = Command::new(venv.join("bin/pip"))
+            .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
+            .arg(manifest.join(REQUIREMENTS))
+            .status()
+            .expect("pip")
+            .success();
+        assert!(ok, "pip install -r {REQUIREMENTS} failed");
+        std::fs::write(&marker, want).expect("marker");
+    }
+    let out = tmp.join(format!("ort-reference-{}", std::process::id()));
+    std::fs::create_dir_all(&out).expect("reference folder");
+    let run = Command::new(venv.join("bin/python"))
+        .arg(manifest.join("train/make_ort_fixture.py"))
+        .arg(&out)
+        .output()
+        .expect("python");
+    assert!(run.status.success(), "make_ort_fixture.py: {}", String::from_utf8_lossy(&run.stderr));
+    out
+}
+
+/// Compare `model`'s raw outputs with the reference outputs in `reference` (a folder laid out
+/// as tests/fixtures: `ort_outputs.json` and the raw files it names).
+fn check(model: &str, reference: &Path) {
     let meta: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(fixture("ort_outputs.json")).expect("fixture")).expect("json");
+        serde_json::from_str(&std::fs::read_to_string(reference.join("ort_outputs.json")).expect("reference outputs"))
+            .expect("json");
     let entry = &meta["outputs"][model];
     let want_shape: Vec<i64> = entry["shape"].as_array().expect("shape").iter().filter_map(|v| v.as_i64()).collect();
-    let bytes = std::fs::read(fixture(entry["file"].as_str().expect("file"))).expect("output fixture");
+    let bytes = std::fs::read(reference.join(entry["file"].as_str().expect("file"))).expect("output file");
     let want: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
 
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(model);
@@ -33,12 +73,14 @@ fn check(model: &str) {
 
 #[test]
 fn fp32_outputs_equal_python_onnxruntime() {
-    check("kestrelnet-256.onnx");
+    check("kestrelnet-256.onnx", &fixture(""));
 }
 
 #[test]
 fn int8_outputs_equal_python_onnxruntime() {
-    check("kestrelnet-256-int8.onnx");
+    let reference = python_reference();
+    check("kestrelnet-256-int8.onnx", &reference);
+    std::fs::remove_dir_all(reference).ok();
 }
 
 #[test]
