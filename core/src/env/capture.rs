@@ -1,0 +1,123 @@
+//! Captures: what one image shows (F(p, d), eq 5), capture state (eq 7), Q_shot (eq 8), the
+//! uplink it needs, and U0's record of the best screening of each element.
+
+use super::*;
+
+impl Environment {
+    /// One image by UAV i: F(p, d) over every task point (eq 5), capture (eq 7), Q_shot (eq 8),
+    /// and the uplink it will need: with screening on, a report (screened on board in
+    /// [`Environment::finish_step`]) plus the fine upload if it shows the UAV's fine target.
+    pub(super) fn capture(&mut self, i: usize) {
+        let u = &self.uavs[i];
+        let camera = &self.spec.uavs[i].camera;
+        let focal = if u.fine_mode { camera.focal_max } else { camera.focal_min };
+        let p = u.position;
+        let to_aim = u.aim - p;
+        let dir = if to_aim.norm() > 1e-9 { to_aim.normalize() } else { -Vec3::z() };
+        let mut frame = std::mem::take(&mut self.frames[i]);
+        frame.clear();
+        let view = sphere::CameraView::new(p, dir, camera, focal);
+        for (j, grid) in self.grids.iter().enumerate() {
+            let start = self.offsets[j];
+            sphere::project(grid, &view, |e| {
+                let to_cam = p - grid.point(e);
+                let dist = to_cam.norm();
+                let unit = to_cam / dist;
+                let up = grid.normals[e].cross(&grid.east[e]);
+                let view_local = Vec3::new(unit.dot(&grid.normals[e]), unit.dot(&grid.east[e]), unit.dot(&up));
+                let quality = imaging::q_shot(camera, focal, dist, view_local.x);
+                frame.push(ElementInView {
+                    task: j as u32,
+                    element: e as u32,
+                    quality,
+                    view_local,
+                    defect: self.elements[start + e].defect,
+                });
+            });
+        }
+        // Uses up the coarse viewpoint it was taken from.
+        if let Assignment::Coarse(j) = u.assignment {
+            let survey = &mut self.surveys[j];
+            for (k, vp) in survey.viewpoints.iter().enumerate() {
+                if !survey.used[k] && (vp - p).norm() <= crate::observation::ARRIVAL_TOLERANCE {
+                    survey.used[k] = true;
+                    self.touched.push(j);
+                }
+            }
+        }
+        // Capture state (eq 7) and the coarse share of the quality reward (eq 20).
+        for e in &frame {
+            let j = e.task as usize;
+            let gi = self.offsets[j] + e.element as usize;
+            let el = &mut self.elements[gi];
+            if !el.captured {
+                el.captured = true;
+                if el.class != ElementClass::Uninspected {
+                    let bit = e.element as usize;
+                    self.surveys[j].uncaptured[bit / 64] &= !(1 << (bit % 64));
+                    self.captured_inspected += 1;
+                    self.r_quality[i] += reward::quality(el.weight, e.quality);
+                    self.touched.push(j);
+                }
+            }
+        }
+        if !self.options.screening {
+            if !frame.is_empty() {
+                self.demands[i] = self.spec.bandwidth.fine_required;
+            }
+            self.frames[i] = frame;
+            return;
+        }
+        if frame.is_empty() {
+            self.frames[i] = frame;
+            return;
+        }
+        self.report_demand[i] = self.spec.bandwidth.report_required;
+        self.demands[i] = self.spec.bandwidth.report_required;
+        if let Assignment::Fine { task, slot } = self.uavs[i].assignment {
+            let f = &self.fine[task as usize];
+            if self.uavs[i].fine_mode {
+                if let Some(e) = frame.iter().find(|e| e.task == f.task && e.element == f.element) {
+                    let grid = &self.grids[f.task as usize];
+                    let dir = (p - grid.point(f.element as usize)).normalize();
+                    self.pending[i] =
+                        Some(PendingView { task, slot, q_shot: e.quality, dir, view_local: e.view_local });
+                    self.demands[i] += self.spec.bandwidth.fine_required;
+                }
+            }
+        }
+        self.frames[i] = frame;
+    }
+
+    /// Keeps the screening of the best-quality image of an element: U0's identification.
+    pub(super) fn record_screening(&mut self, gi: usize, quality: f64, scores: &ClassScores) {
+        let el = &mut self.elements[gi];
+        if el.identified.is_none_or(|(q, _)| quality > q) {
+            el.identified = Some((quality, *scores));
+        }
+        el.c_coarse = el.c_coarse.max(screening::c_coarse(scores));
+    }
+
+    /// The no-screening ablation: U0 gets the whole frame at Q_eff and screens it there.
+    pub(super) fn receive_uploaded_frame(&mut self, i: usize, band: f64) {
+        let factor = imaging::bandwidth_factor(band / self.spec.bandwidth.fine_required);
+        let mut frame = std::mem::take(&mut self.frames[i]);
+        for e in frame.iter_mut() {
+            e.quality *= factor;
+        }
+        let mut scores = std::mem::take(&mut self.scores);
+        let mut rng = ScreeningRng::new(self.screening_seed(i, ScreeningStage::AtU0));
+        self.screener.screen(&frame, &mut rng, &mut scores);
+        for (e, s) in frame.iter().zip(&scores) {
+            let gi = self.offsets[e.task as usize] + e.element as usize;
+            self.record_screening(gi, e.quality, s);
+            let el = &mut self.elements[gi];
+            el.delivered_quality = el.delivered_quality.max(e.quality);
+            if el.class != ElementClass::Uninspected && screening::is_suspected(s, el.class, &self.spec.screening) {
+                el.suspected = true;
+            }
+        }
+        self.scores = scores;
+        self.frames[i] = frame;
+    }
+}

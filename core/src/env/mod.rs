@@ -1,0 +1,669 @@
+//! The multi-agent environment (section 4.1): `reset(seed)`, `step(joint action)` → local
+//! observations, per-agent rewards, done, and the episode metrics. U0's side of the mission
+//! (coarse allocation, the closed loop, the fine-task queue) runs inside it, so a policy only
+//! chooses each UAV's composite action.
+//!
+//! One step, in order: resolution changes; moves (eq 14) with separation; energy (eq 3 / 15);
+//! captures (eq 5, 7, 8) and on-board screening (eq 10); uplink sharing (eq 19) and Q_eff (eq 9);
+//! U0 accepts fine views (eq 16, 17), fuses them (eq 12) and runs the closed loop; cooperation
+//! (eq 18); deadlines; who serves which fine task; rewards (eq 20-23).
+//!
+//! # Layout
+//!
+//! - this file: the [`Environment`], its options, and the step itself (`begin_step`, `finish_step`).
+//! - `state`: what each UAV, element, survey and fine task is doing between steps.
+//! - `survey`: coarse viewpoints and when a survey is done.
+//! - `capture`: what an image shows, capture state, and U0's record of the screenings.
+//! - `fine`: the closed loop, fine tasks, U0's acceptance of views, deadlines and completion.
+//! - `cooperation`: neighbours in range, help requests and their acceptance (eq 18).
+//! - `observe`: the local and joint states, and the targets they report.
+//! - `snapshot`: the episode state for a restarted U0.
+//! - `report`: element, fine-task and UAV rows, and the episode metrics.
+
+// Steps index several per-UAV buffers in lockstep; index loops read clearer than zips here.
+#![allow(clippy::needless_range_loop)]
+
+use serde::{Deserialize, Serialize};
+
+use crate::action::{Action, Coop, Shoot};
+use crate::allocation::{Allocator, NearestFirst};
+use crate::bandwidth;
+use crate::defect::DefectClass;
+use crate::energy::{EnergyLedger, Spend};
+use crate::feedback::{self, FineQueue};
+use crate::imaging;
+use crate::kinematics::{self, Airspace, Obstacle};
+use crate::metrics::EpisodeMetrics;
+use crate::mission::{MissionSpec, Vec3};
+use crate::observation::{AssignmentKind, LocalObservation, MAX_NEIGHBOURS, Neighbour};
+use crate::reward;
+use crate::screening::{self, ClassScores, Defect, ElementClass, ElementInView, Screener, ScreeningRng};
+use crate::sphere::{self, SphereGrid};
+use crate::surrogate::CalibratedSurrogate;
+use crate::validation::SpecError;
+
+mod capture;
+mod cooperation;
+mod fine;
+mod observe;
+mod report;
+mod snapshot;
+mod state;
+mod survey;
+
+pub use report::{ElementReport, FineTaskReport, UavReport};
+pub use snapshot::{EnvSnapshot, RestoreError};
+pub use state::FineStatus;
+use state::{Assignment, CoarseSurvey, ElementState, FineTask, PendingView, UavState, ViewSlot};
+
+/// Coarse viewpoints per task point: directions spread over the sphere (Fibonacci lattice).
+const COARSE_VIEWPOINTS: usize = 14;
+/// Coarse viewpoints sit this much farther than the distance at which the sphere fills the view.
+const COARSE_MARGIN: f64 = 1.15;
+/// A fine viewpoint aims for Q_th plus this much, so a slightly-off shot still passes.
+const FINE_QUALITY_MARGIN: f64 = 0.1;
+/// After a fine view fails, its viewpoint moves this factor closer (Greedy's "adjust position").
+const RETRY_CLOSER: f64 = 0.85;
+/// Extra angle in degrees added to the least view separation when laying out view slots.
+const SLOT_ANGLE_MARGIN_DEG: f64 = 5.0;
+
+/// Who screens an image: the UAV on board, or U0 after upload.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScreeningStage {
+    /// On-board coarse screening of a captured frame.
+    OnBoard = 0,
+    /// U0's screening of an uploaded image (fine views; every image in the ablation).
+    AtU0 = 1,
+}
+
+/// The screener seed of one image: SplitMix64 over (episode seed, step, UAV, stage).
+pub fn screening_seed(episode_seed: u64, step: u32, uav: usize, stage: ScreeningStage) -> u64 {
+    let mut x = episode_seed ^ 0x6b65_7374_7265_6c00;
+    for v in [u64::from(step), uav as u64, stage as u64] {
+        x = x.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_add(v);
+        x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        x ^= x >> 31;
+    }
+    x
+}
+
+/// A step driven from outside (a networked mission) went wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// `begin_step` and `finish_step` were not called alternately.
+    #[error("{0}")]
+    OutOfOrder(&'static str),
+    /// Not one action per UAV.
+    #[error("expected {expected} actions, one per UAV, got {got}")]
+    ActionCount {
+        /// UAVs in the mission.
+        expected: usize,
+        /// Actions given.
+        got: usize,
+    },
+    /// Screening results do not match the frames.
+    #[error("screening of uav {uav:?}: expected {expected} results, got {got}")]
+    ScreeningCount {
+        /// The UAV whose results are off (None: the outer list).
+        uav: Option<usize>,
+        /// Elements in its frame.
+        expected: usize,
+        /// Results given.
+        got: usize,
+    },
+    /// A confidence outside [0, 1] or not a number.
+    #[error("screening of uav {uav}: confidences must be numbers in [0, 1]")]
+    BadScore {
+        /// The UAV whose results are off.
+        uav: usize,
+    },
+}
+
+/// Switches that turn the method into one of its ablations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EnvOptions {
+    /// Coarse screening on board (the method). `false` is the no-screening ablation: with nothing
+    /// to tell suspects apart, every inspected element is imaged at one (the fine) resolution and
+    /// every image is uploaded and analysed at U0; no fine tasks are created.
+    pub screening: bool,
+    /// The closed loop at U0 (the method). `false` is the no-feedback ablation: screening results
+    /// raise no importance weight and reorder nothing; fine tasks wait, in the order they arose,
+    /// until the coarse survey is finished, and are then served (survey first, revisit after).
+    pub feedback: bool,
+    /// Centralised control (Centralized-DDPG): every active UAV uplinks its state to the
+    /// controller each step, a message the size of a screening report, sharing the channel
+    /// with images and counted in the total bandwidth. `false` for decentralised execution.
+    pub control_uplink: bool,
+}
+
+impl Default for EnvOptions {
+    fn default() -> Self {
+        EnvOptions { screening: true, feedback: true, control_uplink: false }
+    }
+}
+
+/// What one step returned.
+#[derive(Clone, Debug)]
+pub struct StepOutcome<'a> {
+    /// s_i(t+1) for every UAV.
+    pub observations: &'a [LocalObservation],
+    /// r_i(t) for every UAV (eq 23).
+    pub rewards: &'a [f64],
+    /// True when the mission is complete, the horizon reached or every battery empty.
+    pub done: bool,
+}
+
+/// The environment for one mission.
+pub struct Environment {
+    spec: MissionSpec,
+    options: EnvOptions,
+    grids: Vec<SphereGrid>,
+    airspace: Airspace,
+    screener: Box<dyn Screener>,
+    allocator: Box<dyn Allocator>,
+    /// The episode seed given to [`Environment::reset`].
+    seed: u64,
+    /// True between `begin_step` and `finish_step`.
+    awaiting_screening: bool,
+    /// The step began on a finished episode: nothing happened.
+    finished_early: bool,
+    /// a_coop of the step in progress, applied after U0 took in the uploads.
+    coop_actions: Vec<Coop>,
+    /// Reused per-UAV screening buffers of `step`.
+    screened: Vec<Vec<ClassScores>>,
+    /// Element state flattened: task j's elements start at `offsets[j]`.
+    elements: Vec<ElementState>,
+    offsets: Vec<usize>,
+    surveys: Vec<CoarseSurvey>,
+    fine: Vec<FineTask>,
+    queue: FineQueue,
+    uavs: Vec<UavState>,
+    step: u32,
+    /// Inspected elements (weight > 0) in the mission, and how many are captured so far.
+    inspected: usize,
+    captured_inspected: usize,
+    completion_step: Option<u32>,
+    total_bandwidth: f64,
+    last_utilisation: f64,
+    uploaders_last_step: usize,
+    shots: u32,
+    interventions: u32,
+    // Reused buffers.
+    observations: Vec<LocalObservation>,
+    rewards: Vec<f64>,
+    current: Vec<Vec3>,
+    proposed: Vec<Vec3>,
+    resolved: Vec<Vec3>,
+    frames: Vec<Vec<ElementInView>>,
+    scores: Vec<ClassScores>,
+    pending: Vec<Option<PendingView>>,
+    demands: Vec<f64>,
+    report_demand: Vec<f64>,
+    allocations: Vec<f64>,
+    r_quality: Vec<f64>,
+    r_collab: Vec<f64>,
+    spent: Vec<f64>,
+    touched: Vec<usize>,
+}
+
+fn words(n: usize) -> usize {
+    n.div_ceil(64)
+}
+
+fn and_count(a: &[u64], b: &[u64]) -> u32 {
+    a.iter().zip(b).map(|(x, y)| (x & y).count_ones()).sum()
+}
+
+impl Environment {
+    /// Builds the environment for a validated mission with the calibrated surrogate screener
+    /// and the nearest-first allocator. Call [`Environment::reset`] before stepping.
+    pub fn new(spec: MissionSpec, options: EnvOptions) -> Result<Self, SpecError> {
+        Self::with_parts(spec, options, Box::new(CalibratedSurrogate::embedded()), Box::new(NearestFirst))
+    }
+
+    /// Gives back the screener, so the next environment can use it.
+    pub fn into_screener(self) -> Box<dyn Screener> {
+        self.screener
+    }
+
+    /// The name of the screener in use.
+    pub fn screener_name(&self) -> &str {
+        self.screener.name()
+    }
+
+    /// Builds the environment with a chosen screener and allocation strategy.
+    pub fn with_parts(
+        spec: MissionSpec,
+        options: EnvOptions,
+        screener: Box<dyn Screener>,
+        allocator: Box<dyn Allocator>,
+    ) -> Result<Self, SpecError> {
+        spec.validate()?;
+        let grids: Vec<SphereGrid> = spec.task_points.iter().map(SphereGrid::new).collect();
+        let clearance = spec.min_separation / 2.0;
+        let airspace = Airspace {
+            size: spec.space.size,
+            min_separation: spec.min_separation,
+            obstacles: grids.iter().map(|g| Obstacle { center: g.center, radius: g.radius + clearance }).collect(),
+        };
+        let n = spec.uavs.len();
+        let mut env = Environment {
+            options,
+            grids,
+            airspace,
+            screener,
+            allocator,
+            seed: 0,
+            awaiting_screening: false,
+            finished_early: false,
+            coop_actions: Vec::with_capacity(n),
+            screened: vec![Vec::new(); n],
+            elements: Vec::new(),
+            offsets: Vec::new(),
+            surveys: Vec::new(),
+            fine: Vec::new(),
+            queue: FineQueue::default(),
+            uavs: Vec::new(),
+            step: 0,
+            inspected: 0,
+            captured_inspected: 0,
+            completion_step: None,
+            total_bandwidth: 0.0,
+            last_utilisation: 0.0,
+            uploaders_last_step: 0,
+            shots: 0,
+            interventions: 0,
+            observations: vec![LocalObservation::default(); n],
+            rewards: vec![0.0; n],
+            current: Vec::with_capacity(n),
+            proposed: vec![Vec3::zeros(); n],
+            resolved: Vec::with_capacity(n),
+            frames: vec![Vec::new(); n],
+            scores: Vec::new(),
+            pending: vec![None; n],
+            demands: vec![0.0; n],
+            report_demand: vec![0.0; n],
+            allocations: vec![0.0; n],
+            r_quality: vec![0.0; n],
+            r_collab: vec![0.0; n],
+            spent: vec![0.0; n],
+            touched: Vec::new(),
+            spec,
+        };
+        env.build_static();
+        env.reset(0);
+        Ok(env)
+    }
+
+    /// Starts a new episode; `seed` drives everything stochastic (screening noise), so the same
+    /// seed gives the same episode bit for bit.
+    pub fn reset(&mut self, seed: u64) -> &[LocalObservation] {
+        self.seed = seed;
+        self.awaiting_screening = false;
+        self.finished_early = false;
+        self.frames.iter_mut().for_each(Vec::clear);
+        self.elements.clear();
+        for (j, t) in self.spec.task_points.iter().enumerate() {
+            let grid = &self.grids[j];
+            let start = self.elements.len();
+            for _ in 0..grid.len() {
+                self.elements.push(ElementState {
+                    class: ElementClass::Normal,
+                    weight: self.spec.weights.normal,
+                    captured: false,
+                    c_coarse: 0.0,
+                    defect: None,
+                    identified: None,
+                    delivered_quality: 0.0,
+                    suspected: false,
+                    fine_task: None,
+                });
+            }
+            for e in &t.key {
+                let i = start + grid.index(sphere::ElementId { band: e[0], sector: e[1] });
+                self.elements[i].class = ElementClass::Key;
+                self.elements[i].weight = self.spec.weights.major;
+            }
+            for e in &t.uninspected {
+                let i = start + grid.index(sphere::ElementId { band: e[0], sector: e[1] });
+                self.elements[i].class = ElementClass::Uninspected;
+                self.elements[i].weight = 0.0;
+            }
+            for d in &t.defects {
+                let i = start + grid.index(sphere::ElementId { band: d.element[0], sector: d.element[1] });
+                let orientation = d.orientation_deg.unwrap_or(0.0).to_radians();
+                self.elements[i].defect = Some(Defect { class: d.class, orientation });
+            }
+            let survey = &mut self.surveys[j];
+            survey.uncaptured.iter_mut().for_each(|w| *w = 0);
+            let mut weight_sum = 0.0;
+            let mut inspected = 0;
+            for e in 0..grid.len() {
+                let el = &self.elements[start + e];
+                if el.class != ElementClass::Uninspected {
+                    survey.uncaptured[e / 64] |= 1 << (e % 64);
+                    weight_sum += el.weight;
+                    inspected += 1;
+                }
+            }
+            survey.mean_weight = if inspected > 0 { weight_sum / f64::from(inspected) } else { 0.0 };
+            survey.used.iter_mut().for_each(|u| *u = false);
+            survey.holder = None;
+            survey.done = false;
+        }
+        for j in 0..self.surveys.len() {
+            self.update_survey_done(j);
+        }
+        self.inspected = self.elements.iter().filter(|e| e.class != ElementClass::Uninspected).count();
+        self.captured_inspected = 0;
+        self.fine.clear();
+        self.queue.clear();
+        self.uavs = self
+            .spec
+            .uavs
+            .iter()
+            .map(|u| UavState {
+                position: u.start,
+                ledger: EnergyLedger::new(u.energy),
+                fine_mode: false,
+                assignment: Assignment::Idle,
+                suspended_coarse: None,
+                distance: 0.0,
+                viewpoint: u.start,
+                aim: u.start - Vec3::z(),
+                reward_sum: 0.0,
+            })
+            .collect();
+        self.step = 0;
+        self.completion_step = None;
+        self.total_bandwidth = 0.0;
+        self.last_utilisation = 0.0;
+        self.uploaders_last_step = 0;
+        self.shots = 0;
+        self.interventions = 0;
+        self.rewards.iter_mut().for_each(|r| *r = 0.0);
+        self.allocate_idle();
+        self.check_completion();
+        self.refresh_targets();
+        self.observe();
+        &self.observations
+    }
+
+    /// The mission this environment runs.
+    pub fn spec(&self) -> &MissionSpec {
+        &self.spec
+    }
+
+    /// Number of agents (inspection UAVs).
+    pub fn agents(&self) -> usize {
+        self.uavs.len()
+    }
+
+    /// Current local observations.
+    pub fn observations(&self) -> &[LocalObservation] {
+        &self.observations
+    }
+
+    /// Steps taken in this episode.
+    pub fn steps(&self) -> u32 {
+        self.step
+    }
+
+    /// True once the mission is complete, the horizon reached or every battery empty.
+    pub fn done(&self) -> bool {
+        self.completion_step.is_some()
+            || self.step >= self.spec.horizon
+            || self.uavs.iter().all(|u| u.ledger.depleted())
+    }
+
+    /// Energy books of each UAV.
+    pub fn ledgers(&self) -> impl Iterator<Item = &EnergyLedger> {
+        self.uavs.iter().map(|u| &u.ledger)
+    }
+
+    /// Positions of the UAVs.
+    pub fn positions(&self) -> impl Iterator<Item = Vec3> + '_ {
+        self.uavs.iter().map(|u| u.position)
+    }
+
+    /// Capture state c_{d,b} (eq 7) of every element of task point `j`.
+    pub fn captured(&self, j: usize) -> impl Iterator<Item = bool> + '_ {
+        let start = self.offsets[j];
+        self.elements[start..start + self.grids[j].len()].iter().map(|e| e.captured)
+    }
+
+    /// Current importance weight of every element of task point `j`.
+    pub fn weights(&self, j: usize) -> impl Iterator<Item = f64> + '_ {
+        let start = self.offsets[j];
+        self.elements[start..start + self.grids[j].len()].iter().map(|e| e.weight)
+    }
+
+    /// The largest extent of the space, the unit of the feature vectors.
+    pub fn scale(&self) -> f64 {
+        self.spec.space.size.max()
+    }
+
+    /// Advances one step under the joint action A(t) = `actions` (one per UAV), screening
+    /// every image with this environment's own screener. Equal, bit for bit, to
+    /// [`Environment::begin_step`], screening each [`Environment::frames`] entry with the seed it
+    /// names, and [`Environment::finish_step`]: the path a networked mission takes.
+    pub fn step(&mut self, actions: &[Action]) -> StepOutcome<'_> {
+        if let Err(e) = self.begin_step(actions) {
+            panic!("{e}");
+        }
+        let mut screened = std::mem::take(&mut self.screened);
+        for (i, out) in screened.iter_mut().enumerate() {
+            out.clear();
+            if self.options.screening && !self.frames[i].is_empty() {
+                let mut rng = ScreeningRng::new(self.screening_seed(i, ScreeningStage::OnBoard));
+                self.screener.screen(&self.frames[i], &mut rng, out);
+            }
+        }
+        let result = self.finish_step(&screened);
+        if let Err(e) = result {
+            panic!("{e}");
+        }
+        self.screened = screened;
+        StepOutcome { observations: &self.observations, rewards: &self.rewards, done: self.done() }
+    }
+
+    /// First half of a step: resolution changes, moves (eq 14), energy (eq 3 / 15) and captures
+    /// (eq 5, 7, 8). Afterwards [`Environment::frames`] lists the images to screen on board.
+    pub fn begin_step(&mut self, actions: &[Action]) -> Result<(), StepError> {
+        if self.awaiting_screening {
+            return Err(StepError::OutOfOrder("begin_step called twice without finish_step"));
+        }
+        if actions.len() != self.uavs.len() {
+            return Err(StepError::ActionCount { expected: self.uavs.len(), got: actions.len() });
+        }
+        let n = self.uavs.len();
+        for i in 0..n {
+            self.frames[i].clear();
+        }
+        if self.done() {
+            self.rewards.iter_mut().for_each(|r| *r = 0.0);
+            self.finished_early = true;
+            self.awaiting_screening = true;
+            return Ok(());
+        }
+        self.finished_early = false;
+        self.coop_actions.clear();
+        self.coop_actions.extend(actions.iter().map(|a| a.coop));
+        for i in 0..n {
+            self.r_quality[i] = 0.0;
+            self.r_collab[i] = 0.0;
+            self.spent[i] = 0.0;
+            self.demands[i] = 0.0;
+            self.report_demand[i] = 0.0;
+            self.pending[i] = None;
+        }
+        self.touched.clear();
+        let dt = self.spec.time_step;
+
+        // Resolution changes (a_shoot = 2).
+        for (u, a) in self.uavs.iter_mut().zip(actions) {
+            if !u.ledger.depleted() && a.shoot == Shoot::AdjustResolution {
+                u.fine_mode = !u.fine_mode;
+            }
+        }
+
+        // Moves (eq 14), shortened to what the battery can pay for.
+        let e_fly = self.spec.energy.per_distance;
+        for (i, (u, a)) in self.uavs.iter().zip(actions).enumerate() {
+            self.proposed[i] = if u.ledger.depleted() {
+                u.position
+            } else {
+                let mut v = kinematics::clip_speed(a.movement, self.spec.uavs[i].max_speed) * dt;
+                let d = v.norm();
+                if e_fly > 0.0 && d * e_fly > u.ledger.remaining {
+                    v *= u.ledger.remaining / (d * e_fly);
+                }
+                u.position + v
+            };
+        }
+        self.current.clear();
+        self.current.extend(self.uavs.iter().map(|u| u.position));
+        self.interventions += self.airspace.resolve(&self.current, &self.proposed, &mut self.resolved);
+
+        // Energy (eq 3 / eq 15): flight distance, time aloft, shots.
+        for i in 0..n {
+            let u = &mut self.uavs[i];
+            if u.ledger.depleted() {
+                continue;
+            }
+            let d = (self.resolved[i] - u.position).norm();
+            u.position = self.resolved[i];
+            u.distance += d;
+            self.spent[i] += u.ledger.spend(Spend::Flight, d * e_fly);
+            self.spent[i] += u.ledger.spend(Spend::Hover, self.spec.energy.per_time * dt);
+        }
+        for i in 0..n {
+            let u = &self.uavs[i];
+            if actions[i].shoot != Shoot::Capture || u.ledger.depleted() {
+                continue;
+            }
+            if u.ledger.remaining + 1e-12 < self.spec.energy.per_shot {
+                continue;
+            }
+            self.spent[i] += self.uavs[i].ledger.spend(Spend::Shot, self.spec.energy.per_shot);
+            self.shots += 1;
+            self.capture(i);
+        }
+        self.awaiting_screening = true;
+        Ok(())
+    }
+
+    /// Images taken in the step begun by [`Environment::begin_step`] that need on-board
+    /// screening: (UAV, seed for the screener's randomness, elements in view). Empty with
+    /// screening off (the ablation uploads its images and U0 screens them itself).
+    pub fn frames(&self) -> impl Iterator<Item = (usize, u64, &[ElementInView])> + '_ {
+        let on = self.options.screening && self.awaiting_screening && !self.finished_early;
+        (0..self.frames.len())
+            .filter(move |&i| on && !self.frames[i].is_empty())
+            .map(|i| (i, self.screening_seed(i, ScreeningStage::OnBoard), self.frames[i].as_slice()))
+    }
+
+    /// Second half of a step: takes the on-board screening of each frame (`screened[i]`: one
+    /// [`ClassScores`] per element of UAV i's frame, empty when it took none), runs the closed
+    /// loop, shares the uplink (eq 19), lets U0 take in fine views (eq 9, 12, 16, 17), handles
+    /// cooperation (eq 18), deadlines and allocation, and pays the rewards (eq 20-23).
+    pub fn finish_step(&mut self, screened: &[Vec<ClassScores>]) -> Result<StepOutcome<'_>, StepError> {
+        if !self.awaiting_screening {
+            return Err(StepError::OutOfOrder("finish_step called before begin_step"));
+        }
+        let n = self.uavs.len();
+        if screened.len() != n {
+            return Err(StepError::ScreeningCount { uav: None, expected: n, got: screened.len() });
+        }
+        let on = self.options.screening && !self.finished_early;
+        for i in 0..n {
+            let expected = if on { self.frames[i].len() } else { 0 };
+            if screened[i].len() != expected {
+                return Err(StepError::ScreeningCount { uav: Some(i), expected, got: screened[i].len() });
+            }
+            if screened[i].iter().flatten().any(|c| !c.is_finite() || !(0.0..=1.0).contains(c)) {
+                return Err(StepError::BadScore { uav: i });
+            }
+        }
+        self.awaiting_screening = false;
+        if self.finished_early {
+            return Ok(StepOutcome { observations: &self.observations, rewards: &self.rewards, done: true });
+        }
+        let dt = self.spec.time_step;
+        // On-board screening results reach U0: the closed loop (eq 10, section 3.3).
+        if on {
+            for i in 0..n {
+                let frame = std::mem::take(&mut self.frames[i]);
+                for (e, s) in frame.iter().zip(&screened[i]) {
+                    let gi = self.offsets[e.task as usize] + e.element as usize;
+                    self.record_screening(gi, e.quality, s);
+                    self.closed_loop(i, e.task, e.element, s);
+                }
+                self.frames[i] = frame;
+            }
+        }
+
+        if self.options.control_uplink {
+            for i in (0..n).filter(|&i| !self.uavs[i].ledger.depleted()) {
+                self.demands[i] += self.spec.bandwidth.report_required;
+                self.report_demand[i] += self.spec.bandwidth.report_required;
+            }
+        }
+        // Uplink (eq 19) and effective quality (eq 9); U0 takes in what arrived.
+        bandwidth::allocate(self.spec.bandwidth.total, &self.demands, &mut self.allocations);
+        let used: f64 = self.allocations.iter().sum();
+        self.total_bandwidth += used * dt;
+        self.last_utilisation = used / self.spec.bandwidth.total;
+        self.uploaders_last_step = self.demands.iter().filter(|&&d| d > 0.0).count();
+        for i in 0..n {
+            let image_band = (self.allocations[i] - self.report_demand[i]).max(0.0);
+            if self.options.screening {
+                if let Some(view) = self.pending[i] {
+                    let q = imaging::q_eff(view.q_shot, image_band, self.spec.bandwidth.fine_required);
+                    self.receive_fine_view(i, view, q);
+                }
+            } else if !self.frames[i].is_empty() {
+                self.receive_uploaded_frame(i, image_band);
+            }
+        }
+
+        for i in 0..n {
+            match self.coop_actions[i] {
+                Coop::Request => self.request_help(i),
+                Coop::Accept => self.accept_help(i),
+                Coop::Alone => {}
+            }
+        }
+        self.step += 1;
+        self.expire_deadlines();
+        self.touched.sort_unstable();
+        self.touched.dedup();
+        for k in 0..self.touched.len() {
+            let j = self.touched[k];
+            self.update_survey_done(j);
+        }
+        self.release_finished_surveys();
+        self.release_depleted();
+        self.allocate_idle();
+        self.check_completion();
+
+        for i in 0..n {
+            let r =
+                reward::total(&self.spec.reward, self.r_quality[i], self.r_collab[i], reward::energy(self.spent[i]));
+            self.rewards[i] = r;
+            self.uavs[i].reward_sum += r;
+        }
+        self.refresh_targets();
+        self.observe();
+        let done = self.done();
+        Ok(StepOutcome { observations: &self.observations, rewards: &self.rewards, done })
+    }
+
+    /// Seed of the screener's randomness for UAV `uav`'s image (or U0's screening of it) in the
+    /// current step: a pure function of the episode seed, step and UAV, so any process that
+    /// screens the image (a worker, or this environment) draws the same numbers.
+    pub fn screening_seed(&self, uav: usize, stage: ScreeningStage) -> u64 {
+        screening_seed(self.seed, self.step, uav, stage)
+    }
+}

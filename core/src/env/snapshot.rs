@@ -1,0 +1,106 @@
+//! Snapshots: the whole dynamic state of an episode between steps, so a restarted U0 resumes a
+//! mission where it was.
+
+use super::*;
+
+/// The dynamic state of an episode between two steps (see [`Environment::snapshot`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EnvSnapshot {
+    seed: u64,
+    step: u32,
+    completion_step: Option<u32>,
+    uavs: Vec<UavState>,
+    elements: Vec<ElementState>,
+    surveys: Vec<CoarseSurvey>,
+    fine: Vec<FineTask>,
+    queue: FineQueue,
+    captured_inspected: usize,
+    total_bandwidth: f64,
+    last_utilisation: f64,
+    uploaders_last_step: usize,
+    shots: u32,
+    interventions: u32,
+}
+
+impl EnvSnapshot {
+    /// The step the snapshot was taken after.
+    pub fn step(&self) -> u32 {
+        self.step
+    }
+}
+
+/// A snapshot that does not belong to the mission it is restored with.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RestoreError {
+    /// The mission itself is invalid.
+    #[error(transparent)]
+    Spec(#[from] SpecError),
+    /// Different numbers of UAVs, elements or viewpoints.
+    #[error("the snapshot does not match the mission (different fleet, grid or viewpoints)")]
+    Mismatch,
+}
+
+impl Environment {
+    /// Everything that changes during an episode, taken between steps: with the mission and
+    /// options it rebuilds this exact environment ([`Environment::restore`]). The server stores it
+    /// so that a restarted U0 resumes a mission where it was.
+    pub fn snapshot(&self) -> Result<EnvSnapshot, StepError> {
+        if self.awaiting_screening {
+            return Err(StepError::OutOfOrder("snapshot taken in the middle of a step"));
+        }
+        Ok(EnvSnapshot {
+            seed: self.seed,
+            step: self.step,
+            completion_step: self.completion_step,
+            uavs: self.uavs.clone(),
+            elements: self.elements.clone(),
+            surveys: self.surveys.clone(),
+            fine: self.fine.clone(),
+            queue: self.queue.clone(),
+            captured_inspected: self.captured_inspected,
+            total_bandwidth: self.total_bandwidth,
+            last_utilisation: self.last_utilisation,
+            uploaders_last_step: self.uploaders_last_step,
+            shots: self.shots,
+            interventions: self.interventions,
+        })
+    }
+
+    /// Rebuilds an environment from its mission, options and a [`Environment::snapshot`].
+    pub fn restore(spec: MissionSpec, options: EnvOptions, snapshot: EnvSnapshot) -> Result<Self, RestoreError> {
+        let mut env = Environment::new(spec, options)?;
+        let fits = snapshot.uavs.len() == env.uavs.len()
+            && snapshot.elements.len() == env.elements.len()
+            && snapshot.surveys.len() == env.surveys.len()
+            && snapshot
+                .surveys
+                .iter()
+                .zip(&env.surveys)
+                .all(|(a, b)| a.used.len() == b.used.len() && a.uncaptured.len() == b.uncaptured.len());
+        if !fits {
+            return Err(RestoreError::Mismatch);
+        }
+        env.reset(snapshot.seed);
+        for (mine, theirs) in env.surveys.iter_mut().zip(snapshot.surveys) {
+            mine.used = theirs.used;
+            mine.uncaptured = theirs.uncaptured;
+            mine.holder = theirs.holder;
+            mine.done = theirs.done;
+        }
+        env.step = snapshot.step;
+        env.completion_step = snapshot.completion_step;
+        env.uavs = snapshot.uavs;
+        env.elements = snapshot.elements;
+        env.fine = snapshot.fine;
+        env.queue = snapshot.queue;
+        env.captured_inspected = snapshot.captured_inspected;
+        env.total_bandwidth = snapshot.total_bandwidth;
+        env.last_utilisation = snapshot.last_utilisation;
+        env.uploaders_last_step = snapshot.uploaders_last_step;
+        env.shots = snapshot.shots;
+        env.interventions = snapshot.interventions;
+        env.refresh_targets();
+        env.observe();
+        Ok(env)
+    }
+}
