@@ -26,6 +26,7 @@
 
 pub mod action;
 pub mod allocation;
+pub mod auction;
 pub mod bandwidth;
 pub mod defect;
 pub mod energy;
