@@ -151,7 +151,8 @@ pub enum MissionCommand {
         /// A mission spec JSON file instead of a preset.
         #[arg(long)]
         mission: Option<PathBuf>,
-        /// greedy-fine, no-screening, no-feedback, or a learned policy the workers hold (maddpg, iql).
+        /// greedy-fine, greedy-u0, auction, no-screening, no-feedback, or a learned policy the
+        /// workers hold (maddpg, iql).
         #[arg(long, default_value = "greedy-fine")]
         policy: String,
         /// Wait for every action each step (metrics then equal `kestrel eval`'s).

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use crate::action::Action;
 use crate::allocation::NearestFirst;
-use crate::env::{EnvOptions, Environment};
+use crate::env::{EnvOptions, Environment, FineService};
 use crate::metrics::EpisodeMetrics;
 use crate::mission::MissionSpec;
 use crate::policy::{GreedyFine, Policy};
@@ -19,8 +19,15 @@ use crate::validation::SpecError;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
-    /// Greedy-Fine with coarse screening and the closed loop.
+    /// Greedy-Fine as the paper writes it (section 5.3): the detecting UAV keeps its suspects and
+    /// serves them nearest first, retaking a view that falls short of Q_th; no cooperation.
     GreedyFine,
+    /// Greedy flight on U0's priority queue: the detector takes its first suspect, every other
+    /// waits for whichever UAV goes idle (the environment the learned policies were trained in).
+    GreedyU0,
+    /// Greedy flight on the plan of a sequential single-item auction over view slots, re-run as
+    /// suspects arrive ([`crate::auction`]): the strongest hand-written rival.
+    Auction,
     /// Ablation: no coarse screening; Greedy-Fine flight, every image uploaded at one resolution.
     NoScreening,
     /// Ablation: no closed-loop feedback; screening on board, but fine tasks wait unranked
@@ -30,12 +37,15 @@ pub enum Method {
 
 impl Method {
     /// Every rule-based method, in table order.
-    pub const ALL: [Method; 3] = [Method::GreedyFine, Method::NoScreening, Method::NoFeedback];
+    pub const ALL: [Method; 5] =
+        [Method::GreedyFine, Method::GreedyU0, Method::Auction, Method::NoScreening, Method::NoFeedback];
 
     /// The method's name as the command line spells it.
     pub fn name(self) -> &'static str {
         match self {
             Method::GreedyFine => "greedy-fine",
+            Method::GreedyU0 => "greedy-u0",
+            Method::Auction => "auction",
             Method::NoScreening => "no-screening",
             Method::NoFeedback => "no-feedback",
         }
@@ -48,10 +58,13 @@ impl Method {
 
     /// The environment switches of this method.
     pub fn options(self) -> EnvOptions {
+        let method = EnvOptions::default();
         match self {
-            Method::GreedyFine => EnvOptions { screening: true, feedback: true, control_uplink: false },
-            Method::NoScreening => EnvOptions { screening: false, feedback: true, control_uplink: false },
-            Method::NoFeedback => EnvOptions { screening: true, feedback: false, control_uplink: false },
+            Method::GreedyFine => EnvOptions { service: FineService::Detector, ..method },
+            Method::GreedyU0 => EnvOptions { service: FineService::U0Queue, ..method },
+            Method::Auction => EnvOptions { service: FineService::Auction, ..method },
+            Method::NoScreening => EnvOptions { screening: false, ..method },
+            Method::NoFeedback => EnvOptions { feedback: false, ..method },
         }
     }
 

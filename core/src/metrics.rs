@@ -7,9 +7,11 @@ use crate::defect::DefectClass;
 /// The outcome of one episode. Field names are the stable metric names of tables and files.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
-    /// Whether every coarse survey and fine task was resolved before the horizon.
+    /// Whether the mission was completed within the horizon: every inspected element captured and
+    /// every fine task done with its views at Q_th. A fine task that expired makes it a failure.
     pub completed: bool,
-    /// Task completion time: steps x Δt until done (the whole episode if not completed).
+    /// Task completion time: steps x Δt until the mission was completed; a mission not completed
+    /// (horizon reached, batteries empty, or a fine task expired) counts the whole horizon.
     pub completion_time: f64,
     /// Total uplink data: allocated rate x Δt summed over UAVs and steps.
     pub total_bandwidth: f64,
@@ -33,6 +35,9 @@ pub struct EpisodeMetrics {
     pub fine_completed: u32,
     /// Fine tasks that expired unfinished.
     pub fine_expired: u32,
+    /// Fine views U0 rejected (short of Q_th, or too close to an earlier view): each is retaken.
+    #[serde(default)]
+    pub fine_retakes: u32,
     /// Defect-free inspected elements flagged as suspected.
     pub false_alarms: u32,
     /// Images taken by the fleet.
@@ -67,6 +72,7 @@ impl EpisodeMetrics {
             ("fine_tasks".to_string(), f64::from(self.fine_tasks)),
             ("fine_completed".to_string(), f64::from(self.fine_completed)),
             ("fine_expired".to_string(), f64::from(self.fine_expired)),
+            ("fine_retakes".to_string(), f64::from(self.fine_retakes)),
             ("false_alarms".to_string(), f64::from(self.false_alarms)),
             ("shots".to_string(), f64::from(self.shots)),
             ("separation_interventions".to_string(), f64::from(self.separation_interventions)),

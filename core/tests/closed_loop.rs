@@ -76,3 +76,36 @@ fn without_cooperation_one_uav_takes_every_view() {
     }
     assert!(env.metrics().fine_completed > 0);
 }
+
+/// Flies `spec` with the cooperative policy; returns the environment at the end.
+fn fly_cooperative(spec: kestrel_core::MissionSpec) -> Environment {
+    let mut env = Environment::new(spec, EnvOptions::default()).unwrap();
+    let mut actions = vec![Action::default(); env.agents()];
+    env.reset(1);
+    while !env.done() {
+        Cooperative.act(env.observations(), &mut actions);
+        env.step(&actions);
+    }
+    env
+}
+
+#[test]
+fn an_offer_is_accepted_within_range_and_refused_out_of_it() {
+    for (range, joins) in [(300.0, true), (20.0, false)] {
+        let mut spec = mission();
+        spec.communication_range = range;
+        let env = fly_cooperative(spec);
+        let shared = env.fine_task_reports().filter(|f| f.cooperators.len() > 1).count();
+        assert_eq!(shared > 0, joins, "range {range}: {shared} tasks shared");
+    }
+}
+
+#[test]
+fn two_uavs_views_complete_one_task() {
+    let env = fly_cooperative(mission());
+    let together = env
+        .fine_task_reports()
+        .find(|f| f.status == kestrel_core::env::FineStatus::Done && f.cooperators.len() == 2)
+        .expect("some task should be done by both UAVs");
+    assert_eq!(together.views_done, 2);
+}

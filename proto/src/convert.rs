@@ -256,6 +256,7 @@ pub fn metrics(m: &EpisodeMetrics) -> v1::Metrics {
         separation_interventions: m.separation_interventions,
         episode_return: m.episode_return,
         steps: m.steps,
+        fine_retakes: m.fine_retakes,
     }
 }
 

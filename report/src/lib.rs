@@ -106,19 +106,22 @@ impl ReportConfig {
 /// A row of the report: a rule-based method or a learned one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Row {
-    /// Greedy-Fine or an ablation.
+    /// Greedy-Fine, Greedy-U0, the auction planner or an ablation.
     Rule(Method),
     /// MADDPG-Fine, IQL or Centralized-DDPG.
     Learned(Algo),
 }
 
 impl Row {
-    /// The report's rows in order: the four methods of figures 7-10, then the two ablations.
-    pub const ALL: [Row; 6] = [
+    /// The report's rows in order: the four methods of figures 7-10, the two rule-based rivals
+    /// the paper lacks (U0's queue and the auction planner), then the two ablations.
+    pub const ALL: [Row; 8] = [
         Row::Learned(Algo::Maddpg),
         Row::Rule(Method::GreedyFine),
         Row::Learned(Algo::Iql),
         Row::Learned(Algo::Cddpg),
+        Row::Rule(Method::GreedyU0),
+        Row::Rule(Method::Auction),
         Row::Rule(Method::NoScreening),
         Row::Rule(Method::NoFeedback),
     ];
@@ -138,6 +141,8 @@ impl Row {
             Row::Learned(Algo::Iql) => "IQL",
             Row::Learned(Algo::Cddpg) => "Centralized-DDPG",
             Row::Rule(Method::GreedyFine) => "Greedy-Fine",
+            Row::Rule(Method::GreedyU0) => "Greedy-U0",
+            Row::Rule(Method::Auction) => "SSI auction",
             Row::Rule(Method::NoScreening) => "no screening",
             Row::Rule(Method::NoFeedback) => "no feedback",
         }

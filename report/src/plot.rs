@@ -22,11 +22,13 @@ const SIZE: (u32, u32) = (1500, 540);
 static FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
 /// One colour per row of [`Row::ALL`], and per scale in the curve figures.
-const COLOURS: [RGBColor; 6] = [
+const COLOURS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
     RGBColor(214, 39, 40),
+    RGBColor(23, 190, 207),
+    RGBColor(188, 189, 34),
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
 ];
@@ -217,6 +219,8 @@ fn short(c: Row) -> &'static str {
         "MADDPG-Fine" => "MADDPG",
         "Centralized-DDPG" => "C-DDPG",
         "Greedy-Fine" => "Greedy",
+        "Greedy-U0" => "G-U0",
+        "SSI auction" => "SSI",
         "no screening" => "no-scr",
         "no feedback" => "no-fb",
         other => other,

@@ -82,6 +82,14 @@ fn completed(cell: &Cell) -> String {
     format!("{k}/{n}")
 }
 
+/// Mean time to complete over the missions that were completed (`—` when none was), kept apart
+/// from the completion time, which counts a mission not completed as the whole horizon.
+fn time_when_completed(cell: &Cell) -> String {
+    let Some(eval) = &cell.eval else { return "—".into() };
+    let times: Vec<f64> = eval.episodes.iter().filter(|m| m.completed).map(|m| m.completion_time).collect();
+    pm(kestrel_core::stats::summarize(&times).map(|s| (s.mean, s.ci95)))
+}
+
 /// Whether `a`'s 95% interval lies wholly below `b`'s.
 fn below(a: (f64, f64), b: (f64, f64)) -> bool {
     a.0 + a.1 < b.0 - b.1
@@ -115,7 +123,7 @@ fn versus(cells: &[&Cell]) -> Option<String> {
     out.push_str(" |\n|---|");
     out.push_str(&"---|".repeat(COMPARISONS.len()));
     out.push('\n');
-    for rival in ["greedy-fine", "iql", "cddpg"] {
+    for rival in ["greedy-fine", "iql", "cddpg", "greedy-u0", "auction"] {
         let Some(other) = cells.iter().find(|c| c.method == rival && c.eval.is_some()) else { continue };
         let verdicts: Vec<String> = COMPARISONS
             .iter()
@@ -147,7 +155,10 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(
         out,
         "Held-out seeds {}..{} ({} episodes per method and scenario; training seeds start at 2^32), \
-         screener `{}`. Each cell: mean ± half-width of the 95% interval (Student's t).\n",
+         screener `{}`. Each cell: mean ± half-width of the 95% interval (Student's t). A mission is \
+         completed when every inspected element is captured and every fine task has its views at Q_th \
+         within the horizon; an expired fine task makes it a failure, and completion time counts a \
+         mission not completed as the whole horizon (the column beside it averages completed ones only).\n",
         c.seed,
         c.seed + u64::from(c.episodes) - 1,
         c.episodes,
@@ -162,18 +173,23 @@ pub fn markdown(report: &Report) -> String {
     for scenario in scenarios {
         let cells: Vec<&Cell> = report.cells.iter().filter(|c| c.scenario == scenario).collect();
         let _ = writeln!(out, "## {scenario}\n");
-        out.push_str("| method | completed | completion time | total bandwidth | movement per UAV | image quality |\n");
-        out.push_str("|---|---|---|---|---|---|\n");
+        out.push_str(
+            "| method | completed | completion time | time to complete (completed only) | fine tasks expired \
+             | total bandwidth | movement per UAV | image quality |\n",
+        );
+        out.push_str("|---|---|---|---|---|---|---|---|\n");
         for cell in &cells {
             if cell.eval.is_none() {
                 continue;
             }
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
                 cell.label,
                 completed(cell),
                 pm(cell.stat("completion_time")),
+                time_when_completed(cell),
+                pm(cell.stat("fine_expired")),
                 pm(cell.stat("total_bandwidth")),
                 pm(cell.stat("avg_movement_distance")),
                 pm(cell.stat("image_quality")),

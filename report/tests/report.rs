@@ -44,8 +44,8 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
     })
     .unwrap();
     let evaluated: Vec<&str> = report.cells.iter().filter(|c| c.eval.is_some()).map(|c| c.method.as_str()).collect();
-    assert_eq!(evaluated, ["maddpg", "greedy-fine", "no-screening", "no-feedback"]);
-    assert_eq!(seen, 4 * 3, "progress after every episode");
+    assert_eq!(evaluated, ["maddpg", "greedy-fine", "greedy-u0", "auction", "no-screening", "no-feedback"]);
+    assert_eq!(seen, 6 * 3, "progress after every episode");
     for cell in report.cells.iter().filter(|c| c.eval.is_none()) {
         let why = cell.missing.as_deref().unwrap();
         assert!(why.contains("kestrel train --algo") && why.contains(&cell.method), "{why}");

@@ -6,7 +6,9 @@ use super::*;
 
 impl Environment {
     /// The closed loop at U0 for one screened element: update ω, create a fine task for a new
-    /// suspect, give it to the detecting UAV at once if it is free, or queue it by priority.
+    /// suspect and hand it on as the [`FineService`] says: to the detecting UAV at once if it is
+    /// free, else U0's queue by priority (`U0Queue`); to the detector's own list (`Detector`); or
+    /// to the next auction (`Auction`). Without the loop it always waits in the queue.
     pub(super) fn closed_loop(&mut self, detector: usize, task: u32, element: u32, scores: &ClassScores) {
         let gi = self.offsets[task as usize] + element as usize;
         let el = &mut self.elements[gi];
@@ -28,6 +30,7 @@ impl Environment {
         self.fine.push(FineTask {
             task,
             element,
+            detector,
             deadline: self.step + self.spec.fine.deadline,
             priority,
             slots,
@@ -37,10 +40,16 @@ impl Environment {
             help_requested: false,
         });
         let u = &self.uavs[detector];
-        if self.options.feedback && !u.ledger.depleted() && !matches!(u.assignment, Assignment::Fine { .. }) {
-            self.assign_fine(detector, id);
-        } else {
-            self.queue.push(id, priority);
+        let active = !u.ledger.depleted();
+        match self.options.service {
+            _ if !self.options.feedback => self.queue.push(id, priority),
+            FineService::U0Queue if active && !matches!(u.assignment, Assignment::Fine { .. }) => {
+                self.assign_fine(detector, id);
+            }
+            FineService::U0Queue => self.queue.push(id, priority),
+            FineService::Detector if active => self.uavs[detector].own.push(id),
+            FineService::Detector => self.queue.push(id, priority),
+            FineService::Auction => self.replan = true,
         }
     }
 
@@ -74,11 +83,18 @@ impl Environment {
             .collect()
     }
 
+    /// UAV i takes the first open view slot of fine task `id`; false if none is open.
     pub(super) fn assign_fine(&mut self, i: usize, id: u32) -> bool {
-        let f = &mut self.fine[id as usize];
-        let Some(slot) = f.slots.iter().position(|s| !s.done && s.holder.is_none()) else {
+        let Some(slot) = self.fine[id as usize].slots.iter().position(|s| !s.done && s.holder.is_none()) else {
             return false;
         };
+        self.assign_slot(i, id, slot);
+        true
+    }
+
+    /// UAV i takes view slot `slot` of fine task `id` (joining U_coop, eq 18), pausing any survey.
+    pub(super) fn assign_slot(&mut self, i: usize, id: u32, slot: usize) {
+        let f = &mut self.fine[id as usize];
         f.slots[slot].holder = Some(i);
         f.status = FineStatus::Active;
         if !f.coop.iter().any(|&(u, _)| u == i) {
@@ -89,7 +105,125 @@ impl Environment {
             u.suspended_coarse = Some(j);
         }
         u.assignment = Assignment::Fine { task: id, slot };
-        true
+    }
+
+    /// Where a view slot is shot from: along its direction at its distance, moved closer after each
+    /// failed attempt (the retake rule: "adjusts its position and repeats imaging"), never inside
+    /// the object's keep-out sphere and never outside the space.
+    pub(super) fn slot_viewpoint(&self, task: u32, slot: usize) -> Vec3 {
+        let f = &self.fine[task as usize];
+        let grid = &self.grids[f.task as usize];
+        let point = grid.point(f.element as usize);
+        let s = &f.slots[slot];
+        let d = (s.distance * RETRY_CLOSER.powi(s.attempts as i32)).max(self.spec.min_separation);
+        let mut vp = point + s.dir * d;
+        let r = grid.radius + self.spec.min_separation;
+        let from_center = vp - grid.center;
+        if from_center.norm() < r {
+            vp = grid.center + from_center.normalize() * r;
+        }
+        self.clamp_to_space(vp)
+    }
+
+    /// The open view slots of fine task `id` (not done, not held), if the task is still open.
+    fn open_slots(&self, id: u32) -> impl Iterator<Item = usize> + '_ {
+        let f = &self.fine[id as usize];
+        let open = matches!(f.status, FineStatus::Queued | FineStatus::Active);
+        f.slots.iter().enumerate().filter(move |(_, s)| open && !s.done && s.holder.is_none()).map(|(k, _)| k)
+    }
+
+    /// Hands fine work to every active UAV not on a fine task, as the [`FineService`] says:
+    /// the nearest open slot of its own suspects (`Detector`), or the next slot of its auction
+    /// plan, re-running the auction first if the open slots changed (`Auction`). `U0Queue` hands
+    /// work out in [`Environment::allocate_idle`] and in the closed loop.
+    pub(super) fn serve_fine(&mut self) {
+        match self.options.service {
+            FineService::U0Queue => {}
+            FineService::Detector => {
+                for i in 0..self.uavs.len() {
+                    let u = &self.uavs[i];
+                    if u.ledger.depleted() || matches!(u.assignment, Assignment::Fine { .. }) {
+                        continue;
+                    }
+                    let mut own = std::mem::take(&mut self.uavs[i].own);
+                    own.retain(|&id| matches!(self.fine[id as usize].status, FineStatus::Queued | FineStatus::Active));
+                    let p = self.uavs[i].position;
+                    let mut best: Option<(f64, u32, usize)> = None;
+                    for &id in &own {
+                        for k in self.open_slots(id) {
+                            let d = (self.slot_viewpoint(id, k) - p).norm_squared();
+                            if best.is_none_or(|(bd, _, _)| d < bd) {
+                                best = Some((d, id, k));
+                            }
+                        }
+                    }
+                    self.uavs[i].own = own;
+                    if let Some((_, id, k)) = best {
+                        self.assign_slot(i, id, k);
+                    }
+                }
+            }
+            FineService::Auction => {
+                if self.replan {
+                    self.run_auction();
+                }
+                for i in 0..self.uavs.len() {
+                    let u = &self.uavs[i];
+                    if u.ledger.depleted() || matches!(u.assignment, Assignment::Fine { .. }) {
+                        continue;
+                    }
+                    let mut plan = std::mem::take(&mut self.uavs[i].plan);
+                    plan.retain(|&(id, k)| self.open_slots(id).any(|o| o == k));
+                    if !plan.is_empty() {
+                        let (id, k) = plan.remove(0);
+                        self.assign_slot(i, id, k);
+                    }
+                    self.uavs[i].plan = plan;
+                }
+            }
+        }
+    }
+
+    /// The sequential single-item auction over every open view slot ([`crate::auction`]): each
+    /// active UAV bids from where it will be free (its position, or the end of the slot it flies
+    /// to now), at its speed limit, with one step per shot; a slot must be shot before its task's
+    /// deadline. Each UAV's plan is replaced by what it wins.
+    fn run_auction(&mut self) {
+        self.replan = false;
+        let dt = self.spec.time_step;
+        let mut items = Vec::new();
+        let mut keys = Vec::new();
+        for id in 0..self.fine.len() as u32 {
+            let deadline = f64::from(self.fine[id as usize].deadline.saturating_sub(self.step)) * dt;
+            for k in self.open_slots(id) {
+                items.push(auction::Item { position: self.slot_viewpoint(id, k), deadline, service: dt });
+                keys.push((id, k));
+            }
+        }
+        let mut bidders = Vec::new();
+        let mut who = Vec::new();
+        for (i, u) in self.uavs.iter().enumerate() {
+            if u.ledger.depleted() {
+                continue;
+            }
+            let speed = self.spec.uavs[i].max_speed;
+            let (start, ready_in) = match u.assignment {
+                Assignment::Fine { task, slot } => {
+                    let vp = self.slot_viewpoint(task, slot);
+                    (vp, (vp - u.position).norm() / speed.max(1e-9) + dt)
+                }
+                _ => (u.position, 0.0),
+            };
+            bidders.push(auction::Bidder { start, ready_in, speed, plan: Vec::new() });
+            who.push(i);
+        }
+        auction::allocate(&mut bidders, &items, auction::Objective::MiniSum);
+        for u in self.uavs.iter_mut() {
+            u.plan.clear();
+        }
+        for (b, &i) in bidders.iter().zip(&who) {
+            self.uavs[i].plan = b.plan.iter().map(|&k| keys[k]).collect();
+        }
     }
 
     /// Ends UAV i's fine work: it resumes its suspended survey, if any, or becomes idle.
@@ -168,6 +302,12 @@ impl Environment {
                     self.release_from_fine(u);
                 }
             }
+            self.replan = true;
+            return;
+        }
+        if self.options.service != FineService::U0Queue {
+            // Its next slot is chosen with the rest of its work (nearest first, or its plan).
+            self.release_from_fine(i);
             return;
         }
         // The same UAV takes the next open view if there is one (no cooperation needed).
@@ -189,6 +329,7 @@ impl Environment {
             f.help_requested = false;
             let holders: Vec<usize> = f.slots.iter_mut().filter_map(|s| s.holder.take()).collect();
             self.queue.remove(id as u32);
+            self.replan = true;
             for u in holders {
                 self.release_from_fine(u);
             }
@@ -201,12 +342,25 @@ impl Environment {
             if !self.uavs[i].ledger.depleted() {
                 continue;
             }
-            if let Assignment::Fine { task, slot } = self.uavs[i].assignment {
+            let held = match self.uavs[i].assignment {
+                Assignment::Fine { task, slot } => {
+                    self.fine[task as usize].slots[slot].holder = None;
+                    Some(task)
+                }
+                _ => None,
+            };
+            // Its fine work goes back: to U0's queue, or to the next auction.
+            let own = std::mem::take(&mut self.uavs[i].own);
+            self.replan |= !self.uavs[i].plan.is_empty() || held.is_some();
+            self.uavs[i].plan.clear();
+            for task in held.into_iter().chain(own) {
                 let f = &mut self.fine[task as usize];
-                f.slots[slot].holder = None;
-                if f.status == FineStatus::Active && f.slots.iter().all(|s| s.holder.is_none()) {
+                let open = matches!(f.status, FineStatus::Queued | FineStatus::Active);
+                if open && f.slots.iter().all(|s| s.holder.is_none()) && self.options.service != FineService::Auction {
                     f.status = FineStatus::Queued;
-                    self.queue.push(task, f.priority);
+                    if !self.queue.ids().any(|q| q == task) {
+                        self.queue.push(task, f.priority);
+                    }
                 }
             }
             let u = &mut self.uavs[i];

@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::action::{Action, Coop, Shoot};
 use crate::allocation::{Allocator, NearestFirst};
+use crate::auction;
 use crate::bandwidth;
 use crate::defect::DefectClass;
 use crate::energy::{EnergyLedger, Spend};
@@ -135,12 +136,31 @@ pub struct EnvOptions {
     /// controller each step, a message the size of a screening report, sharing the channel
     /// with images and counted in the total bandwidth. `false` for decentralised execution.
     pub control_uplink: bool,
+    /// Who serves a fine task once the closed loop has created it.
+    pub service: FineService,
 }
 
 impl Default for EnvOptions {
     fn default() -> Self {
-        EnvOptions { screening: true, feedback: true, control_uplink: false }
+        EnvOptions { screening: true, feedback: true, control_uplink: false, service: FineService::U0Queue }
     }
+}
+
+/// Who serves the fine tasks the closed loop creates (section 5.3's baselines and the planner).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FineService {
+    /// U0's priority queue: the detecting UAV takes a new suspect at once only when it has no
+    /// fine task; every other suspect waits in U0's queue for whichever UAV goes idle, however
+    /// far (`greedy-u0`; the learned policies were trained under it).
+    #[default]
+    U0Queue,
+    /// The paper's Greedy-Fine: the detecting UAV keeps every suspect it finds, serves their view
+    /// slots nearest first and retakes a view that falls short of Q_th; nobody else takes them
+    /// (unless it is grounded: then they go to U0's queue).
+    Detector,
+    /// A sequential single-item auction over view slots ([`crate::auction`]), re-run whenever
+    /// the set of open slots changes: each UAV serves the slots it won, in its plan's order.
+    Auction,
 }
 
 /// What one step returned.
@@ -189,6 +209,8 @@ pub struct Environment {
     uploaders_last_step: usize,
     shots: u32,
     interventions: u32,
+    /// The open view slots changed since the auction last ran ([`FineService::Auction`]).
+    replan: bool,
     // Reused buffers.
     observations: Vec<LocalObservation>,
     rewards: Vec<f64>,
@@ -274,6 +296,7 @@ impl Environment {
             uploaders_last_step: 0,
             shots: 0,
             interventions: 0,
+            replan: false,
             observations: vec![LocalObservation::default(); n],
             rewards: vec![0.0; n],
             current: Vec::with_capacity(n),
@@ -373,6 +396,8 @@ impl Environment {
                 viewpoint: u.start,
                 aim: u.start - Vec3::z(),
                 reward_sum: 0.0,
+                own: Vec::new(),
+                plan: Vec::new(),
             })
             .collect();
         self.step = 0;
@@ -382,6 +407,7 @@ impl Environment {
         self.uploaders_last_step = 0;
         self.shots = 0;
         self.interventions = 0;
+        self.replan = false;
         self.rewards.iter_mut().for_each(|r| *r = 0.0);
         self.allocate_idle();
         self.check_completion();
@@ -645,6 +671,7 @@ impl Environment {
         }
         self.release_finished_surveys();
         self.release_depleted();
+        self.serve_fine();
         self.allocate_idle();
         self.check_completion();
 

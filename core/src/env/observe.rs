@@ -45,18 +45,7 @@ impl Environment {
                 }
                 Assignment::Fine { task, slot } => {
                     let f = &self.fine[task as usize];
-                    let grid = &self.grids[f.task as usize];
-                    let point = grid.point(f.element as usize);
-                    let s = &f.slots[slot];
-                    let floor = self.spec.min_separation;
-                    let d = (s.distance * RETRY_CLOSER.powi(s.attempts as i32)).max(floor);
-                    let mut vp = point + s.dir * d;
-                    let r = grid.radius + self.spec.min_separation;
-                    let from_center = vp - grid.center;
-                    if from_center.norm() < r {
-                        vp = grid.center + from_center.normalize() * r;
-                    }
-                    (self.clamp_to_space(vp), point)
+                    (self.slot_viewpoint(task, slot), self.grids[f.task as usize].point(f.element as usize))
                 }
             };
             self.uavs[i].viewpoint = viewpoint;

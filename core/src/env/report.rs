@@ -41,6 +41,8 @@ pub struct FineTaskReport {
     pub deadline: u32,
     /// Accepted views so far.
     pub views_done: u32,
+    /// The UAV whose on-board screening raised it.
+    pub detector: u32,
     /// U_coop: the UAVs that worked on it.
     pub cooperators: Vec<u32>,
 }
@@ -86,6 +88,7 @@ impl Environment {
             status: f.status,
             deadline: f.deadline,
             views_done: f.views.len() as u32,
+            detector: f.detector as u32,
             cooperators: f.coop.iter().map(|&(u, _)| u as u32).collect(),
         })
     }
@@ -139,9 +142,13 @@ impl Environment {
             }
         }
         let ratio = |a: u32, b: u32| if b == 0 { 1.0 } else { f64::from(a) / f64::from(b) };
-        let steps = self.completion_step.unwrap_or(self.step);
+        let fine_expired = self.fine.iter().filter(|f| f.status == FineStatus::Expired).count() as u32;
+        // Complete only when nothing was left undone: every inspected element captured and every
+        // suspect's views accepted at Q_th. An expired fine task ends the mission as a failure.
+        let completed = self.completion_step.is_some() && fine_expired == 0 && inspected_captured == inspected;
+        let steps = if completed { self.completion_step.unwrap_or(self.step) } else { self.spec.horizon };
         EpisodeMetrics {
-            completed: self.completion_step.is_some(),
+            completed,
             completion_time: f64::from(steps) * self.spec.time_step,
             total_bandwidth: self.total_bandwidth,
             avg_movement_distance: self.uavs.iter().map(|u| u.distance).sum::<f64>() / n,
@@ -152,7 +159,8 @@ impl Environment {
             coverage: ratio(inspected_captured, inspected),
             fine_tasks: self.fine.len() as u32,
             fine_completed: self.fine.iter().filter(|f| f.status == FineStatus::Done).count() as u32,
-            fine_expired: self.fine.iter().filter(|f| f.status == FineStatus::Expired).count() as u32,
+            fine_expired,
+            fine_retakes: self.fine.iter().flat_map(|f| &f.slots).map(|s| s.attempts).sum(),
             false_alarms,
             shots: self.shots,
             separation_interventions: self.interventions,

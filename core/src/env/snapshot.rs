@@ -20,6 +20,9 @@ pub struct EnvSnapshot {
     uploaders_last_step: usize,
     shots: u32,
     interventions: u32,
+    /// The auction must run again before the next allocation.
+    #[serde(default)]
+    replan: bool,
 }
 
 impl EnvSnapshot {
@@ -63,6 +66,7 @@ impl Environment {
             uploaders_last_step: self.uploaders_last_step,
             shots: self.shots,
             interventions: self.interventions,
+            replan: self.replan,
         })
     }
 
@@ -99,6 +103,7 @@ impl Environment {
         env.uploaders_last_step = snapshot.uploaders_last_step;
         env.shots = snapshot.shots;
         env.interventions = snapshot.interventions;
+        env.replan = snapshot.replan;
         env.refresh_targets();
         env.observe();
         Ok(env)

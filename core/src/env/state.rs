@@ -11,9 +11,17 @@ use crate::screening::{ClassScores, Defect, ElementClass};
 /// What a UAV is doing, as U0 assigned it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub(super) enum Assignment {
+    /// Nothing: holding position (or flying to base once the mission is over).
     Idle,
+    /// Surveying task point j.
     Coarse(usize),
-    Fine { task: u32, slot: usize },
+    /// Flying or shooting view slot `slot` of fine task `task`.
+    Fine {
+        /// Fine task id.
+        task: u32,
+        /// Its view slot.
+        slot: usize,
+    },
 }
 
 impl Assignment {
@@ -27,38 +35,62 @@ impl Assignment {
     }
 }
 
+/// One UAV.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct UavState {
+    /// p_i(t) (eq 2).
     pub(super) position: Vec3,
+    /// Its energy books (eq 3, 15).
     pub(super) ledger: EnergyLedger,
+    /// Camera at the longest focal length.
     pub(super) fine_mode: bool,
+    /// What it works on now.
     pub(super) assignment: Assignment,
     /// A survey put on hold while the UAV does a fine task; it resumes afterwards.
     pub(super) suspended_coarse: Option<usize>,
+    /// Distance flown so far.
     pub(super) distance: f64,
-    /// Where to fly and where to aim.
+    /// Where to fly next.
     pub(super) viewpoint: Vec3,
+    /// Where the gimbal aims.
     pub(super) aim: Vec3,
+    /// Reward summed over the episode.
     pub(super) reward_sum: f64,
+    /// The open fine tasks it detected and keeps ([`super::FineService::Detector`]).
+    #[serde(default)]
+    pub(super) own: Vec<u32>,
+    /// The view slots (task, slot) it won, in service order ([`super::FineService::Auction`]).
+    #[serde(default)]
+    pub(super) plan: Vec<(u32, usize)>,
 }
 
+/// One surface element c_{d,b}.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct ElementState {
+    /// Key, normal or uninspected.
     pub(super) class: ElementClass,
+    /// Importance weight ω (eq 6), raised by the closed loop.
     pub(super) weight: f64,
+    /// Capture state (eq 7).
     pub(super) captured: bool,
+    /// Highest c_coarse screened so far (eq 10).
     pub(super) c_coarse: f64,
+    /// The planted defect, if any (ground truth).
     pub(super) defect: Option<Defect>,
     /// Screening of the best-quality image U0 knows of: (quality, scores).
     pub(super) identified: Option<(f64, ClassScores)>,
     /// Best quality delivered to U0 (Q_final for fine-imaged elements).
     pub(super) delivered_quality: f64,
+    /// Flagged as a suspected defect.
     pub(super) suspected: bool,
+    /// The fine task raised for it, if any.
     pub(super) fine_task: Option<u32>,
 }
 
+/// The coarse survey of one task point.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct CoarseSurvey {
+    /// Where its shots are taken from.
     #[serde(skip)]
     pub(super) viewpoints: Vec<Vec3>,
     /// Where the gimbal aims from each viewpoint.
@@ -67,11 +99,15 @@ pub(super) struct CoarseSurvey {
     /// Bitset over elements per viewpoint: what a shot from there would capture.
     #[serde(skip)]
     pub(super) coverage: Vec<Vec<u64>>,
+    /// Viewpoints shot from already.
     pub(super) used: Vec<bool>,
     /// Bitset of inspected elements not captured yet.
     pub(super) uncaptured: Vec<u64>,
+    /// The UAV surveying it.
     pub(super) holder: Option<usize>,
+    /// No unused viewpoint would capture anything new.
     pub(super) done: bool,
+    /// Mean weight of its inspected elements (the observation's priority).
     pub(super) mean_weight: f64,
 }
 
@@ -90,35 +126,56 @@ pub enum FineStatus {
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
+/// One view a fine task needs.
 pub(super) struct ViewSlot {
+    /// Unit direction from the element to the viewpoint.
     pub(super) dir: Vec3,
+    /// Distance of the viewpoint from the element, before retakes move it closer.
     pub(super) distance: f64,
+    /// The UAV flying it now.
     pub(super) holder: Option<usize>,
+    /// Its view was accepted.
     pub(super) done: bool,
+    /// Views U0 rejected so far; each retake flies closer.
     pub(super) attempts: u32,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct FineTask {
+    /// Task point index.
     pub(super) task: u32,
+    /// Element index in its grid.
     pub(super) element: u32,
+    /// The UAV whose on-board screening raised it.
+    #[serde(default)]
+    pub(super) detector: usize,
+    /// Step by which it must be done.
     pub(super) deadline: u32,
+    /// U0's priority: the element's updated weight.
     pub(super) priority: f64,
+    /// The views it needs, each with its holder and attempts.
     pub(super) slots: Vec<ViewSlot>,
     /// Unit directions of accepted views, Φ_done (eq 16).
     pub(super) views: Vec<Vec3>,
     /// U_coop with each member's best Q (eq 17, eq 18).
     pub(super) coop: Vec<(usize, f64)>,
+    /// Queued, active, done or expired.
     pub(super) status: FineStatus,
+    /// Offered to neighbours in range (a_coop = 1).
     pub(super) help_requested: bool,
 }
 
 /// A fine view waiting for its upload to finish.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct PendingView {
+    /// Fine task id.
     pub(super) task: u32,
+    /// The view slot it was shot for.
     pub(super) slot: usize,
+    /// Q_shot before the uplink (eq 8).
     pub(super) q_shot: f64,
+    /// Unit direction from the element to the camera.
     pub(super) dir: Vec3,
+    /// That direction in the element's tangent frame.
     pub(super) view_local: Vec3,
 }

@@ -1,5 +1,7 @@
-//! Greedy-Fine (section 5.3): fly straight to the nearest best viewpoint of the current task,
-//! shoot, and if the image is not good enough move closer and shoot again. No cooperation.
+//! The greedy flight rule every rule-based method flies (section 5.3's Greedy-Fine; the methods
+//! differ in who serves which fine task, `EnvOptions::service`): fly straight to the current
+//! viewpoint, shoot in the step the move lands on it, and if U0 finds the image not good enough,
+//! fly to the closer viewpoint it sets and shoot again. No cooperation.
 
 use crate::action::{Action, Coop, Shoot};
 use crate::mission::Vec3;
@@ -32,15 +34,17 @@ fn act_one(o: &LocalObservation) -> Action {
     if o.assignment == AssignmentKind::Idle {
         return Action { movement: idle_movement(o), ..Default::default() };
     }
-    let arrived = o.landed();
+    let movement = if o.landed() { Vec3::zeros() } else { steer(o, o.target_offset) };
+    // A step moves, then captures: a move that lands on the viewpoint shoots in the same step.
+    let dt = if o.time_step > 0.0 { o.time_step } else { 1.0 };
+    let lands = (o.target_offset - movement * dt).norm() <= 1e-6;
     let shoot = if o.fine_mode != o.wants_fine_resolution {
         Shoot::AdjustResolution
-    } else if arrived {
+    } else if lands {
         Shoot::Capture
     } else {
         Shoot::None
     };
-    let movement = if arrived { Default::default() } else { steer(o, o.target_offset) };
     Action { shoot, coop: Coop::Alone, movement }
 }
 

@@ -1,0 +1,113 @@
+//! Who serves a fine task, and when a mission counts as complete: the paper's Greedy-Fine keeps
+//! its own suspects, U0's queue hands them to others, the auction plans every open view slot, a
+//! view short of Q_th is retaken closer, and an expired fine task is a failure.
+
+use kestrel_core::eval::{Method, run_episode};
+use kestrel_core::policy::GreedyFine;
+use kestrel_core::{EnvOptions, Environment, MissionSpec, Preset};
+
+/// Flies `spec` with the greedy flight rule under `method`'s options; returns the environment
+/// at the end of the episode.
+fn fly(spec: MissionSpec, method: Method, seed: u64) -> Environment {
+    let mut env = Environment::new(spec, method.options()).unwrap();
+    run_episode(&mut env, &mut GreedyFine, seed);
+    env
+}
+
+#[test]
+fn greedy_fine_serves_only_the_suspects_it_detected() {
+    for seed in [1, 2, 3] {
+        let env = fly(Preset::Medium.generate(seed), Method::GreedyFine, seed);
+        let served: Vec<_> = env.fine_task_reports().filter(|f| !f.cooperators.is_empty()).collect();
+        assert!(served.len() > 10, "seed {seed}: only {} fine tasks served", served.len());
+        for f in served {
+            assert_eq!(f.cooperators, vec![f.detector], "seed {seed}: task {} served by others", f.id);
+        }
+        assert!(env.metrics().completed, "seed {seed}");
+    }
+}
+
+#[test]
+fn on_u0s_queue_other_uavs_serve_what_one_detected() {
+    let env = fly(Preset::Medium.generate(1), Method::GreedyU0, 1);
+    let by_others = env.fine_task_reports().filter(|f| f.cooperators.iter().any(|&u| u != f.detector)).count();
+    assert!(by_others > 0, "U0's queue hands queued suspects to whichever UAV is idle");
+}
+
+#[test]
+fn the_auction_serves_every_suspect_and_splits_some_across_uavs() {
+    let mut split = 0;
+    for seed in [1, 2, 3] {
+        let env = fly(Preset::PaperDefault.generate(seed), Method::Auction, seed);
+        let m = env.metrics();
+        assert!(m.completed, "seed {seed}: {m:?}");
+        assert_eq!(m.fine_completed, m.fine_tasks, "seed {seed}");
+        split += env.fine_task_reports().filter(|f| f.cooperators.iter().any(|&u| u != f.detector)).count();
+    }
+    assert!(split > 0, "some slots should be won by a UAV other than the detector");
+}
+
+#[test]
+fn a_view_short_of_q_th_is_retaken_closer_and_then_accepted() {
+    // A thin uplink: a fine image shot from its slot arrives at Q_eff below Q_th; shot 15%
+    // closer it passes.
+    let mut spec = Preset::Small.generate(4);
+    spec.bandwidth.total = 15.0;
+    let env = fly(spec, Method::GreedyFine, 4);
+    let m = env.metrics();
+    assert!(m.fine_retakes > 0, "no view was rejected: {m:?}");
+    assert!(m.fine_completed > 0, "retaken views should pass: {m:?}");
+    // With the full uplink the same mission needs no retake.
+    let env = fly(Preset::Small.generate(4), Method::GreedyFine, 4);
+    assert!(env.metrics().fine_retakes < m.fine_retakes);
+}
+
+#[test]
+fn an_expired_fine_task_makes_the_mission_a_failure_at_the_horizon() {
+    let mut spec = Preset::Small.generate(5);
+    spec.fine.deadline = 2;
+    let horizon = f64::from(spec.horizon) * spec.time_step;
+    let env = fly(spec, Method::GreedyFine, 5);
+    let m = env.metrics();
+    assert!(m.fine_expired > 0, "{m:?}");
+    assert!(!m.completed);
+    assert_eq!(m.completion_time, horizon, "a failed mission counts the whole horizon");
+    assert!(m.steps < 400, "the mission still ends when nothing is left to do");
+}
+
+#[test]
+fn no_feedback_cannot_complete_by_letting_its_tasks_expire() {
+    let spec = Preset::Small.generate(6);
+    let horizon = f64::from(spec.horizon) * spec.time_step;
+    let env = fly(spec, Method::NoFeedback, 6);
+    let m = env.metrics();
+    assert!(m.fine_expired > 0 && !m.completed && m.completion_time == horizon, "{m:?}");
+}
+
+#[test]
+fn every_service_restores_from_a_snapshot_exactly() {
+    for method in [Method::GreedyFine, Method::Auction] {
+        let seed = 8;
+        let spec = Preset::Medium.generate(seed);
+        let mut env = Environment::new(spec.clone(), method.options()).unwrap();
+        let whole = run_episode(&mut env, &mut GreedyFine, seed);
+        env.reset(seed);
+        let mut actions = vec![kestrel_core::Action::default(); env.agents()];
+        for _ in 0..90 {
+            kestrel_core::policy::Policy::act(&mut GreedyFine, env.observations(), &mut actions);
+            env.step(&actions);
+        }
+        let text = serde_json::to_string(&env.snapshot().unwrap()).unwrap();
+        let mut restored = Environment::restore(spec, method.options(), serde_json::from_str(&text).unwrap()).unwrap();
+        while !restored.done() {
+            kestrel_core::policy::Policy::act(&mut GreedyFine, restored.observations(), &mut actions);
+            restored.step(&actions);
+        }
+        assert_eq!(restored.metrics(), whole, "{}", method.name());
+    }
+}
+
+#[test]
+fn options_default_to_u0s_queue_the_learners_were_trained_on() {
+    assert_eq!(EnvOptions::default(), Method::GreedyU0.options());
+}
