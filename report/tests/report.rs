@@ -66,7 +66,7 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
         }
     }
     let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-    assert_eq!(episodes.lines().count(), 1 + 4 * 3);
+    assert_eq!(episodes.lines().count(), 1 + 6 * 3);
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     for c in Row::ALL {
         assert!(md.contains(c.label()), "summary names {}", c.label());
@@ -103,4 +103,31 @@ fn a_cancelled_report_keeps_what_ran() {
     let ran: usize = report.cells.iter().filter_map(|c| c.eval.as_ref()).map(|e| e.episodes.len()).sum();
     assert_eq!(ran, 3);
     assert!(report.cells.iter().any(|c| c.missing.as_deref() == Some("cancelled")));
+}
+
+#[test]
+fn the_sensitivity_sweep_covers_every_setting_and_draws_its_figure() {
+    use kestrel_report::sensitivity::{self, ANGLES_DEG, FLEETS, RIVALS};
+    let config =
+        ReportConfig { scenarios: vec![Preset::PaperDefault], episodes: 2, seed: 1000, ..ReportConfig::paper() };
+    let sweep = sensitivity::run(&config, &mut surrogate, &mut |_, _, _| true).unwrap();
+    assert!(sweep.missing.is_empty(), "the shipped policies fly every fleet: {:?}", sweep.missing);
+    assert_eq!(sweep.points.len(), ANGLES_DEG.len() * FLEETS.len() * (1 + RIVALS.len()));
+    for angle in ANGLES_DEG {
+        for uavs in FLEETS {
+            for rival in RIVALS {
+                let gain = sweep.gain(angle, uavs, rival);
+                assert!(gain.is_some_and(f64::is_finite), "{angle}° {uavs} UAVs vs {rival}: {gain:?}");
+            }
+        }
+    }
+    // More UAVs share the same missions: the greedy rule finishes them sooner.
+    let greedy = |uavs| sweep.point(30.0, uavs, "greedy-fine").unwrap().completion_time;
+    assert!(greedy(9) < greedy(5), "9 UAVs {} vs 5 UAVs {}", greedy(9), greedy(5));
+    let csv = sensitivity::csv(&sweep);
+    assert_eq!(csv.lines().count(), 1 + sweep.points.len());
+    let path = temp("sensitivity").join("fig11_sensitivity.png");
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    kestrel_report::plot::sensitivity(&path, &sweep).unwrap();
+    assert!(std::fs::metadata(&path).unwrap().len() > 5_000);
 }

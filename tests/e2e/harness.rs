@@ -212,7 +212,8 @@ pub fn in_process(preset: kestrel_core::Preset, seed: u64) -> (kestrel_core::met
     use kestrel_core::policy::{GreedyFine, Policy};
     use kestrel_core::screening::Screener;
     let mut screener = kestrel_core::surrogate::CalibratedSurrogate::embedded();
-    let mut env = kestrel_core::Environment::new(preset.generate(seed), Default::default()).expect("valid preset");
+    let options = kestrel_core::eval::Method::GreedyFine.options();
+    let mut env = kestrel_core::Environment::new(preset.generate(seed), options).expect("valid preset");
     env.reset(seed);
     let mut actions = vec![kestrel_core::Action::default(); env.agents()];
     let mut detections = 0u64;
