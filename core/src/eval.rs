@@ -108,6 +108,16 @@ pub enum Scenario {
     Preset(Preset),
     /// One fixed mission (e.g. read from a file); seeds vary only the randomness.
     Fixed(Box<MissionSpec>),
+    /// A preset's layouts flown by another fleet size and with another required angle between
+    /// the views of a fine task (the report's sensitivity sweep).
+    Varied {
+        /// The preset whose task points are used.
+        preset: Preset,
+        /// UAVs in the fleet ([`Preset::generate_with_fleet`]).
+        uavs: usize,
+        /// Least angle between two views of one fine task, in degrees.
+        min_view_angle_deg: f64,
+    },
 }
 
 impl Scenario {
@@ -116,6 +126,9 @@ impl Scenario {
         match self {
             Scenario::Preset(p) => p.name().to_string(),
             Scenario::Fixed(m) => m.name.clone(),
+            Scenario::Varied { preset, uavs, min_view_angle_deg } => {
+                format!("{}/{uavs}-uavs/{min_view_angle_deg}deg", preset.name())
+            }
         }
     }
 
@@ -124,6 +137,11 @@ impl Scenario {
         match self {
             Scenario::Preset(p) => p.generate(seed),
             Scenario::Fixed(m) => (**m).clone(),
+            Scenario::Varied { preset, uavs, min_view_angle_deg } => {
+                let mut spec = preset.generate_with_fleet(seed, *uavs);
+                spec.fine.min_view_angle_deg = *min_view_angle_deg;
+                spec
+            }
         }
     }
 }
@@ -337,7 +355,7 @@ pub fn evaluate_policy(
     for k in 0..episodes {
         let s = seed.wrapping_add(u64::from(k));
         // A fixed mission keeps its environment; a preset builds each episode's mission anew.
-        if env.is_none() || matches!(scenario, Scenario::Preset(_)) {
+        if env.is_none() || !matches!(scenario, Scenario::Fixed(_)) {
             let Some(screener) = spare.take().or_else(|| env.take().map(Environment::into_screener)) else {
                 unreachable!("the screener is either spare or in the last environment")
             };

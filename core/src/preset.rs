@@ -71,7 +71,13 @@ impl Preset {
 
     /// Generates the mission for `seed`.
     pub fn generate(self, seed: u64) -> MissionSpec {
-        let scale = self.scale();
+        self.generate_with_fleet(seed, self.scale().uavs)
+    }
+
+    /// The mission for `seed` flown by `uavs` UAVs instead of the preset's fleet: the same task
+    /// points, and the same first UAVs (starts are drawn after the task points, in order).
+    pub fn generate_with_fleet(self, seed: u64, uavs: usize) -> MissionSpec {
+        let scale = Scale { uavs, ..self.scale() };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let size = Vec3::new(scale.extent, scale.extent, 200.0);
         let min_separation = 10.0;

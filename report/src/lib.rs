@@ -7,9 +7,11 @@
 //! - [`sources`]: where a learned method's policy file and training curve are found.
 //! - [`plot`]: the figures: training curves (4-6), bars with 95% intervals (7-10).
 //! - [`table`]: the CSV files and the markdown summary.
+//! - [`sensitivity`]: MADDPG-Fine's gain over each rival as view angle and fleet size vary.
 //! - this file: [`ReportConfig`], [`build`] (runs the evaluations) and [`Report::write`].
 
 pub mod plot;
+pub mod sensitivity;
 pub mod sources;
 pub mod table;
 
@@ -185,6 +187,8 @@ pub struct Report {
     pub cells: Vec<Cell>,
     /// Each learner's training curve per scenario, where one was found.
     pub curves: Vec<Curve>,
+    /// The sensitivity sweep ([`sensitivity`]), run when the report covers `paper-default`.
+    pub sensitivity: Option<sensitivity::Sweep>,
 }
 
 /// Runs every evaluation of `config`. `screener` builds a fresh screener per evaluation;
@@ -261,7 +265,12 @@ pub fn build(
             cells.push(cell);
         }
     }
-    Ok(Report { config: config.clone(), screener: screener_name, cells, curves })
+    let sweep = if config.scenarios.contains(&sensitivity::PRESET) && !stopped {
+        Some(sensitivity::run(config, screener, progress)?)
+    } else {
+        None
+    };
+    Ok(Report { config: config.clone(), screener: screener_name, cells, curves, sensitivity: sweep })
 }
 
 /// The figures, in the paper's numbering: file name, the metric, its axis label.
@@ -334,6 +343,14 @@ impl Report {
         for (file, metric, label) in COMPARISONS {
             let path = dir.join(file);
             plot::bars(&path, self, metric, label).map_err(|e| io(&path, &e))?;
+            written.push(path);
+        }
+        if let Some(sweep) = &self.sensitivity {
+            let path = dir.join("sensitivity.csv");
+            std::fs::write(&path, sensitivity::csv(sweep)).map_err(|e| io(&path, &e))?;
+            written.push(path);
+            let path = dir.join("fig11_sensitivity.png");
+            plot::sensitivity(&path, sweep).map_err(|e| io(&path, &e))?;
             written.push(path);
         }
         Ok(written)

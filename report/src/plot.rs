@@ -13,6 +13,7 @@ use plotters::prelude::*;
 use kestrel_core::eval::Method;
 use kestrel_learn::trainer::Algo;
 
+use crate::sensitivity::{ANGLES_DEG, FLEETS, RIVALS, Sweep};
 use crate::{Curve, Report, Row};
 
 /// Pixel size of every figure.
@@ -293,6 +294,64 @@ pub fn bars(path: &Path, report: &Report, metric: &str, label: &str) -> Result<(
                 }
             }
         }
+    }
+    root.present().map_err(text)
+}
+
+/// The sensitivity figure: one panel per rival, MADDPG-Fine's completion-time gain over it (%)
+/// against the required angle between views, one line per fleet size; above zero MADDPG-Fine is
+/// faster.
+pub fn sensitivity(path: &Path, sweep: &Sweep) -> Result<(), String> {
+    register_font();
+    let root = BitMapBackend::new(path, (1500, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(text)?;
+    let (title, body) = root.split_vertically(44);
+    title
+        .draw(&Text::new(
+            "MADDPG-Fine's completion-time gain over each rival (% of the rival's time; above 0: MADDPG-Fine faster)",
+            (16, 10),
+            ("sans-serif", 22).into_font(),
+        ))
+        .map_err(text)?;
+    let gains: Vec<f64> = RIVALS
+        .iter()
+        .flat_map(|r| ANGLES_DEG.iter().flat_map(move |&a| FLEETS.iter().map(move |&u| (a, u, *r))))
+        .filter_map(|(a, u, r)| sweep.gain(a, u, r))
+        .collect();
+    let Some((y0, y1)) = range(gains.iter().copied().chain([0.0])) else {
+        empty(&root, "sensitivity")?;
+        return root.present().map_err(text);
+    };
+    for (panel, rival) in body.split_evenly((2, 2)).iter().zip(RIVALS) {
+        let mut chart = ChartBuilder::on(panel)
+            .caption(format!("vs {rival}"), ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(15.0..65.0, y0..y1)
+            .map_err(text)?;
+        chart
+            .configure_mesh()
+            .x_desc("required angle between views (degrees)")
+            .y_desc("gain (%)")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_label_formatter(&|y| format!("{y:.0}"))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(text)?;
+        chart.draw_series(LineSeries::new([(15.0, 0.0), (65.0, 0.0)], BLACK.mix(0.5))).map_err(text)?;
+        for (k, &uavs) in FLEETS.iter().enumerate() {
+            let colour = COLOURS[k % COLOURS.len()];
+            let points: Vec<(f64, f64)> =
+                ANGLES_DEG.iter().filter_map(|&a| sweep.gain(a, uavs, rival).map(|g| (a, g))).collect();
+            chart
+                .draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(2)))
+                .map_err(text)?
+                .label(format!("{uavs} UAVs"))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(2)));
+            chart.draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled()))).map_err(text)?;
+        }
+        legend(&mut chart, 14)?;
     }
     root.present().map_err(text)
 }

@@ -148,6 +148,33 @@ fn versus(cells: &[&Cell]) -> Option<String> {
     Some(out)
 }
 
+/// The sensitivity sweep as a table: MADDPG-Fine's completion-time gain over each rival (%).
+fn sensitivity_markdown(sweep: &crate::sensitivity::Sweep) -> String {
+    use crate::sensitivity::{ANGLES_DEG, FLEETS, PRESET, RIVALS};
+    let mut out = format!(
+        "## Sensitivity ({} layouts, same seeds)\n\nMADDPG-Fine's completion-time gain over each rival, in % of \
+         the rival's time (positive: MADDPG-Fine is faster), as the required angle between a fine task's views \
+         and the fleet size vary (`sensitivity.csv`, `fig11_sensitivity.png`).\n\n| angle | UAVs | {} |\n|---|---|{}\n",
+        PRESET.name(),
+        RIVALS.join(" | "),
+        "---|".repeat(RIVALS.len())
+    );
+    for angle in ANGLES_DEG {
+        for uavs in FLEETS {
+            let cells: Vec<String> = RIVALS
+                .iter()
+                .map(|r| sweep.gain(angle, uavs, r).map_or_else(|| "—".to_string(), |g| format!("{g:+.1}")))
+                .collect();
+            let _ = writeln!(out, "| {angle}° | {uavs} | {} |", cells.join(" | "));
+        }
+    }
+    for why in &sweep.missing {
+        let _ = writeln!(out, "\n- not flown: {why}");
+    }
+    out.push('\n');
+    out
+}
+
 /// The markdown summary: settings, one table per scenario, what could not run.
 pub fn markdown(report: &Report) -> String {
     let c = &report.config;
@@ -211,6 +238,9 @@ pub fn markdown(report: &Report) -> String {
             }
         }
         out.push('\n');
+    }
+    if let Some(sweep) = &report.sensitivity {
+        out.push_str(&sensitivity_markdown(sweep));
     }
     if report.curves.is_empty() {
         out.push_str("No MADDPG-Fine training curve was found: figures 4-6 are empty.\n");

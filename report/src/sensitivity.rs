@@ -1,0 +1,168 @@
+//! The sensitivity sweep (issue 12): MADDPG-Fine's completion-time gain over each rival as the
+//! required angle between a fine task's views and the fleet size vary, on `paper-default` layouts
+//! and the report's held-out seeds, so a reader sees where cooperation pays and where it does not.
+//!
+//! A fleet other than the shipped one flies the shipped policy trained for that fleet size, else
+//! the one for the largest fleet (UAV i on network i mod N), as workers do
+//! ([`kestrel_learn::policy::PolicyLibrary::pick`]). Centralized-DDPG's joint actor fits one
+//! fleet size only, so it is left out.
+
+use std::fmt::Write;
+use std::path::PathBuf;
+
+use kestrel_core::Preset;
+use kestrel_core::eval::{self, Method, Scenario};
+use kestrel_core::screening::Screener;
+use kestrel_learn::policy::PolicyLibrary;
+use kestrel_learn::trainer::Algo;
+use serde::Serialize;
+
+use crate::{ReportConfig, ReportError};
+
+/// Required angles between the two views of a fine task, in degrees (the presets use 30).
+pub const ANGLES_DEG: [f64; 4] = [20.0, 30.0, 45.0, 60.0];
+/// Fleet sizes (the preset flies 7).
+pub const FLEETS: [usize; 3] = [5, 7, 9];
+/// The preset whose layouts the sweep flies.
+pub const PRESET: Preset = Preset::PaperDefault;
+/// The learner whose gain is shown.
+pub const LEARNER: Algo = Algo::Maddpg;
+/// The methods it is compared with, in panel order.
+pub const RIVALS: [&str; 4] = ["greedy-fine", "greedy-u0", "auction", "iql"];
+
+/// One method at one setting.
+#[derive(Clone, Debug, Serialize)]
+pub struct Point {
+    /// Required angle between views, degrees.
+    pub min_view_angle_deg: f64,
+    /// Fleet size.
+    pub uavs: usize,
+    /// Method name.
+    pub method: String,
+    /// The policy file a learned method flew.
+    pub policy: Option<PathBuf>,
+    /// Missions completed within the horizon.
+    pub completed: u32,
+    /// Missions flown.
+    pub episodes: u32,
+    /// Mean completion time (a mission not completed counts the horizon).
+    pub completion_time: f64,
+    /// Half-width of its 95% interval.
+    pub completion_time_ci95: f64,
+}
+
+/// Every point of the sweep.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Sweep {
+    /// The points, angle-major, then fleet, then method ([`LEARNER`] first).
+    pub points: Vec<Point>,
+    /// Methods that could not be flown, and why.
+    pub missing: Vec<String>,
+}
+
+impl Sweep {
+    /// The point of `method` at one setting.
+    pub fn point(&self, angle: f64, uavs: usize, method: &str) -> Option<&Point> {
+        self.points.iter().find(|p| p.min_view_angle_deg == angle && p.uavs == uavs && p.method == method)
+    }
+
+    /// MADDPG-Fine's completion-time gain over `rival` at one setting, in percent of the rival's
+    /// time (positive: MADDPG-Fine is faster).
+    pub fn gain(&self, angle: f64, uavs: usize, rival: &str) -> Option<f64> {
+        let ours = self.point(angle, uavs, LEARNER.name())?;
+        let theirs = self.point(angle, uavs, rival)?;
+        Some(100.0 * (theirs.completion_time - ours.completion_time) / theirs.completion_time)
+    }
+}
+
+/// Runs the sweep with `config`'s seeds, episodes and policies; `progress(setting, method,
+/// episode)` as in [`crate::build`], a false answer stops it.
+pub fn run(
+    config: &ReportConfig,
+    screener: &mut dyn FnMut() -> Result<Box<dyn Screener>, String>,
+    progress: &mut dyn FnMut(&str, &str, u32) -> bool,
+) -> Result<Sweep, ReportError> {
+    let library = PolicyLibrary::load(&config.policies);
+    let mut sweep = Sweep::default();
+    let methods: Vec<&str> = std::iter::once(LEARNER.name()).chain(RIVALS).collect();
+    for angle in ANGLES_DEG {
+        for uavs in FLEETS {
+            let scenario = Scenario::Varied { preset: PRESET, uavs, min_view_angle_deg: angle };
+            let setting = scenario.name();
+            for &method in &methods {
+                let mut stopped = false;
+                let on_episode = |k: u32, _: &kestrel_core::metrics::EpisodeMetrics| {
+                    let go_on = progress(&setting, method, k + 1);
+                    stopped |= !go_on;
+                    go_on
+                };
+                let s = screener().map_err(ReportError::Screener)?;
+                let (policy, result) = if let Some(rule) = Method::from_name(method) {
+                    (None, eval::evaluate(&scenario, rule, config.episodes, config.seed, s, on_episode))
+                } else {
+                    let Some((path, learned)) = library.pick(method, uavs) else {
+                        let why = format!("{method}: no policy in {}", config.policies.display());
+                        if !sweep.missing.contains(&why) {
+                            sweep.missing.push(why);
+                        }
+                        continue;
+                    };
+                    let mut learned = learned.clone();
+                    let options = Algo::from_name(method).map(Algo::env_options).unwrap_or_default();
+                    let name = learned.info().algo.clone();
+                    let r = eval::evaluate_policy(
+                        &scenario,
+                        &name,
+                        options,
+                        &mut learned,
+                        config.episodes,
+                        config.seed,
+                        s,
+                        on_episode,
+                    );
+                    (Some(path.to_path_buf()), r)
+                };
+                let report = result.map_err(|e| ReportError::Eval {
+                    method: method.into(),
+                    scenario: setting.clone(),
+                    reason: e.to_string(),
+                })?;
+                let stat = report.summary.iter().find(|m| m.metric == "completion_time").map(|m| &m.summary);
+                sweep.points.push(Point {
+                    min_view_angle_deg: angle,
+                    uavs,
+                    method: method.into(),
+                    policy,
+                    completed: report.episodes.iter().filter(|m| m.completed).count() as u32,
+                    episodes: report.episodes.len() as u32,
+                    completion_time: stat.map_or(f64::NAN, |s| s.mean),
+                    completion_time_ci95: stat.map_or(f64::NAN, |s| s.ci95),
+                });
+                if stopped {
+                    return Ok(sweep);
+                }
+            }
+        }
+    }
+    Ok(sweep)
+}
+
+/// `sensitivity.csv`: one row per setting and method, with MADDPG-Fine's gain over it.
+pub fn csv(sweep: &Sweep) -> String {
+    let mut out = String::from(
+        "min_view_angle_deg,uavs,method,completed,episodes,completion_time_mean,completion_time_ci95,maddpg_gain_pct\n",
+    );
+    for p in &sweep.points {
+        let gain = if p.method == LEARNER.name() {
+            String::new()
+        } else {
+            sweep.gain(p.min_view_angle_deg, p.uavs, &p.method).map_or_else(String::new, |g| format!("{g:.2}"))
+        };
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{},{gain}",
+            p.min_view_angle_deg, p.uavs, p.method, p.completed, p.episodes, p.completion_time, p.completion_time_ci95
+        );
+    }
+    out
+}
