@@ -189,7 +189,8 @@ impl AgentService for Services {
                         let seq = batch.seq;
                         let mission = batch.mission_id.clone();
                         let (reply, answer) = oneshot::channel();
-                        let routed = app.missions.route(&mission, Inbound::Detections { batch, reply });
+                        let inbound = Inbound::Detections { worker: worker.clone(), batch, reply };
+                        let routed = app.missions.route(&mission, inbound);
                         let (app, tx) = (app.clone(), tx.clone());
                         // The ack comes when the step commits: wait for it aside, so the next
                         // batches of this stream keep flowing meanwhile.

@@ -34,6 +34,8 @@ pub enum Inbound {
     },
     /// The screening of one image; `reply` says whether it is stored.
     Detections {
+        /// Who sent it.
+        worker: String,
         /// The batch.
         batch: v1::DetectionBatch,
         /// Ok once durable; the error names the field at fault otherwise.
@@ -306,7 +308,16 @@ impl Runner {
                 let _ = reply.send(near);
                 Ok(None)
             }
-            Inbound::Detections { batch, reply } => {
+            Inbound::Detections { worker, batch, reply } => {
+                // Only the worker holding the UAV's lease screens its images; anyone else learns
+                // nothing, not even what the image shows.
+                if self.registry.holder(&self.id, batch.uav).as_deref() != Some(worker.as_str()) {
+                    let _ = reply.send(Err(ApiError::invalid(
+                        "uav",
+                        format!("uav {} of this mission is not leased to worker '{worker}'", batch.uav),
+                    )));
+                    return Ok(None);
+                }
                 // An image of an earlier step was stored before that step was finished.
                 if batch.step < step {
                     let _ = reply.send(Ok(()));
