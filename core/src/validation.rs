@@ -13,6 +13,11 @@ pub const MAX_UAVS: usize = 256;
 pub const MAX_TASK_POINTS: usize = 10_000;
 /// Longest horizon in steps.
 pub const MAX_HORIZON: u32 = 1_000_000;
+/// Most surface elements in one mission, over all its task points (`paper-default` has 2,880):
+/// U0 keeps a row per element, so a mission's size must be bounded, not only each grid's.
+pub const MAX_ELEMENTS: u64 = 200_000;
+/// Longest mission name, in characters.
+pub const MAX_NAME_CHARS: usize = 200;
 
 /// A rejected mission: the JSON path of the field at fault and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -85,6 +90,14 @@ fn inside(field: &str, v: &Vec3, size: &Vec3) -> Check {
 impl MissionSpec {
     /// Checks every field; the first violation found is returned.
     pub fn validate(&self) -> Check {
+        // A name is shown in logs and tables: no control characters (a newline would forge a
+        // log line), and not unbounded.
+        if self.name.chars().count() > MAX_NAME_CHARS {
+            return Err(SpecError::new("name", format!("at most {MAX_NAME_CHARS} characters")));
+        }
+        if self.name.chars().any(char::is_control) {
+            return Err(SpecError::new("name", "must not contain control characters (newlines, tabs, escapes)"));
+        }
         let size = &self.space.size;
         finite_vec("space.size", size)?;
         for (i, axis) in ["x", "y", "z"].iter().enumerate() {
@@ -149,6 +162,13 @@ impl MissionSpec {
             return Err(SpecError::new(
                 "task_points",
                 format!("at most {MAX_TASK_POINTS}, got {}", self.task_points.len()),
+            ));
+        }
+        let elements: u64 = self.task_points.iter().map(|t| u64::from(t.bands) * u64::from(t.sectors)).sum();
+        if elements > MAX_ELEMENTS {
+            return Err(SpecError::new(
+                "task_points",
+                format!("the grids have {elements} elements in all, more than {MAX_ELEMENTS} a mission"),
             ));
         }
         for (j, t) in self.task_points.iter().enumerate() {

@@ -58,6 +58,18 @@ fn each_bad_field_is_named() {
         ("fine.quality_threshold", Box::new(|v| v["fine"]["quality_threshold"] = json!(2.0))),
         ("fine.views_required", Box::new(|v| v["fine"]["views_required"] = json!(0))),
         ("horizon", Box::new(|v| v["horizon"] = json!(0))),
+        ("name", Box::new(|v| v["name"] = json!("ok\n2026-12-17T00:00:00Z INFO forged line"))),
+        ("name", Box::new(|v| v["name"] = json!("x".repeat(201)))),
+        (
+            "task_points",
+            Box::new(|v| {
+                // 30 points of 100 x 100 elements: every grid is allowed, their 300,000 in all are not.
+                let mut t = v["task_points"][0].clone();
+                t["bands"] = json!(100);
+                t["sectors"] = json!(100);
+                v["task_points"] = json!(vec![t; 30]);
+            }),
+        ),
         ("time_step", Box::new(|v| v["time_step"] = json!(0.0))),
         ("weights", Box::new(|v| v["weights"]["major"] = json!(0.1))),
         ("uavs[1].start", Box::new(|v| v["uavs"][1]["start"] = v["uavs"][0]["start"].clone())),
