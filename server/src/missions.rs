@@ -13,7 +13,7 @@ use kestrel_proto::{convert, v1};
 use tokio::sync::{mpsc, watch};
 use tokio_util::sync::CancellationToken;
 
-use crate::error::ApiError;
+use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
 use crate::runner::{Inbound, Runner};
 use crate::store::{MissionRecord, NewMission, Store};
@@ -121,10 +121,19 @@ impl Missions {
             idempotency_key: req.idempotency_key.as_deref(),
         };
         match self.store.insert_mission(&new, &req.spec, &elements, &uavs).await? {
-            Err(existing) => {
+            Err(earlier) if !earlier.same_request => Err(ApiError {
+                code: ErrorCode::FailedPrecondition,
+                message: format!(
+                    "this key was first used for mission {} with a different request; send that request again \
+                     or use a new key",
+                    earlier.id
+                ),
+                field: Some("Idempotency-Key".into()),
+            }),
+            Err(earlier) => {
                 let rec = self
                     .store
-                    .mission(&existing)
+                    .mission(&earlier.id)
                     .await?
                     .ok_or_else(|| ApiError::internal("idempotent mission vanished"))?;
                 Ok((rec, false))
@@ -275,5 +284,36 @@ pub fn to_proto(rec: &MissionRecord) -> v1::Mission {
         metrics: Some(convert::metrics(&metrics_of(rec))),
         detections: rec.detections as u64,
         error: rec.error.clone().unwrap_or_default(),
+    }
+}
+
+/// Longest idempotency key, in bytes.
+pub const MAX_IDEMPOTENCY_KEY: usize = 200;
+
+/// Checks a client's idempotency key (`field` names it as the client sent it): 1 to
+/// [`MAX_IDEMPOTENCY_KEY`] bytes, as REST and gRPC both require.
+pub fn idempotency_key(key: Option<String>, field: &str) -> Result<Option<String>, ApiError> {
+    match key {
+        Some(k) if k.is_empty() || k.len() > MAX_IDEMPOTENCY_KEY => {
+            Err(ApiError::invalid(field, format!("must be 1 to {MAX_IDEMPOTENCY_KEY} characters")))
+        }
+        key => Ok(key),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn idempotency_keys_are_bounded_and_name_their_field() {
+        assert_eq!(idempotency_key(None, "k").unwrap(), None);
+        assert_eq!(idempotency_key(Some("a".into()), "k").unwrap().as_deref(), Some("a"));
+        for bad in [String::new(), "x".repeat(MAX_IDEMPOTENCY_KEY + 1)] {
+            assert_eq!(
+                idempotency_key(Some(bad), "idempotency_key").unwrap_err().field.as_deref(),
+                Some("idempotency_key")
+            );
+        }
     }
 }

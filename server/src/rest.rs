@@ -304,11 +304,7 @@ pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<Cr
         (Some(_), Some(_)) => return Err(ApiError::invalid("spec", "give either spec or preset, not both")),
         (None, None) => return Err(ApiError::invalid("spec", "give spec (a mission spec) or preset")),
     };
-    if let Some(k) = &key {
-        if k.is_empty() || k.len() > 200 {
-            return Err(ApiError::invalid("Idempotency-Key", "must be 1 to 200 characters"));
-        }
-    }
+    let key = missions::idempotency_key(key, "Idempotency-Key")?;
     Ok(CreateMission {
         spec,
         seed: body.seed.unwrap_or(default_seed),
@@ -322,7 +318,8 @@ pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<Cr
 #[utoipa::path(post, path = "/missions", request_body = CreateMissionBody,
     params(("Idempotency-Key" = Option<String>, Header, description = "Retries with the same key return the first mission")),
     responses((status = 201, body = MissionView, description = "Created"), (status = 200, body = MissionView, description = "Already created with this Idempotency-Key"),
-              (status = 400, body = ErrorBody), (status = 413, body = ErrorBody)))]
+              (status = 400, body = ErrorBody), (status = 409, body = ErrorBody, description = "Idempotency-Key used before for a different request"),
+              (status = 413, body = ErrorBody)))]
 async fn create_mission(
     State(app): State<Arc<App>>,
     headers: HeaderMap,

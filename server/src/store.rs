@@ -64,6 +64,15 @@ pub struct MissionRecord {
     pub created_at: String,
 }
 
+/// The mission an idempotency key was first used for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EarlierMission {
+    /// Its id.
+    pub id: String,
+    /// Whether it was asked for with the same spec, seed, policy and lockstep.
+    pub same_request: bool,
+}
+
 /// What creating a mission needs.
 #[derive(Clone, Debug)]
 pub struct NewMission<'a> {
@@ -237,22 +246,27 @@ impl Store {
     }
 
     /// Creates a mission with its task points, elements and UAVs in one transaction. With an
-    /// idempotency key already used, creates nothing and returns the earlier mission's id.
+    /// idempotency key already used, creates nothing and returns the earlier mission.
     pub async fn insert_mission(
         &self,
         m: &NewMission<'_>,
         spec: &kestrel_core::MissionSpec,
         elements: &[ElementReport],
         uavs: &[UavReport],
-    ) -> Result<std::result::Result<(), String>> {
+    ) -> Result<std::result::Result<(), EarlierMission>> {
         let mut tx = self.write().await?;
         if let Some(key) = m.idempotency_key {
-            let existing = sqlx::query("SELECT id FROM missions WHERE idempotency_key = ?")
-                .bind(key)
-                .fetch_optional(&mut *tx)
-                .await?;
+            let existing =
+                sqlx::query("SELECT id, spec_json, seed, policy, lockstep FROM missions WHERE idempotency_key = ?")
+                    .bind(key)
+                    .fetch_optional(&mut *tx)
+                    .await?;
             if let Some(row) = existing {
-                return Ok(Err(row.get::<String, _>(0)));
+                let same_request = row.get::<String, _>(1) == m.spec_json
+                    && row.get::<i64, _>(2) == m.seed as i64
+                    && row.get::<String, _>(3) == m.policy
+                    && row.get::<bool, _>(4) == m.lockstep;
+                return Ok(Err(EarlierMission { id: row.get(0), same_request }));
             }
         }
         sqlx::query(

@@ -76,8 +76,11 @@ async fn bad_requests_get_4xx_json_naming_the_field() {
 
     let mut spec = serde_json::to_value(Preset::Small.generate(1)).unwrap();
     spec["task_points"][0]["radius"] = serde_json::json!(-1.0);
+    let mut named = serde_json::to_value(Preset::Small.generate(1)).unwrap();
+    named["name"] = serde_json::json!("a\n2026-12-17T00:00:00Z  INFO forged log line");
     let cases: Vec<(String, u16, Option<&str>)> = vec![
         (serde_json::json!({ "spec": spec }).to_string(), 400, Some("spec.task_points[0].radius")),
+        (serde_json::json!({ "spec": named }).to_string(), 400, Some("spec.name")),
         (serde_json::json!({ "preset": { "name": "huge", "seed": 1 } }).to_string(), 400, Some("preset.name")),
         (
             serde_json::json!({ "preset": { "name": "small", "seed": 1 }, "policy": "ppo" }).to_string(),
@@ -159,6 +162,18 @@ async fn an_idempotency_key_makes_a_retry_return_the_first_mission() {
     assert_eq!(again.status().as_u16(), 200);
     let again: serde_json::Value = again.json().await.unwrap();
     assert_eq!(first["id"], again["id"]);
+    // The same key with another request is a conflict, not the first mission.
+    let other = serde_json::json!({ "preset": { "name": "small", "seed": 5 } });
+    let clash = http
+        .post(format!("{}/missions", server.http))
+        .header("Idempotency-Key", "k-1")
+        .json(&other)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(clash.status().as_u16(), 409);
+    let clash: serde_json::Value = clash.json().await.unwrap();
+    assert_eq!(clash["error"]["field"], "Idempotency-Key", "{clash}");
     assert_eq!(server.rest().missions().await.unwrap().len(), 1);
     // Cancelling works and is reported.
     let c = server.rest().cancel_mission(first["id"].as_str().unwrap()).await.unwrap();
