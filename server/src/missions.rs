@@ -200,7 +200,8 @@ impl Missions {
             })();
             match result {
                 Ok(env) => {
-                    tracing::info!(mission = %rec.id, step = env.steps(), "mission resumed");
+                    let discarded = self.store.rewind(&rec.id, env.steps()).await?;
+                    tracing::info!(mission = %rec.id, step = env.steps(), discarded, "mission resumed");
                     // The store may be ahead of the snapshot: rewrite every element at the first commit.
                     self.spawn(rec.id.clone(), rec.policy.clone(), rec.lockstep, env, Vec::new());
                     resumed += 1;

@@ -403,6 +403,35 @@ impl Store {
         Ok(())
     }
 
+    /// Rewinds a mission to the snapshot it resumes from, `step` steps done: the images and
+    /// detections of steps `step` and later belong to the run that crashed, which the resumed run
+    /// replays, so they go, and the replayed steps store their own. Kept, an image of the
+    /// abandoned run would hold its (step, uav) key and the replayed step's batch, acknowledged,
+    /// would be ignored.
+    pub async fn rewind(&self, id: &str, step: u32) -> Result<u64> {
+        let mut tx = self.write().await?;
+        let seq: i64 = sqlx::query("SELECT seq FROM missions WHERE id = ?").bind(id).fetch_one(&mut *tx).await?.get(0);
+        let gone = sqlx::query("DELETE FROM detections WHERE mission = ? AND step >= ?")
+            .bind(seq)
+            .bind(i64::from(step))
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        sqlx::query("DELETE FROM images WHERE mission = ? AND step >= ?")
+            .bind(seq)
+            .bind(i64::from(step))
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("UPDATE missions SET step = ?, detections = detections - ? WHERE id = ?")
+            .bind(i64::from(step))
+            .bind(gone as i64)
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(gone)
+    }
+
     /// Marks a mission ended (completed, cancelled or failed).
     pub async fn finish_mission(&self, id: &str, status: &str, metrics_json: &str, error: Option<&str>) -> Result<()> {
         sqlx::query("UPDATE missions SET status = ?, metrics_json = ?, error = ? WHERE id = ?")

@@ -1,0 +1,51 @@
+//! A mission resumed from an older snapshot replays the steps since: the store drops what the
+//! crashed run stored for them, so the replayed steps' batches are stored, not ignored (issue 14:
+//! with `--snapshot-every` > 1, 29 of 39 batches acknowledged for replayed steps were dropped).
+
+use kestrel_server::store::{DetectionRow, NewMission, Store};
+
+fn rows(quality: f64) -> Vec<DetectionRow> {
+    (0..5).map(|e| (0, e, quality, [0.1, 0.2, 0.3, 0.4])).collect()
+}
+
+#[tokio::test]
+async fn a_rewound_mission_stores_the_replayed_steps_batches() {
+    let dir = std::env::temp_dir().join(format!("kestrel-rewind-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let store = Store::open(&dir.join("k.db")).await.unwrap();
+    let spec = kestrel_core::Preset::Small.generate(1);
+    let env = kestrel_core::Environment::new(spec.clone(), Default::default()).unwrap();
+    let elements: Vec<_> = env.element_reports().collect();
+    let uavs: Vec<_> = env.uav_reports().collect();
+    let new = NewMission {
+        id: "m",
+        name: "m",
+        spec_json: "{}",
+        seed: 1,
+        policy: "greedy-fine",
+        lockstep: false,
+        horizon: 10,
+        metrics_json: "{}",
+        idempotency_key: None,
+    };
+    store.insert_mission(&new, &spec, &elements, &uavs).await.unwrap().unwrap();
+    // The crashed run stored steps 0..5, each one image of UAV 0.
+    let crashed = rows(0.25);
+    for step in 0..5 {
+        store.commit_step("m", step + 1, "{}", None, &[(step, 0, crashed.as_slice())], &[], &[], &[]).await.unwrap();
+    }
+    // Its last snapshot was taken with 3 steps done: steps 3 and 4 are replayed.
+    assert_eq!(store.rewind("m", 3).await.unwrap(), 10);
+    let replayed = rows(0.75);
+    for step in 3..5 {
+        store.commit_step("m", step + 1, "{}", None, &[(step, 0, replayed.as_slice())], &[], &[], &[]).await.unwrap();
+    }
+    let stored = store.detections("m", 0, 1000).await.unwrap();
+    assert_eq!(stored.len(), 25, "each image once");
+    for d in &stored {
+        let want = if d.step >= 3 { 0.75 } else { 0.25 };
+        assert_eq!(d.quality, want, "step {}: the replayed run's screening, not the crashed run's", d.step);
+    }
+    assert_eq!(store.mission("m").await.unwrap().unwrap().detections, 25, "the count follows the rows");
+}
