@@ -138,9 +138,7 @@ impl AgentService for Services {
             return Err(ApiError::invalid("name", "give the worker a name of 1 to 200 characters").into());
         }
         let caps = Capabilities::from(&r.capabilities.unwrap_or_default());
-        if caps.max_uavs > 1024 {
-            return Err(ApiError::invalid("capabilities.max_uavs", "at most 1024").into());
-        }
+        caps.check()?;
         let id = format!("w-{}", uuid::Uuid::new_v4().simple());
         let caps_json = serde_json::to_string(&caps).map_err(ApiError::internal)?;
         self.0.store.insert_worker(&id, &r.name, &caps_json).await.map_err(ApiError::from)?;

@@ -25,6 +25,42 @@ pub struct Capabilities {
     pub jobs: bool,
 }
 
+/// Most policy names a worker may offer.
+pub const MAX_POLICIES: usize = 64;
+/// Longest policy or screener name, in bytes.
+pub const MAX_NAME_BYTES: usize = 64;
+/// Most UAVs one worker may fly.
+pub const MAX_UAVS_PER_WORKER: u32 = 1024;
+
+impl Capabilities {
+    /// Checks what a worker offers before U0 stores it: a few short names, a bounded fleet
+    /// (unbounded, five 15 MB registrations grew the database by 83 MB).
+    pub fn check(&self) -> Result<(), crate::error::ApiError> {
+        use crate::error::ApiError;
+        if self.policies.len() > MAX_POLICIES {
+            return Err(ApiError::invalid("capabilities.policies", format!("at most {MAX_POLICIES} policies")));
+        }
+        for (k, p) in self.policies.iter().enumerate() {
+            if p.is_empty() || p.len() > MAX_NAME_BYTES || !p.bytes().all(|b| b.is_ascii_graphic()) {
+                return Err(ApiError::invalid(
+                    format!("capabilities.policies[{k}]"),
+                    format!("a policy name is 1 to {MAX_NAME_BYTES} visible ASCII characters"),
+                ));
+            }
+        }
+        if self.screener.len() > MAX_NAME_BYTES || self.screener.chars().any(char::is_control) {
+            return Err(ApiError::invalid(
+                "capabilities.screener",
+                format!("at most {MAX_NAME_BYTES} bytes, no control characters"),
+            ));
+        }
+        if self.max_uavs > MAX_UAVS_PER_WORKER {
+            return Err(ApiError::invalid("capabilities.max_uavs", format!("at most {MAX_UAVS_PER_WORKER}")));
+        }
+        Ok(())
+    }
+}
+
 impl From<&v1::Capabilities> for Capabilities {
     fn from(c: &v1::Capabilities) -> Self {
         Capabilities { policies: c.policies.clone(), screener: c.screener.clone(), max_uavs: c.max_uavs, jobs: c.jobs }
@@ -251,5 +287,31 @@ impl Registry {
     /// The job a worker runs, if any.
     pub fn job_of(&self, worker: &str) -> Option<String> {
         self.lock().workers.get(worker).and_then(|w| w.job.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn caps() -> Capabilities {
+        Capabilities { policies: vec!["greedy-fine".into()], screener: "onnx".into(), max_uavs: 4, jobs: true }
+    }
+
+    #[test]
+    fn what_a_worker_offers_is_bounded_and_names_the_field() {
+        assert!(caps().check().is_ok());
+        let field = |c: Capabilities| c.check().unwrap_err().field.unwrap_or_default();
+        assert_eq!(
+            field(Capabilities { policies: vec!["p".into(); MAX_POLICIES + 1], ..caps() }),
+            "capabilities.policies"
+        );
+        let huge = "x".repeat(15 * 1024 * 1024);
+        assert_eq!(
+            field(Capabilities { policies: vec!["ok".into(), huge.clone()], ..caps() }),
+            "capabilities.policies[1]"
+        );
+        assert_eq!(field(Capabilities { screener: huge, ..caps() }), "capabilities.screener");
+        assert_eq!(field(Capabilities { max_uavs: MAX_UAVS_PER_WORKER + 1, ..caps() }), "capabilities.max_uavs");
     }
 }
