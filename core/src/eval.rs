@@ -146,8 +146,9 @@ impl Scenario {
     }
 }
 
-/// Most episodes one evaluation request may ask for.
-pub const MAX_EPISODES: u32 = 100_000;
+/// Most episodes one evaluation or report request may ask for: a few minutes of a worker on
+/// `paper-default` (100,000 held one for hours, and were accepted).
+pub const MAX_EPISODES: u32 = 10_000;
 
 /// An evaluation as a job asks for it (the JSON of an `eval` job): what `kestrel eval` takes.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -405,6 +406,15 @@ pub fn summarize(episodes: &[EpisodeMetrics]) -> Vec<MetricSummary> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_evaluation_asks_for_a_bounded_number_of_episodes() {
+        let req = |episodes| EvalRequest { scenario: "small".into(), method: "greedy-fine".into(), episodes, seed: 1 };
+        assert!(req(MAX_EPISODES).resolve().is_ok());
+        for episodes in [0, MAX_EPISODES + 1, 100_000] {
+            assert_eq!(req(episodes).resolve().unwrap_err().field, "episodes", "{episodes}");
+        }
+    }
 
     #[test]
     fn a_report_refuses_training_and_validation_seeds() {

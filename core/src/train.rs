@@ -11,8 +11,8 @@ use crate::validation::SpecError;
 pub const ALGORITHMS: [&str; 3] = ["maddpg", "iql", "cddpg"];
 /// The peer benchmark's scenario, besides the inspection presets.
 pub const SIMPLE_SPREAD: &str = "simple_spread";
-/// Most episodes one request may ask for.
-pub const MAX_EPISODES: u64 = 1_000_000;
+/// Most episodes one training request may ask for (the paper trains 2,000).
+pub const MAX_EPISODES: u64 = 100_000;
 
 fn default_seed() -> u64 {
     1
