@@ -35,7 +35,8 @@ pub struct EpisodeMetrics {
     pub fine_completed: u32,
     /// Fine tasks that expired unfinished.
     pub fine_expired: u32,
-    /// Fine views U0 rejected (short of Q_th, or too close to an earlier view): each is retaken.
+    /// Fine views U0 rejected (short of Q_th, or too close to an earlier view) that were shot
+    /// from their slot's viewpoint: each is retaken from closer.
     #[serde(default)]
     pub fine_retakes: u32,
     /// Defect-free inspected elements flagged as suspected.

@@ -2,6 +2,7 @@
 //! its own suspects, U0's queue hands them to others, the auction plans every open view slot, a
 //! view short of Q_th is retaken closer, and an expired fine task is a failure.
 
+use kestrel_core::env::FineStatus;
 use kestrel_core::eval::{Method, run_episode};
 use kestrel_core::policy::GreedyFine;
 use kestrel_core::{EnvOptions, Environment, MissionSpec, Preset};
@@ -110,4 +111,40 @@ fn every_service_restores_from_a_snapshot_exactly() {
 #[test]
 fn options_default_to_u0s_queue_the_learners_were_trained_on() {
     assert_eq!(EnvOptions::default(), Method::GreedyU0.options());
+}
+
+#[test]
+fn a_grounded_detectors_suspects_are_served_by_another_uav() {
+    // UAV 0's battery runs out mid-mission: U0 hands what it kept to the nearest active UAV,
+    // which serves it as its own. (A grounded UAV hovering on a viewpoint can block it: seed 1
+    // loses three tasks that way, docs/model.md "Running out".)
+    let mut handed_over = 0;
+    let mut completed = 0;
+    for seed in [1, 2, 3, 4, 5, 6] {
+        let mut spec = Preset::Small.generate(seed);
+        spec.uavs[0].energy = 500.0;
+        let env = fly(spec, Method::GreedyFine, seed);
+        assert!(env.ledgers().next().unwrap().depleted(), "seed {seed}: UAV 0 should run out");
+        completed += usize::from(env.metrics().completed);
+        handed_over +=
+            env.fine_task_reports().filter(|f| f.detector == 0 && f.cooperators.iter().any(|&u| u != 0)).count();
+        let open = env.fine_task_reports().filter(|f| matches!(f.status, FineStatus::Queued | FineStatus::Active));
+        assert_eq!(open.count(), 0, "seed {seed}: every task ends done or expired");
+    }
+    assert!(handed_over > 0, "some of UAV 0's suspects should have gone to another UAV");
+    assert!(completed >= 5, "only {completed} of 6 missions completed");
+}
+
+#[test]
+fn a_running_mission_reports_the_time_so_far() {
+    let spec = Preset::Small.generate(2);
+    let dt = spec.time_step;
+    let mut env = Environment::new(spec, Method::GreedyFine.options()).unwrap();
+    env.reset(2);
+    let mut actions = vec![kestrel_core::Action::default(); env.agents()];
+    for _ in 0..30 {
+        kestrel_core::policy::Policy::act(&mut GreedyFine, env.observations(), &mut actions);
+        env.step(&actions);
+    }
+    assert_eq!(env.metrics().completion_time, 30.0 * dt);
 }

@@ -80,8 +80,16 @@ impl Environment {
                 if let Some(e) = frame.iter().find(|e| e.task == f.task && e.element == f.element) {
                     let grid = &self.grids[f.task as usize];
                     let dir = (p - grid.point(f.element as usize)).normalize();
-                    self.pending[i] =
-                        Some(PendingView { task, slot, q_shot: e.quality, dir, view_local: e.view_local });
+                    let on_viewpoint =
+                        (self.slot_viewpoint(task, slot) - p).norm() <= crate::observation::ARRIVAL_TOLERANCE;
+                    self.pending[i] = Some(PendingView {
+                        task,
+                        slot,
+                        q_shot: e.quality,
+                        dir,
+                        view_local: e.view_local,
+                        on_viewpoint,
+                    });
                     self.demands[i] += self.spec.bandwidth.fine_required;
                 }
             }

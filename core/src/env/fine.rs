@@ -41,14 +41,15 @@ impl Environment {
         });
         let u = &self.uavs[detector];
         let active = !u.ledger.depleted();
-        match self.options.service {
+        match self.service() {
             _ if !self.options.feedback => self.queue.push(id, priority),
             FineService::U0Queue if active && !matches!(u.assignment, Assignment::Fine { .. }) => {
                 self.assign_fine(detector, id);
             }
             FineService::U0Queue => self.queue.push(id, priority),
+            // A grounded detector's suspect is adopted by the nearest active UAV (`serve_fine`).
             FineService::Detector if active => self.uavs[detector].own.push(id),
-            FineService::Detector => self.queue.push(id, priority),
+            FineService::Detector => {}
             FineService::Auction => self.replan = true,
         }
     }
@@ -81,6 +82,12 @@ impl Environment {
                 ViewSlot { dir, distance, holder: None, done: false, attempts: 0 }
             })
             .collect()
+    }
+
+    /// Who serves fine tasks: the options' [`FineService`], except that without the closed loop
+    /// (the no-feedback ablation) U0's queue, unranked, serves every one.
+    pub(super) fn service(&self) -> FineService {
+        if self.options.feedback { self.options.service } else { FineService::U0Queue }
     }
 
     /// UAV i takes the first open view slot of fine task `id`; false if none is open.
@@ -137,9 +144,10 @@ impl Environment {
     /// plan, re-running the auction first if the open slots changed (`Auction`). `U0Queue` hands
     /// work out in [`Environment::allocate_idle`] and in the closed loop.
     pub(super) fn serve_fine(&mut self) {
-        match self.options.service {
+        match self.service() {
             FineService::U0Queue => {}
             FineService::Detector => {
+                self.adopt_orphans();
                 for i in 0..self.uavs.len() {
                     let u = &self.uavs[i];
                     if u.ledger.depleted() || matches!(u.assignment, Assignment::Fine { .. }) {
@@ -180,6 +188,31 @@ impl Environment {
                     }
                     self.uavs[i].plan = plan;
                 }
+            }
+        }
+    }
+
+    /// Detector service: an open task nobody keeps and nobody flies (its detector was grounded,
+    /// or a mission resumed from a snapshot older than the service) is handed by U0 to the
+    /// active UAV nearest its element, which keeps it as its own.
+    fn adopt_orphans(&mut self) {
+        for id in 0..self.fine.len() as u32 {
+            let f = &self.fine[id as usize];
+            let open = matches!(f.status, FineStatus::Queued | FineStatus::Active);
+            let flown = f.slots.iter().any(|s| s.holder.is_some());
+            if !open || flown || self.open_slots(id).next().is_none() {
+                continue;
+            }
+            if self.uavs.iter().any(|u| !u.ledger.depleted() && u.own.contains(&id)) {
+                continue;
+            }
+            let point = self.grids[f.task as usize].point(f.element as usize);
+            let nearest = (0..self.uavs.len()).filter(|&i| !self.uavs[i].ledger.depleted()).min_by(|&a, &b| {
+                let d = |i: usize| (self.uavs[i].position - point).norm_squared();
+                d(a).total_cmp(&d(b))
+            });
+            if let Some(i) = nearest {
+                self.uavs[i].own.push(id);
             }
         }
     }
@@ -269,6 +302,7 @@ impl Environment {
         self.scores = scores;
 
         let min_angle = self.spec.fine.min_view_angle_deg.to_radians();
+        let service = self.service();
         let f = &mut self.fine[id];
         if let Some(entry) = f.coop.iter_mut().find(|(u, _)| *u == i) {
             entry.1 = entry.1.max(q);
@@ -279,7 +313,12 @@ impl Environment {
         let accepted = q >= self.spec.fine.quality_threshold && separated;
         let slot = &mut f.slots[view.slot];
         if !accepted {
-            slot.attempts += 1;
+            // "Adjusts its position and repeats imaging": a view short from where it was planned
+            // is retaken closer; a shot from elsewhere (a move cut short by separation, say) is
+            // only wasted.
+            if view.on_viewpoint {
+                slot.attempts += 1;
+            }
             return;
         }
         // Eq 20 for a view U0 keeps; a rejected or repeated shot earns nothing.
@@ -305,7 +344,7 @@ impl Environment {
             self.replan = true;
             return;
         }
-        if self.options.service != FineService::U0Queue {
+        if service != FineService::U0Queue {
             // Its next slot is chosen with the rest of its work (nearest first, or its plan).
             self.release_from_fine(i);
             return;
@@ -349,14 +388,16 @@ impl Environment {
                 }
                 _ => None,
             };
-            // Its fine work goes back: to U0's queue, or to the next auction.
+            // Its fine work goes back: to U0's queue (`U0Queue`), to the nearest active UAV
+            // (`Detector`, in `serve_fine`), or to the next auction.
             let own = std::mem::take(&mut self.uavs[i].own);
             self.replan |= !self.uavs[i].plan.is_empty() || held.is_some();
             self.uavs[i].plan.clear();
+            let queued = self.service() == FineService::U0Queue;
             for task in held.into_iter().chain(own) {
                 let f = &mut self.fine[task as usize];
                 let open = matches!(f.status, FineStatus::Queued | FineStatus::Active);
-                if open && f.slots.iter().all(|s| s.holder.is_none()) && self.options.service != FineService::Auction {
+                if open && f.slots.iter().all(|s| s.holder.is_none()) && queued {
                     f.status = FineStatus::Queued;
                     if !self.queue.ids().any(|q| q == task) {
                         self.queue.push(task, f.priority);
@@ -385,6 +426,10 @@ impl Environment {
             let fine_allowed = self.options.feedback || self.surveys.iter().all(|s| s.done || s.holder.is_some());
             if let Some(id) = self.queue.pop_first(|_| fine_allowed) {
                 self.assign_fine(i, id);
+                if self.service() == FineService::Detector {
+                    // It keeps the task, as a detector keeps its own, and serves the rest of it.
+                    self.uavs[i].own.push(id);
+                }
                 continue;
             }
             let p = self.uavs[i].position;

@@ -146,7 +146,12 @@ impl Environment {
         // Complete only when nothing was left undone: every inspected element captured and every
         // suspect's views accepted at Q_th. An expired fine task ends the mission as a failure.
         let completed = self.completion_step.is_some() && fine_expired == 0 && inspected_captured == inspected;
-        let steps = if completed { self.completion_step.unwrap_or(self.step) } else { self.spec.horizon };
+        // While it runs, the time so far; at the end, the horizon for a mission not completed.
+        let steps = match self.completion_step {
+            Some(s) if completed => s,
+            _ if self.done() => self.spec.horizon,
+            _ => self.step,
+        };
         EpisodeMetrics {
             completed,
             completion_time: f64::from(steps) * self.spec.time_step,

@@ -178,4 +178,7 @@ pub(super) struct PendingView {
     pub(super) dir: Vec3,
     /// That direction in the element's tangent frame.
     pub(super) view_local: Vec3,
+    /// Shot from the slot's viewpoint (within the arrival tolerance): only then does a rejection
+    /// move the viewpoint closer for a retake.
+    pub(super) on_viewpoint: bool,
 }
