@@ -21,7 +21,7 @@ use crate::error::Result;
 use crate::maddpg::MaddpgArgs;
 use crate::nn::MlpSnapshot;
 use crate::policy::Executor;
-use crate::policy_head::{self, Sampling};
+use crate::policy_head::{self, joint_action};
 use crate::replay::{Batch, ReplayBuffer};
 use crate::run::{self, Learner, RunHooks, TrainState};
 
@@ -161,21 +161,6 @@ impl Learner for Cddpg {
         self.snapshot = self.nets.actors.snapshot(0)?;
         Ok(state)
     }
-}
-
-/// Every UAV's slice of a joint raw action through the action heads (greedy without `explore`).
-pub fn joint_action(spec: &ActionSpec, raw: &[f32], explore: Option<(&mut ChaCha8Rng, f64, f64)>) -> Vec<f32> {
-    let mut explore = explore;
-    raw.chunks_exact(spec.dim())
-        .flat_map(|slice| match explore.as_mut() {
-            Some((rng, epsilon, noise_std)) => policy_head::act(
-                spec,
-                slice,
-                Sampling::Explore { rng: &mut **rng, epsilon: *epsilon, noise_std: *noise_std },
-            ),
-            None => policy_head::act::<ChaCha8Rng>(spec, slice, Sampling::Greedy),
-        })
-        .collect()
 }
 
 /// Train Centralized-DDPG on `env` (seeding first, then [`run::train_loop`]).

@@ -8,6 +8,7 @@
 //! - [`actor_critic`]: actor and critic stacks with targets and optimizers (MADDPG, CDDPG).
 //! - [`adam`]: Adam with global gradient-norm clipping, its moments checkpointable.
 //! - [`policy_head`]: raw actor outputs → actions (Gumbel-softmax heads, tanh move).
+//! - [`action_set`]: the discretised action set IQL learns and acts over.
 //! - [`replay`]: the replay buffer.
 //! - [`replay_log`]: the replay buffer on disk, appended at checkpoints, so a resumed run is exact.
 //! - [`checkpoint`]: safetensors checkpoint files with the run's state.
@@ -26,6 +27,7 @@
 //! - [`simple_spread`]: a port of PettingZoo/MPE2 `simple_spread_v3`, equal to the Python
 //!   environment step for step, the peer environment the learners are proven on.
 
+pub mod action_set;
 pub mod actor_critic;
 pub mod adam;
 pub mod cddpg;

@@ -13,12 +13,11 @@ use kestrel_core::observation::{FEATURES, LocalObservation};
 use kestrel_core::policy::Policy;
 use serde::{Deserialize, Serialize};
 
-use crate::cddpg;
+use crate::action_set::IqlActions;
 use crate::checkpoint;
 use crate::env::ActionSpec;
 use crate::error::{LearnError, Result};
 use crate::inspection_env::decode_action;
-use crate::iql::IqlActions;
 use crate::nn::MlpSnapshot;
 use crate::policy_head;
 
@@ -230,7 +229,7 @@ impl LearnedPolicy {
             Executor::Joint(actor) => {
                 let (spec, raw) = (self.info.spec(), actor.forward(joint_features));
                 let mut rng = policy_head::observation_rng(joint_features, 0);
-                cddpg::joint_action(&spec, &raw, Some((&mut rng, 0.0, self.info.move_noise_std)))
+                policy_head::joint_action(&spec, &raw, Some((&mut rng, 0.0, self.info.move_noise_std)))
             }
             _ => joint_features
                 .chunks_exact(self.info.obs_dim)

@@ -148,6 +148,19 @@ pub fn imitation_loss(spec: &ActionSpec, raw: &Tensor, want: &Tensor) -> Result<
     Ok(Tensor::stack(&parts, 0)?.sum(0)?)
 }
 
+/// Every UAV's slice of a joint raw action through the action heads (greedy without `explore`).
+pub fn joint_action(spec: &ActionSpec, raw: &[f32], explore: Option<(&mut ChaCha8Rng, f64, f64)>) -> Vec<f32> {
+    let mut explore = explore;
+    raw.chunks_exact(spec.dim())
+        .flat_map(|slice| match explore.as_mut() {
+            Some((rng, epsilon, noise_std)) => {
+                act(spec, slice, Sampling::Explore { rng: &mut **rng, epsilon: *epsilon, noise_std: *noise_std })
+            }
+            None => act::<ChaCha8Rng>(spec, slice, Sampling::Greedy),
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

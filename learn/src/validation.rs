@@ -11,7 +11,6 @@ use kestrel_core::{EnvOptions, Preset};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{LearnError, Result};
-use crate::policy::LearnedPolicy;
 
 /// Metric name of the mean completion time over the validation missions (the horizon where
 /// a mission did not complete).
@@ -67,7 +66,7 @@ impl Validation {
 
     /// Flies `policy` on every validation mission, screened by the calibrated surrogate as
     /// training is.
-    pub fn score(&self, policy: &mut LearnedPolicy) -> Result<Score> {
+    pub fn score(&self, policy: &mut dyn kestrel_core::policy::Policy) -> Result<Score> {
         let episodes = (VALIDATION_SEEDS.end - VALIDATION_SEEDS.start) as u32;
         let report = eval::evaluate_policy(
             &Scenario::Preset(self.preset),
