@@ -48,7 +48,12 @@ pub fn run(args: ReportArgs) -> Result<()> {
         config.policies = dir;
     }
     config.validate()?;
-    let total = config.scenarios.len() as u64 * Row::ALL.len() as u64 * u64::from(config.episodes);
+    let sweep = if config.scenarios.contains(&kestrel_report::sensitivity::PRESET) {
+        kestrel_report::sensitivity::total_episodes(config.episodes)
+    } else {
+        0
+    };
+    let total = config.scenarios.len() as u64 * Row::ALL.len() as u64 * u64::from(config.episodes) + sweep;
     let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
     bar.set_style(
         ProgressStyle::with_template("{msg:32} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")

@@ -4,8 +4,9 @@
 //!
 //! A fleet other than the shipped one flies the shipped policy trained for that fleet size, else
 //! the one for the largest fleet (UAV i on network i mod N), as workers do
-//! ([`kestrel_learn::policy::PolicyLibrary::pick`]). Centralized-DDPG's joint actor fits one
-//! fleet size only, so it is left out.
+//! ([`kestrel_learn::policy::PolicyLibrary::pick`]): 5 UAVs fly `medium`'s policy (trained on a
+//! smaller field), 9 fly `paper-default`'s. Centralized-DDPG's joint actor fits one fleet size
+//! only, so it is left out.
 
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -29,6 +30,19 @@ pub const PRESET: Preset = Preset::PaperDefault;
 pub const LEARNER: Algo = Algo::Maddpg;
 /// The methods it is compared with, in panel order.
 pub const RIVALS: [&str; 4] = ["greedy-fine", "greedy-u0", "auction", "iql"];
+/// Most episodes per method and setting: the sweep is 60 evaluations, so it is bounded on its
+/// own whatever a report asks for.
+pub const MAX_EPISODES: u32 = 20;
+
+/// Episodes the sweep flies per method and setting for a report of `episodes`.
+pub fn episodes(episodes: u32) -> u32 {
+    episodes.min(MAX_EPISODES)
+}
+
+/// Every episode the sweep flies for a report of `episodes` (for progress bars).
+pub fn total_episodes(episodes: u32) -> u64 {
+    (ANGLES_DEG.len() * FLEETS.len() * (1 + RIVALS.len())) as u64 * u64::from(self::episodes(episodes))
+}
 
 /// One method at one setting.
 #[derive(Clone, Debug, Serialize)]
@@ -98,7 +112,7 @@ pub fn run(
                 };
                 let s = screener().map_err(ReportError::Screener)?;
                 let (policy, result) = if let Some(rule) = Method::from_name(method) {
-                    (None, eval::evaluate(&scenario, rule, config.episodes, config.seed, s, on_episode))
+                    (None, eval::evaluate(&scenario, rule, episodes(config.episodes), config.seed, s, on_episode))
                 } else {
                     let Some((path, learned)) = library.pick(method, uavs) else {
                         let why = format!("{method}: no policy in {}", config.policies.display());
@@ -115,7 +129,7 @@ pub fn run(
                         &name,
                         options,
                         &mut learned,
-                        config.episodes,
+                        episodes(config.episodes),
                         config.seed,
                         s,
                         on_episode,
