@@ -198,9 +198,18 @@ impl Missions {
                     }
                 }
             })();
-            match result {
+            let result = match result {
                 Ok(env) => {
-                    let discarded = self.store.rewind(&rec.id, env.steps()).await?;
+                    let fine_tasks = env.fine_task_reports().count() as u32;
+                    match self.store.rewind(&rec.id, env.steps(), fine_tasks).await {
+                        Ok(discarded) => Ok((env, discarded)),
+                        Err(e) => Err(format!("rewinding to step {}: {e}", env.steps())),
+                    }
+                }
+                Err(e) => Err(e),
+            };
+            match result {
+                Ok((env, discarded)) => {
                     tracing::info!(mission = %rec.id, step = env.steps(), discarded, "mission resumed");
                     // The store may be ahead of the snapshot: rewrite every element at the first commit.
                     self.spawn(rec.id.clone(), rec.policy.clone(), rec.lockstep, env, Vec::new());

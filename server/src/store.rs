@@ -381,7 +381,8 @@ impl Store {
             sqlx::query(
                 "INSERT INTO fine_tasks (mission_id, id, task, element, priority, status, deadline, views_done, cooperators)
                  VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)
-                 ON CONFLICT (mission_id, id) DO UPDATE SET priority = excluded.priority, status = excluded.status,
+                 ON CONFLICT (mission_id, id) DO UPDATE SET task = excluded.task, element = excluded.element,
+                   priority = excluded.priority, status = excluded.status, deadline = excluded.deadline,
                    views_done = excluded.views_done, cooperators = excluded.cooperators",
             )
             .bind(id)
@@ -403,12 +404,13 @@ impl Store {
         Ok(())
     }
 
-    /// Rewinds a mission to the snapshot it resumes from, `step` steps done: the images and
-    /// detections of steps `step` and later belong to the run that crashed, which the resumed run
-    /// replays, so they go, and the replayed steps store their own. Kept, an image of the
-    /// abandoned run would hold its (step, uav) key and the replayed step's batch, acknowledged,
-    /// would be ignored.
-    pub async fn rewind(&self, id: &str, step: u32) -> Result<u64> {
+    /// Rewinds a mission to the snapshot it resumes from, `step` steps done and `fine_tasks`
+    /// fine tasks created: the images and detections of steps `step` and later, and fine tasks
+    /// created since, belong to the run that crashed, which the resumed run replays, so they go,
+    /// and the replayed steps store their own. Kept, an image of the abandoned run would hold its
+    /// (step, uav) key and the replayed step's batch, acknowledged, would be ignored. Returns the
+    /// detections dropped.
+    pub async fn rewind(&self, id: &str, step: u32, fine_tasks: u32) -> Result<u64> {
         let mut tx = self.write().await?;
         let seq: i64 = sqlx::query("SELECT seq FROM missions WHERE id = ?").bind(id).fetch_one(&mut *tx).await?.get(0);
         let gone = sqlx::query("DELETE FROM detections WHERE mission = ? AND step >= ?")
@@ -420,6 +422,11 @@ impl Store {
         sqlx::query("DELETE FROM images WHERE mission = ? AND step >= ?")
             .bind(seq)
             .bind(i64::from(step))
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("DELETE FROM fine_tasks WHERE mission_id = ? AND id >= ?")
+            .bind(id)
+            .bind(i64::from(fine_tasks))
             .execute(&mut *tx)
             .await?;
         sqlx::query("UPDATE missions SET step = ?, detections = detections - ? WHERE id = ?")

@@ -2,6 +2,7 @@
 //! crashed run stored for them, so the replayed steps' batches are stored, not ignored (issue 14:
 //! with `--snapshot-every` > 1, 29 of 39 batches acknowledged for replayed steps were dropped).
 
+use kestrel_core::env::{FineStatus, FineTaskReport};
 use kestrel_server::store::{DetectionRow, NewMission, Store};
 
 fn rows(quality: f64) -> Vec<DetectionRow> {
@@ -30,13 +31,28 @@ async fn a_rewound_mission_stores_the_replayed_steps_batches() {
         idempotency_key: None,
     };
     store.insert_mission(&new, &spec, &elements, &uavs).await.unwrap().unwrap();
-    // The crashed run stored steps 0..5, each one image of UAV 0.
+    // The crashed run stored steps 0..5, each one image of UAV 0, and raised fine tasks 0 and 1.
     let crashed = rows(0.25);
+    let task = |id, element| FineTaskReport {
+        id,
+        task: 0,
+        element,
+        priority: 0.9,
+        status: FineStatus::Queued,
+        deadline: 150,
+        views_done: 0,
+        detector: 0,
+        cooperators: vec![],
+    };
     for step in 0..5 {
-        store.commit_step("m", step + 1, "{}", None, &[(step, 0, crashed.as_slice())], &[], &[], &[]).await.unwrap();
+        let fine = [task(0, 7), task(1, 8)];
+        let fine: &[FineTaskReport] = if step == 4 { &fine } else { &[] };
+        store.commit_step("m", step + 1, "{}", None, &[(step, 0, crashed.as_slice())], &[], fine, &[]).await.unwrap();
     }
-    // Its last snapshot was taken with 3 steps done: steps 3 and 4 are replayed.
-    assert_eq!(store.rewind("m", 3).await.unwrap(), 10);
+    // Its last snapshot was taken with 3 steps done and one fine task: steps 3 and 4 are replayed.
+    assert_eq!(store.rewind("m", 3, 1).await.unwrap(), 10);
+    let fine = store.fine_tasks("m").await.unwrap();
+    assert_eq!(fine.len(), 1, "a task the replayed run has not raised is gone");
     let replayed = rows(0.75);
     for step in 3..5 {
         store.commit_step("m", step + 1, "{}", None, &[(step, 0, replayed.as_slice())], &[], &[], &[]).await.unwrap();
