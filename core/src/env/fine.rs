@@ -139,6 +139,12 @@ impl Environment {
         f.slots.iter().enumerate().filter(move |(_, s)| open && !s.done && s.holder.is_none()).map(|(k, _)| k)
     }
 
+    /// Whether UAV i can take fine work now: active and not on a fine task.
+    fn free_for_fine(&self, i: usize) -> bool {
+        let u = &self.uavs[i];
+        !u.ledger.depleted() && !matches!(u.assignment, Assignment::Fine { .. })
+    }
+
     /// Hands fine work to every active UAV not on a fine task, as the [`FineService`] says:
     /// the nearest open slot of its own suspects (`Detector`), or the next slot of its auction
     /// plan, re-running the auction first if the open slots changed (`Auction`). `U0Queue` hands
@@ -149,8 +155,7 @@ impl Environment {
             FineService::Detector => {
                 self.adopt_orphans();
                 for i in 0..self.uavs.len() {
-                    let u = &self.uavs[i];
-                    if u.ledger.depleted() || matches!(u.assignment, Assignment::Fine { .. }) {
+                    if !self.free_for_fine(i) {
                         continue;
                     }
                     let mut own = std::mem::take(&mut self.uavs[i].own);
@@ -176,8 +181,7 @@ impl Environment {
                     self.run_auction();
                 }
                 for i in 0..self.uavs.len() {
-                    let u = &self.uavs[i];
-                    if u.ledger.depleted() || matches!(u.assignment, Assignment::Fine { .. }) {
+                    if !self.free_for_fine(i) {
                         continue;
                     }
                     let mut plan = std::mem::take(&mut self.uavs[i].plan);
@@ -426,10 +430,6 @@ impl Environment {
             let fine_allowed = self.options.feedback || self.surveys.iter().all(|s| s.done || s.holder.is_some());
             if let Some(id) = self.queue.pop_first(|_| fine_allowed) {
                 self.assign_fine(i, id);
-                if self.service() == FineService::Detector {
-                    // It keeps the task, as a detector keeps its own, and serves the rest of it.
-                    self.uavs[i].own.push(id);
-                }
                 continue;
             }
             let p = self.uavs[i].position;
