@@ -14,6 +14,7 @@ use kestrel_client::Rest;
 use kestrel_core::Environment;
 use kestrel_core::eval::{Method, run_episode};
 use kestrel_core::metrics::EpisodeMetrics;
+use kestrel_server::auth::Role;
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::{Child, Command};
 
@@ -40,11 +41,12 @@ pub struct DemoArgs {
     policy: String,
 }
 
-fn spawn(args: &[&str], log: &std::path::Path, stdout: Stdio) -> Result<Child> {
+fn spawn(args: &[&str], env: &[(&str, &str)], log: &std::path::Path, stdout: Stdio) -> Result<Child> {
     let exe = std::env::current_exe().context("cannot find the kestrel executable")?;
     let log = std::fs::File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
     Command::new(exe)
         .args(args)
+        .envs(env.iter().copied())
         .env("RUST_LOG", std::env::var("RUST_LOG").unwrap_or_else(|_| "info".into()))
         .stdin(Stdio::null())
         .stdout(stdout)
@@ -85,9 +87,17 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     std::fs::create_dir_all(&args.dir).with_context(|| format!("cannot create {}", args.dir.display()))?;
     let db = args.dir.join("kestrel.db");
     let db_arg = db.to_string_lossy().to_string();
+    // The demo's own tokens: one operator for its REST calls, one token the workers share.
+    let (operator, worker_token) = {
+        let store = kestrel_server::store::Store::open(&db).await?;
+        let (_, operator) = kestrel_server::auth::create_token(&store, Role::Operator, "demo operator").await?;
+        let (_, worker) = kestrel_server::auth::create_token(&store, Role::Worker, "demo workers").await?;
+        (operator, worker)
+    };
 
     let mut server = spawn(
         &["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"],
+        &[],
         &args.dir.join("server.log"),
         Stdio::piped(),
     )?;
@@ -107,13 +117,15 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         let log = args.dir.join(format!("{name}.log"));
         workers.push(spawn(
             &["worker", "--server", &grpc_url, "--uavs", &per_worker, "--name", &name],
+            // In the environment, not the arguments, where `ps` would show it.
+            &[("KESTREL_WORKER_TOKEN", &worker_token)],
             &log,
             Stdio::null(),
         )?);
     }
     output::print(&format!("{} workers for {} UAVs ({} each)\n", args.workers, spec.uavs.len(), per_worker))?;
 
-    let rest = Rest::new(format!("http://{http}"));
+    let rest = Rest::new(format!("http://{http}")).with_token(&operator);
     let body = serde_json::json!({
         "preset": { "name": preset.name(), "seed": args.seed },
         "seed": args.seed,

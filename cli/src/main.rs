@@ -6,6 +6,7 @@ mod output;
 mod report;
 mod screener;
 mod service;
+mod token;
 mod train;
 
 #[global_allocator]
@@ -46,6 +47,8 @@ enum Command {
         #[command(flatten)]
         endpoint: service::Endpoint,
     },
+    /// Mint, list or revoke the bearer tokens U0 accepts.
+    Token(token::TokenArgs),
     /// Evaluate a policy over episodes and print every metric as mean and 95% interval.
     Eval(eval::EvalArgs),
     /// Evaluate every method and ablation on held-out seeds at each scale: figures 4-10, CSV, summary.
@@ -86,6 +89,7 @@ async fn main() -> Result<()> {
         Command::Worker(args) => service::worker(args).await,
         Command::Mission { command, endpoint } => service::mission(command, endpoint).await,
         Command::Job { command, endpoint } => service::job(command, endpoint).await,
+        Command::Token(args) => token::run(args).await,
         Command::Dataset(args) => tokio::task::block_in_place(|| screener::dataset(args)),
         Command::Screener { command } => tokio::task::block_in_place(|| screener::screener(command)),
         Command::Eval(args) => tokio::task::block_in_place(|| eval::run(args)),

@@ -30,6 +30,9 @@ pub struct ServeArgs {
     /// Without lockstep, how long a step waits for actions, in milliseconds.
     #[arg(long, default_value_t = 200)]
     step_timeout_ms: u64,
+    /// How long a worker may take to answer for a UAV before its lease moves, in milliseconds.
+    #[arg(long, default_value_t = 10_000)]
+    answer_timeout_ms: u64,
     /// Store each mission's snapshot every this many steps; a restart replays the steps since.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     snapshot_every: u32,
@@ -43,6 +46,7 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
         grpc: args.grpc,
         lease_ttl: Duration::from_millis(args.lease_ttl_ms),
         step_timeout: Duration::from_millis(args.step_timeout_ms),
+        answer_timeout: Duration::from_millis(args.answer_timeout_ms),
         snapshot_every: args.snapshot_every,
         ..Default::default()
     };
@@ -82,6 +86,9 @@ pub struct WorkerArgs {
     /// U0's gRPC address.
     #[arg(long, default_value = "http://127.0.0.1:50051")]
     server: String,
+    /// Worker token (`kestrel token create --role worker`).
+    #[arg(long, env = "KESTREL_WORKER_TOKEN", hide_env_values = true)]
+    token: Option<String>,
     /// The most UAVs this worker flies.
     #[arg(long, default_value_t = 4)]
     uavs: u32,
@@ -111,6 +118,7 @@ pub async fn worker(args: WorkerArgs) -> Result<()> {
     }
     let config = kestrel_worker::WorkerConfig {
         server: args.server,
+        token: args.token,
         name: args.name,
         max_uavs: args.uavs,
         jobs: !args.no_jobs,
@@ -135,6 +143,20 @@ pub struct Endpoint {
     /// U0's gRPC address.
     #[arg(long, default_value = "http://127.0.0.1:50051", global = true)]
     grpc: String,
+    /// Operator or viewer token (`kestrel token create`).
+    #[arg(long, env = "KESTREL_TOKEN", hide_env_values = true, global = true)]
+    token: Option<String>,
+}
+
+impl Endpoint {
+    /// The REST client, with the token.
+    fn rest(&self) -> Rest {
+        let rest = Rest::new(&self.http);
+        match &self.token {
+            Some(t) => rest.with_token(t),
+            None => rest,
+        }
+    }
 }
 
 /// `kestrel mission ...`.
@@ -202,7 +224,7 @@ pub fn mission_body(
 
 /// Runs `kestrel mission ...`.
 pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
-    let rest = Rest::new(&ep.http);
+    let rest = ep.rest();
     match cmd {
         MissionCommand::Submit { preset, seed, mission, policy, lockstep, idempotency_key } => {
             let body = mission_body(&preset, seed, mission.as_ref(), &policy, lockstep)?;
@@ -229,7 +251,9 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
             output::print(&format!("{} {}\n", m.id, m.status))
         }
         MissionCommand::Watch { id } => {
-            let mut client = grpc::missions(&ep.grpc).await.with_context(|| format!("cannot reach {}", ep.grpc))?;
+            let mut client = grpc::missions(&ep.grpc, ep.token.as_deref())
+                .await
+                .with_context(|| format!("cannot reach {}", ep.grpc))?;
             let mut stream = client.watch_mission(grpc::WatchMissionRequest { id }).await?.into_inner();
             let bar = ProgressBar::new(0);
             bar.set_style(
@@ -299,7 +323,7 @@ pub enum JobCommand {
 
 /// Runs `kestrel job ...`.
 pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
-    let rest = Rest::new(&ep.http);
+    let rest = ep.rest();
     match cmd {
         JobCommand::Submit { kind, scenario, method, algo, episodes, seed } => {
             let spec = match kind.as_str() {
@@ -334,7 +358,8 @@ pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
             )
         }
         JobCommand::Cancel { id } => {
-            let mut client = grpc::jobs(&ep.grpc).await.with_context(|| format!("cannot reach {}", ep.grpc))?;
+            let mut client =
+                grpc::jobs(&ep.grpc, ep.token.as_deref()).await.with_context(|| format!("cannot reach {}", ep.grpc))?;
             let j = client.cancel_job(grpc::CancelJobRequest { id }).await?.into_inner();
             output::print(&format!(
                 "{} {}\n",

@@ -4,23 +4,60 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The generated gRPC clients and messages.
+/// The generated gRPC clients and messages, and connections that carry a bearer token.
 pub mod grpc {
     pub use kestrel_proto::v1::agent_service_client::AgentServiceClient;
     pub use kestrel_proto::v1::job_service_client::JobServiceClient;
     pub use kestrel_proto::v1::mission_service_client::MissionServiceClient;
     pub use kestrel_proto::v1::*;
 
+    use tonic::service::interceptor::InterceptedService;
+    use tonic::transport::Channel;
+
+    /// Adds `authorization: Bearer <token>` to every call (U0 refuses calls without one).
+    #[derive(Clone, Debug)]
+    pub struct Bearer(Option<tonic::metadata::MetadataValue<tonic::metadata::Ascii>>);
+
+    impl Bearer {
+        /// The header for `token`; `None` sends none. A token that is not ASCII sends none
+        /// either, and U0 answers UNAUTHENTICATED.
+        pub fn new(token: Option<&str>) -> Self {
+            Bearer(token.and_then(|t| format!("Bearer {t}").parse().ok()))
+        }
+    }
+
+    impl tonic::service::Interceptor for Bearer {
+        fn call(&mut self, mut req: tonic::Request<()>) -> Result<tonic::Request<()>, tonic::Status> {
+            if let Some(v) = &self.0 {
+                req.metadata_mut().insert("authorization", v.clone());
+            }
+            Ok(req)
+        }
+    }
+
+    /// A channel to U0 whose calls carry a token.
+    pub type Authed = InterceptedService<Channel, Bearer>;
+
+    async fn channel(url: &str) -> Result<Channel, tonic::transport::Error> {
+        tonic::transport::Endpoint::from_shared(url.to_string())?.connect().await
+    }
+
     /// Connects the mission client to U0's gRPC address, e.g. `http://127.0.0.1:50051`.
     pub async fn missions(
         url: &str,
-    ) -> Result<MissionServiceClient<tonic::transport::Channel>, tonic::transport::Error> {
-        MissionServiceClient::connect(url.to_string()).await
+        token: Option<&str>,
+    ) -> Result<MissionServiceClient<Authed>, tonic::transport::Error> {
+        Ok(MissionServiceClient::with_interceptor(channel(url).await?, Bearer::new(token)))
     }
 
     /// Connects the job client.
-    pub async fn jobs(url: &str) -> Result<JobServiceClient<tonic::transport::Channel>, tonic::transport::Error> {
-        JobServiceClient::connect(url.to_string()).await
+    pub async fn jobs(url: &str, token: Option<&str>) -> Result<JobServiceClient<Authed>, tonic::transport::Error> {
+        Ok(JobServiceClient::with_interceptor(channel(url).await?, Bearer::new(token)))
+    }
+
+    /// Connects the agent client (a worker token).
+    pub async fn agents(url: &str, token: Option<&str>) -> Result<AgentServiceClient<Authed>, tonic::transport::Error> {
+        Ok(AgentServiceClient::with_interceptor(channel(url).await?, Bearer::new(token)))
     }
 }
 
@@ -80,14 +117,32 @@ pub struct Mission {
 /// A small REST client for U0.
 #[derive(Clone, Debug)]
 pub struct Rest {
+    /// U0's REST address, without a trailing slash.
     base: String,
+    /// The connection pool.
     http: reqwest::Client,
+    /// Bearer token sent with every request.
+    token: Option<String>,
 }
 
 impl Rest {
-    /// A client for U0's REST address, e.g. `http://127.0.0.1:8080`.
+    /// A client for U0's REST address, e.g. `http://127.0.0.1:8080`, sending no token.
     pub fn new(base: impl Into<String>) -> Self {
-        Rest { base: base.into().trim_end_matches('/').to_string(), http: reqwest::Client::new() }
+        Rest { base: base.into().trim_end_matches('/').to_string(), http: reqwest::Client::new(), token: None }
+    }
+
+    /// The same client, sending `Authorization: Bearer <token>` (`kestrel token create`).
+    pub fn with_token(mut self, token: impl Into<String>) -> Self {
+        self.token = Some(token.into());
+        self
+    }
+
+    fn request(&self, method: reqwest::Method, path: &str) -> reqwest::RequestBuilder {
+        let req = self.http.request(method, format!("{}{path}", self.base));
+        match &self.token {
+            Some(t) => req.bearer_auth(t),
+            None => req,
+        }
     }
 
     async fn read<T: serde::de::DeserializeOwned>(resp: reqwest::Response) -> Result<T, ClientError> {
@@ -113,7 +168,7 @@ impl Rest {
         body: &serde_json::Value,
         idempotency_key: Option<&str>,
     ) -> Result<Mission, ClientError> {
-        let mut req = self.http.post(format!("{}/missions", self.base)).json(body);
+        let mut req = self.request(reqwest::Method::POST, "/missions").json(body);
         if let Some(k) = idempotency_key {
             req = req.header("Idempotency-Key", k);
         }
@@ -122,7 +177,7 @@ impl Rest {
 
     /// `GET /missions/{id}`.
     pub async fn mission(&self, id: &str) -> Result<Mission, ClientError> {
-        Self::read(self.http.get(format!("{}/missions/{id}", self.base)).send().await?).await
+        Self::read(self.request(reqwest::Method::GET, &format!("/missions/{id}")).send().await?).await
     }
 
     /// `GET /missions`.
@@ -131,22 +186,22 @@ impl Rest {
         struct List {
             missions: Vec<Mission>,
         }
-        let l: List = Self::read(self.http.get(format!("{}/missions", self.base)).send().await?).await?;
+        let l: List = Self::read(self.request(reqwest::Method::GET, "/missions").send().await?).await?;
         Ok(l.missions)
     }
 
     /// `DELETE /missions/{id}`.
     pub async fn cancel_mission(&self, id: &str) -> Result<Mission, ClientError> {
-        Self::read(self.http.delete(format!("{}/missions/{id}", self.base)).send().await?).await
+        Self::read(self.request(reqwest::Method::DELETE, &format!("/missions/{id}")).send().await?).await
     }
 
     /// Any GET, as JSON (elements, tasks, detections, jobs, metrics).
     pub async fn get_json(&self, path: &str) -> Result<serde_json::Value, ClientError> {
-        Self::read(self.http.get(format!("{}{path}", self.base)).send().await?).await
+        Self::read(self.request(reqwest::Method::GET, path).send().await?).await
     }
 
     /// Any POST with a JSON body, as JSON.
     pub async fn post_json(&self, path: &str, body: &serde_json::Value) -> Result<serde_json::Value, ClientError> {
-        Self::read(self.http.post(format!("{}{path}", self.base)).json(body).send().await?).await
+        Self::read(self.request(reqwest::Method::POST, path).json(body).send().await?).await
     }
 }

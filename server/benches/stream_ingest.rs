@@ -57,8 +57,14 @@ fn mission() -> kestrel_core::MissionSpec {
     spec
 }
 
-async fn bench_worker(grpc: String) -> (u64, Duration) {
-    let mut client = AgentServiceClient::connect(grpc).await.expect("connect").max_decoding_message_size(64 << 20);
+async fn bench_worker(grpc: String, token: String) -> (u64, Duration) {
+    let channel = tonic::transport::Endpoint::from_shared(grpc).expect("url").connect().await.expect("connect");
+    let bearer: tonic::metadata::MetadataValue<_> = format!("Bearer {token}").parse().expect("token");
+    let mut client = AgentServiceClient::with_interceptor(channel, move |mut req: tonic::Request<()>| {
+        req.metadata_mut().insert("authorization", bearer.clone());
+        Ok(req)
+    })
+    .max_decoding_message_size(64 << 20);
     let id = client
         .register(v1::RegisterRequest {
             name: "bench".into(),
@@ -140,7 +146,10 @@ fn main() {
             ..Default::default()
         };
         let running = kestrel_server::start(config).await.expect("server");
-        let worker = tokio::spawn(bench_worker(format!("http://{}", running.grpc)));
+        let role = kestrel_server::auth::Role::Worker;
+        let (_, token) = kestrel_server::auth::create_token(&running.app.store, role, "bench").await.expect("token");
+        running.app.auth.reload().await.expect("tokens");
+        let worker = tokio::spawn(bench_worker(format!("http://{}", running.grpc), token));
         let spec = mission();
         running
             .app

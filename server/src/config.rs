@@ -17,6 +17,9 @@ pub struct ServerConfig {
     pub lease_ttl: Duration,
     /// Without lockstep, how long a step waits for actions before missing UAVs hover.
     pub step_timeout: Duration,
+    /// How long a worker may take to answer an observation or a screening request before its
+    /// lease on that UAV moves to another worker.
+    pub answer_timeout: Duration,
     /// Largest request body accepted by the REST API, in bytes.
     pub max_body_bytes: usize,
     /// Store a mission's snapshot and derived state (elements, fine tasks, UAVs) every this many
@@ -33,6 +36,7 @@ impl Default for ServerConfig {
             grpc: SocketAddr::from(([127, 0, 0, 1], 50051)),
             lease_ttl: Duration::from_secs(3),
             step_timeout: Duration::from_millis(200),
+            answer_timeout: Duration::from_secs(10),
             max_body_bytes: 4 * 1024 * 1024,
             snapshot_every: 1,
         }

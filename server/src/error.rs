@@ -12,6 +12,10 @@ use serde::Serialize;
 pub enum ErrorCode {
     /// The request is malformed or a field is invalid (400 / INVALID_ARGUMENT).
     InvalidArgument,
+    /// No token, or one U0 does not accept (401 / UNAUTHENTICATED).
+    Unauthenticated,
+    /// A valid token whose role may not do this (403 / PERMISSION_DENIED).
+    PermissionDenied,
     /// No such mission, job or worker (404 / NOT_FOUND).
     NotFound,
     /// The request conflicts with the resource's state (409 / FAILED_PRECONDITION).
@@ -25,7 +29,7 @@ pub enum ErrorCode {
 /// An API error.
 #[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ApiError {
-    /// Stable error code: invalid_argument, not_found, failed_precondition, too_large, internal.
+    /// Stable error code: invalid_argument, unauthenticated, permission_denied, not_found, failed_precondition, too_large, internal.
     #[schema(value_type = String)]
     pub code: ErrorCode,
     /// What went wrong, for people.
@@ -81,6 +85,8 @@ impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let status = match self.code {
             ErrorCode::InvalidArgument => StatusCode::BAD_REQUEST,
+            ErrorCode::Unauthenticated => StatusCode::UNAUTHORIZED,
+            ErrorCode::PermissionDenied => StatusCode::FORBIDDEN,
             ErrorCode::NotFound => StatusCode::NOT_FOUND,
             ErrorCode::FailedPrecondition => StatusCode::CONFLICT,
             ErrorCode::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
@@ -98,6 +104,8 @@ impl From<ApiError> for tonic::Status {
         };
         match e.code {
             ErrorCode::InvalidArgument => tonic::Status::invalid_argument(message),
+            ErrorCode::Unauthenticated => tonic::Status::unauthenticated(message),
+            ErrorCode::PermissionDenied => tonic::Status::permission_denied(message),
             ErrorCode::NotFound => tonic::Status::not_found(message),
             ErrorCode::FailedPrecondition => tonic::Status::failed_precondition(message),
             ErrorCode::TooLarge => tonic::Status::resource_exhausted(message),

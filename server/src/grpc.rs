@@ -133,6 +133,7 @@ impl MissionService for Services {
 #[tonic::async_trait]
 impl AgentService for Services {
     async fn register(&self, request: Request<v1::RegisterRequest>) -> Result<Response<v1::RegisterResponse>, Status> {
+        let token_id = caller(&request)?.token_id;
         let r = request.into_inner();
         if r.name.trim().is_empty() || r.name.len() > 200 {
             return Err(ApiError::invalid("name", "give the worker a name of 1 to 200 characters").into());
@@ -141,8 +142,8 @@ impl AgentService for Services {
         caps.check()?;
         let id = format!("w-{}", uuid::Uuid::new_v4().simple());
         let caps_json = serde_json::to_string(&caps).map_err(ApiError::internal)?;
-        self.0.store.insert_worker(&id, &r.name, &caps_json).await.map_err(ApiError::from)?;
-        tracing::info!(worker = %id, name = %r.name, max_uavs = caps.max_uavs, "worker registered");
+        self.0.store.insert_worker(&id, &r.name, &caps_json, &token_id).await.map_err(ApiError::from)?;
+        tracing::info!(worker = %id, name = %r.name, token = %token_id, max_uavs = caps.max_uavs, "worker registered");
         Ok(Response::new(v1::RegisterResponse {
             worker_id: id,
             lease_ttl_ms: self.0.registry.ttl().as_millis() as u32,
@@ -155,16 +156,23 @@ impl AgentService for Services {
         &self,
         request: Request<Streaming<v1::AgentMessage>>,
     ) -> Result<Response<Self::SessionStream>, Status> {
+        let token_id = caller(&request)?.token_id;
         let mut inbound = request.into_inner();
         let hello = match inbound.message().await? {
             Some(v1::AgentMessage { kind: Some(AgentKind::Hello(h)) }) => h,
             _ => return Err(ApiError::invalid("kind", "the first message of a session must be hello").into()),
         };
         let worker = hello.worker_id;
-        let Some((_, caps_json)) = self.0.store.worker(&worker).await.map_err(ApiError::from)? else {
+        let Some(record) = self.0.store.worker(&worker).await.map_err(ApiError::from)? else {
             return Err(ApiError::not_found(format!("no worker '{worker}'; register first")).into());
         };
-        let caps: Capabilities = serde_json::from_str(&caps_json).unwrap_or_default();
+        // A worker's identity is its token's: anyone can read worker ids, nobody else can use them.
+        if record.token_id.as_deref() != Some(token_id.as_str()) {
+            return Err(Status::permission_denied(format!(
+                "worker_id: worker '{worker}' belongs to another token; register with your own"
+            )));
+        }
+        let caps: Capabilities = serde_json::from_str(&record.capabilities_json).unwrap_or_default();
         let (tx, rx) = mpsc::unbounded_channel();
         let session = self.0.registry.connect(&worker, caps, tx.clone());
         tracing::info!(%worker, session, "worker connected");
@@ -179,6 +187,11 @@ impl AgentService for Services {
                     }
                     None => break,
                 };
+                if !app.auth.still_valid(&token_id) {
+                    tracing::warn!(%worker, token = %token_id, "token revoked; closing the session");
+                    let _ = tx.send(Err(Status::unauthenticated("this token was revoked")));
+                    break;
+                }
                 app.registry.touch(&worker);
                 match msg.kind {
                     Some(AgentKind::Hello(_)) | Some(AgentKind::Heartbeat(_)) | None => {}
@@ -311,8 +324,14 @@ impl JobService for Services {
     }
 }
 
+/// The caller the auth middleware found; every Kestrel method has one.
+fn caller<T>(request: &Request<T>) -> Result<crate::auth::Principal, Status> {
+    request.extensions().get::<crate::auth::Principal>().cloned().ok_or_else(|| Status::unauthenticated("no token"))
+}
+
 /// Routes of the gRPC server: Kestrel's services, health and reflection.
 pub fn routes(app: Arc<App>) -> Result<tonic::service::Routes, tonic_reflection::server::Error> {
+    let auth = app.auth.clone();
     use kestrel_proto::v1::agent_service_server::AgentServiceServer;
     use kestrel_proto::v1::job_service_server::JobServiceServer;
     use kestrel_proto::v1::mission_service_server::MissionServiceServer;
@@ -332,5 +351,8 @@ pub fn routes(app: Arc<App>) -> Result<tonic::service::Routes, tonic_reflection:
         .add_service(reflection_v1alpha)
         .add_service(MissionServiceServer::new(services.clone()).max_decoding_message_size(limit))
         .add_service(AgentServiceServer::new(services.clone()).max_decoding_message_size(limit))
-        .add_service(JobServiceServer::new(services).max_decoding_message_size(limit)))
+        .add_service(JobServiceServer::new(services).max_decoding_message_size(limit))
+        .into_axum_router()
+        .layer(axum::middleware::from_fn_with_state(auth, crate::auth::grpc_middleware))
+        .into())
 }

@@ -3,6 +3,7 @@
 //! # Layout
 //!
 //! - [`config`]: the typed configuration of `kestrel serve`.
+//! - [`auth`]: bearer tokens and roles, one middleware in front of REST and gRPC.
 //! - [`store`]: SQLite through sqlx; every SQL statement lives there.
 //! - [`registry`]: connected workers and their leases on UAVs and jobs.
 //! - [`runner`]: one running mission, stepping the world model with the workers' actions and screenings.
@@ -12,6 +13,7 @@
 //! - [`rest`]: the REST API and its OpenAPI document.
 //! - [`error`]: the one error type, as JSON for REST and as a status for gRPC.
 
+pub mod auth;
 pub mod config;
 pub mod error;
 pub mod grpc;
@@ -40,6 +42,8 @@ pub struct App {
     pub missions: Arc<missions::Missions>,
     /// Jobs.
     pub jobs: Arc<jobs::Jobs>,
+    /// The tokens U0 accepts.
+    pub auth: Arc<auth::Auth>,
 }
 
 /// Why the server could not start.
@@ -82,10 +86,16 @@ pub struct Running {
 pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     let store = store::Store::open(&config.database).await?;
     let registry = Arc::new(registry::Registry::new(config.lease_ttl));
-    let missions =
-        Arc::new(missions::Missions::new(store.clone(), registry.clone(), config.step_timeout, config.snapshot_every));
+    let pace = runner::Pace {
+        step_timeout: config.step_timeout,
+        answer_timeout: config.answer_timeout,
+        snapshot_every: config.snapshot_every,
+    };
+    let missions = Arc::new(missions::Missions::new(store.clone(), registry.clone(), pace));
     let jobs = Arc::new(jobs::Jobs::new(store.clone(), registry.clone()));
-    let app = Arc::new(App { store, registry, missions: missions.clone(), jobs: jobs.clone() });
+    let auth = auth::Auth::load(store.clone()).await?;
+    tokio::spawn(auth.clone().reload_forever());
+    let app = Arc::new(App { store, registry, missions: missions.clone(), jobs: jobs.clone(), auth: auth.clone() });
 
     let resumed = missions.resume_all().await.map_err(|e| ServerError::Resume(e.message))?;
     if resumed > 0 {
@@ -107,7 +117,9 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     let http = http_listener.local_addr().map_err(|source| ServerError::Bind { addr: config.http, source })?;
     let grpc = grpc_listener.local_addr().map_err(|source| ServerError::Bind { addr: config.grpc, source })?;
 
-    let router = rest::router(app.clone(), config.max_body_bytes).layer(tower_http::trace::TraceLayer::new_for_http());
+    let router = rest::router(app.clone(), config.max_body_bytes)
+        .layer(axum::middleware::from_fn_with_state(auth, auth::rest_middleware))
+        .layer(tower_http::trace::TraceLayer::new_for_http());
     let http_task = tokio::spawn(async move { axum::serve(http_listener, router).await });
     let routes = grpc::routes(app.clone())?;
     let grpc_task = tokio::spawn(async move {

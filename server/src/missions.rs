@@ -43,8 +43,7 @@ struct Handle {
 pub struct Missions {
     store: Store,
     registry: Arc<Registry>,
-    step_timeout: Duration,
-    snapshot_every: u32,
+    pace: crate::runner::Pace,
     runners: Mutex<HashMap<String, Handle>>,
 }
 
@@ -72,12 +71,11 @@ pub fn policy_options(policy: &str) -> Result<EnvOptions, ApiError> {
 
 impl Missions {
     /// No missions yet.
-    pub fn new(store: Store, registry: Arc<Registry>, step_timeout: Duration, snapshot_every: u32) -> Self {
+    pub fn new(store: Store, registry: Arc<Registry>, pace: crate::runner::Pace) -> Self {
         Missions {
             store,
             registry,
-            step_timeout,
-            snapshot_every: snapshot_every.max(1),
+            pace: crate::runner::Pace { snapshot_every: pace.snapshot_every.max(1), ..pace },
             runners: Mutex::new(HashMap::new()),
         }
     }
@@ -162,8 +160,7 @@ impl Missions {
             id: id.clone(),
             policy,
             lockstep,
-            step_timeout: self.step_timeout,
-            snapshot_every: self.snapshot_every,
+            pace: self.pace,
             stored_fine: if stored.is_empty() { Vec::new() } else { env.fine_task_reports().collect() },
             env,
             store: self.store.clone(),

@@ -69,19 +69,30 @@ impl From<&v1::Capabilities> for Capabilities {
 
 #[derive(Debug)]
 struct Worker {
+    /// What it offered at registration.
     capabilities: Capabilities,
     /// The open session, if any.
     outbox: Option<Outbox>,
     /// Identifies the session, so an old stream closing does not drop a newer one.
     session: u64,
+    /// When it last sent anything.
     last_seen: Instant,
+    /// The job it runs.
     job: Option<String>,
+    /// It missed an answer deadline: no new UAV leases before this time.
+    suspended_until: Option<Instant>,
 }
 
 #[derive(Debug)]
 struct Lease {
+    /// The holder.
     worker: String,
+    /// When it lapses without a heartbeat.
     expires: Instant,
+    /// The mission's policy, resent with the grant when the holder opens a new session.
+    policy: String,
+    /// The mission's fleet size, likewise.
+    fleet: u32,
 }
 
 #[derive(Debug, Default)]
@@ -127,15 +138,56 @@ impl Registry {
             session,
             last_seen: now,
             job: None,
+            suspended_until: None,
         });
         w.capabilities = capabilities;
-        w.outbox = Some(outbox);
+        // The session this one replaces learns it, instead of staying open with nothing sent
+        // to it (its worker then reconnects, or stops if it is the impostor).
+        if let Some(old) = w.outbox.replace(outbox) {
+            let _ = old.send(Err(tonic::Status::aborted("a newer session of this worker took over")));
+        }
         w.session = session;
         w.last_seen = now;
-        for lease in g.leases.values_mut().filter(|l| l.worker == worker) {
+        // A new session knows nothing of the old one's leases: grant them again.
+        let mut grants: BTreeMap<(String, String, u32), Vec<u32>> = BTreeMap::new();
+        for ((mission, uav), lease) in g.leases.iter_mut().filter(|(_, l)| l.worker == worker) {
             lease.expires = now + self.ttl;
+            grants.entry((mission.clone(), lease.policy.clone(), lease.fleet)).or_default().push(*uav);
+        }
+        if let Some(tx) = g.workers.get(worker).and_then(|w| w.outbox.as_ref()) {
+            for ((mission_id, policy, fleet), uavs) in grants {
+                let grant = v1::LeaseGrant { mission_id, uavs, policy, fleet };
+                let _ = tx.send(Ok(v1::ServerMessage { kind: Some(Kind::Lease(grant)) }));
+            }
         }
         session
+    }
+
+    /// The holder of a live lease on `uav` and its current session number.
+    pub fn holder_session(&self, mission: &str, uav: u32) -> Option<(String, u64)> {
+        let worker = self.holder(mission, uav)?;
+        let session = self.lock().workers.get(&worker).map_or(0, |w| w.session);
+        Some((worker, session))
+    }
+
+    /// `worker` did not answer a request about `uav` in time: its lease on it ends, and it gets
+    /// no new lease for one lease period, so another worker takes the UAV over.
+    pub fn drop_unanswered(&self, mission: &str, uav: u32, worker: &str, waited: Duration) {
+        let mut g = self.lock();
+        let key = (mission.to_string(), uav);
+        if g.leases.get(&key).is_some_and(|l| l.worker == worker) {
+            g.leases.remove(&key);
+        }
+        let until = Instant::now() + self.ttl;
+        if let Some(w) = g.workers.get_mut(worker) {
+            w.suspended_until = Some(until);
+            if let Some(tx) = &w.outbox {
+                let reason = format!("no answer within {} ms", waited.as_millis());
+                let revoked = v1::LeaseRevoked { mission_id: mission.to_string(), uavs: vec![uav], reason };
+                let _ = tx.send(Ok(v1::ServerMessage { kind: Some(Kind::Revoked(revoked)) }));
+            }
+        }
+        tracing::warn!(mission, uav, %worker, ?waited, "no answer in time; lease moved");
     }
 
     /// A session closed. Its UAV leases stay until they expire: the worker may be back in time.
@@ -221,6 +273,7 @@ impl Registry {
                 .workers
                 .iter()
                 .filter(|(_, w)| w.outbox.is_some() && w.last_seen.elapsed() < self.ttl)
+                .filter(|(_, w)| w.suspended_until.is_none_or(|t| t <= now))
                 .filter(|(_, w)| {
                     w.capabilities.policies.is_empty() || w.capabilities.policies.iter().any(|p| p == policy)
                 })
@@ -230,7 +283,8 @@ impl Registry {
                 .map(|(id, _)| id.clone());
             let Some(worker) = best else { break };
             *load.entry(worker.clone()).or_default() += 1;
-            g.leases.insert((mission.to_string(), uav), Lease { worker: worker.clone(), expires: now + self.ttl });
+            let lease = Lease { worker: worker.clone(), expires: now + self.ttl, policy: policy.to_string(), fleet };
+            g.leases.insert((mission.to_string(), uav), lease);
             granted.entry(worker).or_default().push(uav);
         }
         for (worker, uavs) in granted {

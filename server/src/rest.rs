@@ -521,9 +521,44 @@ async fn job_metrics(
         get_job,
         job_metrics
     ),
-    components(schemas(ErrorBody, ApiError))
+    components(schemas(ErrorBody, ApiError)),
+    modifiers(&BearerAuth),
+    security(("bearer" = []))
 )]
 struct ApiDoc;
+
+/// Declares the bearer token every route asks for, and the 401 and 403 every route may answer.
+struct BearerAuth;
+
+impl utoipa::Modify for BearerAuth {
+    fn modify(&self, doc: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
+        use utoipa::openapi::{RefOr, ResponseBuilder, content::ContentBuilder};
+        let components = doc.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "bearer",
+            SecurityScheme::Http(
+                Http::builder()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some("A token from `kestrel token create`: viewers read, operators also write"))
+                    .build(),
+            ),
+        );
+        let error = || {
+            ContentBuilder::new().schema(Some(RefOr::Ref(utoipa::openapi::Ref::from_schema_name("ErrorBody")))).build()
+        };
+        for item in doc.paths.paths.values_mut() {
+            for op in [&mut item.get, &mut item.post, &mut item.delete].into_iter().flatten() {
+                for (code, why) in
+                    [("401", "No token, or one U0 does not accept"), ("403", "The token's role may not do this")]
+                {
+                    let response = ResponseBuilder::new().description(why).content("application/json", error()).build();
+                    op.responses.responses.insert(code.into(), RefOr::T(response));
+                }
+            }
+        }
+    }
+}
 
 /// The OpenAPI document of this API.
 pub fn openapi() -> utoipa::openapi::OpenApi {

@@ -79,6 +79,22 @@ pub enum RunError {
 /// How often a waiting runner re-checks leases.
 const TICK: Duration = Duration::from_millis(50);
 
+/// A runner's waits and snapshot cadence (from [`crate::ServerConfig`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Pace {
+    /// Without lockstep, how long a step waits for actions before missing UAVs hover.
+    pub step_timeout: Duration,
+    /// How long a lease holder may take to answer an observation or a screening request
+    /// before its lease on that UAV moves to another worker (lockstep or not: a worker that
+    /// heartbeats but never answers must not freeze a mission).
+    pub answer_timeout: Duration,
+    /// Snapshot every this many steps (at least 1).
+    pub snapshot_every: u32,
+}
+
+/// What the runner last asked a UAV's holder: which worker, in which session, and when.
+type Asked = Option<(String, u64, Instant)>;
+
 /// The runner of one mission.
 pub struct Runner {
     /// Mission id.
@@ -87,10 +103,8 @@ pub struct Runner {
     pub policy: String,
     /// Wait for every action before stepping.
     pub lockstep: bool,
-    /// Without lockstep, how long to wait for actions.
-    pub step_timeout: Duration,
-    /// Snapshot every this many steps.
-    pub snapshot_every: u32,
+    /// How long it waits, and how often it snapshots.
+    pub pace: Pace,
     /// The world model.
     pub env: Environment,
     /// The store.
@@ -166,6 +180,27 @@ impl Runner {
         }
     }
 
+    /// Whether `uav`'s holder must be asked (again): it was not asked yet, the lease moved, or
+    /// the holder opened a new session since (the request went to the old one). A holder that
+    /// let [`Pace::answer_timeout`] pass loses the lease, and the next holder is asked.
+    fn ask_again(&self, uav: u32, asked: &mut Asked) -> bool {
+        let Some((worker, session)) = self.registry.holder_session(&self.id, uav) else { return false };
+        match asked {
+            Some((w, s, at)) if *w == worker && *s == session => {
+                if at.elapsed() < self.pace.answer_timeout {
+                    return false;
+                }
+                self.registry.drop_unanswered(&self.id, uav, &worker, at.elapsed());
+                *asked = None;
+                false
+            }
+            _ => {
+                *asked = Some((worker, session, Instant::now()));
+                true
+            }
+        }
+    }
+
     fn all_uavs(n: usize) -> Vec<u32> {
         (0..n as u32).collect()
     }
@@ -173,8 +208,8 @@ impl Runner {
     /// Asks each UAV's lease holder for its action; re-asks when a lease moves to another worker.
     async fn collect_actions(&mut self, step: u32, n: usize) -> Result<Option<Vec<Action>>, RunError> {
         let mut actions: Vec<Option<Action>> = vec![None; n];
-        let mut asked: Vec<Option<String>> = vec![None; n];
-        let deadline = (!self.lockstep).then(|| Instant::now() + self.step_timeout);
+        let mut asked: Vec<Asked> = vec![None; n];
+        let deadline = (!self.lockstep).then(|| Instant::now() + self.pace.step_timeout);
         let uavs = Self::all_uavs(n);
         let observations: Vec<v1::Observation> = self.env.observations().iter().map(convert::observation).collect();
         loop {
@@ -184,13 +219,12 @@ impl Runner {
                 if actions[uav].is_some() {
                     continue;
                 }
-                if let Some(w) = self.registry.holder(&self.id, uav as u32) {
-                    if asked[uav].as_ref() != Some(&w) {
+                if self.ask_again(uav as u32, &mut asked[uav]) {
+                    if let Some((w, _, _)) = &asked[uav] {
                         by_worker
                             .entry(w.clone())
                             .or_default()
                             .push(v1::UavObservation { uav: uav as u32, observation: Some(observations[uav].clone()) });
-                        asked[uav] = Some(w);
                     }
                 }
             }
@@ -241,7 +275,7 @@ impl Runner {
         for (i, _, _) in frames {
             pending[*i] = true;
         }
-        let mut asked: Vec<Option<String>> = vec![None; n];
+        let mut asked: Vec<Asked> = vec![None; n];
         let uavs = Self::all_uavs(n);
         loop {
             self.registry.assign(&self.id, &uavs, n as u32, &self.policy);
@@ -249,8 +283,8 @@ impl Runner {
                 if !pending[*i] {
                     continue;
                 }
-                if let Some(w) = self.registry.holder(&self.id, *i as u32) {
-                    if asked[*i].as_ref() != Some(&w) {
+                if self.ask_again(*i as u32, &mut asked[*i]) {
+                    if let Some((w, _, _)) = &asked[*i] {
                         let req = v1::ScreenRequest {
                             mission_id: self.id.clone(),
                             step,
@@ -258,8 +292,7 @@ impl Runner {
                             seed: *seed,
                             elements: frame.iter().map(convert::element_view).collect(),
                         };
-                        self.registry.send(&w, Kind::Screen(req));
-                        asked[*i] = Some(w);
+                        self.registry.send(w, Kind::Screen(req));
                     }
                 }
             }
@@ -362,7 +395,7 @@ impl Runner {
     async fn commit(&mut self) -> Result<(), RunError> {
         // The mission's derived state (snapshot, elements, fine tasks, UAVs) is written every
         // `snapshot_every` steps and at the end; its detections and progress every step.
-        let due = self.env.steps() % self.snapshot_every.max(1) == 0 || self.env.done();
+        let due = self.env.steps() % self.pace.snapshot_every.max(1) == 0 || self.env.done();
         let (snapshot, changed, fine_changed, uavs, elements, fine) = if due {
             let elements: Vec<ElementReport> = self.env.element_reports().collect();
             let changed: Vec<ElementReport> = elements

@@ -31,6 +31,34 @@ pub struct Store {
     pool: SqlitePool,
 }
 
+/// A bearer token as stored: never the secret, only its hash.
+#[derive(Clone, Debug, FromRow)]
+pub struct TokenRecord {
+    /// Public id, the `<id>` of `kst_<id>_<secret>`.
+    pub id: String,
+    /// Who or what it is for.
+    pub name: String,
+    /// viewer, operator or worker.
+    pub role: String,
+    /// Hex SHA-256 of the secret.
+    pub secret_hash: String,
+    /// Creation time, UTC.
+    pub created_at: String,
+    /// Revocation time, UTC, once revoked.
+    pub revoked_at: Option<String>,
+}
+
+/// A registered worker as stored.
+#[derive(Clone, Debug, FromRow)]
+pub struct WorkerRecord {
+    /// Name shown in the log.
+    pub name: String,
+    /// Its capabilities, as JSON.
+    pub capabilities_json: String,
+    /// The token that registered it (none for workers registered before tokens existed).
+    pub token_id: Option<String>,
+}
+
 /// A mission as stored.
 #[derive(Clone, Debug, FromRow)]
 pub struct MissionRecord {
@@ -498,24 +526,66 @@ impl Store {
         .await?)
     }
 
-    /// Records a registered worker.
-    pub async fn insert_worker(&self, id: &str, name: &str, capabilities_json: &str) -> Result<()> {
-        sqlx::query("INSERT INTO workers (id, name, capabilities_json) VALUES (?, ?, ?)")
+    /// Records a registered worker and the token that registered it.
+    pub async fn insert_worker(&self, id: &str, name: &str, capabilities_json: &str, token_id: &str) -> Result<()> {
+        sqlx::query("INSERT INTO workers (id, name, capabilities_json, token_id) VALUES (?, ?, ?, ?)")
             .bind(id)
             .bind(name)
             .bind(capabilities_json)
+            .bind(token_id)
             .execute(&self.pool)
             .await?;
         Ok(())
     }
 
-    /// A registered worker's name and capabilities.
-    pub async fn worker(&self, id: &str) -> Result<Option<(String, String)>> {
-        Ok(sqlx::query("SELECT name, capabilities_json FROM workers WHERE id = ?")
+    /// A registered worker: its name, capabilities and the token it belongs to.
+    pub async fn worker(&self, id: &str) -> Result<Option<WorkerRecord>> {
+        Ok(sqlx::query_as("SELECT name, capabilities_json, token_id FROM workers WHERE id = ?")
             .bind(id)
             .fetch_optional(&self.pool)
-            .await?
-            .map(|r| (r.get(0), r.get(1))))
+            .await?)
+    }
+
+    /// Stores a new token's hash; returns the row.
+    pub async fn insert_token(&self, id: &str, name: &str, role: &str, secret_hash: &str) -> Result<TokenRecord> {
+        Ok(sqlx::query_as(
+            "INSERT INTO tokens (id, name, role, secret_hash) VALUES (?, ?, ?, ?)
+             RETURNING id, name, role, secret_hash, created_at, revoked_at",
+        )
+        .bind(id)
+        .bind(name)
+        .bind(role)
+        .bind(secret_hash)
+        .fetch_one(&self.pool)
+        .await?)
+    }
+
+    /// Every token, oldest first.
+    pub async fn tokens(&self) -> Result<Vec<TokenRecord>> {
+        Ok(sqlx::query_as(
+            "SELECT id, name, role, secret_hash, created_at, revoked_at FROM tokens ORDER BY created_at, id",
+        )
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// One token by its id.
+    pub async fn token(&self, id: &str) -> Result<Option<TokenRecord>> {
+        Ok(sqlx::query_as("SELECT id, name, role, secret_hash, created_at, revoked_at FROM tokens WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?)
+    }
+
+    /// Revokes a token; false if there is no such token (revoking twice keeps the first time).
+    pub async fn revoke_token(&self, id: &str) -> Result<bool> {
+        let done = sqlx::query(
+            "UPDATE tokens SET revoked_at = COALESCE(revoked_at, strftime('%Y-%m-%dT%H:%M:%fZ', 'now')) WHERE id = ?",
+        )
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(done.rows_affected() == 1)
     }
 
     /// Creates a queued job.

@@ -27,9 +27,34 @@ pub fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("free port")
 }
 
+/// The tokens a test's U0 accepts, minted with `kestrel token create` before it starts.
+#[derive(Clone, Debug)]
+pub struct Tokens {
+    /// Creates and cancels missions and jobs.
+    pub operator: String,
+    /// Reads only.
+    pub viewer: String,
+    /// The workers' token.
+    pub worker: String,
+}
+
+/// Mints a token of `role` in the database `db` with the real CLI.
+pub fn mint(db: &Path, role: &str, name: &str) -> String {
+    let out = kestrel()
+        .args(["token", "create", "--db"])
+        .arg(db)
+        .args(["--role", role, "--name", name])
+        .output()
+        .expect("kestrel token create");
+    assert!(out.status.success(), "kestrel token create: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).expect("utf-8").trim().to_string()
+}
+
 /// A running `kestrel serve`, killed on drop.
 pub struct Server {
     child: Child,
+    /// Its tokens.
+    pub tokens: Tokens,
     /// REST base URL.
     pub http: String,
     /// gRPC URL.
@@ -50,10 +75,16 @@ impl Server {
 
     /// As [`Server::start`], storing snapshots only every `snapshot_every` steps.
     pub fn start_with(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32) -> Server {
-        Self::start_on(dir.join("kestrel.db"), (free_port(), free_port()), lease_ttl_ms, snapshot_every)
+        let db = dir.join("kestrel.db");
+        let tokens = Tokens {
+            operator: mint(&db, "operator", "e2e operator"),
+            viewer: mint(&db, "viewer", "e2e viewer"),
+            worker: mint(&db, "worker", "e2e workers"),
+        };
+        Self::start_on(db, tokens, (free_port(), free_port()), lease_ttl_ms, snapshot_every)
     }
 
-    fn start_on(db: PathBuf, ports: (u16, u16), lease_ttl_ms: u64, snapshot_every: u32) -> Server {
+    fn start_on(db: PathBuf, tokens: Tokens, ports: (u16, u16), lease_ttl_ms: u64, snapshot_every: u32) -> Server {
         let log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
@@ -75,6 +106,7 @@ impl Server {
         let grpc_addr = format!("127.0.0.1:{}", ports.1);
         Server {
             child,
+            tokens,
             http: format!("http://127.0.0.1:{}", ports.0),
             grpc: format!("http://{grpc_addr}"),
             grpc_addr,
@@ -89,13 +121,22 @@ impl Server {
     pub fn kill_and_restart(&mut self) {
         self.child.kill().expect("kill server");
         let _ = self.child.wait();
-        let again = Self::start_on(self.db.clone(), self.ports, self.lease_ttl_ms, self.snapshot_every);
+        let again =
+            Self::start_on(self.db.clone(), self.tokens.clone(), self.ports, self.lease_ttl_ms, self.snapshot_every);
         *self = again;
     }
 
-    /// The REST client.
+    /// The REST client, as an operator.
     pub fn rest(&self) -> Rest {
-        Rest::new(&self.http)
+        Rest::new(&self.http).with_token(&self.tokens.operator)
+    }
+
+    /// A plain HTTP client from `builder` that sends the operator token with every request.
+    pub fn http_client(&self, builder: reqwest::ClientBuilder) -> reqwest::Client {
+        let mut headers = reqwest::header::HeaderMap::new();
+        let bearer = format!("Bearer {}", self.tokens.operator).parse().expect("header value");
+        headers.insert(reqwest::header::AUTHORIZATION, bearer);
+        builder.default_headers(headers).build().expect("http client")
     }
 
     /// The database file.
@@ -122,6 +163,15 @@ impl Worker {
 
     /// [`Worker::start`], flying learned policies from `policies` (default: the shipped ones).
     pub fn start_with_policies(server: &Server, uavs: u32, name: &str, policies: Option<&Path>) -> Worker {
+        Worker::spawn(server, uavs, name, policies, &server.tokens.worker)
+    }
+
+    /// Starts a worker with its own `token` instead of the server's worker token.
+    pub fn start_with_token(server: &Server, uavs: u32, name: &str, token: &str) -> Worker {
+        Worker::spawn(server, uavs, name, None, token)
+    }
+
+    fn spawn(server: &Server, uavs: u32, name: &str, policies: Option<&Path>, token: &str) -> Worker {
         let log = std::fs::File::create(server.db.with_extension(format!("{name}.log"))).expect("log file");
         // Workers of one U0 share a runs folder, as workers that may take over train jobs must.
         let runs = server.db.with_file_name("runs");
@@ -130,12 +180,25 @@ impl Worker {
             .arg("--runs-dir")
             .arg(&runs)
             .args(policies.map(|p| vec!["--policies".into(), p.as_os_str().to_owned()]).unwrap_or_default())
+            .env("KESTREL_WORKER_TOKEN", token)
             .env("RUST_LOG", "info")
             .stdout(Stdio::null())
             .stderr(log)
             .spawn()
             .expect("start kestrel worker");
         Worker(child)
+    }
+
+    /// Waits up to `limit` for the worker to exit by itself; its status, or `None` if it runs on.
+    pub fn wait_exit(&mut self, limit: Duration) -> Option<std::process::ExitStatus> {
+        let start = Instant::now();
+        while start.elapsed() < limit {
+            if let Ok(Some(status)) = self.0.try_wait() {
+                return Some(status);
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        None
     }
 
     /// SIGKILL.
@@ -238,4 +301,20 @@ pub async fn count(db: &Path, sql: &'static str, mission: &str) -> i64 {
     let options = SqliteConnectOptions::new().filename(db).read_only(true);
     let mut conn = sqlx::ConnectOptions::connect(&options).await.expect("open db");
     sqlx::query(sql).bind(mission).fetch_one(&mut conn).await.expect("query").get(0)
+}
+
+/// The public id of a token `kst_<id>_<secret>`, as `kestrel token revoke` takes it.
+pub fn token_id(token: &str) -> &str {
+    token.trim_start_matches("kst_").split('_').next().unwrap_or_default()
+}
+
+/// Revokes a token with the real CLI.
+pub fn revoke(db: &Path, token: &str) {
+    let out = kestrel()
+        .args(["token", "revoke", "--db"])
+        .arg(db)
+        .arg(token_id(token))
+        .output()
+        .expect("kestrel token revoke");
+    assert!(out.status.success(), "kestrel token revoke: {}", String::from_utf8_lossy(&out.stderr));
 }

@@ -4,8 +4,7 @@
 use std::time::Duration;
 
 use kestrel_client::grpc::{
-    AgentMessage, AgentServiceClient, Capabilities, Detection, DetectionBatch, Hello, RegisterRequest, agent_message,
-    server_message,
+    AgentMessage, Capabilities, Detection, DetectionBatch, Hello, RegisterRequest, agent_message, server_message,
 };
 use kestrel_core::Preset;
 use tokio_stream::StreamExt;
@@ -21,8 +20,10 @@ async fn a_detection_batch_from_a_worker_without_the_lease_is_refused_and_shows_
     let rest = server.rest();
     let m = submit(&rest, "small", 21, true).await;
 
-    // A client that registers to fly nothing, then forges screenings of UAV 0's images.
-    let mut client = AgentServiceClient::connect(server.grpc.clone()).await.unwrap();
+    // A client that registers to fly nothing, then forges screenings of UAV 0's images (with a
+    // worker token of its own: it is an insider).
+    let rogue = mint(server.db(), "worker", "rogue");
+    let mut client = kestrel_client::grpc::agents(&server.grpc, Some(&rogue)).await.unwrap();
     let capabilities = Capabilities { policies: vec![], screener: "none".into(), max_uavs: 0, jobs: false };
     let register = RegisterRequest { name: "rogue".into(), capabilities: Some(capabilities) };
     let id = client.register(register).await.unwrap().into_inner().worker_id;
@@ -62,4 +63,66 @@ async fn a_detection_batch_from_a_worker_without_the_lease_is_refused_and_shows_
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     assert_eq!(got, expected);
     assert_eq!(done.detections, expected_detections);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_worker_that_heartbeats_but_never_screens_loses_its_uavs_and_the_mission_goes_on() {
+    use kestrel_core::policy::Policy;
+    let dir = temp_dir("hung-screener");
+    let server = Server::start(&dir, 3000);
+    let rest = server.rest();
+
+    // A worker that flies its UAVs (Greedy-Fine, as a real one would) and heartbeats, but never
+    // answers a screening request. Before, it held even a non-lockstep mission at step 0.
+    let mut client = kestrel_client::grpc::agents(&server.grpc, Some(&server.tokens.worker)).await.unwrap();
+    let capabilities = Capabilities { policies: vec![], screener: "hung".into(), max_uavs: 3, jobs: false };
+    let register = RegisterRequest { name: "hung".into(), capabilities: Some(capabilities) };
+    let id = client.register(register).await.unwrap().into_inner().worker_id;
+    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+    tx.send(AgentMessage { kind: Some(agent_message::Kind::Hello(Hello { worker_id: id })) }).unwrap();
+    let mut inbound = client.session(UnboundedReceiverStream::new(rx)).await.unwrap().into_inner();
+    let m = submit(&rest, "small", 25, true).await;
+    let (leased_tx, leased) = tokio::sync::oneshot::channel();
+    let hung = tokio::spawn(async move {
+        let mut leased_tx = Some(leased_tx);
+        let mut screen_requests = 0u32;
+        let mut policy = kestrel_core::policy::GreedyFine;
+        let mut beat = tokio::time::interval(Duration::from_millis(300));
+        loop {
+            tokio::select! {
+                _ = beat.tick() => {
+                    let heartbeat = AgentMessage { kind: Some(agent_message::Kind::Heartbeat(Default::default())) };
+                    if tx.send(heartbeat).is_err() { return screen_requests; }
+                }
+                msg = inbound.next() => match msg.and_then(Result::ok).and_then(|m| m.kind) {
+                    Some(server_message::Kind::Lease(_)) => { if let Some(t) = leased_tx.take() { let _ = t.send(()); } }
+                    Some(server_message::Kind::Screen(_)) => screen_requests += 1,
+                    Some(server_message::Kind::Observe(req)) => {
+                        let actions = req.observations.iter().map(|o| {
+                            let obs = kestrel_proto::convert::from_observation(&o.observation.clone().unwrap_or_default());
+                            let mut a = [kestrel_core::Action::default()];
+                            policy.act(std::slice::from_ref(&obs), &mut a);
+                            kestrel_proto::convert::action(o.uav, &a[0])
+                        }).collect();
+                        let batch = kestrel_client::grpc::ActionBatch { mission_id: req.mission_id, step: req.step, actions };
+                        let _ = tx.send(AgentMessage { kind: Some(agent_message::Kind::Actions(batch)) });
+                    }
+                    Some(_) => {}
+                    None => return screen_requests,
+                }
+            }
+        }
+    });
+    tokio::time::timeout(Duration::from_secs(30), leased).await.expect("the hung worker got no lease").unwrap();
+    // A real worker joins; once the hung one misses its deadline, the UAVs move to it.
+    let _worker = Worker::start(&server, 3, "real");
+    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status != "running").await;
+    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
+    let (expected, expected_detections) = in_process(Preset::Small, 25);
+    assert_eq!(got, expected);
+    assert_eq!(done.detections, expected_detections);
+    hung.abort();
+    let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
+    assert!(log.contains("no answer in time; lease moved"), "the lease never moved");
 }

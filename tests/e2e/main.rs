@@ -1,5 +1,6 @@
 //! End-to-end tests: the real `kestrel` server and workers as processes on loopback.
 
+mod auth;
 mod harness;
 mod hostile;
 mod learned;

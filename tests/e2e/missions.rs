@@ -69,7 +69,7 @@ async fn bad_requests_get_4xx_json_naming_the_field() {
     let dir = temp_dir("bad");
     let server = Server::start(&dir, 3000);
     // No connection reuse: a server that refuses an oversized body early closes that connection.
-    let http = reqwest::Client::builder().pool_max_idle_per_host(0).build().unwrap();
+    let http = server.http_client(reqwest::Client::builder().pool_max_idle_per_host(0));
     let post = |body: String| {
         http.post(format!("{}/missions", server.http)).header("content-type", "application/json").body(body).send()
     };
@@ -141,7 +141,7 @@ async fn bad_requests_get_4xx_json_naming_the_field() {
 async fn an_idempotency_key_makes_a_retry_return_the_first_mission() {
     let dir = temp_dir("idem");
     let server = Server::start(&dir, 3000);
-    let http = reqwest::Client::new();
+    let http = server.http_client(reqwest::Client::builder());
     let body = serde_json::json!({ "preset": { "name": "small", "seed": 4 } });
     let first = http
         .post(format!("{}/missions", server.http))

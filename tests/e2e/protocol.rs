@@ -48,24 +48,53 @@ fn grpcurl(args: &[&str]) -> String {
 fn grpcurl_lists_the_services_by_reflection_and_health_is_serving() {
     let dir = temp_dir("grpcurl");
     let server = Server::start(&dir, 3000);
-    let services = grpcurl(&["-plaintext", &server.grpc_addr, "list"]);
+    let bearer = format!("authorization: Bearer {}", server.tokens.viewer);
+    let services = grpcurl(&["-plaintext", "-H", &bearer, &server.grpc_addr, "list"]);
     for s in ["kestrel.v1.MissionService", "kestrel.v1.AgentService", "kestrel.v1.JobService", "grpc.health.v1.Health"]
     {
         assert!(services.contains(s), "{s} missing from:\n{services}");
     }
-    let health = grpcurl(&["-plaintext", &server.grpc_addr, "grpc.health.v1.Health/Check"]);
+    // Health needs no token; reflection and every Kestrel method do.
+    let protos = repo().join("tests/e2e");
+    let protos = protos.to_str().unwrap();
+    let health = grpcurl(&[
+        "-plaintext",
+        "-import-path",
+        protos,
+        "-proto",
+        "health.proto",
+        &server.grpc_addr,
+        "grpc.health.v1.Health/Check",
+    ]);
     assert!(health.contains("SERVING"), "{health}");
-    let described = grpcurl(&["-plaintext", &server.grpc_addr, "describe", "kestrel.v1.MissionService"]);
+    let out =
+        Command::new(venv().join("bin/grpcurl")).args(["-plaintext", &server.grpc_addr, "list"]).output().unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("Unauthenticated"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let described = grpcurl(&["-plaintext", "-H", &bearer, &server.grpc_addr, "describe", "kestrel.v1.MissionService"]);
     assert!(described.contains("WatchMission"), "{described}");
     // An unknown mission is NOT_FOUND, a bad request INVALID_ARGUMENT.
     let out = Command::new(venv().join("bin/grpcurl"))
-        .args(["-plaintext", "-d", r#"{"id": "nope"}"#, &server.grpc_addr, "kestrel.v1.MissionService/GetMission"])
+        .args([
+            "-plaintext",
+            "-H",
+            &bearer,
+            "-d",
+            r#"{"id": "nope"}"#,
+            &server.grpc_addr,
+            "kestrel.v1.MissionService/GetMission",
+        ])
         .output()
         .unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("NotFound"), "{}", String::from_utf8_lossy(&out.stderr));
     let out = Command::new(venv().join("bin/grpcurl"))
         .args([
             "-plaintext",
+            "-H",
+            &format!("authorization: Bearer {}", server.tokens.operator),
             "-d",
             r#"{"preset": {"name": "huge"}}"#,
             &server.grpc_addr,
@@ -86,6 +115,8 @@ fn a_python_grpcio_client_submits_and_watches_a_mission() {
         .arg(repo().join("tests/python/mission_client.py"))
         .args(["--server", &server.grpc_addr, "--proto", repo().join("proto").to_str().unwrap(), "--out"])
         .arg(&dir)
+        .args(["--viewer-token", &server.tokens.viewer])
+        .env("KESTREL_TOKEN", &server.tokens.operator)
         .output()
         .expect("python client");
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -99,6 +130,7 @@ fn schemathesis_finds_no_server_error_and_no_response_off_the_openapi_document()
     let server = Server::start(&dir, 3000);
     let out = Command::new(venv().join("bin/schemathesis"))
         .args(["run", &format!("{}/openapi.json", server.http)])
+        .args(["-H", &format!("Authorization: Bearer {}", server.tokens.operator)])
         .args([
             "--checks",
             "not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance,response_headers_conformance",

@@ -74,7 +74,7 @@ async fn a_cancelled_train_job_stops_and_bad_specs_are_refused() {
         assert!(start.elapsed() < Duration::from_secs(120), "the job never reported");
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let mut jobs = grpc::jobs(&server.grpc).await.unwrap();
+    let mut jobs = grpc::jobs(&server.grpc, Some(&server.tokens.operator)).await.unwrap();
     let cancelled = jobs.cancel_job(grpc::CancelJobRequest { id: id.clone() }).await.unwrap().into_inner();
     assert_eq!(cancelled.status, grpc::JobStatus::Cancelled as i32);
     // The worker stops at its next episode: no metrics arrive after a short while.

@@ -24,6 +24,8 @@ use std::time::Duration;
 pub struct WorkerConfig {
     /// U0's gRPC address, e.g. `http://127.0.0.1:50051`.
     pub server: String,
+    /// Worker token (`kestrel token create --role worker`); U0 refuses a worker without one.
+    pub token: Option<String>,
     /// Name shown in U0's logs.
     pub name: String,
     /// The most UAVs this worker flies at once.
@@ -49,6 +51,7 @@ impl Default for WorkerConfig {
     fn default() -> Self {
         WorkerConfig {
             server: "http://127.0.0.1:50051".into(),
+            token: None,
             name: "worker".into(),
             max_uavs: 4,
             jobs: true,
@@ -78,6 +81,9 @@ pub enum WorkerError {
     /// The session stream closed.
     #[error("the session closed")]
     Closed,
+    /// U0 refused the token: none, unknown, revoked, not a worker's, or another's worker id.
+    #[error("U0 refused this worker: {0}")]
+    Refused(tonic::Status),
     /// The screener could not be loaded.
     #[error("screener: {0}")]
     Screener(#[from] kestrel_screener::ScreenerError),
@@ -89,7 +95,7 @@ pub fn screener(config: &WorkerConfig) -> Result<Box<dyn kestrel_core::screening
 }
 
 /// Serves U0 until the process is stopped: reconnects with backoff whenever the session ends.
-/// Fails at once only if the screener cannot be loaded.
+/// Fails only if the screener cannot be loaded or U0 refuses the token (retrying cannot help).
 pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
     let mut screener = screener(&config)?;
     let library = kestrel_learn::policy::PolicyLibrary::load(&config.policies_dir);
@@ -99,6 +105,11 @@ pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
     loop {
         match session::run_session(&config, &library, &mut state, screener.as_mut()).await {
             Ok(()) => backoff = config.initial_backoff,
+            Err(WorkerError::Status(s))
+                if matches!(s.code(), tonic::Code::Unauthenticated | tonic::Code::PermissionDenied) =>
+            {
+                return Err(WorkerError::Refused(s));
+            }
             Err(e) => {
                 if state.connected_once {
                     tracing::warn!(error = %e, retry_in = ?backoff, "session ended; reconnecting");

@@ -10,7 +10,6 @@ use kestrel_core::screening::{Screener, ScreeningRng};
 use kestrel_learn::policy::{LearnedPolicy, PolicyLibrary};
 use kestrel_proto::convert;
 use kestrel_proto::v1::agent_message::Kind as Out;
-use kestrel_proto::v1::agent_service_client::AgentServiceClient;
 use kestrel_proto::v1::server_message::Kind as In;
 use kestrel_proto::v1::{self, AgentMessage};
 use tokio::sync::mpsc;
@@ -77,7 +76,7 @@ pub(crate) async fn run_session(
     state: &mut State,
     screener: &mut dyn Screener,
 ) -> Result<(), WorkerError> {
-    let mut client = AgentServiceClient::connect(config.server.clone())
+    let mut client = kestrel_client::grpc::agents(&config.server, config.token.as_deref())
         .await
         .map_err(|source| WorkerError::Connect { server: config.server.clone(), source })?
         .max_decoding_message_size(16 * 1024 * 1024);
@@ -133,6 +132,7 @@ pub(crate) async fn run_session(
 
     // mission → policy; UAVs leased per mission.
     let mut policies: BTreeMap<String, MissionPolicy> = BTreeMap::new();
+    let mut leased: BTreeMap<String, std::collections::BTreeSet<u32>> = BTreeMap::new();
     let mut jobs = JobRunner::new(config.runs_dir.clone(), config.policies_dir.clone());
     let result = loop {
         let msg = match inbound.message().await {
@@ -143,13 +143,24 @@ pub(crate) async fn run_session(
         match msg.kind {
             Some(In::Lease(grant)) => {
                 tracing::info!(mission = %grant.mission_id, uavs = ?grant.uavs, policy = %grant.policy, "leased");
+                leased.entry(grant.mission_id.clone()).or_default().extend(grant.uavs.iter().copied());
                 if let std::collections::btree_map::Entry::Vacant(slot) = policies.entry(grant.mission_id.clone()) {
                     slot.insert(MissionPolicy::for_grant(&grant, library));
                 }
             }
             Some(In::Revoked(r)) => {
                 tracing::info!(mission = %r.mission_id, uavs = ?r.uavs, reason = %r.reason, "lease ended");
-                policies.remove(&r.mission_id);
+                let left = leased.get_mut(&r.mission_id).map_or(0, |set| {
+                    r.uavs.iter().for_each(|u| {
+                        set.remove(u);
+                    });
+                    set.len()
+                });
+                // The mission's policy stays while any of its UAVs is still ours.
+                if left == 0 {
+                    leased.remove(&r.mission_id);
+                    policies.remove(&r.mission_id);
+                }
             }
             Some(In::Observe(req)) => {
                 let policy = policies

@@ -1,0 +1,79 @@
+//! `kestrel token create|list|revoke`: bearer tokens, written straight to U0's database file
+//! (whoever can write that file administers U0). A running U0 picks changes up within a second.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use kestrel_server::auth::{self, Role};
+use kestrel_server::store::Store;
+
+use crate::output;
+
+/// `kestrel token ...`.
+#[derive(Args, Debug)]
+pub struct TokenArgs {
+    #[command(subcommand)]
+    command: TokenCommand,
+    /// U0's SQLite database file.
+    #[arg(long, default_value = "kestrel.db", global = true)]
+    db: PathBuf,
+}
+
+#[derive(Subcommand, Debug)]
+enum TokenCommand {
+    /// Mint a token and print it (the only time it is shown; U0 keeps a hash).
+    Create {
+        /// viewer (reads missions and jobs), operator (also creates and cancels them) or worker
+        /// (the agent service only).
+        #[arg(long)]
+        role: String,
+        /// Who or what it is for, shown by `token list`.
+        #[arg(long)]
+        name: String,
+    },
+    /// List tokens: id, role, name, created, revoked.
+    List,
+    /// Revoke a token by its id (the part after `kst_`, as `token list` shows it).
+    Revoke {
+        /// Token id.
+        id: String,
+    },
+}
+
+/// Runs `kestrel token ...`.
+pub async fn run(args: TokenArgs) -> Result<()> {
+    let store = Store::open(&args.db).await.with_context(|| format!("cannot open {}", args.db.display()))?;
+    match args.command {
+        TokenCommand::Create { role, name } => {
+            let Some(role) = Role::from_name(&role) else {
+                bail!("unknown role '{role}'; choose viewer, operator or worker");
+            };
+            if name.trim().is_empty() || name.len() > 200 || name.chars().any(char::is_control) {
+                bail!("--name: give 1 to 200 characters, no control characters");
+            }
+            let (_, token) = auth::create_token(&store, role, &name).await?;
+            output::print(&format!("{token}\n"))
+        }
+        TokenCommand::List => {
+            let mut text = format!("{:<14} {:<9} {:<24} {:<26} {}\n", "id", "role", "name", "created", "revoked");
+            for t in store.tokens().await? {
+                text += &format!(
+                    "{:<14} {:<9} {:<24} {:<26} {}\n",
+                    t.id,
+                    t.role,
+                    t.name,
+                    t.created_at,
+                    t.revoked_at.as_deref().unwrap_or("-")
+                );
+            }
+            output::print(&text)
+        }
+        TokenCommand::Revoke { id } => {
+            if !store.revoke_token(&id).await? {
+                bail!("no token '{id}' in {}", args.db.display());
+            }
+            output::print(&format!("revoked {id}\n"))
+        }
+    }
+}

@@ -1,0 +1,379 @@
+//! Who may call U0: bearer tokens in three roles, checked by one middleware in front of both
+//! APIs (the gRPC routes are served through axum too, so the same function guards them).
+//!
+//! A token reads `kst_<id>_<secret>`: the id is public (it names the token in `kestrel token
+//! list` and in the log), the secret is 32 random bytes of which U0 keeps only a SHA-256, compared
+//! in constant time. Tokens live in the store; U0 keeps them in memory and reloads them every
+//! [`RELOAD_EVERY`], so a token `kestrel token create|revoke` writes to the database file takes
+//! effect within that time without a restart. Health and readiness are open; nothing else is.
+
+use std::collections::HashMap;
+use std::sync::{Arc, RwLock};
+use std::time::Duration;
+
+use axum::extract::{Request, State};
+use axum::http::{HeaderMap, Method, header};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use sha2::{Digest, Sha256};
+use subtle::ConstantTimeEq;
+
+use crate::error::{ApiError, ErrorCode};
+use crate::store::{Store, StoreError, TokenRecord};
+
+/// How often U0 reloads the tokens from the store (a revocation's longest delay).
+pub const RELOAD_EVERY: Duration = Duration::from_secs(1);
+
+/// What a token may do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    /// Reads missions and jobs (REST GETs, gRPC Get/List/Watch).
+    Viewer,
+    /// Everything a viewer does, and creates and cancels missions and jobs.
+    Operator,
+    /// The agent service only: registers, opens its session, streams detections and job results.
+    Worker,
+}
+
+impl Role {
+    /// Every role, for help texts.
+    pub const ALL: [Role; 3] = [Role::Viewer, Role::Operator, Role::Worker];
+
+    /// The name stored and typed on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Viewer => "viewer",
+            Role::Operator => "operator",
+            Role::Worker => "worker",
+        }
+    }
+
+    /// The role called `name`.
+    pub fn from_name(name: &str) -> Option<Role> {
+        Role::ALL.into_iter().find(|r| r.name() == name)
+    }
+}
+
+/// What a route asks of its caller.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Access {
+    /// Anyone: health and readiness.
+    Open,
+    /// Any valid token (reflection: the schema, nothing more).
+    Authenticated,
+    /// A viewer or an operator.
+    Read,
+    /// An operator.
+    Write,
+    /// A worker.
+    Agent,
+}
+
+impl Access {
+    fn allows(self, role: Role) -> bool {
+        match self {
+            Access::Open | Access::Authenticated => true,
+            Access::Read => matches!(role, Role::Viewer | Role::Operator),
+            Access::Write => role == Role::Operator,
+            Access::Agent => role == Role::Worker,
+        }
+    }
+
+    fn needs(self) -> &'static str {
+        match self {
+            Access::Open | Access::Authenticated => "any token",
+            Access::Read => "a viewer or operator token",
+            Access::Write => "an operator token",
+            Access::Agent => "a worker token",
+        }
+    }
+}
+
+/// What a REST route asks: reads need a viewer, writes an operator; health is open.
+pub fn rest_access(method: &Method, path: &str) -> Access {
+    match path {
+        "/healthz" | "/readyz" => Access::Open,
+        _ if method == Method::GET || method == Method::HEAD => Access::Read,
+        _ => Access::Write,
+    }
+}
+
+/// What a gRPC method (`/package.Service/Method`) asks.
+pub fn grpc_access(path: &str) -> Access {
+    let mut parts = path.trim_start_matches('/').splitn(2, '/');
+    let (service, method) = (parts.next().unwrap_or_default(), parts.next().unwrap_or_default());
+    match service {
+        "grpc.health.v1.Health" => Access::Open,
+        "grpc.reflection.v1.ServerReflection" | "grpc.reflection.v1alpha.ServerReflection" => Access::Authenticated,
+        "kestrel.v1.AgentService" => Access::Agent,
+        "kestrel.v1.MissionService" | "kestrel.v1.JobService" => {
+            if method.starts_with("Get") || method.starts_with("List") || method.starts_with("Watch") {
+                Access::Read
+            } else {
+                Access::Write
+            }
+        }
+        // Unknown services answer UNIMPLEMENTED, but only to a caller with a token.
+        _ => Access::Authenticated,
+    }
+}
+
+/// The caller of a request, as the middleware found it; handlers read it from the extensions.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Principal {
+    /// The token's public id.
+    pub token_id: String,
+    /// Its role.
+    pub role: Role,
+}
+
+/// Why a request was refused.
+#[derive(Debug, PartialEq, Eq)]
+pub enum Denied {
+    /// No token, a malformed one, an unknown one or a revoked one (401 / UNAUTHENTICATED).
+    Unauthenticated(&'static str),
+    /// A valid token of the wrong role (403 / PERMISSION_DENIED).
+    Forbidden(String),
+}
+
+impl Denied {
+    fn api_error(self) -> ApiError {
+        match self {
+            Denied::Unauthenticated(why) => {
+                ApiError { code: ErrorCode::Unauthenticated, message: why.into(), field: Some("Authorization".into()) }
+            }
+            Denied::Forbidden(why) => ApiError { code: ErrorCode::PermissionDenied, message: why, field: None },
+        }
+    }
+}
+
+/// One token as U0 holds it in memory.
+#[derive(Clone, Debug)]
+struct Known {
+    role: Role,
+    secret_hash: [u8; 32],
+    revoked: bool,
+}
+
+/// The tokens U0 accepts, reloaded from the store.
+#[derive(Debug)]
+pub struct Auth {
+    store: Store,
+    tokens: RwLock<HashMap<String, Known>>,
+}
+
+/// A stored token as U0 holds it; `None` for a row it cannot read.
+fn known(t: TokenRecord) -> Option<(String, Known)> {
+    let (Some(role), Some(secret_hash)) = (Role::from_name(&t.role), unhex(&t.secret_hash)) else {
+        tracing::warn!(token = %t.id, "unreadable token row ignored");
+        return None;
+    };
+    Some((t.id, Known { role, secret_hash, revoked: t.revoked_at.is_some() }))
+}
+
+/// A token's two parts, `kst_<id>_<secret>`.
+fn split(token: &str) -> Option<(&str, &str)> {
+    let rest = token.strip_prefix("kst_")?;
+    let (id, secret) = rest.split_once('_')?;
+    (!id.is_empty() && !secret.is_empty()).then_some((id, secret))
+}
+
+/// The id of a token [`split`] accepts.
+fn split_id(token: &str) -> &str {
+    split(token).map_or("", |(id, _)| id)
+}
+
+fn sha256(secret: &str) -> [u8; 32] {
+    Sha256::digest(secret.as_bytes()).into()
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn unhex(text: &str) -> Option<[u8; 32]> {
+    let mut out = [0u8; 32];
+    if text.len() != 64 {
+        return None;
+    }
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = u8::from_str_radix(text.get(2 * k..2 * k + 2)?, 16).ok()?;
+    }
+    Some(out)
+}
+
+/// Mints a token of `role` named `name` and stores its hash; returns the token, the only time
+/// it is seen.
+pub async fn create_token(store: &Store, role: Role, name: &str) -> Result<(TokenRecord, String), StoreError> {
+    use rand::Rng;
+    let mut rng = rand::rng();
+    let id = hex(&rng.random::<[u8; 6]>());
+    let secret = hex(&rng.random::<[u8; 32]>());
+    let record = store.insert_token(&id, name, role.name(), &hex(&sha256(&secret))).await?;
+    Ok((record, format!("kst_{id}_{secret}")))
+}
+
+impl Auth {
+    /// Loads the tokens from `store`.
+    pub async fn load(store: Store) -> Result<Arc<Auth>, StoreError> {
+        let auth = Arc::new(Auth { store, tokens: RwLock::new(HashMap::new()) });
+        auth.reload().await?;
+        Ok(auth)
+    }
+
+    /// Reads the tokens table again.
+    pub async fn reload(&self) -> Result<(), StoreError> {
+        let tokens = self.store.tokens().await?.into_iter().filter_map(known).collect();
+        *self.tokens.write().unwrap_or_else(|p| p.into_inner()) = tokens;
+        Ok(())
+    }
+
+    /// Reads one token the memory does not hold yet (one minted since the last reload).
+    async fn fetch(&self, id: &str) -> Result<bool, StoreError> {
+        let Some((id, k)) = self.store.token(id).await?.and_then(known) else { return Ok(false) };
+        self.tokens.write().unwrap_or_else(|p| p.into_inner()).insert(id, k);
+        Ok(true)
+    }
+
+    /// Reloads every [`RELOAD_EVERY`], forever.
+    pub async fn reload_forever(self: Arc<Self>) {
+        let mut tick = tokio::time::interval(RELOAD_EVERY);
+        loop {
+            tick.tick().await;
+            if let Err(e) = self.reload().await {
+                tracing::warn!(error = %e, "reloading tokens failed; keeping the previous set");
+            }
+        }
+    }
+
+    /// The caller a bearer `token` names, if it is valid and not revoked.
+    pub fn verify(&self, token: &str) -> Result<Principal, Denied> {
+        let (id, secret) = split(token).ok_or(Denied::Unauthenticated("a token reads kst_<id>_<secret>"))?;
+        let tokens = self.tokens.read().unwrap_or_else(|p| p.into_inner());
+        // An unknown id still pays for one hash and compare, so timing says nothing about ids.
+        let known = tokens.get(id);
+        let expected = known.map(|k| k.secret_hash).unwrap_or([0u8; 32]);
+        let matches: bool = sha256(secret).ct_eq(&expected).into();
+        match known {
+            Some(k) if matches && !k.revoked => Ok(Principal { token_id: id.to_string(), role: k.role }),
+            Some(k) if matches && k.revoked => Err(Denied::Unauthenticated("this token was revoked")),
+            _ => Err(Denied::Unauthenticated("unknown token")),
+        }
+    }
+
+    /// Whether `token` is well formed with an id the memory does not hold.
+    fn is_new(&self, token: &str) -> bool {
+        split(token).is_some_and(|(id, _)| !self.tokens.read().unwrap_or_else(|p| p.into_inner()).contains_key(id))
+    }
+
+    /// Whether the token `id` is still valid (a session checks it on every message).
+    pub fn still_valid(&self, id: &str) -> bool {
+        self.tokens.read().unwrap_or_else(|p| p.into_inner()).get(id).is_some_and(|k| !k.revoked)
+    }
+
+    /// The caller of a request with `headers`, checked against `access`.
+    pub async fn check(&self, headers: &HeaderMap, access: Access) -> Result<Option<Principal>, Denied> {
+        if access == Access::Open {
+            return Ok(None);
+        }
+        let value = headers
+            .get(header::AUTHORIZATION)
+            .ok_or(Denied::Unauthenticated("send Authorization: Bearer <token>"))?
+            .to_str()
+            .map_err(|_| Denied::Unauthenticated("the Authorization header is not text"))?;
+        let token = value
+            .strip_prefix("Bearer ")
+            .or_else(|| value.strip_prefix("bearer "))
+            .ok_or(Denied::Unauthenticated("the Authorization header reads Bearer <token>"))?;
+        let token = token.trim();
+        let principal = match self.verify(token) {
+            // Minted since the last reload: read it now rather than refuse it for a second.
+            Err(Denied::Unauthenticated(_)) if self.is_new(token) => match self.fetch(split_id(token)).await {
+                Ok(true) => self.verify(token)?,
+                Ok(false) => return Err(Denied::Unauthenticated("unknown token")),
+                Err(e) => {
+                    tracing::error!(error = %e, "reading a token failed");
+                    return Err(Denied::Unauthenticated("tokens cannot be read now; try again"));
+                }
+            },
+            answer => answer?,
+        };
+        if !access.allows(principal.role) {
+            return Err(Denied::Forbidden(format!(
+                "this needs {}; token {} is a {} token",
+                access.needs(),
+                principal.token_id,
+                principal.role.name()
+            )));
+        }
+        Ok(Some(principal))
+    }
+}
+
+/// The REST middleware: 401 or 403 with the usual JSON error body, or the request with its
+/// [`Principal`] in the extensions.
+pub async fn rest_middleware(State(auth): State<Arc<Auth>>, mut req: Request, next: Next) -> Response {
+    let access = rest_access(req.method(), req.uri().path());
+    match auth.check(req.headers(), access).await {
+        Ok(principal) => {
+            if let Some(p) = principal {
+                req.extensions_mut().insert(p);
+            }
+            next.run(req).await
+        }
+        Err(denied) => denied.api_error().into_response(),
+    }
+}
+
+/// The gRPC middleware: UNAUTHENTICATED or PERMISSION_DENIED, or the request with its
+/// [`Principal`] in the extensions (tonic hands them to the handler).
+pub async fn grpc_middleware(State(auth): State<Arc<Auth>>, mut req: Request, next: Next) -> Response {
+    let access = grpc_access(req.uri().path());
+    match auth.check(req.headers(), access).await {
+        Ok(principal) => {
+            if let Some(p) = principal {
+                req.extensions_mut().insert(p);
+            }
+            next.run(req).await
+        }
+        Err(denied) => tonic::Status::from(denied.api_error()).into_http(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_token_splits_into_id_and_secret() {
+        assert_eq!(split("kst_ab12_cd34"), Some(("ab12", "cd34")));
+        for bad in ["", "kst_", "kst__x", "kst_x_", "xyz_ab_cd", "kst_ab"] {
+            assert_eq!(split(bad), None, "{bad}");
+        }
+    }
+
+    #[test]
+    fn hashes_read_back() {
+        let h = sha256("secret");
+        assert_eq!(unhex(&hex(&h)), Some(h));
+        assert_eq!(unhex("zz"), None);
+        assert_eq!(unhex(&"g".repeat(64)), None);
+    }
+
+    #[test]
+    fn reads_need_a_viewer_writes_an_operator_and_the_agent_service_a_worker() {
+        assert_eq!(rest_access(&Method::GET, "/healthz"), Access::Open);
+        assert_eq!(rest_access(&Method::GET, "/missions/x"), Access::Read);
+        assert_eq!(rest_access(&Method::POST, "/missions"), Access::Write);
+        assert_eq!(rest_access(&Method::DELETE, "/missions/x"), Access::Write);
+        assert_eq!(grpc_access("/grpc.health.v1.Health/Check"), Access::Open);
+        assert_eq!(grpc_access("/kestrel.v1.MissionService/WatchMission"), Access::Read);
+        assert_eq!(grpc_access("/kestrel.v1.MissionService/CreateMission"), Access::Write);
+        assert_eq!(grpc_access("/kestrel.v1.JobService/CancelJob"), Access::Write);
+        assert_eq!(grpc_access("/kestrel.v1.AgentService/Session"), Access::Agent);
+        assert_eq!(grpc_access("/nope.Service/X"), Access::Authenticated);
+        assert!(Access::Read.allows(Role::Viewer) && !Access::Write.allows(Role::Viewer));
+        assert!(!Access::Read.allows(Role::Worker) && !Access::Agent.allows(Role::Operator));
+    }
+}
