@@ -9,6 +9,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ["kestrel/v1/common.proto", "kestrel/v1/mission.proto", "kestrel/v1/agent.proto", "kestrel/v1/job.proto"];
     tonic_prost_build::configure()
         .file_descriptor_set_path(out.join("kestrel_descriptor.bin"))
+        // A request that does not parse is INVALID_ARGUMENT, not INTERNAL (src/codec.rs).
+        .codec_path("crate::codec::KestrelCodec")
         .compile_protos(&protos, &["."])?;
     for p in protos {
         println!("cargo:rerun-if-changed={p}");

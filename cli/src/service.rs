@@ -31,8 +31,14 @@ pub struct ServeArgs {
     #[arg(long, default_value_t = 200)]
     step_timeout_ms: u64,
     /// How long a worker may take to answer for a UAV before its lease moves, in milliseconds.
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
     answer_timeout_ms: u64,
+    /// How long the REST API waits for a request's headers, and keeps an idle connection, in ms.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
+    http_header_timeout_ms: u64,
+    /// Longest a REST request may take, its body's upload included, in ms (then 408).
+    #[arg(long, default_value_t = 30_000, value_parser = clap::value_parser!(u64).range(1..))]
+    http_request_timeout_ms: u64,
     /// Store each mission's snapshot every this many steps; a restart replays the steps since.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     snapshot_every: u32,
@@ -47,6 +53,10 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
         lease_ttl: Duration::from_millis(args.lease_ttl_ms),
         step_timeout: Duration::from_millis(args.step_timeout_ms),
         answer_timeout: Duration::from_millis(args.answer_timeout_ms),
+        http_timeouts: kestrel_server::listen::HttpTimeouts {
+            header: Duration::from_millis(args.http_header_timeout_ms),
+            request: Duration::from_millis(args.http_request_timeout_ms),
+        },
         snapshot_every: args.snapshot_every,
         ..Default::default()
     };

@@ -38,8 +38,17 @@ pub mod grpc {
     /// A channel to U0 whose calls carry a token.
     pub type Authed = InterceptedService<Channel, Bearer>;
 
+    /// How long connecting to U0 may take.
+    pub const CONNECT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5);
+    /// How long a call may wait for U0's answer to begin (a stream's messages may come later).
+    pub const CALL_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
+
     async fn channel(url: &str) -> Result<Channel, tonic::transport::Error> {
-        tonic::transport::Endpoint::from_shared(url.to_string())?.connect().await
+        tonic::transport::Endpoint::from_shared(url.to_string())?
+            .connect_timeout(CONNECT_TIMEOUT)
+            .timeout(CALL_TIMEOUT)
+            .connect()
+            .await
     }
 
     /// Connects the mission client to U0's gRPC address, e.g. `http://127.0.0.1:50051`.
@@ -128,7 +137,12 @@ pub struct Rest {
 impl Rest {
     /// A client for U0's REST address, e.g. `http://127.0.0.1:8080`, sending no token.
     pub fn new(base: impl Into<String>) -> Self {
-        Rest { base: base.into().trim_end_matches('/').to_string(), http: reqwest::Client::new(), token: None }
+        let http = reqwest::Client::builder()
+            .connect_timeout(grpc::CONNECT_TIMEOUT)
+            .timeout(grpc::CALL_TIMEOUT)
+            .build()
+            .unwrap_or_default();
+        Rest { base: base.into().trim_end_matches('/').to_string(), http, token: None }
     }
 
     /// The same client, sending `Authorization: Bearer <token>` (`kestrel token create`).

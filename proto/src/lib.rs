@@ -7,6 +7,8 @@ pub mod v1 {
     tonic::include_proto!("kestrel.v1");
 }
 
+pub mod codec;
+
 /// The encoded file descriptor set, for gRPC server reflection.
 pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("kestrel_descriptor");
 

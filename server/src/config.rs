@@ -20,6 +20,8 @@ pub struct ServerConfig {
     /// How long a worker may take to answer an observation or a screening request before its
     /// lease on that UAV moves to another worker.
     pub answer_timeout: Duration,
+    /// The REST API's header, idle and request timeouts.
+    pub http_timeouts: crate::listen::HttpTimeouts,
     /// Largest request body accepted by the REST API, in bytes.
     pub max_body_bytes: usize,
     /// Store a mission's snapshot and derived state (elements, fine tasks, UAVs) every this many
@@ -37,6 +39,7 @@ impl Default for ServerConfig {
             lease_ttl: Duration::from_secs(3),
             step_timeout: Duration::from_millis(200),
             answer_timeout: Duration::from_secs(10),
+            http_timeouts: Default::default(),
             max_body_bytes: 4 * 1024 * 1024,
             snapshot_every: 1,
         }

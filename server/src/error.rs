@@ -20,6 +20,8 @@ pub enum ErrorCode {
     NotFound,
     /// The request conflicts with the resource's state (409 / FAILED_PRECONDITION).
     FailedPrecondition,
+    /// The request took longer than U0 waits (408 / DEADLINE_EXCEEDED).
+    DeadlineExceeded,
     /// The body is too large (413 / RESOURCE_EXHAUSTED).
     TooLarge,
     /// Something on our side failed (500 / INTERNAL); never caused by input.
@@ -29,7 +31,8 @@ pub enum ErrorCode {
 /// An API error.
 #[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ApiError {
-    /// Stable error code: invalid_argument, unauthenticated, permission_denied, not_found, failed_precondition, too_large, internal.
+    /// Stable error code: invalid_argument, unauthenticated, permission_denied, not_found,
+    /// deadline_exceeded, failed_precondition, too_large, internal.
     #[schema(value_type = String)]
     pub code: ErrorCode,
     /// What went wrong, for people.
@@ -89,6 +92,7 @@ impl IntoResponse for ApiError {
             ErrorCode::PermissionDenied => StatusCode::FORBIDDEN,
             ErrorCode::NotFound => StatusCode::NOT_FOUND,
             ErrorCode::FailedPrecondition => StatusCode::CONFLICT,
+            ErrorCode::DeadlineExceeded => StatusCode::REQUEST_TIMEOUT,
             ErrorCode::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             ErrorCode::Internal => StatusCode::INTERNAL_SERVER_ERROR,
         };
@@ -108,6 +112,7 @@ impl From<ApiError> for tonic::Status {
             ErrorCode::PermissionDenied => tonic::Status::permission_denied(message),
             ErrorCode::NotFound => tonic::Status::not_found(message),
             ErrorCode::FailedPrecondition => tonic::Status::failed_precondition(message),
+            ErrorCode::DeadlineExceeded => tonic::Status::deadline_exceeded(message),
             ErrorCode::TooLarge => tonic::Status::resource_exhausted(message),
             ErrorCode::Internal => tonic::Status::internal(message),
         }

@@ -8,6 +8,7 @@
 //! - [`registry`]: connected workers and their leases on UAVs and jobs.
 //! - [`runner`]: one running mission, stepping the world model with the workers' actions and screenings.
 //! - [`missions`]: creating, resuming, watching and cancelling missions.
+//! - [`listen`]: the REST listener, with header, idle and request timeouts.
 //! - [`jobs`]: the job queue (evaluation now, training later) and its dispatch to workers.
 //! - [`grpc`]: the mission, agent and job services, health and reflection.
 //! - [`rest`]: the REST API and its OpenAPI document.
@@ -18,6 +19,7 @@ pub mod config;
 pub mod error;
 pub mod grpc;
 pub mod jobs;
+pub mod listen;
 pub mod missions;
 pub mod registry;
 pub mod rest;
@@ -119,8 +121,9 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
 
     let router = rest::router(app.clone(), config.max_body_bytes)
         .layer(axum::middleware::from_fn_with_state(auth, auth::rest_middleware))
+        .layer(axum::middleware::from_fn_with_state(config.http_timeouts.request, listen::request_deadline))
         .layer(tower_http::trace::TraceLayer::new_for_http());
-    let http_task = tokio::spawn(async move { axum::serve(http_listener, router).await });
+    let http_task = tokio::spawn(listen::serve(http_listener, router, config.http_timeouts));
     let routes = grpc::routes(app.clone())?;
     let grpc_task = tokio::spawn(async move {
         tonic::transport::Server::builder()

@@ -65,6 +65,8 @@ pub struct Server {
     ports: (u16, u16),
     lease_ttl_ms: u64,
     snapshot_every: u32,
+    /// More `kestrel serve` arguments, kept for restarts.
+    extra: Vec<String>,
 }
 
 impl Server {
@@ -81,10 +83,25 @@ impl Server {
             viewer: mint(&db, "viewer", "e2e viewer"),
             worker: mint(&db, "worker", "e2e workers"),
         };
-        Self::start_on(db, tokens, (free_port(), free_port()), lease_ttl_ms, snapshot_every)
+        Self::start_on(db, tokens, (free_port(), free_port()), lease_ttl_ms, snapshot_every, Vec::new())
     }
 
-    fn start_on(db: PathBuf, tokens: Tokens, ports: (u16, u16), lease_ttl_ms: u64, snapshot_every: u32) -> Server {
+    /// As [`Server::start`], with more `kestrel serve` arguments.
+    pub fn start_with_args(dir: &Path, lease_ttl_ms: u64, extra: &[&str]) -> Server {
+        let mut server = Self::start_with(dir, lease_ttl_ms, 1);
+        server.extra = extra.iter().map(|s| s.to_string()).collect();
+        server.kill_and_restart();
+        server
+    }
+
+    fn start_on(
+        db: PathBuf,
+        tokens: Tokens,
+        ports: (u16, u16),
+        lease_ttl_ms: u64,
+        snapshot_every: u32,
+        extra: Vec<String>,
+    ) -> Server {
         let log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
@@ -95,6 +112,7 @@ impl Server {
             .arg(&db)
             .args(["--http", &format!("127.0.0.1:{}", ports.0), "--grpc", &format!("127.0.0.1:{}", ports.1)])
             .args(["--lease-ttl-ms", &lease_ttl_ms.to_string(), "--snapshot-every", &snapshot_every.to_string()])
+            .args(&extra)
             .env("RUST_LOG", "info")
             .stdout(Stdio::piped())
             .stderr(log)
@@ -114,6 +132,7 @@ impl Server {
             ports,
             lease_ttl_ms,
             snapshot_every,
+            extra,
         }
     }
 
@@ -121,8 +140,14 @@ impl Server {
     pub fn kill_and_restart(&mut self) {
         self.child.kill().expect("kill server");
         let _ = self.child.wait();
-        let again =
-            Self::start_on(self.db.clone(), self.tokens.clone(), self.ports, self.lease_ttl_ms, self.snapshot_every);
+        let again = Self::start_on(
+            self.db.clone(),
+            self.tokens.clone(),
+            self.ports,
+            self.lease_ttl_ms,
+            self.snapshot_every,
+            self.extra.clone(),
+        );
         *self = again;
     }
 

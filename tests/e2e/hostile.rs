@@ -126,3 +126,54 @@ async fn a_worker_that_heartbeats_but_never_screens_loses_its_uavs_and_the_missi
     let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
     assert!(log.contains("no answer in time; lease moved"), "the lease never moved");
 }
+
+/// Reads from `stream` until U0 closes it (returns what came), or panics after `limit`.
+fn read_until_closed(stream: &mut std::net::TcpStream, limit: Duration) -> String {
+    use std::io::Read;
+    stream.set_read_timeout(Some(limit)).unwrap();
+    let mut got = Vec::new();
+    let mut buf = [0u8; 4096];
+    loop {
+        match stream.read(&mut buf) {
+            Ok(0) => return String::from_utf8_lossy(&got).into_owned(),
+            Ok(n) => got.extend_from_slice(&buf[..n]),
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => {
+                return String::from_utf8_lossy(&got).into_owned();
+            }
+            Err(e) => panic!("U0 kept the connection open ({e}); got so far: {}", String::from_utf8_lossy(&got)),
+        }
+    }
+}
+
+#[test]
+fn slow_headers_slow_bodies_and_idle_connections_are_cut_off() {
+    use std::io::Write;
+    let dir = temp_dir("http-timeouts");
+    let server =
+        Server::start_with_args(&dir, 3000, &["--http-header-timeout-ms", "1000", "--http-request-timeout-ms", "2000"]);
+    let addr = server.http.trim_start_matches("http://").to_string();
+    let limit = Duration::from_secs(20);
+    // Before, each of these held its connection for as long as the client liked (72 s and more).
+    // Connects and sends nothing.
+    let mut silent = std::net::TcpStream::connect(&addr).unwrap();
+    assert_eq!(read_until_closed(&mut silent, limit), "");
+    // Sends half a header, then stalls.
+    let mut slow = std::net::TcpStream::connect(&addr).unwrap();
+    slow.write_all(b"GET /missions HTTP/1.1\r\nHost: x\r\n").unwrap();
+    assert_eq!(read_until_closed(&mut slow, limit), "");
+    // Sends its headers and a tenth of the body it announced: 408 with the JSON error.
+    let mut body = std::net::TcpStream::connect(&addr).unwrap();
+    let head = format!(
+        "POST /missions HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {}\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{{\"preset\":",
+        server.tokens.operator
+    );
+    body.write_all(head.as_bytes()).unwrap();
+    let answer = read_until_closed(&mut body, limit);
+    assert!(answer.starts_with("HTTP/1.1 408"), "{answer}");
+    assert!(answer.contains("\"deadline_exceeded\""), "{answer}");
+    // A complete request answered, then the keep-alive connection left idle: closed.
+    let mut idle = std::net::TcpStream::connect(&addr).unwrap();
+    idle.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+    let answer = read_until_closed(&mut idle, limit);
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
+}

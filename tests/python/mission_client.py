@@ -63,6 +63,13 @@ def main() -> int:
                 raise SystemExit("a viewer creating a mission should be PERMISSION_DENIED")
             except grpc.RpcError as e:
                 assert e.code() == grpc.StatusCode.PERMISSION_DENIED, e.code()
+        # Bytes that are no protobuf message are the caller's error: INVALID_ARGUMENT, not INTERNAL.
+        raw = channel.unary_unary("/kestrel.v1.MissionService/CreateMission")
+        try:
+            raw(b"\xff\xff\xff\xff", metadata=auth)
+            raise SystemExit("garbage should be INVALID_ARGUMENT")
+        except grpc.RpcError as e:
+            assert e.code() == grpc.StatusCode.INVALID_ARGUMENT, (e.code(), e.details())
         try:
             missions.GetMission(mission_pb2.GetMissionRequest(id="no-such-mission"), metadata=auth)
             raise SystemExit("an unknown mission should be NOT_FOUND")
