@@ -39,6 +39,12 @@ pub struct ServeArgs {
     /// Longest a REST request may take, its body's upload included, in ms (then 408).
     #[arg(long, default_value_t = 30_000, value_parser = clap::value_parser!(u64).range(1..))]
     http_request_timeout_ms: u64,
+    /// Serve REST and gRPC over TLS with this PEM certificate chain (with --tls-key).
+    #[arg(long, requires = "tls_key")]
+    tls_cert: Option<PathBuf>,
+    /// The PEM private key of --tls-cert.
+    #[arg(long, requires = "tls_cert")]
+    tls_key: Option<PathBuf>,
     /// Store each mission's snapshot every this many steps; a restart replays the steps since.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     snapshot_every: u32,
@@ -46,8 +52,16 @@ pub struct ServeArgs {
 
 /// Runs U0 until interrupted. Prints one line `listening http=ADDR grpc=ADDR` once ready.
 pub async fn serve(args: ServeArgs) -> Result<()> {
+    let tls = match (&args.tls_cert, &args.tls_key) {
+        (Some(cert), Some(key)) => Some(kestrel_server::tls::TlsIdentity {
+            cert_pem: std::fs::read(cert).with_context(|| format!("--tls-cert: cannot read {}", cert.display()))?,
+            key_pem: std::fs::read(key).with_context(|| format!("--tls-key: cannot read {}", key.display()))?,
+        }),
+        _ => None,
+    };
     let config = kestrel_server::ServerConfig {
         database: args.db,
+        tls,
         http: args.http,
         grpc: args.grpc,
         lease_ttl: Duration::from_millis(args.lease_ttl_ms),
@@ -99,6 +113,9 @@ pub struct WorkerArgs {
     /// Worker token (`kestrel token create --role worker`).
     #[arg(long, env = "KESTREL_WORKER_TOKEN", hide_env_values = true)]
     token: Option<String>,
+    /// PEM certificate to verify an `https://` U0 against (default: the system's roots).
+    #[arg(long, env = "KESTREL_CA_CERT")]
+    ca_cert: Option<PathBuf>,
     /// The most UAVs this worker flies.
     #[arg(long, default_value_t = 4)]
     uavs: u32,
@@ -129,6 +146,7 @@ pub async fn worker(args: WorkerArgs) -> Result<()> {
     let config = kestrel_worker::WorkerConfig {
         server: args.server,
         token: args.token,
+        ca_pem: read_ca(args.ca_cert.as_ref())?,
         name: args.name,
         max_uavs: args.uavs,
         jobs: !args.no_jobs,
@@ -156,16 +174,35 @@ pub struct Endpoint {
     /// Operator or viewer token (`kestrel token create`).
     #[arg(long, env = "KESTREL_TOKEN", hide_env_values = true, global = true)]
     token: Option<String>,
+    /// PEM certificate to verify an `https://` U0 against (default: the system's roots).
+    #[arg(long, env = "KESTREL_CA_CERT", global = true)]
+    ca_cert: Option<PathBuf>,
+}
+
+/// The certificate at `path`, if one is given.
+fn read_ca(path: Option<&PathBuf>) -> Result<Option<Vec<u8>>> {
+    path.map(|p| std::fs::read(p).with_context(|| format!("--ca-cert: cannot read {}", p.display()))).transpose()
 }
 
 impl Endpoint {
-    /// The REST client, with the token.
-    fn rest(&self) -> Rest {
-        let rest = Rest::new(&self.http);
-        match &self.token {
+    /// The REST client, with the token and the CA.
+    fn rest(&self) -> Result<Rest> {
+        let mut rest = Rest::new(&self.http);
+        if let Some(ca) = read_ca(self.ca_cert.as_ref())? {
+            rest = rest.with_ca(&ca)?;
+        }
+        Ok(match &self.token {
             Some(t) => rest.with_token(t),
             None => rest,
-        }
+        })
+    }
+
+    /// A gRPC channel to U0, with the CA.
+    async fn channel(&self) -> Result<grpc::Authed> {
+        let ca = read_ca(self.ca_cert.as_ref())?;
+        let channel =
+            grpc::channel(&self.grpc, ca.as_deref()).await.with_context(|| format!("cannot reach {}", self.grpc))?;
+        Ok(tonic::service::interceptor::InterceptedService::new(channel, grpc::Bearer::new(self.token.as_deref())))
     }
 }
 
@@ -234,7 +271,7 @@ pub fn mission_body(
 
 /// Runs `kestrel mission ...`.
 pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
-    let rest = ep.rest();
+    let rest = ep.rest()?;
     match cmd {
         MissionCommand::Submit { preset, seed, mission, policy, lockstep, idempotency_key } => {
             let body = mission_body(&preset, seed, mission.as_ref(), &policy, lockstep)?;
@@ -261,9 +298,7 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
             output::print(&format!("{} {}\n", m.id, m.status))
         }
         MissionCommand::Watch { id } => {
-            let mut client = grpc::missions(&ep.grpc, ep.token.as_deref())
-                .await
-                .with_context(|| format!("cannot reach {}", ep.grpc))?;
+            let mut client = grpc::MissionServiceClient::new(ep.channel().await?);
             let mut stream = client.watch_mission(grpc::WatchMissionRequest { id }).await?.into_inner();
             let bar = ProgressBar::new(0);
             bar.set_style(
@@ -333,7 +368,7 @@ pub enum JobCommand {
 
 /// Runs `kestrel job ...`.
 pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
-    let rest = ep.rest();
+    let rest = ep.rest()?;
     match cmd {
         JobCommand::Submit { kind, scenario, method, algo, episodes, seed } => {
             let spec = match kind.as_str() {
@@ -368,8 +403,7 @@ pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
             )
         }
         JobCommand::Cancel { id } => {
-            let mut client =
-                grpc::jobs(&ep.grpc, ep.token.as_deref()).await.with_context(|| format!("cannot reach {}", ep.grpc))?;
+            let mut client = grpc::JobServiceClient::new(ep.channel().await?);
             let j = client.cancel_job(grpc::CancelJobRequest { id }).await?.into_inner();
             output::print(&format!(
                 "{} {}\n",

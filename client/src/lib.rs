@@ -43,30 +43,41 @@ pub mod grpc {
     /// How long a call may wait for U0's answer to begin (a stream's messages may come later).
     pub const CALL_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
 
-    async fn channel(url: &str) -> Result<Channel, tonic::transport::Error> {
-        tonic::transport::Endpoint::from_shared(url.to_string())?
+    /// A channel to U0's gRPC address. An `https://` address is verified against `ca_pem` (a
+    /// PEM certificate, for a U0 with its own CA) or else the system's roots.
+    pub async fn channel(url: &str, ca_pem: Option<&[u8]>) -> Result<Channel, tonic::transport::Error> {
+        let mut endpoint = tonic::transport::Endpoint::from_shared(url.to_string())?
             .connect_timeout(CONNECT_TIMEOUT)
-            .timeout(CALL_TIMEOUT)
-            .connect()
-            .await
+            .timeout(CALL_TIMEOUT);
+        if url.starts_with("https://") {
+            let tls = tonic::transport::ClientTlsConfig::new();
+            let tls = match ca_pem {
+                Some(pem) => tls.ca_certificate(tonic::transport::Certificate::from_pem(pem)),
+                None => tls.with_native_roots(),
+            };
+            endpoint = endpoint.tls_config(tls)?;
+        }
+        endpoint.connect().await
     }
 
-    /// Connects the mission client to U0's gRPC address, e.g. `http://127.0.0.1:50051`.
+    /// Connects the mission client to U0's gRPC address, e.g. `http://127.0.0.1:50051` (for a
+    /// U0 whose certificate the system does not trust, wrap [`channel`] with its CA yourself:
+    /// `MissionServiceClient::with_interceptor(channel(url, Some(ca)).await?, Bearer::new(token))`).
     pub async fn missions(
         url: &str,
         token: Option<&str>,
     ) -> Result<MissionServiceClient<Authed>, tonic::transport::Error> {
-        Ok(MissionServiceClient::with_interceptor(channel(url).await?, Bearer::new(token)))
+        Ok(MissionServiceClient::with_interceptor(channel(url, None).await?, Bearer::new(token)))
     }
 
     /// Connects the job client.
     pub async fn jobs(url: &str, token: Option<&str>) -> Result<JobServiceClient<Authed>, tonic::transport::Error> {
-        Ok(JobServiceClient::with_interceptor(channel(url).await?, Bearer::new(token)))
+        Ok(JobServiceClient::with_interceptor(channel(url, None).await?, Bearer::new(token)))
     }
 
     /// Connects the agent client (a worker token).
     pub async fn agents(url: &str, token: Option<&str>) -> Result<AgentServiceClient<Authed>, tonic::transport::Error> {
-        Ok(AgentServiceClient::with_interceptor(channel(url).await?, Bearer::new(token)))
+        Ok(AgentServiceClient::with_interceptor(channel(url, None).await?, Bearer::new(token)))
     }
 }
 
@@ -143,6 +154,18 @@ impl Rest {
             .build()
             .unwrap_or_default();
         Rest { base: base.into().trim_end_matches('/').to_string(), http, token: None }
+    }
+
+    /// The same client, trusting the PEM certificate `ca_pem` for an `https://` U0 (besides the
+    /// system's roots).
+    pub fn with_ca(mut self, ca_pem: &[u8]) -> Result<Self, ClientError> {
+        let ca = reqwest::Certificate::from_pem(ca_pem)?;
+        self.http = reqwest::Client::builder()
+            .connect_timeout(grpc::CONNECT_TIMEOUT)
+            .timeout(grpc::CALL_TIMEOUT)
+            .add_root_certificate(ca)
+            .build()?;
+        Ok(self)
     }
 
     /// The same client, sending `Authorization: Bearer <token>` (`kestrel token create`).

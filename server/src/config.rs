@@ -22,6 +22,8 @@ pub struct ServerConfig {
     pub answer_timeout: Duration,
     /// The REST API's header, idle and request timeouts.
     pub http_timeouts: crate::listen::HttpTimeouts,
+    /// Serve both APIs over TLS with this certificate; plain HTTP/2 and HTTP/1.1 without.
+    pub tls: Option<crate::tls::TlsIdentity>,
     /// Largest request body accepted by the REST API, in bytes.
     pub max_body_bytes: usize,
     /// Store a mission's snapshot and derived state (elements, fine tasks, UAVs) every this many
@@ -40,6 +42,7 @@ impl Default for ServerConfig {
             step_timeout: Duration::from_millis(200),
             answer_timeout: Duration::from_secs(10),
             http_timeouts: Default::default(),
+            tls: None,
             max_body_bytes: 4 * 1024 * 1024,
             snapshot_every: 1,
         }

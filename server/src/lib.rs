@@ -12,6 +12,7 @@
 //! - [`jobs`]: the job queue (evaluation now, training later) and its dispatch to workers.
 //! - [`grpc`]: the mission, agent and job services, health and reflection.
 //! - [`rest`]: the REST API and its OpenAPI document.
+//! - [`tls`]: TLS for both APIs from one certificate.
 //! - [`error`]: the one error type, as JSON for REST and as a status for gRPC.
 
 pub mod auth;
@@ -25,6 +26,7 @@ pub mod registry;
 pub mod rest;
 pub mod runner;
 pub mod store;
+pub mod tls;
 
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -65,6 +67,9 @@ pub enum ServerError {
     /// Reflection could not be built from the descriptors.
     #[error(transparent)]
     Reflection(#[from] tonic_reflection::server::Error),
+    /// The TLS certificate could not be used.
+    #[error(transparent)]
+    Tls(#[from] tls::TlsError),
     /// Missions could not be resumed.
     #[error("resuming missions: {0}")]
     Resume(String),
@@ -123,14 +128,19 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         .layer(axum::middleware::from_fn_with_state(auth, auth::rest_middleware))
         .layer(axum::middleware::from_fn_with_state(config.http_timeouts.request, listen::request_deadline))
         .layer(tower_http::trace::TraceLayer::new_for_http());
-    let http_task = tokio::spawn(listen::serve(http_listener, router, config.http_timeouts));
+    let rest_tls = config.tls.as_ref().map(tls::TlsIdentity::rest_acceptor).transpose()?;
+    let http_task = tokio::spawn(listen::serve(http_listener, router, config.http_timeouts, rest_tls));
     let routes = grpc::routes(app.clone())?;
+    let mut grpc_server = tonic::transport::Server::builder();
+    if let Some(identity) = &config.tls {
+        grpc_server = grpc_server.tls_config(identity.grpc_config()).map_err(tls::TlsError::from)?;
+    }
     let grpc_task = tokio::spawn(async move {
-        tonic::transport::Server::builder()
+        grpc_server
             .add_routes(routes)
             .serve_with_incoming(tokio_stream::wrappers::TcpListenerStream::new(grpc_listener))
             .await
     });
-    tracing::info!(%http, %grpc, database = %config.database.display(), "U0 listening");
+    tracing::info!(%http, %grpc, tls = config.tls.is_some(), database = %config.database.display(), "U0 listening");
     Ok(Running { http, grpc, http_task, grpc_task, app })
 }

@@ -43,8 +43,13 @@ pub async fn request_deadline(State(limit): State<Duration>, req: Request, next:
     }
 }
 
-/// Serves `router` on `listener` until the listener fails.
-pub async fn serve(listener: TcpListener, router: Router, timeouts: HttpTimeouts) -> std::io::Result<()> {
+/// Serves `router` on `listener` until the listener fails; over TLS with `tls`.
+pub async fn serve(
+    listener: TcpListener,
+    router: Router,
+    timeouts: HttpTimeouts,
+    tls: Option<tokio_rustls::TlsAcceptor>,
+) -> std::io::Result<()> {
     let mut builder = auto::Builder::new(TokioExecutor::new());
     builder.http1().timer(TokioTimer::new()).header_read_timeout(timeouts.header);
     builder.http2().timer(TokioTimer::new()).keep_alive_interval(timeouts.header).keep_alive_timeout(timeouts.header);
@@ -61,8 +66,18 @@ pub async fn serve(listener: TcpListener, router: Router, timeouts: HttpTimeouts
         };
         let service = TowerToHyperService::new(router.clone());
         let builder = builder.clone();
+        let tls = tls.clone();
         tokio::spawn(async move {
-            if let Err(e) = builder.serve_connection(TokioIo::new(stream), service).await {
+            let ended = match tls {
+                None => builder.serve_connection(TokioIo::new(stream), service).await,
+                // The handshake gets the header timeout too, or a silent client holds the socket.
+                Some(acceptor) => match tokio::time::timeout(timeouts.header, acceptor.accept(stream)).await {
+                    Ok(Ok(stream)) => builder.serve_connection(TokioIo::new(stream), service).await,
+                    Ok(Err(e)) => Err(e.into()),
+                    Err(_) => Err("TLS handshake timed out".into()),
+                },
+            };
+            if let Err(e) = ended {
                 tracing::debug!(%peer, error = %e, "connection ended");
             }
         });

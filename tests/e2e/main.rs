@@ -8,4 +8,5 @@ mod missions;
 mod protocol;
 mod resilience;
 mod screener;
+mod tls;
 mod training;

@@ -26,6 +26,8 @@ pub struct WorkerConfig {
     pub server: String,
     /// Worker token (`kestrel token create --role worker`); U0 refuses a worker without one.
     pub token: Option<String>,
+    /// PEM certificate to verify an `https://` U0 against (else the system's roots).
+    pub ca_pem: Option<Vec<u8>>,
     /// Name shown in U0's logs.
     pub name: String,
     /// The most UAVs this worker flies at once.
@@ -52,6 +54,7 @@ impl Default for WorkerConfig {
         WorkerConfig {
             server: "http://127.0.0.1:50051".into(),
             token: None,
+            ca_pem: None,
             name: "worker".into(),
             max_uavs: 4,
             jobs: true,

@@ -76,9 +76,11 @@ pub(crate) async fn run_session(
     state: &mut State,
     screener: &mut dyn Screener,
 ) -> Result<(), WorkerError> {
-    let mut client = kestrel_client::grpc::agents(&config.server, config.token.as_deref())
+    let channel = kestrel_client::grpc::channel(&config.server, config.ca_pem.as_deref())
         .await
-        .map_err(|source| WorkerError::Connect { server: config.server.clone(), source })?
+        .map_err(|source| WorkerError::Connect { server: config.server.clone(), source })?;
+    let bearer = kestrel_client::grpc::Bearer::new(config.token.as_deref());
+    let mut client = kestrel_client::grpc::AgentServiceClient::with_interceptor(channel, bearer)
         .max_decoding_message_size(16 * 1024 * 1024);
     let screener_name = screener.name().to_string();
     if state.worker_id.is_none() {
