@@ -226,6 +226,13 @@ impl Worker {
         None
     }
 
+    /// Sends `signal` (STOP, CONT, ...) with kill(1).
+    pub fn signal(&self, signal: &str) {
+        let status =
+            Command::new("kill").args([&format!("-{signal}"), &self.0.id().to_string()]).status().expect("kill");
+        assert!(status.success(), "kill -{signal}");
+    }
+
     /// SIGKILL.
     pub fn kill(&mut self) {
         let _ = self.0.kill();

@@ -1,0 +1,109 @@
+//! Faults as a suite (issue 14): a seeded schedule of worker SIGKILLs, workers stalled past their
+//! lease (SIGSTOP, then SIGCONT) and U0 SIGKILL-and-restarts during one lockstep paper-default
+//! mission, at two snapshot cadences. After all of it the mission completes with exactly the
+//! in-process metrics and every detection stored once: no acknowledged detection lost, none twice.
+
+use std::time::Duration;
+
+use kestrel_core::Preset;
+use rand::{Rng, SeedableRng};
+
+use crate::harness::*;
+
+/// What the schedule does at one of its points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Fault {
+    /// SIGKILL one worker and start a fresh one in its place.
+    KillWorker,
+    /// SIGSTOP one worker past its lease, then SIGCONT it.
+    StallWorker,
+    /// SIGKILL U0 and start it again on the same database.
+    RestartU0,
+}
+
+/// Counts of what was injected.
+#[derive(Debug, Default)]
+struct Injected {
+    worker_kills: u32,
+    stalls: u32,
+    u0_restarts: u32,
+}
+
+async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
+    const SEED: u64 = 1000;
+    const LEASE_MS: u64 = 600;
+    let dir = temp_dir(name);
+    let mut server = Server::start_with(&dir, LEASE_MS, snapshot_every);
+    let mut workers: Vec<Worker> = (0..3).map(|k| Worker::start(&server, 3, &format!("w{k}"))).collect();
+    let m = submit(&server.rest(), "paper-default", SEED, true).await;
+
+    // The schedule: 32 points, one every 8 steps from step 8 (the mission ends near step 291);
+    // 6 restart U0, 6 stall a worker, 20 kill one. The order and the victims come from the seed.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut faults = vec![Fault::RestartU0; 6];
+    faults.extend([Fault::StallWorker; 6]);
+    faults.extend([Fault::KillWorker; 20]);
+    for k in (1..faults.len()).rev() {
+        faults.swap(k, rng.random_range(0..=k));
+    }
+    let mut injected = Injected::default();
+    let mut spawned = workers.len();
+    for (k, fault) in faults.iter().enumerate() {
+        let at = 8 + 8 * k as u64;
+        let now =
+            wait_for(&server.rest(), &m.id, Duration::from_secs(120), |m| m.step >= at || m.status != "running").await;
+        if now.status != "running" {
+            break;
+        }
+        let victim = rng.random_range(0..workers.len());
+        match fault {
+            Fault::KillWorker => {
+                workers[victim].kill();
+                workers[victim] = Worker::start(&server, 3, &format!("w{spawned}"));
+                spawned += 1;
+                injected.worker_kills += 1;
+            }
+            Fault::StallWorker => {
+                workers[victim].signal("STOP");
+                tokio::time::sleep(Duration::from_millis(2 * LEASE_MS)).await;
+                workers[victim].signal("CONT");
+                injected.stalls += 1;
+            }
+            Fault::RestartU0 => {
+                server.kill_and_restart();
+                injected.u0_restarts += 1;
+            }
+        }
+    }
+    let done = wait_for(&server.rest(), &m.id, Duration::from_secs(300), |m| m.status != "running").await;
+    eprintln!("{name}: seed {seed}, snapshot every {snapshot_every}: {injected:?}, ended at step {}", done.step);
+    assert!(injected.worker_kills >= 20 && injected.u0_restarts >= 5, "too few faults reached: {injected:?}");
+    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let (expected, expected_detections) = in_process(Preset::PaperDefault, SEED);
+    let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
+    assert_eq!(got, expected, "the mission must end exactly as an undisturbed one");
+    let stored = count(
+        server.db(),
+        "SELECT COUNT(*) FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?)",
+        &m.id,
+    )
+    .await;
+    assert_eq!(stored as u64, expected_detections, "every detection stored exactly once");
+    let distinct = count(
+        server.db(),
+        "SELECT COUNT(*) FROM (SELECT DISTINCT step, uav, task, element FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?))",
+        &m.id,
+    )
+    .await;
+    assert_eq!(distinct, stored, "no detection stored twice");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn thirty_two_faults_with_a_snapshot_every_step_change_nothing() {
+    survive_faults("faults-every-step", 1, 14).await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn thirty_two_faults_with_a_snapshot_every_seventh_step_change_nothing() {
+    survive_faults("faults-every-7", 7, 15).await;
+}
