@@ -39,6 +39,18 @@ pub struct ServeArgs {
     /// Longest a REST request may take, its body's upload included, in ms (then 408).
     #[arg(long, default_value_t = 30_000, value_parser = clap::value_parser!(u64).range(1..))]
     http_request_timeout_ms: u64,
+    /// Missions one token may have running (then 429 / RESOURCE_EXHAUSTED).
+    #[arg(long, default_value_t = 8)]
+    max_missions_per_token: u32,
+    /// Jobs one token may have queued or running.
+    #[arg(long, default_value_t = 16)]
+    max_jobs_per_token: u32,
+    /// Elements of all running missions together.
+    #[arg(long, default_value_t = 2_000_000)]
+    max_running_elements: u64,
+    /// Requests a second one viewer or operator token may make, in bursts of twice that (0: no limit).
+    #[arg(long, default_value_t = 200)]
+    rate_limit_per_token: u32,
     /// Serve REST and gRPC over TLS with this PEM certificate chain (with --tls-key).
     #[arg(long, requires = "tls_key")]
     tls_cert: Option<PathBuf>,
@@ -62,6 +74,12 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
     let config = kestrel_server::ServerConfig {
         database: args.db,
         tls,
+        limits: kestrel_server::config::Limits {
+            running_missions_per_token: args.max_missions_per_token,
+            jobs_per_token: args.max_jobs_per_token,
+            running_elements: args.max_running_elements,
+            requests_per_second: args.rate_limit_per_token,
+        },
         http: args.http,
         grpc: args.grpc,
         lease_ttl: Duration::from_millis(args.lease_ttl_ms),

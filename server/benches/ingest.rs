@@ -42,6 +42,7 @@ fn ingest(c: &mut Criterion) {
         horizon: 1,
         metrics_json: "{}",
         idempotency_key: None,
+        owner: None,
     };
     rt.block_on(store.insert_mission(&new, &spec, &elements, &uavs)).expect("mission").expect("new");
     let mut step = 0u32;

@@ -160,6 +160,7 @@ fn main() {
                 policy: "greedy-fine".into(),
                 lockstep: true,
                 idempotency_key: None,
+                owner: None,
             })
             .await
             .expect("mission");

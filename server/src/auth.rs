@@ -8,8 +8,8 @@
 //! effect within that time without a restart. Health and readiness are open; nothing else is.
 
 use std::collections::HashMap;
-use std::sync::{Arc, RwLock};
-use std::time::Duration;
+use std::sync::{Arc, Mutex, RwLock};
+use std::time::{Duration, Instant};
 
 use axum::extract::{Request, State};
 use axum::http::{HeaderMap, Method, header};
@@ -135,6 +135,8 @@ pub enum Denied {
     Unauthenticated(&'static str),
     /// A valid token of the wrong role (403 / PERMISSION_DENIED).
     Forbidden(String),
+    /// A valid token over its rate limit (429 / RESOURCE_EXHAUSTED); try again after this long.
+    RateLimited(Duration),
 }
 
 impl Denied {
@@ -144,6 +146,38 @@ impl Denied {
                 ApiError { code: ErrorCode::Unauthenticated, message: why.into(), field: Some("Authorization".into()) }
             }
             Denied::Forbidden(why) => ApiError { code: ErrorCode::PermissionDenied, message: why, field: None },
+            Denied::RateLimited(wait) => ApiError::quota(format!(
+                "this token's rate limit is reached (--rate-limit-per-token); try again in {} ms",
+                wait.as_millis().max(1)
+            )),
+        }
+    }
+}
+
+/// A token bucket: `rate` requests a second, in bursts of up to `2 × rate`.
+#[derive(Debug)]
+struct Bucket {
+    /// Requests it may make now.
+    tokens: f64,
+    /// When `tokens` was last brought up to date.
+    at: Instant,
+}
+
+impl Bucket {
+    fn full(rate: u32, now: Instant) -> Self {
+        Bucket { tokens: 2.0 * f64::from(rate), at: now }
+    }
+
+    /// One request at `now`, or how long until one is allowed.
+    fn take(&mut self, rate: u32, now: Instant) -> Result<(), Duration> {
+        let rate = f64::from(rate);
+        self.tokens = (self.tokens + rate * now.saturating_duration_since(self.at).as_secs_f64()).min(2.0 * rate);
+        self.at = now;
+        if self.tokens >= 1.0 {
+            self.tokens -= 1.0;
+            Ok(())
+        } else {
+            Err(Duration::from_secs_f64((1.0 - self.tokens) / rate))
         }
     }
 }
@@ -159,8 +193,14 @@ struct Known {
 /// The tokens U0 accepts, reloaded from the store.
 #[derive(Debug)]
 pub struct Auth {
+    /// Where the tokens live.
     store: Store,
+    /// The tokens, by id.
     tokens: RwLock<HashMap<String, Known>>,
+    /// Requests a second one viewer or operator token may make; 0 for no limit.
+    rate: u32,
+    /// Each token's bucket.
+    buckets: Mutex<HashMap<String, Bucket>>,
 }
 
 /// A stored token as U0 holds it; `None` for a row it cannot read.
@@ -215,9 +255,10 @@ pub async fn create_token(store: &Store, role: Role, name: &str) -> Result<(Toke
 }
 
 impl Auth {
-    /// Loads the tokens from `store`.
-    pub async fn load(store: Store) -> Result<Arc<Auth>, StoreError> {
-        let auth = Arc::new(Auth { store, tokens: RwLock::new(HashMap::new()) });
+    /// Loads the tokens from `store`; viewers and operators may make `rate` requests a second.
+    pub async fn load(store: Store, rate: u32) -> Result<Arc<Auth>, StoreError> {
+        let auth =
+            Arc::new(Auth { store, tokens: RwLock::new(HashMap::new()), rate, buckets: Mutex::new(HashMap::new()) });
         auth.reload().await?;
         Ok(auth)
     }
@@ -307,7 +348,21 @@ impl Auth {
                 principal.role.name()
             )));
         }
+        if principal.role != Role::Worker {
+            self.take(&principal.token_id)?;
+        }
         Ok(Some(principal))
+    }
+
+    /// Takes one request from token `id`'s bucket.
+    fn take(&self, id: &str) -> Result<(), Denied> {
+        if self.rate == 0 {
+            return Ok(());
+        }
+        let now = Instant::now();
+        let mut buckets = self.buckets.lock().unwrap_or_else(|p| p.into_inner());
+        let bucket = buckets.entry(id.to_string()).or_insert_with(|| Bucket::full(self.rate, now));
+        bucket.take(self.rate, now).map_err(Denied::RateLimited)
     }
 }
 
@@ -321,6 +376,14 @@ pub async fn rest_middleware(State(auth): State<Arc<Auth>>, mut req: Request, ne
                 req.extensions_mut().insert(p);
             }
             next.run(req).await
+        }
+        Err(Denied::RateLimited(wait)) => {
+            let mut response = Denied::RateLimited(wait).api_error().into_response();
+            let seconds = wait.as_secs_f64().ceil().max(1.0) as u64;
+            if let Ok(v) = header::HeaderValue::from_str(&seconds.to_string()) {
+                response.headers_mut().insert(header::RETRY_AFTER, v);
+            }
+            response
         }
         Err(denied) => denied.api_error().into_response(),
     }
@@ -351,6 +414,23 @@ mod tests {
         for bad in ["", "kst_", "kst__x", "kst_x_", "xyz_ab_cd", "kst_ab"] {
             assert_eq!(split(bad), None, "{bad}");
         }
+    }
+
+    #[test]
+    fn a_bucket_allows_bursts_of_twice_the_rate_then_the_rate() {
+        let t0 = Instant::now();
+        let mut b = Bucket::full(2, t0);
+        for _ in 0..4 {
+            assert!(b.take(2, t0).is_ok());
+        }
+        let wait = b.take(2, t0).unwrap_err();
+        assert!(wait > Duration::ZERO && wait <= Duration::from_millis(500), "{wait:?}");
+        // Half a second later, one more (2 a second).
+        assert!(b.take(2, t0 + Duration::from_millis(500)).is_ok());
+        assert!(b.take(2, t0 + Duration::from_millis(500)).is_err());
+        // Long idle refills to the burst, no more.
+        let later = t0 + Duration::from_secs(60);
+        assert_eq!((0..10).filter(|_| b.take(2, later).is_ok()).count(), 4);
     }
 
     #[test]

@@ -4,6 +4,32 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// What one token, and U0 as a whole, may ask for at once; each refused with 429 /
+/// RESOURCE_EXHAUSTED and a message that names the limit.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    /// Missions one token may have running.
+    pub running_missions_per_token: u32,
+    /// Jobs one token may have queued or running.
+    pub jobs_per_token: u32,
+    /// Elements of all running missions together (one mission is bounded by core's validation).
+    pub running_elements: u64,
+    /// Requests per second one viewer or operator token may make, in bursts of up to twice that
+    /// (workers' calls are bounded by the protocol and not counted).
+    pub requests_per_second: u32,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            running_missions_per_token: 8,
+            jobs_per_token: 16,
+            running_elements: 2_000_000,
+            requests_per_second: 200,
+        }
+    }
+}
+
 /// Everything `kestrel serve` can be told.
 #[derive(Clone, Debug)]
 pub struct ServerConfig {
@@ -24,6 +50,8 @@ pub struct ServerConfig {
     pub http_timeouts: crate::listen::HttpTimeouts,
     /// Serve both APIs over TLS with this certificate; plain HTTP/2 and HTTP/1.1 without.
     pub tls: Option<crate::tls::TlsIdentity>,
+    /// Quotas and rate limits.
+    pub limits: Limits,
     /// Largest request body accepted by the REST API, in bytes.
     pub max_body_bytes: usize,
     /// Store a mission's snapshot and derived state (elements, fine tasks, UAVs) every this many
@@ -43,6 +71,7 @@ impl Default for ServerConfig {
             answer_timeout: Duration::from_secs(10),
             http_timeouts: Default::default(),
             tls: None,
+            limits: Limits::default(),
             max_body_bytes: 4 * 1024 * 1024,
             snapshot_every: 1,
         }

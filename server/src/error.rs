@@ -22,6 +22,8 @@ pub enum ErrorCode {
     FailedPrecondition,
     /// The request took longer than U0 waits (408 / DEADLINE_EXCEEDED).
     DeadlineExceeded,
+    /// A quota or rate limit is reached (429 / RESOURCE_EXHAUSTED).
+    QuotaExceeded,
     /// The body is too large (413 / RESOURCE_EXHAUSTED).
     TooLarge,
     /// Something on our side failed (500 / INTERNAL); never caused by input.
@@ -32,7 +34,7 @@ pub enum ErrorCode {
 #[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ApiError {
     /// Stable error code: invalid_argument, unauthenticated, permission_denied, not_found,
-    /// deadline_exceeded, failed_precondition, too_large, internal.
+    /// deadline_exceeded, failed_precondition, quota_exceeded, too_large, internal.
     #[schema(value_type = String)]
     pub code: ErrorCode,
     /// What went wrong, for people.
@@ -56,6 +58,11 @@ impl ApiError {
     /// A request the resource's state does not allow.
     pub fn precondition(message: impl Into<String>) -> Self {
         ApiError { code: ErrorCode::FailedPrecondition, message: message.into(), field: None }
+    }
+
+    /// A quota or rate limit reached.
+    pub fn quota(message: impl Into<String>) -> Self {
+        ApiError { code: ErrorCode::QuotaExceeded, message: message.into(), field: None }
     }
 
     /// Our failure; the details go to the log, not to the client.
@@ -93,6 +100,7 @@ impl IntoResponse for ApiError {
             ErrorCode::NotFound => StatusCode::NOT_FOUND,
             ErrorCode::FailedPrecondition => StatusCode::CONFLICT,
             ErrorCode::DeadlineExceeded => StatusCode::REQUEST_TIMEOUT,
+            ErrorCode::QuotaExceeded => StatusCode::TOO_MANY_REQUESTS,
             ErrorCode::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             ErrorCode::Internal => StatusCode::INTERNAL_SERVER_ERROR,
         };
@@ -113,7 +121,7 @@ impl From<ApiError> for tonic::Status {
             ErrorCode::NotFound => tonic::Status::not_found(message),
             ErrorCode::FailedPrecondition => tonic::Status::failed_precondition(message),
             ErrorCode::DeadlineExceeded => tonic::Status::deadline_exceeded(message),
-            ErrorCode::TooLarge => tonic::Status::resource_exhausted(message),
+            ErrorCode::QuotaExceeded | ErrorCode::TooLarge => tonic::Status::resource_exhausted(message),
             ErrorCode::Internal => tonic::Status::internal(message),
         }
     }

@@ -44,6 +44,7 @@ pub fn create_request(r: v1::CreateMissionRequest) -> Result<CreateMission, ApiE
             (!r.idempotency_key.is_empty()).then_some(r.idempotency_key),
             "idempotency_key",
         )?,
+        owner: None,
     })
 }
 
@@ -60,7 +61,9 @@ impl MissionService for Services {
         &self,
         request: Request<v1::CreateMissionRequest>,
     ) -> Result<Response<v1::Mission>, Status> {
-        let req = create_request(request.into_inner())?;
+        let owner = caller(&request)?.token_id;
+        let mut req = create_request(request.into_inner())?;
+        req.owner = Some(owner);
         let (rec, _) = self.0.missions.create(req).await?;
         Ok(Response::new(self.mission_proto(&rec.id).await?))
     }
@@ -259,8 +262,9 @@ impl AgentService for Services {
 #[tonic::async_trait]
 impl JobService for Services {
     async fn submit_job(&self, request: Request<v1::SubmitJobRequest>) -> Result<Response<v1::Job>, Status> {
+        let owner = caller(&request)?.token_id;
         let r = request.into_inner();
-        let job = self.0.jobs.submit(&r.kind, &r.spec_json).await?;
+        let job = self.0.jobs.submit(&r.kind, &r.spec_json, Some(&owner)).await?;
         Ok(Response::new(crate::jobs::to_proto(&job)))
     }
 

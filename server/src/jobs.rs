@@ -20,6 +20,8 @@ pub const KINDS: [&str; 3] = ["eval", "report", "train"];
 pub struct Jobs {
     store: Store,
     registry: Arc<Registry>,
+    /// Jobs one token may have queued or running.
+    quota: u32,
     /// Bumped whenever any job or job metric changes, so watchers re-read.
     changed: watch::Sender<u64>,
 }
@@ -55,8 +57,8 @@ fn ended(status: &str) -> bool {
 
 impl Jobs {
     /// An empty queue over `store`.
-    pub fn new(store: Store, registry: Arc<Registry>) -> Self {
-        Jobs { store, registry, changed: watch::channel(0).0 }
+    pub fn new(store: Store, registry: Arc<Registry>, quota: u32) -> Self {
+        Jobs { store, registry, quota, changed: watch::channel(0).0 }
     }
 
     /// A receiver that changes whenever a job or metric changes.
@@ -68,8 +70,8 @@ impl Jobs {
         self.changed.send_modify(|n| *n += 1);
     }
 
-    /// Validates and queues a job.
-    pub async fn submit(&self, kind: &str, spec_json: &str) -> Result<JobRecord, ApiError> {
+    /// Validates and queues a job of `kind` asked for by `owner` (whose quota of jobs applies).
+    pub async fn submit(&self, kind: &str, spec_json: &str, owner: Option<&str>) -> Result<JobRecord, ApiError> {
         match kind {
             "eval" => {
                 EvalRequest::from_json(spec_json)
@@ -91,7 +93,12 @@ impl Jobs {
             }
         }
         let id = uuid::Uuid::new_v4().simple().to_string();
-        self.store.insert_job(&id, kind, spec_json).await?;
+        if let Err(quota) = self.store.insert_job(&id, kind, spec_json, owner.map(|o| (o, self.quota))).await? {
+            return Err(ApiError::quota(format!(
+                "this token has {quota} jobs queued or running, its quota (--max-jobs-per-token); \
+                 cancel one or wait for one to end"
+            )));
+        }
         self.bump();
         tracing::info!(job = %id, kind, "job queued");
         self.get(&id).await

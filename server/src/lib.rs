@@ -98,9 +98,9 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         answer_timeout: config.answer_timeout,
         snapshot_every: config.snapshot_every,
     };
-    let missions = Arc::new(missions::Missions::new(store.clone(), registry.clone(), pace));
-    let jobs = Arc::new(jobs::Jobs::new(store.clone(), registry.clone()));
-    let auth = auth::Auth::load(store.clone()).await?;
+    let missions = Arc::new(missions::Missions::new(store.clone(), registry.clone(), pace, config.limits));
+    let jobs = Arc::new(jobs::Jobs::new(store.clone(), registry.clone(), config.limits.jobs_per_token));
+    let auth = auth::Auth::load(store.clone(), config.limits.requests_per_second).await?;
     tokio::spawn(auth.clone().reload_forever());
     let app = Arc::new(App { store, registry, missions: missions.clone(), jobs: jobs.clone(), auth: auth.clone() });
 

@@ -16,7 +16,7 @@ use tokio_util::sync::CancellationToken;
 use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
 use crate::runner::{Inbound, Runner};
-use crate::store::{MissionRecord, NewMission, Store};
+use crate::store::{MissionRecord, NewMission, NotCreated, Store};
 
 /// A request to create a mission, already parsed.
 #[derive(Clone, Debug)]
@@ -31,9 +31,13 @@ pub struct CreateMission {
     pub lockstep: bool,
     /// Makes retries safe.
     pub idempotency_key: Option<String>,
+    /// The token that asks for it (its quota applies); `None` from inside U0.
+    pub owner: Option<String>,
 }
 
 struct Handle {
+    /// Elements of the mission, counted against [`crate::config::Limits::running_elements`].
+    elements: u64,
     inbox: mpsc::UnboundedSender<Inbound>,
     progress: watch::Receiver<u32>,
     cancel: CancellationToken,
@@ -44,6 +48,7 @@ pub struct Missions {
     store: Store,
     registry: Arc<Registry>,
     pace: crate::runner::Pace,
+    limits: crate::config::Limits,
     runners: Mutex<HashMap<String, Handle>>,
 }
 
@@ -71,10 +76,16 @@ pub fn policy_options(policy: &str) -> Result<EnvOptions, ApiError> {
 
 impl Missions {
     /// No missions yet.
-    pub fn new(store: Store, registry: Arc<Registry>, pace: crate::runner::Pace) -> Self {
+    pub fn new(
+        store: Store,
+        registry: Arc<Registry>,
+        pace: crate::runner::Pace,
+        limits: crate::config::Limits,
+    ) -> Self {
         Missions {
             store,
             registry,
+            limits,
             pace: crate::runner::Pace { snapshot_every: pace.snapshot_every.max(1), ..pace },
             runners: Mutex::new(HashMap::new()),
         }
@@ -102,6 +113,15 @@ impl Missions {
         }
         let mut env = Environment::new(req.spec.clone(), options)?;
         env.reset(req.seed);
+        let elements_now: u64 = self.runners().values().map(|h| h.elements).sum();
+        let asked = env.element_reports().count() as u64;
+        if elements_now + asked > self.limits.running_elements {
+            return Err(ApiError::quota(format!(
+                "U0 flies {elements_now} elements now and takes at most {} at once (--max-running-elements); \
+                 this mission has {asked}: try again when a mission ends",
+                self.limits.running_elements
+            )));
+        }
         let id = uuid::Uuid::new_v4().simple().to_string();
         let spec_json = serde_json::to_string(&req.spec).map_err(ApiError::internal)?;
         let metrics_json = serde_json::to_string(&env.metrics()).map_err(ApiError::internal)?;
@@ -117,9 +137,14 @@ impl Missions {
             horizon: req.spec.horizon,
             metrics_json: &metrics_json,
             idempotency_key: req.idempotency_key.as_deref(),
+            owner: req.owner.as_deref().map(|o| (o, self.limits.running_missions_per_token)),
         };
         match self.store.insert_mission(&new, &req.spec, &elements, &uavs).await? {
-            Err(earlier) if !earlier.same_request => Err(ApiError {
+            Err(NotCreated::OverQuota(quota)) => Err(ApiError::quota(format!(
+                "this token has {quota} missions running, its quota (--max-missions-per-token); \
+                 cancel one or wait for one to end"
+            ))),
+            Err(NotCreated::Earlier(earlier)) if !earlier.same_request => Err(ApiError {
                 code: ErrorCode::FailedPrecondition,
                 message: format!(
                     "this key was first used for mission {} with a different request; send that request again \
@@ -128,7 +153,7 @@ impl Missions {
                 ),
                 field: Some("Idempotency-Key".into()),
             }),
-            Err(earlier) => {
+            Err(NotCreated::Earlier(earlier)) => {
                 let rec = self
                     .store
                     .mission(&earlier.id)
@@ -153,6 +178,7 @@ impl Missions {
         env: Environment,
         stored: Vec<kestrel_core::env::ElementReport>,
     ) {
+        let elements = env.element_reports().count() as u64;
         let (inbox_tx, inbox) = mpsc::unbounded_channel();
         let (progress, progress_rx) = watch::channel(env.steps());
         let cancel = CancellationToken::new();
@@ -171,7 +197,7 @@ impl Missions {
             stored_elements: stored,
             accepted: Vec::new(),
         };
-        self.runners().insert(id, Handle { inbox: inbox_tx, progress: progress_rx, cancel });
+        self.runners().insert(id, Handle { elements, inbox: inbox_tx, progress: progress_rx, cancel });
         tokio::spawn(runner.run());
     }
 

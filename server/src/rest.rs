@@ -9,11 +9,12 @@ use axum::extract::{DefaultBodyLimit, Path, Query, State};
 use axum::http::{HeaderMap, StatusCode};
 use axum::response::IntoResponse;
 use axum::routing::get;
-use axum::{Json, Router};
+use axum::{Extension, Json, Router};
 use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, OpenApi, ToSchema};
 
 use crate::App;
+use crate::auth::Principal;
 use crate::error::{ApiError, ErrorBody, ErrorCode};
 use crate::missions::{self, CreateMission};
 use crate::store::{DetectionRecord, ElementRecord, FineTaskRecord, JobMetricRecord, JobRecord, MissionRecord};
@@ -311,6 +312,7 @@ pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<Cr
         policy: body.policy.unwrap_or_else(|| "greedy-fine".to_string()),
         lockstep: body.lockstep.unwrap_or(false),
         idempotency_key: key,
+        owner: None,
     })
 }
 
@@ -322,6 +324,7 @@ pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<Cr
               (status = 413, body = ErrorBody)))]
 async fn create_mission(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<impl IntoResponse, ApiError> {
@@ -332,7 +335,9 @@ async fn create_mission(
         }
         None => None,
     };
-    let (rec, created) = app.missions.create(create_request(body, key)?).await?;
+    let mut req = create_request(body, key)?;
+    req.owner = caller.map(|Extension(p)| p.token_id);
+    let (rec, created) = app.missions.create(req).await?;
     let status = if created { StatusCode::CREATED } else { StatusCode::OK };
     Ok((status, Json(mission_view(rec))))
 }
@@ -468,10 +473,12 @@ async fn mission_detections(
     responses((status = 201, body = JobView), (status = 400, body = ErrorBody), (status = 413, body = ErrorBody)))]
 async fn create_job(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<impl IntoResponse, ApiError> {
     let body: CreateJobBody = parse_json(&body.map_err(body_error)?)?;
-    let job = app.jobs.submit(&body.kind, &body.spec.to_string()).await?;
+    let owner = caller.map(|Extension(p)| p.token_id);
+    let job = app.jobs.submit(&body.kind, &body.spec.to_string(), owner.as_deref()).await?;
     Ok((StatusCode::CREATED, Json(job_view(job))))
 }
 
@@ -549,9 +556,11 @@ impl utoipa::Modify for BearerAuth {
         };
         for item in doc.paths.paths.values_mut() {
             for op in [&mut item.get, &mut item.post, &mut item.delete].into_iter().flatten() {
-                for (code, why) in
-                    [("401", "No token, or one U0 does not accept"), ("403", "The token's role may not do this")]
-                {
+                for (code, why) in [
+                    ("401", "No token, or one U0 does not accept"),
+                    ("403", "The token's role may not do this"),
+                    ("429", "The token's rate limit or quota is reached"),
+                ] {
                     let response = ResponseBuilder::new().description(why).content("application/json", error()).build();
                     op.responses.responses.insert(code.into(), RefOr::T(response));
                 }

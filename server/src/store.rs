@@ -92,6 +92,15 @@ pub struct MissionRecord {
     pub created_at: String,
 }
 
+/// Why a mission was not created.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum NotCreated {
+    /// Its idempotency key was used before.
+    Earlier(EarlierMission),
+    /// Its owner already has this many missions running, its quota.
+    OverQuota(u32),
+}
+
 /// The mission an idempotency key was first used for.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct EarlierMission {
@@ -122,6 +131,8 @@ pub struct NewMission<'a> {
     pub metrics_json: &'a str,
     /// The client's idempotency key, if it sent one.
     pub idempotency_key: Option<&'a str>,
+    /// The token that asks for it, and how many running missions that token may have.
+    pub owner: Option<(&'a str, u32)>,
 }
 
 /// A stored detection.
@@ -274,14 +285,15 @@ impl Store {
     }
 
     /// Creates a mission with its task points, elements and UAVs in one transaction. With an
-    /// idempotency key already used, creates nothing and returns the earlier mission.
+    /// idempotency key already used, creates nothing and returns the earlier mission; with its
+    /// owner at its quota of running missions (counted in the same transaction), nothing either.
     pub async fn insert_mission(
         &self,
         m: &NewMission<'_>,
         spec: &kestrel_core::MissionSpec,
         elements: &[ElementReport],
         uavs: &[UavReport],
-    ) -> Result<std::result::Result<(), EarlierMission>> {
+    ) -> Result<std::result::Result<(), NotCreated>> {
         let mut tx = self.write().await?;
         if let Some(key) = m.idempotency_key {
             let existing =
@@ -294,12 +306,22 @@ impl Store {
                     && row.get::<i64, _>(2) == m.seed as i64
                     && row.get::<String, _>(3) == m.policy
                     && row.get::<bool, _>(4) == m.lockstep;
-                return Ok(Err(EarlierMission { id: row.get(0), same_request }));
+                return Ok(Err(NotCreated::Earlier(EarlierMission { id: row.get(0), same_request })));
+            }
+        }
+        if let Some((owner, quota)) = m.owner {
+            let running: i64 = sqlx::query("SELECT COUNT(*) FROM missions WHERE token_id = ? AND status = 'running'")
+                .bind(owner)
+                .fetch_one(&mut *tx)
+                .await?
+                .get(0);
+            if running >= i64::from(quota) {
+                return Ok(Err(NotCreated::OverQuota(quota)));
             }
         }
         sqlx::query(
-            "INSERT INTO missions (id, name, spec_json, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, idempotency_key)
-             VALUES (?, ?, ?, ?, ?, ?, 'running', 0, ?, ?, ?, ?, ?)",
+            "INSERT INTO missions (id, name, spec_json, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, idempotency_key, token_id)
+             VALUES (?, ?, ?, ?, ?, ?, 'running', 0, ?, ?, ?, ?, ?, ?)",
         )
         .bind(m.id)
         .bind(m.name)
@@ -312,6 +334,7 @@ impl Store {
         .bind(spec.task_points.len() as i64)
         .bind(m.metrics_json)
         .bind(m.idempotency_key)
+        .bind(m.owner.map(|(o, _)| o))
         .execute(&mut *tx)
         .await?;
         for (j, t) in spec.task_points.iter().enumerate() {
@@ -588,15 +611,36 @@ impl Store {
         Ok(done.rows_affected() == 1)
     }
 
-    /// Creates a queued job.
-    pub async fn insert_job(&self, id: &str, kind: &str, spec_json: &str) -> Result<()> {
-        sqlx::query("INSERT INTO jobs (id, kind, spec_json, status) VALUES (?, ?, ?, 'queued')")
+    /// Creates a queued job; with `owner` at its quota of queued and running jobs (counted in the
+    /// same transaction), creates nothing and returns the quota.
+    pub async fn insert_job(
+        &self,
+        id: &str,
+        kind: &str,
+        spec_json: &str,
+        owner: Option<(&str, u32)>,
+    ) -> Result<std::result::Result<(), u32>> {
+        let mut tx = self.write().await?;
+        if let Some((owner, quota)) = owner {
+            let waiting: i64 =
+                sqlx::query("SELECT COUNT(*) FROM jobs WHERE token_id = ? AND status IN ('queued', 'running')")
+                    .bind(owner)
+                    .fetch_one(&mut *tx)
+                    .await?
+                    .get(0);
+            if waiting >= i64::from(quota) {
+                return Ok(Err(quota));
+            }
+        }
+        sqlx::query("INSERT INTO jobs (id, kind, spec_json, status, token_id) VALUES (?, ?, ?, 'queued', ?)")
             .bind(id)
             .bind(kind)
             .bind(spec_json)
-            .execute(&self.pool)
+            .bind(owner.map(|(o, _)| o))
+            .execute(&mut *tx)
             .await?;
-        Ok(())
+        tx.commit().await?;
+        Ok(Ok(()))
     }
 
     /// One job.

@@ -29,6 +29,7 @@ async fn a_rewound_mission_stores_the_replayed_steps_batches() {
         horizon: 10,
         metrics_json: "{}",
         idempotency_key: None,
+        owner: None,
     };
     store.insert_mission(&new, &spec, &elements, &uavs).await.unwrap().unwrap();
     // The crashed run stored steps 0..5, each one image of UAV 0, and raised fine tasks 0 and 1.

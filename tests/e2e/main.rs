@@ -5,6 +5,7 @@ mod faults;
 mod harness;
 mod hostile;
 mod learned;
+mod limits;
 mod missions;
 mod protocol;
 mod resilience;

@@ -127,18 +127,17 @@ fn a_python_grpcio_client_submits_and_watches_a_mission() {
 #[test]
 fn schemathesis_finds_no_server_error_and_no_response_off_the_openapi_document() {
     let dir = temp_dir("schemathesis");
-    let server = Server::start(&dir, 3000);
+    // Unlimited, so that schemathesis's hundreds of calls test the API rather than the quotas.
+    let server =
+        Server::start_with_args(&dir, 3000, &["--rate-limit-per-token", "0", "--max-missions-per-token", "100000"]);
     let out = Command::new(venv().join("bin/schemathesis"))
         .args(["run", &format!("{}/openapi.json", server.http)])
         .args(["-H", &format!("Authorization: Bearer {}", server.tokens.operator)])
-        .args([
-            "--checks",
-            "not_a_server_error,status_code_conformance,content_type_conformance,response_schema_conformance,response_headers_conformance",
-            "--max-examples",
-            "40",
-            "--seed",
-            "1",
-        ])
+        .args(["--checks", "all",
+            // Not yet: a mission spec and a job spec are objects core validates, which the
+            // document does not describe field by field, so schema-valid bodies can be refused.
+            "--exclude-checks",
+            "positive_data_acceptance", "--max-examples", "40", "--seed", "1"])
         .env("NO_COLOR", "1")
         .output()
         .expect("schemathesis");
