@@ -1,19 +1,28 @@
 #!/usr/bin/env bash
 # GET /missions/{id} under load from wrk, next to a bare route of the same server (/healthz),
-# in one run. Usage: bench/http.sh  (needs wrk: apt-get install wrk)
+# in one run. Usage: [RUNNING=1] bench/http.sh  (needs wrk: apt-get install wrk); RUNNING=1 reads a
+# mission in flight instead of a completed one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q -p kestrel-cli
 k=target/release/kestrel
 dir=$(mktemp -d)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$dir"' EXIT
-$k serve --db "$dir/kestrel.db" --http 127.0.0.1:0 --grpc 127.0.0.1:0 > "$dir/listening" 2> "$dir/server.log" &
+export KESTREL_TOKEN=$($k token create --db "$dir/kestrel.db" --role operator --name bench)
+export KESTREL_WORKER_TOKEN=$($k token create --db "$dir/kestrel.db" --role worker --name bench)
+# No rate limit: the figure is U0's throughput, not one token's allowance.
+$k serve --db "$dir/kestrel.db" --http 127.0.0.1:0 --grpc 127.0.0.1:0 --rate-limit-per-token 0 > "$dir/listening" 2> "$dir/server.log" &
 for _ in $(seq 100); do grep -q listening "$dir/listening" 2>/dev/null && break; sleep 0.1; done
 http=$(sed -n 's/.*http=\([^ ]*\).*/\1/p' "$dir/listening"); grpc=$(sed -n 's/.*grpc=\([^ ]*\).*/\1/p' "$dir/listening")
 $k worker --server "http://$grpc" --uavs 8 2> "$dir/worker.log" &
 id=$($k mission submit --http "http://$http" --preset small --seed 1 --lockstep)
 until $k mission status --http "http://$http" "$id" | grep -q '"status": "completed"'; do sleep 0.2; done
+if [ "${RUNNING:-0}" = 1 ]; then
+  # A running mission instead: with its worker gone, a lockstep mission waits at its step.
+  kill %2
+  id=$($k mission submit --http "http://$http" --preset small --seed 2 --lockstep)
+fi
 echo "== bare route: GET /healthz"
 wrk -t2 -c32 -d10s --latency "http://$http/healthz" | grep -E 'Requests/sec|  99%|  50%'
-echo "== GET /missions/$id (reads SQLite: mission row and detection count)"
-wrk -t2 -c32 -d10s --latency "http://$http/missions/$id" | grep -E 'Requests/sec|  99%|  50%'
+echo "== GET /missions/$id (checks the bearer token, reads the mission)"
+wrk -t2 -c32 -d10s --latency -H "Authorization: Bearer $KESTREL_TOKEN" "http://$http/missions/$id" | grep -E 'Requests/sec|  99%|  50%'

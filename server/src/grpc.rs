@@ -50,8 +50,7 @@ pub fn create_request(r: v1::CreateMissionRequest) -> Result<CreateMission, ApiE
 
 impl Services {
     async fn mission_proto(&self, id: &str) -> Result<v1::Mission, ApiError> {
-        let rec = self.0.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
-        Ok(missions::to_proto(&rec))
+        Ok(missions::to_proto(&*self.0.missions.record(id).await?))
     }
 }
 

@@ -6,6 +6,7 @@
 //! - [`auth`]: bearer tokens and roles, one middleware in front of REST and gRPC.
 //! - [`store`]: SQLite through sqlx; every SQL statement lives there.
 //! - [`registry`]: connected workers and their leases on UAVs and jobs.
+//! - [`views`]: the missions' latest rows in memory, for readers.
 //! - [`runner`]: one running mission, stepping the world model with the workers' actions and screenings.
 //! - [`missions`]: creating, resuming, watching and cancelling missions.
 //! - [`listen`]: the REST listener, with header, idle and request timeouts.
@@ -27,6 +28,7 @@ pub mod rest;
 pub mod runner;
 pub mod store;
 pub mod tls;
+pub mod views;
 
 use std::net::SocketAddr;
 use std::sync::Arc;

@@ -49,6 +49,8 @@ pub struct Missions {
     registry: Arc<Registry>,
     pace: crate::runner::Pace,
     limits: crate::config::Limits,
+    /// The missions' latest rows, for readers.
+    views: Arc<crate::views::MissionViews>,
     runners: Mutex<HashMap<String, Handle>>,
 }
 
@@ -86,6 +88,7 @@ impl Missions {
             store,
             registry,
             limits,
+            views: Arc::new(crate::views::MissionViews::default()),
             pace: crate::runner::Pace { snapshot_every: pace.snapshot_every.max(1), ..pace },
             runners: Mutex::new(HashMap::new()),
         }
@@ -190,6 +193,7 @@ impl Missions {
             stored_fine: if stored.is_empty() { Vec::new() } else { env.fine_task_reports().collect() },
             env,
             store: self.store.clone(),
+            views: self.views.clone(),
             registry: self.registry.clone(),
             inbox,
             progress,
@@ -243,6 +247,7 @@ impl Missions {
                     self.store
                         .finish_mission(&rec.id, "failed", &rec.metrics_json, Some(&format!("cannot resume: {e}")))
                         .await?;
+                    self.views.refresh(&self.store, &rec.id).await?;
                 }
             }
         }
@@ -272,6 +277,11 @@ impl Missions {
                 tokio::time::timeout(Duration::from_secs(5), async { while progress.changed().await.is_ok() {} }).await;
         }
         self.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
+    }
+
+    /// Mission `id` as last committed (from memory where it can).
+    pub async fn record(&self, id: &str) -> Result<Arc<MissionRecord>, ApiError> {
+        self.views.get(&self.store, id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
     }
 
     /// Forgets runners whose missions ended.

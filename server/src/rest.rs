@@ -242,22 +242,22 @@ pub struct MetricList {
     pub metrics: Vec<MetricView>,
 }
 
-fn mission_view(r: MissionRecord) -> MissionView {
+fn mission_view(r: &MissionRecord) -> MissionView {
     MissionView {
         metrics: serde_json::from_str(&r.metrics_json).unwrap_or(serde_json::Value::Null),
-        id: r.id,
-        name: r.name,
-        status: r.status,
+        id: r.id.clone(),
+        name: r.name.clone(),
+        status: r.status.clone(),
         step: r.step,
         horizon: r.horizon,
         seed: r.seed as u64,
-        policy: r.policy,
+        policy: r.policy.clone(),
         lockstep: r.lockstep,
         uavs: r.uavs,
         task_points: r.task_points,
         detections: r.detections as u64,
-        error: r.error,
-        created_at: r.created_at,
+        error: r.error.clone(),
+        created_at: r.created_at.clone(),
     }
 }
 
@@ -339,18 +339,18 @@ async fn create_mission(
     req.owner = caller.map(|Extension(p)| p.token_id);
     let (rec, created) = app.missions.create(req).await?;
     let status = if created { StatusCode::CREATED } else { StatusCode::OK };
-    Ok((status, Json(mission_view(rec))))
+    Ok((status, Json(mission_view(&rec))))
 }
 
 /// Lists missions, newest first.
 #[utoipa::path(get, path = "/missions", responses((status = 200, body = MissionList)))]
 async fn list_missions(State(app): State<Arc<App>>) -> Result<Json<MissionList>, ApiError> {
-    let missions = app.store.missions().await?.into_iter().map(mission_view).collect();
+    let missions = app.store.missions().await?.iter().map(mission_view).collect();
     Ok(Json(MissionList { missions }))
 }
 
-async fn find_mission(app: &App, id: &str) -> Result<MissionRecord, ApiError> {
-    app.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
+async fn find_mission(app: &App, id: &str) -> Result<Arc<MissionRecord>, ApiError> {
+    app.missions.record(id).await
 }
 
 /// One mission: status, progress and metrics.
@@ -361,7 +361,7 @@ async fn get_mission(
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<MissionView>, ApiError> {
     let id = path_id(id)?;
-    Ok(Json(mission_view(find_mission(&app, &id).await?)))
+    Ok(Json(mission_view(&*find_mission(&app, &id).await?)))
 }
 
 /// Cancels a running mission (a finished one is returned as it is).
@@ -372,7 +372,7 @@ async fn cancel_mission(
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<MissionView>, ApiError> {
     let id = path_id(id)?;
-    Ok(Json(mission_view(app.missions.cancel(&id).await?)))
+    Ok(Json(mission_view(&app.missions.cancel(&id).await?)))
 }
 
 /// U0's fine tasks for a mission.

@@ -109,6 +109,8 @@ pub struct Runner {
     pub env: Environment,
     /// The store.
     pub store: Store,
+    /// Where the mission's latest row is published for readers.
+    pub views: Arc<crate::views::MissionViews>,
     /// Workers and leases.
     pub registry: Arc<Registry>,
     /// Messages from workers.
@@ -151,6 +153,9 @@ impl Runner {
         tracing::info!(mission = %self.id, status, steps = self.env.steps(), "mission ended");
         if let Err(e) = self.store.finish_mission(&self.id, status, &metrics, error.as_deref()).await {
             tracing::error!(mission = %self.id, error = %e, "could not record the end of the mission");
+        }
+        if let Err(e) = self.views.refresh(&self.store, &self.id).await {
+            tracing::warn!(mission = %self.id, error = %e, "could not read the mission back");
         }
         self.registry.release_mission(&self.id, status);
         self.progress.send_replace(self.env.steps());
@@ -437,6 +442,7 @@ impl Runner {
         for a in accepted {
             let _ = a.reply.send(Ok(()));
         }
+        self.views.refresh(&self.store, &self.id).await?;
         if let Some(e) = elements {
             self.stored_elements = e;
         }

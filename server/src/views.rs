@@ -1,0 +1,61 @@
+//! The missions as last committed, served from memory: a mission's row is kept once read, and
+//! its runner publishes the row again after every step it commits and at its end (the only
+//! writers of a mission row after its creation, with resumption, which publishes too). `GET /missions/{id}` and `GetMission` read here, so dashboards polling a
+//! mission do not queue behind the runners' writes on SQLite.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use crate::store::{MissionRecord, Store, StoreError};
+
+/// Most ended missions kept; past it, one is dropped (and read again when asked for).
+const MAX_ENDED: usize = 4096;
+
+/// Mission rows by id.
+#[derive(Debug, Default)]
+pub struct MissionViews {
+    /// The latest row of each mission held.
+    rows: Mutex<HashMap<String, Arc<MissionRecord>>>,
+}
+
+impl MissionViews {
+    fn rows(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<MissionRecord>>> {
+        self.rows.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// A runner committed: `record` is the mission's row now.
+    pub fn publish(&self, record: MissionRecord) {
+        let mut rows = self.rows();
+        if rows.len() >= MAX_ENDED && !rows.contains_key(&record.id) {
+            let ended = rows.iter().find(|(_, r)| r.status != "running").map(|(id, _)| id.clone());
+            if let Some(id) = ended {
+                rows.remove(&id);
+            }
+        }
+        rows.insert(record.id.clone(), Arc::new(record));
+    }
+
+    /// Reads the row of mission `id` from the store and publishes it (a runner calls this after
+    /// each commit and at its end).
+    pub async fn refresh(&self, store: &Store, id: &str) -> Result<(), StoreError> {
+        if let Some(record) = store.mission(id).await? {
+            self.publish(record);
+        }
+        Ok(())
+    }
+
+    /// Mission `id`: from memory when held, else from the store (and kept if it has ended).
+    pub async fn get(&self, store: &Store, id: &str) -> Result<Option<Arc<MissionRecord>>, StoreError> {
+        if let Some(r) = self.rows().get(id) {
+            return Ok(Some(r.clone()));
+        }
+        let Some(record) = store.mission(id).await? else { return Ok(None) };
+        let record = Arc::new(record);
+        let mut rows = self.rows();
+        if rows.len() < MAX_ENDED {
+            // A runner may have published a newer row meanwhile: keep that one.
+            return Ok(Some(rows.entry(id.to_string()).or_insert(record).clone()));
+        }
+        Ok(Some(record))
+    }
+}
