@@ -133,11 +133,18 @@ fn schemathesis_finds_no_server_error_and_no_response_off_the_openapi_document()
     let out = Command::new(venv().join("bin/schemathesis"))
         .args(["run", &format!("{}/openapi.json", server.http)])
         .args(["-H", &format!("Authorization: Bearer {}", server.tokens.operator)])
-        .args(["--checks", "all",
+        .args([
+            "--checks",
+            "all",
             // Not yet: a mission spec and a job spec are objects core validates, which the
             // document does not describe field by field, so schema-valid bodies can be refused.
             "--exclude-checks",
-            "positive_data_acceptance", "--max-examples", "40", "--seed", "1"])
+            "positive_data_acceptance",
+            "--max-examples",
+            "40",
+            "--seed",
+            "1",
+        ])
         .env("NO_COLOR", "1")
         .output()
         .expect("schemathesis");
