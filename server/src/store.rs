@@ -752,7 +752,8 @@ async fn insert_detections_flat(
             b.push_bind(seq).push_bind(i64::from(*step)).push_bind(i64::from(*uav));
         });
         qb.push(" RETURNING step, uav");
-        for row in qb.build().fetch_all(&mut **tx).await? {
+        // Its text changes with the number of images: not kept in the statement cache.
+        for row in qb.build().persistent(false).fetch_all(&mut **tx).await? {
             new_images.insert((row.get::<i64, _>(0) as u32, row.get::<i64, _>(1) as u32));
         }
     }
@@ -777,10 +778,17 @@ async fn insert_detections_flat(
                 .push_bind(s[3])
                 .push_bind(c);
         });
-        inserted += qb.build().execute(&mut **tx).await?.rows_affected();
+        // Full chunks share one text and one cached statement; the last chunk's text is new
+        // almost every step, and cached, each such statement (tens of thousands of parameters)
+        // would hold memory until sqlx's cache of 100 a connection evicted it.
+        let full = chunk.len() == ROWS_PER_INSERT;
+        inserted += qb.build().persistent(full).execute(&mut **tx).await?.rows_affected();
     }
     Ok(inserted)
 }
+
+/// Elements a statement of [`upsert_elements`] (9 parameters a row, under SQLite's 32,766).
+const ELEMENTS_PER_UPSERT: usize = 3_600;
 
 /// Upserts elements, many a statement (9 parameters a row).
 async fn upsert_elements(
@@ -788,7 +796,7 @@ async fn upsert_elements(
     mission: &str,
     elements: &[ElementReport],
 ) -> Result<()> {
-    for chunk in elements.chunks(3_600) {
+    for chunk in elements.chunks(ELEMENTS_PER_UPSERT) {
         let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
             "INSERT INTO elements (mission_id, task, element, class, weight, captured, c_coarse, q_final, suspected) ",
         );
@@ -807,7 +815,7 @@ async fn upsert_elements(
             " ON CONFLICT (mission_id, task, element) DO UPDATE SET weight = excluded.weight, captured = excluded.captured,
                c_coarse = excluded.c_coarse, q_final = excluded.q_final, suspected = excluded.suspected",
         );
-        qb.build().execute(&mut **tx).await?;
+        qb.build().persistent(chunk.len() == ELEMENTS_PER_UPSERT).execute(&mut **tx).await?;
     }
     Ok(())
 }
