@@ -56,19 +56,7 @@ fn main() {
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
         let spec = common::mission(WORKERS, 20, 30, 100_000);
-        let (mission, _) = running
-            .app
-            .missions
-            .create(kestrel_server::missions::CreateMission {
-                spec,
-                seed: 1,
-                policy: "greedy-fine".into(),
-                lockstep: true,
-                idempotency_key: None,
-                owner: None,
-            })
-            .await
-            .expect("mission");
+        let mission = common::lockstep_mission(&running, spec).await;
         let stop = Instant::now() + Duration::from_secs(seconds);
         let http = format!("http://{}", running.http);
         let operators: Vec<_> = (0..OPERATORS)

@@ -23,19 +23,7 @@ fn main() {
         let (running, token) = common::start_u0(&dir, STEPS).await;
         let worker = tokio::spawn(common::bench_worker(format!("http://{}", running.grpc), token, UAVS as u32));
         let spec = common::mission(UAVS, 60, 100, STEPS);
-        running
-            .app
-            .missions
-            .create(kestrel_server::missions::CreateMission {
-                spec,
-                seed: 1,
-                policy: "greedy-fine".into(),
-                lockstep: true,
-                idempotency_key: None,
-                owner: None,
-            })
-            .await
-            .expect("mission");
+        common::lockstep_mission(&running, spec).await;
         let report = worker.await.expect("worker");
         let (acked, elapsed) = (report.acked, report.elapsed);
         let ceiling = ceiling_rows_per_second(&dir, acked as usize).await;

@@ -68,6 +68,22 @@ pub async fn start_u0(dir: &std::path::Path, snapshot_every: u32) -> (kestrel_se
     (running, token)
 }
 
+/// Creates `spec` as a lockstep mission flown by the bench workers (their hover-and-shoot rule).
+pub async fn lockstep_mission(
+    running: &kestrel_server::Running,
+    spec: kestrel_core::MissionSpec,
+) -> kestrel_server::store::MissionRecord {
+    let create = kestrel_server::missions::CreateMission {
+        spec,
+        seed: 1,
+        policy: "greedy-fine".into(),
+        lockstep: true,
+        idempotency_key: None,
+        owner: None,
+    };
+    running.app.missions.create(create).await.expect("mission").0
+}
+
 /// What a bench worker saw.
 #[derive(Debug, Default)]
 pub struct WorkerReport {
