@@ -39,6 +39,12 @@ pub struct ServeArgs {
     /// Longest a REST request may take, its body's upload included, in ms (then 408).
     #[arg(long, default_value_t = 30_000, value_parser = clap::value_parser!(u64).range(1..))]
     http_request_timeout_ms: u64,
+    /// Largest REST request body, in bytes (then 413).
+    #[arg(long, default_value_t = 4 * 1024 * 1024)]
+    max_body_bytes: usize,
+    /// Largest gRPC message, in bytes (then RESOURCE_EXHAUSTED).
+    #[arg(long, default_value_t = 16 * 1024 * 1024)]
+    max_message_bytes: usize,
     /// Missions one token may have running (then 429 / RESOURCE_EXHAUSTED).
     #[arg(long, default_value_t = 8)]
     max_missions_per_token: u32,
@@ -74,6 +80,8 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
     let config = kestrel_server::ServerConfig {
         database: args.db,
         tls,
+        max_body_bytes: args.max_body_bytes,
+        max_message_bytes: args.max_message_bytes,
         limits: kestrel_server::config::Limits {
             running_missions_per_token: args.max_missions_per_token,
             jobs_per_token: args.max_jobs_per_token,

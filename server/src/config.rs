@@ -54,6 +54,8 @@ pub struct ServerConfig {
     pub limits: Limits,
     /// Largest request body accepted by the REST API, in bytes.
     pub max_body_bytes: usize,
+    /// Largest gRPC message accepted, in bytes (a detection batch of a big image is a few MB).
+    pub max_message_bytes: usize,
     /// Store a mission's snapshot and derived state (elements, fine tasks, UAVs) every this many
     /// steps and at its end; detections and progress go in every step. A restarted U0 replays the
     /// steps since the last snapshot; 1 replays nothing and keeps every view current.
@@ -73,6 +75,7 @@ impl Default for ServerConfig {
             tls: None,
             limits: Limits::default(),
             max_body_bytes: 4 * 1024 * 1024,
+            max_message_bytes: 16 * 1024 * 1024,
             snapshot_every: 1,
         }
     }

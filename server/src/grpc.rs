@@ -332,8 +332,8 @@ fn caller<T>(request: &Request<T>) -> Result<crate::auth::Principal, Status> {
     request.extensions().get::<crate::auth::Principal>().cloned().ok_or_else(|| Status::unauthenticated("no token"))
 }
 
-/// Routes of the gRPC server: Kestrel's services, health and reflection.
-pub fn routes(app: Arc<App>) -> Result<tonic::service::Routes, tonic_reflection::server::Error> {
+/// Routes of the gRPC server: Kestrel's services (messages up to `limit` bytes), health and reflection.
+pub fn routes(app: Arc<App>, limit: usize) -> Result<tonic::service::Routes, tonic_reflection::server::Error> {
     let auth = app.auth.clone();
     use kestrel_proto::v1::agent_service_server::AgentServiceServer;
     use kestrel_proto::v1::job_service_server::JobServiceServer;
@@ -348,7 +348,6 @@ pub fn routes(app: Arc<App>) -> Result<tonic::service::Routes, tonic_reflection:
     };
     let reflection_v1 = reflection().build_v1()?;
     let reflection_v1alpha = reflection().build_v1alpha()?;
-    let limit = 16 * 1024 * 1024;
     Ok(tonic::service::Routes::new(health)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)

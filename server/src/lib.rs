@@ -132,7 +132,7 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         .layer(tower_http::trace::TraceLayer::new_for_http());
     let rest_tls = config.tls.as_ref().map(tls::TlsIdentity::rest_acceptor).transpose()?;
     let http_task = tokio::spawn(listen::serve(http_listener, router, config.http_timeouts, rest_tls));
-    let routes = grpc::routes(app.clone())?;
+    let routes = grpc::routes(app.clone(), config.max_message_bytes)?;
     let mut grpc_server = tonic::transport::Server::builder();
     if let Some(identity) = &config.tls {
         grpc_server = grpc_server.tls_config(identity.grpc_config()).map_err(tls::TlsError::from)?;

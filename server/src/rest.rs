@@ -526,7 +526,9 @@ async fn job_metrics(
         mission_detections,
         create_job,
         get_job,
-        job_metrics
+        job_metrics,
+        healthz,
+        readyz
     ),
     components(schemas(ErrorBody, ApiError)),
     modifiers(&BearerAuth),
@@ -554,7 +556,10 @@ impl utoipa::Modify for BearerAuth {
         let error = || {
             ContentBuilder::new().schema(Some(RefOr::Ref(utoipa::openapi::Ref::from_schema_name("ErrorBody")))).build()
         };
-        for item in doc.paths.paths.values_mut() {
+        for (path, item) in doc.paths.paths.iter_mut() {
+            if crate::auth::rest_access(&axum::http::Method::GET, path) == crate::auth::Access::Open {
+                continue;
+            }
             for op in [&mut item.get, &mut item.post, &mut item.delete].into_iter().flatten() {
                 for (code, why) in [
                     ("401", "No token, or one U0 does not accept"),
@@ -572,6 +577,51 @@ impl utoipa::Modify for BearerAuth {
 /// The OpenAPI document of this API.
 pub fn openapi() -> utoipa::openapi::OpenApi {
     ApiDoc::openapi()
+}
+
+/// What `/readyz` checked.
+#[derive(Serialize, ToSchema)]
+pub struct ReadinessView {
+    /// Every check passed: U0 can serve.
+    pub ready: bool,
+    /// U0 could take the database's write lock (nothing written).
+    pub database_writable: bool,
+    /// Migrations applied to the database.
+    pub migrations_applied: Option<u64>,
+    /// Migrations this build carries; ready needs them all applied.
+    pub migrations_known: u64,
+    /// What failed, when something did.
+    pub problems: Vec<String>,
+}
+
+/// Readiness: 200 when the database is writable and its migrations current, else 503. Open.
+#[utoipa::path(get, path = "/readyz", security(()),
+    responses((status = 200, body = ReadinessView), (status = 503, body = ReadinessView)))]
+async fn readyz(State(app): State<Arc<App>>) -> (StatusCode, Json<ReadinessView>) {
+    let r = app.store.readiness().await;
+    let mut problems = Vec::new();
+    if let Err(e) = &r.writable {
+        problems.push(format!("database not writable: {e}"));
+    }
+    match &r.applied {
+        Ok(n) if *n == r.known => {}
+        Ok(n) => problems.push(format!("{n} of {} migrations applied", r.known)),
+        Err(e) => problems.push(format!("migrations unreadable: {e}")),
+    }
+    let view = ReadinessView {
+        ready: problems.is_empty(),
+        database_writable: r.writable.is_ok(),
+        migrations_applied: r.applied.ok().map(|n| n as u64),
+        migrations_known: r.known as u64,
+        problems,
+    };
+    (if view.ready { StatusCode::OK } else { StatusCode::SERVICE_UNAVAILABLE }, Json(view))
+}
+
+/// Liveness: the process answers. Open.
+#[utoipa::path(get, path = "/healthz", security(()), responses((status = 200, body = String, content_type = "text/plain")))]
+async fn healthz() -> &'static str {
+    "ok"
 }
 
 async fn openapi_json() -> Json<utoipa::openapi::OpenApi> {
@@ -594,7 +644,8 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .route("/jobs/{id}", get(get_job))
         .route("/jobs/{id}/metrics", get(job_metrics))
         .route("/openapi.json", get(openapi_json))
-        .route("/healthz", get(|| async { "ok" }))
+        .route("/healthz", get(healthz))
+        .route("/readyz", get(readyz))
         .fallback(not_found)
         .layer(DefaultBodyLimit::max(max_body_bytes))
         .with_state(app)

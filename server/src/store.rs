@@ -31,6 +31,17 @@ pub struct Store {
     pool: SqlitePool,
 }
 
+/// What [`Store::readiness`] found.
+#[derive(Clone, Debug)]
+pub struct Readiness {
+    /// The write lock could be taken, or why not.
+    pub writable: std::result::Result<(), String>,
+    /// Migrations applied to the database, or why they could not be read.
+    pub applied: std::result::Result<usize, String>,
+    /// Migrations this build carries.
+    pub known: usize,
+}
+
 /// A bearer token as stored: never the secret, only its hash.
 #[derive(Clone, Debug, FromRow)]
 pub struct TokenRecord {
@@ -276,6 +287,22 @@ impl Store {
         let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
         sqlx::migrate!("../migrations").run(&pool).await?;
         Ok(Store { pool })
+    }
+
+    /// What readiness checks: whether U0 can take the database's write lock now (taken and
+    /// released, nothing written), and the migrations applied against those this build knows.
+    pub async fn readiness(&self) -> Readiness {
+        let writable = match self.write().await {
+            Ok(tx) => tx.rollback().await.map_err(|e| e.to_string()),
+            Err(e) => Err(e.to_string()),
+        };
+        let known = sqlx::migrate!("../migrations").iter().filter(|m| m.migration_type.is_up_migration()).count();
+        let applied = sqlx::query("SELECT COUNT(*) FROM _sqlx_migrations WHERE success")
+            .fetch_one(&self.pool)
+            .await
+            .map(|r| r.get::<i64, _>(0) as usize)
+            .map_err(|e| e.to_string());
+        Readiness { writable, applied, known }
     }
 
     /// A write transaction, taking the write lock up front (BEGIN IMMEDIATE): a deferred one that

@@ -151,3 +151,29 @@ async fn a_worker_session_cannot_be_taken_over_and_a_revoked_worker_stops() {
     let status = short_lived.wait_exit(Duration::from_secs(30)).expect("a revoked worker kept running");
     assert!(!status.success());
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn readiness_is_open_and_says_what_it_checked() {
+    use sqlx::Connection;
+    let dir = temp_dir("readyz");
+    let server = Server::start(&dir, 3000);
+    let ready = reqwest::get(format!("{}/readyz", server.http)).await.unwrap();
+    assert_eq!(ready.status(), 200);
+    let body: serde_json::Value = ready.json().await.unwrap();
+    assert_eq!(body["ready"], true, "{body}");
+    assert_eq!(body["database_writable"], true, "{body}");
+    assert_eq!(body["migrations_applied"], body["migrations_known"], "{body}");
+    assert!(body["migrations_known"].as_u64().unwrap() >= 3, "{body}");
+
+    // Another process holds the database's write lock: U0 cannot write, and says so (after its
+    // 10 s busy timeout) with 503.
+    let options = sqlx::sqlite::SqliteConnectOptions::new().filename(server.db());
+    let mut holder = sqlx::SqliteConnection::connect_with(&options).await.unwrap();
+    sqlx::query("BEGIN IMMEDIATE").execute(&mut holder).await.unwrap();
+    let blocked = reqwest::get(format!("{}/readyz", server.http)).await.unwrap();
+    assert_eq!(blocked.status(), 503);
+    let body: serde_json::Value = blocked.json().await.unwrap();
+    assert_eq!((body["ready"].clone(), body["database_writable"].clone()), (false.into(), false.into()), "{body}");
+    assert!(body["problems"][0].as_str().unwrap().contains("not writable"), "{body}");
+    sqlx::query("ROLLBACK").execute(&mut holder).await.unwrap();
+}

@@ -1,5 +1,6 @@
 //! Limits with a knob and a clear error each (issue 14): missions and jobs per token, elements
-//! per U0, requests per second per token; each refused with 429 / RESOURCE_EXHAUSTED naming it.
+//! per U0, requests per second per token (each refused with 429 / RESOURCE_EXHAUSTED naming it),
+//! and the sizes of REST bodies and gRPC messages.
 
 use kestrel_client::grpc;
 use kestrel_client::{ClientError, Rest};
@@ -33,6 +34,10 @@ async fn quotas_and_rate_limits_refuse_with_429_and_name_the_limit() {
             &max_elements,
             "--rate-limit-per-token",
             "5",
+            "--max-body-bytes",
+            "65536",
+            "--max-message-bytes",
+            "65536",
         ],
     );
     // No workers: missions stay running, jobs stay queued.
@@ -61,6 +66,21 @@ async fn quotas_and_rate_limits_refuse_with_429_and_name_the_limit() {
         other.create_mission(&serde_json::json!({ "preset": { "name": "small", "seed": 4 } }), None).await,
     );
     assert!(message.contains("--max-running-elements"), "{message}");
+
+    // Sizes: a body or a message over its flag's bytes.
+    let big = serde_json::json!({ "spec": { "name": "x".repeat(100_000) } });
+    match other.create_mission(&big, None).await {
+        Err(ClientError::Api { status: 413, .. }) => {}
+        answer => panic!("a 100 kB body over --max-body-bytes 65536: {answer:?}"),
+    }
+    let big = grpc::CreateMissionRequest {
+        source: Some(grpc::create_mission_request::Source::SpecJson("x".repeat(100_000))),
+        ..Default::default()
+    };
+    let status = missions.create_mission(big).await.unwrap_err();
+    // tonic's code for a message over the decoding limit, with both sizes in the message.
+    assert_eq!(status.code(), tonic::Code::OutOfRange, "{status:?}");
+    assert!(status.message().contains("65536"), "{status:?}");
 
     // Jobs: one queued per token.
     let job = serde_json::json!({ "kind": "eval", "spec": { "scenario": "small", "method": "greedy-fine", "episodes": 2, "seed": 1 } });
