@@ -98,7 +98,6 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
             request: Duration::from_millis(args.http_request_timeout_ms),
         },
         snapshot_every: args.snapshot_every,
-        ..Default::default()
     };
     let running = kestrel_server::start(config).await?;
     output::print(&format!("listening http={} grpc={}\n", running.http, running.grpc))?;
