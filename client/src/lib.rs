@@ -148,23 +148,20 @@ pub struct Rest {
 impl Rest {
     /// A client for U0's REST address, e.g. `http://127.0.0.1:8080`, sending no token.
     pub fn new(base: impl Into<String>) -> Self {
-        let http = reqwest::Client::builder()
-            .connect_timeout(grpc::CONNECT_TIMEOUT)
-            .timeout(grpc::CALL_TIMEOUT)
-            .build()
-            .unwrap_or_default();
+        let http = Self::builder().build().unwrap_or_default();
         Rest { base: base.into().trim_end_matches('/').to_string(), http, token: None }
+    }
+
+    /// The HTTP client's settings: the SDK's connect and call timeouts.
+    fn builder() -> reqwest::ClientBuilder {
+        reqwest::Client::builder().connect_timeout(grpc::CONNECT_TIMEOUT).timeout(grpc::CALL_TIMEOUT)
     }
 
     /// The same client, trusting the PEM certificate `ca_pem` for an `https://` U0 (besides the
     /// system's roots).
     pub fn with_ca(mut self, ca_pem: &[u8]) -> Result<Self, ClientError> {
         let ca = reqwest::Certificate::from_pem(ca_pem)?;
-        self.http = reqwest::Client::builder()
-            .connect_timeout(grpc::CONNECT_TIMEOUT)
-            .timeout(grpc::CALL_TIMEOUT)
-            .add_root_certificate(ca)
-            .build()?;
+        self.http = Self::builder().add_root_certificate(ca).build()?;
         Ok(self)
     }
 

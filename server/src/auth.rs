@@ -366,40 +366,38 @@ impl Auth {
     }
 }
 
-/// The REST middleware: 401 or 403 with the usual JSON error body, or the request with its
-/// [`Principal`] in the extensions.
-pub async fn rest_middleware(State(auth): State<Arc<Auth>>, mut req: Request, next: Next) -> Response {
+/// Checks `req` against `access`: the request with its [`Principal`] in the extensions (where
+/// the handlers, tonic's included, find it), or why it is refused.
+async fn admit(auth: &Auth, access: Access, mut req: Request) -> Result<Request, Denied> {
+    if let Some(p) = auth.check(req.headers(), access).await? {
+        req.extensions_mut().insert(p);
+    }
+    Ok(req)
+}
+
+/// The REST middleware: 401, 403 or 429 (with `Retry-After`) with the usual JSON error body.
+pub async fn rest_middleware(State(auth): State<Arc<Auth>>, req: Request, next: Next) -> Response {
     let access = rest_access(req.method(), req.uri().path());
-    match auth.check(req.headers(), access).await {
-        Ok(principal) => {
-            if let Some(p) = principal {
-                req.extensions_mut().insert(p);
-            }
-            next.run(req).await
-        }
-        Err(Denied::RateLimited(wait)) => {
-            let mut response = Denied::RateLimited(wait).api_error().into_response();
-            let seconds = wait.as_secs_f64().ceil().max(1.0) as u64;
-            if let Ok(v) = header::HeaderValue::from_str(&seconds.to_string()) {
+    match admit(&auth, access, req).await {
+        Ok(req) => next.run(req).await,
+        Err(denied) => {
+            let retry = match &denied {
+                Denied::RateLimited(wait) => Some(wait.as_secs_f64().ceil().max(1.0) as u64),
+                _ => None,
+            };
+            let mut response = denied.api_error().into_response();
+            if let Some(v) = retry.and_then(|s| header::HeaderValue::from_str(&s.to_string()).ok()) {
                 response.headers_mut().insert(header::RETRY_AFTER, v);
             }
             response
         }
-        Err(denied) => denied.api_error().into_response(),
     }
 }
 
-/// The gRPC middleware: UNAUTHENTICATED or PERMISSION_DENIED, or the request with its
-/// [`Principal`] in the extensions (tonic hands them to the handler).
-pub async fn grpc_middleware(State(auth): State<Arc<Auth>>, mut req: Request, next: Next) -> Response {
-    let access = grpc_access(req.uri().path());
-    match auth.check(req.headers(), access).await {
-        Ok(principal) => {
-            if let Some(p) = principal {
-                req.extensions_mut().insert(p);
-            }
-            next.run(req).await
-        }
+/// The gRPC middleware: UNAUTHENTICATED, PERMISSION_DENIED or RESOURCE_EXHAUSTED.
+pub async fn grpc_middleware(State(auth): State<Arc<Auth>>, req: Request, next: Next) -> Response {
+    match admit(&auth, grpc_access(req.uri().path()), req).await {
+        Ok(req) => next.run(req).await,
         Err(denied) => tonic::Status::from(denied.api_error()).into_http(),
     }
 }

@@ -82,12 +82,7 @@ async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
     let (expected, expected_detections) = in_process(Preset::PaperDefault, SEED);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     assert_eq!(got, expected, "the mission must end exactly as an undisturbed one");
-    let stored = count(
-        server.db(),
-        "SELECT COUNT(*) FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?)",
-        &m.id,
-    )
-    .await;
+    let stored = stored_detections(server.db(), &m.id).await;
     assert_eq!(stored as u64, expected_detections, "every detection stored exactly once");
     let distinct = count(
         server.db(),

@@ -77,21 +77,23 @@ impl Server {
 
     /// As [`Server::start`], storing snapshots only every `snapshot_every` steps.
     pub fn start_with(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32) -> Server {
+        Self::start_fresh(dir, lease_ttl_ms, snapshot_every, Vec::new())
+    }
+
+    /// As [`Server::start`], with more `kestrel serve` arguments.
+    pub fn start_with_args(dir: &Path, lease_ttl_ms: u64, extra: &[&str]) -> Server {
+        Self::start_fresh(dir, lease_ttl_ms, 1, extra.iter().map(|s| s.to_string()).collect())
+    }
+
+    /// Mints the tokens in `dir/kestrel.db`, then starts U0 on it with free ports.
+    fn start_fresh(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32, extra: Vec<String>) -> Server {
         let db = dir.join("kestrel.db");
         let tokens = Tokens {
             operator: mint(&db, "operator", "e2e operator"),
             viewer: mint(&db, "viewer", "e2e viewer"),
             worker: mint(&db, "worker", "e2e workers"),
         };
-        Self::start_on(db, tokens, (free_port(), free_port()), lease_ttl_ms, snapshot_every, Vec::new())
-    }
-
-    /// As [`Server::start`], with more `kestrel serve` arguments.
-    pub fn start_with_args(dir: &Path, lease_ttl_ms: u64, extra: &[&str]) -> Server {
-        let mut server = Self::start_with(dir, lease_ttl_ms, 1);
-        server.extra = extra.iter().map(|s| s.to_string()).collect();
-        server.kill_and_restart();
-        server
+        Self::start_on(db, tokens, (free_port(), free_port()), lease_ttl_ms, snapshot_every, extra)
     }
 
     fn start_on(
@@ -324,6 +326,11 @@ pub fn in_process(preset: kestrel_core::Preset, seed: u64) -> (kestrel_core::met
         env.finish_step(&screened).expect("step");
     }
     (env.metrics(), detections)
+}
+
+/// Detections stored for mission `id` in the SQLite file `db`.
+pub async fn stored_detections(db: &Path, id: &str) -> i64 {
+    count(db, "SELECT COUNT(*) FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?)", id).await
 }
 
 /// Counts rows in the mission's SQLite file.

@@ -24,11 +24,7 @@ async fn a_rest_mission_completes_stores_its_data_and_equals_the_in_process_run(
 
     // In SQLite: every detection once, elements and fine tasks as U0 ended them.
     let db = server.db();
-    assert_eq!(
-        count(db, "SELECT COUNT(*) FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?)", &m.id)
-            .await as u64,
-        expected_detections
-    );
+    assert_eq!(stored_detections(db, &m.id).await as u64, expected_detections);
     assert_eq!(done.detections, expected_detections);
     let captured = count(
         db,

@@ -22,12 +22,7 @@ async fn a_killed_workers_leases_expire_and_another_worker_finishes_the_mission(
     let (expected, expected_detections) = in_process(Preset::Small, 33);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics).unwrap();
     assert_eq!(got, expected);
-    let stored = count(
-        server.db(),
-        "SELECT COUNT(*) FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?)",
-        &m.id,
-    )
-    .await;
+    let stored = stored_detections(server.db(), &m.id).await;
     assert_eq!(stored as u64, expected_detections, "no detection lost or stored twice");
     let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
     assert!(log.contains("lease expired"), "the doomed worker's leases should have expired");
@@ -56,12 +51,7 @@ async fn restart_mid_mission(name: &str, snapshot_every: u32) {
     let (expected, expected_detections) = in_process(Preset::Small, 44);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics).unwrap();
     assert_eq!(got, expected, "the resumed mission must end exactly as an uninterrupted one");
-    let stored = count(
-        server.db(),
-        "SELECT COUNT(*) FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?)",
-        &m.id,
-    )
-    .await;
+    let stored = stored_detections(server.db(), &m.id).await;
     assert_eq!(stored as u64, expected_detections, "no detection lost or stored twice across the restart");
     let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
     let resumed = log.lines().find(|l| l.contains("mission resumed")).expect("the restarted U0 resumed the mission");
