@@ -19,8 +19,9 @@ pub struct EvalArgs {
     /// A mission spec JSON file to run instead of a preset.
     #[arg(long)]
     mission: Option<PathBuf>,
-    /// Policy: greedy-fine (the paper's), greedy-u0 (U0's queue), auction (the SSI planner),
-    /// no-screening or no-feedback (the ablations), or a learned one: maddpg, iql or cddpg.
+    /// Policy: greedy-fine (the paper's), greedy-coop (decentralised offers), greedy-u0 (U0's
+    /// queue), auction (the SSI planner), no-screening or no-feedback (the ablations), or a learned
+    /// one: maddpg, iql or cddpg.
     #[arg(long, default_value = "greedy-fine")]
     policy: String,
     /// With a learned policy: its file (default: the shipped policy for the scenario).

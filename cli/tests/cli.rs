@@ -70,7 +70,7 @@ fn unknown_names_list_the_choices() {
     let out = kestrel().args(["eval", "--policy", "ppo"]).output().unwrap();
     assert!(
         String::from_utf8_lossy(&out.stderr)
-            .contains("greedy-fine, greedy-u0, auction, no-screening, no-feedback, maddpg, iql, cddpg")
+            .contains("greedy-fine, greedy-coop, greedy-u0, auction, no-screening, no-feedback, maddpg, iql, cddpg")
     );
     let out =
         kestrel().args(["eval", "--policy", "maddpg", "--policy-file", "/nonexistent/p.safetensors"]).output().unwrap();

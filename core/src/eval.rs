@@ -9,7 +9,7 @@ use crate::allocation::NearestFirst;
 use crate::env::{EnvOptions, Environment, FineService};
 use crate::metrics::EpisodeMetrics;
 use crate::mission::MissionSpec;
-use crate::policy::{GreedyFine, Policy};
+use crate::policy::{GreedyCoop, GreedyFine, Policy};
 use crate::preset::Preset;
 use crate::screening::Screener;
 use crate::stats::{self, Summary};
@@ -22,6 +22,10 @@ pub enum Method {
     /// Greedy-Fine as the paper writes it (section 5.3): the detecting UAV keeps its suspects and
     /// serves them nearest first, retaking a view that falls short of Q_th; no cooperation.
     GreedyFine,
+    /// Greedy-Fine's service and flight with decentralised cooperation: a UAV offers the open
+    /// views it keeps to neighbours in range, and a free neighbour takes one
+    /// ([`crate::policy::GreedyCoop`]).
+    GreedyCoop,
     /// Greedy flight on U0's priority queue: the detector takes its first suspect, every other
     /// waits for whichever UAV goes idle (the environment the learned policies were trained in).
     GreedyU0,
@@ -37,13 +41,20 @@ pub enum Method {
 
 impl Method {
     /// Every rule-based method, in table order.
-    pub const ALL: [Method; 5] =
-        [Method::GreedyFine, Method::GreedyU0, Method::Auction, Method::NoScreening, Method::NoFeedback];
+    pub const ALL: [Method; 6] = [
+        Method::GreedyFine,
+        Method::GreedyCoop,
+        Method::GreedyU0,
+        Method::Auction,
+        Method::NoScreening,
+        Method::NoFeedback,
+    ];
 
     /// The method's name as the command line spells it.
     pub fn name(self) -> &'static str {
         match self {
             Method::GreedyFine => "greedy-fine",
+            Method::GreedyCoop => "greedy-coop",
             Method::GreedyU0 => "greedy-u0",
             Method::Auction => "auction",
             Method::NoScreening => "no-screening",
@@ -60,7 +71,7 @@ impl Method {
     pub fn options(self) -> EnvOptions {
         let method = EnvOptions::default();
         match self {
-            Method::GreedyFine => EnvOptions { service: FineService::Detector, ..method },
+            Method::GreedyFine | Method::GreedyCoop => EnvOptions { service: FineService::Detector, ..method },
             Method::GreedyU0 => EnvOptions { service: FineService::U0Queue, ..method },
             Method::Auction => EnvOptions { service: FineService::Auction, ..method },
             Method::NoScreening => EnvOptions { screening: false, ..method },
@@ -70,7 +81,10 @@ impl Method {
 
     /// A fresh policy for this method.
     pub fn policy(self) -> Box<dyn Policy> {
-        Box::new(GreedyFine)
+        match self {
+            Method::GreedyCoop => Box::new(GreedyCoop),
+            _ => Box::new(GreedyFine),
+        }
     }
 }
 

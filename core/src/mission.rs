@@ -174,6 +174,15 @@ pub struct FineSpec {
     pub quality_threshold: f64,
     /// Number of accepted views a fine task needs.
     pub views_required: u32,
+    /// Views a fine task needs when its suspect looks directional (screened as a crack, the
+    /// paper's example of a defect that needs several angles); 0 means `views_required`.
+    #[serde(default)]
+    pub directional_views: u32,
+    /// Steps a UAV holds still on its viewpoint to take one fine image (the step it shoots in
+    /// counts): the long focal length needs a steady platform (eq 3 charges the hover). 0 or 1
+    /// means the image is taken in the step it is shot.
+    #[serde(default)]
+    pub hover_steps: u32,
     /// Least angle in degrees between any two accepted views of one element.
     pub min_view_angle_deg: f64,
     /// Steps from creation after which an unfinished fine task expires (t_deadline).
@@ -192,6 +201,14 @@ pub struct RewardSpec {
     pub collab: f64,
     /// φ3, weight of the energy penalty (eq 22).
     pub energy: f64,
+    /// Weight of the cost of time: each active UAV pays it every step until the mission is
+    /// complete (not in the paper; docs/model.md says why).
+    #[serde(default)]
+    pub time: f64,
+    /// Weight of the uplink cost: a UAV pays it per unit of data it sends (§1's "bandwidth
+    /// consumption", which eq 22 leaves out).
+    #[serde(default)]
+    pub uplink: f64,
 }
 
 impl MissionSpec {

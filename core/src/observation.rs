@@ -56,6 +56,9 @@ pub struct LocalObservation {
     pub views_required: u32,
     /// Unit direction of the latest accepted view (zero if none).
     pub last_view_dir: Vec3,
+    /// Open view slots of the fine tasks it keeps, not counting the one it flies: its backlog,
+    /// what it may offer neighbours (a_coop = 1). Not yet a feature of the learned actors.
+    pub pending_views: u32,
     // Group 2: target region information.
     /// Centre of the task point in work, relative to the UAV (zero when idle).
     pub region_offset: Vec3,
@@ -89,10 +92,14 @@ pub struct LocalObservation {
     pub fine_mode: bool,
     /// False once the battery is empty.
     pub active: bool,
+    /// Holding still while a fine image is exposed (`FineSpec::hover_steps`): its moves and
+    /// shots are ignored until the image is taken. Not yet a feature of the learned actors.
+    pub exposing: bool,
     // Group 4: neighbours.
     /// The nearest UAVs within communication range.
     pub neighbours: [Neighbour; MAX_NEIGHBOURS],
-    /// Offset to the nearest open help request in range, if any.
+    /// Offset to the viewpoint of the nearest view slot offered by a UAV in communication range
+    /// (a_coop = 1), if any: what a_coop = 2 would take.
     pub help_request: Option<Vec3>,
     // Group 5: environment state.
     /// Fraction of inspected elements captured so far.

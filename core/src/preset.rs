@@ -126,14 +126,18 @@ impl Preset {
             screening: ScreeningSpec { threshold_low: 0.6, threshold_high: 0.8 },
             bandwidth: BandwidthSpec { total: 100.0, fine_required: 25.0, report_required: 0.5 },
             energy: EnergySpec { per_distance: 0.5, per_shot: 0.2, per_time: 0.1 },
+            // Each value and its reason from the paper's text: docs/model.md, "Fine tasks".
             fine: FineSpec {
                 quality_threshold: 0.7,
                 views_required: 2,
-                min_view_angle_deg: 30.0,
-                deadline: 150,
+                directional_views: 3,
+                hover_steps: 2,
+                min_view_angle_deg: 60.0,
+                deadline: 40,
                 max_cooperators: 3,
             },
-            reward: RewardSpec { quality: 1.0, collab: 1.0, energy: 0.01 },
+            // docs/model.md, "Rewards": the time and uplink terms are not the paper's.
+            reward: RewardSpec { quality: 1.0, collab: 1.0, energy: 0.01, time: 0.075, uplink: 0.003 },
             communication_range: 300.0,
             min_separation,
             time_step: 1.0,

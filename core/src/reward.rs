@@ -1,4 +1,6 @@
-//! The reward of section 4.1: r_i = φ1 r_quality + φ2 r_collab + φ3 r_energy (eq 20-23).
+//! The reward of section 4.1: r_i = φ1 r_quality + φ2 r_collab + φ3 r_energy (eq 20-23), plus
+//! two terms the paper's objective implies but eq 23 leaves out: the cost of time and of the
+//! uplink (docs/model.md, "Rewards").
 
 use crate::mission::RewardSpec;
 
@@ -8,7 +10,8 @@ pub fn quality(weight: f64, q: f64) -> f64 {
 }
 
 /// Cooperative-completion reward (eq 21): |U_coop| / N_max, paid to every participant when the
-/// fused quality Q_final reaches Q_th.
+/// fused quality Q_final reaches Q_th (the environment pays it only when the helpers made the
+/// task finish sooner than the offering UAV could have alone).
 pub fn collab(cooperators: usize, max_cooperators: u32, q_final: f64, q_threshold: f64) -> f64 {
     if q_final >= q_threshold { cooperators as f64 / f64::from(max_cooperators.max(1)) } else { 0.0 }
 }
@@ -18,7 +21,26 @@ pub fn energy(spent: f64) -> f64 {
     -spent
 }
 
-/// The weighted sum of eq 23.
-pub fn total(weights: &RewardSpec, quality: f64, collab: f64, energy: f64) -> f64 {
-    weights.quality * quality + weights.collab * collab + weights.energy * energy
+/// One UAV's reward terms of one step, before weighting.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Terms {
+    /// r_quality (eq 20).
+    pub quality: f64,
+    /// r_collab (eq 21).
+    pub collab: f64,
+    /// r_energy (eq 22).
+    pub energy: f64,
+    /// −1 for an active UAV in a step of an unfinished mission, else 0.
+    pub time: f64,
+    /// Minus the data it uploaded this step.
+    pub uplink: f64,
+}
+
+/// The weighted sum of eq 23, with the time and uplink terms.
+pub fn total(weights: &RewardSpec, t: &Terms) -> f64 {
+    weights.quality * t.quality
+        + weights.collab * t.collab
+        + weights.energy * t.energy
+        + weights.time * t.time
+        + weights.uplink * t.uplink
 }

@@ -271,6 +271,18 @@ impl MissionSpec {
                 format!("must be in 1..=16, got {}", self.fine.views_required),
             ));
         }
+        if self.fine.directional_views > 16 {
+            return Err(SpecError::new(
+                "fine.directional_views",
+                format!("must be in 0..=16 (0: as views_required), got {}", self.fine.directional_views),
+            ));
+        }
+        if self.fine.hover_steps > 100 {
+            return Err(SpecError::new(
+                "fine.hover_steps",
+                format!("must be in 0..=100, got {}", self.fine.hover_steps),
+            ));
+        }
         finite("fine.min_view_angle_deg", self.fine.min_view_angle_deg)?;
         if !(0.0..=90.0).contains(&self.fine.min_view_angle_deg) {
             return Err(SpecError::new(
@@ -288,6 +300,8 @@ impl MissionSpec {
             ("reward.quality", self.reward.quality),
             ("reward.collab", self.reward.collab),
             ("reward.energy", self.reward.energy),
+            ("reward.time", self.reward.time),
+            ("reward.uplink", self.reward.uplink),
         ] {
             non_negative(name, v)?;
         }

@@ -35,6 +35,9 @@ fn mission() -> kestrel_core::MissionSpec {
         .map(|&element| DefectSpec { element, class: DefectClass::Corrosion, orientation_deg: None })
         .collect();
     spec.uavs.truncate(2);
+    // 22 suspects on one sphere for two UAVs: a deadline that does not bind, so the test is
+    // about cooperation, not expiry.
+    spec.fine.deadline = 400;
     spec.uavs[0].start = Vec3::new(200.0, 250.0, 100.0);
     spec.uavs[1].start = Vec3::new(300.0, 250.0, 100.0);
     spec
@@ -107,5 +110,5 @@ fn two_uavs_views_complete_one_task() {
         .fine_task_reports()
         .find(|f| f.status == kestrel_core::env::FineStatus::Done && f.cooperators.len() == 2)
         .expect("some task should be done by both UAVs");
-    assert_eq!(together.views_done, 2);
+    assert_eq!(together.views_done, 2, "a corrosion suspect needs views_required = 2 views");
 }

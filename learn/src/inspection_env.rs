@@ -6,7 +6,7 @@
 use kestrel_core::allocation::NearestFirst;
 use kestrel_core::env::StepOutcome;
 use kestrel_core::observation::{FEATURES, LocalObservation};
-use kestrel_core::policy::{GreedyFine, Policy, steer};
+use kestrel_core::policy::{GreedyCoop, Policy, steer};
 use kestrel_core::{Action, Coop, EnvOptions, Environment, MissionSpec, Preset, Shoot, Vec3};
 
 use crate::env::{ActionSpec, MultiAgentEnv, StepEnd};
@@ -120,14 +120,15 @@ pub struct InspectionEnv {
     env: Option<Environment>,
     /// Decoded joint action, reused.
     actions: Vec<Action>,
-    /// The demonstrator.
-    greedy: GreedyFine,
+    /// The demonstrator: Greedy-Coop, the strongest rule that runs decentralised (the auction
+    /// needs U0 to plan).
+    greedy: GreedyCoop,
 }
 
 impl InspectionEnv {
     /// Episodes of `preset`, each mission generated from the episode's seed.
     pub fn new(preset: Preset, options: EnvOptions) -> Self {
-        InspectionEnv { preset, options, env: None, actions: Vec::new(), greedy: GreedyFine }
+        InspectionEnv { preset, options, env: None, actions: Vec::new(), greedy: GreedyCoop }
     }
 
     /// The mission of the current episode.

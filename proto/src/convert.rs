@@ -105,6 +105,8 @@ pub fn observation(o: &LocalObservation) -> v1::Observation {
         bandwidth_utilisation: o.bandwidth_utilisation,
         energy_used_fraction: o.energy_used_fraction,
         time_fraction: o.time_fraction,
+        pending_views: o.pending_views,
+        exposing: o.exposing,
     }
 }
 
@@ -151,6 +153,8 @@ pub fn from_observation(o: &v1::Observation) -> LocalObservation {
         bandwidth_utilisation: o.bandwidth_utilisation,
         energy_used_fraction: o.energy_used_fraction,
         time_fraction: o.time_fraction,
+        pending_views: o.pending_views,
+        exposing: o.exposing,
     }
 }
 

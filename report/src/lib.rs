@@ -115,13 +115,15 @@ pub enum Row {
 }
 
 impl Row {
-    /// The report's rows in order: the four methods of figures 7-10, the two rule-based rivals
-    /// the paper lacks (U0's queue and the auction planner), then the two ablations.
-    pub const ALL: [Row; 8] = [
+    /// The report's rows in order: the four methods of figures 7-10, the three rule-based rivals
+    /// the paper lacks (decentralised cooperation, U0's queue and the auction planner), then the
+    /// two ablations.
+    pub const ALL: [Row; 9] = [
         Row::Learned(Algo::Maddpg),
         Row::Rule(Method::GreedyFine),
         Row::Learned(Algo::Iql),
         Row::Learned(Algo::Cddpg),
+        Row::Rule(Method::GreedyCoop),
         Row::Rule(Method::GreedyU0),
         Row::Rule(Method::Auction),
         Row::Rule(Method::NoScreening),
@@ -143,6 +145,7 @@ impl Row {
             Row::Learned(Algo::Iql) => "IQL",
             Row::Learned(Algo::Cddpg) => "Centralized-DDPG",
             Row::Rule(Method::GreedyFine) => "Greedy-Fine",
+            Row::Rule(Method::GreedyCoop) => "Greedy-Coop",
             Row::Rule(Method::GreedyU0) => "Greedy-U0",
             Row::Rule(Method::Auction) => "SSI auction",
             Row::Rule(Method::NoScreening) => "no screening",

@@ -23,7 +23,7 @@ const SIZE: (u32, u32) = (1500, 540);
 static FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
 /// One colour per row of [`Row::ALL`], and per scale in the curve figures.
-const COLOURS: [RGBColor; 8] = [
+const COLOURS: [RGBColor; 9] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -32,6 +32,7 @@ const COLOURS: [RGBColor; 8] = [
     RGBColor(188, 189, 34),
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
 ];
 
 fn register_font() {
@@ -221,6 +222,7 @@ fn short(c: Row) -> &'static str {
         "Centralized-DDPG" => "C-DDPG",
         "Greedy-Fine" => "Greedy",
         "Greedy-U0" => "G-U0",
+        "Greedy-Coop" => "G-Coop",
         "SSI auction" => "SSI",
         "no screening" => "no-scr",
         "no feedback" => "no-fb",
@@ -322,7 +324,7 @@ pub fn sensitivity(path: &Path, sweep: &Sweep) -> Result<(), String> {
         empty(&root, "sensitivity")?;
         return root.present().map_err(text);
     };
-    for (panel, rival) in body.split_evenly((2, 2)).iter().zip(RIVALS) {
+    for (panel, rival) in body.split_evenly((2, 3)).iter().zip(RIVALS) {
         let mut chart = ChartBuilder::on(panel)
             .caption(format!("vs {rival}"), ("sans-serif", 20))
             .margin(12)

@@ -20,8 +20,8 @@ use serde::Serialize;
 
 use crate::{ReportConfig, ReportError};
 
-/// Required angles between the two views of a fine task, in degrees (the presets use 30).
-pub const ANGLES_DEG: [f64; 4] = [20.0, 30.0, 45.0, 60.0];
+/// Required angles between any two views of a fine task, in degrees (the presets use 60).
+pub const ANGLES_DEG: [f64; 4] = [30.0, 45.0, 60.0, 75.0];
 /// Fleet sizes (the preset flies 7).
 pub const FLEETS: [usize; 3] = [5, 7, 9];
 /// The preset whose layouts the sweep flies.
@@ -29,7 +29,7 @@ pub const PRESET: Preset = Preset::PaperDefault;
 /// The learner whose gain is shown.
 pub const LEARNER: Algo = Algo::Maddpg;
 /// The methods it is compared with, in panel order.
-pub const RIVALS: [&str; 4] = ["greedy-fine", "greedy-u0", "auction", "iql"];
+pub const RIVALS: [&str; 5] = ["greedy-fine", "greedy-coop", "greedy-u0", "auction", "iql"];
 /// Most episodes per method and setting: the sweep is 60 evaluations, so it is bounded on its
 /// own whatever a report asks for.
 pub const MAX_EPISODES: u32 = 20;

@@ -44,8 +44,11 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
     })
     .unwrap();
     let evaluated: Vec<&str> = report.cells.iter().filter(|c| c.eval.is_some()).map(|c| c.method.as_str()).collect();
-    assert_eq!(evaluated, ["maddpg", "greedy-fine", "greedy-u0", "auction", "no-screening", "no-feedback"]);
-    assert_eq!(seen, 6 * 3, "progress after every episode");
+    assert_eq!(
+        evaluated,
+        ["maddpg", "greedy-fine", "greedy-coop", "greedy-u0", "auction", "no-screening", "no-feedback"]
+    );
+    assert_eq!(seen, 7 * 3, "progress after every episode");
     for cell in report.cells.iter().filter(|c| c.eval.is_none()) {
         let why = cell.missing.as_deref().unwrap();
         assert!(why.contains("kestrel train --algo") && why.contains(&cell.method), "{why}");
@@ -66,7 +69,7 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
         }
     }
     let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-    assert_eq!(episodes.lines().count(), 1 + 6 * 3);
+    assert_eq!(episodes.lines().count(), 1 + 7 * 3);
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     for c in Row::ALL {
         assert!(md.contains(c.label()), "summary names {}", c.label());

@@ -82,19 +82,40 @@ impl Environment {
                     let dir = (p - grid.point(f.element as usize)).normalize();
                     let on_viewpoint =
                         (self.slot_viewpoint(task, slot) - p).norm() <= crate::observation::ARRIVAL_TOLERANCE;
-                    self.pending[i] = Some(PendingView {
-                        task,
-                        slot,
-                        q_shot: e.quality,
-                        dir,
-                        view_local: e.view_local,
-                        on_viewpoint,
-                    });
-                    self.demands[i] += self.spec.bandwidth.fine_required;
+                    let view =
+                        PendingView { task, slot, q_shot: e.quality, dir, view_local: e.view_local, on_viewpoint };
+                    match self.spec.fine.hover_steps {
+                        0 | 1 => {
+                            self.pending[i] = Some(view);
+                            self.demands[i] += self.spec.bandwidth.fine_required;
+                        }
+                        h => self.uavs[i].exposure = Some(Exposure { view, steps_left: h - 1 }),
+                    }
                 }
             }
         }
         self.frames[i] = frame;
+    }
+
+    /// One more step of UAV i's fine exposure: when it has held still long enough the image is
+    /// taken and goes up this step, if the UAV still holds the view it was shot for (the task
+    /// may have expired or been completed meanwhile). A grounded UAV's exposure is lost.
+    pub(super) fn continue_exposure(&mut self, i: usize) {
+        let Some(mut x) = self.uavs[i].exposure.take() else { return };
+        if self.uavs[i].ledger.depleted() {
+            return;
+        }
+        x.steps_left = x.steps_left.saturating_sub(1);
+        if x.steps_left > 0 {
+            self.uavs[i].exposure = Some(x);
+            return;
+        }
+        let holds = matches!(self.uavs[i].assignment,
+            Assignment::Fine { task, slot } if task == x.view.task && slot == x.view.slot);
+        if holds {
+            self.pending[i] = Some(x.view);
+            self.demands[i] += self.spec.bandwidth.fine_required;
+        }
     }
 
     /// Keeps the screening of the best-quality image of an element: U0's identification.

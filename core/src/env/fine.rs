@@ -26,12 +26,21 @@ impl Environment {
         el.fine_task = Some(id);
         // Without the loop no priority is known: every task ranks alike, oldest first.
         let priority = if self.options.feedback { feedback::priority(el.weight) } else { 0.0 };
-        let slots = self.view_slots(task as usize, element as usize);
+        // A suspect that looks like a crack (directional) needs more angles.
+        let fs = &self.spec.fine;
+        let views = if fs.directional_views > 0 && screening::top_class(scores) == DefectClass::Crack {
+            fs.directional_views
+        } else {
+            fs.views_required
+        };
+        let slots = self.view_slots(task as usize, element as usize, views as usize);
         self.fine.push(FineTask {
             task,
             element,
             detector,
             deadline: self.step + self.spec.fine.deadline,
+            offered_by: None,
+            solo_finish: None,
             priority,
             slots,
             views: Vec::new(),
@@ -57,9 +66,8 @@ impl Environment {
     /// The views a fine task needs: directions tilted from the element normal so that any two
     /// are at least the least view angle apart, each at a distance where a head-on-equivalent
     /// shot at the longest focal length reaches Q_th plus a margin.
-    pub(super) fn view_slots(&self, task: usize, element: usize) -> Vec<ViewSlot> {
+    pub(super) fn view_slots(&self, task: usize, element: usize, k: usize) -> Vec<ViewSlot> {
         let grid = &self.grids[task];
-        let k = self.spec.fine.views_required as usize;
         let n = grid.normals[element];
         let east = grid.east[element];
         let up = n.cross(&east);
@@ -223,17 +231,18 @@ impl Environment {
 
     /// The sequential single-item auction over every open view slot ([`crate::auction`]): each
     /// active UAV bids from where it will be free (its position, or the end of the slot it flies
-    /// to now), at its speed limit, with one step per shot; a slot must be shot before its task's
+    /// to now), at its speed limit, holding still `hover_steps` per shot; a slot must be shot before its task's
     /// deadline. Each UAV's plan is replaced by what it wins.
     fn run_auction(&mut self) {
         self.replan = false;
         let dt = self.spec.time_step;
+        let shot = dt * f64::from(self.spec.fine.hover_steps.max(1));
         let mut items = Vec::new();
         let mut keys = Vec::new();
         for id in 0..self.fine.len() as u32 {
             let deadline = f64::from(self.fine[id as usize].deadline.saturating_sub(self.step)) * dt;
             for k in self.open_slots(id) {
-                items.push(auction::Item { position: self.slot_viewpoint(id, k), deadline, service: dt });
+                items.push(auction::Item { position: self.slot_viewpoint(id, k), deadline, service: shot });
                 keys.push((id, k));
             }
         }
@@ -247,7 +256,8 @@ impl Environment {
             let (start, ready_in) = match u.assignment {
                 Assignment::Fine { task, slot } => {
                     let vp = self.slot_viewpoint(task, slot);
-                    (vp, (vp - u.position).norm() / speed.max(1e-9) + dt)
+                    let left = u.exposure.map_or(shot, |x| f64::from(x.steps_left) * dt);
+                    (vp, (vp - u.position).norm() / speed.max(1e-9) + left)
                 }
                 _ => (u.position, 0.0),
             };
@@ -266,6 +276,7 @@ impl Environment {
     /// Ends UAV i's fine work: it resumes its suspended survey, if any, or becomes idle.
     pub(super) fn release_from_fine(&mut self, i: usize) {
         let u = &mut self.uavs[i];
+        u.exposure = None;
         u.assignment = match u.suspended_coarse.take() {
             Some(j) if !self.surveys[j].done => Assignment::Coarse(j),
             Some(j) => {
@@ -330,11 +341,17 @@ impl Environment {
         f.views.push(view.dir);
         slot.done = true;
         slot.holder = None;
-        if f.views.len() >= self.spec.fine.views_required as usize {
+        if f.views.len() >= f.slots.len() {
             f.status = FineStatus::Done;
             f.help_requested = false;
-            let r =
-                reward::collab(f.coop.len(), self.spec.fine.max_cooperators, q_final, self.spec.fine.quality_threshold);
+            // Eq 21, paid only when the helpers' views completed the task sooner than the
+            // offering UAV could have alone.
+            let sooner = f.coop.len() >= 2 && f.solo_finish.is_some_and(|s| self.step < s);
+            let r = if sooner {
+                reward::collab(f.coop.len(), self.spec.fine.max_cooperators, q_final, self.spec.fine.quality_threshold)
+            } else {
+                0.0
+            };
             let members: Vec<usize> = f.coop.iter().map(|&(u, _)| u).collect();
             for s in f.slots.iter_mut() {
                 s.holder = None;

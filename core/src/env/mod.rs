@@ -55,7 +55,7 @@ mod survey;
 pub use report::{ElementReport, FineTaskReport, UavReport};
 pub use snapshot::{EnvSnapshot, RestoreError};
 pub use state::FineStatus;
-use state::{Assignment, CoarseSurvey, ElementState, FineTask, PendingView, UavState, ViewSlot};
+use state::{Assignment, CoarseSurvey, ElementState, Exposure, FineTask, PendingView, UavState, ViewSlot};
 
 /// Coarse viewpoints per task point: directions spread over the sphere (Fibonacci lattice).
 const COARSE_VIEWPOINTS: usize = 14;
@@ -142,7 +142,7 @@ pub struct EnvOptions {
 
 impl Default for EnvOptions {
     fn default() -> Self {
-        EnvOptions { screening: true, feedback: true, control_uplink: false, service: FineService::U0Queue }
+        EnvOptions { screening: true, feedback: true, control_uplink: false, service: FineService::Detector }
     }
 }
 
@@ -151,12 +151,14 @@ impl Default for EnvOptions {
 pub enum FineService {
     /// U0's priority queue: the detecting UAV takes a new suspect at once only when it has no
     /// fine task; every other suspect waits in U0's queue for whichever UAV goes idle, however
-    /// far (`greedy-u0`; the learned policies were trained under it).
-    #[default]
+    /// far (`greedy-u0`; the shipped learned policies were trained under it, before issue 12).
     U0Queue,
-    /// The paper's Greedy-Fine: the detecting UAV keeps every suspect it finds, serves their view
-    /// slots nearest first and retakes a view that falls short of Q_th; nobody else takes them
-    /// (unless it is grounded: then they go to U0's queue).
+    /// Decentralised service, the method's (section 4.1): the detecting UAV keeps every suspect
+    /// it finds and serves their view slots nearest first, retaking a view that falls short of
+    /// Q_th; it may offer open views to neighbours in range (a_coop = 1), and a free neighbour
+    /// may take one (a_coop = 2). U0 relays offers and assigns nothing (only a grounded UAV's
+    /// suspects are handed to the nearest active UAV). Greedy-Fine never offers.
+    #[default]
     Detector,
     /// A sequential single-item auction over view slots ([`crate::auction`]), re-run whenever
     /// the set of open slots changes: each UAV serves the slots it won, in its plan's order.
@@ -398,6 +400,7 @@ impl Environment {
                 reward_sum: 0.0,
                 own: Vec::new(),
                 plan: Vec::new(),
+                exposure: None,
             })
             .collect();
         self.step = 0;
@@ -527,9 +530,9 @@ impl Environment {
         self.touched.clear();
         let dt = self.spec.time_step;
 
-        // Resolution changes (a_shoot = 2).
+        // Resolution changes (a_shoot = 2); not while a fine image is being exposed.
         for (u, a) in self.uavs.iter_mut().zip(actions) {
-            if !u.ledger.depleted() && a.shoot == Shoot::AdjustResolution {
+            if !u.ledger.depleted() && u.exposure.is_none() && a.shoot == Shoot::AdjustResolution {
                 u.fine_mode = !u.fine_mode;
             }
         }
@@ -537,7 +540,8 @@ impl Environment {
         // Moves (eq 14), shortened to what the battery can pay for.
         let e_fly = self.spec.energy.per_distance;
         for (i, (u, a)) in self.uavs.iter().zip(actions).enumerate() {
-            self.proposed[i] = if u.ledger.depleted() {
+            // A UAV exposing a fine image holds still.
+            self.proposed[i] = if u.ledger.depleted() || u.exposure.is_some() {
                 u.position
             } else {
                 let mut v = kinematics::clip_speed(a.movement, self.spec.uavs[i].max_speed) * dt;
@@ -565,6 +569,10 @@ impl Environment {
             self.spent[i] += u.ledger.spend(Spend::Hover, self.spec.energy.per_time * dt);
         }
         for i in 0..n {
+            if self.uavs[i].exposure.is_some() {
+                self.continue_exposure(i);
+                continue;
+            }
             let u = &self.uavs[i];
             if actions[i].shoot != Shoot::Capture || u.ledger.depleted() {
                 continue;
@@ -675,9 +683,17 @@ impl Environment {
         self.allocate_idle();
         self.check_completion();
 
+        // The step's time is charged to every UAV that was active in an unfinished mission
+        // (the step that completes it included).
         for i in 0..n {
-            let r =
-                reward::total(&self.spec.reward, self.r_quality[i], self.r_collab[i], reward::energy(self.spent[i]));
+            let terms = reward::Terms {
+                quality: self.r_quality[i],
+                collab: self.r_collab[i],
+                energy: reward::energy(self.spent[i]),
+                time: if self.spent[i] > 0.0 || !self.uavs[i].ledger.depleted() { -1.0 } else { 0.0 },
+                uplink: -self.allocations[i] * dt,
+            };
+            let r = reward::total(&self.spec.reward, &terms);
             self.rewards[i] = r;
             self.uavs[i].reward_sum += r;
         }

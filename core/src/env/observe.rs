@@ -109,6 +109,7 @@ impl Environment {
                     o.deadline_left =
                         f64::from(f.deadline.saturating_sub(self.step)) / f64::from(self.spec.fine.deadline);
                     o.views_done = f.views.len() as u32;
+                    o.views_required = f.slots.len() as u32;
                     o.last_view_dir = f.views.last().copied().unwrap_or_else(Vec3::zeros);
                     o.region_offset = grid.center - p;
                     o.region_radius = grid.radius;
@@ -147,8 +148,10 @@ impl Environment {
                 }
             }
             if any_request {
-                o.help_request = self.nearest_request(i).map(|(_, off)| off);
+                o.help_request = self.nearest_request(i).map(|(_, _, off)| off);
             }
+            o.pending_views = self.pending_views(i);
+            o.exposing = self.uavs[i].exposure.is_some();
             self.observations[i] = o;
         }
     }

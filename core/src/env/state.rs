@@ -62,6 +62,19 @@ pub(super) struct UavState {
     /// The view slots (task, slot) it won, in service order ([`super::FineService::Auction`]).
     #[serde(default)]
     pub(super) plan: Vec<(u32, usize)>,
+    /// A fine image being exposed: the UAV holds still until it is taken.
+    #[serde(default)]
+    pub(super) exposure: Option<Exposure>,
+}
+
+/// A fine image in the making: shot on the viewpoint, taken after the UAV has held still for
+/// `FineSpec::hover_steps` steps (the shooting step counts), then uploaded.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub(super) struct Exposure {
+    /// The view it will deliver.
+    pub(super) view: PendingView,
+    /// Steps still to hold after this one.
+    pub(super) steps_left: u32,
 }
 
 /// One surface element c_{d,b}.
@@ -151,9 +164,17 @@ pub(super) struct FineTask {
     pub(super) detector: usize,
     /// Step by which it must be done.
     pub(super) deadline: u32,
+    /// The UAV that offered its open views to neighbours (a_coop = 1), if any.
+    #[serde(default)]
+    pub(super) offered_by: Option<usize>,
+    /// When a helper first joined: the step by which the offering UAV alone would have taken
+    /// every view still open then. Eq 21 is paid only if the task is done sooner.
+    #[serde(default)]
+    pub(super) solo_finish: Option<u32>,
     /// U0's priority: the element's updated weight.
     pub(super) priority: f64,
-    /// The views it needs, each with its holder and attempts.
+    /// The views it needs (one accepted view per slot; more for a suspect that looks
+    /// directional), each with its holder and attempts.
     pub(super) slots: Vec<ViewSlot>,
     /// Unit directions of accepted views, Φ_done (eq 16).
     pub(super) views: Vec<Vec3>,
@@ -166,7 +187,7 @@ pub(super) struct FineTask {
 }
 
 /// A fine view waiting for its upload to finish.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub(super) struct PendingView {
     /// Fine task id.
     pub(super) task: u32,

@@ -27,7 +27,7 @@ fn idle_movement(o: &LocalObservation) -> Vec3 {
 }
 
 /// Greedy-Fine's choice for one UAV.
-fn act_one(o: &LocalObservation) -> Action {
+pub(super) fn act_one(o: &LocalObservation) -> Action {
     if !o.active {
         return Action::default();
     }

@@ -2,9 +2,11 @@
 //! ones live here, one per file; learned ones (MADDPG-Fine, IQL, Centralized-DDPG) live in
 //! kestrel-learn behind the same trait.
 
+mod greedy_coop;
 mod greedy_fine;
 mod steering;
 
+pub use greedy_coop::GreedyCoop;
 pub use greedy_fine::GreedyFine;
 pub use steering::steer;
 
