@@ -46,9 +46,23 @@ impl Environment {
     /// Open view slots UAV i keeps and is not flying now: its backlog (the observation's
     /// `pending_views`).
     pub(super) fn pending_views(&self, i: usize) -> u32 {
-        self.offerable(i)
-            .into_iter()
-            .map(|id| self.fine[id as usize].slots.iter().filter(|s| !s.done && s.holder.is_none()).count() as u32)
+        let u = &self.uavs[i];
+        let current = match u.assignment {
+            Assignment::Fine { task, .. } if !u.own.contains(&task) => Some(task),
+            _ => None,
+        };
+        // Every step, for every UAV: no allocation (`offerable` builds a list).
+        u.own
+            .iter()
+            .chain(current.as_ref())
+            .map(|&id| {
+                let f = &self.fine[id as usize];
+                if matches!(f.status, FineStatus::Queued | FineStatus::Active) {
+                    f.slots.iter().filter(|s| !s.done && s.holder.is_none()).count() as u32
+                } else {
+                    0
+                }
+            })
             .sum()
     }
 
