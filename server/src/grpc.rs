@@ -335,6 +335,7 @@ fn caller<T>(request: &Request<T>) -> Result<crate::auth::Principal, Status> {
 /// Routes of the gRPC server: Kestrel's services (messages up to `limit` bytes), health and reflection.
 pub fn routes(app: Arc<App>, limit: usize) -> Result<tonic::service::Routes, tonic_reflection::server::Error> {
     let auth = app.auth.clone();
+    let telemetry = app.telemetry.clone();
     use kestrel_proto::v1::agent_service_server::AgentServiceServer;
     use kestrel_proto::v1::job_service_server::JobServiceServer;
     use kestrel_proto::v1::mission_service_server::MissionServiceServer;
@@ -356,5 +357,6 @@ pub fn routes(app: Arc<App>, limit: usize) -> Result<tonic::service::Routes, ton
         .add_service(JobServiceServer::new(services).max_decoding_message_size(limit))
         .into_axum_router()
         .layer(axum::middleware::from_fn_with_state(auth, crate::auth::grpc_middleware))
+        .layer(axum::middleware::from_fn_with_state(telemetry, crate::telemetry::grpc_latency))
         .into())
 }

@@ -12,6 +12,7 @@ use tokio::sync::watch;
 use crate::error::ApiError;
 use crate::registry::Registry;
 use crate::store::{JobRecord, Store};
+use crate::telemetry::Telemetry;
 
 /// Job kinds this U0 accepts.
 pub const KINDS: [&str; 3] = ["eval", "report", "train"];
@@ -22,6 +23,8 @@ pub struct Jobs {
     registry: Arc<Registry>,
     /// Jobs one token may have queued or running.
     quota: u32,
+    /// Where workers' job reports are counted.
+    telemetry: Arc<Telemetry>,
     /// Bumped whenever any job or job metric changes, so watchers re-read.
     changed: watch::Sender<u64>,
 }
@@ -57,8 +60,8 @@ fn ended(status: &str) -> bool {
 
 impl Jobs {
     /// An empty queue over `store`.
-    pub fn new(store: Store, registry: Arc<Registry>, quota: u32) -> Self {
-        Jobs { store, registry, quota, changed: watch::channel(0).0 }
+    pub fn new(store: Store, registry: Arc<Registry>, quota: u32, telemetry: Arc<Telemetry>) -> Self {
+        Jobs { store, registry, quota, telemetry, changed: watch::channel(0).0 }
     }
 
     /// A receiver that changes whenever a job or metric changes.
@@ -136,6 +139,12 @@ impl Jobs {
             return Err(ApiError::invalid("metrics", "every metric needs a name and a finite value"));
         }
         self.store.insert_job_metrics(&job.id, &metrics).await?;
+        if !metrics.is_empty() {
+            // One report per episode; its steps under a name ending in `steps` (`mission/steps`,
+            // `eval/steps`), where the job reports them.
+            let steps = metrics.iter().find(|(_, name, _)| name.ends_with("/steps")).map(|(_, _, v)| *v);
+            self.telemetry.record_job_update(&job.kind, steps);
+        }
         if u.done {
             let status = if u.error.is_some() { "failed" } else { "succeeded" };
             self.store.update_job(&job.id, status, Some(worker), u.result_json.as_deref(), u.error.as_deref()).await?;

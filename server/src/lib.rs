@@ -13,6 +13,7 @@
 //! - [`jobs`]: the job queue (evaluation now, training later) and its dispatch to workers.
 //! - [`grpc`]: the mission, agent and job services, health and reflection.
 //! - [`rest`]: the REST API and its OpenAPI document.
+//! - [`telemetry`]: the Prometheus metrics at `/metrics` and the request-latency middlewares.
 //! - [`tls`]: TLS for both APIs from one certificate.
 //! - [`error`]: the one error type, as JSON for REST and as a status for gRPC.
 
@@ -27,6 +28,7 @@ pub mod registry;
 pub mod rest;
 pub mod runner;
 pub mod store;
+pub mod telemetry;
 pub mod tls;
 pub mod views;
 
@@ -50,6 +52,8 @@ pub struct App {
     pub jobs: Arc<jobs::Jobs>,
     /// The tokens U0 accepts.
     pub auth: Arc<auth::Auth>,
+    /// What `/metrics` exports.
+    pub telemetry: Arc<telemetry::Telemetry>,
 }
 
 /// Why the server could not start.
@@ -95,16 +99,26 @@ pub struct Running {
 pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     let store = store::Store::open(&config.database).await?;
     let registry = Arc::new(registry::Registry::new(config.lease_ttl));
+    let telemetry = telemetry::Telemetry::new();
     let pace = runner::Pace {
         step_timeout: config.step_timeout,
         answer_timeout: config.answer_timeout,
         snapshot_every: config.snapshot_every,
     };
-    let missions = Arc::new(missions::Missions::new(store.clone(), registry.clone(), pace, config.limits));
-    let jobs = Arc::new(jobs::Jobs::new(store.clone(), registry.clone(), config.limits.jobs_per_token));
+    let missions =
+        Arc::new(missions::Missions::new(store.clone(), registry.clone(), pace, config.limits, telemetry.clone()));
+    let jobs =
+        Arc::new(jobs::Jobs::new(store.clone(), registry.clone(), config.limits.jobs_per_token, telemetry.clone()));
     let auth = auth::Auth::load(store.clone(), config.limits.requests_per_second).await?;
     tokio::spawn(auth.clone().reload_forever());
-    let app = Arc::new(App { store, registry, missions: missions.clone(), jobs: jobs.clone(), auth: auth.clone() });
+    let app = Arc::new(App {
+        store,
+        registry,
+        missions: missions.clone(),
+        jobs: jobs.clone(),
+        auth: auth.clone(),
+        telemetry: telemetry.clone(),
+    });
 
     let resumed = missions.resume_all().await.map_err(|e| ServerError::Resume(e.message))?;
     if resumed > 0 {
@@ -128,6 +142,7 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
 
     let router = rest::router(app.clone(), config.max_body_bytes)
         .layer(axum::middleware::from_fn_with_state(auth, auth::rest_middleware))
+        .route_layer(axum::middleware::from_fn_with_state(telemetry.clone(), telemetry::http_latency))
         .layer(axum::middleware::from_fn_with_state(config.http_timeouts.request, listen::request_deadline))
         .layer(tower_http::trace::TraceLayer::new_for_http());
     let rest_tls = config.tls.as_ref().map(tls::TlsIdentity::rest_acceptor).transpose()?;

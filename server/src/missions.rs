@@ -51,6 +51,8 @@ pub struct Missions {
     limits: crate::config::Limits,
     /// The missions' latest rows, for readers.
     views: Arc<crate::views::MissionViews>,
+    /// Where the runners count what their steps did.
+    telemetry: Arc<crate::telemetry::Telemetry>,
     runners: Mutex<HashMap<String, Handle>>,
 }
 
@@ -83,8 +85,10 @@ impl Missions {
         registry: Arc<Registry>,
         pace: crate::runner::Pace,
         limits: crate::config::Limits,
+        telemetry: Arc<crate::telemetry::Telemetry>,
     ) -> Self {
         Missions {
+            telemetry,
             store,
             registry,
             limits,
@@ -191,10 +195,12 @@ impl Missions {
             lockstep,
             pace: self.pace,
             stored_fine: if stored.is_empty() { Vec::new() } else { env.fine_task_reports().collect() },
+            counted: env.metrics(),
             env,
             store: self.store.clone(),
             views: self.views.clone(),
             registry: self.registry.clone(),
+            telemetry: self.telemetry.clone(),
             inbox,
             progress,
             cancel: cancel.clone(),

@@ -101,6 +101,23 @@ struct Inner {
     /// (mission, uav) → lease.
     leases: BTreeMap<(String, u32), Lease>,
     sessions: u64,
+    /// UAV leases that lapsed because their holder went silent, since start.
+    lapsed: u64,
+    /// UAV leases taken back because their holder did not answer in time, since start.
+    unanswered: u64,
+}
+
+/// What [`Registry::stats`] counts, for `/metrics`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RegistryStats {
+    /// Workers with a session open.
+    pub workers_connected: u64,
+    /// Live UAV leases.
+    pub uav_leases: u64,
+    /// UAV leases that lapsed because their holder went silent, since start.
+    pub leases_lapsed: u64,
+    /// UAV leases taken back because their holder did not answer in time, since start.
+    pub leases_unanswered: u64,
 }
 
 /// The registry; shared by the gRPC services and the mission runners.
@@ -119,6 +136,18 @@ impl Registry {
     /// Lease duration.
     pub fn ttl(&self) -> Duration {
         self.ttl
+    }
+
+    /// Connected workers, live leases and the leases lost so far.
+    pub fn stats(&self) -> RegistryStats {
+        let g = self.lock();
+        let now = Instant::now();
+        RegistryStats {
+            workers_connected: g.workers.values().filter(|w| w.outbox.is_some()).count() as u64,
+            uav_leases: g.leases.values().filter(|l| l.expires > now).count() as u64,
+            leases_lapsed: g.lapsed,
+            leases_unanswered: g.unanswered,
+        }
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
@@ -177,6 +206,7 @@ impl Registry {
         let key = (mission.to_string(), uav);
         if g.leases.get(&key).is_some_and(|l| l.worker == worker) {
             g.leases.remove(&key);
+            g.unanswered += 1;
         }
         let until = Instant::now() + self.ttl;
         if let Some(w) = g.workers.get_mut(worker) {
@@ -232,6 +262,7 @@ impl Registry {
             Some(l) => {
                 tracing::warn!(mission, uav, worker = %l.worker, "lease expired");
                 g.leases.remove(&key);
+                g.lapsed += 1;
                 None
             }
             None => None,
@@ -253,6 +284,7 @@ impl Registry {
     pub fn assign(&self, mission: &str, uavs: &[u32], fleet: u32, policy: &str) {
         let mut g = self.lock();
         let now = Instant::now();
+        let before = g.leases.len();
         g.leases.retain(|(m, uav), l| {
             let live = l.expires > now;
             if !live {
@@ -260,6 +292,7 @@ impl Registry {
             }
             live
         });
+        g.lapsed += (before - g.leases.len()) as u64;
         let mut load: HashMap<String, u32> = HashMap::new();
         for l in g.leases.values() {
             *load.entry(l.worker.clone()).or_default() += 1;

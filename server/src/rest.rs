@@ -7,7 +7,7 @@ use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, PathRejection, QueryRejection};
 use axum::extract::{DefaultBodyLimit, Path, Query, State};
 use axum::http::{HeaderMap, StatusCode};
-use axum::response::IntoResponse;
+use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::{Extension, Json, Router};
 use serde::{Deserialize, Serialize};
@@ -528,7 +528,8 @@ async fn job_metrics(
         get_job,
         job_metrics,
         healthz,
-        readyz
+        readyz,
+        metrics
     ),
     components(schemas(ErrorBody, ApiError)),
     modifiers(&BearerAuth),
@@ -618,6 +619,17 @@ async fn readyz(State(app): State<Arc<App>>) -> (StatusCode, Json<ReadinessView>
     (if view.ready { StatusCode::OK } else { StatusCode::SERVICE_UNAVAILABLE }, Json(view))
 }
 
+/// Prometheus metrics in the text exposition format (0.0.4): missions and jobs by status,
+/// workers and leases, detections, screening confidences, fine tasks, uplink and energy, job
+/// progress, request latencies. Needs a viewer or operator token.
+#[utoipa::path(get, path = "/metrics",
+    responses((status = 200, body = String, content_type = "text/plain; version=0.0.4"), (status = 401, body = ErrorBody)))]
+async fn metrics(State(app): State<Arc<App>>) -> Result<Response, ApiError> {
+    let counts = app.store.status_counts().await?;
+    let body = app.telemetry.encode(&counts, app.registry.stats());
+    Ok(([(axum::http::header::CONTENT_TYPE, crate::telemetry::Telemetry::content_type())], body).into_response())
+}
+
 /// Liveness: the process answers. Open.
 #[utoipa::path(get, path = "/healthz", security(()), responses((status = 200, body = String, content_type = "text/plain")))]
 async fn healthz() -> &'static str {
@@ -644,6 +656,7 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .route("/jobs/{id}", get(get_job))
         .route("/jobs/{id}/metrics", get(job_metrics))
         .route("/openapi.json", get(openapi_json))
+        .route("/metrics", get(metrics))
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
         .fallback(not_found)

@@ -113,6 +113,8 @@ pub struct Runner {
     pub views: Arc<crate::views::MissionViews>,
     /// Workers and leases.
     pub registry: Arc<Registry>,
+    /// Where each committed step is counted for `/metrics`.
+    pub telemetry: Arc<crate::telemetry::Telemetry>,
     /// Messages from workers.
     pub inbox: mpsc::UnboundedReceiver<Inbound>,
     /// The step last committed, for watchers.
@@ -125,6 +127,9 @@ pub struct Runner {
     pub stored_fine: Vec<FineTaskReport>,
     /// Detection batches of the step in progress, waiting for its commit to be acknowledged.
     pub accepted: Vec<AcceptedBatch>,
+    /// The episode's metrics as last counted in [`Runner::telemetry`] (at start or resume, the
+    /// environment's own: a resumed mission's earlier steps were counted by an earlier U0).
+    pub counted: kestrel_core::metrics::EpisodeMetrics,
 }
 
 /// A checked detection batch, stored with its step and acknowledged after the commit.
@@ -423,7 +428,8 @@ impl Runner {
         } else {
             (None, Vec::new(), Vec::new(), Vec::new(), None, None)
         };
-        let metrics = serde_json::to_string(&self.env.metrics())?;
+        let episode = self.env.metrics();
+        let metrics = serde_json::to_string(&episode)?;
         let accepted = std::mem::take(&mut self.accepted);
         let detections: Vec<(u32, u32, &[DetectionRow])> =
             accepted.iter().map(|a| (a.step, a.uav, a.rows.as_slice())).collect();
@@ -439,6 +445,9 @@ impl Runner {
                 &uavs,
             )
             .await?;
+        let confidences = accepted.iter().flat_map(|a| a.rows.iter().map(|r| kestrel_core::screening::c_coarse(&r.3)));
+        self.telemetry.record_step(confidences, &self.counted, &episode);
+        self.counted = episode;
         for a in accepted {
             let _ = a.reply.send(Ok(()));
         }

@@ -31,6 +31,15 @@ pub struct Store {
     pool: SqlitePool,
 }
 
+/// What [`Store::status_counts`] found: (status, count) of missions and of jobs.
+#[derive(Clone, Debug, Default)]
+pub struct StatusCounts {
+    /// Missions by status.
+    pub missions: Vec<(String, u64)>,
+    /// Jobs by status.
+    pub jobs: Vec<(String, u64)>,
+}
+
 /// What [`Store::readiness`] found.
 #[derive(Clone, Debug)]
 pub struct Readiness {
@@ -303,6 +312,20 @@ impl Store {
             .map(|r| r.get::<i64, _>(0) as usize)
             .map_err(|e| e.to_string());
         Readiness { writable, applied, known }
+    }
+
+    /// How many missions and jobs there are in each status, for `/metrics`.
+    pub async fn status_counts(&self) -> Result<StatusCounts> {
+        let count = |sql: &'static str| async move {
+            let rows = sqlx::query(sql).fetch_all(&self.pool).await?;
+            Ok::<_, sqlx::Error>(
+                rows.iter().map(|r| (r.get::<String, _>(0), r.get::<i64, _>(1).max(0) as u64)).collect(),
+            )
+        };
+        Ok(StatusCounts {
+            missions: count("SELECT status, COUNT(*) FROM missions GROUP BY status").await?,
+            jobs: count("SELECT status, COUNT(*) FROM jobs GROUP BY status").await?,
+        })
     }
 
     /// A write transaction, taking the write lock up front (BEGIN IMMEDIATE): a deferred one that

@@ -7,6 +7,7 @@ mod hostile;
 mod learned;
 mod limits;
 mod missions;
+mod observability;
 mod protocol;
 mod resilience;
 mod screener;
