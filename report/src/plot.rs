@@ -324,13 +324,14 @@ pub fn sensitivity(path: &Path, sweep: &Sweep) -> Result<(), String> {
         empty(&root, "sensitivity")?;
         return root.present().map_err(text);
     };
+    let (x0, x1) = (ANGLES_DEG[0] - 5.0, ANGLES_DEG[ANGLES_DEG.len() - 1] + 5.0);
     for (panel, rival) in body.split_evenly((2, 3)).iter().zip(RIVALS) {
         let mut chart = ChartBuilder::on(panel)
             .caption(format!("vs {rival}"), ("sans-serif", 20))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(70)
-            .build_cartesian_2d(15.0..65.0, y0..y1)
+            .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(text)?;
         chart
             .configure_mesh()
@@ -341,7 +342,7 @@ pub fn sensitivity(path: &Path, sweep: &Sweep) -> Result<(), String> {
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(text)?;
-        chart.draw_series(LineSeries::new([(15.0, 0.0), (65.0, 0.0)], BLACK.mix(0.5))).map_err(text)?;
+        chart.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.5))).map_err(text)?;
         for (k, &uavs) in FLEETS.iter().enumerate() {
             let colour = COLOURS[k % COLOURS.len()];
             let points: Vec<(f64, f64)> =

@@ -81,10 +81,14 @@ impl Sweep {
     }
 
     /// MADDPG-Fine's completion-time gain over `rival` at one setting, in percent of the rival's
-    /// time (positive: MADDPG-Fine is faster).
+    /// time (positive: MADDPG-Fine is faster); None where neither completed a mission, since both
+    /// then count the whole horizon and a gain of 0 would say they tie.
     pub fn gain(&self, angle: f64, uavs: usize, rival: &str) -> Option<f64> {
         let ours = self.point(angle, uavs, LEARNER.name())?;
         let theirs = self.point(angle, uavs, rival)?;
+        if ours.completed == 0 && theirs.completed == 0 {
+            return None;
+        }
         Some(100.0 * (theirs.completion_time - ours.completion_time) / theirs.completion_time)
     }
 }

@@ -168,6 +168,7 @@ fn sensitivity_markdown(sweep: &crate::sensitivity::Sweep) -> String {
             let _ = writeln!(out, "| {angle}° | {uavs} | {} |", cells.join(" | "));
         }
     }
+    out.push_str("\n— : no gain to show: neither completed a mission there (both count the whole horizon).\n");
     for why in &sweep.missing {
         let _ = writeln!(out, "\n- not flown: {why}");
     }

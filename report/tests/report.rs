@@ -119,11 +119,18 @@ fn the_sensitivity_sweep_covers_every_setting_and_draws_its_figure() {
     for angle in ANGLES_DEG {
         for uavs in FLEETS {
             for rival in RIVALS {
+                // A gain wherever either side completed a mission; none where both ran out the
+                // horizon (a 0 would read as a tie).
+                let neither = [rival, "maddpg"].iter().all(|m| sweep.point(angle, uavs, m).unwrap().completed == 0);
                 let gain = sweep.gain(angle, uavs, rival);
-                assert!(gain.is_some_and(f64::is_finite), "{angle}° {uavs} UAVs vs {rival}: {gain:?}");
+                match gain {
+                    Some(g) => assert!(g.is_finite() && !neither, "{angle}° {uavs} UAVs vs {rival}: {g}"),
+                    None => assert!(neither, "{angle}° {uavs} UAVs vs {rival}: no gain though one completed"),
+                }
             }
         }
     }
+    assert!(sweep.gain(60.0, 7, "greedy-fine").is_some(), "the preset's own setting completes missions");
     // More UAVs share the same missions: the greedy rule finishes them sooner.
     let greedy = |uavs| sweep.point(30.0, uavs, "greedy-fine").unwrap().completion_time;
     assert!(greedy(9) < greedy(5), "9 UAVs {} vs 5 UAVs {}", greedy(9), greedy(5));
