@@ -28,7 +28,7 @@ pub struct TrainArgs {
     /// Episodes between checkpoints.
     #[arg(long, default_value_t = 50)]
     checkpoint_every: u64,
-    /// Episodes played by Greedy-Fine first to fill the replay buffer, followed by behaviour
+    /// Episodes played by the demonstrator (Greedy-Coop) first to fill the replay buffer, followed by behaviour
     /// cloning (0, the paper's setting: learn from exploration alone).
     #[arg(long, default_value_t = 0)]
     demo_episodes: u64,

@@ -209,6 +209,11 @@ pub struct RewardSpec {
     /// consumption", which eq 22 leaves out).
     #[serde(default)]
     pub uplink: f64,
+    /// Weight of the expiry penalty: the UAVs that keep or fly a fine task pay it once when the
+    /// task passes its deadline, which fails the mission (not in the paper; docs/model.md says
+    /// why).
+    #[serde(default)]
+    pub expiry: f64,
 }
 
 impl MissionSpec {

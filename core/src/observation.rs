@@ -57,8 +57,11 @@ pub struct LocalObservation {
     /// Unit direction of the latest accepted view (zero if none).
     pub last_view_dir: Vec3,
     /// Open view slots of the fine tasks it keeps, not counting the one it flies: its backlog,
-    /// what it may offer neighbours (a_coop = 1). Not yet a feature of the learned actors.
+    /// what it may offer neighbours (a_coop = 1).
     pub pending_views: u32,
+    /// Offset to the viewpoint of the nearest of those open slots, if any: where to fly to serve
+    /// another of its own fine tasks next (flying nearer to it than to the target switches).
+    pub own_alternative: Option<Vec3>,
     // Group 2: target region information.
     /// Centre of the task point in work, relative to the UAV (zero when idle).
     pub region_offset: Vec3,
@@ -93,7 +96,7 @@ pub struct LocalObservation {
     /// False once the battery is empty.
     pub active: bool,
     /// Holding still while a fine image is exposed (`FineSpec::hover_steps`): its moves and
-    /// shots are ignored until the image is taken. Not yet a feature of the learned actors.
+    /// shots are ignored until the image is taken.
     pub exposing: bool,
     // Group 4: neighbours.
     /// The nearest UAVs within communication range.
@@ -116,7 +119,11 @@ pub struct LocalObservation {
 
 /// Length of [`LocalObservation::write_features`]' output.
 pub const FEATURES: usize =
-    3 + 1 + 3 + 2 + 3 + 1 + 1 + 1 + 3 + 3 + 1 + 3 + 1 + 3 + 3 + 1 + 1 + 1 + 1 + MAX_NEIGHBOURS * 6 + 4 + 5;
+    3 + 1 + 3 + 2 + 3 + 1 + 1 + 1 + 1 + 5 + 3 + 3 + 1 + 3 + 1 + 3 + 3 + 1 + 1 + 1 + 1 + 1 + MAX_NEIGHBOURS * 6 + 5 + 5;
+
+/// Backlog (open view slots kept) at which the `pending_views` feature saturates: two tasks of
+/// three directional views.
+const BACKLOG_SATURATION: f64 = 6.0;
 
 /// Steps of flight beyond which [`LocalObservation::write_features`]' distance feature saturates.
 const REACH_STEPS: f64 = 20.0;
@@ -164,13 +171,24 @@ impl LocalObservation {
         // Offsets over the space's extent are ~0.01 near a viewpoint; the steps still to fly
         // (saturating) and an arrival flag say what capture decisions need at a usable scale.
         let step = (self.max_speed * self.time_step).max(1e-9);
-        let steps = self.target_offset.norm() / step;
-        put(steps.min(REACH_STEPS) / REACH_STEPS);
+        let reach = move |offset: Vec3| (offset.norm() / step).min(REACH_STEPS) / REACH_STEPS;
+        put(reach(self.target_offset));
+        // An optional viewpoint: present, its offset, the steps of flight to it.
+        let put_offset = move |put: &mut dyn FnMut(f64), o: Option<Vec3>| match o {
+            Some(o) => {
+                put(1.0);
+                o.iter().for_each(|x| put(x * s));
+                put(reach(o));
+            }
+            None => (0..5).for_each(|_| put(0.0)),
+        };
         put(if self.at_target() { 1.0 } else { 0.0 });
         self.aim_offset.iter().for_each(|x| put(x * s));
         put(self.priority);
         put(self.deadline_left);
         put(f64::from(self.views_done) / f64::from(self.views_required.max(1)));
+        put(f64::from(self.pending_views).min(BACKLOG_SATURATION) / BACKLOG_SATURATION);
+        put_offset(&mut put, self.own_alternative);
         self.last_view_dir.iter().for_each(|&x| put(x));
         self.region_offset.iter().for_each(|x| put(x * s));
         put(self.region_radius * s);
@@ -182,19 +200,14 @@ impl LocalObservation {
         put(self.bandwidth_available);
         put(if self.fine_mode { 1.0 } else { 0.0 });
         put(if self.active { 1.0 } else { 0.0 });
+        put(if self.exposing { 1.0 } else { 0.0 });
         for n in &self.neighbours {
             put(if n.present { 1.0 } else { 0.0 });
             n.offset.iter().for_each(|x| put(x * s));
             put(if n.assignment == AssignmentKind::Fine { 1.0 } else { 0.0 });
             put(f64::from(n.views_done));
         }
-        match self.help_request {
-            Some(o) => {
-                put(1.0);
-                o.iter().for_each(|x| put(x * s));
-            }
-            None => (0..4).for_each(|_| put(0.0)),
-        }
+        put_offset(&mut put, self.help_request);
         put(self.coarse_progress);
         put(self.fine_progress);
         put(self.bandwidth_utilisation);

@@ -137,7 +137,8 @@ impl Preset {
                 max_cooperators: 3,
             },
             // docs/model.md, "Rewards": the time and uplink terms are not the paper's.
-            reward: RewardSpec { quality: 1.0, collab: 1.0, energy: 0.01, time: 0.075, uplink: 0.003 },
+            // An expired task costs what serving it to its deadline would (40 steps at 0.075).
+            reward: RewardSpec { quality: 1.0, collab: 1.0, energy: 0.01, time: 0.075, uplink: 0.003, expiry: 3.0 },
             communication_range: 300.0,
             min_separation,
             time_step: 1.0,

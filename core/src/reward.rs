@@ -1,6 +1,6 @@
 //! The reward of section 4.1: r_i = φ1 r_quality + φ2 r_collab + φ3 r_energy (eq 20-23), plus
-//! two terms the paper's objective implies but eq 23 leaves out: the cost of time and of the
-//! uplink (docs/model.md, "Rewards").
+//! three terms the paper's objective implies but eq 23 leaves out: the cost of time, of the
+//! uplink and of a fine task left to expire (docs/model.md, "Rewards").
 
 use crate::mission::RewardSpec;
 
@@ -34,13 +34,16 @@ pub struct Terms {
     pub time: f64,
     /// Minus the data it uploaded this step.
     pub uplink: f64,
+    /// Minus the fine tasks it kept or flew that expired this step.
+    pub expiry: f64,
 }
 
-/// The weighted sum of eq 23, with the time and uplink terms.
+/// The weighted sum of eq 23, with the time, uplink and expiry terms.
 pub fn total(weights: &RewardSpec, t: &Terms) -> f64 {
     weights.quality * t.quality
         + weights.collab * t.collab
         + weights.energy * t.energy
         + weights.time * t.time
         + weights.uplink * t.uplink
+        + weights.expiry * t.expiry
 }

@@ -302,6 +302,7 @@ impl MissionSpec {
             ("reward.energy", self.reward.energy),
             ("reward.time", self.reward.time),
             ("reward.uplink", self.reward.uplink),
+            ("reward.expiry", self.reward.expiry),
         ] {
             non_negative(name, v)?;
         }

@@ -1,6 +1,6 @@
 //! The fine-acquisition model of issue 12 on hand-made missions: directional suspects need more
 //! views, a fine image holds the UAV still while it is exposed, eq 21 pays only cooperation that
-//! finished sooner, and the time and uplink terms of the reward are charged as written.
+//! finished sooner, and the time, uplink and expiry terms of the reward are charged as written.
 
 use kestrel_core::action::{Action, Coop};
 use kestrel_core::defect::DefectClass;
@@ -29,6 +29,11 @@ fn mission(class: DefectClass, all: bool, second_at: f64) -> MissionSpec {
     let d = second_at * std::f64::consts::FRAC_1_SQRT_2;
     spec.uavs[1].start = Vec3::new(250.0 + d, 250.0 + d, 100.0);
     spec
+}
+
+/// Reward weights all zero: a test sets the one term it checks.
+fn no_reward() -> RewardSpec {
+    RewardSpec { quality: 0.0, collab: 0.0, energy: 0.0, time: 0.0, uplink: 0.0, expiry: 0.0 }
 }
 
 /// Greedy flight; UAVs on a fine task offer their open views, the others take any offer.
@@ -111,7 +116,7 @@ fn a_fine_image_holds_the_uav_still_until_it_is_taken() {
 
 #[test]
 fn eq_21_pays_a_helper_only_when_the_task_finished_sooner() {
-    let collab_only = RewardSpec { quality: 0.0, collab: 1.0, energy: 0.0, time: 0.0, uplink: 0.0 };
+    let collab_only = RewardSpec { collab: 1.0, ..no_reward() };
     // A helper 40 m off finishes the second view before the detector alone could; one 280 m off
     // (still in range) arrives after the detector would have finished alone.
     for (second_at, paid) in [(40.0, true), (280.0, false)] {
@@ -132,7 +137,7 @@ fn eq_21_pays_a_helper_only_when_the_task_finished_sooner() {
 
 #[test]
 fn every_active_step_costs_time_and_every_unit_sent_costs_uplink() {
-    let only = |time: f64, uplink: f64| RewardSpec { quality: 0.0, collab: 0.0, energy: 0.0, time, uplink };
+    let only = |time: f64, uplink: f64| RewardSpec { time, uplink, ..no_reward() };
     let mut spec = mission(DefectClass::Corrosion, true, 100.0);
     spec.reward = only(1.0, 0.0);
     let (env, sums) = fly(spec.clone(), &mut GreedyFine);
@@ -152,6 +157,18 @@ fn every_active_step_costs_time_and_every_unit_sent_costs_uplink() {
 }
 
 #[test]
+fn an_expired_fine_task_costs_the_uav_that_kept_it_once() {
+    let mut spec = mission(DefectClass::Crack, true, 100.0);
+    spec.fine.deadline = 3;
+    spec.reward = RewardSpec { expiry: 1.0, ..no_reward() };
+    let (env, sums) = fly(spec, &mut GreedyFine);
+    let expired = env.metrics().fine_expired;
+    assert!(expired > 0, "three steps are too few for three views");
+    assert!(!env.metrics().completed, "an expired task fails the mission");
+    assert_eq!(sums.iter().sum::<f64>(), -f64::from(expired), "one charge per expired task (nobody cooperates)");
+}
+
+#[test]
 fn greedy_coop_offers_views_that_neighbours_take() {
     let (env, _) = fly(mission(DefectClass::Crack, true, 60.0), Method::GreedyCoop.policy().as_mut());
     assert!(env.metrics().completed);
@@ -159,4 +176,51 @@ fn greedy_coop_offers_views_that_neighbours_take() {
     assert!(shared > 0, "the idle UAV should have taken offered views");
     let (env, _) = fly(mission(DefectClass::Crack, true, 60.0), &mut GreedyFine);
     assert_eq!(env.fine_task_reports().filter(|f| f.cooperators.len() > 1).count(), 0);
+}
+
+#[test]
+fn a_uav_chooses_which_of_its_own_tasks_to_serve_next_by_where_it_flies() {
+    use kestrel_core::policy::steer;
+    // UAV 0 detects every key element; once on fine work with a backlog, it heads for the
+    // other open slot it keeps (`own_alternative`) instead of its target, once.
+    let mut env = Environment::new(mission(DefectClass::Corrosion, true, 150.0), EnvOptions::default()).unwrap();
+    let mut actions = vec![Action::default(); env.agents()];
+    env.reset(1);
+    let (mut chose, mut switched, mut greedy_switches, mut heading) = (None::<Vec3>, false, 0, 0);
+    while !env.done() {
+        GreedyFine.act(env.observations(), &mut actions);
+        let o = &env.observations()[0];
+        let target = o.position + o.target_offset;
+        if let Some(a) = chose {
+            if (target - a).norm() < 1e-6 {
+                switched = true;
+                chose = None;
+            } else {
+                // Still nearer to its old target: it keeps flying to the one it chose.
+                heading += 1;
+                assert!(heading < 30, "flying to {a:?} never made it the target ({target:?})");
+                actions[0].movement = steer(o, a - o.position);
+            }
+        } else if !switched && o.assignment == AssignmentKind::Fine && !o.exposing {
+            if let Some(alt) = o.own_alternative.filter(|alt| alt.norm() > o.target_offset.norm() + 20.0) {
+                actions[0].movement = steer(o, alt);
+                chose = Some(o.position + alt);
+            }
+        }
+        let before = env.observations()[1].position + env.observations()[1].target_offset;
+        let fine_before = env.observations()[1].assignment == AssignmentKind::Fine;
+        let views_before = env.observations()[1].views_done;
+        env.step(&actions);
+        // UAV 1 flies Greedy-Fine: its fine target never moves to another task of its own.
+        let o1 = &env.observations()[1];
+        if fine_before && o1.assignment == AssignmentKind::Fine && o1.views_done == views_before {
+            let after = o1.position + o1.target_offset;
+            if (after - before).norm() > 1e-6 && !o1.exposing {
+                greedy_switches += 1;
+            }
+        }
+    }
+    assert!(switched, "UAV 0 never had two own tasks to choose between");
+    assert!(env.metrics().completed, "the task it left is still served");
+    assert_eq!(greedy_switches, 0, "greedy flight kept its nearest-first order");
 }

@@ -68,7 +68,8 @@ impl Cddpg {
     }
 
     /// One DDPG update on the team reward: the critic toward y = r̄ + γ (1 − done) Q'(S', π'(S')),
-    /// the actor along ∇ Q(S, π(S)), soft target updates. Returns (actor loss, critic loss).
+    /// the actor along ∇ Q(S, π(S)) with the same TD3+BC term as MADDPG-Fine's, soft target
+    /// updates. Returns (actor loss, critic loss).
     pub fn update(&mut self, batch: &Batch, rng: &mut ChaCha8Rng) -> Result<(f64, f64)> {
         let critic_loss = self.critic_step(batch, rng)?;
         let args = &self.args;
@@ -76,7 +77,22 @@ impl Cddpg {
         let raw = self.nets.actors.forward(&obs)?;
         let act = self.relaxed(&raw, rng)?;
         let q_pi = self.nets.critics.forward_frozen(&Tensor::cat(&[&obs, &act], 2)?)?;
-        let actor_loss = (q_pi.mean_all()?.neg()? + raw.sqr()?.mean_all()?.affine(args.actor_reg, 0.0)?)?;
+        let reg = raw.sqr()?.mean_all()?.affine(args.actor_reg, 0.0)?;
+        let actor_loss = if args.bc_alpha > 0.0 {
+            // TD3+BC as MADDPG-Fine has it: λ Q with λ = α / mean|Q|, plus the imitation loss of
+            // every UAV's part of the joint action averaged over the demonstrated rows.
+            let (b, ad) = (raw.dim(1)?, self.spec.dim());
+            let mean_q = f64::from(q_pi.abs()?.mean_all()?.to_scalar::<f32>()?);
+            let q_term = q_pi.mean_all()?.affine(-args.bc_alpha / (mean_q + 1e-6), 0.0)?;
+            let per_uav = raw.reshape((b * self.n, ad))?;
+            let want = batch.act.reshape((b * self.n, ad))?;
+            let gap = policy_head::imitation_loss(&self.spec, &per_uav, &want)?.reshape((b, self.n))?.sum(1)?;
+            let gap = (gap * batch.demo.reshape(b)?)?;
+            let demonstrated = f64::from(batch.demo.sum_all()?.to_scalar::<f32>()?).max(1.0);
+            (q_term + gap.sum_all()?.affine(1.0 / demonstrated, 0.0)? + reg)?
+        } else {
+            (q_pi.mean_all()?.neg()? + reg)?
+        };
         self.nets.actor_opt.step(&actor_loss.backward()?)?;
         self.nets.soft_update(args.tau)?;
         self.snapshot = self.nets.actors.snapshot(0)?;

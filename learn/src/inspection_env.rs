@@ -1,5 +1,5 @@
 //! Kestrel's inspection mission ([`kestrel_core::Environment`]) as a learner sees it: each UAV's
-//! 63 local features (section 4.1's local state) in, the composite action out — shoot and coop
+//! 71 local features (section 4.1's local state) in, the composite action out — shoot and coop
 //! as discrete heads of 3, move as a velocity in [-1, 1]³ in the frame of the UAV's steering
 //! velocity to its viewpoint ([`MoveFrame`]).
 

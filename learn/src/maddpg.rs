@@ -73,7 +73,7 @@ pub struct MaddpgArgs {
     /// Weight of the penalty on the actor's raw outputs (original MADDPG: 1e-3), which keeps the
     /// Gumbel-softmax logits from saturating.
     pub actor_reg: f64,
-    /// Episodes played by the environment's demonstrator (Greedy-Fine) before learning
+    /// Episodes played by the environment's demonstrator (Greedy-Coop) before learning
     /// (paper: none, the default; see docs/model.md, "Learning", for what it did when tried).
     pub demo_episodes: u64,
     /// Behaviour-cloning steps of the actors on the demonstrations, then as many critic-only
@@ -223,14 +223,16 @@ impl Maddpg {
         let q_pi = self.nets.critics.forward_from_first(first, true)?;
         let reg = raw.sqr()?.mean(2)?.mean(1)?.sum_all()?.affine(args.actor_reg, 0.0)?;
         let actor_loss = if args.bc_alpha > 0.0 {
-            // TD3+BC: λ Q with λ = α / mean|Q|, plus the squared distance to the demonstrated
-            // action on demonstrated rows.
+            // TD3+BC: λ Q with λ = α / mean|Q|, plus the imitation loss averaged over the
+            // demonstrated rows of the batch (TD3+BC's mean over its rows, all of them
+            // demonstrations offline), so the clone keeps its weight as the buffer fills.
             let lambda = (q_pi.abs()?.mean(1)?.detach().affine(1.0, 1e-6)?.recip()? * args.bc_alpha)?;
             let q_term = (q_pi.mean(1)? * lambda)?.sum_all()?.neg()?;
             let want = per_agent(&batch.act, ad)?;
             let gap = policy_head::imitation_loss(&self.spec, &raw, &want)?.unsqueeze(2)?;
             let gap = gap.broadcast_mul(&batch.demo.unsqueeze(0)?)?;
-            (q_term + gap.mean(1)?.sum_all()? + reg)?
+            let demonstrated = f64::from(batch.demo.sum_all()?.to_scalar::<f32>()?).max(1.0);
+            (q_term + gap.sum(1)?.sum_all()?.affine(1.0 / demonstrated, 0.0)? + reg)?
         } else {
             (q_pi.mean(1)?.sum_all()?.neg()? + reg)?
         };

@@ -84,7 +84,7 @@ pub struct TrainSpec {
     pub episodes: Option<u64>,
     /// Episodes between checkpoints.
     pub checkpoint_every: u64,
-    /// Episodes played by the demonstrator (Greedy-Fine) before learning; 0 (the paper) for none.
+    /// Episodes played by the demonstrator (Greedy-Coop on the inspection scenarios) before learning; 0 (the paper) for none.
     #[serde(default)]
     pub demo_episodes: u64,
     /// Episodes between validations, which pick the run's policy (inspection scenarios; 0: no
@@ -327,11 +327,19 @@ pub fn run(
     Ok(summary)
 }
 
-/// The move noise a learner's policy executes with: the actor-critics their training noise
-/// ([`policy_head::execute`](crate::policy_head::execute)), IQL none (it acts greedily).
+/// The move noise a learner's policy executes with ([`policy_head::execute`](crate::policy_head::execute)):
+/// none on the inspection scenarios, where the move head executes DDPG's deterministic μ(o) and
+/// the training noise only explored (docs/model.md, "Execution"); on simple_spread the
+/// actor-critics keep their training noise, as the peer runs they are compared with do; IQL none
+/// (it acts greedily).
 fn execution_noise(spec: &TrainSpec, spread: bool) -> f64 {
-    if spec.algo == Algo::Iql { 0.0 } else { maddpg_args(spec, 0, spread).noise_std }
+    if spec.algo == Algo::Iql || !spread { 0.0 } else { maddpg_args(spec, 0, spread).noise_std }
 }
+
+/// Hidden width of Centralized-DDPG's joint actor and critic on the inspection scenarios: one
+/// network answers for every UAV, where MADDPG-Fine has a 64-wide actor per UAV (docs/model.md,
+/// "Centralized-DDPG").
+const CDDPG_HIDDEN: usize = 128;
 
 /// MADDPG's (and Centralized-DDPG's) arguments for `spec`: the reference setting on
 /// simple_spread, the paper's on inspection.
@@ -355,7 +363,13 @@ fn train_on<E: MultiAgentEnv + ?Sized>(
         Algo::Maddpg => {
             Executor::Actors(maddpg::train(env, &maddpg_args(spec, episodes, spread), hooks)?.actors().to_vec())
         }
-        Algo::Cddpg => Executor::Joint(cddpg::train(env, &maddpg_args(spec, episodes, spread), hooks)?.actor().clone()),
+        Algo::Cddpg => {
+            let mut a = maddpg_args(spec, episodes, spread);
+            if !spread {
+                a.hidden = vec![CDDPG_HIDDEN; 2];
+            }
+            Executor::Joint(cddpg::train(env, &a, hooks)?.actor().clone())
+        }
         Algo::Iql => {
             let mut a = IqlArgs::paper(spec.seed);
             a.episodes = episodes;

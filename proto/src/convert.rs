@@ -107,6 +107,7 @@ pub fn observation(o: &LocalObservation) -> v1::Observation {
         time_fraction: o.time_fraction,
         pending_views: o.pending_views,
         exposing: o.exposing,
+        own_alternative: o.own_alternative.as_ref().map(vec3),
     }
 }
 
@@ -155,6 +156,7 @@ pub fn from_observation(o: &v1::Observation) -> LocalObservation {
         time_fraction: o.time_fraction,
         pending_views: o.pending_views,
         exposing: o.exposing,
+        own_alternative: o.own_alternative.as_ref().map(|v| from_vec3(Some(v))),
     }
 }
 

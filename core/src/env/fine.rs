@@ -4,6 +4,11 @@
 
 use super::*;
 
+/// How much nearer (metres) another of its own open slots must be before a UAV flying to one
+/// serves that one instead ([`Environment::follow_own_choice`]): a move deflected by the
+/// separation rule or a retaken slot moved closer does not flip its choice back and forth.
+const SWITCH_MARGIN: f64 = 1.0;
+
 impl Environment {
     /// The closed loop at U0 for one screened element: update ω, create a fine task for a new
     /// suspect and hand it on as the [`FineService`] says: to the detecting UAV at once if it is
@@ -168,18 +173,8 @@ impl Environment {
                     }
                     let mut own = std::mem::take(&mut self.uavs[i].own);
                     own.retain(|&id| matches!(self.fine[id as usize].status, FineStatus::Queued | FineStatus::Active));
-                    let p = self.uavs[i].position;
-                    let mut best: Option<(f64, u32, usize)> = None;
-                    for &id in &own {
-                        for k in self.open_slots(id) {
-                            let d = (self.slot_viewpoint(id, k) - p).norm_squared();
-                            if best.is_none_or(|(bd, _, _)| d < bd) {
-                                best = Some((d, id, k));
-                            }
-                        }
-                    }
                     self.uavs[i].own = own;
-                    if let Some((_, id, k)) = best {
+                    if let Some((_, id, k)) = self.nearest_own_slot(i) {
                         self.assign_slot(i, id, k);
                     }
                 }
@@ -199,6 +194,52 @@ impl Environment {
                         self.assign_slot(i, id, k);
                     }
                     self.uavs[i].plan = plan;
+                }
+            }
+        }
+    }
+
+    /// The open, unheld view slot of the fine tasks UAV i keeps whose viewpoint is nearest to it:
+    /// (squared distance, task, slot).
+    pub(super) fn nearest_own_slot(&self, i: usize) -> Option<(f64, u32, usize)> {
+        let p = self.uavs[i].position;
+        let mut best: Option<(f64, u32, usize)> = None;
+        for &id in &self.uavs[i].own {
+            for k in self.open_slots(id) {
+                let d = (self.slot_viewpoint(id, k) - p).norm_squared();
+                if best.is_none_or(|(bd, _, _)| d < bd) {
+                    best = Some((d, id, k));
+                }
+            }
+        }
+        best
+    }
+
+    /// Detector service: which of its own fine tasks a UAV serves next is its actor's choice,
+    /// made by where it flies (section 4.1's a_move). A UAV flying to a slot of its own work that
+    /// has come nearer (by [`SWITCH_MARGIN`]) to another open slot it keeps serves that one
+    /// instead; the observation's `own_alternative` says where that slot is. Flying straight at
+    /// the nearest slot, as the greedy rules do, keeps it the nearest, so they never switch.
+    pub(super) fn follow_own_choice(&mut self) {
+        if self.service() != FineService::Detector {
+            return;
+        }
+        for i in 0..self.uavs.len() {
+            let u = &self.uavs[i];
+            let Assignment::Fine { task, slot } = u.assignment else { continue };
+            // A slot taken from a neighbour's offer is a commitment; so is an exposure.
+            if u.exposure.is_some() || u.ledger.depleted() || !u.own.contains(&task) {
+                continue;
+            }
+            let current = (self.slot_viewpoint(task, slot) - u.position).norm();
+            if let Some((d2, id, k)) = self.nearest_own_slot(i) {
+                if d2.sqrt() + SWITCH_MARGIN < current {
+                    self.fine[task as usize].slots[slot].holder = None;
+                    self.assign_slot(i, id, k);
+                    // It may shoot the new slot in this step: point the camera there now.
+                    let f = &self.fine[id as usize];
+                    self.uavs[i].aim = self.grids[f.task as usize].point(f.element as usize);
+                    self.uavs[i].viewpoint = self.slot_viewpoint(id, k);
                 }
             }
         }
@@ -387,9 +428,22 @@ impl Environment {
             }
             f.status = FineStatus::Expired;
             f.help_requested = false;
+            let detector = f.detector;
             let holders: Vec<usize> = f.slots.iter_mut().filter_map(|s| s.holder.take()).collect();
             self.queue.remove(id as u32);
             self.replan = true;
+            // Those responsible pay the expiry term: whoever keeps it or flies one of its views,
+            // else (a queued task of U0's) its detector.
+            let mut charged = false;
+            for u in 0..self.uavs.len() {
+                if holders.contains(&u) || self.uavs[u].own.contains(&(id as u32)) {
+                    self.r_expiry[u] -= 1.0;
+                    charged = true;
+                }
+            }
+            if !charged && detector < self.uavs.len() {
+                self.r_expiry[detector] -= 1.0;
+            }
             for u in holders {
                 self.release_from_fine(u);
             }

@@ -227,6 +227,7 @@ pub struct Environment {
     allocations: Vec<f64>,
     r_quality: Vec<f64>,
     r_collab: Vec<f64>,
+    r_expiry: Vec<f64>,
     spent: Vec<f64>,
     touched: Vec<usize>,
 }
@@ -312,6 +313,7 @@ impl Environment {
             allocations: vec![0.0; n],
             r_quality: vec![0.0; n],
             r_collab: vec![0.0; n],
+            r_expiry: vec![0.0; n],
             spent: vec![0.0; n],
             touched: Vec::new(),
             spec,
@@ -522,6 +524,7 @@ impl Environment {
         for i in 0..n {
             self.r_quality[i] = 0.0;
             self.r_collab[i] = 0.0;
+            self.r_expiry[i] = 0.0;
             self.spent[i] = 0.0;
             self.demands[i] = 0.0;
             self.report_demand[i] = 0.0;
@@ -568,6 +571,8 @@ impl Environment {
             self.spent[i] += u.ledger.spend(Spend::Flight, d * e_fly);
             self.spent[i] += u.ledger.spend(Spend::Hover, self.spec.energy.per_time * dt);
         }
+        // Where it flew says which of its own fine tasks it serves now (before it shoots).
+        self.follow_own_choice();
         for i in 0..n {
             if self.uavs[i].exposure.is_some() {
                 self.continue_exposure(i);
@@ -692,6 +697,7 @@ impl Environment {
                 energy: reward::energy(self.spent[i]),
                 time: if self.spent[i] > 0.0 || !self.uavs[i].ledger.depleted() { -1.0 } else { 0.0 },
                 uplink: -self.allocations[i] * dt,
+                expiry: self.r_expiry[i],
             };
             let r = reward::total(&self.spec.reward, &terms);
             self.rewards[i] = r;

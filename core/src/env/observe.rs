@@ -151,6 +151,9 @@ impl Environment {
                 o.help_request = self.nearest_request(i).map(|(_, _, off)| off);
             }
             o.pending_views = self.pending_views(i);
+            if o.pending_views > 0 && self.service() == FineService::Detector {
+                o.own_alternative = self.nearest_own_slot(i).map(|(_, id, k)| self.slot_viewpoint(id, k) - p);
+            }
             o.exposing = self.uavs[i].exposure.is_some();
             self.observations[i] = o;
         }
