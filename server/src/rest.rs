@@ -176,6 +176,7 @@ pub struct DetectionPage {
 
 /// Cursor pagination.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct PageParams {
     /// Start after this detection id (0: from the start).
@@ -218,6 +219,7 @@ pub struct JobView {
 
 /// Metric query.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct MetricParams {
     /// Only metrics with a step greater than this.

@@ -124,6 +124,31 @@ fn a_python_grpcio_client_submits_and_watches_a_mission() {
     assert!(stdout.contains("final MISSION_STATUS_COMPLETED"), "{stdout}");
 }
 
+#[tokio::test(flavor = "multi_thread")]
+async fn the_openapi_document_passes_openapi_spec_validator() {
+    let dir = temp_dir("openapi");
+    let server = Server::start(&dir, 3000);
+    let body = reqwest::Client::new()
+        .get(format!("{}/openapi.json", server.http))
+        .bearer_auth(&server.tokens.viewer)
+        .send()
+        .await
+        .and_then(|r| r.error_for_status())
+        .expect("GET /openapi.json")
+        .text()
+        .await
+        .expect("a body");
+    let doc = dir.join("openapi.json");
+    std::fs::write(&doc, body).expect("write the document");
+    let out = Command::new(venv().join("bin/openapi-spec-validator")).arg(&doc).output().expect("openapi-spec-validator");
+    assert!(
+        out.status.success(),
+        "openapi-spec-validator refused /openapi.json:\n{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 #[test]
 fn schemathesis_finds_no_server_error_and_no_response_off_the_openapi_document() {
     let dir = temp_dir("schemathesis");
