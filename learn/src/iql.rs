@@ -59,6 +59,14 @@ pub struct IqlArgs {
     pub demo_episodes: u64,
     /// TD steps on the demonstrations before the first regular update.
     pub pretrain_steps: u64,
+    /// DQfD's large margin l(a_E, a) for every action but the demonstrated one (Hester et al.
+    /// 2018: 0.8): the demonstrated action's value must beat every other's by it.
+    #[serde(default)]
+    pub margin: f64,
+    /// Weight of the large-margin loss on demonstrated rows, averaged over them (DQfD's λ2: 1.0;
+    /// 0 turns it off, leaving TD alone, as before issue 12).
+    #[serde(default)]
+    pub margin_weight: f64,
 }
 
 impl IqlArgs {
@@ -80,6 +88,8 @@ impl IqlArgs {
             epsilon_final: 0.0,
             demo_episodes: 0,
             pretrain_steps: 2000,
+            margin: 0.8,
+            margin_weight: 1.0,
         }
     }
 
@@ -152,8 +162,10 @@ impl Iql {
     }
 
     /// One DQN update of every agent: Q_i(o_i, a_i) toward r_i + γ (1 − done) max_a Q'_i(o'_i, a)
-    /// by mean squared error, then soft target updates. `batch.act` holds action indices.
-    /// Returns the mean TD loss over the agents.
+    /// by mean squared error, plus DQfD's large-margin loss max_a [Q_i(o_i, a) + l(a_E, a)] −
+    /// Q_i(o_i, a_E) on demonstrated rows (the counterpart of MADDPG-Fine's TD3+BC term), then
+    /// soft target updates. `batch.act` holds action indices. Returns the mean TD loss over the
+    /// agents.
     pub fn update(&mut self, batch: &Batch) -> Result<f64> {
         let (n, od) = (self.n, self.obs_dim);
         let args = &self.args;
@@ -165,12 +177,30 @@ impl Iql {
         let not_done = (1.0 - &batch.done)?.unsqueeze(0)?;
         let y = (rew + q_next.broadcast_mul(&not_done)?.affine(args.gamma, 0.0)?)?.detach();
         let idx = batch.act.t()?.unsqueeze(2)?.to_dtype(DType::U32)?.contiguous()?;
-        let q = self.q.forward(&per_agent(&batch.obs, od)?)?.gather(&idx, 2)?;
-        let loss = (q - y)?.sqr()?.mean(1)?.sum_all()?;
+        let q_all = self.q.forward(&per_agent(&batch.obs, od)?)?;
+        let q = q_all.gather(&idx, 2)?;
+        let td = (&q - y)?.sqr()?.mean(1)?.sum_all()?;
+        let demonstrated = f64::from(batch.demo.sum_all()?.to_scalar::<f32>()?);
+        let loss = if args.margin_weight > 0.0 && demonstrated > 0.0 {
+            let a = self.actions.len();
+            let taken: Vec<Vec<f32>> = batch.act.t()?.to_vec2()?;
+            let mut margins = vec![args.margin as f32; n * b * a];
+            for (i, row) in taken.iter().enumerate() {
+                for (k, &act) in row.iter().enumerate() {
+                    margins[(i * b + k) * a + act as usize] = 0.0;
+                }
+            }
+            let margins = Tensor::from_vec(margins, (n, b, a), q_all.device())?;
+            let violation = ((q_all + margins)?.max_keepdim(2)? - &q)?;
+            let violation = violation.broadcast_mul(&batch.demo.unsqueeze(0)?)?;
+            (&td + violation.sum_all()?.affine(args.margin_weight / demonstrated, 0.0)?)?
+        } else {
+            td.clone()
+        };
         self.opt.step(&loss.backward()?)?;
         self.target_q.soft_update(&self.q, args.tau)?;
         self.snapshots = self.q.snapshots()?;
-        Ok(f64::from(loss.to_scalar::<f32>()?) / n as f64)
+        Ok(f64::from(td.to_scalar::<f32>()?) / n as f64)
     }
 
     /// The Q-networks for execution, one per agent.
@@ -249,6 +279,39 @@ pub fn train<E: MultiAgentEnv + ?Sized>(env: &mut E, args: &IqlArgs, hooks: &mut
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// How often the greedy Q-policy picks the demonstrated action on fresh observations, after
+    /// pretraining on demonstrations of "the index of the largest of the first three features"
+    /// (reward 0, every transition terminal) with margin weight `margin_weight`.
+    fn imitation_accuracy(margin_weight: f64) -> f64 {
+        let (obs_dim, spec) = (4, ActionSpec { discrete: vec![3], continuous: 0 });
+        let rule = |o: &[f32]| argmax(&o[..3]);
+        let args =
+            IqlArgs { batch_size: 64, pretrain_steps: 300, hidden: vec![32, 32], margin_weight, ..IqlArgs::paper(3) };
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut iql = Iql::new(1, obs_dim, spec, args, &mut rng).unwrap();
+        let mut buffer = ReplayBuffer::new(10_000, 1, obs_dim, 1);
+        let draw = |rng: &mut ChaCha8Rng| (0..obs_dim).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<f32>>();
+        for _ in 0..2_000 {
+            let o = draw(&mut rng);
+            buffer.push(&o, &[rule(&o) as f32], &[0.0], &o, true, true);
+        }
+        iql.pretrain(&buffer, &mut rng).unwrap();
+        let hits = (0..500)
+            .filter(|_| {
+                let o = draw(&mut rng);
+                iql.choose(&o, None)[0] == rule(&o)
+            })
+            .count();
+        hits as f64 / 500.0
+    }
+
+    #[test]
+    fn the_margin_loss_makes_the_q_policy_imitate_and_td_alone_does_not() {
+        let (td_only, with_margin) = (imitation_accuracy(0.0), imitation_accuracy(1.0));
+        assert!(with_margin > 0.9, "with DQfD's margin the demonstrated action should win: {with_margin}");
+        assert!(td_only < with_margin - 0.3, "TD alone on zero rewards learns no preference: {td_only}");
+    }
 
     #[test]
     fn every_index_is_a_distinct_valid_action() {

@@ -140,7 +140,8 @@ async fn the_openapi_document_passes_openapi_spec_validator() {
         .expect("a body");
     let doc = dir.join("openapi.json");
     std::fs::write(&doc, body).expect("write the document");
-    let out = Command::new(venv().join("bin/openapi-spec-validator")).arg(&doc).output().expect("openapi-spec-validator");
+    let out =
+        Command::new(venv().join("bin/openapi-spec-validator")).arg(&doc).output().expect("openapi-spec-validator");
     assert!(
         out.status.success(),
         "openapi-spec-validator refused /openapi.json:\n{}{}",
