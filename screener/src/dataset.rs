@@ -152,14 +152,19 @@ pub fn write(spec: &DatasetSpec, out: &Path, threads: usize, progress: &(dyn Fn(
     }
     let yaml = out.join("data.yaml");
     let names: Vec<&str> = DefectClass::ALL.iter().map(|c| c.name()).collect();
+    // Ultralytics resolves a relative `path` against the working directory (and, in older
+    // releases, under its datasets folder), so `path: .` worked only from inside this folder:
+    // the absolute path reads the same from anywhere.
+    let root = std::fs::canonicalize(out).map_err(io(out))?;
     let text = format!(
-        "# Kestrel synthetic defects: {} images of {}x{} px, seed {}, split {:.0}:{:.0}.\npath: .\ntrain: images/train\nval: images/val\nnc: {}\nnames: [{}]\n",
+        "# Kestrel synthetic defects: {} images of {}x{} px, seed {}, split {:.0}:{:.0}.\npath: {}\ntrain: images/train\nval: images/val\nnc: {}\nnames: [{}]\n",
         spec.images,
         spec.size,
         spec.size,
         spec.seed,
         (1.0 - spec.val_fraction) * 10.0,
         spec.val_fraction * 10.0,
+        yaml_string(&root.to_string_lossy()),
         names.len(),
         names.join(", ")
     );
@@ -215,4 +220,9 @@ pub fn write(spec: &DatasetSpec, out: &Path, threads: usize, progress: &(dyn Fn(
         writeln!(f, "{l}").map_err(io(&meta_path))?;
     }
     Ok(())
+}
+
+/// `s` as a YAML double-quoted scalar (a path may hold `: `, `#` or quotes).
+fn yaml_string(s: &str) -> String {
+    format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""))
 }
