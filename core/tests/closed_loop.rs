@@ -1,27 +1,14 @@
 //! The closed loop and cooperation, on a hand-made mission: suspects become fine tasks, the
 //! request / accept actions build U_coop (eq 18), and the fused views complete the task.
 
-use kestrel_core::action::{Action, Coop};
+use kestrel_core::action::Action;
 use kestrel_core::defect::DefectClass;
 use kestrel_core::mission::DefectSpec;
-use kestrel_core::observation::{AssignmentKind, LocalObservation};
 use kestrel_core::policy::{GreedyFine, Policy};
 use kestrel_core::{EnvOptions, Environment, Preset, Vec3};
 
-/// Greedy-Fine flight, but UAVs on a fine task ask for help and the others accept.
-struct Cooperative;
-
-impl Policy for Cooperative {
-    fn name(&self) -> &str {
-        "cooperative-test"
-    }
-    fn act(&mut self, observations: &[LocalObservation], actions: &mut [Action]) {
-        GreedyFine.act(observations, actions);
-        for (o, a) in observations.iter().zip(actions.iter_mut()) {
-            a.coop = if o.assignment == AssignmentKind::Fine { Coop::Request } else { Coop::Accept };
-        }
-    }
-}
+mod common;
+use common::Cooperative;
 
 /// One task point with many planted defects, two UAVs close by.
 fn mission() -> kestrel_core::MissionSpec {

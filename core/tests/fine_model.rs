@@ -2,14 +2,17 @@
 //! views, a fine image holds the UAV still while it is exposed, eq 21 pays only cooperation that
 //! finished sooner, and the time, uplink and expiry terms of the reward are charged as written.
 
-use kestrel_core::action::{Action, Coop};
+use kestrel_core::action::Action;
 use kestrel_core::defect::DefectClass;
 use kestrel_core::env::FineStatus;
 use kestrel_core::eval::Method;
 use kestrel_core::mission::{DefectSpec, RewardSpec};
-use kestrel_core::observation::{AssignmentKind, LocalObservation};
+use kestrel_core::observation::AssignmentKind;
 use kestrel_core::policy::{GreedyFine, Policy};
 use kestrel_core::{EnvOptions, Environment, MissionSpec, Preset, Vec3};
+
+mod common;
+use common::Cooperative;
 
 /// One task point at the centre of `small` with every key element defective (class `class`), or
 /// only the first one, and two UAVs: UAV 0 next to it, UAV 1 `second_at` metres away.
@@ -34,21 +37,6 @@ fn mission(class: DefectClass, all: bool, second_at: f64) -> MissionSpec {
 /// Reward weights all zero: a test sets the one term it checks.
 fn no_reward() -> RewardSpec {
     RewardSpec { quality: 0.0, collab: 0.0, energy: 0.0, time: 0.0, uplink: 0.0, expiry: 0.0 }
-}
-
-/// Greedy flight; UAVs on a fine task offer their open views, the others take any offer.
-struct Cooperative;
-
-impl Policy for Cooperative {
-    fn name(&self) -> &str {
-        "cooperative-test"
-    }
-    fn act(&mut self, observations: &[LocalObservation], actions: &mut [Action]) {
-        GreedyFine.act(observations, actions);
-        for (o, a) in observations.iter().zip(actions.iter_mut()) {
-            a.coop = if o.assignment == AssignmentKind::Fine { Coop::Request } else { Coop::Accept };
-        }
-    }
 }
 
 /// Flies `spec` with `policy` (seed 1) and returns the environment and each UAV's summed reward.
