@@ -217,9 +217,9 @@ impl Environment {
 
     /// Detector service: which of its own fine tasks a UAV serves next is its actor's choice,
     /// made by where it flies (section 4.1's a_move). A UAV flying to a slot of its own work that
-    /// has come nearer (by [`SWITCH_MARGIN`]) to another open slot it keeps serves that one
-    /// instead; the observation's `own_alternative` says where that slot is. Flying straight at
-    /// the nearest slot, as the greedy rules do, keeps it the nearest, so they never switch.
+    /// did not approach it this step and has come nearer (by [`SWITCH_MARGIN`]) to another open
+    /// slot it keeps serves that one instead; the observation's `own_alternative` says where that
+    /// slot is. The greedy rules always approach their target, so they never switch.
     pub(super) fn follow_own_choice(&mut self) {
         if self.service() != FineService::Detector {
             return;
@@ -231,7 +231,13 @@ impl Environment {
             if u.exposure.is_some() || u.ledger.depleted() || !u.own.contains(&task) {
                 continue;
             }
-            let current = (self.slot_viewpoint(task, slot) - u.position).norm();
+            let target = self.slot_viewpoint(task, slot);
+            let current = (target - u.position).norm();
+            // A UAV that flew toward its target (`current` holds positions before the move) kept
+            // its choice, even where a detour round the object brought another slot nearer.
+            if current < (target - self.current[i]).norm() - 1e-9 {
+                continue;
+            }
             if let Some((d2, id, k)) = self.nearest_own_slot(i) {
                 if d2.sqrt() + SWITCH_MARGIN < current {
                     self.fine[task as usize].slots[slot].holder = None;
