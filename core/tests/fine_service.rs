@@ -86,19 +86,28 @@ fn no_feedback_cannot_complete_by_letting_its_tasks_expire() {
     assert!(m.fine_expired > 0 && !m.completed && m.completion_time == horizon, "{m:?}");
 }
 
+/// A `medium` mission (seed 8) flown by Greedy-Fine under `options`: its metrics flown whole, and
+/// the environment 90 steps in, with an action buffer for the rest.
+fn ninety_steps_into(
+    options: EnvOptions,
+) -> (MissionSpec, Environment, kestrel_core::metrics::EpisodeMetrics, Vec<kestrel_core::Action>) {
+    let seed = 8;
+    let spec = Preset::Medium.generate(seed);
+    let mut env = Environment::new(spec.clone(), options).unwrap();
+    let whole = run_episode(&mut env, &mut GreedyFine, seed);
+    env.reset(seed);
+    let mut actions = vec![kestrel_core::Action::default(); env.agents()];
+    for _ in 0..90 {
+        kestrel_core::policy::Policy::act(&mut GreedyFine, env.observations(), &mut actions);
+        env.step(&actions);
+    }
+    (spec, env, whole, actions)
+}
+
 #[test]
 fn every_service_restores_from_a_snapshot_exactly() {
     for method in [Method::GreedyFine, Method::Auction] {
-        let seed = 8;
-        let spec = Preset::Medium.generate(seed);
-        let mut env = Environment::new(spec.clone(), method.options()).unwrap();
-        let whole = run_episode(&mut env, &mut GreedyFine, seed);
-        env.reset(seed);
-        let mut actions = vec![kestrel_core::Action::default(); env.agents()];
-        for _ in 0..90 {
-            kestrel_core::policy::Policy::act(&mut GreedyFine, env.observations(), &mut actions);
-            env.step(&actions);
-        }
+        let (spec, env, whole, mut actions) = ninety_steps_into(method.options());
         let text = serde_json::to_string(&env.snapshot().unwrap()).unwrap();
         let mut restored = Environment::restore(spec, method.options(), serde_json::from_str(&text).unwrap()).unwrap();
         while !restored.done() {
@@ -152,4 +161,27 @@ fn a_running_mission_reports_the_time_so_far() {
         env.step(&actions);
     }
     assert_eq!(env.metrics().completion_time, 30.0 * dt);
+}
+
+#[test]
+fn a_snapshot_written_with_every_element_field_still_restores_exactly() {
+    let (spec, env, whole, mut actions) = ninety_steps_into(EnvOptions::default());
+    let mut snapshot = serde_json::to_value(env.snapshot().unwrap()).unwrap();
+    let elements = snapshot["elements"].as_array_mut().unwrap();
+    // Snapshots leave out fields at their starting values; older ones wrote every field.
+    assert!(elements.iter().any(|e| e.get("captured").is_none()), "starting values are left out");
+    let starting = serde_json::json!({"captured": false, "c_coarse": 0.0, "defect": null, "identified": null,
+        "delivered_quality": 0.0, "suspected": false, "fine_task": null});
+    for e in elements.iter_mut() {
+        for (k, v) in starting.as_object().unwrap() {
+            e.as_object_mut().unwrap().entry(k.clone()).or_insert(v.clone());
+        }
+    }
+    let mut restored =
+        Environment::restore(spec, EnvOptions::default(), serde_json::from_value(snapshot).unwrap()).unwrap();
+    while !restored.done() {
+        kestrel_core::policy::Policy::act(&mut GreedyFine, restored.observations(), &mut actions);
+        restored.step(&actions);
+    }
+    assert_eq!(restored.metrics(), whole);
 }

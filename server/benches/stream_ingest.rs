@@ -15,30 +15,44 @@ use std::time::Instant;
 const UAVS: usize = 8;
 /// Steps measured.
 const STEPS: u32 = 30;
+/// Rounds, each on a fresh U0 and database; the median ratio is the figure (one round lasts
+/// about a second, and a shared 2-core machine moves single rounds by ±0.1).
+const ROUNDS: usize = 5;
 
 fn main() {
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("runtime");
-    let dir = std::env::temp_dir().join(format!("kestrel-bench-stream-{}", std::process::id()));
-    let (acked, elapsed, ceiling) = rt.block_on(async {
-        let (running, token) = common::start_u0(&dir, STEPS).await;
-        let worker = tokio::spawn(common::bench_worker(format!("http://{}", running.grpc), token, UAVS as u32));
-        let spec = common::mission(UAVS, 60, 100, STEPS);
-        common::lockstep_mission(&running, spec).await;
-        let report = worker.await.expect("worker");
-        let (acked, elapsed) = (report.acked, report.elapsed);
-        let ceiling = ceiling_rows_per_second(&dir, acked as usize).await;
-        (acked, elapsed, ceiling)
-    });
-    let rate = acked as f64 / elapsed.as_secs_f64();
+    let mut ratios = Vec::new();
+    for round in 1..=ROUNDS {
+        // A runtime per round: dropping it stops the round's U0.
+        let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("runtime");
+        let dir = std::env::temp_dir().join(format!("kestrel-bench-stream-{}-{round}", std::process::id()));
+        let (acked, elapsed, ceiling) = rt.block_on(async {
+            let (running, token) = common::start_u0(&dir, STEPS).await;
+            let worker = tokio::spawn(common::bench_worker(format!("http://{}", running.grpc), token, UAVS as u32));
+            let spec = common::mission(UAVS, 60, 100, STEPS);
+            common::lockstep_mission(&running, spec).await;
+            let report = worker.await.expect("worker");
+            let (acked, elapsed) = (report.acked, report.elapsed);
+            let ceiling = ceiling_rows_per_second(&dir, acked as usize).await;
+            (acked, elapsed, ceiling)
+        });
+        drop(rt);
+        let _ = std::fs::remove_dir_all(&dir);
+        let rate = acked as f64 / elapsed.as_secs_f64();
+        println!(
+            "round {round}: {acked} detections acknowledged in {:.2} s over {STEPS} steps of {UAVS} UAVs: {rate:.0} detections/s; \
+             ceiling (raw batched multi-row inserts, one transaction) {ceiling:.0} rows/s; stream/ceiling = {:.2}",
+            elapsed.as_secs_f64(),
+            rate / ceiling
+        );
+        ratios.push(rate / ceiling);
+    }
+    ratios.sort_by(f64::total_cmp);
     println!(
-        "stream ingest: {acked} detections acknowledged in {:.2} s over {STEPS} steps of {UAVS} UAVs: {rate:.0} detections/s",
-        elapsed.as_secs_f64()
+        "stream/ceiling, median of {ROUNDS} rounds: {:.2} (range {:.2}-{:.2})",
+        ratios[ROUNDS / 2],
+        ratios[0],
+        ratios[ROUNDS - 1]
     );
-    println!(
-        "ceiling (raw batched multi-row inserts, one transaction): {ceiling:.0} rows/s; stream/ceiling = {:.2}",
-        rate / ceiling
-    );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 async fn ceiling_rows_per_second(dir: &std::path::Path, rows: usize) -> f64 {

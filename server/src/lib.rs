@@ -155,7 +155,9 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     let grpc_task = tokio::spawn(async move {
         grpc_server
             .add_routes(routes)
-            .serve_with_incoming(tokio_stream::wrappers::TcpListenerStream::new(grpc_listener))
+            // Without TCP_NODELAY, each small message after a large one (an Observe after the
+            // acks) waits for the peer's delayed ACK: about 30 ms a lockstep step.
+            .serve_with_incoming(tonic::transport::server::TcpIncoming::from(grpc_listener).with_nodelay(Some(true)))
             .await
     });
     tracing::info!(%http, %grpc, tls = config.tls.is_some(), database = %config.database.display(), "U0 listening");

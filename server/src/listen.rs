@@ -64,6 +64,10 @@ pub async fn serve(
             }
             Err(e) => return Err(e),
         };
+        // Small answers are not held back for the peer's delayed ACK (Nagle's algorithm).
+        if let Err(e) = stream.set_nodelay(true) {
+            tracing::debug!(%peer, error = %e, "could not set TCP_NODELAY");
+        }
         let service = TowerToHyperService::new(router.clone());
         let builder = builder.clone();
         let tls = tls.clone();

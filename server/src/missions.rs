@@ -188,6 +188,7 @@ impl Missions {
         let elements = env.element_reports().count() as u64;
         let (inbox_tx, inbox) = mpsc::unbounded_channel();
         let (progress, progress_rx) = watch::channel(env.steps());
+        let progress = std::sync::Arc::new(progress);
         let cancel = CancellationToken::new();
         let runner = Runner {
             id: id.clone(),
@@ -206,6 +207,7 @@ impl Missions {
             cancel: cancel.clone(),
             stored_elements: stored,
             accepted: Vec::new(),
+            in_flight: None,
         };
         self.runners().insert(id, Handle { elements, inbox: inbox_tx, progress: progress_rx, cancel });
         tokio::spawn(runner.run());

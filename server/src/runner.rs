@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use kestrel_core::Environment;
 use kestrel_core::action::Action;
-use kestrel_core::env::{ElementReport, FineTaskReport, StepError};
+use kestrel_core::env::{ElementReport, FineTaskReport, StepError, UavReport};
 use kestrel_core::screening::{ClassScores, ElementInView};
 use kestrel_proto::convert;
 use kestrel_proto::v1::{self, server_message::Kind};
@@ -74,6 +74,9 @@ pub enum RunError {
     /// The server is shutting down.
     #[error("the runner's inbox closed")]
     Closed,
+    /// A step's commit task stopped before it finished.
+    #[error("the step's commit stopped: {0}")]
+    Commit(#[from] tokio::task::JoinError),
 }
 
 /// How often a waiting runner re-checks leases.
@@ -117,8 +120,8 @@ pub struct Runner {
     pub telemetry: Arc<crate::telemetry::Telemetry>,
     /// Messages from workers.
     pub inbox: mpsc::UnboundedReceiver<Inbound>,
-    /// The step last committed, for watchers.
-    pub progress: watch::Sender<u32>,
+    /// The step last committed, for watchers (sent by the commit task).
+    pub progress: Arc<watch::Sender<u32>>,
     /// Set to stop the mission.
     pub cancel: CancellationToken,
     /// Elements as last written to the store.
@@ -130,6 +133,8 @@ pub struct Runner {
     /// The episode's metrics as last counted in [`Runner::telemetry`] (at start or resume, the
     /// environment's own: a resumed mission's earlier steps were counted by an earlier U0).
     pub counted: kestrel_core::metrics::EpisodeMetrics,
+    /// The previous step's commit, written by its own task while this step is flown.
+    pub in_flight: Option<tokio::task::JoinHandle<Result<(), RunError>>>,
 }
 
 /// A checked detection batch, stored with its step and acknowledged after the commit.
@@ -148,7 +153,13 @@ pub struct AcceptedBatch {
 impl Runner {
     /// Flies the mission to its end and records how it ended.
     pub async fn run(mut self) {
-        let outcome = self.fly().await;
+        let flown = self.fly().await;
+        // Whatever ended the flight, the last step's commit lands (or fails) before the end is
+        // recorded.
+        let outcome = match (flown, self.settle().await) {
+            (Ok(ending), Ok(())) => Ok(ending),
+            (Err(e), _) | (Ok(_), Err(e)) => Err(e),
+        };
         let metrics = serde_json::to_string(&self.env.metrics()).unwrap_or_else(|_| "{}".into());
         let (status, error) = match &outcome {
             Ok(Ending::Completed) => ("completed", None),
@@ -186,7 +197,6 @@ impl Runner {
             };
             self.env.finish_step(&screened)?;
             self.commit().await?;
-            self.progress.send_replace(self.env.steps());
         }
     }
 
@@ -429,35 +439,102 @@ impl Runner {
             (None, Vec::new(), Vec::new(), Vec::new(), None, None)
         };
         let episode = self.env.metrics();
-        let metrics = serde_json::to_string(&episode)?;
-        let accepted = std::mem::take(&mut self.accepted);
-        let detections: Vec<(u32, u32, &[DetectionRow])> =
-            accepted.iter().map(|a| (a.step, a.uav, a.rows.as_slice())).collect();
-        self.store
-            .commit_step(
-                &self.id,
-                self.env.steps(),
-                &metrics,
-                snapshot.as_deref(),
-                &detections,
-                &changed,
-                &fine_changed,
-                &uavs,
-            )
-            .await?;
-        let confidences = accepted.iter().flat_map(|a| a.rows.iter().map(|r| kestrel_core::screening::c_coarse(&r.3)));
-        self.telemetry.record_step(confidences, &self.counted, &episode);
-        self.counted = episode;
-        for a in accepted {
-            let _ = a.reply.send(Ok(()));
-        }
-        self.views.refresh(&self.store, &self.id).await?;
+        let write = StepWrite {
+            store: self.store.clone(),
+            id: self.id.clone(),
+            step: self.env.steps(),
+            metrics: serde_json::to_string(&episode)?,
+            snapshot,
+            elements: changed,
+            fine: fine_changed,
+            uavs,
+            accepted: std::mem::take(&mut self.accepted),
+            counted: std::mem::replace(&mut self.counted, episode.clone()),
+            episode,
+            telemetry: self.telemetry.clone(),
+            views: self.views.clone(),
+            progress: self.progress.clone(),
+        };
         if let Some(e) = elements {
             self.stored_elements = e;
         }
         if let Some(f) = fine {
             self.stored_fine = f;
         }
+        // Steps commit in order: the previous one first, then this one in the background while
+        // the next step is flown (its batches are acknowledged only once this commit is durable).
+        self.settle().await?;
+        self.in_flight = Some(tokio::spawn(write.commit()));
+        Ok(())
+    }
+
+    /// Waits for the step commit in flight, if any.
+    async fn settle(&mut self) -> Result<(), RunError> {
+        match self.in_flight.take() {
+            Some(task) => task.await?,
+            None => Ok(()),
+        }
+    }
+}
+
+/// One step's writes, made by [`Runner::commit`] and committed by their own task.
+struct StepWrite {
+    /// The store.
+    store: Store,
+    /// Mission id.
+    id: String,
+    /// Steps done after this one.
+    step: u32,
+    /// The episode's metrics, as JSON.
+    metrics: String,
+    /// The snapshot to resume from, when one is due.
+    snapshot: Option<String>,
+    /// Elements changed since last written.
+    elements: Vec<ElementReport>,
+    /// Fine tasks changed since last written.
+    fine: Vec<FineTaskReport>,
+    /// Every UAV and its lease holder, when a snapshot is due.
+    uavs: Vec<(usize, UavReport, Option<String>)>,
+    /// The step's detection batches, acknowledged once committed.
+    accepted: Vec<AcceptedBatch>,
+    /// The metrics already counted in the telemetry.
+    counted: kestrel_core::metrics::EpisodeMetrics,
+    /// The metrics after this step.
+    episode: kestrel_core::metrics::EpisodeMetrics,
+    /// Where the step is counted.
+    telemetry: Arc<crate::telemetry::Telemetry>,
+    /// Where the mission's row is published.
+    views: Arc<crate::views::MissionViews>,
+    /// Where watchers learn the step committed.
+    progress: Arc<watch::Sender<u32>>,
+}
+
+impl StepWrite {
+    /// Commits the step in one transaction, then acknowledges its batches, counts it and
+    /// publishes the mission's row and progress.
+    async fn commit(self) -> Result<(), RunError> {
+        let detections: Vec<(u32, u32, &[DetectionRow])> =
+            self.accepted.iter().map(|a| (a.step, a.uav, a.rows.as_slice())).collect();
+        self.store
+            .commit_step(
+                &self.id,
+                self.step,
+                &self.metrics,
+                self.snapshot.as_deref(),
+                &detections,
+                &self.elements,
+                &self.fine,
+                &self.uavs,
+            )
+            .await?;
+        let confidences =
+            self.accepted.iter().flat_map(|a| a.rows.iter().map(|r| kestrel_core::screening::c_coarse(&r.3)));
+        self.telemetry.record_step(confidences, &self.counted, &self.episode);
+        for a in self.accepted {
+            let _ = a.reply.send(Ok(()));
+        }
+        self.views.refresh(&self.store, &self.id).await?;
+        self.progress.send_replace(self.step);
         Ok(())
     }
 }

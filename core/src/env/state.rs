@@ -77,7 +77,9 @@ pub(super) struct Exposure {
     pub(super) steps_left: u32,
 }
 
-/// One surface element c_{d,b}.
+/// One surface element c_{d,b}. In a snapshot, a field at its starting value is left out (most
+/// elements are never seen): a resumable state of 48,000 elements went from 8.0 to about 2 MB,
+/// and snapshots written with every field still read.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct ElementState {
     /// Key, normal or uninspected.
@@ -85,19 +87,37 @@ pub(super) struct ElementState {
     /// Importance weight ω (eq 6), raised by the closed loop.
     pub(super) weight: f64,
     /// Capture state (eq 7).
+    #[serde(default, skip_serializing_if = "is_false")]
     pub(super) captured: bool,
     /// Highest c_coarse screened so far (eq 10).
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub(super) c_coarse: f64,
     /// The planted defect, if any (ground truth).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(super) defect: Option<Defect>,
     /// Screening of the best-quality image U0 knows of: (quality, scores).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(super) identified: Option<(f64, ClassScores)>,
     /// Best quality delivered to U0 (Q_final for fine-imaged elements).
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub(super) delivered_quality: f64,
     /// Flagged as a suspected defect.
+    #[serde(default, skip_serializing_if = "is_false")]
     pub(super) suspected: bool,
     /// The fine task raised for it, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(super) fine_task: Option<u32>,
+}
+
+/// Whether a flag is at its starting value (left out of snapshots).
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+/// Whether a value is exactly +0.0, its starting value (left out of snapshots; -0.0 is kept, so
+/// a restored state is bit for bit the same).
+fn is_zero(x: &f64) -> bool {
+    x.to_bits() == 0
 }
 
 /// The coarse survey of one task point.

@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod load;
+
 use std::time::{Duration, Instant};
 
 use kestrel_core::Preset;
