@@ -477,27 +477,7 @@ impl Store {
                 .await?;
         }
         upsert_elements(&mut tx, id, elements).await?;
-        for f in fine {
-            let coop = serde_json::to_string(&f.cooperators).unwrap_or_else(|_| "[]".into());
-            sqlx::query(
-                "INSERT INTO fine_tasks (mission_id, id, task, element, priority, status, deadline, views_done, cooperators)
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)
-                 ON CONFLICT (mission_id, id) DO UPDATE SET task = excluded.task, element = excluded.element,
-                   priority = excluded.priority, status = excluded.status, deadline = excluded.deadline,
-                   views_done = excluded.views_done, cooperators = excluded.cooperators",
-            )
-            .bind(id)
-            .bind(i64::from(f.id))
-            .bind(i64::from(f.task))
-            .bind(i64::from(f.element))
-            .bind(f.priority)
-            .bind(fine_status_name(f.status))
-            .bind(i64::from(f.deadline))
-            .bind(i64::from(f.views_done))
-            .bind(coop)
-            .execute(&mut *tx)
-            .await?;
-        }
+        upsert_fine_tasks(&mut tx, id, fine).await?;
         for (i, u, worker) in uavs {
             upsert_uav(&mut tx, id, *i, u, worker.as_deref()).await?;
         }
@@ -835,6 +815,43 @@ async fn insert_detections_flat(
         inserted += qb.build().persistent(full).execute(&mut **tx).await?.rows_affected();
     }
     Ok(inserted)
+}
+
+/// Fine tasks a statement of [`upsert_fine_tasks`] (9 parameters a row, under SQLite's 32,766).
+const FINE_TASKS_PER_UPSERT: usize = 3_600;
+
+/// Upserts fine tasks, many a statement: a mission's last commit can carry thousands, and one
+/// statement each cost more than its 3 MB snapshot.
+async fn upsert_fine_tasks(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    mission: &str,
+    fine: &[FineTaskReport],
+) -> Result<()> {
+    for chunk in fine.chunks(FINE_TASKS_PER_UPSERT) {
+        let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
+            "INSERT INTO fine_tasks (mission_id, id, task, element, priority, status, deadline, views_done, cooperators) ",
+        );
+        qb.push_values(chunk, |mut b, f| {
+            let coop = serde_json::to_string(&f.cooperators).unwrap_or_else(|_| "[]".into());
+            b.push_bind(mission)
+                .push_bind(i64::from(f.id))
+                .push_bind(i64::from(f.task))
+                .push_bind(i64::from(f.element))
+                .push_bind(f.priority)
+                .push_bind(fine_status_name(f.status))
+                .push_bind(i64::from(f.deadline))
+                .push_bind(i64::from(f.views_done))
+                .push_bind(coop);
+        });
+        qb.push(
+            " ON CONFLICT (mission_id, id) DO UPDATE SET task = excluded.task, element = excluded.element,
+               priority = excluded.priority, status = excluded.status, deadline = excluded.deadline,
+               views_done = excluded.views_done, cooperators = excluded.cooperators",
+        );
+        // Its text changes with the number of tasks: not kept in the statement cache.
+        qb.build().persistent(chunk.len() == FINE_TASKS_PER_UPSERT).execute(&mut **tx).await?;
+    }
+    Ok(())
 }
 
 /// Elements a statement of [`upsert_elements`] (9 parameters a row, under SQLite's 32,766).

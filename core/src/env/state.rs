@@ -78,7 +78,7 @@ pub(super) struct Exposure {
 }
 
 /// One surface element c_{d,b}. In a snapshot, a field at its starting value is left out (most
-/// elements are never seen): a resumable state of 48,000 elements went from 8.0 to about 2 MB,
+/// elements are never seen): the stream bench's snapshot (48,000 elements) went from 8.7 to 3.2 MB,
 /// and snapshots written with every field still read.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct ElementState {
