@@ -14,7 +14,9 @@ const PER_IMAGE: usize = 16;
 const IMAGES: usize = 64;
 
 fn rows(step: u32) -> Vec<DetectionRow> {
-    (0..PER_IMAGE as u32).map(|e| (step % 40, e, 0.5, [0.1, 0.2, 0.3, 0.4])).collect()
+    (0..PER_IMAGE as u32)
+        .map(|element| DetectionRow { task: step % 40, element, quality: 0.5, scores: [0.1, 0.2, 0.3, 0.4] })
+        .collect()
 }
 
 fn ingest(c: &mut Criterion) {
@@ -97,8 +99,9 @@ fn ingest(c: &mut Criterion) {
                     let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
                         "INSERT INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
                     );
-                    qb.push_values(chunk, |mut b, (uav, (task, element, q, s))| {
-                        b.push_bind(1i64).push_bind(step).push_bind(*uav).push_bind(*task).push_bind(*element).push_bind(*q)
+                    qb.push_values(chunk, |mut b, (uav, r)| {
+                        let s = r.scores;
+                        b.push_bind(1i64).push_bind(step).push_bind(*uav).push_bind(r.task).push_bind(r.element).push_bind(r.quality)
                             .push_bind(s[0]).push_bind(s[1]).push_bind(s[2]).push_bind(s[3]).push_bind(s[3]);
                     });
                     qb.build().execute(&mut *tx).await.expect("insert");

@@ -527,8 +527,7 @@ impl StepWrite {
                 &self.uavs,
             )
             .await?;
-        let confidences =
-            self.accepted.iter().flat_map(|a| a.rows.iter().map(|r| kestrel_core::screening::c_coarse(&r.3)));
+        let confidences = self.accepted.iter().flat_map(|a| a.rows.iter().map(DetectionRow::c_coarse));
         self.telemetry.record_step(confidences, &self.counted, &self.episode);
         for a in self.accepted {
             let _ = a.reply.send(Ok(()));
@@ -562,7 +561,7 @@ fn check_detections(
         }
         let field = format!("detections[{k}].scores");
         let s = convert::scores(&d.scores, &field).map_err(|w| ApiError::invalid(w.field, w.reason))?;
-        rows.push((d.task, d.element, e.quality, s));
+        rows.push(DetectionRow { task: d.task, element: d.element, quality: e.quality, scores: s });
         scores.push(s);
     }
     Ok((rows, scores))

@@ -182,8 +182,26 @@ pub struct DetectionRecord {
     pub c_coarse: f64,
 }
 
-/// One detection to store: (task, element, quality, per-class scores).
-pub type DetectionRow = (u32, u32, f64, [f64; 4]);
+/// One detection to store: an element in an image, the image's quality there, and what the
+/// screener said of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DetectionRow {
+    /// Task point.
+    pub task: u32,
+    /// Element of the task point's grid.
+    pub element: u32,
+    /// The image's quality at the element.
+    pub quality: f64,
+    /// Confidences: crack, corrosion, loosening, deformation.
+    pub scores: kestrel_core::screening::ClassScores,
+}
+
+impl DetectionRow {
+    /// c_coarse (eq 10), as core computes it.
+    pub fn c_coarse(&self) -> f64 {
+        kestrel_core::screening::c_coarse(&self.scores)
+    }
+}
 
 /// A stored element.
 #[derive(Clone, Debug, FromRow)]
@@ -794,19 +812,18 @@ async fn insert_detections_flat(
         let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
             "INSERT INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
         );
-        qb.push_values(chunk, |mut b, (step, uav, (task, element, quality, s))| {
-            let c = s.iter().copied().fold(0.0, f64::max);
+        qb.push_values(chunk, |mut b, (step, uav, row)| {
             b.push_bind(seq)
                 .push_bind(i64::from(*step))
                 .push_bind(i64::from(*uav))
-                .push_bind(i64::from(*task))
-                .push_bind(i64::from(*element))
-                .push_bind(*quality)
-                .push_bind(s[0])
-                .push_bind(s[1])
-                .push_bind(s[2])
-                .push_bind(s[3])
-                .push_bind(c);
+                .push_bind(i64::from(row.task))
+                .push_bind(i64::from(row.element))
+                .push_bind(row.quality)
+                .push_bind(row.scores[0])
+                .push_bind(row.scores[1])
+                .push_bind(row.scores[2])
+                .push_bind(row.scores[3])
+                .push_bind(row.c_coarse());
         });
         // Full chunks share one text and one cached statement; the last chunk's text is new
         // almost every step, and cached, each such statement (tens of thousands of parameters)

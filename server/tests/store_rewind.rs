@@ -8,7 +8,7 @@ use kestrel_core::env::{FineStatus, FineTaskReport};
 use kestrel_server::store::DetectionRow;
 
 fn rows(quality: f64) -> Vec<DetectionRow> {
-    (0..5).map(|e| (0, e, quality, [0.1, 0.2, 0.3, 0.4])).collect()
+    (0..5).map(|element| DetectionRow { task: 0, element, quality, scores: [0.1, 0.2, 0.3, 0.4] }).collect()
 }
 
 #[tokio::test]
