@@ -23,6 +23,7 @@
 //! - [`policy`]: the `Policy` trait and the rule-based policies (Greedy-Fine).
 //! - [`eval`] and [`stats`]: evaluation over seeds with means and 95% intervals.
 //! - [`train`]: a training run as a job asks for it (the learners are kestrel-learn's).
+//! - [`job`]: one request type for every job kind U0 queues and a worker runs.
 
 pub mod action;
 pub mod allocation;
@@ -34,6 +35,7 @@ pub mod env;
 pub mod eval;
 pub mod feedback;
 pub mod imaging;
+pub mod job;
 pub mod kinematics;
 pub mod metrics;
 pub mod mission;

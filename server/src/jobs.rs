@@ -4,8 +4,7 @@
 use std::sync::Arc;
 use std::time::Duration;
 
-use kestrel_core::eval::EvalRequest;
-use kestrel_core::train::TrainRequest;
+use kestrel_core::job::JobRequest;
 use kestrel_proto::v1::{self, server_message::Kind};
 use tokio::sync::watch;
 
@@ -13,9 +12,6 @@ use crate::error::ApiError;
 use crate::registry::Registry;
 use crate::store::{JobRecord, Store};
 use crate::telemetry::Telemetry;
-
-/// Job kinds this U0 accepts.
-pub const KINDS: [&str; 3] = ["eval", "report", "train"];
 
 /// The job queue.
 pub struct Jobs {
@@ -75,26 +71,9 @@ impl Jobs {
 
     /// Validates and queues a job of `kind` asked for by `owner` (whose quota of jobs applies).
     pub async fn submit(&self, kind: &str, spec_json: &str, owner: Option<&str>) -> Result<JobRecord, ApiError> {
-        match kind {
-            "eval" => {
-                EvalRequest::from_json(spec_json)
-                    .map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
-            }
-            "report" => {
-                kestrel_core::eval::ReportRequest::from_json(spec_json)
-                    .map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
-            }
-            "train" => {
-                TrainRequest::from_json(spec_json)
-                    .map_err(|e| ApiError::invalid(format!("spec.{}", e.field), e.reason))?;
-            }
-            other => {
-                return Err(ApiError::invalid(
-                    "kind",
-                    format!("unknown job kind '{other}'; choose one of {}", KINDS.join(", ")),
-                ));
-            }
-        }
+        // Parsed once here, so a bad spec is refused with its field; the worker parses the
+        // stored spec again into the same type.
+        let kind = JobRequest::parse(kind, spec_json).map_err(|e| ApiError::invalid(e.field, e.reason))?.kind();
         let id = uuid::Uuid::new_v4().simple().to_string();
         if let Err(quota) = self.store.insert_job(&id, kind, spec_json, owner.map(|o| (o, self.quota))).await? {
             return Err(ApiError::quota(format!(

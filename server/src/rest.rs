@@ -189,9 +189,11 @@ pub struct PageParams {
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CreateJobBody {
-    /// eval.
+    /// `eval`, `report` or `train`.
     pub kind: String,
-    /// Parameters, e.g. {"scenario": "small", "method": "greedy-fine", "episodes": 5, "seed": 1000}.
+    /// The kind's request: eval {"scenario": "small", "method": "greedy-fine", "episodes": 5, "seed":
+    /// 1000}; report {"episodes": 20, "seed": 1000}; train {"algo": "maddpg", "scenario": "small",
+    /// "episodes": 2000, "seed": 1}.
     #[schema(value_type = Object)]
     pub spec: serde_json::Value,
 }

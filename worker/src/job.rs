@@ -8,9 +8,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-use kestrel_core::eval::{self, EvalRequest, ReportRequest};
+use kestrel_core::eval;
+use kestrel_core::job::JobRequest;
 use kestrel_core::surrogate::CalibratedSurrogate;
-use kestrel_core::train::TrainRequest;
 use kestrel_learn::trainer::{self, TrainSpec};
 use kestrel_proto::v1::agent_message::Kind as Out;
 use kestrel_proto::v1::{self, AgentMessage};
@@ -95,9 +95,8 @@ fn run_job(
     runs_dir: &Path,
     policies_dir: &Path,
 ) -> Result<String, String> {
-    match a.kind.as_str() {
-        "train" => {
-            let req = TrainRequest::from_json(&a.spec_json).map_err(|e| e.to_string())?;
+    match JobRequest::parse(&a.kind, &a.spec_json).map_err(|e| e.to_string())? {
+        JobRequest::Train(req) => {
             let spec = TrainSpec::from_request(&req).map_err(|e| e.to_string())?;
             // The job id is U0's: hex only, so it is a safe folder name.
             let dir = runs_dir.join(&a.job_id);
@@ -121,8 +120,7 @@ fn run_job(
             }))
             .map_err(|e| e.to_string())
         }
-        "eval" => {
-            let req = EvalRequest::from_json(&a.spec_json).map_err(|e| e.to_string())?;
+        JobRequest::Eval(req) => {
             let (scenario, method) = req.resolve().map_err(|e| e.to_string())?;
             let report = eval::evaluate(
                 &scenario,
@@ -152,8 +150,7 @@ fn run_job(
             }))
             .map_err(|e| e.to_string())
         }
-        "report" => {
-            let req = ReportRequest::from_json(&a.spec_json).map_err(|e| e.to_string())?;
+        JobRequest::Report(req) => {
             let config = ReportConfig::from_request(&req, policies_dir.to_path_buf()).map_err(|e| e.to_string())?;
             let mut episodes = 0u64;
             let mut surrogate =
@@ -187,6 +184,5 @@ fn run_job(
             serde_json::to_string(&serde_json::json!({ "dir": dir, "files": files, "cells": cells }))
                 .map_err(|e| e.to_string())
         }
-        other => Err(format!("this worker does not run '{other}' jobs")),
     }
 }
