@@ -12,8 +12,9 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use kestrel_client::Rest;
 use kestrel_core::Environment;
-use kestrel_core::eval::{Method, run_episode};
+use kestrel_core::eval::run_episode;
 use kestrel_core::metrics::EpisodeMetrics;
+use kestrel_core::policy_name::PolicyName;
 use kestrel_server::auth::Role;
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::{Child, Command};
@@ -37,8 +38,8 @@ pub struct DemoArgs {
     workers: u32,
     /// greedy-fine, greedy-coop, greedy-u0, auction, an ablation (no-screening, no-feedback), or a shipped learned policy flown
     /// by the workers from local observations (maddpg, iql).
-    #[arg(long, default_value = "greedy-fine")]
-    policy: String,
+    #[arg(long, default_value_t = PolicyName::default())]
+    policy: PolicyName,
 }
 
 fn spawn(args: &[&str], env: &[(&str, &str)], log: &std::path::Path, stdout: Stdio) -> Result<Child> {
@@ -60,15 +61,13 @@ fn spawn(args: &[&str], env: &[(&str, &str)], log: &std::path::Path, stdout: Std
 pub async fn demo(args: DemoArgs) -> Result<()> {
     let preset = crate::eval::parse_preset(&args.scenario)?;
     let spec = preset.generate(args.seed);
-    let options = kestrel_core::eval::policy_options(&args.policy).with_context(|| {
-        format!("unknown policy '{}'; choose one of {}", args.policy, kestrel_core::eval::policy_names().join(", "))
-    })?;
+    let options = args.policy.options();
     // The policy the workers will fly, picked as they pick it, for the in-process check.
-    let mut local_policy: Box<dyn kestrel_core::policy::Policy> = match Method::from_name(&args.policy) {
-        Some(method) => method.policy(),
-        None => {
+    let mut local_policy: Box<dyn kestrel_core::policy::Policy> = match args.policy {
+        PolicyName::Rule(method) => method.policy(),
+        PolicyName::Learned(learner) => {
             let library = kestrel_learn::policy::PolicyLibrary::load(&kestrel_learn::policy::shipped_dir());
-            let (path, policy) = library.pick(&args.policy, spec.uavs.len()).with_context(|| {
+            let (path, policy) = library.pick(learner.name(), spec.uavs.len()).with_context(|| {
                 format!("no shipped {} policy in {}", args.policy, kestrel_learn::policy::shipped_dir().display())
             })?;
             anyhow::ensure!(

@@ -6,6 +6,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use kestrel_core::eval::{self, Method, Scenario};
+use kestrel_core::policy_name::PolicyName;
 use kestrel_core::{MissionSpec, Preset};
 
 use crate::output;
@@ -22,8 +23,8 @@ pub struct EvalArgs {
     /// Policy: greedy-fine (the paper's), greedy-coop (decentralised offers), greedy-u0 (U0's
     /// queue), auction (the SSI planner), no-screening or no-feedback (the ablations), or a learned
     /// one: maddpg, iql or cddpg.
-    #[arg(long, default_value = "greedy-fine")]
-    policy: String,
+    #[arg(long, default_value_t = PolicyName::default())]
+    policy: PolicyName,
     /// With a learned policy: its file (default: the shipped policy for the scenario).
     #[arg(long)]
     policy_file: Option<PathBuf>,
@@ -61,18 +62,15 @@ pub enum Contender {
 }
 
 /// Resolves `--policy` (and `--policy-file`) for `scenario`.
-pub fn parse_policy(name: &str, file: Option<&Path>, scenario: &str) -> Result<Contender> {
-    if let Some(m) = Method::from_name(name) {
-        if file.is_some() {
-            bail!("--policy-file goes with a learned policy (maddpg, iql, cddpg), not {name}");
+pub fn parse_policy(policy: PolicyName, file: Option<&Path>, scenario: &str) -> Result<Contender> {
+    let algo = match policy {
+        PolicyName::Rule(m) if file.is_some() => {
+            bail!("--policy-file goes with a learned policy (maddpg, iql, cddpg), not {m}", m = m.name())
         }
-        return Ok(Contender::Rule(m));
-    }
-    let Some(algo) = kestrel_learn::trainer::Algo::from_name(name) else {
-        let mut names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-        names.extend(kestrel_learn::trainer::Algo::ALL.iter().map(|a| a.name()));
-        bail!("unknown policy '{name}'; choose one of {}", names.join(", "));
+        PolicyName::Rule(m) => return Ok(Contender::Rule(m)),
+        PolicyName::Learned(algo) => algo,
     };
+    let name = algo.name();
     let path = match file {
         Some(p) => p.to_path_buf(),
         None => kestrel_learn::policy::shipped_path(name, scenario),
@@ -107,7 +105,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
             .context("progress bar template")?
             .progress_chars("=> "),
     );
-    let contender = parse_policy(&args.policy, args.policy_file.as_deref(), &scenario.name())?;
+    let contender = parse_policy(args.policy, args.policy_file.as_deref(), &scenario.name())?;
     bar.set_message(format!("{} on {}", args.policy, scenario.name()));
     let screener = args.screener.build()?;
     let progress = |_: u32, _: &kestrel_core::metrics::EpisodeMetrics| {
@@ -118,7 +116,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         Contender::Rule(method) => eval::evaluate(&scenario, method, args.episodes, args.seed, screener, progress)?,
         Contender::Learned(mut policy, options) => eval::evaluate_policy(
             &scenario,
-            &args.policy,
+            args.policy.name(),
             options,
             policy.as_mut(),
             args.episodes,

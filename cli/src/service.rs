@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use kestrel_client::{Rest, grpc};
+use kestrel_core::policy_name::PolicyName;
 use tokio_stream::StreamExt;
 
 use crate::output;
@@ -247,8 +248,8 @@ pub enum MissionCommand {
         mission: Option<PathBuf>,
         /// greedy-fine, greedy-coop, greedy-u0, auction, no-screening, no-feedback, or a learned policy the
         /// workers hold (maddpg, iql).
-        #[arg(long, default_value = "greedy-fine")]
-        policy: String,
+        #[arg(long, default_value_t = PolicyName::default())]
+        policy: PolicyName,
         /// Wait for every action each step (metrics then equal `kestrel eval`'s).
         #[arg(long)]
         lockstep: bool,
@@ -299,7 +300,7 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
     let rest = ep.rest()?;
     match cmd {
         MissionCommand::Submit { preset, seed, mission, policy, lockstep, idempotency_key } => {
-            let body = mission_body(&preset, seed, mission.as_ref(), &policy, lockstep)?;
+            let body = mission_body(&preset, seed, mission.as_ref(), policy.name(), lockstep)?;
             let m = rest.create_mission(&body, idempotency_key.as_deref()).await?;
             output::print(&format!("{}\n", m.id))
         }
@@ -358,8 +359,8 @@ pub enum JobCommand {
         #[arg(long)]
         scenario: Option<String>,
         /// Method (eval).
-        #[arg(long, default_value = "greedy-fine")]
-        method: String,
+        #[arg(long, default_value_t = PolicyName::default())]
+        method: PolicyName,
         /// Learner (train): maddpg, iql or cddpg.
         #[arg(long, default_value = "maddpg")]
         algo: String,

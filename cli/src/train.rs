@@ -83,7 +83,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     let dir =
         args.out.unwrap_or_else(|| format!("out/train/{}-{}-seed{}", algo.name(), args.scenario, args.seed).into());
-    let total = spec.episodes.unwrap_or_else(|| algo.default_episodes(&spec.scenario));
+    let total = spec.episodes.unwrap_or_else(|| kestrel_learn::trainer::default_episodes(&spec.scenario));
     let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")

@@ -88,33 +88,6 @@ impl Method {
     }
 }
 
-/// The environment switches of a mission flown by `policy`: a rule-based method's, or a learned
-/// policy's (`maddpg`, `iql`, `cddpg`; Centralized-DDPG pays its control uplink as bandwidth).
-/// `None` for a name that is neither.
-pub fn policy_options(policy: &str) -> Option<EnvOptions> {
-    if let Some(method) = Method::from_name(policy) {
-        return Some(method.options());
-    }
-    crate::train::ALGORITHMS
-        .contains(&policy)
-        .then(|| EnvOptions { control_uplink: policy == "cddpg", ..EnvOptions::default() })
-}
-
-/// The learned policies a worker flies per UAV from its local observation alone; Centralized-DDPG's
-/// joint actor needs every UAV's observation at once, so it runs in-process only.
-pub const DECENTRALISED_LEARNERS: [&str; 2] = ["maddpg", "iql"];
-
-/// The policies a networked mission can be flown with: the rule-based methods and
-/// [`DECENTRALISED_LEARNERS`].
-pub fn mission_policy_names() -> Vec<&'static str> {
-    Method::ALL.iter().map(|m| m.name()).chain(DECENTRALISED_LEARNERS).collect()
-}
-
-/// Every name [`policy_options`] knows, rule-based first.
-pub fn policy_names() -> Vec<&'static str> {
-    Method::ALL.iter().map(|m| m.name()).chain(crate::train::ALGORITHMS).collect()
-}
-
 /// Where each episode's mission comes from.
 #[derive(Clone, Debug)]
 pub enum Scenario {

@@ -21,6 +21,7 @@
 //! - [`env`]: the multi-agent environment that ties them together.
 //! - [`metrics`]: what an episode achieved and cost.
 //! - [`policy`]: the `Policy` trait and the rule-based policies (Greedy-Fine).
+//! - [`policy_name`]: which policy flies, by name: a rule-based method or a learner.
 //! - [`eval`] and [`stats`]: evaluation over seeds with means and 95% intervals.
 //! - [`train`]: a training run as a job asks for it (the learners are kestrel-learn's).
 //! - [`job`]: one request type for every job kind U0 queues and a worker runs.
@@ -41,6 +42,7 @@ pub mod metrics;
 pub mod mission;
 pub mod observation;
 pub mod policy;
+pub mod policy_name;
 pub mod preset;
 pub mod reward;
 pub mod screening;

@@ -7,8 +7,6 @@ use serde::{Deserialize, Serialize};
 use crate::preset::Preset;
 use crate::validation::SpecError;
 
-/// The learners, by the names jobs and the command line use.
-pub const ALGORITHMS: [&str; 3] = ["maddpg", "iql", "cddpg"];
 /// The peer benchmark's scenario, besides the inspection presets.
 pub const SIMPLE_SPREAD: &str = "simple_spread";
 /// Most episodes one training request may ask for (the paper trains 2,000).
@@ -65,10 +63,11 @@ impl TrainRequest {
 
     /// Checks every field.
     pub fn validate(&self) -> Result<(), SpecError> {
-        if !ALGORITHMS.contains(&self.algo.as_str()) {
+        if crate::policy_name::Learner::from_name(&self.algo).is_none() {
+            let names: Vec<&str> = crate::policy_name::Learner::ALL.iter().map(|l| l.name()).collect();
             return Err(SpecError::new(
                 "algo",
-                format!("unknown algorithm '{}'; choose one of {}", self.algo, ALGORITHMS.join(", ")),
+                format!("unknown algorithm '{}'; choose one of {}", self.algo, names.join(", ")),
             ));
         }
         if self.scenario != SIMPLE_SPREAD && Preset::from_name(&self.scenario).is_none() {

@@ -7,7 +7,7 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use kestrel_core::{EnvOptions, Preset};
+use kestrel_core::Preset;
 use serde::{Deserialize, Serialize};
 
 use crate::cddpg;
@@ -29,46 +29,13 @@ const SPREAD_EVAL_EPISODES: u32 = 100;
 /// First held-out seed of that evaluation (training seeds are ≥ 2³²).
 const SPREAD_EVAL_SEED: u64 = 1_000;
 
-/// The learners.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Algo {
-    /// MADDPG-Fine.
-    Maddpg,
-    /// Independent Q-learning.
-    Iql,
-    /// Centralized-DDPG.
-    Cddpg,
-}
+/// The learners: core's [`Learner`](kestrel_core::policy_name::Learner), the one list of them.
+pub use kestrel_core::policy_name::Learner as Algo;
 
-impl Algo {
-    /// Every learner, in table order.
-    pub const ALL: [Algo; 3] = [Algo::Maddpg, Algo::Iql, Algo::Cddpg];
-
-    /// Its name on the command line and in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Algo::Maddpg => maddpg::ALGO,
-            Algo::Iql => iql::ALGO,
-            Algo::Cddpg => cddpg::ALGO,
-        }
-    }
-
-    /// The environment switches it trains and runs under: Centralized-DDPG pays for its
-    /// state uplink, the others run decentralised.
-    pub fn env_options(self) -> EnvOptions {
-        kestrel_core::eval::policy_options(self.name()).unwrap_or_default()
-    }
-
-    /// Episodes it trains for by default on `scenario`.
-    pub fn default_episodes(self, scenario: &str) -> u64 {
-        if scenario == SIMPLE_SPREAD { MaddpgArgs::simple_spread(0).episodes } else { MaddpgArgs::paper(0).episodes }
-    }
-
-    /// Looks an algorithm up by name.
-    pub fn from_name(name: &str) -> Option<Algo> {
-        Algo::ALL.into_iter().find(|a| a.name() == name)
-    }
+/// Episodes a learner trains for by default on `scenario`: every learner as long as MADDPG-Fine,
+/// so the comparison is fair.
+pub fn default_episodes(scenario: &str) -> u64 {
+    if scenario == SIMPLE_SPREAD { MaddpgArgs::simple_spread(0).episodes } else { MaddpgArgs::paper(0).episodes }
 }
 
 /// What to train.
@@ -231,7 +198,7 @@ pub fn run(
         on_episode(r)
     };
     let start = Instant::now();
-    let episodes_planned = spec.episodes.unwrap_or_else(|| spec.algo.default_episodes(&spec.scenario));
+    let episodes_planned = spec.episodes.unwrap_or_else(|| default_episodes(&spec.scenario));
     let mut spread_env;
     let mut inspection_env;
     let env: &mut dyn MultiAgentEnv = match preset {

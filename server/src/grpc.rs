@@ -38,7 +38,7 @@ pub fn create_request(r: v1::CreateMissionRequest) -> Result<CreateMission, ApiE
     Ok(CreateMission {
         spec,
         seed: if r.seed == 0 { default_seed } else { r.seed },
-        policy: if r.policy.is_empty() { "greedy-fine".to_string() } else { r.policy },
+        policy: missions::policy_name(&r.policy, "policy")?,
         lockstep: r.lockstep,
         idempotency_key: missions::idempotency_key(
             (!r.idempotency_key.is_empty()).then_some(r.idempotency_key),

@@ -5,9 +5,9 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use kestrel_core::EnvOptions;
 use kestrel_core::env::EnvSnapshot;
 use kestrel_core::metrics::EpisodeMetrics;
+use kestrel_core::policy_name::PolicyName;
 use kestrel_core::{Environment, MissionSpec};
 use kestrel_proto::{convert, v1};
 use tokio::sync::{mpsc, watch};
@@ -25,8 +25,8 @@ pub struct CreateMission {
     pub spec: MissionSpec,
     /// Episode seed.
     pub seed: u64,
-    /// Policy name: a rule-based method or a learned policy (`kestrel_core::eval::policy_names`).
-    pub policy: String,
+    /// The policy the workers fly.
+    pub policy: PolicyName,
     /// Step only when every action is in.
     pub lockstep: bool,
     /// Makes retries safe.
@@ -70,12 +70,12 @@ pub fn preset_mission(name: &str, seed: u64) -> Result<MissionSpec, ApiError> {
     Ok(preset.generate(seed))
 }
 
-/// The environment switches of a mission flown by `policy`; an unknown name is a 400.
-pub fn policy_options(policy: &str) -> Result<EnvOptions, ApiError> {
-    kestrel_core::eval::policy_options(policy).ok_or_else(|| {
-        let names = kestrel_core::eval::policy_names();
-        ApiError::invalid("policy", format!("unknown policy '{policy}'; choose one of {}", names.join(", ")))
-    })
+/// The policy called `name` (`field` names it in the request); unknown is a 400, empty the default.
+pub fn policy_name(name: &str, field: &str) -> Result<PolicyName, ApiError> {
+    if name.is_empty() {
+        return Ok(PolicyName::default());
+    }
+    name.parse().map_err(|e: kestrel_core::policy_name::UnknownPolicy| ApiError::invalid(field, e.to_string()))
 }
 
 impl Missions {
@@ -105,15 +105,15 @@ impl Missions {
     /// Creates and starts a mission. Returns it and whether it is new (false: an earlier request
     /// with the same idempotency key created it).
     pub async fn create(&self, req: CreateMission) -> Result<(MissionRecord, bool), ApiError> {
-        let options = policy_options(&req.policy)?;
-        if !kestrel_core::eval::mission_policy_names().contains(&req.policy.as_str()) {
+        let options = req.policy.options();
+        if !req.policy.decentralised() {
             return Err(ApiError::invalid(
                 "policy",
                 format!(
                     "'{}' needs every UAV's observation at one controller, and workers fly each UAV from its own; \
                      choose one of {} (evaluate '{}' with `kestrel eval`)",
                     req.policy,
-                    kestrel_core::eval::mission_policy_names().join(", "),
+                    PolicyName::mission_names(),
                     req.policy
                 ),
             ));
@@ -139,7 +139,7 @@ impl Missions {
             name: &req.spec.name,
             spec_json: &spec_json,
             seed: req.seed,
-            policy: &req.policy,
+            policy: req.policy.name(),
             lockstep: req.lockstep,
             horizon: req.spec.horizon,
             metrics_json: &metrics_json,
@@ -170,7 +170,7 @@ impl Missions {
             }
             Ok(()) => {
                 tracing::info!(mission = %id, name = %req.spec.name, policy = %req.policy, lockstep = req.lockstep, "mission created");
-                self.spawn(id.clone(), req.policy.clone(), req.lockstep, env, elements);
+                self.spawn(id.clone(), req.policy, req.lockstep, env, elements);
                 let rec = self.store.mission(&id).await?.ok_or_else(|| ApiError::internal("new mission vanished"))?;
                 Ok((rec, true))
             }
@@ -180,7 +180,7 @@ impl Missions {
     fn spawn(
         &self,
         id: String,
-        policy: String,
+        policy: PolicyName,
         lockstep: bool,
         env: Environment,
         stored: Vec<kestrel_core::env::ElementReport>,
@@ -218,36 +218,37 @@ impl Missions {
         let running = self.store.running_missions().await?;
         let mut resumed = 0;
         for (rec, spec_json, snapshot) in running {
-            let result: Result<Environment, String> = (|| {
+            let result: Result<(PolicyName, Environment), String> = (|| {
                 let spec = MissionSpec::from_json(&spec_json).map_err(|e| e.to_string())?;
-                let options = policy_options(&rec.policy).map_err(|e| e.message)?;
+                let policy = policy_name(&rec.policy, "policy").map_err(|e| e.message)?;
+                let options = policy.options();
                 match snapshot {
                     Some(s) => {
                         let snap: EnvSnapshot = serde_json::from_str(&s).map_err(|e| e.to_string())?;
-                        Environment::restore(spec, options, snap).map_err(|e| e.to_string())
+                        Ok((policy, Environment::restore(spec, options, snap).map_err(|e| e.to_string())?))
                     }
                     None => {
                         let mut env = Environment::new(spec, options).map_err(|e| e.to_string())?;
                         env.reset(rec.seed as u64);
-                        Ok(env)
+                        Ok((policy, env))
                     }
                 }
             })();
             let result = match result {
-                Ok(env) => {
+                Ok((policy, env)) => {
                     let fine_tasks = env.fine_task_reports().count() as u32;
                     match self.store.rewind(&rec.id, env.steps(), fine_tasks).await {
-                        Ok(discarded) => Ok((env, discarded)),
+                        Ok(discarded) => Ok((policy, env, discarded)),
                         Err(e) => Err(format!("rewinding to step {}: {e}", env.steps())),
                     }
                 }
                 Err(e) => Err(e),
             };
             match result {
-                Ok((env, discarded)) => {
+                Ok((policy, env, discarded)) => {
                     tracing::info!(mission = %rec.id, step = env.steps(), discarded, "mission resumed");
                     // The store may be ahead of the snapshot: rewrite every element at the first commit.
-                    self.spawn(rec.id.clone(), rec.policy.clone(), rec.lockstep, env, Vec::new());
+                    self.spawn(rec.id.clone(), policy, rec.lockstep, env, Vec::new());
                     resumed += 1;
                 }
                 Err(e) => {

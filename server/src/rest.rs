@@ -313,7 +313,7 @@ pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<Cr
     Ok(CreateMission {
         spec,
         seed: body.seed.unwrap_or(default_seed),
-        policy: body.policy.unwrap_or_else(|| "greedy-fine".to_string()),
+        policy: missions::policy_name(body.policy.as_deref().unwrap_or_default(), "policy")?,
         lockstep: body.lockstep.unwrap_or(false),
         idempotency_key: key,
         owner: None,

@@ -103,7 +103,7 @@ pub struct Runner {
     /// Mission id.
     pub id: String,
     /// Policy the workers run.
-    pub policy: String,
+    pub policy: kestrel_core::policy_name::PolicyName,
     /// Wait for every action before stepping.
     pub lockstep: bool,
     /// How long it waits, and how often it snapshots.
@@ -233,7 +233,7 @@ impl Runner {
         let uavs = Self::all_uavs(n);
         let observations: Vec<v1::Observation> = self.env.observations().iter().map(convert::observation).collect();
         loop {
-            self.registry.assign(&self.id, &uavs, n as u32, &self.policy);
+            self.registry.assign(&self.id, &uavs, n as u32, self.policy.name());
             let mut by_worker: BTreeMap<String, Vec<v1::UavObservation>> = BTreeMap::new();
             for uav in 0..n {
                 if actions[uav].is_some() {
@@ -298,7 +298,7 @@ impl Runner {
         let mut asked: Vec<Asked> = vec![None; n];
         let uavs = Self::all_uavs(n);
         loop {
-            self.registry.assign(&self.id, &uavs, n as u32, &self.policy);
+            self.registry.assign(&self.id, &uavs, n as u32, self.policy.name());
             for (i, seed, frame) in frames {
                 if !pending[*i] {
                     continue;

@@ -5,7 +5,8 @@
 use std::time::Duration;
 
 use kestrel_core::Preset;
-use kestrel_core::eval::{Scenario, evaluate_policy, policy_options};
+use kestrel_core::eval::{Scenario, evaluate_policy};
+use kestrel_core::policy_name::Learner;
 use kestrel_learn::policy::LearnedPolicy;
 
 use crate::harness::{Server, Worker, create_mission, kestrel, temp_dir, wait_for, wait_job};
@@ -46,7 +47,7 @@ async fn workers_fly_a_learned_policy_decentralised_and_match_in_process() {
     let local = evaluate_policy(
         &Scenario::Preset(Preset::Small),
         "maddpg",
-        policy_options("maddpg").unwrap(),
+        Learner::Maddpg.env_options(),
         &mut policy,
         1,
         1000,

@@ -6,6 +6,7 @@ use std::time::Duration;
 use kestrel_core::eval::Method;
 use kestrel_core::observation::LocalObservation;
 use kestrel_core::policy::Policy;
+use kestrel_core::policy_name::PolicyName;
 use kestrel_core::screening::{Screener, ScreeningRng};
 use kestrel_learn::policy::{LearnedPolicy, PolicyLibrary};
 use kestrel_proto::convert;
@@ -41,15 +42,33 @@ enum MissionPolicy {
     Learned(Box<LearnedPolicy>),
 }
 
+impl Default for MissionPolicy {
+    /// Greedy-Fine, the default policy, for a mission the worker has no grant of.
+    fn default() -> Self {
+        MissionPolicy::Rule(Method::GreedyFine.policy())
+    }
+}
+
 impl MissionPolicy {
     /// The policy a lease asks for: a learned one from the library, picked for the mission's
     /// fleet, or a rule-based method (Greedy-Fine for a name the worker does not know).
     fn for_grant(grant: &v1::LeaseGrant, library: &PolicyLibrary) -> Self {
-        if let Some((path, p)) = library.pick(&grant.policy, grant.fleet as usize).filter(|(_, p)| p.decentralised()) {
-            tracing::info!(mission = %grant.mission_id, file = %path.display(), "flying a learned policy");
-            return MissionPolicy::Learned(Box::new(p.clone()));
+        let name = PolicyName::from_name(&grant.policy).unwrap_or_else(|| {
+            tracing::warn!(mission = %grant.mission_id, policy = %grant.policy, "unknown policy; flying greedy-fine");
+            PolicyName::default()
+        });
+        match name {
+            PolicyName::Rule(method) => MissionPolicy::Rule(method.policy()),
+            PolicyName::Learned(learner) => {
+                match library.pick(learner.name(), grant.fleet as usize).filter(|(_, p)| p.decentralised()) {
+                    Some((path, p)) => {
+                        tracing::info!(mission = %grant.mission_id, file = %path.display(), "flying a learned policy");
+                        MissionPolicy::Learned(Box::new(p.clone()))
+                    }
+                    None => MissionPolicy::default(),
+                }
+            }
         }
-        MissionPolicy::Rule(Method::from_name(&grant.policy).unwrap_or(Method::GreedyFine).policy())
     }
 
     /// UAV `uav`'s action from its local observation.
@@ -165,9 +184,7 @@ pub(crate) async fn run_session(
                 }
             }
             Some(In::Observe(req)) => {
-                let policy = policies
-                    .entry(req.mission_id.clone())
-                    .or_insert_with(|| MissionPolicy::Rule(Method::GreedyFine.policy()));
+                let policy = policies.entry(req.mission_id.clone()).or_default();
                 let mut actions = Vec::with_capacity(req.observations.len());
                 for o in &req.observations {
                     let obs = convert::from_observation(&o.observation.clone().unwrap_or_default());

@@ -78,7 +78,7 @@ pub async fn lockstep_mission(
     let create = kestrel_server::missions::CreateMission {
         spec,
         seed: 1,
-        policy: "greedy-fine".into(),
+        policy: Default::default(),
         lockstep: true,
         idempotency_key: None,
         owner: None,
