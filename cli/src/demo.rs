@@ -15,7 +15,7 @@ use kestrel_core::Environment;
 use kestrel_core::eval::run_episode;
 use kestrel_core::metrics::EpisodeMetrics;
 use kestrel_core::policy_name::PolicyName;
-use kestrel_server::auth::Role;
+use kestrel_server::tokens::{self, Role};
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::{Child, Command};
 
@@ -87,12 +87,8 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let db = args.dir.join("kestrel.db");
     let db_arg = db.to_string_lossy().to_string();
     // The demo's own tokens: one operator for its REST calls, one token the workers share.
-    let (operator, worker_token) = {
-        let store = kestrel_server::store::Store::open(&db).await?;
-        let (_, operator) = kestrel_server::auth::create_token(&store, Role::Operator, "demo operator").await?;
-        let (_, worker) = kestrel_server::auth::create_token(&store, Role::Worker, "demo workers").await?;
-        (operator, worker)
-    };
+    let (_, operator) = tokens::create(&db, Role::Operator, "demo operator").await?;
+    let (_, worker_token) = tokens::create(&db, Role::Worker, "demo workers").await?;
 
     let mut server = spawn(
         &["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"],

@@ -72,7 +72,7 @@ pub struct ServeArgs {
 /// Runs U0 until interrupted. Prints one line `listening http=ADDR grpc=ADDR` once ready.
 pub async fn serve(args: ServeArgs) -> Result<()> {
     let tls = match (&args.tls_cert, &args.tls_key) {
-        (Some(cert), Some(key)) => Some(kestrel_server::tls::TlsIdentity {
+        (Some(cert), Some(key)) => Some(kestrel_server::TlsIdentity {
             cert_pem: std::fs::read(cert).with_context(|| format!("--tls-cert: cannot read {}", cert.display()))?,
             key_pem: std::fs::read(key).with_context(|| format!("--tls-key: cannot read {}", key.display()))?,
         }),
@@ -83,7 +83,7 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
         tls,
         max_body_bytes: args.max_body_bytes,
         max_message_bytes: args.max_message_bytes,
-        limits: kestrel_server::config::Limits {
+        limits: kestrel_server::Limits {
             running_missions_per_token: args.max_missions_per_token,
             jobs_per_token: args.max_jobs_per_token,
             running_elements: args.max_running_elements,
@@ -94,7 +94,7 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
         lease_ttl: Duration::from_millis(args.lease_ttl_ms),
         step_timeout: Duration::from_millis(args.step_timeout_ms),
         answer_timeout: Duration::from_millis(args.answer_timeout_ms),
-        http_timeouts: kestrel_server::listen::HttpTimeouts {
+        http_timeouts: kestrel_server::HttpTimeouts {
             header: Duration::from_millis(args.http_header_timeout_ms),
             request: Duration::from_millis(args.http_request_timeout_ms),
         },

@@ -5,8 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use kestrel_server::auth::{self, Role};
-use kestrel_server::store::Store;
+use kestrel_server::tokens::{self, Role};
 
 use crate::output;
 
@@ -43,7 +42,7 @@ enum TokenCommand {
 
 /// Runs `kestrel token ...`.
 pub async fn run(args: TokenArgs) -> Result<()> {
-    let store = Store::open(&args.db).await.with_context(|| format!("cannot open {}", args.db.display()))?;
+    let cannot_open = || format!("cannot open {}", args.db.display());
     match args.command {
         TokenCommand::Create { role, name } => {
             let Some(role) = Role::from_name(&role) else {
@@ -52,12 +51,12 @@ pub async fn run(args: TokenArgs) -> Result<()> {
             if name.trim().is_empty() || name.len() > 200 || name.chars().any(char::is_control) {
                 bail!("--name: give 1 to 200 characters, no control characters");
             }
-            let (_, token) = auth::create_token(&store, role, &name).await?;
+            let (_, token) = tokens::create(&args.db, role, &name).await.with_context(cannot_open)?;
             output::print(&format!("{token}\n"))
         }
         TokenCommand::List => {
             let mut text = format!("{:<14} {:<9} {:<24} {:<26} {}\n", "id", "role", "name", "created", "revoked");
-            for t in store.tokens().await? {
+            for t in tokens::list(&args.db).await.with_context(cannot_open)? {
                 text += &format!(
                     "{:<14} {:<9} {:<24} {:<26} {}\n",
                     t.id,
@@ -70,7 +69,7 @@ pub async fn run(args: TokenArgs) -> Result<()> {
             output::print(&text)
         }
         TokenCommand::Revoke { id } => {
-            if !store.revoke_token(&id).await? {
+            if !tokens::revoke(&args.db, &id).await.with_context(cannot_open)? {
                 bail!("no token '{id}' in {}", args.db.display());
             }
             output::print(&format!("revoked {id}\n"))

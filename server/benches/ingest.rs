@@ -1,6 +1,7 @@
 //! Detection ingest into SQLite: the store's two paths (one transaction per image, and a step's
 //! images grouped in the step's commit, which the runner uses) against the ceiling, raw batched
-//! multi-row inserts of the same rows in one transaction. `cargo bench -p kestrel-server --bench ingest`.
+//! multi-row inserts of the same rows in one transaction.
+//! `cargo bench -p kestrel-server --bench ingest --features bench-store`.
 
 use std::time::Duration;
 

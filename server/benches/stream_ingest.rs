@@ -26,10 +26,10 @@ fn main() {
         let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("runtime");
         let dir = std::env::temp_dir().join(format!("kestrel-bench-stream-{}-{round}", std::process::id()));
         let (acked, elapsed, ceiling) = rt.block_on(async {
-            let (running, token) = common::start_u0(&dir, STEPS).await;
-            let worker = tokio::spawn(common::bench_worker(format!("http://{}", running.grpc), token, UAVS as u32));
+            let u0 = common::start_u0(&dir, STEPS).await;
+            let worker = tokio::spawn(common::bench_worker(u0.grpc(), u0.worker_token.clone(), UAVS as u32));
             let spec = common::mission(UAVS, 60, 100, STEPS);
-            common::lockstep_mission(&running, spec).await;
+            common::lockstep_mission(&u0, spec).await;
             let report = worker.await.expect("worker");
             let (acked, elapsed) = (report.acked, report.elapsed);
             let ceiling = ceiling_rows_per_second(&dir, acked as usize).await;

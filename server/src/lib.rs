@@ -1,47 +1,60 @@
 //! kestrel-server: U0, the coordinator, as a service.
 //!
+//! The public API is small: [`start`] a U0 from a [`ServerConfig`] and talk to it over REST and
+//! gRPC like any client, or administer its bearer [`tokens`] in its database file. Everything
+//! else is private to the crate.
+//!
 //! # Layout
 //!
-//! - [`config`]: the typed configuration of `kestrel serve`.
-//! - [`auth`]: bearer tokens and roles, one middleware in front of REST and gRPC.
-//! - [`store`]: SQLite through sqlx; every SQL statement lives there.
-//! - [`registry`]: connected workers and their leases on UAVs and jobs.
-//! - [`views`]: the missions' latest rows in memory, for readers.
-//! - [`runner`]: one running mission, stepping the world model with the workers' actions and screenings.
-//! - [`missions`]: creating, resuming, watching and cancelling missions.
-//! - [`listen`]: the REST listener, with header, idle and request timeouts.
-//! - [`jobs`]: the job queue (evaluation now, training later) and its dispatch to workers.
-//! - [`grpc`]: the mission, agent and job services, health and reflection.
-//! - [`rest`]: the REST API and its OpenAPI document.
-//! - [`telemetry`]: the Prometheus metrics at `/metrics` and the request-latency middlewares.
-//! - [`tls`]: TLS for both APIs from one certificate.
-//! - [`error`]: the one error type, as JSON for REST and as a status for gRPC.
+//! - `config`: the typed configuration of `kestrel serve` ([`ServerConfig`], [`Limits`]).
+//! - `auth`: bearer tokens and roles, one middleware in front of REST and gRPC; [`tokens`]
+//!   administers them.
+//! - `store`: SQLite through sqlx; every SQL statement lives there.
+//! - `registry`: connected workers and their leases on UAVs and jobs.
+//! - `views`: the missions' latest rows in memory, for readers.
+//! - `runner`: one running mission, stepping the world model with the workers' actions and screenings.
+//! - `missions`: creating, resuming, watching and cancelling missions.
+//! - `listen`: the REST listener, with header, idle and request timeouts ([`HttpTimeouts`]).
+//! - `jobs`: the job queue (evaluations, reports, training) and its dispatch to workers.
+//! - `grpc`: the mission, agent and job services, health and reflection.
+//! - `rest`: the REST API and its OpenAPI document.
+//! - `telemetry`: the Prometheus metrics at `/metrics` and the request-latency middlewares.
+//! - `tls`: TLS for both APIs from one certificate ([`TlsIdentity`]).
+//! - `error`: the one error type, as JSON for REST and as a status for gRPC.
 
-pub mod auth;
-pub mod config;
-pub mod error;
-pub mod grpc;
-pub mod jobs;
-pub mod listen;
-pub mod missions;
-pub mod registry;
-pub mod rest;
-pub mod runner;
+mod auth;
+mod config;
+mod error;
+mod grpc;
+mod jobs;
+mod listen;
+mod missions;
+mod registry;
+mod rest;
+mod runner;
+/// The store is public only to its own benchmark (`--features bench-store`).
+#[cfg(feature = "bench-store")]
 pub mod store;
-pub mod telemetry;
-pub mod tls;
-pub mod views;
+#[cfg(not(feature = "bench-store"))]
+mod store;
+mod telemetry;
+mod tls;
+pub mod tokens;
+mod views;
 
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
 
-pub use config::ServerConfig;
+pub use config::{Limits, ServerConfig};
+pub use listen::HttpTimeouts;
+pub use store::StoreError;
+pub use tls::{TlsError, TlsIdentity};
 use tokio::net::TcpListener;
 use tokio::task::JoinHandle;
 
 /// Shared state of the services.
-pub struct App {
+pub(crate) struct App {
     /// The store.
     pub store: store::Store,
     /// Workers and leases.
@@ -91,8 +104,6 @@ pub struct Running {
     pub http_task: JoinHandle<std::io::Result<()>>,
     /// The gRPC server task.
     pub grpc_task: JoinHandle<Result<(), tonic::transport::Error>>,
-    /// Shared state.
-    pub app: Arc<App>,
 }
 
 /// Opens the store, resumes running missions, and starts both APIs.
@@ -161,5 +172,5 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
             .await
     });
     tracing::info!(%http, %grpc, tls = config.tls.is_some(), database = %config.database.display(), "U0 listening");
-    Ok(Running { http, grpc, http_task, grpc_task, app })
+    Ok(Running { http, grpc, http_task, grpc_task })
 }

@@ -297,11 +297,6 @@ impl Missions {
     pub fn reap(&self) {
         self.runners().retain(|_, h| !h.inbox.is_closed());
     }
-
-    /// The store.
-    pub fn store(&self) -> &Store {
-        &self.store
-    }
 }
 
 /// Stable status name to the wire enum.

@@ -349,11 +349,6 @@ impl Registry {
         }
     }
 
-    /// Workers with a session open.
-    pub fn connected(&self) -> usize {
-        self.lock().workers.values().filter(|w| w.outbox.is_some()).count()
-    }
-
     /// A live worker that runs jobs and has none now.
     pub fn free_job_worker(&self) -> Option<String> {
         let g = self.lock();

@@ -71,8 +71,6 @@ pub struct TokenRecord {
 /// A registered worker as stored.
 #[derive(Clone, Debug, FromRow)]
 pub struct WorkerRecord {
-    /// Name shown in the log.
-    pub name: String,
     /// Its capabilities, as JSON.
     pub capabilities_json: String,
     /// The token that registered it (none for workers registered before tokens existed).
@@ -551,7 +549,9 @@ impl Store {
     }
 
     /// Stores one image's detections as a group; a batch stored before is ignored row by row.
-    /// Returns how many rows were new.
+    /// Returns how many rows were new. U0 stores a step's images in its commit
+    /// ([`Store::commit_step`]); this one-transaction-per-image path is the benchmark's rival.
+    #[cfg(feature = "bench-store")]
     pub async fn insert_detections(&self, mission: &str, step: u32, uav: u32, rows: &[DetectionRow]) -> Result<u64> {
         let mut tx = self.write().await?;
         let n = insert_detection_rows(&mut tx, mission, step, uav, rows).await?;
@@ -609,9 +609,9 @@ impl Store {
         Ok(())
     }
 
-    /// A registered worker: its name, capabilities and the token it belongs to.
+    /// A registered worker: its capabilities and the token it belongs to.
     pub async fn worker(&self, id: &str) -> Result<Option<WorkerRecord>> {
-        Ok(sqlx::query_as("SELECT name, capabilities_json, token_id FROM workers WHERE id = ?")
+        Ok(sqlx::query_as("SELECT capabilities_json, token_id FROM workers WHERE id = ?")
             .bind(id)
             .fetch_optional(&self.pool)
             .await?)
@@ -765,6 +765,7 @@ impl Store {
 const ROWS_PER_INSERT: usize = 2_900;
 
 /// Inserts detections of one image with multi-row INSERT OR IGNORE statements.
+#[cfg(feature = "bench-store")]
 async fn insert_detection_rows(
     tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
     mission: &str,
@@ -928,3 +929,6 @@ async fn upsert_uav(
     .await?;
     Ok(())
 }
+
+#[cfg(test)]
+pub(crate) mod tests;

@@ -66,25 +66,20 @@ pub fn percentile(sorted: &[Duration], p: f64) -> Duration {
 /// Runs the load for `seconds` on a fresh U0 in `dir`.
 pub async fn run(dir: &std::path::Path, seconds: u64) -> LoadReport {
     let rss_start = rss_mib();
-    let (running, worker_token) = super::start_u0(dir, 10).await;
-    let store = &running.app.store;
-    let (_, operator) =
-        kestrel_server::auth::create_token(store, kestrel_server::auth::Role::Operator, "load").await.expect("token");
-    running.app.auth.reload().await.expect("tokens");
-    let grpc = format!("http://{}", running.grpc);
+    let u0 = super::start_u0(dir, 10).await;
     let workers: Vec<_> =
-        (0..WORKERS).map(|_| tokio::spawn(super::bench_worker(grpc.clone(), worker_token.clone(), 1))).collect();
+        (0..WORKERS).map(|_| tokio::spawn(super::bench_worker(u0.grpc(), u0.worker_token.clone(), 1))).collect();
     // Let every worker connect before the mission leases its UAVs.
-    while running.app.registry.connected() < WORKERS {
+    while u0.workers_connected().await < WORKERS {
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
     let spec = super::mission(WORKERS, 20, 30, 100_000);
-    let mission = super::lockstep_mission(&running, spec).await;
+    let mission = super::lockstep_mission(&u0, spec).await;
     let stop = Instant::now() + Duration::from_secs(seconds);
-    let http = format!("http://{}", running.http);
+    let http = u0.http();
     let operators: Vec<_> = (0..OPERATORS)
         .map(|k| {
-            let (http, token, id) = (http.clone(), operator.clone(), mission.id.clone());
+            let (http, token, id) = (http.clone(), u0.operator_token.clone(), mission.clone());
             tokio::spawn(async move {
                 let client = reqwest::Client::new();
                 let (mut ok, mut errors, mut latencies) = (0u64, 0u64, Vec::new());
@@ -114,8 +109,8 @@ pub async fn run(dir: &std::path::Path, seconds: u64) -> LoadReport {
             series.push((begun.elapsed().as_secs(), rss_mib()));
         }
     }
-    let at_end = running.app.missions.record(&mission.id).await.expect("mission");
-    running.app.missions.cancel(&mission.id).await.expect("cancel");
+    let at_end = u0.mission(&mission).await;
+    u0.cancel(&mission).await;
     let mut acked = 0u64;
     let mut rejected = 0u64;
     let mut ack = Vec::new();
@@ -132,11 +127,11 @@ pub async fn run(dir: &std::path::Path, seconds: u64) -> LoadReport {
         poll_errors += errors;
         rest.extend(latencies);
     }
-    let stored = running.app.store.mission(&mission.id).await.expect("mission").map_or(0, |m| m.detections as u64);
+    let stored = u0.mission(&mission).await["detections"].as_u64().expect("detections");
     ack.sort();
     rest.sort();
     LoadReport {
-        steps: at_end.step,
+        steps: at_end["step"].as_i64().expect("step"),
         acked,
         stored,
         rejected,

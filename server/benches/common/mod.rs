@@ -50,40 +50,93 @@ pub fn mission(uavs: usize, bands: u32, sectors: u32, horizon: u32) -> kestrel_c
     spec
 }
 
-/// A U0 on a fresh database in `dir`, and a worker token for it.
-pub async fn start_u0(dir: &std::path::Path, snapshot_every: u32) -> (kestrel_server::Running, String) {
+/// A U0 started in-process on a fresh database in `dir`, on ports the system picks.
+pub struct BenchU0 {
+    /// Where it listens.
+    pub running: kestrel_server::Running,
+    /// A worker token.
+    pub worker_token: String,
+    /// An operator token.
+    pub operator_token: String,
+    /// REST as an operator.
+    pub rest: reqwest::Client,
+}
+
+impl BenchU0 {
+    /// The REST base URL.
+    pub fn http(&self) -> String {
+        format!("http://{}", self.running.http)
+    }
+
+    /// The gRPC URL.
+    pub fn grpc(&self) -> String {
+        format!("http://{}", self.running.grpc)
+    }
+
+    /// `GET path` as the operator, as JSON.
+    pub async fn get(&self, path: &str) -> serde_json::Value {
+        let url = format!("{}{path}", self.http());
+        let answer = self.rest.get(url).bearer_auth(&self.operator_token).send().await.expect("GET");
+        assert!(answer.status().is_success(), "GET {path}: {}", answer.status());
+        answer.json().await.expect("JSON")
+    }
+
+    /// The mission `id` as `GET /missions/{id}` shows it.
+    pub async fn mission(&self, id: &str) -> serde_json::Value {
+        self.get(&format!("/missions/{id}")).await
+    }
+
+    /// Workers with a session open, from `/metrics`.
+    pub async fn workers_connected(&self) -> usize {
+        let url = format!("{}/metrics", self.http());
+        let text = self.rest.get(url).bearer_auth(&self.operator_token).send().await.expect("GET /metrics");
+        let text = text.text().await.expect("metrics");
+        text.lines()
+            .find_map(|l| l.strip_prefix("kestrel_workers_connected "))
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .map_or(0, |v| v as usize)
+    }
+
+    /// Cancels the mission `id`.
+    pub async fn cancel(&self, id: &str) {
+        let url = format!("{}/missions/{id}", self.http());
+        let answer = self.rest.delete(url).bearer_auth(&self.operator_token).send().await.expect("DELETE");
+        assert!(answer.status().is_success(), "cancel: {}", answer.status());
+    }
+}
+
+/// Starts a U0 on a fresh database in `dir` with tokens of its own, as `kestrel serve` would
+/// with `--snapshot-every snapshot_every` and no rate limit.
+pub async fn start_u0(dir: &std::path::Path, snapshot_every: u32) -> BenchU0 {
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).expect("dir");
+    let database = dir.join("kestrel.db");
+    let tokens = kestrel_server::tokens::Role::Worker;
+    let (_, worker_token) = kestrel_server::tokens::create(&database, tokens, "bench").await.expect("token");
+    let operator = kestrel_server::tokens::Role::Operator;
+    let (_, operator_token) = kestrel_server::tokens::create(&database, operator, "bench").await.expect("token");
     let config = kestrel_server::ServerConfig {
-        database: dir.join("kestrel.db"),
+        database,
         http: "127.0.0.1:0".parse().expect("addr"),
         grpc: "127.0.0.1:0".parse().expect("addr"),
         lease_ttl: Duration::from_secs(10),
         snapshot_every,
-        limits: kestrel_server::config::Limits { requests_per_second: 0, ..Default::default() },
+        limits: kestrel_server::Limits { requests_per_second: 0, ..Default::default() },
         ..Default::default()
     };
     let running = kestrel_server::start(config).await.expect("server");
-    let role = kestrel_server::auth::Role::Worker;
-    let (_, token) = kestrel_server::auth::create_token(&running.app.store, role, "bench").await.expect("token");
-    running.app.auth.reload().await.expect("tokens");
-    (running, token)
+    BenchU0 { running, worker_token, operator_token, rest: reqwest::Client::new() }
 }
 
-/// Creates `spec` as a lockstep mission flown by the bench workers (their hover-and-shoot rule).
-pub async fn lockstep_mission(
-    running: &kestrel_server::Running,
-    spec: kestrel_core::MissionSpec,
-) -> kestrel_server::store::MissionRecord {
-    let create = kestrel_server::missions::CreateMission {
-        spec,
-        seed: 1,
-        policy: Default::default(),
-        lockstep: true,
-        idempotency_key: None,
-        owner: None,
-    };
-    running.app.missions.create(create).await.expect("mission").0
+/// Creates `spec` as a lockstep mission flown by the bench workers (their hover-and-shoot rule),
+/// through `POST /missions`; returns its id.
+pub async fn lockstep_mission(u0: &BenchU0, spec: kestrel_core::MissionSpec) -> String {
+    let body = serde_json::json!({ "spec": spec, "seed": 1, "lockstep": true });
+    let url = format!("{}/missions", u0.http());
+    let answer = u0.rest.post(url).bearer_auth(&u0.operator_token).json(&body).send().await.expect("POST");
+    assert_eq!(answer.status(), reqwest::StatusCode::CREATED, "POST /missions");
+    let mission: serde_json::Value = answer.json().await.expect("JSON");
+    mission["id"].as_str().expect("id").to_string()
 }
 
 /// What a bench worker saw.

@@ -1,11 +1,39 @@
+//! The store's own tests, and what the crate's other tests share: a fresh database holding one
+//! `small` mission, id `m`.
+//!
 //! A mission resumed from an older snapshot replays the steps since: the store drops what the
 //! crashed run stored for them, so the replayed steps' batches are stored, not ignored (issue 14:
 //! with `--snapshot-every` > 1, 29 of 39 batches acknowledged for replayed steps were dropped).
 
-mod common;
-
 use kestrel_core::env::{FineStatus, FineTaskReport};
-use kestrel_server::store::DetectionRow;
+
+use super::{DetectionRow, NewMission, Store};
+
+/// A store in a fresh folder named after `name`, with mission `m` (the `small` preset, seed 1).
+pub(crate) async fn store_with_a_mission(name: &str) -> Store {
+    let dir = std::env::temp_dir().join(format!("kestrel-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let store = Store::open(&dir.join("k.db")).await.unwrap();
+    let spec = kestrel_core::Preset::Small.generate(1);
+    let env = kestrel_core::Environment::new(spec.clone(), Default::default()).unwrap();
+    let elements: Vec<_> = env.element_reports().collect();
+    let uavs: Vec<_> = env.uav_reports().collect();
+    let new = NewMission {
+        id: "m",
+        name: "m",
+        spec_json: "{}",
+        seed: 1,
+        policy: "greedy-fine",
+        lockstep: false,
+        horizon: 10,
+        metrics_json: "{}",
+        idempotency_key: None,
+        owner: None,
+    };
+    store.insert_mission(&new, &spec, &elements, &uavs).await.unwrap().unwrap();
+    store
+}
 
 fn rows(quality: f64) -> Vec<DetectionRow> {
     (0..5).map(|element| DetectionRow { task: 0, element, quality, scores: [0.1, 0.2, 0.3, 0.4] }).collect()
@@ -13,7 +41,7 @@ fn rows(quality: f64) -> Vec<DetectionRow> {
 
 #[tokio::test]
 async fn a_rewound_mission_stores_the_replayed_steps_batches() {
-    let store = common::store_with_a_mission("rewind").await;
+    let store = store_with_a_mission("rewind").await;
     // The crashed run stored steps 0..5, each one image of UAV 0, and raised fine tasks 0 and 1.
     let crashed = rows(0.25);
     let task = |id, element| FineTaskReport {

@@ -1,0 +1,52 @@
+//! Token administration, the one part of U0 used without a running server: `kestrel token
+//! create|list|revoke` and `kestrel demo` mint, list and revoke bearer tokens straight in U0's
+//! database file (whoever can write that file administers U0); a running U0 picks a change up
+//! within [`crate::auth::RELOAD_EVERY`].
+
+use std::path::Path;
+
+pub use crate::auth::Role;
+use crate::store::{Store, StoreError};
+
+/// A token as `kestrel token list` shows it (the secret is never kept, only its hash).
+#[derive(Clone, Debug)]
+pub struct TokenInfo {
+    /// Public id, the `<id>` of `kst_<id>_<secret>`.
+    pub id: String,
+    /// Who or what it is for.
+    pub name: String,
+    /// viewer, operator or worker.
+    pub role: String,
+    /// Creation time, UTC.
+    pub created_at: String,
+    /// Revocation time, UTC, once revoked.
+    pub revoked_at: Option<String>,
+}
+
+impl From<crate::store::TokenRecord> for TokenInfo {
+    fn from(t: crate::store::TokenRecord) -> Self {
+        TokenInfo { id: t.id, name: t.name, role: t.role, created_at: t.created_at, revoked_at: t.revoked_at }
+    }
+}
+
+/// Mints a token of `role` for `name` in the database at `db` (created and migrated when new);
+/// returns it and the token itself, shown only this once.
+pub async fn create(db: &Path, role: Role, name: &str) -> Result<(TokenInfo, String), StoreError> {
+    let store = Store::open(db).await?;
+    let (record, token) = crate::auth::create_token(&store, role, name).await?;
+    Ok((record.into(), token))
+}
+
+/// Every token in the database at `db`, oldest first.
+pub async fn list(db: &Path) -> Result<Vec<TokenInfo>, StoreError> {
+    let store = Store::open(db).await?;
+    let tokens = store.tokens().await?;
+    Ok(tokens.into_iter().map(TokenInfo::from).collect())
+}
+
+/// Revokes the token `id` in the database at `db`; false when there is no such token.
+pub async fn revoke(db: &Path, id: &str) -> Result<bool, StoreError> {
+    let store = Store::open(db).await?;
+    let revoked = store.revoke_token(id).await?;
+    Ok(revoked)
+}
