@@ -180,8 +180,10 @@ pub struct DetectionPage {
 #[serde(deny_unknown_fields)]
 pub struct PageParams {
     /// Start after this detection id (0: from the start).
+    #[param(minimum = 0)]
     pub cursor: Option<i64>,
     /// At most this many (1..=10000, default 1000).
+    #[param(minimum = 1, maximum = 10000)]
     pub limit: Option<i64>,
 }
 
@@ -190,7 +192,7 @@ pub struct PageParams {
 #[serde(deny_unknown_fields)]
 pub struct CreateJobBody {
     /// `eval`, `report` or `train`.
-    pub kind: String,
+    pub kind: JobKind,
     /// The kind's request: eval {"scenario": "small", "method": "greedy-fine", "episodes": 5, "seed":
     /// 1000}; report {"episodes": 20, "seed": 1000}; train {"algo": "maddpg", "scenario": "small",
     /// "episodes": 2000, "seed": 1}.
@@ -217,6 +219,29 @@ pub struct JobView {
     pub result: Option<serde_json::Value>,
     /// Error when failed.
     pub error: Option<String>,
+}
+
+/// The kinds of job U0 queues (`kestrel_core::job::JobRequest`).
+#[derive(Clone, Copy, Debug, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum JobKind {
+    /// Evaluate one method on a scenario over seeds.
+    Eval,
+    /// The paper's tables and figures.
+    Report,
+    /// Train a learner.
+    Train,
+}
+
+impl JobKind {
+    /// The kind as the API spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            JobKind::Eval => "eval",
+            JobKind::Report => "report",
+            JobKind::Train => "train",
+        }
+    }
 }
 
 /// Metric query.
@@ -482,7 +507,7 @@ async fn create_job(
 ) -> Result<impl IntoResponse, ApiError> {
     let body: CreateJobBody = parse_json(&body.map_err(body_error)?)?;
     let owner = caller.map(|Extension(p)| p.token_id);
-    let job = app.jobs.submit(&body.kind, &body.spec.to_string(), owner.as_deref()).await?;
+    let job = app.jobs.submit(body.kind.name(), &body.spec.to_string(), owner.as_deref()).await?;
     Ok((StatusCode::CREATED, Json(job_view(job))))
 }
 
@@ -666,4 +691,19 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .fallback(not_found)
         .layer(DefaultBodyLimit::max(max_body_bytes))
         .with_state(app)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::JobKind;
+
+    #[test]
+    fn the_documented_job_kinds_are_the_kinds_core_parses() {
+        let documented = [JobKind::Eval, JobKind::Report, JobKind::Train].map(JobKind::name);
+        assert_eq!(documented, kestrel_core::job::JobRequest::KINDS);
+        for kind in documented {
+            let parsed: JobKind = serde_json::from_value(serde_json::json!(kind)).unwrap();
+            assert_eq!(parsed.name(), kind);
+        }
+    }
 }

@@ -156,25 +156,35 @@ fn schemathesis_finds_no_server_error_and_no_response_off_the_openapi_document()
     // Unlimited, so that schemathesis's hundreds of calls test the API rather than the quotas.
     let server =
         Server::start_with_args(&dir, 3000, &["--rate-limit-per-token", "0", "--max-missions-per-token", "100000"]);
-    let out = Command::new(venv().join("bin/schemathesis"))
-        .args(["run", &format!("{}/openapi.json", server.http)])
-        .args(["-H", &format!("Authorization: Bearer {}", server.tokens.operator)])
-        .args([
-            "--checks",
-            "all",
-            // Not yet: a mission spec and a job spec are objects core validates, which the
-            // document does not describe field by field, so schema-valid bodies can be refused.
-            "--exclude-checks",
-            "positive_data_acceptance",
-            "--max-examples",
-            "40",
-            "--seed",
-            "1",
-        ])
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("schemathesis");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "schemathesis failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert!(stdout.contains("passed"), "{stdout}");
+    // Every check on every operation but the two whose bodies carry a spec that core validates
+    // with rules across fields (task points inside the space, seeds clear of the validation
+    // missions, ...), which no JSON schema states: there, schema-valid bodies can be refused with
+    // 400 naming the field, so positive_data_acceptance is left out for them alone.
+    let spec_bodies = ["POST /missions", "POST /jobs"];
+    let mut everything_else: Vec<String> = Vec::new();
+    for name in spec_bodies {
+        everything_else.extend(["--exclude-name".into(), name.into()]);
+    }
+    let mut spec_operations: Vec<String> = Vec::new();
+    for name in spec_bodies {
+        spec_operations.extend(["--include-name".into(), name.into()]);
+    }
+    spec_operations.extend(["--exclude-checks".into(), "positive_data_acceptance".into()]);
+    for filters in [everything_else, spec_operations] {
+        let out = Command::new(venv().join("bin/schemathesis"))
+            .args(["run", &format!("{}/openapi.json", server.http)])
+            .args(["-H", &format!("Authorization: Bearer {}", server.tokens.operator)])
+            .args(["--checks", "all", "--max-examples", "40", "--seed", "1"])
+            .args(&filters)
+            .env("NO_COLOR", "1")
+            .output()
+            .expect("schemathesis");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "schemathesis {filters:?} failed:\n{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(stdout.contains("passed"), "{stdout}");
+    }
 }
