@@ -214,14 +214,22 @@ impl Rest {
         Self::read(self.request(reqwest::Method::GET, &format!("/missions/{id}")).send().await?).await
     }
 
-    /// `GET /missions`.
+    /// `GET /missions`, every page: all missions, newest first.
     pub async fn missions(&self) -> Result<Vec<Mission>, ClientError> {
         #[derive(Deserialize)]
-        struct List {
+        struct Page {
             missions: Vec<Mission>,
+            next_cursor: Option<i64>,
         }
-        let l: List = Self::read(self.request(reqwest::Method::GET, "/missions").send().await?).await?;
-        Ok(l.missions)
+        let (mut all, mut path) = (Vec::new(), "/missions?limit=1000".to_string());
+        loop {
+            let page: Page = Self::read(self.request(reqwest::Method::GET, &path).send().await?).await?;
+            all.extend(page.missions);
+            match page.next_cursor {
+                Some(c) => path = format!("/missions?limit=1000&cursor={c}"),
+                None => return Ok(all),
+            }
+        }
     }
 
     /// `DELETE /missions/{id}`.

@@ -20,6 +20,8 @@ pub enum ErrorCode {
     NotFound,
     /// The request conflicts with the resource's state (409 / FAILED_PRECONDITION).
     FailedPrecondition,
+    /// The route has no such method (405 / UNIMPLEMENTED).
+    MethodNotAllowed,
     /// The request took longer than U0 waits (408 / DEADLINE_EXCEEDED).
     DeadlineExceeded,
     /// A quota or rate limit is reached (429 / RESOURCE_EXHAUSTED).
@@ -34,7 +36,8 @@ pub enum ErrorCode {
 #[derive(Clone, Debug, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct ApiError {
     /// Stable error code: invalid_argument, unauthenticated, permission_denied, not_found,
-    /// deadline_exceeded, failed_precondition, quota_exceeded, too_large, internal.
+    /// method_not_allowed, deadline_exceeded, failed_precondition, quota_exceeded, too_large,
+    /// internal.
     #[schema(value_type = String)]
     pub code: ErrorCode,
     /// What went wrong, for people.
@@ -99,6 +102,7 @@ impl IntoResponse for ApiError {
             ErrorCode::PermissionDenied => StatusCode::FORBIDDEN,
             ErrorCode::NotFound => StatusCode::NOT_FOUND,
             ErrorCode::FailedPrecondition => StatusCode::CONFLICT,
+            ErrorCode::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             ErrorCode::DeadlineExceeded => StatusCode::REQUEST_TIMEOUT,
             ErrorCode::QuotaExceeded => StatusCode::TOO_MANY_REQUESTS,
             ErrorCode::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
@@ -120,6 +124,7 @@ impl From<ApiError> for tonic::Status {
             ErrorCode::PermissionDenied => tonic::Status::permission_denied(message),
             ErrorCode::NotFound => tonic::Status::not_found(message),
             ErrorCode::FailedPrecondition => tonic::Status::failed_precondition(message),
+            ErrorCode::MethodNotAllowed => tonic::Status::unimplemented(message),
             ErrorCode::DeadlineExceeded => tonic::Status::deadline_exceeded(message),
             ErrorCode::QuotaExceeded | ErrorCode::TooLarge => tonic::Status::resource_exhausted(message),
             ErrorCode::Internal => tonic::Status::internal(message),

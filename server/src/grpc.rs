@@ -19,6 +19,7 @@ use tonic::{Request, Response, Status, Streaming};
 use crate::App;
 use crate::error::ApiError;
 use crate::missions::{self, CreateMission};
+use crate::paging::Page;
 use crate::registry::Capabilities;
 use crate::runner::Inbound;
 
@@ -73,10 +74,14 @@ impl MissionService for Services {
 
     async fn list_missions(
         &self,
-        _: Request<v1::ListMissionsRequest>,
+        request: Request<v1::ListMissionsRequest>,
     ) -> Result<Response<v1::ListMissionsResponse>, Status> {
-        let missions = self.0.store.missions().await.map_err(ApiError::from)?.iter().map(missions::to_proto).collect();
-        Ok(Response::new(v1::ListMissionsResponse { missions }))
+        let r = request.into_inner();
+        let page = Page::from_request(r.page_size, &r.page_token)?;
+        let rows = self.0.store.missions(page.before, page.fetch()).await.map_err(ApiError::from)?;
+        let (missions, next) = page.cut(rows);
+        let missions = missions.iter().map(missions::to_proto).collect();
+        Ok(Response::new(v1::ListMissionsResponse { missions, next_page_token: next_token(next) }))
     }
 
     type WatchMissionStream = Boxed<v1::Mission>;
@@ -271,9 +276,13 @@ impl JobService for Services {
         Ok(Response::new(crate::jobs::to_proto(&self.0.jobs.get(&request.into_inner().id).await?)))
     }
 
-    async fn list_jobs(&self, _: Request<v1::ListJobsRequest>) -> Result<Response<v1::ListJobsResponse>, Status> {
-        let jobs = self.0.store.jobs(None).await.map_err(ApiError::from)?;
-        Ok(Response::new(v1::ListJobsResponse { jobs: jobs.iter().map(crate::jobs::to_proto).collect() }))
+    async fn list_jobs(&self, request: Request<v1::ListJobsRequest>) -> Result<Response<v1::ListJobsResponse>, Status> {
+        let r = request.into_inner();
+        let page = Page::from_request(r.page_size, &r.page_token)?;
+        let rows = self.0.store.jobs_page(page.before, page.fetch()).await.map_err(ApiError::from)?;
+        let (jobs, next) = page.cut(rows);
+        let jobs = jobs.iter().map(crate::jobs::to_proto).collect();
+        Ok(Response::new(v1::ListJobsResponse { jobs, next_page_token: next_token(next) }))
     }
 
     type WatchJobMetricsStream = Boxed<v1::JobMetric>;
@@ -359,4 +368,9 @@ pub fn routes(app: Arc<App>, limit: usize) -> Result<tonic::service::Routes, ton
         .layer(axum::middleware::from_fn_with_state(auth, crate::auth::grpc_middleware))
         .layer(axum::middleware::from_fn_with_state(telemetry, crate::telemetry::grpc_latency))
         .into())
+}
+
+/// A page's cursor as a gRPC `next_page_token` (empty on the last page).
+fn next_token(next: Option<i64>) -> String {
+    next.map(|k| k.to_string()).unwrap_or_default()
 }

@@ -20,6 +20,7 @@
 //! - `rest`: the REST API and its OpenAPI document.
 //! - `telemetry`: the Prometheus metrics at `/metrics` and the request-latency middlewares.
 //! - `tls`: TLS for both APIs from one certificate ([`TlsIdentity`]).
+//! - `paging`: keyset paging for every list, REST and gRPC.
 //! - `error`: the one error type, as JSON for REST and as a status for gRPC.
 
 mod auth;
@@ -29,6 +30,7 @@ mod grpc;
 mod jobs;
 mod listen;
 mod missions;
+mod paging;
 mod registry;
 mod rest;
 mod runner;

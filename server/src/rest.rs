@@ -17,6 +17,7 @@ use crate::App;
 use crate::auth::Principal;
 use crate::error::{ApiError, ErrorBody, ErrorCode};
 use crate::missions::{self, CreateMission};
+use crate::paging::Page;
 use crate::store::{DetectionRecord, ElementRecord, FineTaskRecord, JobMetricRecord, JobRecord, MissionRecord};
 
 /// Body of `POST /missions`: a full mission spec, or a preset and its seed.
@@ -86,6 +87,32 @@ pub struct MissionView {
 pub struct MissionList {
     /// Newest first.
     pub missions: Vec<MissionView>,
+    /// Pass as `cursor` for the next page; absent on the last.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub next_cursor: Option<i64>,
+}
+
+/// A page of jobs.
+#[derive(Serialize, ToSchema)]
+pub struct JobList {
+    /// Newest first.
+    pub jobs: Vec<JobView>,
+    /// Pass as `cursor` for the next page; absent on the last.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub next_cursor: Option<i64>,
+}
+
+/// Which page of a list (`crate::paging`): newest first.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ListParams {
+    /// The previous page's `next_cursor`; absent for the first page.
+    #[param(minimum = 1)]
+    pub cursor: Option<i64>,
+    /// At most this many (1..=1000, default 100).
+    #[param(minimum = 1, maximum = 1000)]
+    pub limit: Option<i64>,
 }
 
 /// A surface element at U0.
@@ -171,6 +198,7 @@ pub struct DetectionPage {
     /// Oldest first.
     pub detections: Vec<DetectionView>,
     /// Pass as `cursor` for the next page; absent on the last.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub next_cursor: Option<i64>,
 }
 
@@ -348,7 +376,8 @@ pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<Cr
 /// Creates a mission.
 #[utoipa::path(post, path = "/missions", request_body = CreateMissionBody,
     params(("Idempotency-Key" = Option<String>, Header, description = "Retries with the same key return the first mission")),
-    responses((status = 201, body = MissionView, description = "Created"), (status = 200, body = MissionView, description = "Already created with this Idempotency-Key"),
+    responses((status = 201, body = MissionView, description = "Created",
+               headers(("Location" = String, description = "The mission's path, /missions/{id}"))), (status = 200, body = MissionView, description = "Already created with this Idempotency-Key"),
               (status = 400, body = ErrorBody), (status = 409, body = ErrorBody, description = "Idempotency-Key used before for a different request"),
               (status = 413, body = ErrorBody)))]
 async fn create_mission(
@@ -368,14 +397,34 @@ async fn create_mission(
     req.owner = caller.map(|Extension(p)| p.token_id);
     let (rec, created) = app.missions.create(req).await?;
     let status = if created { StatusCode::CREATED } else { StatusCode::OK };
-    Ok((status, Json(mission_view(&rec))))
+    let location = [(axum::http::header::LOCATION, format!("/missions/{}", rec.id))];
+    Ok((status, location, Json(mission_view(&rec))))
 }
 
 /// Lists missions, newest first.
-#[utoipa::path(get, path = "/missions", responses((status = 200, body = MissionList)))]
-async fn list_missions(State(app): State<Arc<App>>) -> Result<Json<MissionList>, ApiError> {
-    let missions = app.store.missions().await?.iter().map(mission_view).collect();
-    Ok(Json(MissionList { missions }))
+#[utoipa::path(get, path = "/missions", params(ListParams),
+    responses((status = 200, body = MissionList), (status = 400, body = ErrorBody)))]
+async fn list_missions(
+    State(app): State<Arc<App>>,
+    q: Result<Query<ListParams>, QueryRejection>,
+) -> Result<Json<MissionList>, ApiError> {
+    let q = query(q)?;
+    let page = Page::from_query(q.cursor, q.limit)?;
+    let (missions, next_cursor) = page.cut(app.store.missions(page.before, page.fetch()).await?);
+    Ok(Json(MissionList { missions: missions.iter().map(mission_view).collect(), next_cursor }))
+}
+
+/// Lists jobs, newest first.
+#[utoipa::path(get, path = "/jobs", params(ListParams),
+    responses((status = 200, body = JobList), (status = 400, body = ErrorBody)))]
+async fn list_jobs(
+    State(app): State<Arc<App>>,
+    q: Result<Query<ListParams>, QueryRejection>,
+) -> Result<Json<JobList>, ApiError> {
+    let q = query(q)?;
+    let page = Page::from_query(q.cursor, q.limit)?;
+    let (jobs, next_cursor) = page.cut(app.store.jobs_page(page.before, page.fetch()).await?);
+    Ok(Json(JobList { jobs: jobs.into_iter().map(job_view).collect(), next_cursor }))
 }
 
 async fn find_mission(app: &App, id: &str) -> Result<Arc<MissionRecord>, ApiError> {
@@ -499,7 +548,8 @@ async fn mission_detections(
 
 /// Queues a job.
 #[utoipa::path(post, path = "/jobs", request_body = CreateJobBody,
-    responses((status = 201, body = JobView), (status = 400, body = ErrorBody), (status = 413, body = ErrorBody)))]
+    responses((status = 201, body = JobView, description = "Queued",
+               headers(("Location" = String, description = "The job's path, /jobs/{id}"))), (status = 400, body = ErrorBody), (status = 413, body = ErrorBody)))]
 async fn create_job(
     State(app): State<Arc<App>>,
     caller: Option<Extension<Principal>>,
@@ -508,7 +558,8 @@ async fn create_job(
     let body: CreateJobBody = parse_json(&body.map_err(body_error)?)?;
     let owner = caller.map(|Extension(p)| p.token_id);
     let job = app.jobs.submit(body.kind.name(), &body.spec.to_string(), owner.as_deref()).await?;
-    Ok((StatusCode::CREATED, Json(job_view(job))))
+    let location = [(axum::http::header::LOCATION, format!("/jobs/{}", job.id))];
+    Ok((StatusCode::CREATED, location, Json(job_view(job))))
 }
 
 /// One job.
@@ -554,6 +605,7 @@ async fn job_metrics(
         mission_elements,
         mission_detections,
         create_job,
+        list_jobs,
         get_job,
         job_metrics,
         healthz,
@@ -673,6 +725,16 @@ async fn not_found() -> ApiError {
     ApiError::not_found("no such route")
 }
 
+/// A known route asked with a method it does not answer: 405 with the JSON error, like every
+/// other refusal (axum answers an empty body otherwise).
+async fn method_not_allowed(method: axum::http::Method, uri: axum::http::Uri) -> ApiError {
+    ApiError {
+        code: crate::error::ErrorCode::MethodNotAllowed,
+        message: format!("{} does not answer {method}", uri.path()),
+        field: None,
+    }
+}
+
 /// The REST router.
 pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
     Router::new()
@@ -681,7 +743,7 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .route("/missions/{id}/tasks", get(mission_tasks))
         .route("/missions/{id}/elements", get(mission_elements))
         .route("/missions/{id}/detections", get(mission_detections))
-        .route("/jobs", axum::routing::post(create_job))
+        .route("/jobs", get(list_jobs).post(create_job))
         .route("/jobs/{id}", get(get_job))
         .route("/jobs/{id}/metrics", get(job_metrics))
         .route("/openapi.json", get(openapi_json))
@@ -689,6 +751,7 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
         .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(max_body_bytes))
         .with_state(app)
 }

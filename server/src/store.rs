@@ -201,6 +201,17 @@ impl DetectionRow {
     }
 }
 
+/// A row with the integer key that orders its list (`crate::paging`).
+#[derive(FromRow)]
+struct Keyed<T> {
+    /// The key.
+    #[sqlx(rename = "seq")]
+    key: i64,
+    /// The row.
+    #[sqlx(flatten)]
+    row: T,
+}
+
 /// A stored element.
 #[derive(Clone, Debug, FromRow)]
 pub struct ElementRecord {
@@ -430,10 +441,14 @@ impl Store {
         Ok(sqlx::query_as(sql).bind(id).fetch_optional(&self.pool).await?)
     }
 
-    /// All missions, newest first.
-    pub async fn missions(&self) -> Result<Vec<MissionRecord>> {
-        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at FROM missions ORDER BY created_at DESC, id";
-        Ok(sqlx::query_as(sql).fetch_all(&self.pool).await?)
+    /// Missions newest first, at most `limit`, those created before the mission with key `before`
+    /// when given; each with its key, for the next page.
+    pub async fn missions(&self, before: Option<i64>, limit: i64) -> Result<Vec<(i64, MissionRecord)>> {
+        let sql = "SELECT seq, id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at
+                   FROM missions WHERE ?1 IS NULL OR seq < ?1 ORDER BY seq DESC LIMIT ?2";
+        let rows: Vec<Keyed<MissionRecord>> =
+            sqlx::query_as(sql).bind(before).bind(limit).fetch_all(&self.pool).await?;
+        Ok(rows.into_iter().map(|k| (k.key, k.row)).collect())
     }
 
     /// Missions still running, with their spec and latest snapshot: what a restart resumes.
@@ -707,6 +722,15 @@ impl Store {
         .bind(status)
         .fetch_all(&self.pool)
         .await?)
+    }
+
+    /// Jobs newest first (by insertion), at most `limit`, those inserted before the job with key
+    /// `before` when given; each with its key, for the next page.
+    pub async fn jobs_page(&self, before: Option<i64>, limit: i64) -> Result<Vec<(i64, JobRecord)>> {
+        let sql = "SELECT rowid AS seq, id, kind, spec_json, status, worker_id, result_json, error
+                   FROM jobs WHERE ?1 IS NULL OR rowid < ?1 ORDER BY rowid DESC LIMIT ?2";
+        let rows: Vec<Keyed<JobRecord>> = sqlx::query_as(sql).bind(before).bind(limit).fetch_all(&self.pool).await?;
+        Ok(rows.into_iter().map(|k| (k.key, k.row)).collect())
     }
 
     /// Sets a job's status, worker, result and error.

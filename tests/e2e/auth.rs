@@ -57,9 +57,9 @@ async fn every_route_but_health_needs_a_token_of_the_right_role() {
 
     // gRPC: the same rules through the interceptor of the SDK.
     let mut none = grpc::missions(&server.grpc, None).await.unwrap();
-    assert_eq!(grpc_code(none.list_missions(grpc::ListMissionsRequest {}).await), tonic::Code::Unauthenticated);
+    assert_eq!(grpc_code(none.list_missions(grpc::ListMissionsRequest::default()).await), tonic::Code::Unauthenticated);
     let mut as_viewer = grpc::missions(&server.grpc, Some(&server.tokens.viewer)).await.unwrap();
-    assert!(as_viewer.list_missions(grpc::ListMissionsRequest {}).await.is_ok());
+    assert!(as_viewer.list_missions(grpc::ListMissionsRequest::default()).await.is_ok());
     let create = grpc::CreateMissionRequest {
         source: Some(grpc::create_mission_request::Source::Preset(grpc::PresetSource {
             name: "small".into(),
@@ -90,7 +90,10 @@ async fn every_route_but_health_needs_a_token_of_the_right_role() {
         }
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
-    assert_eq!(grpc_code(as_viewer.list_missions(grpc::ListMissionsRequest {}).await), tonic::Code::Unauthenticated);
+    assert_eq!(
+        grpc_code(as_viewer.list_missions(grpc::ListMissionsRequest::default()).await),
+        tonic::Code::Unauthenticated
+    );
 }
 
 #[tokio::test(flavor = "multi_thread")]

@@ -227,3 +227,61 @@ async fn an_evaluation_job_runs_on_a_worker_and_its_metrics_can_be_polled() {
         .unwrap();
     assert_eq!(ct["value"].as_f64().unwrap(), local.episodes[2].completion_time);
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn lists_page_newest_first_on_rest_and_grpc_and_a_created_resource_says_where_it_is() {
+    let dir = temp_dir("paging");
+    let server = Server::start(&dir, 3000);
+    let http = server.http_client(reqwest::Client::builder());
+    let mut ids = Vec::new();
+    for seed in 1..=3 {
+        let body = serde_json::json!({ "preset": { "name": "small", "seed": seed } });
+        let r = http.post(format!("{}/missions", server.http)).json(&body).send().await.unwrap();
+        assert_eq!(r.status().as_u16(), 201);
+        let location = r.headers()["location"].to_str().unwrap().to_string();
+        let m: serde_json::Value = r.json().await.unwrap();
+        assert_eq!(location, format!("/missions/{}", m["id"].as_str().unwrap()), "Location names the mission");
+        ids.push(m["id"].as_str().unwrap().to_string());
+    }
+    let job = serde_json::json!({ "kind": "eval", "spec": { "scenario": "small", "method": "greedy-fine", "episodes": 1, "seed": 1 } });
+    let r = http.post(format!("{}/jobs", server.http)).json(&job).send().await.unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    let job_location = r.headers()["location"].to_str().unwrap().to_string();
+    let job: serde_json::Value = r.json().await.unwrap();
+    assert_eq!(job_location, format!("/jobs/{}", job["id"].as_str().unwrap()));
+
+    let get = |path: String| {
+        let http = http.clone();
+        async move { http.get(path).send().await.unwrap().json::<serde_json::Value>().await.unwrap() }
+    };
+    let first = get(format!("{}/missions?limit=2", server.http)).await;
+    let names: Vec<&str> = first["missions"].as_array().unwrap().iter().map(|m| m["id"].as_str().unwrap()).collect();
+    assert_eq!(names, [ids[2].as_str(), ids[1].as_str()], "newest first");
+    let cursor = first["next_cursor"].as_i64().expect("a next page");
+    let second = get(format!("{}/missions?limit=2&cursor={cursor}", server.http)).await;
+    assert_eq!(second["missions"][0]["id"], ids[0].as_str());
+    assert_eq!(second["missions"].as_array().unwrap().len(), 1);
+    assert!(second.get("next_cursor").is_none(), "the last page has no next_cursor, not null: {second}");
+    let jobs = get(format!("{}/jobs", server.http)).await;
+    assert_eq!(jobs["jobs"][0]["id"], job["id"]);
+    assert!(jobs.get("next_cursor").is_none());
+    let bad = http.get(format!("{}/jobs?limit=0", server.http)).send().await.unwrap();
+    assert_eq!(bad.status().as_u16(), 400);
+    assert_eq!(bad.json::<serde_json::Value>().await.unwrap()["error"]["field"], "limit");
+
+    let mut grpc = kestrel_client::grpc::missions(&server.grpc, Some(&server.tokens.operator)).await.unwrap();
+    let page = |token: &str| kestrel_client::grpc::ListMissionsRequest { page_size: 2, page_token: token.into() };
+    let one = grpc.list_missions(page("")).await.unwrap().into_inner();
+    assert_eq!(one.missions.len(), 2);
+    assert!(!one.next_page_token.is_empty());
+    let two = grpc.list_missions(page(&one.next_page_token)).await.unwrap().into_inner();
+    assert_eq!((two.missions.len(), two.next_page_token.as_str()), (1, ""));
+    let status = grpc.list_missions(page("nonsense")).await.unwrap_err();
+    assert_eq!(status.code(), tonic::Code::InvalidArgument);
+    assert!(status.message().contains("page_token"), "{}", status.message());
+
+    // A known route asked with another method: 405 with the JSON error, not an empty body.
+    let r = http.put(format!("{}/missions", server.http)).send().await.unwrap();
+    assert_eq!(r.status().as_u16(), 405);
+    assert_eq!(r.json::<serde_json::Value>().await.unwrap()["error"]["code"], "method_not_allowed");
+}

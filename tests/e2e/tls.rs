@@ -67,7 +67,7 @@ async fn a_mission_flies_over_tls_and_plain_connections_are_refused() {
     assert!(
         kestrel_client::grpc::missions(&server.grpc, Some(&server.tokens.operator))
             .await
-            .map(|mut c| async move { c.list_missions(kestrel_client::grpc::ListMissionsRequest {}).await.is_err() })
+            .map(|mut c| async move { c.list_missions(kestrel_client::grpc::ListMissionsRequest::default()).await.is_err() })
             .unwrap()
             .await
     );
