@@ -1,6 +1,7 @@
 //! The `kestrel` command line: parses arguments and calls the library crates, nothing more.
 
 mod demo;
+mod errors;
 mod eval;
 mod output;
 mod report;
@@ -14,8 +15,10 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use std::path::PathBuf;
 
+use std::process::ExitCode;
+
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 /// Kestrel: cooperative multi-UAV inspection, coarse screening first, fine-grained acquisition later.
 #[derive(Parser, Debug)]
@@ -23,6 +26,9 @@ use clap::{Parser, Subcommand};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// More detail: -v logs at info and shows an error's full report, -vv logs at debug.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
 }
 
 #[derive(Subcommand, Debug)]
@@ -74,16 +80,39 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell) to standard output.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
 }
 
 #[tokio::main]
-async fn main() -> Result<()> {
+async fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let default_level = match cli.verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| default_level.into()))
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    match Cli::parse().command {
+    let verbose = cli.verbose;
+    match run(cli.command).await {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            errors::report(&e, verbose > 0);
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Runs one command.
+async fn run(command: Command) -> Result<()> {
+    match command {
         Command::Demo(args) => demo::demo(args).await,
         Command::Serve(args) => service::serve(args).await,
         Command::Worker(args) => service::worker(args).await,
@@ -103,6 +132,11 @@ async fn main() -> Result<()> {
                 None => output::print(&(json + "\n"))?,
             }
             Ok(())
+        }
+        Command::Completions { shell } => {
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "kestrel", &mut script);
+            output::print(&String::from_utf8_lossy(&script))
         }
     }
 }

@@ -340,7 +340,7 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
             }
             bar.finish_and_clear();
             let Some(m) = last else { bail!("the stream ended without a mission") };
-            let status = grpc::MissionStatus::try_from(m.status).map(|s| s.as_str_name()).unwrap_or("unknown");
+            let status = grpc::mission_status_name(m.status);
             output::print(&format!("{} {} after {} steps, {} detections\n", m.id, status, m.step, m.detections))
         }
     }
@@ -431,11 +431,7 @@ pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
         JobCommand::Cancel { id } => {
             let mut client = grpc::JobServiceClient::new(ep.channel().await?);
             let j = client.cancel_job(grpc::CancelJobRequest { id }).await?.into_inner();
-            output::print(&format!(
-                "{} {}\n",
-                j.id,
-                grpc::JobStatus::try_from(j.status).map(|s| s.as_str_name()).unwrap_or("unknown")
-            ))
+            output::print(&format!("{} {}\n", j.id, grpc::job_status_name(j.status)))
         }
     }
 }

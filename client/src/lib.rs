@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 /// The generated gRPC clients and messages, and connections that carry a bearer token.
 pub mod grpc {
+    pub use kestrel_proto::status::{job_status_name, mission_status_name};
     pub use kestrel_proto::v1::agent_service_client::AgentServiceClient;
     pub use kestrel_proto::v1::job_service_client::JobServiceClient;
     pub use kestrel_proto::v1::mission_service_client::MissionServiceClient;

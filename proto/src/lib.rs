@@ -8,6 +8,7 @@ pub mod v1 {
 }
 
 pub mod codec;
+pub mod status;
 
 /// The encoded file descriptor set, for gRPC server reflection.
 pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("kestrel_descriptor");

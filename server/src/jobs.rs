@@ -25,24 +25,12 @@ pub struct Jobs {
     changed: watch::Sender<u64>,
 }
 
-/// Stable status name to the wire enum.
-pub fn status_code(status: &str) -> v1::JobStatus {
-    match status {
-        "queued" => v1::JobStatus::Queued,
-        "running" => v1::JobStatus::Running,
-        "succeeded" => v1::JobStatus::Succeeded,
-        "failed" => v1::JobStatus::Failed,
-        "cancelled" => v1::JobStatus::Cancelled,
-        _ => v1::JobStatus::Unspecified,
-    }
-}
-
 /// A stored job on the wire.
 pub fn to_proto(j: &JobRecord) -> v1::Job {
     v1::Job {
         id: j.id.clone(),
         kind: j.kind.clone(),
-        status: status_code(&j.status) as i32,
+        status: kestrel_proto::status::job_status(&j.status) as i32,
         spec_json: j.spec_json.clone(),
         worker_id: j.worker_id.clone().unwrap_or_default(),
         result_json: j.result_json.clone().unwrap_or_default(),

@@ -299,17 +299,6 @@ impl Missions {
     }
 }
 
-/// Stable status name to the wire enum.
-pub fn status_code(status: &str) -> v1::MissionStatus {
-    match status {
-        "running" => v1::MissionStatus::Running,
-        "completed" => v1::MissionStatus::Completed,
-        "cancelled" => v1::MissionStatus::Cancelled,
-        "failed" => v1::MissionStatus::Failed,
-        _ => v1::MissionStatus::Unspecified,
-    }
-}
-
 /// The stored metrics, parsed (default if unreadable).
 pub fn metrics_of(rec: &MissionRecord) -> EpisodeMetrics {
     serde_json::from_str(&rec.metrics_json).unwrap_or_default()
@@ -320,7 +309,7 @@ pub fn to_proto(rec: &MissionRecord) -> v1::Mission {
     v1::Mission {
         id: rec.id.clone(),
         name: rec.name.clone(),
-        status: status_code(&rec.status) as i32,
+        status: kestrel_proto::status::mission_status(&rec.status) as i32,
         step: rec.step as u32,
         horizon: rec.horizon as u32,
         seed: rec.seed as u64,

@@ -1,6 +1,7 @@
 //! End-to-end tests: the real `kestrel` server and workers as processes on loopback.
 
 mod auth;
+mod cli;
 mod faults;
 mod harness;
 mod hostile;

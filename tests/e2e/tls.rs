@@ -104,6 +104,7 @@ async fn a_mission_flies_over_tls_and_plain_connections_are_refused() {
             .unwrap();
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert!(out.status.success(), "{command:?}: {}", String::from_utf8_lossy(&out.stderr));
-        assert!(stdout.to_lowercase().contains("completed"), "{command:?}: {stdout}");
+        // One spelling of statuses everywhere: `completed`, never `MISSION_STATUS_COMPLETED`.
+        assert!(stdout.contains("completed") && !stdout.contains("MISSION_STATUS"), "{command:?}: {stdout}");
     }
 }

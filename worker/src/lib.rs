@@ -105,6 +105,8 @@ pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
     tracing::info!(dir = %config.policies_dir.display(), learned = ?library.decentralised_algos(), "learned policies");
     let mut state = session::State::default();
     let mut backoff = config.initial_backoff;
+    // Said once at the default log level, so a worker started before U0 does not look hung.
+    let mut said_waiting = false;
     loop {
         match session::run_session(&config, &library, &mut state, screener.as_mut()).await {
             Ok(()) => backoff = config.initial_backoff,
@@ -116,6 +118,9 @@ pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
             Err(e) => {
                 if state.connected_once {
                     tracing::warn!(error = %e, retry_in = ?backoff, "session ended; reconnecting");
+                } else if !said_waiting {
+                    tracing::warn!(server = %config.server, error = %e, "waiting for U0 at {}", config.server);
+                    said_waiting = true;
                 } else {
                     tracing::info!(error = %e, retry_in = ?backoff, "U0 not reachable yet");
                 }
