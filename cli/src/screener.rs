@@ -133,6 +133,10 @@ fn eval(args: EvalArgs) -> Result<()> {
     anyhow::ensure!((0.0..=1.0).contains(&args.conf), "--conf: must lie in [0, 1], got {}", args.conf);
     let model = model_or_shipped(args.model);
     let mut det = Detector::load(&model, DetectorOptions::default())?;
+    // The data set's labels are Kestrel's class indices; the model's classes are paired with
+    // them by name, and a model without all four is refused before any image is read.
+    let class_map = kestrel_screener::onnx_screener::defect_classes(det.names())
+        .map_err(|reason| anyhow::anyhow!("--model {}: {reason}", model.display()))?;
     let mut files = Vec::new();
     for split in &splits {
         let dir = args.data.join("images").join(split);
@@ -169,9 +173,10 @@ fn eval(args: EvalArgs) -> Result<()> {
             });
         }
         for d in det.detect(&rgb, w as usize, h as usize)? {
+            let Some(&Some(class)) = class_map.get(d.class) else { continue };
             dets.push(CocoBox {
                 image: i as u32,
-                class: d.class,
+                class,
                 bbox: [f64::from(d.x0), f64::from(d.y0), f64::from(d.x1 - d.x0), f64::from(d.y1 - d.y0)],
                 score: f64::from(d.score),
             });
@@ -179,7 +184,7 @@ fn eval(args: EvalArgs) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let classes = det.names().len().max(DefectClass::COUNT);
+    let classes = DefectClass::COUNT;
     let r = map::evaluate(&gts, &dets, classes, 100, args.conf);
     let mut out = format!(
         "model {}\nimages {} ({}), boxes {}\nmAP@0.5       {:.4}\nmAP@0.5:0.95  {:.4}\n\n{:<12} {:>6} {:>8} {:>8} {:>10} {:>10}\n",
@@ -198,7 +203,7 @@ fn eval(args: EvalArgs) -> Result<()> {
     );
     let fmt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
     for c in 0..classes {
-        let name = det.names().get(c).cloned().unwrap_or_else(|| format!("class{c}"));
+        let name = DefectClass::ALL[c].name();
         out.push_str(&format!(
             "{:<12} {:>6} {:>8} {:>8} {:>10} {:>10}\n",
             name,

@@ -34,24 +34,24 @@ pub struct OnnxScreener {
     name: String,
 }
 
+/// Which of Kestrel's defect classes each of a model's classes scores, matched by name (any
+/// order, case-insensitive; extra classes map to none). An error names the model's classes and
+/// those of Kestrel's it lacks: pairing by index would read a foreign model's `person` as a crack.
+pub fn defect_classes(names: &[String]) -> Result<Vec<Option<usize>>, String> {
+    let class_map: Vec<Option<usize>> =
+        names.iter().map(|n| DefectClass::ALL.iter().position(|c| c.name().eq_ignore_ascii_case(n.trim()))).collect();
+    let missing: Vec<&str> =
+        DefectClass::ALL.iter().filter(|c| !class_map.contains(&Some(c.index()))).map(|c| c.name()).collect();
+    if missing.is_empty() { Ok(class_map) } else { Err(format!("classes are {names:?}; missing {missing:?}")) }
+}
+
 impl OnnxScreener {
     /// Loads a detector. Its classes are matched to Kestrel's four defect classes by name (any
     /// order, case-insensitive; extra classes are ignored); each of the four must be there.
     pub fn load(path: &Path, options: DetectorOptions) -> Result<OnnxScreener, ScreenerError> {
         let detector = Detector::load(path, options)?;
-        let class_map: Vec<Option<usize>> = detector
-            .names()
-            .iter()
-            .map(|n| DefectClass::ALL.iter().position(|c| c.name().eq_ignore_ascii_case(n.trim())))
-            .collect();
-        let missing: Vec<&str> =
-            DefectClass::ALL.iter().filter(|c| !class_map.contains(&Some(c.index()))).map(|c| c.name()).collect();
-        if !missing.is_empty() {
-            return Err(ScreenerError::Model {
-                path: path.to_path_buf(),
-                reason: format!("classes are {:?}; missing {missing:?}", detector.names()),
-            });
-        }
+        let class_map = defect_classes(detector.names())
+            .map_err(|reason| ScreenerError::Model { path: path.to_path_buf(), reason })?;
         let (h, w) = detector.input_size();
         let name = format!("onnx:{}", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default());
         Ok(OnnxScreener { detector, class_map, size: h.min(w) as u32, name })

@@ -60,6 +60,19 @@ fn dataset_is_yolo_layout_and_screener_eval_scores_it() {
     // So is a data folder without images.
     let o = run(&["screener", "eval", "--data", dir.join("nothing").to_str().unwrap()], &[]);
     assert!(!o.status.success() && text(&o).contains("--data"), "{}", text(&o));
+    // And a model whose classes are not Kestrel's: refused by name, not paired by index.
+    let fixtures = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../screener/tests/fixtures");
+    let foreign = dir.join("foreign.onnx");
+    std::fs::copy(fixtures.join("kestrelnet-256-nometa.onnx"), &foreign).unwrap();
+    std::fs::write(
+        dir.join("foreign.json"),
+        r#"{"names": ["person", "bicycle", "car", "crack"], "imgsz": [256, 256]}"#,
+    )
+    .unwrap();
+    let o = run(&["screener", "eval", "--data", data.to_str().unwrap(), "--model", foreign.to_str().unwrap()], &[]);
+    let out = text(&o);
+    assert!(!o.status.success(), "{out}");
+    assert!(out.contains("--model") && out.contains("missing") && out.contains("corrosion"), "{out}");
 }
 
 #[test]
