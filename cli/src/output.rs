@@ -1,4 +1,5 @@
-//! Rendering an evaluation: the terminal table, eval.json, episodes.csv and summary.csv.
+//! Rendering an evaluation: the terminal table, eval.json, episodes.csv and summary.csv (CSV
+//! through the report's one writer).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -43,22 +44,26 @@ pub fn write_all(report: &EvalReport, dir: &Path) -> Result<()> {
     std::fs::write(dir.join("eval.json"), json + "\n")?;
 
     let names: Vec<String> = report.summary.iter().map(|m| m.metric.clone()).collect();
-    let mut episodes = format!("seed,{}\n", names.join(","));
-    for (seed, m) in report.seeds.iter().zip(&report.episodes) {
+    let header: Vec<&str> = std::iter::once("seed").chain(names.iter().map(String::as_str)).collect();
+    let rows = report.seeds.iter().zip(&report.episodes).map(|(seed, m)| {
         let values = m.scalars();
-        let row: Vec<String> = names
-            .iter()
-            .map(|n| values.iter().find(|(k, _)| k == n).map(|(_, v)| v.to_string()).unwrap_or_default())
-            .collect();
-        let _ = writeln!(episodes, "{seed},{}", row.join(","));
-    }
-    std::fs::write(dir.join("episodes.csv"), episodes)?;
+        let mut row = vec![seed.to_string()];
+        row.extend(
+            names.iter().map(|n| values.iter().find(|(k, _)| k == n).map(|(_, v)| v.to_string()).unwrap_or_default()),
+        );
+        row
+    });
+    std::fs::write(dir.join("episodes.csv"), kestrel_report::table::csv(&header, rows))?;
 
-    let mut summary = String::from("metric,n,mean,ci95,std,min,max\n");
-    for m in &report.summary {
+    let header = ["metric", "n", "mean", "ci95", "std", "min", "max"];
+    let rows = report.summary.iter().map(|m| {
         let x = &m.summary;
-        let _ = writeln!(summary, "{},{},{},{},{},{},{}", m.metric, x.n, x.mean, x.ci95, x.std, x.min, x.max);
-    }
+        [m.metric.clone(), x.n.to_string()]
+            .into_iter()
+            .chain([x.mean, x.ci95, x.std, x.min, x.max].map(|v| v.to_string()))
+            .collect()
+    });
+    let summary = kestrel_report::table::csv(&header, rows);
     std::fs::write(dir.join("summary.csv"), summary)?;
     Ok(())
 }

@@ -19,18 +19,13 @@ pub struct Summary {
     pub max: f64,
 }
 
-/// Two-sided 97.5% quantiles of Student's t for 1..=30 degrees of freedom.
-const T975: [f64; 30] = [
-    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120,
-    2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
-];
-
-/// t_{0.975, df}; beyond the table, the normal approximation with a 1/df correction.
+/// t_{0.975, df}, the 97.5% quantile of Student's t with `df` degrees of freedom (statrs);
+/// infinite for none.
 pub fn t975(df: usize) -> f64 {
-    match df {
-        0 => f64::INFINITY,
-        1..=30 => T975[df - 1],
-        _ => 1.959_964 + 2.4 / df as f64,
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    match StudentsT::new(0.0, 1.0, df as f64) {
+        Ok(t) if df > 0 => t.inverse_cdf(0.975),
+        _ => f64::INFINITY,
     }
 }
 
@@ -58,9 +53,18 @@ mod tests {
         let s = summarize(&[1.0, 2.0, 3.0, 4.0, 5.0]).unwrap();
         assert_eq!(s.mean, 3.0);
         assert!((s.std - 2.5f64.sqrt()).abs() < 1e-12);
-        assert!((s.ci95 - 2.776 * 2.5f64.sqrt() / 5f64.sqrt()).abs() < 1e-12);
+        // t_{0.975, 4} = 2.7764451 (printed tables: 2.776).
+        assert!((s.ci95 - 2.776_445_1 * 2.5f64.sqrt() / 5f64.sqrt()).abs() < 1e-6);
         assert_eq!((s.min, s.max), (1.0, 5.0));
         assert_eq!(summarize(&[7.0]).unwrap().ci95, 0.0);
         assert!(summarize(&[]).is_none());
+    }
+
+    #[test]
+    fn quantiles_of_students_t_are_the_printed_tables() {
+        for (df, printed) in [(1, 12.706), (9, 2.262), (19, 2.093), (30, 2.042), (120, 1.980)] {
+            assert!((t975(df) - printed).abs() < 5e-4, "df {df}: {} against {printed}", t975(df));
+        }
+        assert_eq!(t975(0), f64::INFINITY);
     }
 }

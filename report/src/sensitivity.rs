@@ -8,7 +8,6 @@
 //! smaller field), 9 fly `paper-default`'s. Centralized-DDPG's joint actor fits one fleet size
 //! only, so it is left out.
 
-use std::fmt::Write;
 use std::path::PathBuf;
 
 use kestrel_core::Preset;
@@ -167,20 +166,32 @@ pub fn run(
 
 /// `sensitivity.csv`: one row per setting and method, with MADDPG-Fine's gain over it.
 pub fn csv(sweep: &Sweep) -> String {
-    let mut out = String::from(
-        "min_view_angle_deg,uavs,method,completed,episodes,completion_time_mean,completion_time_ci95,maddpg_gain_pct\n",
-    );
-    for p in &sweep.points {
+    let header = [
+        "min_view_angle_deg",
+        "uavs",
+        "method",
+        "completed",
+        "episodes",
+        "completion_time_mean",
+        "completion_time_ci95",
+        "maddpg_gain_pct",
+    ];
+    let rows = sweep.points.iter().map(|p| {
         let gain = if p.method == LEARNER.name() {
             String::new()
         } else {
             sweep.gain(p.min_view_angle_deg, p.uavs, &p.method).map_or_else(String::new, |g| format!("{g:.2}"))
         };
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{gain}",
-            p.min_view_angle_deg, p.uavs, p.method, p.completed, p.episodes, p.completion_time, p.completion_time_ci95
-        );
-    }
-    out
+        vec![
+            p.min_view_angle_deg.to_string(),
+            p.uavs.to_string(),
+            p.method.clone(),
+            p.completed.to_string(),
+            p.episodes.to_string(),
+            p.completion_time.to_string(),
+            p.completion_time_ci95.to_string(),
+            gain,
+        ]
+    });
+    crate::table::csv(&header, rows)
 }

@@ -9,53 +9,73 @@ use crate::{COMPARISONS, CURVES, Cell, Report, TRAINING};
 /// Metrics of `episodes.csv`, after the figures' four.
 const EXTRA: [&str; 5] = ["completed", "energy_used", "coverage", "key_coverage", "episode_return"];
 
+/// CSV text of `header` and `rows`, quoted where a field needs it (RFC 4180, the `csv` crate).
+pub fn csv<S: AsRef<str>>(header: &[S], rows: impl IntoIterator<Item = Vec<String>>) -> String {
+    let mut w = ::csv::Writer::from_writer(Vec::new());
+    // Writing to memory fails only on rows of unequal length, which these builders never make.
+    let _ = w.write_record(header.iter().map(AsRef::as_ref));
+    for row in rows {
+        let _ = w.write_record(&row);
+    }
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
 /// Every metric summary: `scenario,method,metric,n,mean,std,ci95,min,max`.
 pub fn summary_csv(report: &Report) -> String {
-    let mut out = String::from("scenario,method,metric,n,mean,std,ci95,min,max\n");
-    for cell in &report.cells {
-        let Some(eval) = &cell.eval else { continue };
-        for m in &eval.summary {
+    let header = ["scenario", "method", "metric", "n", "mean", "std", "ci95", "min", "max"];
+    let rows = report.cells.iter().filter_map(|cell| cell.eval.as_ref().map(|e| (cell, e))).flat_map(|(cell, eval)| {
+        eval.summary.iter().map(move |m| {
             let s = &m.summary;
-            let _ = writeln!(
-                out,
-                "{},{},{},{},{},{},{},{},{}",
-                cell.scenario, cell.method, m.metric, s.n, s.mean, s.std, s.ci95, s.min, s.max
-            );
-        }
-    }
-    out
+            vec![
+                cell.scenario.clone(),
+                cell.method.clone(),
+                m.metric.clone(),
+                s.n.to_string(),
+                s.mean.to_string(),
+                s.std.to_string(),
+                s.ci95.to_string(),
+                s.min.to_string(),
+                s.max.to_string(),
+            ]
+        })
+    });
+    csv(&header, rows)
 }
 
 /// Every held-out episode: `scenario,method,seed,<metrics>`.
 pub fn episodes_csv(report: &Report) -> String {
     let metrics: Vec<&str> = COMPARISONS.iter().map(|c| c.1).chain(EXTRA).collect();
-    let mut out = format!("scenario,method,seed,{}\n", metrics.join(","));
+    let header: Vec<&str> = ["scenario", "method", "seed"].into_iter().chain(metrics.iter().copied()).collect();
+    let mut rows = Vec::new();
     for cell in &report.cells {
         let Some(eval) = &cell.eval else { continue };
         for (seed, episode) in eval.seeds.iter().zip(&eval.episodes) {
             let scalars = episode.scalars();
-            let values: Vec<String> = metrics
-                .iter()
-                .map(|m| scalars.iter().find(|(k, _)| k == m).map_or_else(String::new, |(_, v)| v.to_string()))
-                .collect();
-            let _ = writeln!(out, "{},{},{seed},{}", cell.scenario, cell.method, values.join(","));
+            let mut row = vec![cell.scenario.clone(), cell.method.clone(), seed.to_string()];
+            row.extend(
+                metrics
+                    .iter()
+                    .map(|m| scalars.iter().find(|(k, _)| k == m).map_or_else(String::new, |(_, v)| v.to_string())),
+            );
+            rows.push(row);
         }
     }
-    out
+    csv(&header, rows)
 }
 
 /// Training curves: `algo,scenario,episode,<curve metrics>`.
 pub fn curves_csv(report: &Report) -> String {
     let names: Vec<&str> = CURVES.iter().map(|c| c.1).chain(TRAINING.iter().map(|c| c.1)).collect();
-    let mut out = format!("algo,scenario,episode,{}\n", names.join(","));
+    let header: Vec<&str> = ["algo", "scenario", "episode"].into_iter().chain(names.iter().copied()).collect();
+    let mut rows = Vec::new();
     for curve in &report.curves {
         for r in &curve.episodes {
-            let values: Vec<String> =
-                names.iter().map(|m| r.get(m).map_or_else(String::new, |v| v.to_string())).collect();
-            let _ = writeln!(out, "{},{},{},{}", curve.algo, curve.scenario, r.episode, values.join(","));
+            let mut row = vec![curve.algo.to_string(), curve.scenario.clone(), r.episode.to_string()];
+            row.extend(names.iter().map(|m| r.get(m).map_or_else(String::new, |v| v.to_string())));
+            rows.push(row);
         }
     }
-    out
+    csv(&header, rows)
 }
 
 /// `mean ± ci95` with a precision that suits the magnitude.
@@ -263,6 +283,12 @@ pub fn markdown(report: &Report) -> String {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_field_with_a_comma_or_a_quote_is_quoted() {
+        let text = super::csv(&["name", "value"], [vec!["a, b".to_string(), "say \"hi\"".to_string()]]);
+        assert_eq!(text, "name,value\n\"a, b\",\"say \"\"hi\"\"\"\n");
+    }
+
     use super::*;
 
     #[test]
