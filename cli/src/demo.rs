@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use kestrel_client::Rest;
 use kestrel_core::Environment;
 use kestrel_core::eval::run_episode;
@@ -141,7 +141,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let mission = submitted.context("could not submit the mission")?;
     output::print(&format!("mission {} ({}) submitted over REST, lockstep\n", mission.id, mission.name))?;
 
-    let bar = ProgressBar::new(mission.horizon);
+    let bar = output::progress_bar(mission.horizon, false);
     bar.set_style(ProgressStyle::with_template("{msg} [{bar:30}] step {pos}/{len} {elapsed}")?.progress_chars("=> "));
     let done = loop {
         let m = rest.mission(&mission.id).await?;

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use kestrel_core::eval::{self, Method, Scenario};
 use kestrel_core::policy_name::PolicyName;
 use kestrel_core::{MissionSpec, Preset};
@@ -99,7 +99,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         }
         None => Scenario::Preset(parse_preset(&args.scenario)?),
     };
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(u64::from(args.episodes)) };
+    let bar = output::progress_bar(u64::from(args.episodes), args.quiet);
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")
             .context("progress bar template")?

@@ -16,6 +16,17 @@ pub fn print(text: &str) -> Result<()> {
     }
 }
 
+/// A progress bar of `len` steps (hidden with `quiet`) that redraws itself every 200 ms, so its
+/// elapsed time and spinner move while one long step (an episode with the real detector) runs.
+pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
+    if quiet {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
+}
+
 /// The summary as an aligned text table.
 pub fn table(report: &EvalReport) -> String {
     let mut s = String::new();

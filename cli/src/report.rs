@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use kestrel_report::{ReportConfig, Row};
 
 use crate::output;
@@ -54,7 +54,7 @@ pub fn run(args: ReportArgs) -> Result<()> {
         0
     };
     let total = config.scenarios.len() as u64 * Row::ALL.len() as u64 * u64::from(config.episodes) + sweep;
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+    let bar = output::progress_bar(total, args.quiet);
     bar.set_style(
         ProgressStyle::with_template("{msg:32} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")
             .context("progress bar template")?

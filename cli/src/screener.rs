@@ -44,7 +44,7 @@ pub fn dataset(args: DatasetArgs) -> Result<()> {
         ..DatasetSpec::default()
     };
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let bar = indicatif::ProgressBar::new(spec.images as u64);
+    let bar = crate::output::progress_bar(spec.images as u64, false);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} images {per_sec} eta {eta}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
@@ -150,7 +150,7 @@ fn eval(args: EvalArgs) -> Result<()> {
     }
     files.sort();
     anyhow::ensure!(!files.is_empty(), "--data: no PNG images under {}/images/{}", args.data.display(), args.split);
-    let bar = indicatif::ProgressBar::new(files.len() as u64);
+    let bar = crate::output::progress_bar(files.len() as u64, false);
     let (mut gts, mut dets) = (Vec::new(), Vec::new());
     for (i, (split, path)) in files.iter().enumerate() {
         let (w, h, rgb) = kestrel_screener::dataset::read_png(path).map_err(anyhow::Error::msg)?;

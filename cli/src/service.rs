@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use kestrel_client::{Rest, grpc};
 use kestrel_core::policy_name::PolicyName;
 use tokio_stream::StreamExt;
@@ -326,7 +326,7 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
         MissionCommand::Watch { id } => {
             let mut client = grpc::MissionServiceClient::new(ep.channel().await?);
             let mut stream = client.watch_mission(grpc::WatchMissionRequest { id }).await?.into_inner();
-            let bar = ProgressBar::new(0);
+            let bar = crate::output::progress_bar(0, false);
             bar.set_style(
                 ProgressStyle::with_template("{msg} [{bar:30}] step {pos}/{len} {elapsed}")?.progress_chars("=> "),
             );

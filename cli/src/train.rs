@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressStyle;
 use kestrel_learn::run::{ACTOR_LOSS, CRITIC_LOSS, EPISODIC_RETURN, EpisodeRecord};
 use kestrel_learn::trainer::{self, Algo, TrainSpec};
 
@@ -84,7 +84,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let dir =
         args.out.unwrap_or_else(|| format!("out/train/{}-{}-seed{}", algo.name(), args.scenario, args.seed).into());
     let total = spec.episodes.unwrap_or_else(|| kestrel_learn::trainer::default_episodes(&spec.scenario));
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+    let bar = crate::output::progress_bar(total, args.quiet);
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")
             .context("progress bar template")?
