@@ -124,6 +124,41 @@ fn a_python_grpcio_client_submits_and_watches_a_mission() {
     assert!(stdout.contains("final MISSION_STATUS_COMPLETED"), "{stdout}");
 }
 
+#[test]
+fn the_python_sdk_installs_from_the_repository_and_flies_a_mission() {
+    // `pip install ./clients/python`, as a user would: the build generates the stubs from proto/.
+    // Into a copy of the checkout's SDK folder, so the in-tree build leaves nothing in the repository.
+    let dir = temp_dir("python-sdk");
+    let sdk = dir.join("clients/python");
+    std::fs::create_dir_all(sdk.join("src/kestrel_client")).expect("sdk dir");
+    for file in ["pyproject.toml", "setup.py", "README.md"] {
+        std::fs::copy(repo().join("clients/python").join(file), sdk.join(file)).expect("copy the SDK");
+    }
+    for file in ["__init__.py", "rest.py", "grpc.py", "py.typed"] {
+        let (from, to) = (repo().join("clients/python/src/kestrel_client"), sdk.join("src/kestrel_client"));
+        std::fs::copy(from.join(file), to.join(file)).expect("copy the SDK");
+    }
+    std::os::unix::fs::symlink(repo().join("proto"), dir.join("proto")).expect("proto beside the copy");
+    let ok = Command::new(venv().join("bin/pip"))
+        .args(["install", "--quiet", "--disable-pip-version-check", "--force-reinstall", "--no-deps"])
+        .arg(&sdk)
+        .status()
+        .expect("pip")
+        .success();
+    assert!(ok, "pip install clients/python failed");
+    let server = Server::start(&dir, 3000);
+    let _w = Worker::start(&server, 4, "sdk");
+    let out = Command::new(venv().join("bin/python"))
+        .arg(repo().join("tests/python/sdk_client.py"))
+        .args(["--http", &server.http, "--grpc", &server.grpc_addr])
+        .env("KESTREL_TOKEN", &server.tokens.operator)
+        .output()
+        .expect("python sdk client");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "SDK client failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("completed after"), "{stdout}");
+}
+
 #[tokio::test(flavor = "multi_thread")]
 async fn the_openapi_document_passes_openapi_spec_validator() {
     let dir = temp_dir("openapi");
