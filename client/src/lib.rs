@@ -1,6 +1,69 @@
 //! kestrel-client: the Rust SDK. Typed gRPC clients for the mission, agent and job services
 //! ([`grpc`]), and a small REST client ([`Rest`]) for what dashboards and scripts use. Light
 //! enough to embed: it depends on the protocol crate only, not on the model.
+//!
+//! # Examples
+//!
+//! REST: create a mission from a preset and read it back (an operator token, `kestrel token
+//! create --role operator`).
+//!
+//! ```no_run
+//! # async fn example() -> Result<(), kestrel_client::ClientError> {
+//! use kestrel_client::Rest;
+//! let rest = Rest::new("http://127.0.0.1:8080").with_token("kst_...");
+//! let body = serde_json::json!({ "preset": { "name": "small", "seed": 12 }, "lockstep": true });
+//! let mission = rest.create_mission(&body, Some("my-retry-key")).await?;
+//! println!("{} is {}", mission.id, rest.mission(&mission.id).await?.status);
+//! # Ok(()) }
+//! ```
+//!
+//! `MissionService`: watch a mission to its end, then page through the list.
+//!
+//! ```no_run
+//! # async fn example() -> Result<(), Box<dyn std::error::Error>> {
+//! use kestrel_client::grpc;
+//! let mut missions = grpc::missions("http://127.0.0.1:50051", Some("kst_...")).await?;
+//! let mut updates = missions.watch_mission(grpc::WatchMissionRequest { id: "ID".into() }).await?.into_inner();
+//! while let Some(m) = updates.message().await? {
+//!     println!("step {} of {}: {}", m.step, m.horizon, grpc::mission_status_name(m.status));
+//! }
+//! let mut page_token = String::new();
+//! loop {
+//!     let page = missions.list_missions(grpc::ListMissionsRequest { page_size: 100, page_token }).await?.into_inner();
+//!     page.missions.iter().for_each(|m| println!("{}", m.id));
+//!     if page.next_page_token.is_empty() { break }
+//!     page_token = page.next_page_token;
+//! }
+//! # Ok(()) }
+//! ```
+//!
+//! `JobService`: submit an evaluation and follow its metrics.
+//!
+//! ```no_run
+//! # async fn example() -> Result<(), Box<dyn std::error::Error>> {
+//! use kestrel_client::grpc;
+//! let mut jobs = grpc::jobs("http://127.0.0.1:50051", Some("kst_...")).await?;
+//! let spec = r#"{"scenario": "small", "method": "greedy-fine", "episodes": 5, "seed": 1000}"#;
+//! let job = jobs.submit_job(grpc::SubmitJobRequest { kind: "eval".into(), spec_json: spec.into() }).await?.into_inner();
+//! let mut metrics = jobs.watch_job_metrics(grpc::WatchJobMetricsRequest { id: job.id, after_step: 0 }).await?.into_inner();
+//! while let Some(m) = metrics.message().await? {
+//!     println!("{} {} = {}", m.step, m.name, m.value);
+//! }
+//! # Ok(()) }
+//! ```
+//!
+//! `AgentService` (a worker token, `--role worker`): register a worker. The session that follows
+//! streams leases, observations and screening requests; `kestrel-worker` is the full client.
+//!
+//! ```no_run
+//! # async fn example() -> Result<(), Box<dyn std::error::Error>> {
+//! use kestrel_client::grpc;
+//! let mut agents = grpc::agents("http://127.0.0.1:50051", Some("kst_...")).await?;
+//! let capabilities = grpc::Capabilities { policies: vec!["greedy-fine".into()], screener: "surrogate".into(), max_uavs: 4, jobs: false };
+//! let worker = agents.register(grpc::RegisterRequest { name: "my-worker".into(), capabilities: Some(capabilities) }).await?;
+//! println!("worker {}", worker.into_inner().worker_id);
+//! # Ok(()) }
+//! ```
 
 use serde::{Deserialize, Serialize};
 
