@@ -1,5 +1,6 @@
 //! The `kestrel` command line: parses arguments and calls the library crates, nothing more.
 
+mod config_file;
 mod demo;
 mod errors;
 mod eval;
@@ -36,8 +37,10 @@ enum Command {
     /// The main job: U0, workers and a paper-default mission over the network, end to end.
     Demo(demo::DemoArgs),
     /// Run U0, the coordinator (REST and gRPC).
+    #[command(args_override_self = true)]
     Serve(service::ServeArgs),
     /// Run a worker that flies UAV agents and runs jobs for U0.
+    #[command(args_override_self = true)]
     Worker(service::WorkerArgs),
     /// Submit, follow, list or cancel missions.
     Mission {
@@ -89,7 +92,15 @@ enum Command {
 
 #[tokio::main]
 async fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // `serve` and `worker` take their settings from a --config file too, flags overriding it.
+    let args = match config_file::expand(std::env::args_os().collect(), long_flags) {
+        Ok(args) => args,
+        Err(e) => {
+            errors::report(&e, false);
+            return ExitCode::FAILURE;
+        }
+    };
+    let cli = Cli::parse_from(args);
     let default_level = match cli.verbose {
         0 => "warn",
         1 => "info",
@@ -108,6 +119,17 @@ async fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Each long flag of `subcommand` and whether it takes a value, for the config file's keys.
+fn long_flags(subcommand: &str) -> Option<Vec<(String, bool)>> {
+    let command = Cli::command();
+    let sub = command.find_subcommand(subcommand)?;
+    Some(
+        sub.get_arguments()
+            .filter_map(|a| a.get_long().map(|l| (l.to_string(), a.get_action().takes_values())))
+            .collect(),
+    )
 }
 
 /// Runs one command.

@@ -16,6 +16,9 @@ use crate::output;
 /// Arguments of `kestrel serve`.
 #[derive(Args, Debug)]
 pub struct ServeArgs {
+    /// A TOML file of these settings, one key per flag (`snapshot-every = 7`); flags override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// SQLite database file (created if missing).
     #[arg(long, default_value = "kestrel.db")]
     db: PathBuf,
@@ -133,6 +136,9 @@ async fn shutdown_signal() {
 /// Arguments of `kestrel worker`.
 #[derive(Args, Debug)]
 pub struct WorkerArgs {
+    /// A TOML file of these settings, one key per flag (`uavs = 4`); flags override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// U0's gRPC address.
     #[arg(long, default_value = "http://127.0.0.1:50051")]
     server: String,

@@ -58,3 +58,47 @@ fn completions_come_for_each_shell() {
         assert!(script.contains(mark) && script.contains("mission"), "{shell}: {}", &script[..script.len().min(200)]);
     }
 }
+
+#[test]
+fn serve_reads_a_config_file_and_its_flags_override_it() {
+    let dir = temp_dir("config-file");
+    let (http, grpc_in_file, grpc) = (free_port(), free_port(), free_port());
+    let config = dir.join("u0.toml");
+    let db = dir.join("k.db");
+    std::fs::write(
+        &config,
+        format!(
+            "db = {db:?}\nhttp = \"127.0.0.1:{http}\"\ngrpc = \"127.0.0.1:{grpc_in_file}\"\nsnapshot_every = 3\n",
+            db = db.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let grpc_flag = format!("127.0.0.1:{grpc}");
+    let mut server = kestrel()
+        .args(["serve", "--config", config.to_str().unwrap(), "--grpc", &grpc_flag])
+        .env("RUST_LOG", "info")
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // U0 logs where it listens once both listeners are bound. Read on a thread, so a U0 that
+    // never says it fails the test (after a generous bound) instead of hanging it.
+    let stderr = server.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let line = BufReader::new(stderr).lines().map_while(Result::ok).find(|l| l.contains("U0 listening"));
+        let _ = tx.send(line);
+    });
+    let listening = rx.recv_timeout(std::time::Duration::from_secs(120)).ok().flatten();
+    let _ = server.kill();
+    let _ = server.wait();
+    let line = listening.expect("U0 started");
+    assert!(line.contains(&format!("127.0.0.1:{http}")), "REST from the file: {line}");
+    assert!(line.contains(&grpc_flag), "gRPC from the flag, which overrides the file: {line}");
+    assert!(db.exists(), "the database the file names");
+
+    std::fs::write(&config, "htp = \"127.0.0.1:1\"\n").unwrap();
+    let out = kestrel().args(["serve", "--config", config.to_str().unwrap()]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("unknown key 'htp' for `kestrel serve`") && stderr.contains("http"), "{stderr}");
+}
