@@ -279,9 +279,9 @@ pub fn build(
 /// The figures, in the paper's numbering: file name, the metric, its axis label.
 pub const COMPARISONS: [(&str, &str, &str); 4] = [
     ("fig7_completion_time.png", "completion_time", "task completion time (steps)"),
-    ("fig8_total_bandwidth.png", "total_bandwidth", "total bandwidth (upload units)"),
-    ("fig9_avg_movement_distance.png", "avg_movement_distance", "average movement distance per UAV"),
-    ("fig10_image_quality.png", "image_quality", "image quality score"),
+    ("fig8_total_bandwidth.png", "total_bandwidth", "data sent over the uplink (uplink units; a fine image is 25)"),
+    ("fig9_avg_movement_distance.png", "avg_movement_distance", "movement distance per UAV (m)"),
+    ("fig10_image_quality.png", "image_quality", "image quality (mean Q_final of the defects, 0 to 1)"),
 ];
 
 /// Figures 7-10 over training: file name, the mission metric in `metrics.jsonl`, the same
@@ -292,15 +292,15 @@ pub const TRAINING: [(&str, &str, &str, &str); 4] = [
         "fig8_total_bandwidth_training.png",
         "mission/total_bandwidth",
         "total_bandwidth",
-        "total bandwidth (upload units)",
+        "data sent over the uplink (uplink units; a fine image is 25)",
     ),
     (
         "fig9_avg_movement_distance_training.png",
         "mission/avg_movement_distance",
         "avg_movement_distance",
-        "average movement distance per UAV",
+        "movement distance per UAV (m)",
     ),
-    ("fig10_image_quality_training.png", "mission/image_quality", "image_quality", "image quality score"),
+    ("fig10_image_quality_training.png", "mission/image_quality", "image_quality", "image quality (mean Q_final of the defects, 0 to 1)"),
 ];
 
 /// MADDPG-Fine's training-curve figures: file name, the metric in `metrics.jsonl`, its axis label.

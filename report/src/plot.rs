@@ -236,15 +236,29 @@ pub fn bars(path: &Path, report: &Report, metric: &str, label: &str) -> Result<(
     register_font();
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(text)?;
-    let (title, body) = root.split_vertically(44);
-    title.draw(&Text::new(label.to_string(), (16, 10), ("sans-serif", 24).into_font())).map_err(text)?;
+    let (title, body) = root.split_vertically(64);
+    title.draw(&Text::new(label.to_string(), (16, 8), ("sans-serif", 24).into_font())).map_err(text)?;
+    let legend = format!(
+        "bars: mean over {} held-out episodes, whiskers: 95% interval. {}",
+        report.config.episodes,
+        Row::ALL.iter().map(|&c| format!("{} = {}", short(c), c.label())).collect::<Vec<_>>().join(", ")
+    );
+    title.draw(&Text::new(legend, (16, 40), ("sans-serif", 13).into_font())).map_err(text)?;
     let scenarios: Vec<&str> = report.config.scenarios.iter().map(|p| p.name()).collect();
     let panels = body.split_evenly((1, scenarios.len().max(1)));
     let m = Row::ALL.len() as i32;
     for (panel, scenario) in panels.iter().zip(&scenarios) {
         let row = |c: Row| report.cells.iter().find(|x| x.scenario == *scenario && x.method == c.name());
         let stats: Vec<Option<(f64, f64)>> = Row::ALL.iter().map(|&c| row(c).and_then(|x| x.stat(metric))).collect();
-        let top = stats.iter().flatten().map(|(mean, ci)| mean + ci).fold(0.0, f64::max);
+        // A mission not completed counts the horizon: mark it on the completion-time panels.
+        let horizon = report
+            .config
+            .scenarios
+            .iter()
+            .find(|p| p.name() == *scenario)
+            .filter(|_| metric == "completion_time")
+            .map(|p| f64::from(p.generate(report.config.seed).horizon));
+        let top = stats.iter().flatten().map(|(mean, ci)| mean + ci).fold(horizon.unwrap_or(0.0), f64::max);
         let top = if top > 0.0 { top * 1.12 } else { 1.0 };
         let mut chart = ChartBuilder::on(panel)
             .caption(*scenario, ("sans-serif", 20))
@@ -261,8 +275,22 @@ pub fn bars(path: &Path, report: &Report, metric: &str, label: &str) -> Result<(
                 SegmentValue::CenterOf(j) => Row::ALL.get(*j as usize).map_or_else(String::new, |&c| short(c).into()),
                 _ => String::new(),
             })
+            .y_label_formatter(&|v| if top > 10.0 { format!("{v:.0}") } else { format!("{v:.2}") })
+            .y_desc(label)
+            .axis_desc_style(("sans-serif", 14))
             .draw()
             .map_err(text)?;
+        if let Some(h) = horizon {
+            let line = [(SegmentValue::Exact(0), h), (SegmentValue::Exact(m), h)];
+            chart.draw_series(LineSeries::new(line, BLACK.mix(0.5).stroke_width(2))).map_err(text)?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!("horizon {h:.0}: not completed"),
+                    (SegmentValue::Exact(0), h * 1.06),
+                    ("sans-serif", 13).into_font(),
+                )))
+                .map_err(text)?;
+        }
         for (j, stat) in stats.iter().enumerate() {
             let j = j as i32;
             let colour = colour_of(Row::ALL[j as usize]);
