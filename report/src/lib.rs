@@ -300,7 +300,12 @@ pub const TRAINING: [(&str, &str, &str, &str); 4] = [
         "avg_movement_distance",
         "movement distance per UAV (m)",
     ),
-    ("fig10_image_quality_training.png", "mission/image_quality", "image_quality", "image quality (mean Q_final of the defects, 0 to 1)"),
+    (
+        "fig10_image_quality_training.png",
+        "mission/image_quality",
+        "image_quality",
+        "image quality (mean Q_final of the defects, 0 to 1)",
+    ),
 ];
 
 /// MADDPG-Fine's training-curve figures: file name, the metric in `metrics.jsonl`, its axis label.
