@@ -152,6 +152,23 @@ impl Row {
             Row::Rule(Method::NoFeedback) => "no feedback",
         }
     }
+
+    /// What the row is, in a line, for the report's glossary.
+    pub fn description(self) -> &'static str {
+        match self {
+            Row::Learned(Algo::Maddpg) => "the paper's method: one actor per UAV trained with centralised critics",
+            Row::Learned(Algo::Iql) => "independent Q-learning, one Q-network per UAV over discretised actions",
+            Row::Learned(Algo::Cddpg) => "one actor over every UAV's state, paying the uplink for it",
+            Row::Rule(Method::GreedyFine) => {
+                "the paper's rule baseline: the detecting UAV serves its suspects, nearest first"
+            }
+            Row::Rule(Method::GreedyCoop) => "Greedy-Fine that offers views to nearer idle UAVs",
+            Row::Rule(Method::GreedyU0) => "greedy flight on U0's priority queue",
+            Row::Rule(Method::Auction) => "greedy flight on a sequential single-item auction over view slots",
+            Row::Rule(Method::NoScreening) => "ablation: no on-board screening, every image uploaded at one resolution",
+            Row::Rule(Method::NoFeedback) => "ablation: no closed loop, fine tasks wait for the survey",
+        }
+    }
 }
 
 /// One method on one scenario: its evaluation, or why there is none.

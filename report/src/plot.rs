@@ -216,7 +216,7 @@ pub fn training(path: &Path, report: &Report, metric: &str, eval_metric: &str, l
 }
 
 /// Short names under the bars.
-fn short(c: Row) -> &'static str {
+pub(crate) fn short(c: Row) -> &'static str {
     match c.label() {
         "MADDPG-Fine" => "MADDPG",
         "Centralized-DDPG" => "C-DDPG",

@@ -263,6 +263,7 @@ pub fn markdown(report: &Report) -> String {
     if let Some(sweep) = &report.sensitivity {
         out.push_str(&sensitivity_markdown(sweep));
     }
+    out.push_str(&figures_and_words(report));
     if report.curves.is_empty() {
         out.push_str("No MADDPG-Fine training curve was found: figures 4-6 are empty.\n");
     } else {
@@ -278,6 +279,40 @@ pub fn markdown(report: &Report) -> String {
             );
         }
     }
+    out
+}
+
+/// The figures the report writes, each with what its axis shows, and the words and
+/// abbreviations the tables and figures use.
+fn figures_and_words(report: &Report) -> String {
+    let mut out = String::from("## Figures\n\n");
+    for (file, _, label) in CURVES {
+        let _ = writeln!(out, "- `{file}`: MADDPG-Fine's {label} over training episodes (PNG).");
+    }
+    for (file, _, _, label) in TRAINING {
+        let _ = writeln!(
+            out,
+            "- `{file}`: {label} of the learners' training episodes, with Greedy-Fine's held-out mean as a line (PNG)."
+        );
+    }
+    for (file, _, label) in COMPARISONS {
+        let _ = writeln!(out, "- `{file}`: {label}, one bar per method and a panel per scale (PNG).");
+    }
+    if report.sensitivity.is_some() {
+        out.push_str("- `fig11_sensitivity.png`: MADDPG-Fine's completion-time gain over each rival (%) as the view angle and the fleet vary (PNG).\n");
+    }
+    out.push_str("\n## Words\n\n");
+    for c in crate::Row::ALL {
+        let _ = writeln!(out, "- **{}** ({}): {}", c.label(), crate::plot::short(c), c.description());
+    }
+    out.push_str(
+        "- **completed**: every inspected element captured and every fine task given its views at Q_th within the horizon.\n\
+         - **completion time**: steps to complete; a mission not completed counts the whole horizon.\n\
+         - **bandwidth**: data sent over the uplink, in uplink units (the uplink carries 100 a step; a fine image is 25).\n\
+         - **movement**: distance flown per UAV, in metres.\n\
+         - **image quality**: mean Q_final of the defects' fine images, 0 to 1.\n\
+         - **95% interval**: mean ± t_{0.975, n-1} · s / √n over the held-out episodes.\n\n",
+    );
     out
 }
 

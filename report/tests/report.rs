@@ -75,6 +75,11 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
         assert!(md.contains(c.label()), "summary names {}", c.label());
     }
     assert!(md.contains("MADDPG-Fine's completion time is"), "{md}");
+    for file in files.iter().filter(|f| f.extension().is_some_and(|e| e == "png")) {
+        let name = file.file_name().unwrap().to_string_lossy();
+        assert!(md.contains(&format!("`{name}`")), "summary.md lists {name}");
+    }
+    assert!(md.contains("## Words") && md.contains("(C-DDPG)") && md.contains("uplink units"), "{md}");
     let versus = md.lines().find(|l| l.starts_with("| Greedy-Fine | better") || l.starts_with("| Greedy-Fine | worse"));
     assert!(versus.is_some(), "a verdict per metric against Greedy-Fine: {md}");
     let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
