@@ -124,20 +124,30 @@ fn a_python_grpcio_client_submits_and_watches_a_mission() {
     assert!(stdout.contains("final MISSION_STATUS_COMPLETED"), "{stdout}");
 }
 
+/// Copies the folder `from` to `to`, leaving out what an in-tree build leaves behind.
+fn copy_tracked(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).expect("sdk dir");
+    for entry in std::fs::read_dir(from).expect("read the SDK") {
+        let path = entry.expect("entry").path();
+        let name = path.file_name().unwrap_or_default().to_string_lossy().to_string();
+        if name == "build" || name.ends_with(".egg-info") || name == "__pycache__" {
+            continue;
+        }
+        if path.is_dir() {
+            copy_tracked(&path, &to.join(&name));
+        } else {
+            std::fs::copy(&path, to.join(&name)).expect("copy the SDK");
+        }
+    }
+}
+
 #[test]
 fn the_python_sdk_installs_from_the_repository_and_flies_a_mission() {
     // `pip install ./clients/python`, as a user would: the build generates the stubs from proto/.
     // Into a copy of the checkout's SDK folder, so the in-tree build leaves nothing in the repository.
     let dir = temp_dir("python-sdk");
     let sdk = dir.join("clients/python");
-    std::fs::create_dir_all(sdk.join("src/kestrel_client")).expect("sdk dir");
-    for file in ["pyproject.toml", "setup.py", "README.md"] {
-        std::fs::copy(repo().join("clients/python").join(file), sdk.join(file)).expect("copy the SDK");
-    }
-    for file in ["__init__.py", "rest.py", "grpc.py", "py.typed"] {
-        let (from, to) = (repo().join("clients/python/src/kestrel_client"), sdk.join("src/kestrel_client"));
-        std::fs::copy(from.join(file), to.join(file)).expect("copy the SDK");
-    }
+    copy_tracked(&repo().join("clients/python"), &sdk);
     std::os::unix::fs::symlink(repo().join("proto"), dir.join("proto")).expect("proto beside the copy");
     let ok = Command::new(venv().join("bin/pip"))
         .args(["install", "--quiet", "--disable-pip-version-check", "--force-reinstall", "--no-deps"])
