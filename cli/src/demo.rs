@@ -66,9 +66,9 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let mut local_policy: Box<dyn kestrel_core::policy::Policy> = match args.policy {
         PolicyName::Rule(method) => method.policy(),
         PolicyName::Learned(learner) => {
-            let library = kestrel_learn::policy::PolicyLibrary::load(&kestrel_learn::policy::shipped_dir());
+            let library = kestrel_learn::policy::PolicyLibrary::load(&kestrel_learn::shipped::dir());
             let (path, policy) = library.pick(learner.name(), spec.uavs.len()).with_context(|| {
-                format!("no shipped {} policy in {}", args.policy, kestrel_learn::policy::shipped_dir().display())
+                format!("no shipped {} policy in {}", args.policy, kestrel_learn::shipped::dir().display())
             })?;
             anyhow::ensure!(
                 policy.decentralised(),

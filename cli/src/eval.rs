@@ -73,7 +73,7 @@ pub fn parse_policy(policy: PolicyName, file: Option<&Path>, scenario: &str) -> 
     let name = algo.name();
     let path = match file {
         Some(p) => p.to_path_buf(),
-        None => kestrel_learn::policy::shipped_path(name, scenario),
+        None => kestrel_learn::shipped::policy_path(name, scenario),
     };
     let policy = kestrel_learn::policy::LearnedPolicy::load_for_missions(&path).with_context(|| {
         format!("cannot load the {name} policy {} (train one with `kestrel train --algo {name} --scenario {scenario}` and pass --policy-file)", path.display())

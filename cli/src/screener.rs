@@ -109,7 +109,7 @@ pub struct CalibrateArgs {
 }
 
 fn model_or_shipped(model: Option<PathBuf>) -> PathBuf {
-    model.unwrap_or_else(|| PathBuf::from(kestrel_screener::onnx_screener::SHIPPED_MODEL))
+    model.unwrap_or_else(kestrel_screener::onnx_screener::shipped_model)
 }
 
 pub fn screener(command: ScreenerCommand) -> Result<()> {

@@ -184,7 +184,7 @@ pub async fn worker(args: WorkerArgs) -> Result<()> {
         jobs: !args.no_jobs,
         screener_model: args.screener.model()?,
         runs_dir: args.runs_dir,
-        policies_dir: args.policies.unwrap_or_else(kestrel_learn::policy::shipped_dir),
+        policies_dir: args.policies.unwrap_or_else(kestrel_learn::shipped::dir),
         ..Default::default()
     };
     tokio::select! {

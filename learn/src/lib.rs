@@ -20,8 +20,9 @@
 //! - [`inspection_env`]: Kestrel's mission as a [`env::MultiAgentEnv`], the move head in the
 //!   steering frame ([`inspection_env::MoveFrame`]).
 //! - [`policy`]: a trained policy for execution ([`policy::LearnedPolicy`]), core's `Policy`
-//!   on plain forward passes, per UAV for workers, its file, and the folder of shipped ones
+//!   on plain forward passes, per UAV for workers, its file, and a folder of them
 //!   ([`policy::PolicyLibrary`]).
+//! - [`shipped`]: the trained policies embedded in the binary and unpacked on first use.
 //! - [`validation`]: model selection, the run's policy scored on validation missions.
 //! - [`trainer`]: one training run as the CLI and workers start it (run folder, resume).
 //! - [`simple_spread`]: a port of PettingZoo/MPE2 `simple_spread_v3`, equal to the Python
@@ -43,6 +44,7 @@ pub mod policy_head;
 pub mod replay;
 pub mod replay_log;
 pub mod run;
+pub mod shipped;
 pub mod simple_spread;
 pub mod trainer;
 pub mod validation;

@@ -21,17 +21,6 @@ use crate::inspection_env::decode_action;
 use crate::nn::MlpSnapshot;
 use crate::policy_head;
 
-/// Where the policy shipped for `algo` on `scenario` lives: `learn/policies/<algo>-<scenario>.safetensors`
-/// in the source tree (the README there says how each was trained).
-pub fn shipped_path(algo: &str, scenario: &str) -> std::path::PathBuf {
-    shipped_dir().join(format!("{algo}-{scenario}.safetensors"))
-}
-
-/// The folder of the shipped policies and their training curves, `learn/policies/`.
-pub fn shipped_dir() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("policies")
-}
-
 /// What a policy file says about itself.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct PolicyInfo {

@@ -79,7 +79,7 @@ impl ReportConfig {
             scenarios: Preset::ALL.to_vec(),
             episodes: 20,
             seed: 1000,
-            policies: kestrel_learn::policy::shipped_dir(),
+            policies: kestrel_learn::shipped::dir(),
         }
     }
 

@@ -13,8 +13,15 @@ use crate::ScreenerError;
 use crate::detector::{Detector, DetectorOptions};
 use crate::render::{self, Scene, Shot};
 
-/// The shipped FP32 model (see `screener/models/README.md`).
-pub const SHIPPED_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/models/kestrelnet-256.onnx");
+/// The shipped FP32 model (see `screener/models/README.md`), embedded in the binary.
+const SHIPPED_MODEL: kestrel_assets::File = ("kestrelnet-256.onnx", include_bytes!("../models/kestrelnet-256.onnx"));
+
+/// Where the shipped detector is: unpacked from the binary into the cache on first use
+/// ([`kestrel_assets::unpacked`]), so a copied or installed binary screens with it too.
+pub fn shipped_model() -> std::path::PathBuf {
+    static PATH: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+    PATH.get_or_init(|| kestrel_assets::unpacked("model", &[SHIPPED_MODEL]).join(SHIPPED_MODEL.0)).clone()
+}
 
 /// The screener to use: the detector in `model`, or the calibrated surrogate when `None`.
 pub fn load_or_surrogate(model: Option<&Path>) -> Result<Box<dyn Screener>, ScreenerError> {

@@ -61,18 +61,9 @@ fn library_name() -> String {
 }
 
 fn cache_dir() -> Result<PathBuf, ScreenerError> {
-    if let Some(p) = std::env::var_os("KESTREL_CACHE_DIR") {
-        return Ok(PathBuf::from(p));
-    }
-    if let Some(p) = std::env::var_os("XDG_CACHE_HOME") {
-        return Ok(PathBuf::from(p).join("kestrel"));
-    }
-    match std::env::var_os("HOME") {
-        Some(home) => Ok(PathBuf::from(home).join(".cache").join("kestrel")),
-        None => Err(ScreenerError::Runtime(
-            "no cache folder for ONNX Runtime: set ORT_DYLIB_PATH, KESTREL_CACHE_DIR or HOME".into(),
-        )),
-    }
+    kestrel_assets::cache_dir().ok_or_else(|| {
+        ScreenerError::Runtime("no cache folder for ONNX Runtime: set ORT_DYLIB_PATH, KESTREL_CACHE_DIR or HOME".into())
+    })
 }
 
 /// The wheel tag for this machine.

@@ -7,13 +7,11 @@
 //! changed), a sampler that ignores quality or class, or a renderer that drifted. The draws are
 //! seeded, so the verdict is reproducible.
 
-use std::path::Path;
-
 use kestrel_core::defect::DefectClass;
 use kestrel_core::screening::{ClassScores, Screener, ScreeningRng, c_coarse};
 use kestrel_core::surrogate::{CalibratedSurrogate, CalibrationTable, STATES};
 use kestrel_screener::calibrate::{draw_element, score_many};
-use kestrel_screener::onnx_screener::SHIPPED_MODEL;
+use kestrel_screener::onnx_screener::shipped_model;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
@@ -48,7 +46,7 @@ fn ks_statistic_detects_a_shift_and_accepts_a_copy() {
 #[test]
 fn the_table_was_measured_on_the_shipped_model() {
     let table = CalibrationTable::embedded();
-    let bytes = std::fs::read(SHIPPED_MODEL).expect("shipped model");
+    let bytes = std::fs::read(shipped_model()).expect("shipped model");
     let sha: String = Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect();
     assert_eq!(table.model_sha256, sha, "re-run `kestrel screener calibrate` after changing the model");
 }
@@ -62,7 +60,7 @@ fn surrogate_matches_the_real_detector_by_ks() {
             jobs.push((state, rng.random_range(0.0..1.0), rng.random::<u64>()));
         }
     }
-    let real = score_many(Path::new(SHIPPED_MODEL), &jobs, 2).expect("detector runs");
+    let real = score_many(&shipped_model(), &jobs, 2).expect("detector runs");
     let mut surrogate = CalibratedSurrogate::embedded();
     let mut sur: Vec<ClassScores> = Vec::new();
     let mut out = Vec::new();

@@ -10,6 +10,7 @@ mod limits;
 mod missions;
 mod observability;
 mod protocol;
+mod relocated;
 mod resilience;
 mod screener;
 mod tls;

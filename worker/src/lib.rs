@@ -62,7 +62,7 @@ impl Default for WorkerConfig {
             max_backoff: Duration::from_secs(5),
             screener_model: None,
             runs_dir: "out/jobs".into(),
-            policies_dir: kestrel_learn::policy::shipped_dir(),
+            policies_dir: kestrel_learn::shipped::dir(),
         }
     }
 }
