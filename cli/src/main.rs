@@ -4,10 +4,12 @@ mod config_file;
 mod demo;
 mod errors;
 mod eval;
+mod export;
 mod output;
 mod report;
 mod screener;
 mod service;
+mod sites;
 mod token;
 mod train;
 
@@ -18,7 +20,7 @@ use std::path::PathBuf;
 
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{CommandFactory, Parser, Subcommand};
 
 /// Kestrel: cooperative multi-UAV inspection, coarse screening first, fine-grained acquisition later.
@@ -79,6 +81,14 @@ enum Command {
         /// Seed of the generator.
         #[arg(long, default_value_t = 7)]
         seed: u64,
+        /// Task points from a GeoJSON FeatureCollection of Points (lon, lat[, height]; optional
+        /// `radius_m` property) instead of drawn ones.
+        #[arg(long)]
+        sites: Option<PathBuf>,
+        /// WGS84 origin of the local frame, LAT,LON,ALT (default with --sites: south-west of and
+        /// below the sites, with room around them).
+        #[arg(long, value_parser = export::parse_origin, allow_hyphen_values = true)]
+        origin: Option<kestrel_core::geo::GeoOrigin>,
         /// Write to this file instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -146,9 +156,18 @@ async fn run(command: Command) -> Result<()> {
         Command::Eval(args) => tokio::task::block_in_place(|| eval::run(args)),
         Command::Report(args) => tokio::task::block_in_place(|| report::run(args)),
         Command::Train(args) => tokio::task::block_in_place(|| train::run(args)),
-        Command::Scenario { preset, seed, out } => {
+        Command::Scenario { preset, seed, sites, origin, out } => {
             let preset = eval::parse_preset(&preset)?;
-            let json = serde_json::to_string_pretty(&preset.generate(seed))?;
+            let spec = match &sites {
+                Some(path) => {
+                    let text = std::fs::read_to_string(path)
+                        .with_context(|| format!("--sites: cannot read {}", path.display()))?;
+                    sites::mission(preset, seed, &text, origin)
+                        .with_context(|| format!("--sites {}", path.display()))?
+                }
+                None => kestrel_core::MissionSpec { origin, ..preset.generate(seed) },
+            };
+            let json = serde_json::to_string_pretty(&spec)?;
             match out {
                 Some(path) => std::fs::write(&path, json + "\n")?,
                 None => output::print(&(json + "\n"))?,

@@ -280,6 +280,20 @@ pub enum MissionCommand {
         /// Mission id.
         id: String,
     },
+    /// Export a mission's suspected defects and detections as GeoJSON or CSV.
+    Export {
+        /// Mission id.
+        id: String,
+        /// geojson (RFC 7946 Points in WGS84; needs an origin) or csv.
+        #[arg(long, value_enum)]
+        format: crate::export::Format,
+        /// WGS84 origin of the mission's local frame, LAT,LON,ALT (default: the spec's).
+        #[arg(long, value_parser = crate::export::parse_origin, allow_hyphen_values = true)]
+        origin: Option<kestrel_core::geo::GeoOrigin>,
+        /// Write to this file instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// Builds the `POST /missions` body.
@@ -328,6 +342,9 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
         MissionCommand::Cancel { id } => {
             let m = rest.cancel_mission(&id).await?;
             output::print(&format!("{} {}\n", m.id, m.status))
+        }
+        MissionCommand::Export { id, format, origin, out } => {
+            crate::export::export(&rest, &id, format, origin, out.as_deref()).await
         }
         MissionCommand::Watch { id } => {
             let mut client = grpc::MissionServiceClient::new(ep.channel().await?);

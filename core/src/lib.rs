@@ -4,6 +4,7 @@
 //! # Layout
 //!
 //! - [`mission`]: the mission spec, the JSON document `kestrel eval --mission` and `POST /missions` take.
+//! - [`geo`]: the local frame's WGS84 origin, local positions to latitude, longitude, height and back.
 //! - [`validation`]: checks a spec; each error names its field.
 //! - [`preset`]: seeded generators for `small`, `medium` and `paper-default`.
 //! - [`defect`]: the defect categories.
@@ -35,6 +36,7 @@ pub mod energy;
 pub mod env;
 pub mod eval;
 pub mod feedback;
+pub mod geo;
 pub mod imaging;
 pub mod job;
 pub mod kinematics;

@@ -43,6 +43,10 @@ pub struct MissionSpec {
     pub time_step: f64,
     /// Maximum number of steps in an episode (paper: T = 500).
     pub horizon: u32,
+    /// Where the local frame's origin is on Earth (WGS84), if known: exports then carry
+    /// latitude and longitude ([`crate::geo`]). The paper's missions have none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<crate::geo::GeoOrigin>,
 }
 
 /// The axis-aligned inspection box `[0, size.x] x [0, size.y] x [0, size.z]`.

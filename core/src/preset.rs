@@ -77,14 +77,35 @@ impl Preset {
     /// The mission for `seed` flown by `uavs` UAVs instead of the preset's fleet: the same task
     /// points, and the same first UAVs (starts are drawn after the task points, in order).
     pub fn generate_with_fleet(self, seed: u64, uavs: usize) -> MissionSpec {
+        self.build(seed, uavs, None)
+    }
+
+    /// The preset's mission for `seed` on given task points instead of drawn ones (a survey's
+    /// sites, e.g. imported from GeoJSON): each site gets its elements, key share and defects
+    /// drawn as a preset's would, and the space grows past the preset's where a site needs room
+    /// (three radii and the minimum separation around it). Fleet, energy and every model
+    /// parameter are the preset's.
+    pub fn generate_on_sites(self, seed: u64, sites: &[Site]) -> MissionSpec {
+        let mut spec = self.build(seed, self.scale().uavs, Some(sites));
+        spec.name = format!("{}/seed-{seed}/{}-sites", self.name(), sites.len());
+        spec
+    }
+
+    fn build(self, seed: u64, uavs: usize, sites: Option<&[Site]>) -> MissionSpec {
         let scale = Scale { uavs, ..self.scale() };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let size = Vec3::new(scale.extent, scale.extent, 200.0);
         let min_separation = 10.0;
+        let mut size = Vec3::new(scale.extent, scale.extent, 200.0);
+        for site in sites.unwrap_or_default() {
+            size = size.sup(&site.center.add_scalar(3.0 * site.radius + min_separation));
+        }
         let base = Vec3::new(scale.extent / 2.0, 20.0, 10.0);
 
-        let mut task_points: Vec<TaskPointSpec> = Vec::with_capacity(scale.task_points);
-        while task_points.len() < scale.task_points {
+        let mut task_points: Vec<TaskPointSpec> = match sites {
+            Some(sites) => sites.iter().map(|s| task_point(&mut rng, s.center, s.radius)).collect(),
+            None => Vec::with_capacity(scale.task_points),
+        };
+        while sites.is_none() && task_points.len() < scale.task_points {
             let radius = rng.random_range(RADIUS.0..RADIUS.1);
             let margin = 3.0 * radius + min_separation;
             let center = Vec3::new(
@@ -143,8 +164,18 @@ impl Preset {
             min_separation,
             time_step: 1.0,
             horizon: scale.horizon,
+            origin: None,
         }
     }
+}
+
+/// Where a task point is and how big, for [`Preset::generate_on_sites`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Site {
+    /// Centre, local coordinates (metres).
+    pub center: Vec3,
+    /// Radius of its inspection sphere, metres.
+    pub radius: f64,
 }
 
 /// One task point: the bottom band faces the ground and needs no inspection; 30% of all
@@ -180,5 +211,29 @@ fn task_point(rng: &mut ChaCha8Rng, center: Vec3, radius: f64) -> TaskPointSpec 
         key,
         uninspected,
         defects,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sites_become_the_task_points_and_widen_the_space_where_they_need_room() {
+        let sites = [
+            Site { center: Vec3::new(100.0, 100.0, 50.0), radius: 8.0 },
+            Site { center: Vec3::new(1500.0, 90.0, 300.0), radius: 10.0 },
+        ];
+        let spec = Preset::Small.generate_on_sites(3, &sites);
+        let centres: Vec<Vec3> = spec.task_points.iter().map(|t| t.center).collect();
+        assert_eq!(centres, [sites[0].center, sites[1].center]);
+        assert_eq!(spec.task_points[1].radius, 10.0);
+        assert_eq!(spec.space.size.x, 1540.0);
+        assert_eq!(spec.space.size.z, 340.0);
+        assert_eq!(spec.uavs.len(), Preset::Small.generate(3).uavs.len());
+        spec.validate().expect("a valid mission");
+        // The same seed and sites give the same mission; drawn missions are not disturbed.
+        assert_eq!(spec, Preset::Small.generate_on_sites(3, &sites));
+        assert_eq!(Preset::Small.generate(3).task_points.len(), Preset::Small.scale().task_points);
     }
 }

@@ -104,6 +104,9 @@ impl MissionSpec {
             positive(&format!("space.size.{axis}"), size[i])?;
         }
         inside("base", &self.base, size)?;
+        if let Some(origin) = &self.origin {
+            origin.check("origin")?;
+        }
         positive("min_separation", self.min_separation)?;
         positive("communication_range", self.communication_range)?;
         positive("time_step", self.time_step)?;

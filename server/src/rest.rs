@@ -453,6 +453,21 @@ async fn cancel_mission(
     Ok(Json(mission_view(&app.missions.cancel(&id).await?)))
 }
 
+/// The mission's spec as U0 flies it (a preset's generated in full): the world, the fleet, the
+/// task points and their geometry, and the geographic origin if it has one.
+#[utoipa::path(get, path = "/missions/{id}/spec", params(("id" = String, Path)),
+    responses((status = 200, body = Object, description = "A mission spec, the document `kestrel scenario` prints"),
+        (status = 404, body = ErrorBody)))]
+async fn mission_spec(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Response, ApiError> {
+    let id = path_id(id)?;
+    find_mission(&app, &id).await?;
+    let spec = app.store.mission_spec(&id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
+    Ok(([(axum::http::header::CONTENT_TYPE, "application/json")], spec).into_response())
+}
+
 /// U0's fine tasks for a mission.
 #[utoipa::path(get, path = "/missions/{id}/tasks", params(("id" = String, Path)),
     responses((status = 200, body = TaskList), (status = 404, body = ErrorBody)))]
@@ -601,6 +616,7 @@ async fn job_metrics(
         list_missions,
         get_mission,
         cancel_mission,
+        mission_spec,
         mission_tasks,
         mission_elements,
         mission_detections,
@@ -740,6 +756,7 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
     Router::new()
         .route("/missions", get(list_missions).post(create_mission))
         .route("/missions/{id}", get(get_mission).delete(cancel_mission))
+        .route("/missions/{id}/spec", get(mission_spec))
         .route("/missions/{id}/tasks", get(mission_tasks))
         .route("/missions/{id}/elements", get(mission_elements))
         .route("/missions/{id}/detections", get(mission_detections))

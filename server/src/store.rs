@@ -451,6 +451,15 @@ impl Store {
         Ok(rows.into_iter().map(|k| (k.key, k.row)).collect())
     }
 
+    /// A mission's validated spec, as the JSON it was stored as; `None` for an unknown id.
+    pub async fn mission_spec(&self, id: &str) -> Result<Option<String>> {
+        Ok(sqlx::query("SELECT spec_json FROM missions WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?
+            .map(|row| row.get(0)))
+    }
+
     /// Missions still running, with their spec and latest snapshot: what a restart resumes.
     pub async fn running_missions(&self) -> Result<Vec<(MissionRecord, String, Option<String>)>> {
         let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at FROM missions WHERE status = 'running' ORDER BY created_at, id";

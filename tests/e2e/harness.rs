@@ -5,6 +5,7 @@ use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use kestrel_client::Rest;
@@ -356,4 +357,36 @@ pub fn revoke(db: &Path, token: &str) {
         .output()
         .expect("kestrel token revoke");
     assert!(out.status.success(), "kestrel token revoke: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// Pinned versions of the Python tools.
+const REQUIREMENTS: &str = "tests/python/requirements.txt";
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A virtual environment with the pinned Python tools (grpcio, grpcurl, schemathesis, the
+/// validators); created once per checkout.
+pub fn venv() -> &'static PathBuf {
+    static VENV: OnceLock<PathBuf> = OnceLock::new();
+    VENV.get_or_init(|| {
+        let dir = repo().join("target/e2e-venv");
+        let marker = dir.join(".installed");
+        let want = std::fs::read_to_string(repo().join(REQUIREMENTS)).expect("requirements");
+        if std::fs::read_to_string(&marker).ok().as_deref() != Some(want.as_str()) {
+            let ok =
+                Command::new("python3").args(["-m", "venv"]).arg(&dir).status().expect("python3 -m venv").success();
+            assert!(ok, "could not create {}", dir.display());
+            let ok = Command::new(dir.join("bin/pip"))
+                .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
+                .arg(repo().join(REQUIREMENTS))
+                .status()
+                .expect("pip")
+                .success();
+            assert!(ok, "pip install -r {REQUIREMENTS} failed");
+            std::fs::write(&marker, want).expect("marker");
+        }
+        dir
+    })
 }

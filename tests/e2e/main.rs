@@ -5,6 +5,7 @@ mod cli;
 mod faults;
 mod harness;
 mod hostile;
+mod interchange;
 mod learned;
 mod limits;
 mod missions;

@@ -1,42 +1,9 @@
 //! Peers nobody here wrote: grpcurl (reflection, health) and a Python grpcio client generated from
 //! proto/. Both come from PyPI into a virtual environment under target/ on first use.
 
-use std::path::PathBuf;
 use std::process::Command;
-use std::sync::OnceLock;
 
 use crate::harness::*;
-
-/// Pinned versions of the Python tools.
-const REQUIREMENTS: &str = "tests/python/requirements.txt";
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// A virtual environment with grpcio, grpcio-tools and grpcurl; created once per checkout.
-fn venv() -> &'static PathBuf {
-    static VENV: OnceLock<PathBuf> = OnceLock::new();
-    VENV.get_or_init(|| {
-        let dir = repo().join("target/e2e-venv");
-        let marker = dir.join(".installed");
-        let want = std::fs::read_to_string(repo().join(REQUIREMENTS)).expect("requirements");
-        if std::fs::read_to_string(&marker).ok().as_deref() != Some(want.as_str()) {
-            let ok =
-                Command::new("python3").args(["-m", "venv"]).arg(&dir).status().expect("python3 -m venv").success();
-            assert!(ok, "could not create {}", dir.display());
-            let ok = Command::new(dir.join("bin/pip"))
-                .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
-                .arg(repo().join(REQUIREMENTS))
-                .status()
-                .expect("pip")
-                .success();
-            assert!(ok, "pip install -r {REQUIREMENTS} failed");
-            std::fs::write(&marker, want).expect("marker");
-        }
-        dir
-    })
-}
 
 fn grpcurl(args: &[&str]) -> String {
     let out = Command::new(venv().join("bin/grpcurl")).args(args).output().expect("grpcurl");

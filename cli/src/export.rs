@@ -1,0 +1,310 @@
+//! `kestrel mission export`: a mission's detections and its suspected defects as GeoJSON (RFC
+//! 7946: WGS84 longitude, latitude and height, for QGIS, geopandas or a web map) or CSV (one row
+//! each, local and, with an origin, geographic coordinates). Everything comes from U0's public
+//! REST API (`/spec`, `/elements`, `/tasks`, `/detections`), so any client can build the same.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use kestrel_client::Rest;
+use kestrel_core::MissionSpec;
+use kestrel_core::defect::DefectClass;
+use kestrel_core::geo::GeoOrigin;
+use kestrel_core::sphere::SphereGrid;
+use serde::{Deserialize, Serialize};
+
+/// What `--format` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// A GeoJSON FeatureCollection of Point features (needs an origin).
+    Geojson,
+    /// CSV, one row per defect and per detection.
+    Csv,
+}
+
+/// One surface element as `GET /missions/{id}/elements` gives it.
+#[derive(Deserialize)]
+struct Element {
+    task: usize,
+    element: usize,
+    class: String,
+    weight: f64,
+    c_coarse: f64,
+    q_final: f64,
+    suspected: bool,
+}
+
+/// One fine task as `GET /missions/{id}/tasks` gives it.
+#[derive(Deserialize)]
+struct FineTask {
+    task: usize,
+    element: usize,
+    status: String,
+    views_done: u32,
+}
+
+/// One detection as `GET /missions/{id}/detections` gives it.
+#[derive(Deserialize)]
+struct Detection {
+    id: i64,
+    step: i64,
+    uav: i64,
+    task: usize,
+    element: usize,
+    quality: f64,
+    scores: [f64; 4],
+    c_coarse: f64,
+}
+
+/// One exported thing, a defect or a detection: the CSV row and the GeoJSON properties.
+#[derive(Serialize)]
+struct Row {
+    /// `defect` (an element U0 flagged as suspected) or `detection` (one screening result).
+    kind: &'static str,
+    /// The detection's id; for a defect, `<task>-<element>`.
+    id: String,
+    /// Step of the detection; for a defect, empty.
+    step: Option<i64>,
+    /// UAV that took the image; for a defect, empty.
+    uav: Option<i64>,
+    /// Task point.
+    task: usize,
+    /// Element index (band × sectors + sector) and its band and sector (eq 5).
+    element: usize,
+    band: u32,
+    sector: u32,
+    /// The defect class scored highest (for a defect, over all its detections).
+    class: &'static str,
+    /// That class's confidence.
+    confidence: f64,
+    /// c_coarse (eq 10): the detection's, or the element's highest.
+    c_coarse: f64,
+    /// Image quality of the detection; for a defect, Q_final (eq 12).
+    quality: f64,
+    /// Importance weight ω (eq 6), key or normal element class; for a defect only.
+    weight: Option<f64>,
+    element_class: Option<String>,
+    /// Fine views accepted and the fine task's status (done, expired, ...); for a defect only.
+    fine_views: Option<u32>,
+    fine_status: Option<String>,
+    /// Position of the element's centre on its task point's sphere, local east-north-up metres.
+    x_m: f64,
+    y_m: f64,
+    z_m: f64,
+    /// The same in WGS84, when the mission has an origin.
+    lat_deg: Option<f64>,
+    lon_deg: Option<f64>,
+    alt_m: Option<f64>,
+}
+
+/// Where an element is: its band and sector, its centre in the local frame and in WGS84.
+struct Place {
+    band: u32,
+    sector: u32,
+    local: kestrel_core::Vec3,
+    geo: Option<kestrel_core::geo::Geodetic>,
+}
+
+impl Row {
+    /// A row of `kind` at `place` with its class and confidence; the rest empty or zero.
+    fn at(kind: &'static str, id: String, place: &Place, (class, confidence): (&'static str, f64)) -> Row {
+        Row {
+            kind,
+            id,
+            step: None,
+            uav: None,
+            task: 0,
+            element: 0,
+            band: place.band,
+            sector: place.sector,
+            class,
+            confidence,
+            c_coarse: 0.0,
+            quality: 0.0,
+            weight: None,
+            element_class: None,
+            fine_views: None,
+            fine_status: None,
+            x_m: place.local.x,
+            y_m: place.local.y,
+            z_m: place.local.z,
+            lat_deg: place.geo.map(|g| g.lat_deg),
+            lon_deg: place.geo.map(|g| g.lon_deg),
+            alt_m: place.geo.map(|g| g.alt_m),
+        }
+    }
+
+    /// With its task point, element, c_coarse and quality.
+    fn scored(self, c_coarse: f64, quality: f64, task: usize, element: usize) -> Row {
+        Row { c_coarse, quality, task, element, ..self }
+    }
+}
+
+/// The highest-scoring class and its score.
+fn top_class(scores: &[f64; 4]) -> (&'static str, f64) {
+    let (k, s) = scores.iter().enumerate().fold((0, f64::MIN), |best, (k, &s)| if s > best.1 { (k, s) } else { best });
+    (DefectClass::ALL[k].name(), s)
+}
+
+/// Every page of a mission's detections.
+async fn detections(rest: &Rest, id: &str) -> Result<Vec<Detection>> {
+    #[derive(Deserialize)]
+    struct Page {
+        detections: Vec<Detection>,
+        next_cursor: Option<i64>,
+    }
+    let (mut all, mut cursor) = (Vec::new(), 0);
+    loop {
+        let page: Page = serde_json::from_value(
+            rest.get_json(&format!("/missions/{id}/detections?limit=10000&cursor={cursor}")).await?,
+        )
+        .context("U0's detections page does not parse")?;
+        all.extend(page.detections);
+        match page.next_cursor {
+            Some(c) => cursor = c,
+            None => return Ok(all),
+        }
+    }
+}
+
+/// The rows of mission `id`: its suspected defects first, then every detection.
+async fn rows(rest: &Rest, id: &str, origin: Option<GeoOrigin>) -> Result<(MissionSpec, Vec<Row>)> {
+    let spec: MissionSpec = serde_json::from_value(rest.get_json(&format!("/missions/{id}/spec")).await?)
+        .context("U0's mission spec does not parse")?;
+    #[derive(Deserialize)]
+    struct Elements {
+        elements: Vec<Element>,
+    }
+    #[derive(Deserialize)]
+    struct Tasks {
+        tasks: Vec<FineTask>,
+    }
+    let elements: Elements = serde_json::from_value(rest.get_json(&format!("/missions/{id}/elements")).await?)
+        .context("U0's elements do not parse")?;
+    let tasks: Tasks = serde_json::from_value(rest.get_json(&format!("/missions/{id}/tasks")).await?)
+        .context("U0's fine tasks do not parse")?;
+    let detections = detections(rest, id).await?;
+
+    let origin = origin.or(spec.origin);
+    let grids: Vec<SphereGrid> = spec.task_points.iter().map(SphereGrid::new).collect();
+    let place = |task: usize, element: usize| -> Result<Place> {
+        let grid = grids.get(task).filter(|g| element < g.len());
+        let grid =
+            grid.with_context(|| format!("U0 reports element {element} of task point {task}, not in the spec"))?;
+        let (id, local) = (grid.id(element), grid.point(element));
+        Ok(Place { band: id.band, sector: id.sector, local, geo: origin.map(|o| o.to_geodetic(&local)) })
+    };
+
+    // Per element, the highest score of each class over its detections.
+    let mut best: HashMap<(usize, usize), [f64; 4]> = HashMap::new();
+    for d in &detections {
+        let b = best.entry((d.task, d.element)).or_insert([0.0; 4]);
+        for (b, s) in b.iter_mut().zip(d.scores) {
+            *b = b.max(s);
+        }
+    }
+    let fine: HashMap<(usize, usize), &FineTask> = tasks.tasks.iter().map(|t| ((t.task, t.element), t)).collect();
+
+    let mut rows = Vec::new();
+    for e in elements.elements.iter().filter(|e| e.suspected) {
+        let (class, confidence) = top_class(best.get(&(e.task, e.element)).unwrap_or(&[0.0; 4]));
+        let task = fine.get(&(e.task, e.element));
+        rows.push(
+            Row {
+                weight: Some(e.weight),
+                element_class: Some(e.class.clone()),
+                fine_views: task.map(|t| t.views_done),
+                fine_status: task.map(|t| t.status.clone()),
+                ..Row::at(
+                    "defect",
+                    format!("{}-{}", e.task, e.element),
+                    &place(e.task, e.element)?,
+                    (class, confidence),
+                )
+            }
+            .scored(e.c_coarse, e.q_final, e.task, e.element),
+        );
+    }
+    for d in &detections {
+        rows.push(
+            Row {
+                step: Some(d.step),
+                uav: Some(d.uav),
+                ..Row::at("detection", d.id.to_string(), &place(d.task, d.element)?, top_class(&d.scores))
+            }
+            .scored(d.c_coarse, d.quality, d.task, d.element),
+        );
+    }
+    Ok((spec, rows))
+}
+
+/// The rows as an RFC 7946 FeatureCollection; each row's fields are its feature's properties.
+fn geojson(id: &str, spec: &MissionSpec, origin: GeoOrigin, rows: &[Row]) -> Result<String> {
+    let mut features = Vec::with_capacity(rows.len());
+    for row in rows {
+        let (Some(lon), Some(lat), Some(alt)) = (row.lon_deg, row.lat_deg, row.alt_m) else {
+            bail!("a row without WGS84 coordinates");
+        };
+        features.push(serde_json::json!({
+            "type": "Feature",
+            "id": format!("{}:{}", row.kind, row.id),
+            "geometry": { "type": "Point", "coordinates": [lon, lat, alt] },
+            "properties": serde_json::to_value(row)?,
+        }));
+    }
+    let doc = serde_json::json!({
+        "type": "FeatureCollection",
+        // Foreign members (RFC 7946 §6.1): which mission, and the frame the local metres are in.
+        "mission": id,
+        "name": spec.name,
+        "origin": origin,
+        "features": features,
+    });
+    Ok(serde_json::to_string_pretty(&doc)? + "\n")
+}
+
+fn csv(rows: &[Row]) -> Result<String> {
+    let mut w = ::csv::Writer::from_writer(Vec::new());
+    for row in rows {
+        w.serialize(row)?;
+    }
+    Ok(String::from_utf8(w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?)?)
+}
+
+/// Writes mission `id` in `format` to `out` (standard output without one). `origin` overrides
+/// the spec's; GeoJSON needs one of the two.
+pub async fn export(
+    rest: &Rest,
+    id: &str,
+    format: Format,
+    origin: Option<GeoOrigin>,
+    out: Option<&Path>,
+) -> Result<()> {
+    let (spec, rows) = rows(rest, id, origin).await?;
+    let text = match (format, origin.or(spec.origin)) {
+        (Format::Csv, _) => csv(&rows)?,
+        (Format::Geojson, None) => bail!(
+            "--format geojson: mission {id} has no origin, and GeoJSON positions are WGS84; pass --origin LAT,LON,ALT \
+             or give the mission spec an \"origin\" {{\"lat_deg\", \"lon_deg\", \"alt_m\"}}"
+        ),
+        (Format::Geojson, Some(origin)) => geojson(id, &spec, origin, &rows)?,
+    };
+    match out {
+        Some(path) => std::fs::write(path, text).with_context(|| format!("--out: cannot write {}", path.display())),
+        None => crate::output::print(&text),
+    }
+}
+
+/// Parses `LAT,LON,ALT` (degrees, degrees, metres above the WGS84 ellipsoid).
+pub fn parse_origin(s: &str) -> Result<GeoOrigin, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [lat, lon, alt] = parts.as_slice() else {
+        return Err(format!("expected LAT,LON,ALT (e.g. 47.3769,8.5417,408), got {s:?}"));
+    };
+    let num = |name: &str, v: &str| v.parse::<f64>().map_err(|_| format!("{name} {v:?} is not a number"));
+    let origin =
+        GeoOrigin { lat_deg: num("latitude", lat)?, lon_deg: num("longitude", lon)?, alt_m: num("altitude", alt)? };
+    origin.check("origin").map_err(|e| format!("{}: {}", e.field, e.reason))?;
+    Ok(origin)
+}

@@ -1,0 +1,138 @@
+//! Data that peers read: task points imported from GeoJSON, a mission flown on them, and its
+//! defects and detections exported as GeoJSON and CSV, checked with geojson-pydantic (the model
+//! and its JSON Schema) and PROJ, and the data set's data.yaml resolved as Ultralytics does, from
+//! another folder.
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::Duration;
+
+use crate::harness::*;
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// `tests/python/interchange_check.py` on `file`, run from `cwd`; its JSON line.
+fn check(what: &str, file: &Path, cwd: &Path) -> serde_json::Value {
+    let o = Command::new(venv().join("bin/python"))
+        .arg(repo().join("tests/python/interchange_check.py"))
+        .args([what, file.to_str().unwrap()])
+        .current_dir(cwd)
+        .output()
+        .expect("python");
+    assert!(o.status.success(), "interchange_check {what}: {}", text(&o));
+    serde_json::from_slice(&o.stdout).expect("a JSON line")
+}
+
+const SITES: &str = r#"{"type": "FeatureCollection", "features": [
+  {"type": "Feature", "geometry": {"type": "Point", "coordinates": [8.5417, 47.3769, 420.0]}, "properties": {"name": "pylon A", "radius_m": 9}},
+  {"type": "Feature", "geometry": {"type": "Point", "coordinates": [8.5440, 47.3781, 455.0]}, "properties": {"name": "pylon B"}},
+  {"type": "Feature", "geometry": {"type": "Point", "coordinates": [8.5398, 47.3790, 430.0]}, "properties": {"name": "mast", "radius_m": 7}}
+]}"#;
+
+#[tokio::test(flavor = "multi_thread")]
+async fn geojson_sites_fly_and_export_as_geojson_and_csv_that_peers_read() {
+    let dir = temp_dir("interchange");
+    std::fs::write(dir.join("sites.geojson"), SITES).unwrap();
+    let o = kestrel()
+        .args(["scenario", "--preset", "small", "--seed", "5", "--sites"])
+        .arg(dir.join("sites.geojson"))
+        .arg("--out")
+        .arg(dir.join("mission.json"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let spec: kestrel_core::MissionSpec =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("mission.json")).unwrap()).unwrap();
+    let origin = spec.origin.expect("the spec carries its origin");
+    assert_eq!(spec.task_points.len(), 3);
+    let b = origin.to_geodetic(&spec.task_points[1].center);
+    assert!((b.lon_deg - 8.5440).abs() < 1e-9 && (b.lat_deg - 47.3781).abs() < 1e-9 && (b.alt_m - 455.0).abs() < 1e-6);
+
+    let server = Server::start(&dir, 3000);
+    let _w = Worker::start(&server, 4, "w1");
+    let rest = server.rest();
+    let body = serde_json::json!({ "spec": spec, "lockstep": true });
+    let m = create_mission(&rest, &body).await.expect("submitted");
+    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status != "running").await;
+    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let elements = rest.get_json(&format!("/missions/{}/elements", m.id)).await.unwrap();
+    let suspected = elements["elements"].as_array().unwrap().iter().filter(|e| e["suspected"] == true).count();
+    assert!(suspected > 0, "nothing suspected: nothing to export");
+
+    let export = |format: &str, out: &Path, extra: &[&str]| {
+        kestrel()
+            .args(["mission", "export", &m.id, "--format", format, "--http", &server.http, "--out"])
+            .arg(out)
+            .args(extra)
+            .env("KESTREL_TOKEN", &server.tokens.viewer)
+            .output()
+            .unwrap()
+    };
+    let geojson = dir.join("mission.geojson");
+    let o = export("geojson", &geojson, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let found = check("geojson", &geojson, &dir);
+    assert_eq!(found["kinds"]["detection"].as_u64(), Some(done.detections), "{found}");
+    assert_eq!(found["kinds"]["defect"].as_u64(), Some(suspected as u64), "{found}");
+    // Every defect sits on its site's sphere: within its radius (and a little) of the site.
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&geojson).unwrap()).unwrap();
+    for f in doc["features"].as_array().unwrap() {
+        let p = &f["properties"];
+        let t = &spec.task_points[p["task"].as_u64().unwrap() as usize];
+        let at =
+            kestrel_core::Vec3::new(p["x_m"].as_f64().unwrap(), p["y_m"].as_f64().unwrap(), p["z_m"].as_f64().unwrap());
+        assert!(((at - t.center).norm() - t.radius).abs() < 1e-6, "{f}");
+    }
+
+    let csv = dir.join("mission.csv");
+    let o = export("csv", &csv, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let mut reader = csv::Reader::from_path(&csv).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    for column in ["kind", "task", "element", "class", "c_coarse", "x_m", "lat_deg", "lon_deg", "alt_m"] {
+        assert!(header.iter().any(|h| h == column), "{column} not in {header:?}");
+    }
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len() as u64, done.detections + suspected as u64);
+    let lat = header.iter().position(|h| h == "lat_deg").unwrap();
+    assert!(rows.iter().all(|r| r[lat].parse::<f64>().is_ok_and(|v| (v - 47.378).abs() < 0.01)));
+
+    // A mission without an origin: CSV without WGS84 columns filled, GeoJSON refused with the fix.
+    let plain = submit(&rest, "small", 6, false).await;
+    let o = kestrel()
+        .args(["mission", "export", &plain.id, "--format", "geojson", "--http", &server.http])
+        .env("KESTREL_TOKEN", &server.tokens.viewer)
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && text(&o).contains("--origin LAT,LON,ALT"), "{}", text(&o));
+    let o = kestrel()
+        .args(["mission", "export", &plain.id, "--format", "geojson", "--http", &server.http])
+        .args(["--origin", "-33.86,151.21,20", "--out"])
+        .arg(dir.join("plain.geojson"))
+        .env("KESTREL_TOKEN", &server.tokens.viewer)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    check("geojson", &dir.join("plain.geojson"), &dir);
+    let o = kestrel()
+        .args(["mission", "export", &plain.id, "--format", "geojson", "--origin", "95,8,0", "--http", &server.http])
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && text(&o).contains("origin.lat_deg"), "{}", text(&o));
+}
+
+#[test]
+fn the_data_set_resolves_as_ultralytics_resolves_it_from_any_folder() {
+    let dir = temp_dir("data-yaml");
+    let o =
+        kestrel().args(["dataset", "--images", "10", "--seed", "2", "--out", "ds"]).current_dir(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    // From a folder that is neither the data set's nor its parent.
+    let elsewhere = dir.join("somewhere/else");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let found = check("data-yaml", &dir.join("ds/data.yaml"), &elsewhere);
+    assert_eq!(found["names"], serde_json::json!(["crack", "corrosion", "loosening", "deformation"]), "{found}");
+    assert_eq!(found["images"], serde_json::json!({"train": 8, "val": 2}), "{found}");
+}

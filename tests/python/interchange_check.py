@@ -1,0 +1,82 @@
+"""Reads Kestrel's interchange files with the tools peers use.
+
+    interchange_check.py geojson FILE   # RFC 7946 per geojson-pydantic (model and its JSON Schema),
+                                        # and every position recomputed with PROJ from the local metres
+    interchange_check.py data-yaml FILE # data.yaml resolved the way Ultralytics' check_det_dataset does
+
+Prints one JSON line of what it found; exits non-zero with the reason on the first failure.
+"""
+
+import json
+import sys
+from pathlib import Path
+
+
+def fail(msg):
+    print(msg, file=sys.stderr)
+    sys.exit(1)
+
+
+def check_geojson(path):
+    import jsonschema
+    from geojson_pydantic import FeatureCollection
+    from pyproj import Transformer
+
+    doc = json.loads(Path(path).read_text())
+    FeatureCollection.model_validate(doc)  # raises with the offending member
+    jsonschema.validate(doc, FeatureCollection.model_json_schema())
+    origin = doc.get("origin")
+    if not origin:
+        fail("no origin foreign member")
+    # Local east-north-up metres -> WGS84, by PROJ's own topocentric conversion.
+    enu_to_geo = Transformer.from_pipeline(
+        "+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad +step +proj=cart +ellps=WGS84 "
+        f"+step +proj=topocentric +ellps=WGS84 +lat_0={origin['lat_deg']} +lon_0={origin['lon_deg']} +h_0={origin['alt_m']}"
+    )
+    kinds = {}
+    worst = 0.0
+    for f in doc["features"]:
+        lon, lat, alt = f["geometry"]["coordinates"]
+        if not (-180 <= lon <= 180 and -90 <= lat <= 90):
+            fail(f"{f['id']}: position {lon}, {lat} is off the Earth (longitude first?)")
+        p = f["properties"]
+        want = enu_to_geo.transform(p["x_m"], p["y_m"], p["z_m"], direction="INVERSE")
+        worst = max(worst, abs(want[0] - lon), abs(want[1] - lat), abs(want[2] - alt) * 1e-5)
+        kinds[p["kind"]] = kinds.get(p["kind"], 0) + 1
+    if worst > 1e-9:
+        fail(f"a position differs from PROJ's by {worst} degrees")
+    print(json.dumps({"features": len(doc["features"]), "kinds": kinds, "worst_deg": worst}))
+
+
+def check_data_yaml(path):
+    import yaml
+
+    yaml_file = Path(path)
+    data = yaml.safe_load(yaml_file.read_text())
+    for key in ("train", "val", "names"):
+        if key not in data:
+            fail(f"data.yaml has no '{key}'")
+    # Ultralytics: the root is `path`, else the YAML's folder; a relative root that does not
+    # exist from the working directory is looked up under its datasets_dir setting instead
+    # (which is why `path: .` failed outside the folder). A stand-in for that folder:
+    root = Path(data.get("path") or yaml_file.parent)
+    if not root.exists() and not root.is_absolute():
+        root = (Path.cwd() / "datasets" / root).resolve()
+    found = {}
+    for key in ("train", "val", "test"):
+        if data.get(key):
+            split = (root / data[key]).resolve()
+            if not split.exists():
+                fail(f"{key}: {split} does not exist (resolved from {Path.cwd()})")
+            found[key] = len([p for p in split.iterdir() if p.suffix in (".png", ".jpg")])
+    names = data["names"]
+    names = list(names.values()) if isinstance(names, dict) else names
+    if data.get("nc", len(names)) != len(names):
+        fail(f"nc {data['nc']} but {len(names)} names")
+    print(json.dumps({"names": names, "images": found}))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 3 or sys.argv[1] not in ("geojson", "data-yaml"):
+        fail(__doc__)
+    {"geojson": check_geojson, "data-yaml": check_data_yaml}[sys.argv[1]](sys.argv[2])
