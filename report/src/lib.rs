@@ -358,17 +358,17 @@ impl Report {
         for (file, metric, label) in CURVES {
             let path = dir.join(file);
             plot::curves(&path, &maddpg, metric, label).map_err(|e| io(&path, &e))?;
-            written.push(path);
+            written.extend([path.with_extension("svg"), path]);
         }
         for (file, metric, eval_metric, label) in TRAINING {
             let path = dir.join(file);
             plot::training(&path, self, metric, eval_metric, label).map_err(|e| io(&path, &e))?;
-            written.push(path);
+            written.extend([path.with_extension("svg"), path]);
         }
         for (file, metric, label) in COMPARISONS {
             let path = dir.join(file);
             plot::bars(&path, self, metric, label).map_err(|e| io(&path, &e))?;
-            written.push(path);
+            written.extend([path.with_extension("svg"), path]);
         }
         if let Some(sweep) = &self.sensitivity {
             let path = dir.join("sensitivity.csv");
@@ -376,7 +376,7 @@ impl Report {
             written.push(path);
             let path = dir.join("fig11_sensitivity.png");
             plot::sensitivity(&path, sweep).map_err(|e| io(&path, &e))?;
-            written.push(path);
+            written.extend([path.with_extension("svg"), path]);
         }
         Ok(written)
     }

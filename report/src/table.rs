@@ -285,21 +285,21 @@ pub fn markdown(report: &Report) -> String {
 /// The figures the report writes, each with what its axis shows, and the words and
 /// abbreviations the tables and figures use.
 fn figures_and_words(report: &Report) -> String {
-    let mut out = String::from("## Figures\n\n");
+    let mut out = String::from("## Figures\n\nEach is a PNG with an SVG of the same drawing beside it (`.svg`).\n\n");
     for (file, _, label) in CURVES {
-        let _ = writeln!(out, "- `{file}`: MADDPG-Fine's {label} over training episodes (PNG).");
+        let _ = writeln!(out, "- `{file}`: MADDPG-Fine's {label} over training episodes.");
     }
     for (file, _, _, label) in TRAINING {
         let _ = writeln!(
             out,
-            "- `{file}`: {label} of the learners' training episodes, with Greedy-Fine's held-out mean as a line (PNG)."
+            "- `{file}`: {label} of the learners' training episodes, with Greedy-Fine's held-out mean as a line."
         );
     }
     for (file, _, label) in COMPARISONS {
-        let _ = writeln!(out, "- `{file}`: {label}, one bar per method and a panel per scale (PNG).");
+        let _ = writeln!(out, "- `{file}`: {label}, one bar per method and a panel per scale.");
     }
     if report.sensitivity.is_some() {
-        out.push_str("- `fig11_sensitivity.png`: MADDPG-Fine's completion-time gain over each rival (%) as the view angle and the fleet vary (PNG).\n");
+        out.push_str("- `fig11_sensitivity.png`: MADDPG-Fine's completion-time gain over each rival (%) as the view angle and the fleet vary.\n");
     }
     out.push_str("\n## Words\n\n");
     for c in crate::Row::ALL {

@@ -60,14 +60,26 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
 
     let out = temp("out");
     let files = report.write(&out).unwrap();
-    assert_eq!(files.len(), 5 + 7 + 4, "report.json, 3 CSV, summary.md, figures 4-10, figures 7-10 over training");
+    assert_eq!(
+        files.len(),
+        5 + 2 * (7 + 4),
+        "report.json, 3 CSV, summary.md, figures 4-10 and 7-10 over training, each PNG and SVG"
+    );
     for file in &files {
         let bytes = std::fs::read(file).unwrap();
         if file.extension().is_some_and(|e| e == "png") {
             assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{}", file.display());
             assert!(bytes.len() > 5_000, "{} looks blank", file.display());
+            let svg = std::fs::read_to_string(file.with_extension("svg")).expect("an SVG beside every PNG");
+            assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{}", file.display());
+            // A drawing, or (the actor and critic losses of this two-episode run) a plain refusal.
+            let drawn = svg.matches("<text").count() > 10 && svg.contains("<polyline");
+            assert!(drawn || svg.contains("nothing to plot"), "{} looks blank", file.display());
         }
     }
+    // The training figures' legend names Greedy-Fine's line in full, in a strip below the panels.
+    let svg = std::fs::read_to_string(out.join("fig7_completion_time_training.svg")).unwrap();
+    assert!(svg.contains("Greedy-Fine (held-out mean)") && svg.contains("MADDPG-Fine (training)"), "{svg}");
     let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     assert_eq!(episodes.lines().count(), 1 + 7 * 3);
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
@@ -145,4 +157,5 @@ fn the_sensitivity_sweep_covers_every_setting_and_draws_its_figure() {
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     kestrel_report::plot::sensitivity(&path, &sweep).unwrap();
     assert!(std::fs::metadata(&path).unwrap().len() > 5_000);
+    assert!(std::fs::read_to_string(path.with_extension("svg")).unwrap().contains("UAVs"));
 }
