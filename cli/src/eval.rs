@@ -101,17 +101,14 @@ pub fn run(args: EvalArgs) -> Result<()> {
     };
     let bar = output::progress_bar(u64::from(args.episodes), args.quiet);
     bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} episodes{msg}, {elapsed} elapsed, eta {eta}")
             .context("progress bar template")?
             .progress_chars("=> "),
     );
     let contender = parse_policy(args.policy, args.policy_file.as_deref(), &scenario.name())?;
-    bar.set_message(format!("{} on {}", args.policy, scenario.name()));
+    bar.set_prefix(format!("{} on {}", args.policy, scenario.name()));
     let screener = args.screener.build()?;
-    let progress = |_: u32, _: &kestrel_core::metrics::EpisodeMetrics| {
-        bar.inc(1);
-        true
-    };
+    let progress = output::EpisodeBar(&bar);
     let report = match contender {
         Contender::Rule(method) => eval::evaluate(&scenario, method, args.episodes, args.seed, screener, progress)?,
         Contender::Learned(mut policy, options) => eval::evaluate_policy(

@@ -27,6 +27,24 @@ pub fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
     bar
 }
 
+/// An evaluation's progress on `bar`: a tick per episode and, on long episodes, the step the
+/// running one is at (redrawn every 10 steps), so the bar is never frozen at 0.
+pub struct EpisodeBar<'a>(pub &'a indicatif::ProgressBar);
+
+impl kestrel_core::eval::EvalProgress for EpisodeBar<'_> {
+    fn episode(&mut self, _k: u32, _metrics: &kestrel_core::metrics::EpisodeMetrics) -> bool {
+        self.0.inc(1);
+        self.0.set_message("");
+        true
+    }
+
+    fn step(&mut self, k: u32, step: u32, horizon: u32) {
+        if step % 10 == 0 {
+            self.0.set_message(format!(" (episode {}: step {step}/{horizon})", k + 1));
+        }
+    }
+}
+
 /// The summary as an aligned text table.
 pub fn table(report: &EvalReport) -> String {
     let mut s = String::new();

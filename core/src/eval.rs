@@ -270,13 +270,47 @@ impl ReportRequest {
 
 /// Runs one episode to its end and returns its metrics.
 pub fn run_episode(env: &mut Environment, policy: &mut dyn Policy, seed: u64) -> EpisodeMetrics {
+    run_episode_observed(env, policy, seed, |_| {})
+}
+
+/// [`run_episode`], calling `on_step` with the number of steps taken after each.
+fn run_episode_observed(
+    env: &mut Environment,
+    policy: &mut dyn Policy,
+    seed: u64,
+    mut on_step: impl FnMut(u32),
+) -> EpisodeMetrics {
     env.reset(seed);
     let mut actions = vec![Action::default(); env.agents()];
     while !env.done() {
         policy.act(env.observations(), &mut actions);
         env.step(&actions);
+        on_step(env.steps());
     }
     env.metrics()
+}
+
+/// What an evaluation reports as it goes: each finished episode and, for a progress display
+/// on long episodes, each step. Any `FnMut(episode, &metrics) -> bool` (its
+/// argument types written out) is one that ignores steps, and `()` one that reports nothing.
+pub trait EvalProgress {
+    /// After episode `k` (0-based) ended with `metrics`; false stops the evaluation there.
+    fn episode(&mut self, k: u32, metrics: &EpisodeMetrics) -> bool;
+    /// After step `step` of episode `k`, whose horizon is `horizon`.
+    fn step(&mut self, _k: u32, _step: u32, _horizon: u32) {}
+}
+
+/// Nothing to report: every episode runs.
+impl EvalProgress for () {
+    fn episode(&mut self, _k: u32, _metrics: &EpisodeMetrics) -> bool {
+        true
+    }
+}
+
+impl<F: FnMut(u32, &EpisodeMetrics) -> bool> EvalProgress for F {
+    fn episode(&mut self, k: u32, metrics: &EpisodeMetrics) -> bool {
+        self(k, metrics)
+    }
 }
 
 /// One metric's summary over the episodes.
@@ -307,16 +341,16 @@ pub struct EvalReport {
 }
 
 /// Evaluates `method` on `scenario` for `episodes` seeds starting at `seed`, screening with
-/// `screener` (the calibrated surrogate unless the real detector is wanted); calls
-/// `on_episode` after each episode (for progress bars and job reports); when it returns false the
-/// evaluation stops there and the report holds the episodes run so far.
+/// `screener` (the calibrated surrogate unless the real detector is wanted); tells `on_episode`
+/// of each episode (and step, for progress bars and job reports, [`EvalProgress`]); when it
+/// returns false the evaluation stops there and the report holds the episodes run so far.
 pub fn evaluate(
     scenario: &Scenario,
     method: Method,
     episodes: u32,
     seed: u64,
     screener: Box<dyn Screener>,
-    on_episode: impl FnMut(u32, &EpisodeMetrics) -> bool,
+    on_episode: impl EvalProgress,
 ) -> Result<EvalReport, SpecError> {
     let mut policy = method.policy();
     evaluate_policy(scenario, method.name(), method.options(), policy.as_mut(), episodes, seed, screener, on_episode)
@@ -333,7 +367,7 @@ pub fn evaluate_policy(
     episodes: u32,
     seed: u64,
     screener: Box<dyn Screener>,
-    mut on_episode: impl FnMut(u32, &EpisodeMetrics) -> bool,
+    mut progress: impl EvalProgress,
 ) -> Result<EvalReport, SpecError> {
     let screener_name = screener.name().to_string();
     let mut spare = Some(screener);
@@ -350,8 +384,9 @@ pub fn evaluate_policy(
             env = Some(Environment::with_parts(scenario.mission(s), options, screener, Box::new(NearestFirst))?);
         }
         let Some(e) = env.as_mut() else { unreachable!("environment was just built") };
-        let m = run_episode(e, policy, s);
-        let go_on = on_episode(k, &m);
+        let horizon = e.spec().horizon;
+        let m = run_episode_observed(e, policy, s, |step| progress.step(k, step, horizon));
+        let go_on = progress.episode(k, &m);
         seeds.push(s);
         results.push(m);
         if !go_on {

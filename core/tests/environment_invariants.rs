@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 /// Evaluates with the default (calibrated surrogate) screener, running every episode.
 fn run(scenario: &Scenario, method: Method, episodes: u32, seed: u64) -> eval::EvalReport {
     let screener = Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded());
-    eval::evaluate(scenario, method, episodes, seed, screener, |_, _| true).unwrap()
+    eval::evaluate(scenario, method, episodes, seed, screener, ()).unwrap()
 }
 
 fn random_action(rng: &mut ChaCha8Rng, speed: f64) -> Action {
@@ -147,4 +147,37 @@ fn without_screening_the_same_missions_use_more_bandwidth() {
         assert!(b.total_bandwidth > a.total_bandwidth, "seed {seed}: {} <= {}", b.total_bandwidth, a.total_bandwidth);
         assert_eq!(b.fine_tasks, 0, "the ablation creates no fine tasks");
     }
+}
+
+/// Records what an evaluation reports.
+struct Record<'a> {
+    steps: &'a mut Vec<(u32, u32, u32)>,
+    episodes: &'a mut Vec<u32>,
+}
+
+impl eval::EvalProgress for Record<'_> {
+    fn episode(&mut self, k: u32, _: &kestrel_core::metrics::EpisodeMetrics) -> bool {
+        self.episodes.push(k);
+        k == 0
+    }
+    fn step(&mut self, k: u32, step: u32, horizon: u32) {
+        self.steps.push((k, step, horizon));
+    }
+}
+
+#[test]
+fn an_evaluation_reports_every_step_and_every_episode_and_stops_when_told() {
+    let (mut steps, mut episodes) = (Vec::new(), Vec::new());
+    let screener = Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded());
+    let record = Record { steps: &mut steps, episodes: &mut episodes };
+    let report = eval::evaluate(&Scenario::Preset(Preset::Small), Method::GreedyFine, 5, 3, screener, record).unwrap();
+    // Told to stop after the second episode.
+    assert_eq!(episodes, [0, 1]);
+    assert_eq!(report.episodes.len(), 2);
+    for (k, m) in report.episodes.iter().enumerate() {
+        let mine: Vec<u32> = steps.iter().filter(|s| s.0 == k as u32).map(|s| s.1).collect();
+        assert_eq!(mine, (1..=m.steps).collect::<Vec<_>>(), "episode {k}: one report per step, in order");
+    }
+    let horizon = Preset::Small.generate(3).horizon;
+    assert!(steps.iter().all(|s| s.2 == horizon));
 }

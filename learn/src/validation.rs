@@ -76,7 +76,7 @@ impl Validation {
             episodes,
             VALIDATION_SEEDS.start,
             Box::new(CalibratedSurrogate::embedded()),
-            |_, _| true,
+            (),
         )
         .map_err(|e| LearnError::Mismatch { field: "validation", reason: e.to_string() })?;
         let mean = |f: fn(&kestrel_core::metrics::EpisodeMetrics) -> f64| {

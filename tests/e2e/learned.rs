@@ -52,7 +52,7 @@ async fn workers_fly_a_learned_policy_decentralised_and_match_in_process() {
         1,
         1000,
         Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-        |_, _| true,
+        (),
     )
     .unwrap();
     assert_eq!(remote, local.episodes[0], "lockstep over two workers equals in-process");

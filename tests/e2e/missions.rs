@@ -216,7 +216,7 @@ async fn an_evaluation_job_runs_on_a_worker_and_its_metrics_can_be_polled() {
         3,
         50,
         Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()),
-        |_, _| true,
+        (),
     )
     .unwrap();
     let ct = all["metrics"]

@@ -128,7 +128,7 @@ fn run_job(
                 req.episodes,
                 req.seed,
                 Box::new(CalibratedSurrogate::embedded()),
-                |k, m| {
+                |k: u32, m: &kestrel_core::metrics::EpisodeMetrics| {
                     let metrics = m
                         .scalars()
                         .into_iter()
