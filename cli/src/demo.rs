@@ -40,6 +40,16 @@ pub struct DemoArgs {
     /// by the workers from local observations (maddpg, iql).
     #[arg(long, default_value_t = PolicyName::default())]
     policy: PolicyName,
+    /// The workers' on-board screener (the in-process check uses the same).
+    #[command(flatten)]
+    screener: crate::screener::ScreenerChoice,
+    /// Each mission step takes at least this long, in milliseconds, so the flight can be watched
+    /// on the dashboard (0: as fast as the workers answer).
+    #[arg(long, default_value_t = 0)]
+    step_interval_ms: u64,
+    /// Keep U0 up after the mission, with its dashboard, until Ctrl-C.
+    #[arg(long)]
+    keep: bool,
 }
 
 fn spawn(args: &[&str], env: &[(&str, &str)], log: &std::path::Path, stdout: Stdio) -> Result<Child> {
@@ -89,9 +99,12 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     // The demo's own tokens: one operator for its REST calls, one token the workers share.
     let (_, operator) = tokens::create(&db, Role::Operator, "demo operator").await?;
     let (_, worker_token) = tokens::create(&db, Role::Worker, "demo workers").await?;
+    let (_, viewer) = tokens::create(&db, Role::Viewer, "demo dashboard").await?;
+    let model = args.screener.model()?;
+    let interval = args.step_interval_ms.to_string();
 
     let mut server = spawn(
-        &["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"],
+        &["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0", "--step-interval-ms", &interval],
         &[],
         &args.dir.join("server.log"),
         Stdio::piped(),
@@ -110,8 +123,12 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     for k in 0..args.workers {
         let name = format!("worker-{k}");
         let log = args.dir.join(format!("{name}.log"));
+        let mut worker_args = vec!["worker", "--server", &grpc_url, "--uavs", &per_worker, "--name", &name];
+        if let Some(m) = &model {
+            worker_args.extend(["--screener", "onnx", "--model", m.to_str().context("a model path that is UTF-8")?]);
+        }
         workers.push(spawn(
-            &["worker", "--server", &grpc_url, "--uavs", &per_worker, "--name", &name],
+            &worker_args,
             // In the environment, not the arguments, where `ps` would show it.
             &[("KESTREL_WORKER_TOKEN", &worker_token)],
             &log,
@@ -140,6 +157,8 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     }
     let mission = submitted.context("could not submit the mission")?;
     output::print(&format!("mission {} ({}) submitted over REST, lockstep\n", mission.id, mission.name))?;
+    // The token rides in the fragment, which the browser never sends; the page stores it for the tab.
+    output::print(&format!("dashboard: http://{http}/#/missions/{}?token={viewer}\n", mission.id))?;
 
     let bar = output::progress_bar(mission.horizon, false);
     bar.set_style(ProgressStyle::with_template("{msg} [{bar:30}] step {pos}/{len} {elapsed}")?.progress_chars("=> "));
@@ -156,7 +175,6 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     for mut w in workers {
         let _ = w.kill().await;
     }
-    let _ = server.kill().await;
 
     let metrics: EpisodeMetrics = serde_json::from_value(done.metrics.clone()).context("unreadable metrics")?;
     let mut text = format!(
@@ -167,10 +185,12 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     for (name, value) in metrics.scalars() {
         text += &format!("{name:<26} {value:>14.4}\n");
     }
-    let mut env = Environment::new(spec, options)?;
+    let screener = args.screener.build()?;
+    let mut env = Environment::with_parts(spec, options, screener, Box::new(kestrel_core::allocation::NearestFirst))?;
     let local = run_episode(&mut env, local_policy.as_mut(), args.seed);
     text += &format!(
-        "equal to `kestrel eval` in-process on the same mission and seed: {}\n",
+        "equal to `kestrel eval{}` in-process on the same mission and seed: {}\n",
+        if model.is_some() { " --screener onnx" } else { "" },
         if local == metrics { "yes" } else { "NO" }
     );
     text += &format!(
@@ -179,6 +199,14 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         args.dir.display()
     );
     output::print(&text)?;
+    if args.keep {
+        output::print(&format!(
+            "U0 stays up for the dashboard at http://{http}/#/missions/{}?token={viewer} (Ctrl-C stops it)\n",
+            done.id
+        ))?;
+        tokio::signal::ctrl_c().await.context("waiting for Ctrl-C")?;
+    }
+    let _ = server.kill().await;
     if done.status != "completed" {
         bail!("the mission ended {}: {}", done.status, done.error.unwrap_or_default());
     }

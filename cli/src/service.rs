@@ -34,6 +34,10 @@ pub struct ServeArgs {
     /// Without lockstep, how long a step waits for actions, in milliseconds.
     #[arg(long, default_value_t = 200)]
     step_timeout_ms: u64,
+    /// Each mission step takes at least this long, in milliseconds (0: as fast as workers
+    /// answer; 1000 flies a Δt = 1 s mission in real time, for watching it on the dashboard).
+    #[arg(long, default_value_t = 0)]
+    step_interval_ms: u64,
     /// How long a worker may take to answer for a UAV before its lease moves, in milliseconds.
     #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
     answer_timeout_ms: u64,
@@ -96,6 +100,7 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
         grpc: args.grpc,
         lease_ttl: Duration::from_millis(args.lease_ttl_ms),
         step_timeout: Duration::from_millis(args.step_timeout_ms),
+        step_interval: Duration::from_millis(args.step_interval_ms),
         answer_timeout: Duration::from_millis(args.answer_timeout_ms),
         http_timeouts: kestrel_server::HttpTimeouts {
             header: Duration::from_millis(args.http_header_timeout_ms),

@@ -90,10 +90,12 @@ impl Access {
     }
 }
 
-/// What a REST route asks: reads need a viewer, writes an operator; health is open.
+/// What a REST route asks: reads need a viewer, writes an operator; health and the dashboard's
+/// files (no data in them) are open.
 pub fn rest_access(method: &Method, path: &str) -> Access {
     match path {
         "/healthz" | "/readyz" => Access::Open,
+        _ if crate::dashboard::serves(path) && method == Method::GET => Access::Open,
         _ if method == Method::GET || method == Method::HEAD => Access::Read,
         _ => Access::Write,
     }

@@ -43,6 +43,8 @@ pub struct ServerConfig {
     pub lease_ttl: Duration,
     /// Without lockstep, how long a step waits for actions before missing UAVs hover.
     pub step_timeout: Duration,
+    /// Each mission step takes at least this long (zero: as fast as workers answer).
+    pub step_interval: Duration,
     /// How long a worker may take to answer an observation or a screening request before its
     /// lease on that UAV moves to another worker.
     pub answer_timeout: Duration,
@@ -70,6 +72,7 @@ impl Default for ServerConfig {
             grpc: SocketAddr::from(([127, 0, 0, 1], 50051)),
             lease_ttl: Duration::from_secs(3),
             step_timeout: Duration::from_millis(200),
+            step_interval: Duration::ZERO,
             answer_timeout: Duration::from_secs(10),
             http_timeouts: Default::default(),
             tls: None,

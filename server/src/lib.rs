@@ -18,6 +18,7 @@
 //! - `jobs`: the job queue (evaluations, reports, training) and its dispatch to workers.
 //! - `grpc`: the mission, agent and job services, health and reflection.
 //! - `rest`: the REST API and its OpenAPI document.
+//! - `dashboard`: the live dashboard at `/`, static files that poll the REST API.
 //! - `telemetry`: the Prometheus metrics at `/metrics` and the request-latency middlewares.
 //! - `tls`: TLS for both APIs from one certificate ([`TlsIdentity`]).
 //! - `paging`: keyset paging for every list, REST and gRPC.
@@ -25,6 +26,7 @@
 
 mod auth;
 mod config;
+mod dashboard;
 mod error;
 mod grpc;
 mod jobs;
@@ -69,6 +71,8 @@ pub(crate) struct App {
     pub auth: Arc<auth::Auth>,
     /// What `/metrics` exports.
     pub telemetry: Arc<telemetry::Telemetry>,
+    /// When U0 started (for `/healthz`'s uptime).
+    pub started: std::time::Instant,
 }
 
 /// Why the server could not start.
@@ -117,6 +121,7 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         step_timeout: config.step_timeout,
         answer_timeout: config.answer_timeout,
         snapshot_every: config.snapshot_every,
+        step_interval: config.step_interval,
     };
     let missions =
         Arc::new(missions::Missions::new(store.clone(), registry.clone(), pace, config.limits, telemetry.clone()));
@@ -131,6 +136,7 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         jobs: jobs.clone(),
         auth: auth.clone(),
         telemetry: telemetry.clone(),
+        started: std::time::Instant::now(),
     });
 
     let resumed = missions.resume_all().await.map_err(|e| ServerError::Resume(e.message))?;

@@ -293,6 +293,12 @@ impl Missions {
         self.views.get(&self.store, id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
     }
 
+    /// Missions with a runner here whose task still takes messages (taking the runners' lock,
+    /// which a liveness probe wants to see free).
+    pub fn hosted(&self) -> usize {
+        self.runners().values().filter(|h| !h.inbox.is_closed()).count()
+    }
+
     /// Forgets runners whose missions ended.
     pub fn reap(&self) {
         self.runners().retain(|_, h| !h.inbox.is_closed());

@@ -143,6 +143,28 @@ pub struct ElementList {
     pub elements: Vec<ElementView>,
 }
 
+/// A UAV as last committed.
+#[derive(Serialize, ToSchema)]
+pub struct UavView {
+    /// UAV index.
+    pub uav: i64,
+    /// Position [x, y, z], metres in the mission's local frame (x east, y north, z up).
+    pub position: [f64; 3],
+    /// Remaining energy.
+    pub energy: f64,
+    /// What it works on: idle, survey, fine, ...
+    pub assignment: String,
+    /// The worker flying it, if any.
+    pub worker: Option<String>,
+}
+
+/// The UAVs of a mission.
+#[derive(Serialize, ToSchema)]
+pub struct UavList {
+    /// By index.
+    pub uavs: Vec<UavView>,
+}
+
 /// A fine task in U0's queue.
 #[derive(Serialize, ToSchema)]
 pub struct TaskView {
@@ -213,6 +235,9 @@ pub struct PageParams {
     /// At most this many (1..=10000, default 1000).
     #[param(minimum = 1, maximum = 10000)]
     pub limit: Option<i64>,
+    /// Only the detections of this task point.
+    #[param(minimum = 0)]
+    pub task: Option<i64>,
 }
 
 /// Body of `POST /jobs`.
@@ -496,6 +521,31 @@ async fn mission_tasks(
     Ok(Json(TaskList { tasks }))
 }
 
+/// Every UAV: position, energy, assignment and worker, as of the last committed step.
+#[utoipa::path(get, path = "/missions/{id}/uavs", params(("id" = String, Path)),
+    responses((status = 200, body = UavList), (status = 404, body = ErrorBody)))]
+async fn mission_uavs(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Json<UavList>, ApiError> {
+    let id = path_id(id)?;
+    find_mission(&app, &id).await?;
+    let uavs = app
+        .store
+        .uavs(&id)
+        .await?
+        .into_iter()
+        .map(|u| UavView {
+            uav: u.uav,
+            position: [u.x, u.y, u.z],
+            energy: u.energy,
+            assignment: u.assignment,
+            worker: u.worker_id,
+        })
+        .collect();
+    Ok(Json(UavList { uavs }))
+}
+
 /// Every surface element: weight, capture state, c_coarse and Q_final.
 #[utoipa::path(get, path = "/missions/{id}/elements", params(("id" = String, Path)),
     responses((status = 200, body = ElementList), (status = 404, body = ErrorBody)))]
@@ -543,7 +593,10 @@ async fn mission_detections(
         return Err(ApiError::invalid("cursor", "must be >= 0"));
     }
     find_mission(&app, &id).await?;
-    let rows = app.store.detections(&id, cursor, limit).await?;
+    if p.task.is_some_and(|t| t < 0) {
+        return Err(ApiError::invalid("task", "must be >= 0"));
+    }
+    let rows = app.store.detections(&id, p.task, cursor, limit).await?;
     let next_cursor = (rows.len() as i64 == limit).then(|| rows.last().map(|r| r.id)).flatten();
     let detections = rows
         .into_iter()
@@ -617,6 +670,7 @@ async fn job_metrics(
         get_mission,
         cancel_mission,
         mission_spec,
+        mission_uavs,
         mission_tasks,
         mission_elements,
         mission_detections,
@@ -628,7 +682,7 @@ async fn job_metrics(
         readyz,
         metrics
     ),
-    components(schemas(ErrorBody, ApiError)),
+    components(schemas(ErrorBody, ApiError, LivenessView)),
     modifiers(&BearerAuth),
     security(("bearer" = []))
 )]
@@ -727,10 +781,38 @@ async fn metrics(State(app): State<Arc<App>>) -> Result<Response, ApiError> {
     Ok(([(axum::http::header::CONTENT_TYPE, crate::telemetry::Telemetry::content_type())], body).into_response())
 }
 
-/// Liveness: the process answers. Open.
-#[utoipa::path(get, path = "/healthz", security(()), responses((status = 200, body = String, content_type = "text/plain")))]
-async fn healthz() -> &'static str {
-    "ok"
+/// What `/healthz` checked.
+#[derive(Serialize, ToSchema)]
+pub struct LivenessView {
+    /// U0 answered: its HTTP server and async runtime run, and the worker registry's and the
+    /// mission runners' locks were free to take (a deadlock there would hang this answer).
+    pub alive: bool,
+    /// The checks, in words.
+    pub checked: Vec<&'static str>,
+    /// Seconds since U0 started.
+    pub uptime_s: f64,
+    /// Missions whose runner runs in this U0.
+    pub missions_hosted: u64,
+    /// Workers with an open session.
+    pub workers_connected: u64,
+}
+
+/// Liveness: 200 with what it checked; the database is not touched (that is readiness), so a
+/// busy disk does not get U0 restarted. Open.
+#[utoipa::path(get, path = "/healthz", security(()), responses((status = 200, body = LivenessView)))]
+async fn healthz(State(app): State<Arc<App>>) -> Json<LivenessView> {
+    let workers_connected = app.registry.stats().workers_connected;
+    Json(LivenessView {
+        alive: true,
+        checked: vec![
+            "the HTTP server and its async runtime answer",
+            "the worker registry's lock is free",
+            "the mission runners' lock is free",
+        ],
+        uptime_s: app.started.elapsed().as_secs_f64(),
+        missions_hosted: app.missions.hosted() as u64,
+        workers_connected,
+    })
 }
 
 async fn openapi_json() -> Json<utoipa::openapi::OpenApi> {
@@ -757,6 +839,7 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .route("/missions", get(list_missions).post(create_mission))
         .route("/missions/{id}", get(get_mission).delete(cancel_mission))
         .route("/missions/{id}/spec", get(mission_spec))
+        .route("/missions/{id}/uavs", get(mission_uavs))
         .route("/missions/{id}/tasks", get(mission_tasks))
         .route("/missions/{id}/elements", get(mission_elements))
         .route("/missions/{id}/detections", get(mission_detections))
@@ -767,6 +850,7 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .route("/metrics", get(metrics))
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))
+        .merge(crate::dashboard::router())
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(max_body_bytes))

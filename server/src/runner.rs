@@ -93,6 +93,9 @@ pub struct Pace {
     pub answer_timeout: Duration,
     /// Snapshot every this many steps (at least 1).
     pub snapshot_every: u32,
+    /// Each step takes at least this long (zero: as fast as the workers answer), so a person
+    /// can watch a mission fly, at real time with Δt when set to the mission's time step.
+    pub step_interval: Duration,
 }
 
 /// What the runner last asked a UAV's holder: which worker, in which session, and when.
@@ -187,6 +190,7 @@ impl Runner {
                 return Ok(Ending::Completed);
             }
             let step = self.env.steps();
+            let paced = tokio::time::sleep(self.pace.step_interval);
             let Some(actions) = self.collect_actions(step, n).await? else { return Ok(Ending::Cancelled) };
             self.env.begin_step(&actions)?;
             let frames: Vec<(usize, u64, Vec<ElementInView>)> =
@@ -197,6 +201,10 @@ impl Runner {
             };
             self.env.finish_step(&screened)?;
             self.commit().await?;
+            tokio::select! {
+                () = paced => {}
+                () = self.cancel.cancelled() => return Ok(Ending::Cancelled),
+            }
         }
     }
 

@@ -212,6 +212,25 @@ struct Keyed<T> {
     row: T,
 }
 
+/// A stored UAV: where it was at the last commit.
+#[derive(Clone, Debug, FromRow)]
+pub struct UavRecord {
+    /// UAV index.
+    pub uav: i64,
+    /// Position, metres (local frame).
+    pub x: f64,
+    /// Position.
+    pub y: f64,
+    /// Position.
+    pub z: f64,
+    /// Remaining energy.
+    pub energy: f64,
+    /// What it works on (survey, fine, ...).
+    pub assignment: String,
+    /// The worker whose lease it is under, if any.
+    pub worker_id: Option<String>,
+}
+
 /// A stored element.
 #[derive(Clone, Debug, FromRow)]
 pub struct ElementRecord {
@@ -589,12 +608,21 @@ impl Store {
     }
 
     /// Detections after row id `after`, oldest first, at most `limit`.
-    pub async fn detections(&self, mission: &str, after: i64, limit: i64) -> Result<Vec<DetectionRecord>> {
+    pub async fn detections(
+        &self,
+        mission: &str,
+        task: Option<i64>,
+        after: i64,
+        limit: i64,
+    ) -> Result<Vec<DetectionRecord>> {
         Ok(sqlx::query_as(
             "SELECT id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse
-             FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND id > ? ORDER BY id LIMIT ?",
+             FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND (? IS NULL OR task = ?)
+             AND id > ? ORDER BY id LIMIT ?",
         )
         .bind(mission)
+        .bind(task)
+        .bind(task)
         .bind(after)
         .bind(limit)
         .fetch_all(&self.pool)
@@ -605,6 +633,16 @@ impl Store {
     pub async fn elements(&self, mission: &str) -> Result<Vec<ElementRecord>> {
         Ok(sqlx::query_as(
             "SELECT task, element, class, weight, captured, c_coarse, q_final, suspected FROM elements WHERE mission_id = ? ORDER BY task, element",
+        )
+        .bind(mission)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// Every UAV of a mission as last committed, with the worker holding its lease.
+    pub async fn uavs(&self, mission: &str) -> Result<Vec<UavRecord>> {
+        Ok(sqlx::query_as(
+            "SELECT uav, x, y, z, energy, assignment, worker_id FROM uavs WHERE mission_id = ? ORDER BY uav",
         )
         .bind(mission)
         .fetch_all(&self.pool)

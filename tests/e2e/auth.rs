@@ -156,7 +156,7 @@ async fn a_worker_session_cannot_be_taken_over_and_a_revoked_worker_stops() {
 }
 
 #[tokio::test(flavor = "multi_thread")]
-async fn readiness_is_open_and_says_what_it_checked() {
+async fn readiness_and_liveness_are_open_and_say_what_they_checked() {
     use sqlx::Connection;
     let dir = temp_dir("readyz");
     let server = Server::start(&dir, 3000);
@@ -178,5 +178,13 @@ async fn readiness_is_open_and_says_what_it_checked() {
     let body: serde_json::Value = blocked.json().await.unwrap();
     assert_eq!((body["ready"].clone(), body["database_writable"].clone()), (false.into(), false.into()), "{body}");
     assert!(body["problems"][0].as_str().unwrap().contains("not writable"), "{body}");
+    // Liveness does not touch the database: alive while the lock is held, and says what it checked.
+    let live = reqwest::get(format!("{}/healthz", server.http)).await.unwrap();
+    assert_eq!(live.status(), 200);
+    let body: serde_json::Value = live.json().await.unwrap();
+    assert_eq!(body["alive"], true, "{body}");
+    assert!(body["checked"].as_array().unwrap().iter().any(|c| c.as_str().unwrap().contains("registry")), "{body}");
+    assert_eq!((body["missions_hosted"].as_u64(), body["workers_connected"].as_u64()), (Some(0), Some(0)), "{body}");
+    assert!(body["uptime_s"].as_f64().unwrap() > 0.0, "{body}");
     sqlx::query("ROLLBACK").execute(&mut holder).await.unwrap();
 }

@@ -2,6 +2,8 @@
 
 mod auth;
 mod cli;
+mod dashboard;
+mod demo;
 mod faults;
 mod harness;
 mod hostile;

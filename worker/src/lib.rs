@@ -101,6 +101,7 @@ pub fn screener(config: &WorkerConfig) -> Result<Box<dyn kestrel_core::screening
 /// Fails only if the screener cannot be loaded or U0 refuses the token (retrying cannot help).
 pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
     let mut screener = screener(&config)?;
+    tracing::info!(screener = screener.name(), "on-board screener");
     let library = kestrel_learn::policy::PolicyLibrary::load(&config.policies_dir);
     tracing::info!(dir = %config.policies_dir.display(), learned = ?library.decentralised_algos(), "learned policies");
     let mut state = session::State::default();

@@ -68,8 +68,14 @@ async fn a_rewound_mission_stores_the_replayed_steps_batches() {
     for step in 3..5 {
         store.commit_step("m", step + 1, "{}", None, &[(step, 0, replayed.as_slice())], &[], &[], &[]).await.unwrap();
     }
-    let stored = store.detections("m", 0, 1000).await.unwrap();
+    let stored = store.detections("m", None, 0, 1000).await.unwrap();
     assert_eq!(stored.len(), 25, "each image once");
+    // A task point's detections, and none of a task point that has none.
+    let first = stored[0].task;
+    let of_first = store.detections("m", Some(first), 0, 1000).await.unwrap();
+    assert_eq!(of_first.len(), stored.iter().filter(|d| d.task == first).count());
+    assert!(of_first.iter().all(|d| d.task == first));
+    assert!(store.detections("m", Some(999), 0, 1000).await.unwrap().is_empty());
     for d in &stored {
         let want = if d.step >= 3 { 0.75 } else { 0.25 };
         assert_eq!(d.quality, want, "step {}: the replayed run's screening, not the crashed run's", d.step);

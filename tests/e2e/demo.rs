@@ -1,0 +1,83 @@
+//! `kestrel demo` as a new user runs it: the dashboard address it prints works, `--keep` keeps U0
+//! up after the mission until Ctrl-C, and `--screener onnx` flies the real detector on every worker
+//! and still equals the in-process run with the same screener.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use crate::harness::*;
+
+#[tokio::test(flavor = "multi_thread")]
+async fn demo_keep_serves_the_dashboard_after_the_mission_until_ctrl_c() {
+    let dir = temp_dir("demo-keep");
+    let mut child = kestrel()
+        .args(["demo", "--scenario", "small", "--keep", "--dir"])
+        .arg(dir.join("out"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = mpsc::channel();
+    let stdout = child.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    let mut seen = Vec::new();
+    let kept = loop {
+        let line = rx.recv_timeout(Duration::from_secs(180)).unwrap_or_else(|_| panic!("demo stalled: {seen:#?}"));
+        seen.push(line.clone());
+        if line.starts_with("U0 stays up") {
+            break line;
+        }
+    };
+    assert!(seen.iter().any(|l| l.starts_with("dashboard: http://")), "{seen:#?}");
+    assert!(seen.iter().any(|l| l.contains("in-process on the same mission and seed: yes")), "{seen:#?}");
+    // The address it gives: the page, and with its token the mission it names.
+    let url = kept.split_whitespace().find(|w| w.starts_with("http://")).unwrap();
+    let (base, fragment) = url.split_once("/#").unwrap();
+    let (route, token) = fragment.split_once("?token=").unwrap();
+    let id = route.trim_start_matches("/missions/");
+    let page = reqwest::get(format!("{base}/")).await.unwrap();
+    assert_eq!(page.status(), 200);
+    assert!(page.text().await.unwrap().contains("/ui/app.js"));
+    let mission: serde_json::Value = reqwest::Client::new()
+        .get(format!("{base}/missions/{id}"))
+        .bearer_auth(token)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(mission["status"], "completed", "{mission}");
+    // Ctrl-C ends it cleanly, U0 with it.
+    let pid = child.id().to_string();
+    assert!(Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{status:?}");
+    assert!(reqwest::get(format!("{base}/healthz")).await.is_err(), "U0 stopped with the demo");
+}
+
+#[test]
+fn demo_with_the_real_detector_equals_the_in_process_run_with_it() {
+    let dir = temp_dir("demo-onnx");
+    let o = kestrel()
+        .args(["demo", "--scenario", "small", "--screener", "onnx", "--dir"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{text}");
+    assert!(
+        text.contains("equal to `kestrel eval --screener onnx` in-process on the same mission and seed: yes"),
+        "{text}"
+    );
+    let worker_log = std::fs::read_to_string(dir.join("out/worker-0.log")).unwrap();
+    assert!(worker_log.contains("onnx"), "the workers screened with the detector: {worker_log}");
+}
