@@ -46,9 +46,26 @@ fn main() {
     let models = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let scene = Scene::random(&mut rng, &[(kestrel_core::defect::DefectClass::Crack, 0.5)]);
-    let t = Instant::now();
     let img = render::render(&scene, &Shot::head_on(0.9), 256, &mut rng);
-    let render_ms = t.elapsed().as_secs_f64() * 1e3;
+    // Rendering as a worker renders: a fresh scene per element (a quarter clean, the rest with
+    // one defect of each class in turn), shot at qualities 0.5..1.0, noise from the per-image
+    // SplitMix64 the screeners draw from.
+    let scenes: Vec<Scene> = (0..60)
+        .map(|k| {
+            let defect = [(kestrel_core::defect::DefectClass::ALL[k % 4], 0.5)];
+            Scene::random(&mut rng, if k % 4 == 0 { &[] } else { &defect })
+        })
+        .collect();
+    let mut renders = Vec::with_capacity(RUNS);
+    for r in 0..RUNS {
+        let quality = 0.5 + 0.05 * (r % 11) as f64;
+        let mut noise = kestrel_core::screening::ScreeningRng::new(r as u64);
+        let t = Instant::now();
+        let out = render::render(&scenes[r % scenes.len()], &Shot::head_on(quality), 256, &mut noise);
+        renders.push(t.elapsed().as_secs_f64() * 1e3);
+        std::hint::black_box(out);
+    }
+    let (render_ms, render_p90) = median_and_p90(renders);
     let mut input = Vec::new();
     letterbox(&img.rgb, 256, 256, 256, 256, &mut input);
 
@@ -72,5 +89,9 @@ fn main() {
         let ratio = reference.map_or("-".to_string(), |r| format!("{:.3}", med / r));
         println!("{name:<30} {med:>10.3} {p90:>10.3} {ratio:>14}");
     }
-    println!("rendering one 256x256 element (first call): {render_ms:.2} ms");
+    let fp32 = results.iter().find(|(n, _)| *n == "KestrelNet FP32").map(|(_, r)| r.0);
+    let vs = fp32.map_or("-".to_string(), |d| format!("{:.2}", render_ms / d));
+    println!(
+        "rendering one 256x256 element: median {render_ms:.3} ms, p90 {render_p90:.3} ms ({RUNS} renders); render / KestrelNet FP32 detect: {vs}"
+    );
 }

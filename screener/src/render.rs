@@ -136,10 +136,26 @@ fn hash2(ix: i32, iy: i32, seed: u64) -> f32 {
     (x >> 40) as f32 / (1u64 << 24) as f32
 }
 
+/// `x.floor() as i32`, without the libm call the baseline x86-64 target makes of `floor` (no
+/// SSE4.1): identical for every finite |x| < 2^31, which is every coordinate here.
+#[inline]
+fn floor_i32(x: f32) -> i32 {
+    let i = x as i32;
+    if (i as f32) > x { i - 1 } else { i }
+}
+
+/// `x.round()` for 0 <= x < 2^31 (half away from zero), again without the libm call; exact
+/// because x - trunc(x) is exact in floating point.
+#[inline]
+fn round_u8(x: f32) -> u8 {
+    let i = x as u32;
+    (if x - i as f32 >= 0.5 { i + 1 } else { i }) as u8
+}
+
 /// Value noise in [0, 1], smooth at scale 1.
 fn value_noise(x: f32, y: f32, seed: u64) -> f32 {
-    let (fx, fy) = (x.floor(), y.floor());
-    let (ix, iy) = (fx as i32, fy as i32);
+    let (ix, iy) = (floor_i32(x), floor_i32(y));
+    let (fx, fy) = (ix as f32, iy as f32);
     let (tx, ty) = (x - fx, y - fy);
     let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
     let a = hash2(ix, iy, seed);
@@ -626,11 +642,13 @@ pub fn render(scene: &Scene, shot: &Shot, size: u32, rng: &mut dyn RngCore) -> R
     let scale = n as f32 / s as f32;
     for y in 0..s {
         let fy = ((y as f32 + 0.5) * scale - 0.5).clamp(0.0, (n - 1) as f32);
-        let (y0, ty) = (fy.floor() as usize, fy - fy.floor());
+        let y0 = floor_i32(fy) as usize;
+        let ty = fy - y0 as f32;
         let y1 = (y0 + 1).min(n - 1);
         for x in 0..s {
             let fx = ((x as f32 + 0.5) * scale - 0.5).clamp(0.0, (n - 1) as f32);
-            let (x0, tx) = (fx.floor() as usize, fx - fx.floor());
+            let x0 = floor_i32(fx) as usize;
+            let tx = fx - x0 as f32;
             let x1 = (x0 + 1).min(n - 1);
             let top = lerp3(low[y0 * n + x0], low[y0 * n + x1], tx);
             let bottom = lerp3(low[y1 * n + x0], low[y1 * n + x1], tx);
@@ -648,7 +666,7 @@ pub fn render(scene: &Scene, shot: &Shot, size: u32, rng: &mut dyn RngCore) -> R
         for ch in px {
             let chroma: f32 = StandardNormal.sample(rng);
             let v = ch + noise * (0.8 * grain + 0.35 * chroma);
-            rgb.push((v.clamp(0.0, 1.0) * 255.0).round() as u8);
+            rgb.push(round_u8(v.clamp(0.0, 1.0) * 255.0));
         }
     }
     let labels = scene
