@@ -4,16 +4,9 @@
 # mission in flight instead of a completed one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release -q -p kestrel-cli
-k=target/release/kestrel
-dir=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$dir"' EXIT
-export KESTREL_TOKEN=$($k token create --db "$dir/kestrel.db" --role operator --name bench)
-export KESTREL_WORKER_TOKEN=$($k token create --db "$dir/kestrel.db" --role worker --name bench)
+source bench/u0.sh
 # No rate limit: the figure is U0's throughput, not one token's allowance.
-$k serve --db "$dir/kestrel.db" --http 127.0.0.1:0 --grpc 127.0.0.1:0 --rate-limit-per-token 0 > "$dir/listening" 2> "$dir/server.log" &
-for _ in $(seq 100); do grep -q listening "$dir/listening" 2>/dev/null && break; sleep 0.1; done
-http=$(sed -n 's/.*http=\([^ ]*\).*/\1/p' "$dir/listening"); grpc=$(sed -n 's/.*grpc=\([^ ]*\).*/\1/p' "$dir/listening")
+start_u0 --rate-limit-per-token 0
 $k worker --server "http://$grpc" --uavs 8 2> "$dir/worker.log" &
 id=$($k mission submit --http "http://$http" --preset small --seed 1 --lockstep)
 until $k mission status --http "http://$http" "$id" | grep -q '"status": "completed"'; do sleep 0.2; done

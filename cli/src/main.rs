@@ -5,6 +5,7 @@ mod demo;
 mod errors;
 mod eval;
 mod export;
+mod mission_report;
 mod output;
 mod report;
 mod screener;

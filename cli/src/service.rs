@@ -285,6 +285,21 @@ pub enum MissionCommand {
         /// Mission id.
         id: String,
     },
+    /// Write a mission's report (metrics, accuracy per category, flagged elements with their fine
+    /// views, missed defects) as JSON and HTML, with each fine view re-rendered.
+    Report {
+        /// Mission id.
+        id: String,
+        /// Folder to write report.json, report.html and images/ into.
+        #[arg(long, default_value = "out/mission-report")]
+        out: PathBuf,
+        /// Skip re-rendering the fine views.
+        #[arg(long)]
+        no_images: bool,
+        /// The ONNX detector whose detections are drawn on the views (default: the shipped one).
+        #[arg(long)]
+        model: Option<PathBuf>,
+    },
     /// Export a mission's suspected defects and detections as GeoJSON or CSV.
     Export {
         /// Mission id.
@@ -347,6 +362,9 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
         MissionCommand::Cancel { id } => {
             let m = rest.cancel_mission(&id).await?;
             output::print(&format!("{} {}\n", m.id, m.status))
+        }
+        MissionCommand::Report { id, out, no_images, model } => {
+            crate::mission_report::write(&rest, &id, &out, !no_images, model).await
         }
         MissionCommand::Export { id, format, origin, out } => {
             crate::export::export(&rest, &id, format, origin, out.as_deref()).await

@@ -19,6 +19,7 @@
 //! - `grpc`: the mission, agent and job services, health and reflection.
 //! - `rest`: the REST API and its OpenAPI document.
 //! - `dashboard`: the live dashboard at `/`, static files that poll the REST API.
+//! - [`mission_report`]: the report of one mission, as JSON or HTML.
 //! - `telemetry`: the Prometheus metrics at `/metrics` and the request-latency middlewares.
 //! - `tls`: TLS for both APIs from one certificate ([`TlsIdentity`]).
 //! - `paging`: keyset paging for every list, REST and gRPC.
@@ -31,6 +32,7 @@ mod error;
 mod grpc;
 mod jobs;
 mod listen;
+pub mod mission_report;
 mod missions;
 mod paging;
 mod registry;

@@ -184,6 +184,10 @@ pub struct TaskView {
     pub views_done: i64,
     /// U_coop.
     pub cooperators: Vec<u32>,
+    /// The views U0 accepted, in order.
+    pub views: Vec<crate::mission_report::FineView>,
+    /// The UAV offering its open views to neighbours (a_coop = 1), while the offer stands.
+    pub offered_by: Option<i64>,
 }
 
 /// Fine tasks of a mission.
@@ -509,6 +513,12 @@ async fn mission_tasks(
         .into_iter()
         .map(|t: FineTaskRecord| TaskView {
             cooperators: serde_json::from_str(&t.cooperators).unwrap_or_default(),
+            views: serde_json::from_str::<Vec<kestrel_core::env::AcceptedView>>(&t.views_json)
+                .unwrap_or_default()
+                .iter()
+                .map(crate::mission_report::FineView::from)
+                .collect(),
+            offered_by: t.offered_by,
             id: t.id,
             task: t.task,
             element: t.element,
@@ -519,6 +529,65 @@ async fn mission_tasks(
         })
         .collect();
     Ok(Json(TaskList { tasks }))
+}
+
+/// Which form of the mission report.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct ReportParams {
+    /// json or html; without it, html when the client accepts HTML and not JSON, else json.
+    pub format: Option<ReportFormat>,
+}
+
+/// The forms of the mission report.
+#[derive(Clone, Copy, Debug, Deserialize, ToSchema, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum ReportFormat {
+    /// The report as JSON.
+    Json,
+    /// The report as one HTML page.
+    Html,
+}
+
+/// The mission report: metrics, accuracy per category, every flagged element with its fine
+/// views, the planted defects missed. So far, while the mission runs.
+#[utoipa::path(get, path = "/missions/{id}/report", params(("id" = String, Path), ReportParams),
+    responses((status = 200, description = "The report: JSON, or one HTML page with format=html",
+            content((crate::mission_report::MissionReport = "application/json"), (String = "text/html"))),
+        (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
+async fn mission_report(
+    State(app): State<Arc<App>>,
+    id: Result<Path<String>, PathRejection>,
+    params: Result<Query<ReportParams>, QueryRejection>,
+    headers: HeaderMap,
+) -> Result<Response, ApiError> {
+    let id = path_id(id)?;
+    let p = query(params)?;
+    let record = find_mission(&app, &id).await?;
+    let spec_json =
+        app.store.mission_spec(&id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
+    let spec = missions::spec_from_json(&spec_json, "spec")?;
+    let elements = app.store.elements(&id).await?;
+    let tasks = app.store.fine_tasks(&id).await?;
+    let scores = app.store.element_scores(&id).await?;
+    let report = crate::mission_report::build(&crate::mission_report::Inputs {
+        record: &record,
+        spec: &spec,
+        elements: &elements,
+        tasks: &tasks,
+        scores: &scores,
+    });
+    let accept = headers.get(axum::http::header::ACCEPT).and_then(|v| v.to_str().ok()).unwrap_or("");
+    let wants_html = accept.contains("text/html") && !accept.contains("application/json");
+    match p.format.unwrap_or(if wants_html { ReportFormat::Html } else { ReportFormat::Json }) {
+        ReportFormat::Json => Ok(Json(report).into_response()),
+        ReportFormat::Html => Ok((
+            [(axum::http::header::CONTENT_TYPE, "text/html; charset=utf-8")],
+            crate::mission_report::html(&report, &|_, _| None),
+        )
+            .into_response()),
+    }
 }
 
 /// Every UAV: position, energy, assignment and worker, as of the last committed step.
@@ -671,6 +740,7 @@ async fn job_metrics(
         cancel_mission,
         mission_spec,
         mission_uavs,
+        mission_report,
         mission_tasks,
         mission_elements,
         mission_detections,
@@ -682,7 +752,7 @@ async fn job_metrics(
         readyz,
         metrics
     ),
-    components(schemas(ErrorBody, ApiError, LivenessView)),
+    components(schemas(ErrorBody, ApiError, LivenessView, ReportFormat)),
     modifiers(&BearerAuth),
     security(("bearer" = []))
 )]
@@ -840,6 +910,7 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .route("/missions/{id}", get(get_mission).delete(cancel_mission))
         .route("/missions/{id}/spec", get(mission_spec))
         .route("/missions/{id}/uavs", get(mission_uavs))
+        .route("/missions/{id}/report", get(mission_report))
         .route("/missions/{id}/tasks", get(mission_tasks))
         .route("/missions/{id}/elements", get(mission_elements))
         .route("/missions/{id}/detections", get(mission_detections))

@@ -271,6 +271,10 @@ pub struct FineTaskRecord {
     pub views_done: i64,
     /// U_coop as a JSON array.
     pub cooperators: String,
+    /// The accepted views as a JSON array (`kestrel_core::env::AcceptedView`).
+    pub views_json: String,
+    /// The UAV whose offer of its open views stands.
+    pub offered_by: Option<i64>,
 }
 
 /// A stored job.
@@ -629,6 +633,19 @@ impl Store {
         .await?)
     }
 
+    /// Per screened element of a mission, the highest confidence of each class over its
+    /// detections: `(task, element, [crack, corrosion, loosening, deformation])`.
+    pub async fn element_scores(&self, mission: &str) -> Result<Vec<(i64, i64, [f64; 4])>> {
+        let rows: Vec<(i64, i64, f64, f64, f64, f64)> = sqlx::query_as(
+            "SELECT task, element, MAX(crack), MAX(corrosion), MAX(loosening), MAX(deformation) FROM detections
+             WHERE mission = (SELECT seq FROM missions WHERE id = ?) GROUP BY task, element ORDER BY task, element",
+        )
+        .bind(mission)
+        .fetch_all(&self.pool)
+        .await?;
+        Ok(rows.into_iter().map(|(t, e, a, b, c, d)| (t, e, [a, b, c, d])).collect())
+    }
+
     /// Every element of a mission.
     pub async fn elements(&self, mission: &str) -> Result<Vec<ElementRecord>> {
         Ok(sqlx::query_as(
@@ -652,7 +669,7 @@ impl Store {
     /// Every fine task of a mission, in creation order.
     pub async fn fine_tasks(&self, mission: &str) -> Result<Vec<FineTaskRecord>> {
         Ok(sqlx::query_as(
-            "SELECT id, task, element, priority, status, deadline, views_done, cooperators FROM fine_tasks WHERE mission_id = ? ORDER BY id",
+            "SELECT id, task, element, priority, status, deadline, views_done, cooperators, views_json, offered_by FROM fine_tasks WHERE mission_id = ? ORDER BY id",
         )
         .bind(mission)
         .fetch_all(&self.pool)
@@ -906,8 +923,8 @@ async fn insert_detections_flat(
     Ok(inserted)
 }
 
-/// Fine tasks a statement of [`upsert_fine_tasks`] (9 parameters a row, under SQLite's 32,766).
-const FINE_TASKS_PER_UPSERT: usize = 3_600;
+/// Fine tasks a statement of [`upsert_fine_tasks`] (11 parameters a row, under SQLite's 32,766).
+const FINE_TASKS_PER_UPSERT: usize = 2_900;
 
 /// Upserts fine tasks, many a statement: a mission's last commit can carry thousands, and one
 /// statement each cost more than its 3 MB snapshot.
@@ -918,10 +935,11 @@ async fn upsert_fine_tasks(
 ) -> Result<()> {
     for chunk in fine.chunks(FINE_TASKS_PER_UPSERT) {
         let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-            "INSERT INTO fine_tasks (mission_id, id, task, element, priority, status, deadline, views_done, cooperators) ",
+            "INSERT INTO fine_tasks (mission_id, id, task, element, priority, status, deadline, views_done, cooperators, views_json, offered_by) ",
         );
         qb.push_values(chunk, |mut b, f| {
             let coop = serde_json::to_string(&f.cooperators).unwrap_or_else(|_| "[]".into());
+            let views = serde_json::to_string(&f.views).unwrap_or_else(|_| "[]".into());
             b.push_bind(mission)
                 .push_bind(i64::from(f.id))
                 .push_bind(i64::from(f.task))
@@ -930,12 +948,15 @@ async fn upsert_fine_tasks(
                 .push_bind(fine_status_name(f.status))
                 .push_bind(i64::from(f.deadline))
                 .push_bind(i64::from(f.views_done))
-                .push_bind(coop);
+                .push_bind(coop)
+                .push_bind(views)
+                .push_bind(f.offered_by.map(i64::from));
         });
         qb.push(
             " ON CONFLICT (mission_id, id) DO UPDATE SET task = excluded.task, element = excluded.element,
                priority = excluded.priority, status = excluded.status, deadline = excluded.deadline,
-               views_done = excluded.views_done, cooperators = excluded.cooperators",
+               views_done = excluded.views_done, cooperators = excluded.cooperators, views_json = excluded.views_json,
+               offered_by = excluded.offered_by",
         );
         // Its text changes with the number of tasks: not kept in the statement cache.
         qb.build().persistent(chunk.len() == FINE_TASKS_PER_UPSERT).execute(&mut **tx).await?;

@@ -10,6 +10,7 @@ mod hostile;
 mod interchange;
 mod learned;
 mod limits;
+mod mission_report;
 mod missions;
 mod observability;
 mod protocol;

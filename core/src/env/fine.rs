@@ -49,6 +49,7 @@ impl Environment {
             priority,
             slots,
             views: Vec::new(),
+            accepted: Vec::new(),
             coop: Vec::new(),
             status: FineStatus::Queued,
             help_requested: false,
@@ -355,7 +356,8 @@ impl Environment {
             defect: self.elements[gi].defect,
         }];
         let mut scores = std::mem::take(&mut self.scores);
-        let mut rng = ScreeningRng::new(self.screening_seed(i, ScreeningStage::AtU0));
+        let seed = self.screening_seed(i, ScreeningStage::AtU0);
+        let mut rng = ScreeningRng::new(seed);
         self.screener.screen(&frame, &mut rng, &mut scores);
         if let Some(s) = scores.first() {
             let s = *s;
@@ -386,6 +388,7 @@ impl Environment {
         // Eq 20 for a view U0 keeps; a rejected or repeated shot earns nothing.
         self.r_quality[i] += reward::quality(weight, q);
         f.views.push(view.dir);
+        f.accepted.push(AcceptedView { uav: i as u32, step: self.step, quality: q, view_local: view.view_local, seed });
         slot.done = true;
         slot.holder = None;
         if f.views.len() >= f.slots.len() {

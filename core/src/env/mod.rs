@@ -54,7 +54,7 @@ mod survey;
 
 pub use report::{ElementReport, FineTaskReport, UavReport};
 pub use snapshot::{EnvSnapshot, RestoreError};
-pub use state::FineStatus;
+pub use state::{AcceptedView, FineStatus};
 use state::{Assignment, CoarseSurvey, ElementState, Exposure, FineTask, PendingView, UavState, ViewSlot};
 
 /// Coarse viewpoints per task point: directions spread over the sphere (Fibonacci lattice).

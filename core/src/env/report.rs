@@ -45,6 +45,10 @@ pub struct FineTaskReport {
     pub detector: u32,
     /// U_coop: the UAVs that worked on it.
     pub cooperators: Vec<u32>,
+    /// The views U0 accepted, in order.
+    pub views: Vec<AcceptedView>,
+    /// The UAV that offered its open views to neighbours in range (a_coop = 1), while the offer stands.
+    pub offered_by: Option<u32>,
 }
 
 /// One UAV as U0 reports it.
@@ -90,6 +94,8 @@ impl Environment {
             views_done: f.views.len() as u32,
             detector: f.detector as u32,
             cooperators: f.coop.iter().map(|&(u, _)| u as u32).collect(),
+            views: f.accepted.clone(),
+            offered_by: f.offered_by.filter(|_| f.help_requested).map(|u| u as u32),
         })
     }
 

@@ -198,12 +198,37 @@ pub(super) struct FineTask {
     pub(super) slots: Vec<ViewSlot>,
     /// Unit directions of accepted views, Φ_done (eq 16).
     pub(super) views: Vec<Vec3>,
+    /// What U0 kept of each accepted view, in order (for the mission report).
+    #[serde(default)]
+    pub(super) accepted: Vec<AcceptedView>,
     /// U_coop with each member's best Q (eq 17, eq 18).
     pub(super) coop: Vec<(usize, f64)>,
     /// Queued, active, done or expired.
     pub(super) status: FineStatus,
     /// Offered to neighbours in range (a_coop = 1).
     pub(super) help_requested: bool,
+}
+
+/// A fine view U0 accepted: who shot it, when, how well, and from where.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AcceptedView {
+    /// The UAV that shot it.
+    pub uav: u32,
+    /// The step its upload finished.
+    pub step: u32,
+    /// Its effective quality at U0 (eq 9).
+    pub quality: f64,
+    /// The camera's direction in the element's tangent frame (x along the outward normal).
+    pub view_local: Vec3,
+    /// The seed of U0's screening of it, which re-renders the image U0 screened.
+    pub seed: u64,
+}
+
+impl AcceptedView {
+    /// Angle between the camera's direction and the element's outward normal, degrees.
+    pub fn incidence_deg(&self) -> f64 {
+        self.view_local.x.clamp(-1.0, 1.0).acos().to_degrees()
+    }
 }
 
 /// A fine view waiting for its upload to finish.

@@ -171,15 +171,17 @@ function missionView(view, alive, id) {
         h("span", {}, "● UAV (trail: its last positions)"), h("span", {}, "■ base U0")));
     const queued = tasks.filter((t) => t.status === "queued").sort((a, b) => b.priority - a.priority);
     const active = tasks.filter((t) => t.status === "active");
+    const offers = active.filter((t) => t.offered_by !== null && t.offered_by !== undefined);
     const ended = tasks.filter((t) => t.status === "done" || t.status === "expired");
     side.replaceChildren(
       h("h3", {}, `U0's queue (${queued.length} fine tasks waiting, by priority)`),
       h("div", { class: "scroll" }, table(["task", "point", "element", "priority", "deadline"], queued.slice(0, 40).map((t) => [t.id, t.task, t.element, t.priority, t.deadline]))),
-      h("h3", {}, `In flight (${active.length} fine tasks held by UAVs)`),
-      h("div", { class: "scroll" }, table(["task", "point", "element", "views done", "U_coop", "deadline"], active.map((t) => [t.id, t.task, t.element, t.views_done, t.cooperators.join(", "), t.deadline]))),
-      h("p", { class: "muted" }, `${ended.filter((t) => t.status === "done").length} done, ${ended.filter((t) => t.status === "expired").length} expired`),
+      h("h3", {}, `In flight (${active.length} fine tasks held by UAVs, ${offers.length} offered to neighbours)`),
+      h("div", { class: "scroll" }, table(["task", "point", "element", "views done", "U_coop", "offered by", "deadline"],
+        active.map((t) => [t.id, t.task, t.element, t.views_done, t.cooperators.map((u) => `U${u + 1}`).join(", "), t.offered_by === null || t.offered_by === undefined ? "—" : `U${t.offered_by + 1}`, t.deadline]))),
+      h("p", { class: "muted" }, `${ended.filter((t) => t.status === "done").length} done, ${ended.filter((t) => t.status === "expired").length} expired · the report: kestrel mission report ${id}, or GET /missions/${id}/report?format=html`),
       h("h3", {}, "UAVs"),
-      table(["UAV", "x", "y", "z", "energy", "assignment", "worker"], uavs.map((u) => [u.uav, u.position[0], u.position[1], u.position[2], u.energy, u.assignment, u.worker ?? "—"])));
+      table(["UAV", "x", "y", "z", "energy", "assignment", "worker"], uavs.map((u) => [`U${u.uav + 1}`, u.position[0], u.position[1], u.position[2], u.energy, u.assignment, u.worker ?? "—"])));
     metrics.replaceChildren(h("h3", {}, m.status === "running" ? "Metrics so far" : "Metrics"),
       table(["metric", "value"], Object.entries(m.metrics ?? {}).filter(([, v]) => typeof v === "number" || typeof v === "boolean").map(([k, v]) => [k, typeof v === "boolean" ? String(v) : v])));
   }, alive);

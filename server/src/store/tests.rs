@@ -54,6 +54,8 @@ async fn a_rewound_mission_stores_the_replayed_steps_batches() {
         views_done: 0,
         detector: 0,
         cooperators: vec![],
+        views: vec![],
+        offered_by: None,
     };
     for step in 0..5 {
         let fine = [task(0, 7), task(1, 8)];

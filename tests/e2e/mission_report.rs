@@ -1,0 +1,94 @@
+//! The mission report: `GET /missions/{id}/report` as JSON and HTML after a mission flew, checked
+//! against the mission's spec and metrics, and `kestrel mission report` writing it with every
+//! fine view re-rendered.
+
+use std::time::Duration;
+
+use kestrel_core::Preset;
+
+use crate::harness::*;
+
+#[tokio::test(flavor = "multi_thread")]
+async fn the_mission_report_accounts_for_every_planted_defect_and_fine_view() {
+    let dir = temp_dir("mission-report");
+    let server = Server::start(&dir, 3000);
+    let _w = Worker::start(&server, 4, "w1");
+    let rest = server.rest();
+    let m = submit(&rest, "small", 21, true).await;
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
+    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let spec = Preset::Small.generate(21);
+    let metrics: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
+
+    let report = rest.get_json(&format!("/missions/{}/report", m.id)).await.unwrap();
+    assert_eq!(report["mission"]["id"], m.id.as_str());
+    let metric = |name: &str| {
+        report["metrics"].as_array().unwrap().iter().find(|x| x["name"] == name).map(|x| x["value"].clone())
+    };
+    assert_eq!(metric("completion_time").and_then(|v| v.as_f64()), Some(metrics.completion_time));
+    // Every planted defect is either flagged or listed as missed, and each class's count is the spec's.
+    let planted: usize = spec.task_points.iter().map(|t| t.defects.len()).sum();
+    let flagged = report["flagged"].as_array().unwrap();
+    let true_flags = flagged.iter().filter(|f| !f["planted"].is_null()).count();
+    assert_eq!(true_flags + report["missed"].as_array().unwrap().len(), planted, "{report}");
+    let false_alarms = flagged.iter().filter(|f| f["planted"].is_null()).count();
+    assert_eq!(false_alarms as u32, metrics.false_alarms, "{report}");
+    for (k, class) in kestrel_core::defect::DefectClass::ALL.iter().enumerate() {
+        let row = report["accuracy"].as_array().unwrap().iter().find(|a| a["class"] == class.name()).unwrap();
+        let want = spec.task_points.iter().flat_map(|t| &t.defects).filter(|d| d.class == *class).count();
+        assert_eq!(row["planted"].as_u64(), Some(want as u64), "{row}");
+        assert_eq!(row["accuracy"].as_f64(), metrics.detection_accuracy[k], "{row}");
+    }
+    // A done fine task has its views, each from a UAV of the fleet, good enough and in front.
+    let mut views = 0;
+    for f in flagged.iter().filter(|f| f["fine_status"] == "done") {
+        let v = f["views"].as_array().unwrap();
+        assert!(v.len() as u32 >= spec.fine.views_required, "{f}");
+        for view in v {
+            assert!(view["uav"].as_u64().unwrap() < spec.uavs.len() as u64, "{view}");
+            assert!(view["quality"].as_f64().unwrap() >= spec.fine.quality_threshold, "{view}");
+            assert!((0.0..=90.0).contains(&view["incidence_deg"].as_f64().unwrap()), "{view}");
+        }
+        views += v.len();
+    }
+    assert!(views > 0, "no fine view in the report: {report}");
+
+    // HTML, by format or by Accept; a bad format is refused by name.
+    let http = server.http_client(reqwest::Client::builder());
+    let url = format!("{}/missions/{}/report", server.http, m.id);
+    let page = http.get(format!("{url}?format=html")).send().await.unwrap();
+    assert_eq!(page.status(), 200);
+    assert!(page.headers()["content-type"].to_str().unwrap().starts_with("text/html"));
+    let text = page.text().await.unwrap();
+    assert!(
+        text.contains("Mission report") && text.contains("Accuracy per category") && !text.contains("<script"),
+        "{text}"
+    );
+    let page = http.get(&url).header("accept", "text/html").send().await.unwrap();
+    assert!(page.headers()["content-type"].to_str().unwrap().starts_with("text/html"));
+    let bad = http.get(format!("{url}?format=xml")).send().await.unwrap();
+    assert_eq!(bad.status(), 400);
+    assert!(bad.text().await.unwrap().contains("format"));
+
+    // The CLI writes both, with one picture per fine view.
+    let out = dir.join("report");
+    let o = kestrel()
+        .args(["mission", "report", &m.id, "--http", &server.http, "--out"])
+        .arg(&out)
+        .env("KESTREL_TOKEN", &server.tokens.viewer)
+        .output()
+        .unwrap();
+    let said = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{said}");
+    let all_views: usize = flagged.iter().map(|f| f["views"].as_array().unwrap().len()).sum();
+    let images: Vec<_> = std::fs::read_dir(out.join("images")).unwrap().flatten().collect();
+    assert_eq!(images.len(), all_views, "{said}");
+    for i in &images {
+        assert_eq!(&std::fs::read(i.path()).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert_eq!(html.matches("<img src=\"images/").count(), all_views);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(json, report);
+}
