@@ -32,8 +32,8 @@ pub fn cache_dir() -> Option<PathBuf> {
 
 /// The folder `<cache>/<set>-<hash>/` holding `files`, written the first time a process asks
 /// (atomically: a whole folder or none, so processes racing to unpack agree). The hash covers
-/// every name and byte, so a binary with other files gets another folder and an existing folder
-/// is trusted as long as each file has its length. If the cache cannot be written the system's
+/// every name and byte, so a binary with other files gets another folder, and an existing folder
+/// is used only if every file in it has exactly the embedded bytes. If the cache cannot be written the system's
 /// temporary folder is tried; if that fails too the error is logged and the cache path returned,
 /// so the reader's own error names the missing file.
 pub fn unpacked(set: &str, files: &[File]) -> PathBuf {
@@ -66,39 +66,58 @@ fn digest(files: &[File]) -> String {
     hash.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect()
 }
 
-/// Whether `dir` holds every file at its length.
+/// Whether `dir` holds every file with exactly its bytes (read back and compared: a folder in a
+/// shared temporary directory could hold anyone's files of the right length).
 fn complete(dir: &Path, files: &[File]) -> bool {
-    files.iter().all(|(name, bytes)| std::fs::metadata(dir.join(name)).is_ok_and(|m| m.len() == bytes.len() as u64))
+    files.iter().all(|(name, bytes)| std::fs::read(dir.join(name)).is_ok_and(|b| b == *bytes))
 }
 
 /// Writes `files` into a fresh sibling of `dir` and renames it into place, unless `dir` is
-/// already complete.
+/// already complete. A complete folder is never removed, so a process reading it while another
+/// unpacks is safe; an incomplete one is first renamed aside (atomically), then deleted.
 fn unpack_into(root: &Path, dir: &Path, files: &[File]) -> std::io::Result<()> {
     if complete(dir, files) {
         return Ok(());
     }
-    std::fs::create_dir_all(root)?;
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
-    let staging = root.join(format!(".unpacking-{}-{nanos}", std::process::id()));
-    let result = write_all(&staging, files).and_then(|()| {
-        if dir.exists() {
-            // An incomplete folder (a file cut short or deleted) is replaced whole.
-            std::fs::remove_dir_all(dir)?;
+    create_private_dir(root)?;
+    let unique = || {
+        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+        format!("{}-{nanos}", std::process::id())
+    };
+    let staging = root.join(format!(".unpacking-{}", unique()));
+    if let Err(e) = write_all(&staging, files) {
+        let _ = std::fs::remove_dir_all(&staging);
+        return Err(e);
+    }
+    for _ in 0..3 {
+        if std::fs::rename(&staging, dir).is_ok() {
+            return Ok(());
         }
-        std::fs::rename(&staging, dir)
-    });
-    match result {
-        Ok(()) => Ok(()),
-        // Another process put a complete folder there first.
-        Err(_) if complete(dir, files) => {
+        // Something is there: another process's complete folder (keep it), or a damaged one.
+        if complete(dir, files) {
             let _ = std::fs::remove_dir_all(&staging);
-            Ok(())
+            return Ok(());
         }
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&staging);
-            Err(e)
+        let stale = root.join(format!(".stale-{}", unique()));
+        if std::fs::rename(dir, &stale).is_ok() {
+            let _ = std::fs::remove_dir_all(&stale);
         }
     }
+    let _ = std::fs::remove_dir_all(&staging);
+    if complete(dir, files) {
+        Ok(())
+    } else {
+        Err(std::io::Error::other(format!("could not put {} in place", dir.display())))
+    }
+}
+
+/// Creates `root` readable and writable by this user only (it may sit in a shared /tmp).
+fn create_private_dir(root: &Path) -> std::io::Result<()> {
+    let mut builder = std::fs::DirBuilder::new();
+    builder.recursive(true);
+    #[cfg(unix)]
+    std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
+    builder.create(root)
 }
 
 fn write_all(staging: &Path, files: &[File]) -> std::io::Result<()> {
@@ -138,6 +157,42 @@ mod tests {
         // No staging folder is left behind.
         let left: Vec<_> = std::fs::read_dir(&root).expect("root").flatten().map(|e| e.file_name()).collect();
         assert_eq!(left.len(), 1, "{left:?}");
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn processes_racing_to_unpack_all_get_a_complete_folder_and_none_is_pulled_away() {
+        let root = root("race");
+        let dir = root.join(format!("set-{}", digest(SET)));
+        let handles: Vec<_> = (0..8)
+            .map(|_| {
+                let (root, dir) = (root.clone(), dir.clone());
+                std::thread::spawn(move || {
+                    for _ in 0..20 {
+                        unpack_into(&root, &dir, SET).expect("unpacks");
+                        // What one racer was told is there stays there while the others go on.
+                        assert!(complete(&dir, SET));
+                    }
+                })
+            })
+            .collect();
+        for h in handles {
+            h.join().expect("no racer failed");
+        }
+        let left: Vec<_> = std::fs::read_dir(&root).expect("root").flatten().map(|e| e.file_name()).collect();
+        assert_eq!(left.len(), 1, "{left:?}");
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn a_file_of_the_right_length_but_other_bytes_is_replaced() {
+        let root = root("forged");
+        let dir = root.join(format!("set-{}", digest(SET)));
+        unpack_into(&root, &dir, SET).expect("unpacks");
+        std::fs::write(dir.join("a.txt"), b"ALPHA").expect("forge");
+        assert!(!complete(&dir, SET));
+        unpack_into(&root, &dir, SET).expect("repairs");
+        assert_eq!(std::fs::read(dir.join("a.txt")).expect("a"), b"alpha");
         let _ = std::fs::remove_dir_all(&root);
     }
 

@@ -103,12 +103,14 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let model = args.screener.model()?;
     let interval = args.step_interval_ms.to_string();
 
-    let mut server = spawn(
-        &["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0", "--step-interval-ms", &interval],
-        &[],
-        &args.dir.join("server.log"),
-        Stdio::piped(),
-    )?;
+    let mut serve_args = vec!["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"];
+    serve_args.extend(["--step-interval-ms", &interval]);
+    let model_arg = model.as_ref().map(|m| m.to_str().context("a model path that is UTF-8")).transpose()?;
+    if let Some(m) = model_arg {
+        // U0 screens the fine views it receives with the same detector, as `kestrel eval --screener onnx` does.
+        serve_args.extend(["--screener", "onnx", "--model", m]);
+    }
+    let mut server = spawn(&serve_args, &[], &args.dir.join("server.log"), Stdio::piped())?;
     let stdout = server.stdout.take().context("no stdout from the server")?;
     let mut line = String::new();
     tokio::time::timeout(Duration::from_secs(30), BufReader::new(stdout).read_line(&mut line))
@@ -124,8 +126,8 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         let name = format!("worker-{k}");
         let log = args.dir.join(format!("{name}.log"));
         let mut worker_args = vec!["worker", "--server", &grpc_url, "--uavs", &per_worker, "--name", &name];
-        if let Some(m) = &model {
-            worker_args.extend(["--screener", "onnx", "--model", m.to_str().context("a model path that is UTF-8")?]);
+        if let Some(m) = model_arg {
+            worker_args.extend(["--screener", "onnx", "--model", m]);
         }
         workers.push(spawn(
             &worker_args,

@@ -74,10 +74,11 @@ struct Row {
     element: usize,
     band: u32,
     sector: u32,
-    /// The defect class scored highest (for a defect, over all its detections).
-    class: &'static str,
+    /// The defect class scored highest (for a defect, over all its detections; empty when none
+    /// of its detections is stored, as in the no-screening ablation).
+    class: Option<&'static str>,
     /// That class's confidence.
-    confidence: f64,
+    confidence: Option<f64>,
     /// c_coarse (eq 10): the detection's, or the element's highest.
     c_coarse: f64,
     /// Image quality of the detection; for a defect, Q_final (eq 12).
@@ -108,7 +109,7 @@ struct Place {
 
 impl Row {
     /// A row of `kind` at `place` with its class and confidence; the rest empty or zero.
-    fn at(kind: &'static str, id: String, place: &Place, (class, confidence): (&'static str, f64)) -> Row {
+    fn at(kind: &'static str, id: String, place: &Place, top: Option<(&'static str, f64)>) -> Row {
         Row {
             kind,
             id,
@@ -118,8 +119,8 @@ impl Row {
             element: 0,
             band: place.band,
             sector: place.sector,
-            class,
-            confidence,
+            class: top.map(|t| t.0),
+            confidence: top.map(|t| t.1),
             c_coarse: 0.0,
             quality: 0.0,
             weight: None,
@@ -208,7 +209,7 @@ async fn rows(rest: &Rest, id: &str, origin: Option<GeoOrigin>) -> Result<(Missi
 
     let mut rows = Vec::new();
     for e in elements.elements.iter().filter(|e| e.suspected) {
-        let (class, confidence) = top_class(best.get(&(e.task, e.element)).unwrap_or(&[0.0; 4]));
+        let top = best.get(&(e.task, e.element)).map(top_class);
         let task = fine.get(&(e.task, e.element));
         rows.push(
             Row {
@@ -216,12 +217,7 @@ async fn rows(rest: &Rest, id: &str, origin: Option<GeoOrigin>) -> Result<(Missi
                 element_class: Some(e.class.clone()),
                 fine_views: task.map(|t| t.views_done),
                 fine_status: task.map(|t| t.status.clone()),
-                ..Row::at(
-                    "defect",
-                    format!("{}-{}", e.task, e.element),
-                    &place(e.task, e.element)?,
-                    (class, confidence),
-                )
+                ..Row::at("defect", format!("{}-{}", e.task, e.element), &place(e.task, e.element)?, top)
             }
             .scored(e.c_coarse, e.q_final, e.task, e.element),
         );
@@ -231,7 +227,7 @@ async fn rows(rest: &Rest, id: &str, origin: Option<GeoOrigin>) -> Result<(Missi
             Row {
                 step: Some(d.step),
                 uav: Some(d.uav),
-                ..Row::at("detection", d.id.to_string(), &place(d.task, d.element)?, top_class(&d.scores))
+                ..Row::at("detection", d.id.to_string(), &place(d.task, d.element)?, Some(top_class(&d.scores)))
             }
             .scored(d.c_coarse, d.quality, d.task, d.element),
         );

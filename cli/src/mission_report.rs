@@ -1,8 +1,8 @@
 //! `kestrel mission report ID --out DIR`: U0's mission report (`GET /missions/{id}/report`) as
-//! `report.json` and `report.html`, with each accepted fine view re-rendered as the real screener
-//! renders it (the element's scene, the view's quality and direction, the noise seed U0 screened
-//! it with) under `images/`, the planted defect's box in green and the shipped detector's
-//! detections in red.
+//! `report.json` and `report.html`, with each accepted fine view rendered as the real screener
+//! renders it (the element's scene, the view's quality and direction, and the seed U0 screened it
+//! with: the very image U0 scored when it runs the detector, `kestrel serve --screener onnx`)
+//! under `images/`, the planted defect's box in green and the detector's detections in red.
 
 use std::path::{Path, PathBuf};
 

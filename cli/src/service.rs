@@ -22,6 +22,10 @@ pub struct ServeArgs {
     /// SQLite database file (created if missing).
     #[arg(long, default_value = "kestrel.db")]
     db: PathBuf,
+    /// What U0 itself screens received fine views and uploads with (workers screen on board
+    /// with their own `--screener`).
+    #[command(flatten)]
+    screener: crate::screener::ScreenerChoice,
     /// REST address (port 0 picks a free one).
     #[arg(long, default_value = "127.0.0.1:8080")]
     http: SocketAddr,
@@ -77,6 +81,16 @@ pub struct ServeArgs {
 }
 
 /// Runs U0 until interrupted. Prints one line `listening http=ADDR grpc=ADDR` once ready.
+/// U0's screener from `--screener`: the detector is loaded once here, so a bad model is refused at
+/// start, and again for each mission (each holds its own ONNX Runtime session).
+fn screener_source(choice: &crate::screener::ScreenerChoice) -> Result<kestrel_server::ScreenerSource> {
+    let model = choice.model()?;
+    kestrel_screener::onnx_screener::load_or_surrogate(model.as_deref())?;
+    Ok(kestrel_server::ScreenerSource(std::sync::Arc::new(move || {
+        kestrel_screener::onnx_screener::load_or_surrogate(model.as_deref()).map_err(|e| e.to_string())
+    })))
+}
+
 pub async fn serve(args: ServeArgs) -> Result<()> {
     let tls = match (&args.tls_cert, &args.tls_key) {
         (Some(cert), Some(key)) => Some(kestrel_server::TlsIdentity {
@@ -107,6 +121,7 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
             request: Duration::from_millis(args.http_request_timeout_ms),
         },
         snapshot_every: args.snapshot_every,
+        screener: screener_source(&args.screener)?,
     };
     let running = kestrel_server::start(config).await?;
     output::print(&format!("listening http={} grpc={}\n", running.http, running.grpc))?;

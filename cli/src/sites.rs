@@ -129,6 +129,17 @@ mod tests {
     }
 
     #[test]
+    fn an_origin_that_leaves_a_site_outside_the_space_is_refused_naming_the_site() {
+        // North-east of every site: they all get negative local coordinates.
+        let origin = GeoOrigin { lat_deg: 47.39, lon_deg: 8.56, alt_m: 400.0 };
+        let err = mission(Preset::Small, 4, SITES, Some(origin)).expect_err("refused").to_string();
+        assert!(err.contains("task_points[0].center"), "{err}");
+        // One south-west of them works, and is the spec's origin.
+        let origin = GeoOrigin { lat_deg: 47.37, lon_deg: 8.53, alt_m: -100.0 };
+        assert_eq!(mission(Preset::Small, 4, SITES, Some(origin)).expect("a mission").origin, Some(origin));
+    }
+
+    #[test]
     fn a_bad_feature_is_named() {
         let line = r#"{"type": "FeatureCollection", "features": [
             {"type": "Feature", "geometry": {"type": "Point", "coordinates": [8.5, 47.3]}},

@@ -2,7 +2,10 @@
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
+
+use kestrel_core::screening::Screener;
 
 /// What one token, and U0 as a whole, may ask for at once; each refused with 429 /
 /// RESOURCE_EXHAUSTED and a message that names the limit.
@@ -27,6 +30,30 @@ impl Default for Limits {
             running_elements: 2_000_000,
             requests_per_second: 200,
         }
+    }
+}
+
+/// Makes the screener U0 screens fine views and uploads with, one per mission (the calibrated
+/// surrogate unless told otherwise; the CLI passes the ONNX detector for `--screener onnx`).
+#[derive(Clone)]
+pub struct ScreenerSource(pub Arc<dyn Fn() -> Result<Box<dyn Screener>, String> + Send + Sync>);
+
+impl ScreenerSource {
+    /// A new screener, or why there is none.
+    pub fn make(&self) -> Result<Box<dyn Screener>, String> {
+        (self.0)()
+    }
+}
+
+impl Default for ScreenerSource {
+    fn default() -> Self {
+        ScreenerSource(Arc::new(|| Ok(Box::new(kestrel_core::surrogate::CalibratedSurrogate::embedded()))))
+    }
+}
+
+impl std::fmt::Debug for ScreenerSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ScreenerSource")
     }
 }
 
@@ -62,6 +89,8 @@ pub struct ServerConfig {
     /// steps and at its end; detections and progress go in every step. A restarted U0 replays the
     /// steps since the last snapshot; 1 replays nothing and keeps every view current.
     pub snapshot_every: u32,
+    /// What U0 screens fine views and uploads with.
+    pub screener: ScreenerSource,
 }
 
 impl Default for ServerConfig {
@@ -80,6 +109,7 @@ impl Default for ServerConfig {
             max_body_bytes: 4 * 1024 * 1024,
             max_message_bytes: 16 * 1024 * 1024,
             snapshot_every: 1,
+            screener: ScreenerSource::default(),
         }
     }
 }

@@ -52,7 +52,7 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
 
-pub use config::{Limits, ServerConfig};
+pub use config::{Limits, ScreenerSource, ServerConfig};
 pub use listen::HttpTimeouts;
 pub use store::StoreError;
 pub use tls::{TlsError, TlsIdentity};
@@ -125,8 +125,14 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         snapshot_every: config.snapshot_every,
         step_interval: config.step_interval,
     };
-    let missions =
-        Arc::new(missions::Missions::new(store.clone(), registry.clone(), pace, config.limits, telemetry.clone()));
+    let missions = Arc::new(missions::Missions::new(
+        store.clone(),
+        registry.clone(),
+        pace,
+        config.limits,
+        telemetry.clone(),
+        config.screener.clone(),
+    ));
     let jobs =
         Arc::new(jobs::Jobs::new(store.clone(), registry.clone(), config.limits.jobs_per_token, telemetry.clone()));
     let auth = auth::Auth::load(store.clone(), config.limits.requests_per_second).await?;

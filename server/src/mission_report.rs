@@ -24,7 +24,8 @@ pub struct FineView {
     pub incidence_deg: f64,
     /// The camera's direction in the element's tangent frame [normal, east, up].
     pub view_local: [f64; 3],
-    /// Seed of U0's screening of it: re-renders the image U0 screened.
+    /// Seed of U0's screening of it; with the real detector at U0 (`kestrel serve --screener
+    /// onnx`) it re-renders exactly the image U0 scored.
     pub seed: u64,
 }
 
@@ -101,10 +102,11 @@ pub struct FlaggedElement {
     pub sector: u32,
     /// The class planted there, or none: a false alarm.
     pub planted: Option<String>,
-    /// The class its detections scored highest.
-    pub identified: String,
+    /// The class its detections scored highest; none when no detection of it is stored (the
+    /// no-screening ablation flags from uploads, not screenings).
+    pub identified: Option<String>,
     /// That class's highest confidence.
-    pub confidence: f64,
+    pub confidence: Option<f64>,
     /// Highest c_coarse (eq 10).
     pub c_coarse: f64,
     /// Q_final (eq 12).
@@ -179,8 +181,7 @@ pub(crate) fn build(inputs: &Inputs<'_>) -> MissionReport {
     for e in elements.iter().filter(|e| e.suspected) {
         let key = (e.task as u32, e.element as u32);
         flagged_set.insert(key);
-        let s = scores.get(&key).copied().unwrap_or([0.0; 4]);
-        let k = kestrel_core::screening::top_class(&s);
+        let top = scores.get(&key).map(|s| (kestrel_core::screening::top_class(s), s));
         let id = grids.get(key.0 as usize).filter(|g| (key.1 as usize) < g.len()).map(|g| g.id(key.1 as usize));
         let task = fine.get(&key);
         flagged.push(FlaggedElement {
@@ -189,8 +190,8 @@ pub(crate) fn build(inputs: &Inputs<'_>) -> MissionReport {
             band: id.map_or(0, |i| i.band),
             sector: id.map_or(0, |i| i.sector),
             planted: planted.get(&key).map(|c| c.name().to_string()),
-            identified: k.name().to_string(),
-            confidence: s[k.index()],
+            identified: top.map(|(k, _)| k.name().to_string()),
+            confidence: top.map(|(k, s)| s[k.index()]),
             c_coarse: e.c_coarse,
             q_final: e.q_final,
             fine_status: task.map(|t| t.status.clone()),
@@ -316,8 +317,8 @@ pub fn html(report: &MissionReport, image: &dyn Fn(&FlaggedElement, usize) -> Op
             f.band,
             f.sector,
             f.planted.as_deref().map_or("none (false alarm)".to_string(), esc),
-            esc(&f.identified),
-            num(f.confidence),
+            f.identified.as_deref().map_or("—".to_string(), esc),
+            f.confidence.map_or(String::new(), num),
             num(f.c_coarse),
             num(f.q_final),
             f.fine_status.as_deref().map_or("—".to_string(), esc),

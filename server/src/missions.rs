@@ -54,6 +54,8 @@ pub struct Missions {
     /// Where the runners count what their steps did.
     telemetry: Arc<crate::telemetry::Telemetry>,
     runners: Mutex<HashMap<String, Handle>>,
+    /// What each mission's environment screens fine views and uploads with.
+    screener: crate::config::ScreenerSource,
 }
 
 /// A mission spec from JSON; errors name the field under `prefix` (the request field holding it).
@@ -86,8 +88,10 @@ impl Missions {
         pace: crate::runner::Pace,
         limits: crate::config::Limits,
         telemetry: Arc<crate::telemetry::Telemetry>,
+        screener: crate::config::ScreenerSource,
     ) -> Self {
         Missions {
+            screener,
             telemetry,
             store,
             registry,
@@ -118,7 +122,8 @@ impl Missions {
                 ),
             ));
         }
-        let mut env = Environment::new(req.spec.clone(), options)?;
+        let mut env = Environment::new(req.spec.clone(), options)?
+            .with_screener(self.screener.make().map_err(|e| ApiError::internal(format!("U0's screener: {e}")))?);
         env.reset(req.seed);
         let elements_now: u64 = self.runners().values().map(|h| h.elements).sum();
         let asked = env.element_reports().count() as u64;
@@ -225,10 +230,13 @@ impl Missions {
                 match snapshot {
                     Some(s) => {
                         let snap: EnvSnapshot = serde_json::from_str(&s).map_err(|e| e.to_string())?;
-                        Ok((policy, Environment::restore(spec, options, snap).map_err(|e| e.to_string())?))
+                        let env = Environment::restore(spec, options, snap).map_err(|e| e.to_string())?;
+                        Ok((policy, env.with_screener(self.screener.make()?)))
                     }
                     None => {
-                        let mut env = Environment::new(spec, options).map_err(|e| e.to_string())?;
+                        let mut env = Environment::new(spec, options)
+                            .map_err(|e| e.to_string())?
+                            .with_screener(self.screener.make()?);
                         env.reset(rec.seed as u64);
                         Ok((policy, env))
                     }

@@ -581,9 +581,18 @@ async fn mission_report(
     let accept = headers.get(axum::http::header::ACCEPT).and_then(|v| v.to_str().ok()).unwrap_or("");
     let wants_html = accept.contains("text/html") && !accept.contains("application/json");
     match p.format.unwrap_or(if wants_html { ReportFormat::Html } else { ReportFormat::Json }) {
-        ReportFormat::Json => Ok(Json(report).into_response()),
+        ReportFormat::Json => Ok(([(axum::http::header::VARY, "Accept")], Json(report)).into_response()),
+        // Served beside the dashboard, whose token a script could read: no script may run here.
         ReportFormat::Html => Ok((
-            [(axum::http::header::CONTENT_TYPE, "text/html; charset=utf-8")],
+            [
+                (axum::http::header::CONTENT_TYPE, "text/html; charset=utf-8"),
+                (
+                    axum::http::header::CONTENT_SECURITY_POLICY,
+                    "default-src 'none'; style-src 'unsafe-inline'; img-src 'self' data:",
+                ),
+                (axum::http::header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+                (axum::http::header::VARY, "Accept"),
+            ],
             crate::mission_report::html(&report, &|_, _| None),
         )
             .into_response()),

@@ -201,9 +201,13 @@ impl Runner {
             };
             self.env.finish_step(&screened)?;
             self.commit().await?;
-            tokio::select! {
-                () = paced => {}
-                () = self.cancel.cancelled() => return Ok(Ending::Cancelled),
+            // The last step flown ends the mission at once; a paced one waits out its interval,
+            // and a cancel during the wait stops it there.
+            if !self.env.done() && !self.pace.step_interval.is_zero() {
+                tokio::select! {
+                    () = paced => {}
+                    () = self.cancel.cancelled() => return Ok(Ending::Cancelled),
+                }
             }
         }
     }

@@ -101,6 +101,17 @@ async fn geojson_sites_fly_and_export_as_geojson_and_csv_that_peers_read() {
 
     // A mission without an origin: CSV without WGS84 columns filled, GeoJSON refused with the fix.
     let plain = submit(&rest, "small", 6, false).await;
+    wait_for(&rest, &plain.id, Duration::from_secs(60), |m| m.detections > 0).await;
+    let o = kestrel()
+        .args(["mission", "export", &plain.id, "--format", "csv", "--http", &server.http])
+        .env("KESTREL_TOKEN", &server.tokens.viewer)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let mut reader = csv::Reader::from_reader(o.stdout.as_slice());
+    let lat = reader.headers().unwrap().iter().position(|h| h == "lat_deg").unwrap();
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    assert!(!rows.is_empty() && rows.iter().all(|r| r[lat].is_empty()), "no WGS84 without an origin");
     let o = kestrel()
         .args(["mission", "export", &plain.id, "--format", "geojson", "--http", &server.http])
         .env("KESTREL_TOKEN", &server.tokens.viewer)

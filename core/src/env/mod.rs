@@ -247,6 +247,13 @@ impl Environment {
         Self::with_parts(spec, options, Box::new(CalibratedSurrogate::embedded()), Box::new(NearestFirst))
     }
 
+    /// The same environment screening with `screener` (U0's own screening of fine views and
+    /// uploads; the on-board screenings come from outside in a split step).
+    pub fn with_screener(mut self, screener: Box<dyn Screener>) -> Self {
+        self.screener = screener;
+        self
+    }
+
     /// Gives back the screener, so the next environment can use it.
     pub fn into_screener(self) -> Box<dyn Screener> {
         self.screener

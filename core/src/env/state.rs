@@ -220,7 +220,8 @@ pub struct AcceptedView {
     pub quality: f64,
     /// The camera's direction in the element's tangent frame (x along the outward normal).
     pub view_local: Vec3,
-    /// The seed of U0's screening of it, which re-renders the image U0 screened.
+    /// The seed of U0's screening of it: with the real detector at U0 it re-renders exactly the
+    /// image U0 scored (the surrogate renders nothing).
     pub seed: u64,
 }
 

@@ -56,7 +56,9 @@ const TOKEN_KEY = "kestrel-token";
 function takeTokenFromAddress() {
   const m = location.hash.match(/[?&]token=([^&]+)/);
   if (m) {
-    sessionStorage.setItem(TOKEN_KEY, decodeURIComponent(m[1]));
+    let token = m[1];
+    try { token = decodeURIComponent(token); } catch { /* kept as written */ }
+    sessionStorage.setItem(TOKEN_KEY, token);
     history.replaceState(null, "", location.pathname + location.hash.replace(/[?&]token=[^&]+/, ""));
   }
 }
@@ -87,6 +89,7 @@ function poll(tick, alive) {
       setStatus(`updated ${new Date().toLocaleTimeString()}`);
       polled();
     } catch (e) {
+      if (!alive()) return;
       if (e instanceof NeedToken) return tokenForm(e.message);
       setStatus(e.message, true);
     }
@@ -147,7 +150,8 @@ function missionsView(view, alive) {
   }, alive);
 }
 
-function missionView(view, alive, id) {
+function missionView(view, alive, raw) {
+  const id = encodeURIComponent(raw);
   const head = h("div"), map = h("div", { class: "panel" }), side = h("div"), metrics = h("div");
   view.replaceChildren(h("p", {}, h("a", { href: "#/" }, "← missions")), head, h("div", { class: "row" }, map, side), metrics);
   let spec = null, elements = [], n = 0;
@@ -179,7 +183,7 @@ function missionView(view, alive, id) {
       h("h3", {}, `In flight (${active.length} fine tasks held by UAVs, ${offers.length} offered to neighbours)`),
       h("div", { class: "scroll" }, table(["task", "point", "element", "views done", "U_coop", "offered by", "deadline"],
         active.map((t) => [t.id, t.task, t.element, t.views_done, t.cooperators.map((u) => `U${u + 1}`).join(", "), t.offered_by === null || t.offered_by === undefined ? "—" : `U${t.offered_by + 1}`, t.deadline]))),
-      h("p", { class: "muted" }, `${ended.filter((t) => t.status === "done").length} done, ${ended.filter((t) => t.status === "expired").length} expired · the report: kestrel mission report ${id}, or GET /missions/${id}/report?format=html`),
+      h("p", { class: "muted" }, `${ended.filter((t) => t.status === "done").length} done, ${ended.filter((t) => t.status === "expired").length} expired · the mission report: kestrel mission report ${raw}`),
       h("h3", {}, "UAVs"),
       table(["UAV", "x", "y", "z", "energy", "assignment", "worker"], uavs.map((u) => [`U${u.uav + 1}`, u.position[0], u.position[1], u.position[2], u.energy, u.assignment, u.worker ?? "—"])));
     metrics.replaceChildren(h("h3", {}, m.status === "running" ? "Metrics so far" : "Metrics"),
@@ -219,7 +223,8 @@ const GRID_MODES = {
   q_final: ["Q_final, delivered image quality (eq 12)", (e) => ramp(e.q_final)],
 };
 
-function sphereView(view, alive, id, j) {
+function sphereView(view, alive, raw, j) {
+  const id = encodeURIComponent(raw);
   let mode = "weight";
   const select = h("select", { on: { change: (ev) => { mode = ev.target.value; draw(); } } },
     Object.entries(GRID_MODES).map(([k, [label]]) => h("option", { value: k }, label)));
@@ -294,7 +299,8 @@ function chart(name, label, points) {
   return g;
 }
 
-function jobView(view, alive, id) {
+function jobView(view, alive, raw) {
+  const id = encodeURIComponent(raw);
   const head = h("div"), charts = h("div", { class: "row" }), results = h("div");
   view.replaceChildren(h("p", {}, h("a", { href: "#/jobs" }, "← jobs")), head, charts, results);
   const series = new Map();
@@ -343,9 +349,9 @@ function route() {
   const view = document.getElementById("view");
   const path = location.hash.replace(/^#/, "").split("?")[0] || "/";
   let m;
-  if ((m = path.match(/^\/missions\/([^/]+)\/tasks\/(\d+)$/))) sphereView(view, alive, m[1], Number(m[2]));
-  else if ((m = path.match(/^\/missions\/([^/]+)$/))) missionView(view, alive, m[1]);
-  else if ((m = path.match(/^\/jobs\/([^/]+)$/))) jobView(view, alive, m[1]);
+  if ((m = path.match(/^\/missions\/([A-Za-z0-9_-]+)\/tasks\/(\d+)$/))) sphereView(view, alive, m[1], Number(m[2]));
+  else if ((m = path.match(/^\/missions\/([A-Za-z0-9_-]+)$/))) missionView(view, alive, m[1]);
+  else if ((m = path.match(/^\/jobs\/([A-Za-z0-9_-]+)$/))) jobView(view, alive, m[1]);
   else if (path === "/jobs") jobsView(view, alive);
   else missionsView(view, alive);
 }
