@@ -179,6 +179,17 @@ impl MissionSpec {
             inside(&f("center"), &t.center, &self.space.size)?;
             positive(&f("radius"), t.radius)?;
             non_negative(&f("volume"), t.volume)?;
+            // U0 sits at the base: no inspection sphere may enclose it.
+            let gap = (t.center - self.base).norm() - t.radius;
+            if gap < self.min_separation {
+                return Err(SpecError::new(
+                    f("center"),
+                    format!(
+                        "its sphere (radius {}) comes within {gap:.1} of the base, closer than min_separation {}",
+                        t.radius, self.min_separation
+                    ),
+                ));
+            }
             if t.bands == 0 {
                 return Err(SpecError::new(f("bands"), "must be at least 1"));
             }

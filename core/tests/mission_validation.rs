@@ -40,6 +40,9 @@ fn each_bad_field_is_named() {
         ("task_points[0].center.x", Box::new(|v| v["task_points"][0]["center"][0] = json!(1e9))),
         ("uavs[1].start.z", Box::new(|v| v["uavs"][1]["start"][2] = json!(-5.0))),
         ("uavs", Box::new(|v| v["uavs"] = json!([]))),
+        // A task point whose sphere encloses the base, where U0 is.
+        ("task_points[1].center", Box::new(|v| v["task_points"][1]["center"] = v["base"].clone())),
+        ("origin.lat_deg", Box::new(|v| v["origin"] = json!({ "lat_deg": 91.0, "lon_deg": 8.5, "alt_m": 400.0 }))),
         ("screening.threshold_low", Box::new(|v| v["screening"]["threshold_low"] = json!(1.5))),
         ("screening.threshold_high", Box::new(|v| v["screening"]["threshold_high"] = json!(-0.1))),
         ("task_points[0].bands", Box::new(|v| v["task_points"][0]["bands"] = json!(0))),
