@@ -1,17 +1,17 @@
 //! `kestrel mission export`: a mission's detections and its suspected defects as GeoJSON (RFC
 //! 7946: WGS84 longitude, latitude and height, for QGIS, geopandas or a web map) or CSV (one row
 //! each, local and, with an origin, geographic coordinates). Everything comes from U0's public
-//! REST API (`/spec`, `/elements`, `/tasks`, `/detections`), so any client can build the same.
+//! REST API (`/spec`, `/report` for the flagged elements, `/detections`), so any client can build
+//! the same.
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use kestrel_client::Rest;
 use kestrel_core::MissionSpec;
-use kestrel_core::defect::DefectClass;
 use kestrel_core::geo::GeoOrigin;
 use kestrel_core::sphere::SphereGrid;
+use kestrel_server::mission_report::MissionReport;
 use serde::{Deserialize, Serialize};
 
 /// What `--format` writes.
@@ -21,27 +21,6 @@ pub enum Format {
     Geojson,
     /// CSV, one row per defect and per detection.
     Csv,
-}
-
-/// One surface element as `GET /missions/{id}/elements` gives it.
-#[derive(Deserialize)]
-struct Element {
-    task: usize,
-    element: usize,
-    class: String,
-    weight: f64,
-    c_coarse: f64,
-    q_final: f64,
-    suspected: bool,
-}
-
-/// One fine task as `GET /missions/{id}/tasks` gives it.
-#[derive(Deserialize)]
-struct FineTask {
-    task: usize,
-    element: usize,
-    status: String,
-    views_done: u32,
 }
 
 /// One detection as `GET /missions/{id}/detections` gives it.
@@ -76,7 +55,7 @@ struct Row {
     sector: u32,
     /// The defect class scored highest (for a defect, over all its detections; empty when none
     /// of its detections is stored, as in the no-screening ablation).
-    class: Option<&'static str>,
+    class: Option<String>,
     /// That class's confidence.
     confidence: Option<f64>,
     /// c_coarse (eq 10): the detection's, or the element's highest.
@@ -108,19 +87,19 @@ struct Place {
 }
 
 impl Row {
-    /// A row of `kind` at `place` with its class and confidence; the rest empty or zero.
-    fn at(kind: &'static str, id: String, place: &Place, top: Option<(&'static str, f64)>) -> Row {
+    /// A row of `kind` for element `element` of task point `task`, at `place`; the rest empty or zero.
+    fn at(kind: &'static str, id: String, task: usize, element: usize, place: &Place) -> Row {
         Row {
             kind,
             id,
             step: None,
             uav: None,
-            task: 0,
-            element: 0,
+            task,
+            element,
             band: place.band,
             sector: place.sector,
-            class: top.map(|t| t.0),
-            confidence: top.map(|t| t.1),
+            class: None,
+            confidence: None,
             c_coarse: 0.0,
             quality: 0.0,
             weight: None,
@@ -135,17 +114,12 @@ impl Row {
             alt_m: place.geo.map(|g| g.alt_m),
         }
     }
-
-    /// With its task point, element, c_coarse and quality.
-    fn scored(self, c_coarse: f64, quality: f64, task: usize, element: usize) -> Row {
-        Row { c_coarse, quality, task, element, ..self }
-    }
 }
 
-/// The highest-scoring class and its score.
-fn top_class(scores: &[f64; 4]) -> (&'static str, f64) {
-    let (k, s) = scores.iter().enumerate().fold((0, f64::MIN), |best, (k, &s)| if s > best.1 { (k, s) } else { best });
-    (DefectClass::ALL[k].name(), s)
+/// Mission `id`'s spec, as U0 flies it (`GET /missions/{id}/spec`).
+pub(crate) async fn mission_spec(rest: &Rest, id: &str) -> Result<MissionSpec> {
+    serde_json::from_value(rest.get_json(&format!("/missions/{id}/spec")).await?)
+        .context("U0's mission spec does not parse")
 }
 
 /// Every page of a mission's detections.
@@ -171,20 +145,10 @@ async fn detections(rest: &Rest, id: &str) -> Result<Vec<Detection>> {
 
 /// The rows of mission `id`: its suspected defects first, then every detection.
 async fn rows(rest: &Rest, id: &str, origin: Option<GeoOrigin>) -> Result<(MissionSpec, Vec<Row>)> {
-    let spec: MissionSpec = serde_json::from_value(rest.get_json(&format!("/missions/{id}/spec")).await?)
-        .context("U0's mission spec does not parse")?;
-    #[derive(Deserialize)]
-    struct Elements {
-        elements: Vec<Element>,
-    }
-    #[derive(Deserialize)]
-    struct Tasks {
-        tasks: Vec<FineTask>,
-    }
-    let elements: Elements = serde_json::from_value(rest.get_json(&format!("/missions/{id}/elements")).await?)
-        .context("U0's elements do not parse")?;
-    let tasks: Tasks = serde_json::from_value(rest.get_json(&format!("/missions/{id}/tasks")).await?)
-        .context("U0's fine tasks do not parse")?;
+    let spec = mission_spec(rest, id).await?;
+    let report: MissionReport =
+        serde_json::from_value(rest.get_json(&format!("/missions/{id}/report?format=json")).await?)
+            .context("U0's mission report does not parse")?;
     let detections = detections(rest, id).await?;
 
     let origin = origin.or(spec.origin);
@@ -197,40 +161,32 @@ async fn rows(rest: &Rest, id: &str, origin: Option<GeoOrigin>) -> Result<(Missi
         Ok(Place { band: id.band, sector: id.sector, local, geo: origin.map(|o| o.to_geodetic(&local)) })
     };
 
-    // Per element, the highest score of each class over its detections.
-    let mut best: HashMap<(usize, usize), [f64; 4]> = HashMap::new();
-    for d in &detections {
-        let b = best.entry((d.task, d.element)).or_insert([0.0; 4]);
-        for (b, s) in b.iter_mut().zip(d.scores) {
-            *b = b.max(s);
-        }
-    }
-    let fine: HashMap<(usize, usize), &FineTask> = tasks.tasks.iter().map(|t| ((t.task, t.element), t)).collect();
-
     let mut rows = Vec::new();
-    for e in elements.elements.iter().filter(|e| e.suspected) {
-        let top = best.get(&(e.task, e.element)).map(top_class);
-        let task = fine.get(&(e.task, e.element));
-        rows.push(
-            Row {
-                weight: Some(e.weight),
-                element_class: Some(e.class.clone()),
-                fine_views: task.map(|t| t.views_done),
-                fine_status: task.map(|t| t.status.clone()),
-                ..Row::at("defect", format!("{}-{}", e.task, e.element), &place(e.task, e.element)?, top)
-            }
-            .scored(e.c_coarse, e.q_final, e.task, e.element),
-        );
+    for f in &report.flagged {
+        let (task, element) = (f.task as usize, f.element as usize);
+        rows.push(Row {
+            class: f.identified.clone(),
+            confidence: f.confidence,
+            c_coarse: f.c_coarse,
+            quality: f.q_final,
+            weight: Some(f.weight),
+            element_class: Some(f.class.clone()),
+            fine_views: f.fine_status.as_ref().map(|_| f.views.len() as u32),
+            fine_status: f.fine_status.clone(),
+            ..Row::at("defect", format!("{task}-{element}"), task, element, &place(task, element)?)
+        });
     }
     for d in &detections {
-        rows.push(
-            Row {
-                step: Some(d.step),
-                uav: Some(d.uav),
-                ..Row::at("detection", d.id.to_string(), &place(d.task, d.element)?, Some(top_class(&d.scores)))
-            }
-            .scored(d.c_coarse, d.quality, d.task, d.element),
-        );
+        let top = kestrel_core::screening::top_class(&d.scores);
+        rows.push(Row {
+            step: Some(d.step),
+            uav: Some(d.uav),
+            class: Some(top.name().to_string()),
+            confidence: Some(d.scores[top.index()]),
+            c_coarse: d.c_coarse,
+            quality: d.quality,
+            ..Row::at("detection", d.id.to_string(), d.task, d.element, &place(d.task, d.element)?)
+        });
     }
     Ok((spec, rows))
 }

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use kestrel_client::Rest;
 use kestrel_core::MissionSpec;
+use kestrel_core::mission::DefectSpec;
 use kestrel_core::screening::{Defect, ScreeningRng};
 use kestrel_core::sphere::SphereGrid;
 use kestrel_screener::detector::{Detector, DetectorOptions};
@@ -46,10 +47,7 @@ fn outline(rgb: &mut [u8], size: u32, [x0, y0, x1, y1]: [f32; 4], colour: [u8; 3
 fn defect_at(spec: &MissionSpec, grids: &[SphereGrid], task: u32, element: u32) -> Option<Defect> {
     let t = spec.task_points.get(task as usize)?;
     let id = grids.get(task as usize)?.id(element as usize);
-    t.defects
-        .iter()
-        .find(|d| d.element == [id.band, id.sector])
-        .map(|d| Defect { class: d.class, orientation: d.orientation_deg.unwrap_or(0.0).to_radians() })
+    t.defects.iter().find(|d| d.element == [id.band, id.sector]).map(DefectSpec::screened)
 }
 
 /// The file of view `k` of a flagged element, relative to the report folder.
@@ -106,8 +104,7 @@ fn render_views(
 pub async fn write(rest: &Rest, id: &str, dir: &Path, images: bool, model: Option<PathBuf>) -> Result<()> {
     let json = rest.get_json(&format!("/missions/{id}/report?format=json")).await?;
     let report: MissionReport = serde_json::from_value(json.clone()).context("U0's mission report does not parse")?;
-    let spec: MissionSpec = serde_json::from_value(rest.get_json(&format!("/missions/{id}/spec")).await?)
-        .context("U0's mission spec does not parse")?;
+    let spec = crate::export::mission_spec(rest, id).await?;
     std::fs::create_dir_all(dir).with_context(|| format!("--out: cannot create {}", dir.display()))?;
     std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("--out: cannot write in {}", dir.display()))?;

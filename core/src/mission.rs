@@ -126,6 +126,13 @@ pub struct DefectSpec {
     pub orientation_deg: Option<f64>,
 }
 
+impl DefectSpec {
+    /// The defect as the screeners see it: its class, and a crack's orientation in radians.
+    pub fn screened(&self) -> crate::screening::Defect {
+        crate::screening::Defect { class: self.class, orientation: self.orientation_deg.unwrap_or(0.0).to_radians() }
+    }
+}
+
 /// Importance weights of eq 6.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

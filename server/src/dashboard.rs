@@ -9,36 +9,36 @@ use axum::http::header;
 use axum::response::IntoResponse;
 use axum::routing::get;
 
-/// The page, its script and its style.
-const INDEX: &str = include_str!("dashboard/index.html");
-const APP_JS: &str = include_str!("dashboard/app.js");
-const STYLE: &str = include_str!("dashboard/style.css");
+/// Each file: its path, content type and text.
+const FILES: [(&str, &str, &str); 3] = [
+    ("/", "text/html; charset=utf-8", include_str!("dashboard/index.html")),
+    ("/ui/app.js", "text/javascript; charset=utf-8", include_str!("dashboard/app.js")),
+    ("/ui/style.css", "text/css; charset=utf-8", include_str!("dashboard/style.css")),
+];
 
 /// Only this origin's script and style, no inline script, no framing: the page renders API text
 /// as text, and this stops anything else from running if that ever slipped.
 const CSP: &str = "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; connect-src 'self'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'";
 
-fn file(content_type: &'static str, body: &'static str) -> impl IntoResponse {
-    (
-        [
-            (header::CONTENT_TYPE, content_type),
-            (header::CONTENT_SECURITY_POLICY, CSP),
-            (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
-            (header::CACHE_CONTROL, "no-cache"),
-        ],
-        body,
-    )
-}
-
 /// Whether `path` is one of the dashboard's files (open to all: they carry no data).
 pub(crate) fn serves(path: &str) -> bool {
-    matches!(path, "/" | "/ui/app.js" | "/ui/style.css")
+    FILES.iter().any(|(p, _, _)| *p == path)
 }
 
 /// The dashboard's routes.
 pub(crate) fn router<S: Clone + Send + Sync + 'static>() -> Router<S> {
-    Router::new()
-        .route("/", get(|| async { file("text/html; charset=utf-8", INDEX) }))
-        .route("/ui/app.js", get(|| async { file("text/javascript; charset=utf-8", APP_JS) }))
-        .route("/ui/style.css", get(|| async { file("text/css; charset=utf-8", STYLE) }))
+    FILES.iter().fold(Router::new(), |router, &(path, content_type, body)| {
+        router.route(
+            path,
+            get(move || async move {
+                let headers = [
+                    (header::CONTENT_TYPE, content_type),
+                    (header::CONTENT_SECURITY_POLICY, CSP),
+                    (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+                    (header::CACHE_CONTROL, "no-cache"),
+                ];
+                (headers, body).into_response()
+            }),
+        )
+    })
 }

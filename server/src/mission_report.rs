@@ -100,6 +100,10 @@ pub struct FlaggedElement {
     pub band: u32,
     /// Azimuth sector b.
     pub sector: u32,
+    /// key or normal.
+    pub class: String,
+    /// Importance weight ω (eq 6).
+    pub weight: f64,
     /// The class planted there, or none: a false alarm.
     pub planted: Option<String>,
     /// The class its detections scored highest; none when no detection of it is stored (the
@@ -189,6 +193,8 @@ pub(crate) fn build(inputs: &Inputs<'_>) -> MissionReport {
             element: key.1,
             band: id.map_or(0, |i| i.band),
             sector: id.map_or(0, |i| i.sector),
+            class: e.class.clone(),
+            weight: e.weight,
             planted: planted.get(&key).map(|c| c.name().to_string()),
             identified: top.map(|(k, _)| k.name().to_string()),
             confidence: top.map(|(k, s)| s[k.index()]),

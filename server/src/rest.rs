@@ -460,6 +460,11 @@ async fn find_mission(app: &App, id: &str) -> Result<Arc<MissionRecord>, ApiErro
     app.missions.record(id).await
 }
 
+/// Mission `id`'s spec as stored, JSON.
+async fn stored_spec(app: &App, id: &str) -> Result<String, ApiError> {
+    app.store.mission_spec(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
+}
+
 /// One mission: status, progress and metrics.
 #[utoipa::path(get, path = "/missions/{id}", params(("id" = String, Path)),
     responses((status = 200, body = MissionView), (status = 404, body = ErrorBody)))]
@@ -492,8 +497,7 @@ async fn mission_spec(
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
     let id = path_id(id)?;
-    find_mission(&app, &id).await?;
-    let spec = app.store.mission_spec(&id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
+    let spec = stored_spec(&app, &id).await?;
     Ok(([(axum::http::header::CONTENT_TYPE, "application/json")], spec).into_response())
 }
 
@@ -565,9 +569,7 @@ async fn mission_report(
     let id = path_id(id)?;
     let p = query(params)?;
     let record = find_mission(&app, &id).await?;
-    let spec_json =
-        app.store.mission_spec(&id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
-    let spec = missions::spec_from_json(&spec_json, "spec")?;
+    let spec = missions::spec_from_json(&stored_spec(&app, &id).await?, "spec")?;
     let elements = app.store.elements(&id).await?;
     let tasks = app.store.fine_tasks(&id).await?;
     let scores = app.store.element_scores(&id).await?;

@@ -190,7 +190,7 @@ impl Runner {
                 return Ok(Ending::Completed);
             }
             let step = self.env.steps();
-            let paced = tokio::time::sleep(self.pace.step_interval);
+            let paced_until = tokio::time::Instant::now() + self.pace.step_interval;
             let Some(actions) = self.collect_actions(step, n).await? else { return Ok(Ending::Cancelled) };
             self.env.begin_step(&actions)?;
             let frames: Vec<(usize, u64, Vec<ElementInView>)> =
@@ -205,7 +205,7 @@ impl Runner {
             // and a cancel during the wait stops it there.
             if !self.env.done() && !self.pace.step_interval.is_zero() {
                 tokio::select! {
-                    () = paced => {}
+                    () = tokio::time::sleep_until(paced_until) => {}
                     () = self.cancel.cancelled() => return Ok(Ending::Cancelled),
                 }
             }

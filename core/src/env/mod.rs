@@ -38,7 +38,7 @@ use crate::metrics::EpisodeMetrics;
 use crate::mission::{MissionSpec, Vec3};
 use crate::observation::{AssignmentKind, LocalObservation, MAX_NEIGHBOURS, Neighbour};
 use crate::reward;
-use crate::screening::{self, ClassScores, Defect, ElementClass, ElementInView, Screener, ScreeningRng};
+use crate::screening::{self, ClassScores, ElementClass, ElementInView, Screener, ScreeningRng};
 use crate::sphere::{self, SphereGrid};
 use crate::surrogate::CalibratedSurrogate;
 use crate::validation::SpecError;
@@ -366,8 +366,7 @@ impl Environment {
             }
             for d in &t.defects {
                 let i = start + grid.index(sphere::ElementId { band: d.element[0], sector: d.element[1] });
-                let orientation = d.orientation_deg.unwrap_or(0.0).to_radians();
-                self.elements[i].defect = Some(Defect { class: d.class, orientation });
+                self.elements[i].defect = Some(d.screened());
             }
             let survey = &mut self.surveys[j];
             survey.uncaptured.iter_mut().for_each(|w| *w = 0);
