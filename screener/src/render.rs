@@ -10,7 +10,6 @@
 use kestrel_core::defect::DefectClass;
 use kestrel_core::mission::Vec3;
 use rand::{Rng, RngCore};
-use rand_distr::{Distribution, StandardNormal};
 
 /// An RGB colour, components in [0, 1].
 type Rgb = [f32; 3];
@@ -152,31 +151,141 @@ fn round_u8(x: f32) -> u8 {
     (if x - i as f32 >= 0.5 { i + 1 } else { i }) as u8
 }
 
+/// One lattice cell of value noise: its lower corner and [`hash2`] at its four corners, in the
+/// order (ix, iy), (ix + 1, iy), (ix, iy + 1), (ix + 1, iy + 1).
+#[derive(Clone, Copy)]
+struct Cell {
+    /// Lower corner, x.
+    ix: i32,
+    /// Lower corner, y.
+    iy: i32,
+    /// The hash values at the corners.
+    corners: [f32; 4],
+}
+
+impl Cell {
+    /// No cell: i32::MIN is no cell a coordinate of the patch falls in.
+    const NONE: Cell = Cell { ix: i32::MIN, iy: i32::MIN, corners: [0.0; 4] };
+
+    /// Cell (ix, iy) of `seed`, where `self` is the cell of the same seed read last: itself when
+    /// it is the same, its right corners reused as the left ones when it is the next along x
+    /// (as a row of samples walks), hashed afresh otherwise. The values are `hash2`'s either way.
+    #[inline]
+    fn moved_to(self, ix: i32, iy: i32, seed: u64) -> Cell {
+        if self.ix == ix && self.iy == iy {
+            return self;
+        }
+        let [_, b, _, d] = self.corners;
+        let (a, c) =
+            if self.iy == iy && self.ix == ix - 1 { (b, d) } else { (hash2(ix, iy, seed), hash2(ix, iy + 1, seed)) };
+        Cell { ix, iy, corners: [a, hash2(ix + 1, iy, seed), c, hash2(ix + 1, iy + 1, seed)] }
+    }
+}
+
+/// The cell each noise seed read last, for noise evaluated point by point (the defects' noise):
+/// neighbouring pixels mostly fall in the same cell, so this skips most [`hash2`] calls.
+struct Lattice {
+    /// Direct-mapped by seed: the seed and its last cell.
+    slots: Box<[(u64, Cell); Lattice::SLOTS]>,
+}
+
+impl Lattice {
+    /// Slots; a scene reads a few dozen seeds at most, so collisions are rare.
+    const SLOTS: usize = 256;
+
+    fn new() -> Lattice {
+        Lattice { slots: Box::new([(0, Cell::NONE); Lattice::SLOTS]) }
+    }
+
+    /// The corner values of cell (ix, iy) of `seed`.
+    #[inline]
+    fn corners(&mut self, ix: i32, iy: i32, seed: u64) -> [f32; 4] {
+        let slot = &mut self.slots[(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 56) as usize % Lattice::SLOTS];
+        if slot.0 != seed {
+            *slot = (seed, Cell::NONE);
+        }
+        slot.1 = slot.1.moved_to(ix, iy, seed);
+        slot.1.corners
+    }
+}
+
 /// Value noise in [0, 1], smooth at scale 1.
-fn value_noise(x: f32, y: f32, seed: u64) -> f32 {
+fn value_noise(lattice: &mut Lattice, x: f32, y: f32, seed: u64) -> f32 {
     let (ix, iy) = (floor_i32(x), floor_i32(y));
     let (fx, fy) = (ix as f32, iy as f32);
-    let (tx, ty) = (x - fx, y - fy);
-    let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
-    let a = hash2(ix, iy, seed);
-    let b = hash2(ix + 1, iy, seed);
-    let c = hash2(ix, iy + 1, seed);
-    let d = hash2(ix + 1, iy + 1, seed);
-    let top = a + (b - a) * sx;
-    let bottom = c + (d - c) * sx;
-    top + (bottom - top) * sy
+    lattice_lerp(lattice.corners(ix, iy, seed), x - fx, y - fy)
 }
 
 /// Fractal noise in [0, 1]: `octaves` of value noise, each twice the frequency, half the weight.
-fn fbm(x: f32, y: f32, seed: u64, octaves: u32) -> f32 {
+fn fbm(lattice: &mut Lattice, x: f32, y: f32, seed: u64, octaves: u32) -> f32 {
     let (mut sum, mut amp, mut freq, mut norm) = (0.0, 1.0, 1.0, 0.0);
     for o in 0..octaves {
-        sum += amp * value_noise(x * freq, y * freq, seed.wrapping_add(u64::from(o) * 7919));
+        sum += amp * value_noise(lattice, x * freq, y * freq, seed.wrapping_add(u64::from(o) * 7919));
         norm += amp;
         amp *= 0.5;
         freq *= 2.0;
     }
     sum / norm
+}
+
+/// [`fbm`] of `(x·k[0], y·k[1])` at each of a row of points, into `out`: one octave at a time
+/// over the row, each keeping the last lattice cell it read. Per point the same operations in
+/// the same order as `fbm`, so the same values.
+fn fbm_row(points: &[[f32; 2]], k: [f32; 2], seed: u64, octaves: u32, scratch: &mut NoiseRow, out: &mut [f32]) {
+    out.fill(0.0);
+    scratch.resize(points.len());
+    let NoiseRow { corners, tx, ty } = scratch;
+    let (mut amp, mut freq, mut norm) = (1.0f32, 1.0f32, 0.0f32);
+    for o in 0..octaves {
+        let seed = seed.wrapping_add(u64::from(o) * 7919);
+        // First the lattice cell of every point (branchy, scalar)...
+        let mut cell = Cell::NONE;
+        for (((p, c), fx), fy) in points.iter().zip(corners.iter_mut()).zip(tx.iter_mut()).zip(ty.iter_mut()) {
+            let (x, y) = (p[0] * k[0] * freq, p[1] * k[1] * freq);
+            let (ix, iy) = (floor_i32(x), floor_i32(y));
+            cell = cell.moved_to(ix, iy, seed);
+            (*c, *fx, *fy) = (cell.corners, x - ix as f32, y - iy as f32);
+        }
+        // ...then the blend, the same arithmetic for every point, which vectorises.
+        for (((sum, &c), &fx), &fy) in out.iter_mut().zip(corners.iter()).zip(tx.iter()).zip(ty.iter()) {
+            *sum += amp * lattice_lerp(c, fx, fy);
+        }
+        norm += amp;
+        amp *= 0.5;
+        freq *= 2.0;
+    }
+    for v in out {
+        *v /= norm;
+    }
+}
+
+/// Working space of [`fbm_row`]: each point's lattice corners and offset in its cell.
+#[derive(Default)]
+struct NoiseRow {
+    /// Corner values of each point's cell.
+    corners: Vec<[f32; 4]>,
+    /// Offset of each point from its cell's lower corner, along x.
+    tx: Vec<f32>,
+    /// The same along y.
+    ty: Vec<f32>,
+}
+
+impl NoiseRow {
+    fn resize(&mut self, n: usize) {
+        self.corners.resize(n, [0.0; 4]);
+        self.tx.resize(n, 0.0);
+        self.ty.resize(n, 0.0);
+    }
+}
+
+/// Value noise inside one lattice cell: the corner values blended with smoothstep weights at
+/// the offset (tx, ty) from its lower corner.
+#[inline]
+fn lattice_lerp([a, b, c, d]: [f32; 4], tx: f32, ty: f32) -> f32 {
+    let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+    let top = a + (b - a) * sx;
+    let bottom = c + (d - c) * sx;
+    top + (bottom - top) * sy
 }
 
 fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
@@ -351,42 +460,64 @@ fn crack_segments(d: &PlacedDefect, rng: &mut dyn RngCore) -> Vec<([f32; 2], [f3
 // Shading
 
 impl Scene {
-    /// The undamaged surface at surface point s.
-    fn texture(&self, s: [f32; 2]) -> Rgb {
+    /// The undamaged surface at the surface points `ws` (one row of samples) into `out`. Each
+    /// fractal-noise term is worked out for the whole row before the next ([`fbm_row`]), which
+    /// keeps its lattice cell in registers; every sample gets exactly the arithmetic of a
+    /// sample-by-sample evaluation, so the pixels do not depend on it.
+    fn texture_row(&self, ws: &[[f32; 2]], terms: &mut [Vec<f32>; 2], noise: &mut NoiseRow, out: &mut [Rgb]) {
         let seed = self.texture_seed;
-        let [x, y] = s;
-        let mut c = match self.material {
+        let [a, b] = terms;
+        match self.material {
             Material::Metal => {
-                let streak = fbm(x * 3.0, y * 90.0, seed, 3) - 0.5;
-                let mottle = fbm(x * 6.0, y * 6.0, seed ^ 1, 3) - 0.5;
-                scale3(self.base, 1.0 + 0.16 * streak + 0.12 * mottle)
+                fbm_row(ws, [3.0, 90.0], seed, 3, noise, a);
+                fbm_row(ws, [6.0, 6.0], seed ^ 1, 3, noise, b);
+                for ((&streak, &mottle), c) in a.iter().zip(b.iter()).zip(out.iter_mut()) {
+                    *c = scale3(self.base, 1.0 + 0.16 * (streak - 0.5) + 0.12 * (mottle - 0.5));
+                }
             }
             Material::Concrete => {
-                let mottle = fbm(x * 9.0, y * 9.0, seed, 4) - 0.5;
-                let grain = hash2((x * 300.0) as i32, (y * 300.0) as i32, seed ^ 2);
-                let pit = if grain > 0.975 { 0.6 } else { 1.0 };
-                scale3(self.base, (1.0 + 0.22 * mottle + 0.08 * (grain - 0.5)) * pit)
+                fbm_row(ws, [9.0, 9.0], seed, 4, noise, a);
+                for ((&[x, y], &mottle), c) in ws.iter().zip(a.iter()).zip(out.iter_mut()) {
+                    let grain = hash2((x * 300.0) as i32, (y * 300.0) as i32, seed ^ 2);
+                    let pit = if grain > 0.975 { 0.6 } else { 1.0 };
+                    *c = scale3(self.base, (1.0 + 0.22 * (mottle - 0.5) + 0.08 * (grain - 0.5)) * pit);
+                }
             }
             Material::PaintedSteel => {
-                let mottle = fbm(x * 5.0, y * 5.0, seed, 3) - 0.5;
-                let chip = fbm(x * 25.0, y * 25.0, seed ^ 3, 2);
-                let c = scale3(self.base, 1.0 + 0.1 * mottle);
-                if chip > 0.8 { lerp3(c, [0.75, 0.75, 0.75], 0.5) } else { c }
+                fbm_row(ws, [5.0, 5.0], seed, 3, noise, a);
+                fbm_row(ws, [25.0, 25.0], seed ^ 3, 2, noise, b);
+                for ((&mottle, &chip), c) in a.iter().zip(b.iter()).zip(out.iter_mut()) {
+                    let base = scale3(self.base, 1.0 + 0.1 * (mottle - 0.5));
+                    *c = if chip > 0.8 { lerp3(base, [0.75, 0.75, 0.75], 0.5) } else { base };
+                }
             }
             Material::InsulatorGlaze => {
-                let band = (y * 14.0 + 2.0 * fbm(x * 2.0, y * 2.0, seed, 2)).sin();
-                let spec = (-(((y + 0.2 * x) - 0.1).powi(2)) / 0.01).exp();
-                let c = scale3(self.base, 1.0 + 0.08 * band);
-                lerp3(c, [1.0, 1.0, 1.0], 0.35 * spec)
+                fbm_row(ws, [2.0, 2.0], seed, 2, noise, a);
+                for ((&[x, y], &f), c) in ws.iter().zip(a.iter()).zip(out.iter_mut()) {
+                    let band = (y * 14.0 + 2.0 * f).sin();
+                    let base = scale3(self.base, 1.0 + 0.08 * band);
+                    // The highlight: past |0.5| its weight is below 1e-11, which leaves c as it is.
+                    let off = (y + 0.2 * x) - 0.1;
+                    *c = if off.abs() < 0.5 {
+                        lerp3(base, [1.0, 1.0, 1.0], 0.35 * (-(off.powi(2)) / 0.01).exp())
+                    } else {
+                        base
+                    };
+                }
             }
-        };
-        if let Some((offset, angle)) = self.seam {
-            let d = x * angle.sin() + y * angle.cos() - offset;
-            let line = (-(d / 0.006).powi(2)).exp();
-            let shade = (-((d - 0.01) / 0.006).powi(2)).exp();
-            c = scale3(c, 1.0 - 0.3 * line + 0.15 * shade);
         }
-        c
+        if let Some((offset, angle)) = self.seam {
+            let (sin, cos) = (angle.sin(), angle.cos());
+            for (&[x, y], c) in ws.iter().zip(out.iter_mut()) {
+                let d = x * sin + y * cos - offset;
+                // Beyond 0.045 both terms are below 1e-14 and the factor rounds to exactly 1.
+                if d.abs() < 0.045 {
+                    let line = (-(d / 0.006).powi(2)).exp();
+                    let shade = (-((d - 0.01) / 0.006).powi(2)).exp();
+                    *c = scale3(*c, 1.0 - 0.3 * line + 0.15 * shade);
+                }
+            }
+        }
     }
 
     /// Height relief of deformations at s (for the shading and the warp), and the warp offset.
@@ -416,12 +547,28 @@ impl Scene {
         (warp, shade)
     }
 
-    /// The surface colour at s, with every defect and fastener drawn.
-    fn shade(&self, s: [f32; 2]) -> Rgb {
-        let (warp, relief) = self.relief(s);
-        let ws = [s[0] - warp[0], s[1] - warp[1]];
-        let mut c = self.texture(ws);
-        c = scale3(c, (1.0 + relief).max(0.05));
+    /// The surface colour at each of a row of surface points, with every defect and fastener
+    /// drawn.
+    fn shade_row(&self, lattice: &mut Lattice, points: &[[f32; 2]], row: &mut RowScratch, out: &mut [Rgb]) {
+        if self.defects.iter().any(|d| d.class == DefectClass::Deformation) {
+            for ((&s, w), r) in points.iter().zip(&mut row.warped).zip(&mut row.relief) {
+                let (warp, relief) = self.relief(s);
+                *w = [s[0] - warp[0], s[1] - warp[1]];
+                *r = relief;
+            }
+        } else {
+            // No warp and no relief: exactly what `relief` gives for such a scene.
+            row.warped.copy_from_slice(points);
+            row.relief.fill(0.0);
+        }
+        self.texture_row(&row.warped, &mut row.terms, &mut row.noise, out);
+        for ((&s, &relief), c) in points.iter().zip(&row.relief).zip(out.iter_mut()) {
+            *c = self.overlay(lattice, s, scale3(*c, (1.0 + relief).max(0.05)));
+        }
+    }
+
+    /// The fasteners and defects drawn over the textured, relief-lit surface colour `c` at s.
+    fn overlay(&self, lattice: &mut Lattice, s: [f32; 2], mut c: Rgb) -> Rgb {
         for b in &self.bolts {
             c = draw_bolt(c, s, b.centre, b.radius, b.angle, self.light, None);
         }
@@ -435,6 +582,15 @@ impl Scene {
                 DefectClass::Crack => {
                     let mut dark = 0.0f32;
                     for &(a, b, w) in &d.segments {
+                        // A point outside the segment's box grown by 4w is at least 4w away.
+                        let reach = 4.0 * w * 1.001;
+                        if s[0] < a[0].min(b[0]) - reach
+                            || s[0] > a[0].max(b[0]) + reach
+                            || s[1] < a[1].min(b[1]) - reach
+                            || s[1] > a[1].max(b[1]) + reach
+                        {
+                            continue;
+                        }
                         let dist = dist_to_segment(s, a, b);
                         if dist < 4.0 * w {
                             dark = dark.max((-(dist / w).powi(2)).exp());
@@ -445,9 +601,9 @@ impl Scene {
                 }
                 DefectClass::Corrosion => {
                     let r = d.size * 0.5;
-                    let m = smoothstep(0.0, 0.12, corrosion_field(d, s));
+                    let m = smoothstep(0.0, 0.12, corrosion_field(lattice, d, s));
                     if m > 0.0 {
-                        let tone = fbm(s[0] * 40.0, s[1] * 40.0, d.seed ^ 5, 3);
+                        let tone = fbm(lattice, s[0] * 40.0, s[1] * 40.0, d.seed ^ 5, 3);
                         let rust = lerp3([0.36, 0.15, 0.05], [0.72, 0.38, 0.12], tone);
                         let pit =
                             if hash2((s[0] * 220.0) as i32, (s[1] * 220.0) as i32, d.seed) > 0.9 { 0.55 } else { 1.0 };
@@ -456,7 +612,7 @@ impl Scene {
                     // Rust stains run down from the blotch.
                     let below = s[1] - d.centre[1];
                     if below > 0.0 && below < r * 1.6 && dx.abs() < r * 0.5 {
-                        let streak = fbm(s[0] * 60.0, 0.0, d.seed ^ 9, 2);
+                        let streak = fbm(lattice, s[0] * 60.0, 0.0, d.seed ^ 9, 2);
                         let k = 0.35 * smoothstep(0.55, 0.8, streak) * (1.0 - below / (r * 1.6)) * (1.0 - m);
                         c = lerp3(c, [0.55, 0.3, 0.12], k);
                     }
@@ -487,6 +643,10 @@ fn draw_bolt(
     loose: Option<(bool, f32)>,
 ) -> Rgb {
     let (dx, dy) = (s[0] - centre[0], s[1] - centre[1]);
+    // Outside the square around the reach no distance is within it; this skips the sqrt.
+    if dx.abs() > r * 2.2 || dy.abs() > r * 2.2 {
+        return c;
+    }
     let dist = (dx * dx + dy * dy).sqrt();
     if dist > r * 2.2 {
         return c;
@@ -558,10 +718,10 @@ fn surface_to_image(s: [f32; 2], u: [f32; 2], k: f32) -> [f32; 2] {
 }
 
 /// The corrosion blotch at surface point s: positive inside, a noisy-edged disc of radius size/2.
-fn corrosion_field(d: &PlacedDefect, s: [f32; 2]) -> f32 {
+fn corrosion_field(lattice: &mut Lattice, d: &PlacedDefect, s: [f32; 2]) -> f32 {
     let (dx, dy) = (s[0] - d.centre[0], s[1] - d.centre[1]);
     let dist = (dx * dx + dy * dy).sqrt() / (d.size * 0.5);
-    let edge = fbm(s[0] * 14.0, s[1] * 14.0, d.seed, 4);
+    let edge = fbm(lattice, s[0] * 14.0, s[1] * 14.0, d.seed, 4);
     1.0 - dist + 0.7 * (edge - 0.5)
 }
 
@@ -571,6 +731,7 @@ fn outline(d: &PlacedDefect) -> Vec<[f32; 2]> {
         DefectClass::Crack => d.segments.iter().flat_map(|&(a, b, _)| [a, b]).collect(),
         DefectClass::Corrosion => {
             let r = d.size * 0.5;
+            let mut lattice = Lattice::new();
             let mut pts = Vec::new();
             for i in 0..48 {
                 for j in 0..48 {
@@ -578,7 +739,7 @@ fn outline(d: &PlacedDefect) -> Vec<[f32; 2]> {
                         d.centre[0] + r * 1.4 * (i as f32 / 23.5 - 1.0),
                         d.centre[1] + r * 1.4 * (j as f32 / 23.5 - 1.0),
                     ];
-                    if corrosion_field(d, s) > 0.06 {
+                    if corrosion_field(&mut lattice, d, s) > 0.06 {
                         pts.push(s);
                     }
                 }
@@ -622,53 +783,72 @@ fn outline(d: &PlacedDefect) -> Vec<[f32; 2]> {
     }
 }
 
+thread_local! {
+    /// The shaded samples of this thread's last render, reused by the next.
+    static SAMPLES: std::cell::Cell<Vec<Rgb>> = const { std::cell::Cell::new(Vec::new()) };
+}
+
+/// Per-row working space of the shading: warped points, relief and the texture's noise terms.
+struct RowScratch {
+    /// Each sample's surface point after the deformations' warp.
+    warped: Vec<[f32; 2]>,
+    /// Each sample's relief shading.
+    relief: Vec<f32>,
+    /// The texture's fractal-noise terms for the row.
+    terms: [Vec<f32>; 2],
+    /// Working space of the noise terms.
+    noise: NoiseRow,
+}
+
+impl RowScratch {
+    fn new(n: usize) -> RowScratch {
+        RowScratch {
+            warped: vec![[0.0; 2]; n],
+            relief: vec![0.0; n],
+            terms: [vec![0.0; n], vec![0.0; n]],
+            noise: NoiseRow::default(),
+        }
+    }
+}
+
 /// Renders `scene` as photographed by `shot` into a `size`×`size` image. `rng` draws the
 /// sensor noise; everything else follows from the scene.
-pub fn render(scene: &Scene, shot: &Shot, size: u32, rng: &mut dyn RngCore) -> Rendered {
+pub fn render<R: RngCore + ?Sized>(scene: &Scene, shot: &Shot, size: u32, rng: &mut R) -> Rendered {
     let q = shot.quality.clamp(0.0, 1.0) as f32;
     let (u, k) = tilt(&shot.view_local);
     // Sampling resolution falls with quality: a poor shot has fewer pixels on the element.
     let n = ((size as f32) * (0.18 + 0.82 * q)).round().max(16.0) as usize;
-    let mut low = vec![[0.0f32; 3]; n * n];
-    for j in 0..n {
-        for i in 0..n {
-            let p = [(i as f32 + 0.5) / n as f32 - 0.5, (j as f32 + 0.5) / n as f32 - 0.5];
-            low[j * n + i] = scene.shade(image_to_surface(p, u, k));
+    let mut lattice = Lattice::new();
+    let mut row = RowScratch::new(n);
+    let mut points = vec![[0.0f32; 2]; n];
+    // The samples' buffer is the thread's own, kept between renders: at up to 768 KiB it would
+    // otherwise be a fresh allocation, zeroed, every time.
+    let mut low = SAMPLES.take();
+    low.resize(n * n, [0.0; 3]);
+    for (j, out) in low.chunks_exact_mut(n).enumerate() {
+        for (i, s) in points.iter_mut().enumerate() {
+            *s = image_to_surface([(i as f32 + 0.5) / n as f32 - 0.5, (j as f32 + 0.5) / n as f32 - 0.5], u, k);
         }
+        scene.shade_row(&mut lattice, &points, &mut row, out);
     }
-    // Bilinear upsampling to the output size.
     let s = size as usize;
-    let mut img = vec![[0.0f32; 3]; s * s];
-    let scale = n as f32 / s as f32;
-    for y in 0..s {
-        let fy = ((y as f32 + 0.5) * scale - 0.5).clamp(0.0, (n - 1) as f32);
-        let y0 = floor_i32(fy) as usize;
-        let ty = fy - y0 as f32;
-        let y1 = (y0 + 1).min(n - 1);
-        for x in 0..s {
-            let fx = ((x as f32 + 0.5) * scale - 0.5).clamp(0.0, (n - 1) as f32);
-            let x0 = floor_i32(fx) as usize;
-            let tx = fx - x0 as f32;
-            let x1 = (x0 + 1).min(n - 1);
-            let top = lerp3(low[y0 * n + x0], low[y0 * n + x1], tx);
-            let bottom = lerp3(low[y1 * n + x0], low[y1 * n + x1], tx);
-            img[y * s + x] = lerp3(top, bottom, ty);
-        }
-    }
-    // Defocus and motion: a Gaussian blur that grows as quality falls.
+    // Defocus and motion: a Gaussian blur that grows as quality falls. Then sensor noise: per
+    // pixel a grain shared by the channels and a chroma term for each.
     let sigma = 1.6 * (1.0 - q) + 0.3;
-    gaussian_blur(&mut img, s, sigma);
-    // Sensor noise.
     let noise = 0.012 + 0.055 * (1.0 - q);
+    let normals = standard_normals();
     let mut rgb = Vec::with_capacity(s * s * 3);
-    for px in &img {
-        let grain: f32 = StandardNormal.sample(rng);
-        for ch in px {
-            let chroma: f32 = StandardNormal.sample(rng);
-            let v = ch + noise * (0.8 * grain + 0.35 * chroma);
-            rgb.push(round_u8(v.clamp(0.0, 1.0) * 255.0));
+    blurred_rows(&low, n, s, sigma, |_, row| {
+        for px in row.chunks_exact(3) {
+            let z = rng.next_u64();
+            let grain = normals[(z & NORMAL_MASK) as usize];
+            for (c, &ch) in px.iter().enumerate() {
+                let chroma = normals[((z >> (NORMAL_BITS * (c as u32 + 1))) & NORMAL_MASK) as usize];
+                rgb.push(round_u8((ch + noise * (0.8 * grain + 0.35 * chroma)).clamp(0.0, 1.0) * 255.0));
+            }
         }
-    }
+    });
+    SAMPLES.set(low);
     let labels = scene
         .defects
         .iter()
@@ -697,31 +877,96 @@ pub fn render(scene: &Scene, shot: &Shot, size: u32, rng: &mut dyn RngCore) -> R
     Rendered { size, rgb, labels }
 }
 
-/// Separable Gaussian blur in place.
-fn gaussian_blur(img: &mut [[f32; 3]], s: usize, sigma: f32) {
-    let radius = (sigma * 2.5).ceil() as isize;
-    let kernel: Vec<f32> = (-radius..=radius).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
-    let total: f32 = kernel.iter().sum();
-    let kernel: Vec<f32> = kernel.iter().map(|w| w / total).collect();
-    let mut tmp = vec![[0.0f32; 3]; s * s];
-    blur_pass(img, &mut tmp, s, &kernel, 1, s);
-    blur_pass(&tmp, img, s, &kernel, s, 1);
+/// Bits of a uniform draw that pick one of [`standard_normals`].
+const NORMAL_BITS: u32 = 12;
+const NORMAL_MASK: u64 = (1 << NORMAL_BITS) - 1;
+
+/// The standard normal's quantiles at the midpoints of 2^12 equal-probability slices: a
+/// uniform index into them is a standard normal draw to within the 8-bit output's precision
+/// (tails cut at ±3.5σ, standard deviation 0.1% low), and one 64-bit draw gives a pixel's four.
+fn standard_normals() -> &'static [f32; 1 << NORMAL_BITS] {
+    use statrs::distribution::{ContinuousCDF, Normal};
+    static TABLE: std::sync::OnceLock<[f32; 1 << NORMAL_BITS]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let normal = Normal::standard();
+        std::array::from_fn(|k| normal.inverse_cdf((k as f64 + 0.5) / (1u64 << NORMAL_BITS) as f64) as f32)
+    })
 }
 
-/// One 1-D pass of the blur: `step` is the stride between neighbours along the blurred axis
-/// (1 for rows, s for columns), `line` the stride between the lines, clamped at the edges.
-fn blur_pass(src: &[[f32; 3]], dst: &mut [[f32; 3]], s: usize, kernel: &[f32], step: usize, line: usize) {
-    let radius = (kernel.len() / 2) as isize;
-    for l in 0..s {
-        for i in 0..s {
-            let mut acc = [0.0f32; 3];
-            for (ki, w) in kernel.iter().enumerate() {
-                let j = (i as isize + ki as isize - radius).clamp(0, s as isize - 1) as usize;
-                let p = src[l * line + j * step];
-                acc = [acc[0] + w * p[0], acc[1] + w * p[1], acc[2] + w * p[2]];
+/// The n×n interleaved RGB samples upsampled bilinearly to s×s and blurred by a separable
+/// Gaussian of `sigma` output pixels (clamped at the edges), handed to `row` one output row at
+/// a time, top to bottom. The image is never held whole: each upsampled row is blurred along x
+/// into a ring of the 2r+1 rows the vertical taps reach. Every pixel sums its taps in kernel
+/// order, as a whole-image two-pass blur does, so the values are the same.
+fn blurred_rows(low: &[Rgb], n: usize, s: usize, sigma: f32, mut row: impl FnMut(usize, &[f32])) {
+    let radius = (sigma * 2.5).ceil() as usize;
+    let kernel: Vec<f32> =
+        (-(radius as isize)..=radius as isize).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+    let total: f32 = kernel.iter().sum();
+    let kernel: Vec<f32> = kernel.iter().map(|w| w / total).collect();
+    let width = s * 3;
+    // Bilinear source of output coordinate x: the two samples and the weight of the second.
+    let scale = n as f32 / s as f32;
+    let source = |x: usize| {
+        let f = ((x as f32 + 0.5) * scale - 0.5).clamp(0.0, (n - 1) as f32);
+        let x0 = floor_i32(f) as usize;
+        (x0, (x0 + 1).min(n - 1), f - x0 as f32)
+    };
+    let columns: Vec<(usize, usize, f32)> = (0..s).map(source).collect();
+    let mut upsampled = vec![0.0f32; width];
+    // Row j of the horizontally blurred image lives in slot j mod (2r+1), tagged with j.
+    let mut ring: Vec<(usize, Vec<f32>)> = (0..kernel.len()).map(|_| (usize::MAX, vec![0.0f32; width])).collect();
+    let mut out = vec![0.0f32; width];
+    for y in 0..s {
+        for ki in 0..kernel.len() {
+            let j = (y + ki).saturating_sub(radius).min(s - 1);
+            let slot = &mut ring[j % kernel.len()];
+            if slot.0 == j {
+                continue;
             }
-            dst[l * line + i * step] = acc;
+            let (y0, y1, ty) = source(j);
+            let (top, bottom) = (&low[y0 * n..(y0 + 1) * n], &low[y1 * n..(y1 + 1) * n]);
+            for (&(x0, x1, tx), px) in columns.iter().zip(upsampled.chunks_exact_mut(3)) {
+                let t = lerp3(top[x0], top[x1], tx);
+                let b = lerp3(bottom[x0], bottom[x1], tx);
+                let [r, g, b] = lerp3(t, b, ty);
+                (px[0], px[1], px[2]) = (r, g, b);
+            }
+            blur_row(&upsampled, &mut slot.1, s, &kernel);
+            slot.0 = j;
         }
+        out.fill(0.0);
+        for (ki, &w) in kernel.iter().enumerate() {
+            let j = (y + ki).saturating_sub(radius).min(s - 1);
+            for (d, p) in out.iter_mut().zip(&ring[j % kernel.len()].1) {
+                *d += w * p;
+            }
+        }
+        row(y, &out);
+    }
+}
+
+/// One row of s interleaved RGB pixels blurred along x by `kernel` (odd length, centred),
+/// clamped at the edges. The interior adds whole shifted rows, which vectorises.
+fn blur_row(src: &[f32], dst: &mut [f32], s: usize, kernel: &[f32]) {
+    let radius = kernel.len() / 2;
+    dst.fill(0.0);
+    let interior = radius.min(s)..s.saturating_sub(radius).max(radius.min(s));
+    for (ki, &w) in kernel.iter().enumerate().filter(|_| !interior.is_empty()) {
+        let from = &src[(interior.start + ki - radius) * 3..];
+        for (d, p) in dst[interior.start * 3..interior.end * 3].iter_mut().zip(from) {
+            *d += w * p;
+        }
+    }
+    for i in (0..interior.start).chain(interior.end..s) {
+        let mut acc = [0.0f32; 3];
+        for (ki, &w) in kernel.iter().enumerate() {
+            let j = (i + ki).saturating_sub(radius).min(s - 1);
+            for c in 0..3 {
+                acc[c] += w * src[j * 3 + c];
+            }
+        }
+        (dst[i * 3], dst[i * 3 + 1], dst[i * 3 + 2]) = (acc[0], acc[1], acc[2]);
     }
 }
 
@@ -773,21 +1018,58 @@ mod tests {
 
     #[test]
     fn poorer_shots_wash_out_a_crack() {
-        // The darkest pixel inside the crack's box is darker in a sharp shot than in a poor one.
+        // The darkest pixel inside the crack's box is darker in a sharp shot than in a poor one
+        // (averaged over sensor-noise draws, so that no single draw decides).
         let s = scene(7, &[(DefectClass::Crack, 1.0)]);
         let darkest = |q: f64| {
-            let r = render(&s, &Shot::head_on(q), 96, &mut ChaCha8Rng::seed_from_u64(0));
-            let l = r.labels[0];
-            let (x0, x1) = (((l.cx - l.w / 2.0) * 96.0) as usize, ((l.cx + l.w / 2.0) * 96.0) as usize);
-            let (y0, y1) = (((l.cy - l.h / 2.0) * 96.0) as usize, ((l.cy + l.h / 2.0) * 96.0) as usize);
-            let mut m = 255u8;
-            for y in y0..y1.min(96) {
-                for x in x0..x1.min(96) {
-                    m = m.min(r.rgb[(y * 96 + x) * 3]);
+            let mut total = 0u32;
+            for seed in 0..8 {
+                let r = render(&s, &Shot::head_on(q), 96, &mut ChaCha8Rng::seed_from_u64(seed));
+                let l = r.labels[0];
+                let (x0, x1) = (((l.cx - l.w / 2.0) * 96.0) as usize, ((l.cx + l.w / 2.0) * 96.0) as usize);
+                let (y0, y1) = (((l.cy - l.h / 2.0) * 96.0) as usize, ((l.cy + l.h / 2.0) * 96.0) as usize);
+                let mut m = 255u8;
+                for y in y0..y1.min(96) {
+                    for x in x0..x1.min(96) {
+                        m = m.min(r.rgb[(y * 96 + x) * 3]);
+                    }
                 }
+                total += u32::from(m);
             }
-            m
+            total / 8
         };
         assert!(darkest(1.0) + 40 < darkest(0.1), "sharp {} poor {}", darkest(1.0), darkest(0.1));
+    }
+
+    /// The pixels of a spread of scenes and shots (every material and class, tilted and head-on,
+    /// poor to sharp, small and full size), hashed. A change to the renderer that moves a pixel
+    /// fails here, so that it is made on purpose: whatever changes the renders must then pass
+    /// the surrogate's check against the detector (`screener/tests/calibration.rs`) and the
+    /// model's held-out mAP (`screener/models/README.md`), or re-calibrate.
+    #[test]
+    fn renders_are_pinned() {
+        let mut hash = 0xcbf2_9ce4_8422_2325u64;
+        for seed in 0..24u64 {
+            let class = DefectClass::ALL[(seed % 4) as usize];
+            let defects: Vec<(DefectClass, f64)> = if seed % 5 == 0 {
+                vec![]
+            } else {
+                vec![(class, seed as f64 * 0.3), (DefectClass::ALL[(seed as usize / 4) % 4], 1.0)]
+            };
+            let s = scene(seed, &defects);
+            let quality = (seed % 7) as f64 / 6.0;
+            let view = Vec3::new(1.0, 0.4 * (seed % 3) as f64, -0.3 * (seed % 2) as f64).normalize();
+            let size = if seed % 3 == 0 { 256 } else { 96 };
+            let r = render(
+                &s,
+                &Shot { quality, view_local: view },
+                size,
+                &mut kestrel_core::screening::ScreeningRng::new(seed),
+            );
+            for &b in &r.rgb {
+                hash = (hash ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+            }
+        }
+        assert_eq!(hash, 0x09f6_cbea_48ad_6046);
     }
 }
