@@ -40,7 +40,8 @@ pub struct DemoArgs {
     /// by the workers from local observations (maddpg, iql).
     #[arg(long, default_value_t = PolicyName::default())]
     policy: PolicyName,
-    /// The workers' on-board screener (the in-process check uses the same).
+    /// The workers' on-board screener, the real detector unless `--screener surrogate` (the
+    /// in-process check uses the same).
     #[command(flatten)]
     screener: crate::screener::ScreenerChoice,
     /// Each mission step takes at least this long, in milliseconds, so the flight can be watched
@@ -100,7 +101,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let (_, operator) = tokens::create(&db, Role::Operator, "demo operator").await?;
     let (_, worker_token) = tokens::create(&db, Role::Worker, "demo workers").await?;
     let (_, viewer) = tokens::create(&db, Role::Viewer, "demo dashboard").await?;
-    let model = args.screener.model()?;
+    let model = args.screener.model_or_detector()?;
     let interval = args.step_interval_ms.to_string();
 
     let mut serve_args = vec!["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"];
@@ -187,7 +188,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     for (name, value) in metrics.scalars() {
         text += &format!("{name:<26} {value:>14.4}\n");
     }
-    let screener = args.screener.build()?;
+    let screener = kestrel_screener::onnx_screener::load_or_surrogate(model.as_deref())?;
     let mut env = Environment::with_parts(spec, options, screener, Box::new(kestrel_core::allocation::NearestFirst))?;
     let local = run_episode(&mut env, local_policy.as_mut(), args.seed);
     text += &format!(

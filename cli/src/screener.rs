@@ -243,19 +243,29 @@ fn calibrate(args: CalibrateArgs) -> Result<()> {
 /// Which screener a command uses: `--screener surrogate|onnx` and `--model`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ScreenerChoice {
-    /// surrogate (the calibrated table, fast; the default) or onnx (render each element and
-    /// run the real detector).
-    #[arg(long, default_value = "surrogate")]
-    screener: String,
+    /// surrogate (the calibrated table, fast) or onnx (render each element and run the real
+    /// detector). Default: onnx for `kestrel demo`, the surrogate for every other command.
+    #[arg(long)]
+    screener: Option<String>,
     /// The ONNX model for --screener onnx (default: the shipped FP32 model).
     #[arg(long)]
     model: Option<PathBuf>,
 }
 
 impl ScreenerChoice {
-    /// The ONNX model to load, or `None` for the surrogate.
+    /// The ONNX model to load, or `None` for the surrogate, which is the default.
     pub fn model(&self) -> Result<Option<PathBuf>> {
-        match self.screener.as_str() {
+        self.resolve("surrogate")
+    }
+
+    /// As [`ScreenerChoice::model`], with the detector as the default (`kestrel demo`): the
+    /// system's workers screen with the real model unless told otherwise.
+    pub fn model_or_detector(&self) -> Result<Option<PathBuf>> {
+        self.resolve("onnx")
+    }
+
+    fn resolve(&self, default: &str) -> Result<Option<PathBuf>> {
+        match self.screener.as_deref().unwrap_or(default) {
             "surrogate" => {
                 anyhow::ensure!(self.model.is_none(), "--model: only used with --screener onnx");
                 Ok(None)

@@ -1,6 +1,6 @@
-//! `kestrel demo` as a new user runs it: the dashboard address it prints works, `--keep` keeps U0
-//! up after the mission until Ctrl-C, and `--screener onnx` flies the real detector on every worker
-//! and still equals the in-process run with the same screener.
+//! `kestrel demo` as a new user runs it: by default it flies the real detector on every worker and
+//! still equals the in-process run with the same screener; the dashboard address it prints works,
+//! and `--keep` keeps U0 up after the mission until Ctrl-C (flown here with the surrogate).
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
@@ -13,7 +13,7 @@ use crate::harness::*;
 async fn demo_keep_serves_the_dashboard_after_the_mission_until_ctrl_c() {
     let dir = temp_dir("demo-keep");
     let mut child = kestrel()
-        .args(["demo", "--scenario", "small", "--keep", "--dir"])
+        .args(["demo", "--scenario", "small", "--screener", "surrogate", "--keep", "--dir"])
         .arg(dir.join("out"))
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -65,13 +65,9 @@ async fn demo_keep_serves_the_dashboard_after_the_mission_until_ctrl_c() {
 }
 
 #[test]
-fn demo_with_the_real_detector_equals_the_in_process_run_with_it() {
+fn demo_flies_the_real_detector_by_default_and_equals_the_in_process_run_with_it() {
     let dir = temp_dir("demo-onnx");
-    let o = kestrel()
-        .args(["demo", "--scenario", "small", "--screener", "onnx", "--dir"])
-        .arg(dir.join("out"))
-        .output()
-        .unwrap();
+    let o = kestrel().args(["demo", "--scenario", "small", "--dir"]).arg(dir.join("out")).output().unwrap();
     let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "{text}");
     assert!(
@@ -79,5 +75,5 @@ fn demo_with_the_real_detector_equals_the_in_process_run_with_it() {
         "{text}"
     );
     let worker_log = std::fs::read_to_string(dir.join("out/worker-0.log")).unwrap();
-    assert!(worker_log.contains("onnx"), "the workers screened with the detector: {worker_log}");
+    assert!(worker_log.contains("screener=\"onnx:"), "the workers screened with the detector: {worker_log}");
 }
