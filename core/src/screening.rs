@@ -52,8 +52,9 @@ pub struct ElementInView {
 pub trait Screener: Send {
     /// Short name for logs and tables.
     fn name(&self) -> &str;
-    /// Screens one frame: writes one [`ClassScores`] per element of `frame` into `out`, in order.
-    fn screen(&mut self, frame: &[ElementInView], rng: &mut dyn RngCore, out: &mut Vec<ClassScores>);
+    /// Screens one frame: writes one [`ClassScores`] per element of `frame` into `out`, in order,
+    /// drawing from the frame's own generator (a concrete type, so per-pixel draws inline).
+    fn screen(&mut self, frame: &[ElementInView], rng: &mut ScreeningRng, out: &mut Vec<ClassScores>);
 }
 
 /// The random numbers a screener draws for one image: SplitMix64 from the image's seed (see

@@ -9,11 +9,11 @@
 
 use std::sync::{Arc, OnceLock};
 
-use rand::{Rng, RngCore};
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::defect::DefectClass;
-use crate::screening::{ClassScores, ElementInView, Screener};
+use crate::screening::{ClassScores, ElementInView, Screener, ScreeningRng};
 
 /// Number of truth states: each defect class, then clean.
 pub const STATES: usize = DefectClass::COUNT + 1;
@@ -123,7 +123,7 @@ impl Screener for CalibratedSurrogate {
         "calibrated-surrogate"
     }
 
-    fn screen(&mut self, frame: &[ElementInView], rng: &mut dyn RngCore, out: &mut Vec<ClassScores>) {
+    fn screen(&mut self, frame: &[ElementInView], rng: &mut ScreeningRng, out: &mut Vec<ClassScores>) {
         out.clear();
         for e in frame {
             let cell = self.table.cell(CalibrationTable::state(e), e.quality);

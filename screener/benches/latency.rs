@@ -47,13 +47,13 @@ fn main() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let scene = Scene::random(&mut rng, &[(kestrel_core::defect::DefectClass::Crack, 0.5)]);
     let img = render::render(&scene, &Shot::head_on(0.9), 256, &mut rng);
-    // Rendering as a worker renders: a fresh scene per element (a quarter clean, the rest with
+    // Rendering as a worker renders: a fresh scene per element (a fifth clean, the rest with
     // one defect of each class in turn), shot at qualities 0.5..1.0, noise from the per-image
     // SplitMix64 the screeners draw from.
     let scenes: Vec<Scene> = (0..60)
         .map(|k| {
-            let defect = [(kestrel_core::defect::DefectClass::ALL[k % 4], 0.5)];
-            Scene::random(&mut rng, if k % 4 == 0 { &[] } else { &defect })
+            let defect = [(kestrel_core::defect::DefectClass::ALL[k % 5 % 4], 0.5)];
+            Scene::random(&mut rng, if k % 5 == 4 { &[] } else { &defect })
         })
         .collect();
     let mut renders = Vec::with_capacity(RUNS);

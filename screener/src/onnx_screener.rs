@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use kestrel_core::defect::DefectClass;
-use kestrel_core::screening::{ClassScores, ElementInView, Screener};
+use kestrel_core::screening::{ClassScores, ElementInView, Screener, ScreeningRng};
 use rand::RngCore;
 
 use crate::ScreenerError;
@@ -77,7 +77,11 @@ impl OnnxScreener {
     }
 
     /// Renders one element as shot and scores it.
-    pub fn score_element(&mut self, e: &ElementInView, rng: &mut dyn RngCore) -> Result<ClassScores, ScreenerError> {
+    pub fn score_element<R: RngCore + ?Sized>(
+        &mut self,
+        e: &ElementInView,
+        rng: &mut R,
+    ) -> Result<ClassScores, ScreenerError> {
         let scene = Scene::for_element(e.task, e.element, e.defect.as_ref());
         let img = render::render(&scene, &Shot { quality: e.quality, view_local: e.view_local }, self.size, rng);
         self.score_image(&img.rgb, img.size)
@@ -89,7 +93,7 @@ impl Screener for OnnxScreener {
         &self.name
     }
 
-    fn screen(&mut self, frame: &[ElementInView], rng: &mut dyn RngCore, out: &mut Vec<ClassScores>) {
+    fn screen(&mut self, frame: &[ElementInView], rng: &mut ScreeningRng, out: &mut Vec<ClassScores>) {
         out.clear();
         for e in frame {
             match self.score_element(e, rng) {

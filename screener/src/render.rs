@@ -47,7 +47,7 @@ pub struct PlacedDefect {
     /// Per-defect seed for its shape.
     pub seed: u64,
     /// Crack polyline segments (surface coordinates, with their half width).
-    segments: Vec<([f32; 2], [f32; 2], f32)>,
+    segments: Vec<Segment>,
     /// Loosening: displaced (true) or missing (false) fastener; deformation: ellipse axis ratio.
     variant: f32,
 }
@@ -135,20 +135,26 @@ fn hash2(ix: i32, iy: i32, seed: u64) -> f32 {
     (x >> 40) as f32 / (1u64 << 24) as f32
 }
 
-/// `x.floor() as i32`, without the libm call the baseline x86-64 target makes of `floor` (no
-/// SSE4.1): identical for every finite |x| < 2^31, which is every coordinate here.
+/// `x.floor() as i32` for |x| < 2^22 (every coordinate here), in plain float and integer
+/// operations that vectorise: neither the libm call the baseline x86-64 target makes of
+/// `floor` (no SSE4.1) nor the saturating scalar conversion of `as i32`. Adding 1.5·2^23 puts
+/// x where floats are spaced by one, so the sum is x rounded to the nearest integer, readable
+/// from its bits; one less where that rounded up.
 #[inline]
 fn floor_i32(x: f32) -> i32 {
-    let i = x as i32;
-    if (i as f32) > x { i - 1 } else { i }
+    const MAGIC: f32 = 12_582_912.0;
+    debug_assert!(x.abs() < 4_194_304.0, "floor_i32({x}) out of range");
+    let shifted = x + MAGIC;
+    let nearest = (shifted.to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
+    nearest - i32::from(shifted - MAGIC > x)
 }
 
-/// `x.round()` for 0 <= x < 2^31 (half away from zero), again without the libm call; exact
-/// because x - trunc(x) is exact in floating point.
+/// A channel value x in [0, 255] to its byte, rounded half up: `(x + 0.5)` truncated, which
+/// vectorises. The same as `x.round()` but where x + 0.5 rounds up to an integer in floating
+/// point, which only x just under 0.5 can do (0.49999997 gives 1).
 #[inline]
-fn round_u8(x: f32) -> u8 {
-    let i = x as u32;
-    (if x - i as f32 >= 0.5 { i + 1 } else { i }) as u8
+fn quantise(x: f32) -> u8 {
+    (x + 0.5) as u8
 }
 
 /// One lattice cell of value noise: its lower corner and [`hash2`] at its four corners, in the
@@ -234,17 +240,23 @@ fn fbm(lattice: &mut Lattice, x: f32, y: f32, seed: u64, octaves: u32) -> f32 {
 fn fbm_row(points: &[[f32; 2]], k: [f32; 2], seed: u64, octaves: u32, scratch: &mut NoiseRow, out: &mut [f32]) {
     out.fill(0.0);
     scratch.resize(points.len());
-    let NoiseRow { corners, tx, ty } = scratch;
+    let NoiseRow { corners, tx, ty, ix, iy } = scratch;
     let (mut amp, mut freq, mut norm) = (1.0f32, 1.0f32, 0.0f32);
     for o in 0..octaves {
         let seed = seed.wrapping_add(u64::from(o) * 7919);
-        // First the lattice cell of every point (branchy, scalar)...
-        let mut cell = Cell::NONE;
-        for (((p, c), fx), fy) in points.iter().zip(corners.iter_mut()).zip(tx.iter_mut()).zip(ty.iter_mut()) {
+        // Each point's lattice cell and its offset in it (vectorises)...
+        for ((((p, fx), fy), cx), cy) in
+            points.iter().zip(tx.iter_mut()).zip(ty.iter_mut()).zip(ix.iter_mut()).zip(iy.iter_mut())
+        {
             let (x, y) = (p[0] * k[0] * freq, p[1] * k[1] * freq);
-            let (ix, iy) = (floor_i32(x), floor_i32(y));
-            cell = cell.moved_to(ix, iy, seed);
-            (*c, *fx, *fy) = (cell.corners, x - ix as f32, y - iy as f32);
+            (*cx, *cy) = (floor_i32(x), floor_i32(y));
+            (*fx, *fy) = (x - *cx as f32, y - *cy as f32);
+        }
+        // ...the cells' corner values, walking the row (branchy, scalar)...
+        let mut cell = Cell::NONE;
+        for ((c, &cx), &cy) in corners.iter_mut().zip(ix.iter()).zip(iy.iter()) {
+            cell = cell.moved_to(cx, cy, seed);
+            *c = cell.corners;
         }
         // ...then the blend, the same arithmetic for every point, which vectorises.
         for (((sum, &c), &fx), &fy) in out.iter_mut().zip(corners.iter()).zip(tx.iter()).zip(ty.iter()) {
@@ -268,6 +280,10 @@ struct NoiseRow {
     tx: Vec<f32>,
     /// The same along y.
     ty: Vec<f32>,
+    /// Each point's cell, x.
+    ix: Vec<i32>,
+    /// Each point's cell, y.
+    iy: Vec<i32>,
 }
 
 impl NoiseRow {
@@ -275,6 +291,8 @@ impl NoiseRow {
         self.corners.resize(n, [0.0; 4]);
         self.tx.resize(n, 0.0);
         self.ty.resize(n, 0.0);
+        self.ix.resize(n, 0);
+        self.iy.resize(n, 0);
     }
 }
 
@@ -416,8 +434,17 @@ impl Scene {
     }
 }
 
+/// A crack's piece: its ends on the surface and its half width.
+type Segment = ([f32; 2], [f32; 2], f32);
+
+/// How far from a crack segment of half width `w` its darkening can reach (it is drawn within
+/// 4w), with a margin for rounding: points farther along either axis are never darkened.
+fn segment_reach(w: f32) -> f32 {
+    4.0 * w * 1.001
+}
+
 /// A crack: a jittered walk both ways from the centre along its orientation, with a few branches.
-fn crack_segments(d: &PlacedDefect, rng: &mut dyn RngCore) -> Vec<([f32; 2], [f32; 2], f32)> {
+fn crack_segments(d: &PlacedDefect, rng: &mut dyn RngCore) -> Vec<Segment> {
     let mut segs = Vec::new();
     let half = d.size * 0.5;
     let width = rng.random_range(0.0045..0.009f32);
@@ -525,9 +552,13 @@ impl Scene {
         let mut warp = [0.0f32, 0.0];
         let mut shade = 0.0f32;
         for d in self.defects.iter().filter(|d| d.class == DefectClass::Deformation) {
-            let (ca, sa) = (d.orientation.cos(), d.orientation.sin());
             let (dx, dy) = (s[0] - d.centre[0], s[1] - d.centre[1]);
             let a = d.size * 0.5;
+            // The dent (r2 <= 2.5 below) lies within sqrt(2.5)·a of its centre, b being under a.
+            if dx.abs() > a * 1.5812 || dy.abs() > a * 1.5812 {
+                continue;
+            }
+            let (ca, sa) = (d.orientation.cos(), d.orientation.sin());
             let b = a * (0.55 + 0.4 * d.variant);
             let (u, v) = ((dx * ca - dy * sa) / a, (dx * sa + dy * ca) / b);
             let r2 = u * u + v * v;
@@ -562,17 +593,34 @@ impl Scene {
             row.relief.fill(0.0);
         }
         self.texture_row(&row.warped, &mut row.terms, &mut row.noise, out);
+        // The crack segments that can reach any point of this row: the rest are skipped for
+        // every point of it, as the per-point test below would skip them.
+        let (lo, hi) = points.iter().fold(([f32::MAX; 2], [f32::MIN; 2]), |(lo, hi), p| {
+            ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
+        });
+        row.segments.resize_with(self.defects.len(), Vec::new);
+        for (d, near) in self.defects.iter().zip(&mut row.segments) {
+            near.clear();
+            near.extend(d.segments.iter().filter(|(a, b, w)| {
+                let reach = segment_reach(*w);
+                !(hi[0] < a[0].min(b[0]) - reach
+                    || lo[0] > a[0].max(b[0]) + reach
+                    || hi[1] < a[1].min(b[1]) - reach
+                    || lo[1] > a[1].max(b[1]) + reach)
+            }));
+        }
         for ((&s, &relief), c) in points.iter().zip(&row.relief).zip(out.iter_mut()) {
-            *c = self.overlay(lattice, s, scale3(*c, (1.0 + relief).max(0.05)));
+            *c = self.overlay(lattice, s, scale3(*c, (1.0 + relief).max(0.05)), &row.segments);
         }
     }
 
-    /// The fasteners and defects drawn over the textured, relief-lit surface colour `c` at s.
-    fn overlay(&self, lattice: &mut Lattice, s: [f32; 2], mut c: Rgb) -> Rgb {
+    /// The fasteners and defects drawn over the textured, relief-lit surface colour `c` at s;
+    /// `segments` holds, per defect, the crack segments that can reach s.
+    fn overlay(&self, lattice: &mut Lattice, s: [f32; 2], mut c: Rgb, segments: &[Vec<Segment>]) -> Rgb {
         for b in &self.bolts {
             c = draw_bolt(c, s, b.centre, b.radius, b.angle, self.light, None);
         }
-        for d in &self.defects {
+        for (i, d) in self.defects.iter().enumerate() {
             let (dx, dy) = (s[0] - d.centre[0], s[1] - d.centre[1]);
             let reach = d.size * 0.75 + 0.02;
             if dx.abs() > reach || dy.abs() > reach {
@@ -581,9 +629,9 @@ impl Scene {
             match d.class {
                 DefectClass::Crack => {
                     let mut dark = 0.0f32;
-                    for &(a, b, w) in &d.segments {
-                        // A point outside the segment's box grown by 4w is at least 4w away.
-                        let reach = 4.0 * w * 1.001;
+                    for &(a, b, w) in &segments[i] {
+                        // A point outside the segment's box grown by its reach is beyond it.
+                        let reach = segment_reach(w);
                         if s[0] < a[0].min(b[0]) - reach
                             || s[0] > a[0].max(b[0]) + reach
                             || s[1] < a[1].min(b[1]) - reach
@@ -721,6 +769,11 @@ fn surface_to_image(s: [f32; 2], u: [f32; 2], k: f32) -> [f32; 2] {
 fn corrosion_field(lattice: &mut Lattice, d: &PlacedDefect, s: [f32; 2]) -> f32 {
     let (dx, dy) = (s[0] - d.centre[0], s[1] - d.centre[1]);
     let dist = (dx * dx + dy * dy).sqrt() / (d.size * 0.5);
+    // The noisy edge moves it by at most 0.35 (fbm is in [0, 1]): beyond 1.36 radii the field
+    // is negative whatever the noise, and the noise is not worked out.
+    if dist > 1.36 {
+        return -1.0;
+    }
     let edge = fbm(lattice, s[0] * 14.0, s[1] * 14.0, d.seed, 4);
     1.0 - dist + 0.7 * (edge - 0.5)
 }
@@ -796,6 +849,8 @@ struct RowScratch {
     relief: Vec<f32>,
     /// The texture's fractal-noise terms for the row.
     terms: [Vec<f32>; 2],
+    /// Per defect, the crack segments that can reach the row.
+    segments: Vec<Vec<Segment>>,
     /// Working space of the noise terms.
     noise: NoiseRow,
 }
@@ -807,6 +862,7 @@ impl RowScratch {
             relief: vec![0.0; n],
             terms: [vec![0.0; n], vec![0.0; n]],
             noise: NoiseRow::default(),
+            segments: Vec::new(),
         }
     }
 }
@@ -837,15 +893,21 @@ pub fn render<R: RngCore + ?Sized>(scene: &Scene, shot: &Shot, size: u32, rng: &
     let sigma = 1.6 * (1.0 - q) + 0.3;
     let noise = 0.012 + 0.055 * (1.0 - q);
     let normals = standard_normals();
-    let mut rgb = Vec::with_capacity(s * s * 3);
-    blurred_rows(&low, n, s, sigma, |_, row| {
-        for px in row.chunks_exact(3) {
+    let mut rgb = vec![0u8; s * s * 3];
+    let mut jitter = vec![0.0f32; s * 3];
+    blurred_rows(&low, n, s, sigma, |y, row| {
+        // The draws, in pixel order (the generator is sequential)...
+        for px in jitter.chunks_exact_mut(3) {
             let z = rng.next_u64();
             let grain = normals[(z & NORMAL_MASK) as usize];
-            for (c, &ch) in px.iter().enumerate() {
+            for (c, j) in px.iter_mut().enumerate() {
                 let chroma = normals[((z >> (NORMAL_BITS * (c as u32 + 1))) & NORMAL_MASK) as usize];
-                rgb.push(round_u8((ch + noise * (0.8 * grain + 0.35 * chroma)).clamp(0.0, 1.0) * 255.0));
+                *j = noise * (0.8 * grain + 0.35 * chroma);
             }
+        }
+        // ...then added and quantised, the same for every byte, which vectorises.
+        for ((o, &ch), &j) in rgb[y * s * 3..(y + 1) * s * 3].iter_mut().zip(row).zip(&jitter) {
+            *o = quantise((ch + j).clamp(0.0, 1.0) * 255.0);
         }
     });
     SAMPLES.set(low);
@@ -914,6 +976,8 @@ fn blurred_rows(low: &[Rgb], n: usize, s: usize, sigma: f32, mut row: impl FnMut
     };
     let columns: Vec<(usize, usize, f32)> = (0..s).map(source).collect();
     let mut upsampled = vec![0.0f32; width];
+    // The sample rows y0 and y1 (y0 + 1 or y0) interpolated along x, by row parity, tagged.
+    let mut stretched: [(usize, Vec<Rgb>); 2] = [(usize::MAX, vec![[0.0; 3]; s]), (usize::MAX, vec![[0.0; 3]; s])];
     // Row j of the horizontally blurred image lives in slot j mod (2r+1), tagged with j.
     let mut ring: Vec<(usize, Vec<f32>)> = (0..kernel.len()).map(|_| (usize::MAX, vec![0.0f32; width])).collect();
     let mut out = vec![0.0f32; width];
@@ -925,11 +989,20 @@ fn blurred_rows(low: &[Rgb], n: usize, s: usize, sigma: f32, mut row: impl FnMut
                 continue;
             }
             let (y0, y1, ty) = source(j);
-            let (top, bottom) = (&low[y0 * n..(y0 + 1) * n], &low[y1 * n..(y1 + 1) * n]);
-            for (&(x0, x1, tx), px) in columns.iter().zip(upsampled.chunks_exact_mut(3)) {
-                let t = lerp3(top[x0], top[x1], tx);
-                let b = lerp3(bottom[x0], bottom[x1], tx);
-                let [r, g, b] = lerp3(t, b, ty);
+            // Sample rows interpolated along x, each once for the output rows that read it.
+            for y in [y0, y1] {
+                let stretched = &mut stretched[y % 2];
+                if stretched.0 != y {
+                    let samples = &low[y * n..(y + 1) * n];
+                    for (&(x0, x1, tx), px) in columns.iter().zip(stretched.1.iter_mut()) {
+                        *px = lerp3(samples[x0], samples[x1], tx);
+                    }
+                    stretched.0 = y;
+                }
+            }
+            let (top, bottom) = (&stretched[y0 % 2].1, &stretched[y1 % 2].1);
+            for ((t, b), px) in top.iter().zip(bottom).zip(upsampled.chunks_exact_mut(3)) {
+                let [r, g, b] = lerp3(*t, *b, ty);
                 (px[0], px[1], px[2]) = (r, g, b);
             }
             blur_row(&upsampled, &mut slot.1, s, &kernel);
@@ -978,6 +1051,16 @@ mod tests {
 
     fn scene(seed: u64, defects: &[(DefectClass, f64)]) -> Scene {
         Scene::random(&mut ChaCha8Rng::seed_from_u64(seed), defects)
+    }
+
+    #[test]
+    fn floor_i32_is_floor() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let edges = [0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 0.99999994, -0.99999994, 2.5, -2.5, 4_194_303.5, -4_194_303.5];
+        let random = (0..100_000).map(|_| rng.random_range(-5000.0f32..5000.0));
+        for x in edges.into_iter().chain(random) {
+            assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
+        }
     }
 
     #[test]
