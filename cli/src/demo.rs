@@ -161,16 +161,22 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let mission = submitted.context("could not submit the mission")?;
     output::print(&format!("mission {} ({}) submitted over REST, lockstep\n", mission.id, mission.name))?;
     // The in-process run to check against flies meanwhile, on the CPU the lockstep fleet leaves
-    // idle: with the real detector it takes as long as the mission.
-    let in_process = {
+    // idle: with the real detector it takes as long as the mission. On a thread of its own, not
+    // the runtime's blocking pool, so that a demo failing early exits without waiting for it.
+    let (sender, in_process) = tokio::sync::oneshot::channel::<Result<EpisodeMetrics>>();
+    {
         let (spec, model, seed) = (spec.clone(), model.clone(), args.seed);
-        tokio::task::spawn_blocking(move || -> Result<EpisodeMetrics> {
-            let screener = kestrel_screener::onnx_screener::load_or_surrogate(model.as_deref())?;
-            let mut env =
-                Environment::with_parts(spec, options, screener, Box::new(kestrel_core::allocation::NearestFirst))?;
-            Ok(run_episode(&mut env, local_policy.as_mut(), seed))
-        })
-    };
+        std::thread::spawn(move || {
+            let run = || -> Result<EpisodeMetrics> {
+                let screener = kestrel_screener::onnx_screener::load_or_surrogate(model.as_deref())?;
+                let allocation = Box::new(kestrel_core::allocation::NearestFirst);
+                let mut env = Environment::with_parts(spec, options, screener, allocation)?;
+                Ok(run_episode(&mut env, local_policy.as_mut(), seed))
+            };
+            // The demo may have ended with an error already; then nobody is waiting.
+            let _ = sender.send(run());
+        });
+    }
     // The token rides in the fragment, which the browser never sends; the page stores it for the tab.
     output::print(&format!("dashboard: http://{http}/#/missions/{}?token={viewer}\n", mission.id))?;
 
@@ -199,7 +205,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     for (name, value) in metrics.scalars() {
         text += &format!("{name:<26} {value:>14.4}\n");
     }
-    let local = in_process.await.context("the in-process run panicked")??;
+    let local = in_process.await.context("the in-process run stopped without a result")??;
     text += &format!(
         "equal to `kestrel eval{}` in-process on the same mission and seed: {}\n",
         if model.is_some() { " --screener onnx" } else { "" },

@@ -945,7 +945,7 @@ const NORMAL_MASK: u64 = (1 << NORMAL_BITS) - 1;
 
 /// The standard normal's quantiles at the midpoints of 2^12 equal-probability slices: a
 /// uniform index into them is a standard normal draw to within the 8-bit output's precision
-/// (tails cut at ±3.5σ, standard deviation 0.1% low), and one 64-bit draw gives a pixel's four.
+/// (tails cut at ±3.67σ, standard deviation 0.99984), and one 64-bit draw gives a pixel's four.
 fn standard_normals() -> &'static [f32; 1 << NORMAL_BITS] {
     use statrs::distribution::{ContinuousCDF, Normal};
     static TABLE: std::sync::OnceLock<[f32; 1 << NORMAL_BITS]> = std::sync::OnceLock::new();
@@ -1154,5 +1154,22 @@ mod tests {
             }
         }
         assert_eq!(hash, 0x09f6_cbea_48ad_6046);
+        // Small images (fewer samples than the blur reaches at the edges) and the steepest views.
+        for seed in 24..36u64 {
+            let s = scene(seed, &[(DefectClass::ALL[(seed % 4) as usize], 0.7)]);
+            let view = Vec3::new(0.3, 0.7 * (seed % 2) as f64, 0.7).normalize();
+            let size = [16, 32, 48][(seed % 3) as usize];
+            let quality = (seed % 4) as f64 / 3.0;
+            let r = render(
+                &s,
+                &Shot { quality, view_local: view },
+                size,
+                &mut kestrel_core::screening::ScreeningRng::new(seed),
+            );
+            for &b in &r.rgb {
+                hash = (hash ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+            }
+        }
+        assert_eq!(hash, 0x44a5_d150_3e3a_5e20);
     }
 }
