@@ -1132,6 +1132,15 @@ mod tests {
     #[test]
     fn renders_are_pinned() {
         let mut hash = 0xcbf2_9ce4_8422_2325u64;
+        let mut add = |s: &Scene, quality: f64, view_local: Vec3, size: u32, seed: u64| {
+            let r =
+                render(s, &Shot { quality, view_local }, size, &mut kestrel_core::screening::ScreeningRng::new(seed));
+            for &b in &r.rgb {
+                hash = (hash ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+            }
+            hash
+        };
+        let mut last = 0;
         for seed in 0..24u64 {
             let class = DefectClass::ALL[(seed % 4) as usize];
             let defects: Vec<(DefectClass, f64)> = if seed % 5 == 0 {
@@ -1139,37 +1148,17 @@ mod tests {
             } else {
                 vec![(class, seed as f64 * 0.3), (DefectClass::ALL[(seed as usize / 4) % 4], 1.0)]
             };
-            let s = scene(seed, &defects);
-            let quality = (seed % 7) as f64 / 6.0;
             let view = Vec3::new(1.0, 0.4 * (seed % 3) as f64, -0.3 * (seed % 2) as f64).normalize();
             let size = if seed % 3 == 0 { 256 } else { 96 };
-            let r = render(
-                &s,
-                &Shot { quality, view_local: view },
-                size,
-                &mut kestrel_core::screening::ScreeningRng::new(seed),
-            );
-            for &b in &r.rgb {
-                hash = (hash ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
-            }
+            last = add(&scene(seed, &defects), (seed % 7) as f64 / 6.0, view, size, seed);
         }
-        assert_eq!(hash, 0x09f6_cbea_48ad_6046);
+        assert_eq!(last, 0x09f6_cbea_48ad_6046);
         // Small images (fewer samples than the blur reaches at the edges) and the steepest views.
         for seed in 24..36u64 {
             let s = scene(seed, &[(DefectClass::ALL[(seed % 4) as usize], 0.7)]);
             let view = Vec3::new(0.3, 0.7 * (seed % 2) as f64, 0.7).normalize();
-            let size = [16, 32, 48][(seed % 3) as usize];
-            let quality = (seed % 4) as f64 / 3.0;
-            let r = render(
-                &s,
-                &Shot { quality, view_local: view },
-                size,
-                &mut kestrel_core::screening::ScreeningRng::new(seed),
-            );
-            for &b in &r.rgb {
-                hash = (hash ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
-            }
+            last = add(&s, (seed % 4) as f64 / 3.0, view, [16, 32, 48][(seed % 3) as usize], seed);
         }
-        assert_eq!(hash, 0x44a5_d150_3e3a_5e20);
+        assert_eq!(last, 0x44a5_d150_3e3a_5e20);
     }
 }
