@@ -437,10 +437,15 @@ impl Scene {
 /// A crack's piece: its ends on the surface and its half width.
 type Segment = ([f32; 2], [f32; 2], f32);
 
-/// How far from a crack segment of half width `w` its darkening can reach (it is drawn within
-/// 4w), with a margin for rounding: points farther along either axis are never darkened.
-fn segment_reach(w: f32) -> f32 {
-    4.0 * w * 1.001
+/// Whether a crack segment can darken anything in the box [lo, hi] (a point when lo = hi): it
+/// is drawn within 4w of its half width w, so nothing outside its own box grown by that (with
+/// a margin for rounding) is ever darkened.
+fn segment_reaches(&(a, b, w): &Segment, lo: [f32; 2], hi: [f32; 2]) -> bool {
+    let reach = 4.0 * w * 1.001;
+    !(hi[0] < a[0].min(b[0]) - reach
+        || lo[0] > a[0].max(b[0]) + reach
+        || hi[1] < a[1].min(b[1]) - reach
+        || lo[1] > a[1].max(b[1]) + reach)
 }
 
 /// A crack: a jittered walk both ways from the centre along its orientation, with a few branches.
@@ -489,8 +494,8 @@ fn crack_segments(d: &PlacedDefect, rng: &mut dyn RngCore) -> Vec<Segment> {
 impl Scene {
     /// The undamaged surface at the surface points `ws` (one row of samples) into `out`. Each
     /// fractal-noise term is worked out for the whole row before the next ([`fbm_row`]), which
-    /// keeps its lattice cell in registers; every sample gets exactly the arithmetic of a
-    /// sample-by-sample evaluation, so the pixels do not depend on it.
+    /// vectorises; every sample gets exactly the arithmetic of a sample-by-sample evaluation,
+    /// so the pixels do not depend on it.
     fn texture_row(&self, ws: &[[f32; 2]], terms: &mut [Vec<f32>; 2], noise: &mut NoiseRow, out: &mut [Rgb]) {
         let seed = self.texture_seed;
         let [a, b] = terms;
@@ -601,13 +606,7 @@ impl Scene {
         row.segments.resize_with(self.defects.len(), Vec::new);
         for (d, near) in self.defects.iter().zip(&mut row.segments) {
             near.clear();
-            near.extend(d.segments.iter().filter(|(a, b, w)| {
-                let reach = segment_reach(*w);
-                !(hi[0] < a[0].min(b[0]) - reach
-                    || lo[0] > a[0].max(b[0]) + reach
-                    || hi[1] < a[1].min(b[1]) - reach
-                    || lo[1] > a[1].max(b[1]) + reach)
-            }));
+            near.extend(d.segments.iter().filter(|seg| segment_reaches(seg, lo, hi)));
         }
         for ((&s, &relief), c) in points.iter().zip(&row.relief).zip(out.iter_mut()) {
             *c = self.overlay(lattice, s, scale3(*c, (1.0 + relief).max(0.05)), &row.segments);
@@ -629,16 +628,7 @@ impl Scene {
             match d.class {
                 DefectClass::Crack => {
                     let mut dark = 0.0f32;
-                    for &(a, b, w) in &segments[i] {
-                        // A point outside the segment's box grown by its reach is beyond it.
-                        let reach = segment_reach(w);
-                        if s[0] < a[0].min(b[0]) - reach
-                            || s[0] > a[0].max(b[0]) + reach
-                            || s[1] < a[1].min(b[1]) - reach
-                            || s[1] > a[1].max(b[1]) + reach
-                        {
-                            continue;
-                        }
+                    for &(a, b, w) in segments[i].iter().filter(|seg| segment_reaches(seg, s, s)) {
                         let dist = dist_to_segment(s, a, b);
                         if dist < 4.0 * w {
                             dark = dark.max((-(dist / w).powi(2)).exp());
@@ -836,11 +826,6 @@ fn outline(d: &PlacedDefect) -> Vec<[f32; 2]> {
     }
 }
 
-thread_local! {
-    /// The shaded samples of this thread's last render, reused by the next.
-    static SAMPLES: std::cell::Cell<Vec<Rgb>> = const { std::cell::Cell::new(Vec::new()) };
-}
-
 /// Per-row working space of the shading: warped points, relief and the texture's noise terms.
 struct RowScratch {
     /// Each sample's surface point after the deformations' warp.
@@ -877,10 +862,7 @@ pub fn render<R: RngCore + ?Sized>(scene: &Scene, shot: &Shot, size: u32, rng: &
     let mut lattice = Lattice::new();
     let mut row = RowScratch::new(n);
     let mut points = vec![[0.0f32; 2]; n];
-    // The samples' buffer is the thread's own, kept between renders: at up to 768 KiB it would
-    // otherwise be a fresh allocation, zeroed, every time.
-    let mut low = SAMPLES.take();
-    low.resize(n * n, [0.0; 3]);
+    let mut low = vec![[0.0f32; 3]; n * n];
     for (j, out) in low.chunks_exact_mut(n).enumerate() {
         for (i, s) in points.iter_mut().enumerate() {
             *s = image_to_surface([(i as f32 + 0.5) / n as f32 - 0.5, (j as f32 + 0.5) / n as f32 - 0.5], u, k);
@@ -910,7 +892,6 @@ pub fn render<R: RngCore + ?Sized>(scene: &Scene, shot: &Shot, size: u32, rng: &
             *o = quantise((ch + j).clamp(0.0, 1.0) * 255.0);
         }
     });
-    SAMPLES.set(low);
     let labels = scene
         .defects
         .iter()
