@@ -1,7 +1,7 @@
 //! `kestrel demo`: the main job on embedded defaults, end to end over the network. Starts U0 on
-//! a local SQLite file, spawns worker processes for the fleet, submits the mission over REST,
-//! shows its progress, and ends with the metrics, a check against the in-process evaluation, and
-//! where the data is.
+//! a local SQLite file (or `--replicas N` U0 replicas on a PostgreSQL `--db`), spawns worker
+//! processes for the fleet, submits the mission over REST, shows its progress, and ends with the
+//! metrics, a check against the in-process evaluation, and where the data is.
 
 use std::path::PathBuf;
 use std::process::Stdio;
@@ -51,6 +51,13 @@ pub struct DemoArgs {
     /// Keep U0 up after the mission, with its dashboard, until Ctrl-C.
     #[arg(long)]
     keep: bool,
+    /// U0's database (default: `kestrel.db` in --dir); a `postgres://` URL runs U0 on PostgreSQL.
+    #[arg(long)]
+    db: Option<kestrel_server::Database>,
+    /// U0 replicas to start on the database (more than one needs a PostgreSQL --db); workers are
+    /// told of the first and find the others, the mission is created on the first.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=16))]
+    replicas: u32,
 }
 
 fn spawn(args: &[&str], env: &[(&str, &str)], log: &std::path::Path, stdout: Stdio) -> Result<Child> {
@@ -95,30 +102,50 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     }
     let _ = std::fs::remove_dir_all(&args.dir);
     std::fs::create_dir_all(&args.dir).with_context(|| format!("cannot create {}", args.dir.display()))?;
-    let db = args.dir.join("kestrel.db");
-    let db_arg = db.to_string_lossy().to_string();
+    let db = args.db.clone().unwrap_or_else(|| kestrel_server::Database::Sqlite(args.dir.join("kestrel.db")));
+    if args.replicas > 1 && !matches!(db, kestrel_server::Database::Postgres(_)) {
+        bail!("--replicas {} needs a PostgreSQL --db (postgres://...): one SQLite file serves one U0", args.replicas);
+    }
+    let db_arg = match &db {
+        kestrel_server::Database::Sqlite(path) => path.to_string_lossy().to_string(),
+        kestrel_server::Database::Postgres(url) => url.clone(),
+    };
     // The demo's own tokens: one operator for its REST calls, one token the workers share.
     let (_, operator) = tokens::create(&db, Role::Operator, "demo operator").await?;
     let (_, worker_token) = tokens::create(&db, Role::Worker, "demo workers").await?;
     let (_, viewer) = tokens::create(&db, Role::Viewer, "demo dashboard").await?;
     let model = args.screener.model_or_detector()?;
     let interval = args.step_interval_ms.to_string();
-
-    let mut serve_args = vec!["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"];
-    serve_args.extend(["--step-interval-ms", &interval]);
     let model_arg = model.as_ref().map(|m| m.to_str().context("a model path that is UTF-8")).transpose()?;
-    if let Some(m) = model_arg {
-        // U0 screens the fine views it receives with the same detector, as `kestrel eval --screener onnx` does.
-        serve_args.extend(["--screener", "onnx", "--model", m]);
+
+    let mut servers = Vec::new();
+    let mut addresses = Vec::new();
+    for k in 0..args.replicas {
+        let replica = format!("u0-{k}");
+        let mut serve_args = vec!["serve", "--db", &db_arg, "--http", "127.0.0.1:0", "--grpc", "127.0.0.1:0"];
+        serve_args.extend(["--step-interval-ms", &interval]);
+        if args.replicas > 1 {
+            serve_args.extend(["--replica-id", &replica]);
+        }
+        if let Some(m) = model_arg {
+            // U0 screens the fine views it receives with the same detector, as `kestrel eval --screener onnx` does.
+            serve_args.extend(["--screener", "onnx", "--model", m]);
+        }
+        let log = if k == 0 { "server.log".to_string() } else { format!("server-{k}.log") };
+        let mut server = spawn(&serve_args, &[], &args.dir.join(&log), Stdio::piped())?;
+        let stdout = server.stdout.take().context("no stdout from the server")?;
+        let mut line = String::new();
+        tokio::time::timeout(Duration::from_secs(30), BufReader::new(stdout).read_line(&mut line))
+            .await
+            .with_context(|| format!("the server did not start within 30 s (see {log})"))??;
+        let (http, grpc) =
+            parse_listening(&line).with_context(|| format!("unexpected server output '{}'", line.trim()))?;
+        let name = if args.replicas > 1 { format!("U0 replica {replica}") } else { "U0".to_string() };
+        output::print(&format!("{name} listening: REST http://{http}, gRPC http://{grpc}, database {db}\n"))?;
+        servers.push(server);
+        addresses.push((http, grpc));
     }
-    let mut server = spawn(&serve_args, &[], &args.dir.join("server.log"), Stdio::piped())?;
-    let stdout = server.stdout.take().context("no stdout from the server")?;
-    let mut line = String::new();
-    tokio::time::timeout(Duration::from_secs(30), BufReader::new(stdout).read_line(&mut line))
-        .await
-        .context("the server did not start within 30 s (see server.log)")??;
-    let (http, grpc) = parse_listening(&line).with_context(|| format!("unexpected server output '{}'", line.trim()))?;
-    output::print(&format!("U0 listening: REST http://{http}, gRPC http://{grpc}, database {}\n", db.display()))?;
+    let (http, grpc) = addresses[0].clone();
 
     let per_worker = spec.uavs.len().div_ceil(args.workers as usize).to_string();
     let grpc_url = format!("http://{grpc}");
@@ -147,9 +174,12 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         "policy": args.policy,
         "lockstep": true,
     });
+    // Retries of this run's request are one mission; another run on the same database is another.
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let idempotency_key = format!("demo-{}-{}-{nanos}", args.seed, std::process::id());
     let mut submitted = None;
     for _ in 0..50 {
-        match rest.create_mission(&body, Some(&format!("demo-{}", args.seed))).await {
+        match rest.create_mission(&body, Some(&idempotency_key)).await {
             Ok(m) => {
                 submitted = Some(m);
                 break;
@@ -211,11 +241,9 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         if model.is_some() { " --screener onnx" } else { "" },
         if local == metrics { "yes" } else { "NO" }
     );
-    text += &format!(
-        "data: {} (SQLite: missions, elements, fine_tasks, detections); logs in {}\n",
-        db.display(),
-        args.dir.display()
-    );
+    let engine = if matches!(db, kestrel_server::Database::Postgres(_)) { "PostgreSQL" } else { "SQLite" };
+    text +=
+        &format!("data: {db} ({engine}: missions, elements, fine_tasks, detections); logs in {}\n", args.dir.display());
     output::print(&text)?;
     if args.keep {
         output::print(&format!(
@@ -224,7 +252,9 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         ))?;
         tokio::signal::ctrl_c().await.context("waiting for Ctrl-C")?;
     }
-    let _ = server.kill().await;
+    for mut server in servers {
+        let _ = server.kill().await;
+    }
     if done.status != "completed" {
         bail!("the mission ended {}: {}", done.status, done.error.unwrap_or_default());
     }

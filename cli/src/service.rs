@@ -19,9 +19,22 @@ pub struct ServeArgs {
     /// A TOML file of these settings, one key per flag (`snapshot-every = 7`); flags override it.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// SQLite database file (created if missing).
+    /// Where U0 keeps its state: a SQLite file (a path or `sqlite://PATH`, created if missing),
+    /// or a PostgreSQL database (`postgres://user@host:port/db`), which several replicas share.
     #[arg(long, default_value = "kestrel.db")]
-    db: PathBuf,
+    db: kestrel_server::Database,
+    /// This replica's name in the mission leases (default: `u0` on SQLite, `u0-<random>` on
+    /// PostgreSQL). A replica restarted under its old name takes its missions back at once.
+    #[arg(long)]
+    replica_id: Option<String>,
+    /// The gRPC address workers of other replicas are told to reach this one at (default:
+    /// `http://` and the bound --grpc address).
+    #[arg(long)]
+    advertise_grpc: Option<String>,
+    /// How long a replica's lease on a mission lasts unrenewed, in ms: a replica that dies has
+    /// its missions taken over by another within about this long.
+    #[arg(long, default_value_t = 3000, value_parser = clap::value_parser!(u64).range(150..))]
+    mission_lease_ms: u64,
     /// What U0 itself screens received fine views and uploads with (workers screen on board
     /// with their own `--screener`).
     #[command(flatten)]
@@ -101,6 +114,9 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
     };
     let config = kestrel_server::ServerConfig {
         database: args.db,
+        replica_id: args.replica_id,
+        advertise_grpc: args.advertise_grpc,
+        mission_lease: Duration::from_millis(args.mission_lease_ms),
         tls,
         max_body_bytes: args.max_body_bytes,
         max_message_bytes: args.max_message_bytes,

@@ -1,8 +1,6 @@
 //! `kestrel token create|list|revoke`: bearer tokens, written straight to U0's database file
 //! (whoever can write that file administers U0). A running U0 picks changes up within a second.
 
-use std::path::PathBuf;
-
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use kestrel_server::tokens::{self, Role};
@@ -14,9 +12,9 @@ use crate::output;
 pub struct TokenArgs {
     #[command(subcommand)]
     command: TokenCommand,
-    /// U0's SQLite database file.
+    /// U0's database: a SQLite file or a `postgres://` URL, as `kestrel serve --db` takes.
     #[arg(long, default_value = "kestrel.db", global = true)]
-    db: PathBuf,
+    db: kestrel_server::Database,
 }
 
 #[derive(Subcommand, Debug)]
@@ -42,7 +40,7 @@ enum TokenCommand {
 
 /// Runs `kestrel token ...`.
 pub async fn run(args: TokenArgs) -> Result<()> {
-    let cannot_open = || format!("cannot open {}", args.db.display());
+    let cannot_open = || format!("cannot open {}", args.db);
     match args.command {
         TokenCommand::Create { role, name } => {
             let Some(role) = Role::from_name(&role) else {
@@ -70,7 +68,7 @@ pub async fn run(args: TokenArgs) -> Result<()> {
         }
         TokenCommand::Revoke { id } => {
             if !tokens::revoke(&args.db, &id).await.with_context(cannot_open)? {
-                bail!("no token '{id}' in {}", args.db.display());
+                bail!("no token '{id}' in {}", args.db);
             }
             output::print(&format!("revoked {id}\n"))
         }

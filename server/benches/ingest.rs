@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use kestrel_server::store::{DetectionRow, Store};
+use kestrel_server::store::{Database, DetectionRow, Store};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 
 /// Detections in one image (a coarse frame shows about 15 elements on paper-default).
@@ -30,7 +30,8 @@ fn ingest(c: &mut Criterion) {
     group.measurement_time(Duration::from_secs(8));
 
     // Ours: one transaction per image, as the runner stores each batch before acknowledging it.
-    let store = rt.block_on(Store::open(&dir.join("store.db"))).expect("store");
+    let store =
+        rt.block_on(Store::open(&Database::Sqlite(dir.join("store.db")), Duration::from_secs(3))).expect("store");
     let spec = kestrel_core::Preset::Small.generate(1);
     let env = kestrel_core::Environment::new(spec.clone(), Default::default()).expect("env");
     let elements: Vec<_> = env.element_reports().collect();
@@ -47,7 +48,8 @@ fn ingest(c: &mut Criterion) {
         idempotency_key: None,
         owner: None,
     };
-    rt.block_on(store.insert_mission(&new, &spec, &elements, &uavs)).expect("mission").expect("new");
+    let fence =
+        rt.block_on(store.insert_mission(&new, &spec, &elements, &uavs, "bench")).expect("mission").expect("new");
     let mut step = 0u32;
     group.bench_function("store_per_image_transaction", |b| {
         b.iter(|| {
@@ -68,7 +70,8 @@ fn ingest(c: &mut Criterion) {
                 (0..IMAGES as u32).map(|uav| (step, uav, rows(step))).collect();
             let images: Vec<(u32, u32, &[DetectionRow])> =
                 images.iter().map(|(s, u, r)| (*s, *u, r.as_slice())).collect();
-            rt.block_on(store.commit_step("bench", 1, "{}", Some("{}"), &images, &[], &[], &[])).expect("commit");
+            rt.block_on(store.commit_step(&fence, "bench", 1, "{}", Some("{}"), &images, &[], &[], &[]))
+                .expect("commit");
             step += 1;
         })
     });

@@ -60,8 +60,18 @@ impl std::fmt::Debug for ScreenerSource {
 /// Everything `kestrel serve` can be told.
 #[derive(Clone, Debug)]
 pub struct ServerConfig {
-    /// SQLite database file (created if missing).
-    pub database: PathBuf,
+    /// Where U0 keeps its state: a SQLite file (created if missing) or a PostgreSQL database,
+    /// which several replicas can share.
+    pub database: crate::store::Database,
+    /// This replica's name in the mission leases; by default `u0` on SQLite (one U0 per file,
+    /// so a restarted U0 takes its missions back at once) and `u0-<random>` on PostgreSQL.
+    pub replica_id: Option<String>,
+    /// The gRPC address workers reach this replica at, told to workers of the other replicas;
+    /// by default `http://` + the bound gRPC address.
+    pub advertise_grpc: Option<String>,
+    /// How long a replica's lease on a mission lasts past its last renewal: a replica that dies
+    /// has its missions taken over by another within about this long. Renewed every third of it.
+    pub mission_lease: Duration,
     /// Address of the REST API (port 0 picks a free one).
     pub http: SocketAddr,
     /// Address of the gRPC API (port 0 picks a free one).
@@ -96,7 +106,10 @@ pub struct ServerConfig {
 impl Default for ServerConfig {
     fn default() -> Self {
         ServerConfig {
-            database: PathBuf::from("kestrel.db"),
+            database: crate::store::Database::Sqlite(PathBuf::from("kestrel.db")),
+            replica_id: None,
+            advertise_grpc: None,
+            mission_lease: Duration::from_secs(3),
             http: SocketAddr::from(([127, 0, 0, 1], 8080)),
             grpc: SocketAddr::from(([127, 0, 0, 1], 50051)),
             lease_ttl: Duration::from_secs(3),

@@ -151,9 +151,11 @@ impl AgentService for Services {
         let caps_json = serde_json::to_string(&caps).map_err(ApiError::internal)?;
         self.0.store.insert_worker(&id, &r.name, &caps_json, &token_id).await.map_err(ApiError::from)?;
         tracing::info!(worker = %id, name = %r.name, token = %token_id, max_uavs = caps.max_uavs, "worker registered");
+        let replicas = self.0.store.live_replicas(self.0.replica_window).await.map_err(ApiError::from)?;
         Ok(Response::new(v1::RegisterResponse {
             worker_id: id,
             lease_ttl_ms: self.0.registry.ttl().as_millis() as u32,
+            replicas,
         }))
     }
 
@@ -220,6 +222,11 @@ impl AgentService for Services {
                                 answer.await.unwrap_or_else(|_| Err(ApiError::precondition("the mission ended")))
                             } else {
                                 match app.store.mission(&mission).await {
+                                    // Running but not here: another replica flies it, and asks
+                                    // again for what this batch held (from its last commit on).
+                                    Ok(Some(m)) if m.status == "running" => Err(ApiError::precondition(format!(
+                                        "mission '{mission}' is flown by another U0 replica now; it asks for its screenings itself"
+                                    ))),
                                     // A batch for a mission that has ended was stored before it ended.
                                     Ok(Some(_)) => Ok(()),
                                     _ => Err(ApiError::not_found(format!("no mission '{mission}'"))),

@@ -1,5 +1,8 @@
 //! Jobs at U0: a queue in the store, handed to workers that run jobs, watched through their
 //! metrics. A job whose worker goes silent past its lease goes back to the queue and restarts.
+//! With several replicas, a replica claims a queued job for one of its own workers
+//! (`FOR UPDATE SKIP LOCKED`, so no job starts twice) and only it watches that worker; the jobs
+//! of a replica that stopped heartbeating go back to the queue.
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -23,6 +26,10 @@ pub struct Jobs {
     telemetry: Arc<Telemetry>,
     /// Bumped whenever any job or job metric changes, so watchers re-read.
     changed: watch::Sender<u64>,
+    /// This replica's id, recorded on the jobs it hands out.
+    replica: String,
+    /// A replica not heard from for this long is gone, and its running jobs are requeued.
+    replica_window: Duration,
 }
 
 /// A stored job on the wire.
@@ -44,8 +51,15 @@ fn ended(status: &str) -> bool {
 
 impl Jobs {
     /// An empty queue over `store`.
-    pub fn new(store: Store, registry: Arc<Registry>, quota: u32, telemetry: Arc<Telemetry>) -> Self {
-        Jobs { store, registry, quota, telemetry, changed: watch::channel(0).0 }
+    pub fn new(
+        store: Store,
+        registry: Arc<Registry>,
+        quota: u32,
+        telemetry: Arc<Telemetry>,
+        replica: String,
+        replica_window: Duration,
+    ) -> Self {
+        Jobs { store, registry, quota, telemetry, changed: watch::channel(0).0, replica, replica_window }
     }
 
     /// A receiver that changes whenever a job or metric changes.
@@ -122,9 +136,10 @@ impl Jobs {
         Ok(())
     }
 
-    /// Hands queued jobs to free workers and requeues jobs whose worker went silent.
+    /// Hands queued jobs to this replica's free workers, and requeues jobs whose worker went
+    /// silent or whose replica is gone.
     pub async fn dispatch(&self) -> Result<(), ApiError> {
-        for job in self.store.jobs(Some("running")).await? {
+        for job in self.store.jobs_running_on(&self.replica).await? {
             let Some(w) = job.worker_id.as_deref() else { continue };
             if !self.registry.alive(w) || self.registry.job_of(w).as_deref() != Some(job.id.as_str()) {
                 tracing::warn!(job = %job.id, worker = w, "job lost its worker; requeued");
@@ -133,12 +148,14 @@ impl Jobs {
                 self.bump();
             }
         }
-        let mut queued = self.store.jobs(Some("queued")).await?;
-        queued.reverse(); // oldest first
-        for job in queued {
-            let Some(w) = self.registry.free_job_worker() else { break };
+        let orphaned = self.store.requeue_orphaned_jobs(self.replica_window).await?;
+        if orphaned > 0 {
+            tracing::warn!(jobs = orphaned, "the replica running these jobs is gone; requeued");
+            self.bump();
+        }
+        while let Some(w) = self.registry.free_job_worker() {
+            let Some(job) = self.store.claim_job(&self.replica, &w).await? else { break };
             self.registry.set_job(&w, Some(job.id.clone()));
-            self.store.update_job(&job.id, "running", Some(&w), None, None).await?;
             let sent = self.registry.send(
                 &w,
                 Kind::Job(v1::JobAssignment {
@@ -147,12 +164,13 @@ impl Jobs {
                     spec_json: job.spec_json.clone(),
                 }),
             );
+            self.bump();
             if !sent {
                 self.registry.set_job(&w, None);
                 self.store.update_job(&job.id, "queued", None, None, None).await?;
+                break;
             }
             tracing::info!(job = %job.id, worker = %w, "job started");
-            self.bump();
         }
         Ok(())
     }

@@ -9,7 +9,8 @@
 //! - `config`: the typed configuration of `kestrel serve` ([`ServerConfig`], [`Limits`]).
 //! - `auth`: bearer tokens and roles, one middleware in front of REST and gRPC; [`tokens`]
 //!   administers them.
-//! - `store`: SQLite through sqlx; every SQL statement lives there.
+//! - `store`: SQLite or PostgreSQL through sqlx, with the mission leases that let several
+//!   replicas share one database; every SQL statement lives there.
 //! - `registry`: connected workers and their leases on UAVs and jobs.
 //! - `views`: the missions' latest rows in memory, for readers.
 //! - `runner`: one running mission, stepping the world model with the workers' actions and screenings.
@@ -54,7 +55,7 @@ use std::time::Duration;
 
 pub use config::{Limits, ScreenerSource, ServerConfig};
 pub use listen::HttpTimeouts;
-pub use store::StoreError;
+pub use store::{Database, StoreError};
 pub use tls::{TlsError, TlsIdentity};
 use tokio::net::TcpListener;
 use tokio::task::JoinHandle;
@@ -75,6 +76,8 @@ pub(crate) struct App {
     pub telemetry: Arc<telemetry::Telemetry>,
     /// When U0 started (for `/healthz`'s uptime).
     pub started: std::time::Instant,
+    /// A replica heard from within this long is alive (told to registering workers).
+    pub replica_window: Duration,
 }
 
 /// Why the server could not start.
@@ -116,7 +119,13 @@ pub struct Running {
 
 /// Opens the store, resumes running missions, and starts both APIs.
 pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
-    let store = store::Store::open(&config.database).await?;
+    let store = store::Store::open(&config.database, config.mission_lease).await?;
+    let replica = config.replica_id.clone().unwrap_or_else(|| match config.database {
+        store::Database::Sqlite(_) => "u0".to_string(),
+        store::Database::Postgres(_) => format!("u0-{}", &uuid::Uuid::new_v4().simple().to_string()[..8]),
+    });
+    // Three missed renewals and a replica is gone.
+    let replica_window = config.mission_lease * 3;
     let registry = Arc::new(registry::Registry::new(config.lease_ttl));
     let telemetry = telemetry::Telemetry::new();
     let pace = runner::Pace {
@@ -132,9 +141,16 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         config.limits,
         telemetry.clone(),
         config.screener.clone(),
+        replica.clone(),
     ));
-    let jobs =
-        Arc::new(jobs::Jobs::new(store.clone(), registry.clone(), config.limits.jobs_per_token, telemetry.clone()));
+    let jobs = Arc::new(jobs::Jobs::new(
+        store.clone(),
+        registry.clone(),
+        config.limits.jobs_per_token,
+        telemetry.clone(),
+        replica.clone(),
+        replica_window,
+    ));
     let auth = auth::Auth::load(store.clone(), config.limits.requests_per_second).await?;
     tokio::spawn(auth.clone().reload_forever());
     let app = Arc::new(App {
@@ -145,19 +161,7 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         auth: auth.clone(),
         telemetry: telemetry.clone(),
         started: std::time::Instant::now(),
-    });
-
-    let resumed = missions.resume_all().await.map_err(|e| ServerError::Resume(e.message))?;
-    if resumed > 0 {
-        tracing::info!(resumed, "resumed running missions");
-    }
-    tokio::spawn(jobs.dispatch_forever(Duration::from_millis(200)));
-    tokio::spawn(async move {
-        let mut tick = tokio::time::interval(Duration::from_secs(1));
-        loop {
-            tick.tick().await;
-            missions.reap();
-        }
+        replica_window,
     });
 
     let http_listener =
@@ -166,6 +170,34 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         TcpListener::bind(config.grpc).await.map_err(|source| ServerError::Bind { addr: config.grpc, source })?;
     let http = http_listener.local_addr().map_err(|source| ServerError::Bind { addr: config.http, source })?;
     let grpc = grpc_listener.local_addr().map_err(|source| ServerError::Bind { addr: config.grpc, source })?;
+    let scheme = if config.tls.is_some() { "https" } else { "http" };
+    let advertised = config.advertise_grpc.clone().unwrap_or_else(|| format!("{scheme}://{grpc}"));
+    app.store.register_replica(&replica, &advertised).await?;
+
+    let resumed = missions.take_over(true).await.map_err(|e| ServerError::Resume(e.message))?;
+    if resumed > 0 {
+        tracing::info!(resumed, "resumed running missions");
+    }
+    tokio::spawn(jobs.dispatch_forever(Duration::from_millis(200)));
+    let keeper = missions.clone();
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(Duration::from_secs(1));
+        loop {
+            tick.tick().await;
+            keeper.reap();
+        }
+    });
+    let renew_every = (config.mission_lease / 3).max(Duration::from_millis(50));
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(renew_every);
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        loop {
+            tick.tick().await;
+            if let Err(e) = missions.keep_leases().await {
+                tracing::error!(error = %e.message, "keeping mission leases failed");
+            }
+        }
+    });
 
     let router = rest::router(app.clone(), config.max_body_bytes)
         .layer(axum::middleware::from_fn_with_state(auth, auth::rest_middleware))
@@ -187,6 +219,6 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
             .serve_with_incoming(tonic::transport::server::TcpIncoming::from(grpc_listener).with_nodelay(Some(true)))
             .await
     });
-    tracing::info!(%http, %grpc, tls = config.tls.is_some(), database = %config.database.display(), "U0 listening");
+    tracing::info!(%http, %grpc, tls = config.tls.is_some(), database = %config.database, engine = app.store.engine(), %replica, %advertised, "U0 listening");
     Ok(Running { http, grpc, http_task, grpc_task })
 }

@@ -1,7 +1,13 @@
-//! Missions at U0: creation (validated, idempotent), the runners that fly them, resumption after
-//! a restart, cancellation, and the channels that let watchers follow them.
+//! Missions at U0: creation (validated, idempotent), the runners that fly them, taking missions
+//! over (after a restart, or from a replica that died), cancellation, and the channels that let
+//! watchers follow them.
+//!
+//! With several replicas on one database, each running mission is flown by the replica holding
+//! its lease ([`crate::store::Fence`]); [`Missions::keep_leases`] renews this replica's leases,
+//! stops the runners of missions another replica took, and takes over missions whose lease lapsed.
 
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -16,7 +22,7 @@ use tokio_util::sync::CancellationToken;
 use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
 use crate::runner::{Inbound, Runner};
-use crate::store::{MissionRecord, NewMission, NotCreated, Store};
+use crate::store::{Fence, MissionRecord, NewMission, NotCreated, Store};
 
 /// A request to create a mission, already parsed.
 #[derive(Clone, Debug)]
@@ -41,6 +47,10 @@ struct Handle {
     inbox: mpsc::UnboundedSender<Inbound>,
     progress: watch::Receiver<u32>,
     cancel: CancellationToken,
+    /// The lease the runner flies under.
+    fence: Fence,
+    /// Set when another replica took the mission over: the runner stops without recording an end.
+    lost: Arc<AtomicBool>,
 }
 
 /// All missions this U0 runs.
@@ -56,6 +66,8 @@ pub struct Missions {
     runners: Mutex<HashMap<String, Handle>>,
     /// What each mission's environment screens fine views and uploads with.
     screener: crate::config::ScreenerSource,
+    /// This replica's id in the mission leases.
+    replica: String,
 }
 
 /// A mission spec from JSON; errors name the field under `prefix` (the request field holding it).
@@ -89,8 +101,10 @@ impl Missions {
         limits: crate::config::Limits,
         telemetry: Arc<crate::telemetry::Telemetry>,
         screener: crate::config::ScreenerSource,
+        replica: String,
     ) -> Self {
         Missions {
+            replica,
             screener,
             telemetry,
             store,
@@ -151,7 +165,7 @@ impl Missions {
             idempotency_key: req.idempotency_key.as_deref(),
             owner: req.owner.as_deref().map(|o| (o, self.limits.running_missions_per_token)),
         };
-        match self.store.insert_mission(&new, &req.spec, &elements, &uavs).await? {
+        match self.store.insert_mission(&new, &req.spec, &elements, &uavs, &self.replica).await? {
             Err(NotCreated::OverQuota(quota)) => Err(ApiError::quota(format!(
                 "this token has {quota} missions running, its quota (--max-missions-per-token); \
                  cancel one or wait for one to end"
@@ -173,18 +187,20 @@ impl Missions {
                     .ok_or_else(|| ApiError::internal("idempotent mission vanished"))?;
                 Ok((rec, false))
             }
-            Ok(()) => {
+            Ok(fence) => {
                 tracing::info!(mission = %id, name = %req.spec.name, policy = %req.policy, lockstep = req.lockstep, "mission created");
-                self.spawn(id.clone(), req.policy, req.lockstep, env, elements);
+                self.spawn(id.clone(), fence, req.policy, req.lockstep, env, elements);
                 let rec = self.store.mission(&id).await?.ok_or_else(|| ApiError::internal("new mission vanished"))?;
                 Ok((rec, true))
             }
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn spawn(
         &self,
         id: String,
+        fence: Fence,
         policy: PolicyName,
         lockstep: bool,
         env: Environment,
@@ -195,8 +211,11 @@ impl Missions {
         let (progress, progress_rx) = watch::channel(env.steps());
         let progress = std::sync::Arc::new(progress);
         let cancel = CancellationToken::new();
+        let lost = Arc::new(AtomicBool::new(false));
         let runner = Runner {
             id: id.clone(),
+            fence: fence.clone(),
+            lost: lost.clone(),
             policy,
             lockstep,
             pace: self.pace,
@@ -214,61 +233,108 @@ impl Missions {
             accepted: Vec::new(),
             in_flight: None,
         };
-        self.runners().insert(id, Handle { elements, inbox: inbox_tx, progress: progress_rx, cancel });
+        self.runners().insert(id, Handle { elements, inbox: inbox_tx, progress: progress_rx, cancel, fence, lost });
         tokio::spawn(runner.run());
     }
 
-    /// Restarts every mission the store says is running, from its last snapshot.
-    pub async fn resume_all(&self) -> Result<usize, ApiError> {
-        let running = self.store.running_missions().await?;
+    /// Takes over running missions whose lease lapsed (with `own`, also those this replica's id
+    /// holds, as at start: a restarted U0 takes its missions back at once) and resumes each from
+    /// its last snapshot; returns how many it resumed.
+    pub async fn take_over(&self, own: bool) -> Result<usize, ApiError> {
+        let claimed = self.store.claim_missions(&self.replica, own, 64).await?;
         let mut resumed = 0;
-        for (rec, spec_json, snapshot) in running {
-            let result: Result<(PolicyName, Environment), String> = (|| {
-                let spec = MissionSpec::from_json(&spec_json).map_err(|e| e.to_string())?;
-                let policy = policy_name(&rec.policy, "policy").map_err(|e| e.message)?;
-                let options = policy.options();
-                match snapshot {
-                    Some(s) => {
-                        let snap: EnvSnapshot = serde_json::from_str(&s).map_err(|e| e.to_string())?;
-                        let env = Environment::restore(spec, options, snap).map_err(|e| e.to_string())?;
-                        Ok((policy, env.with_screener(self.screener.make()?)))
-                    }
-                    None => {
-                        let mut env = Environment::new(spec, options)
-                            .map_err(|e| e.to_string())?
-                            .with_screener(self.screener.make()?);
-                        env.reset(rec.seed as u64);
-                        Ok((policy, env))
-                    }
-                }
-            })();
-            let result = match result {
-                Ok((policy, env)) => {
-                    let fine_tasks = env.fine_task_reports().count() as u32;
-                    match self.store.rewind(&rec.id, env.steps(), fine_tasks).await {
-                        Ok(discarded) => Ok((policy, env, discarded)),
-                        Err(e) => Err(format!("rewinding to step {}: {e}", env.steps())),
-                    }
-                }
-                Err(e) => Err(e),
-            };
-            match result {
-                Ok((policy, env, discarded)) => {
-                    tracing::info!(mission = %rec.id, step = env.steps(), discarded, "mission resumed");
-                    // The store may be ahead of the snapshot: rewrite every element at the first commit.
-                    self.spawn(rec.id.clone(), policy, rec.lockstep, env, Vec::new());
-                    resumed += 1;
-                }
-                Err(e) => {
-                    tracing::error!(mission = %rec.id, error = %e, "cannot resume mission");
-                    self.store
-                        .finish_mission(&rec.id, "failed", &rec.metrics_json, Some(&format!("cannot resume: {e}")))
-                        .await?;
-                    self.views.refresh(&self.store, &rec.id).await?;
-                }
+        for (id, fence) in claimed {
+            // A runner of ours still on it (a lease that lapsed while this replica was paused)
+            // is out of date: the new one replays from the snapshot.
+            if let Some(old) = self.runners().remove(&id) {
+                old.lost.store(true, Ordering::SeqCst);
+                old.cancel.cancel();
+            }
+            match self.resume(&id, fence).await {
+                Ok(true) => resumed += 1,
+                Ok(false) => {}
+                Err(e) => tracing::error!(mission = %id, error = %e.message, "cannot take the mission over"),
             }
         }
         Ok(resumed)
+    }
+
+    /// Restarts mission `id` under `fence` from its last snapshot; false if it is not running.
+    async fn resume(&self, id: &str, fence: Fence) -> Result<bool, ApiError> {
+        let Some((rec, spec_json, snapshot)) = self.store.running_mission(id).await? else { return Ok(false) };
+        let result: Result<(PolicyName, Environment), String> = (|| {
+            let spec = MissionSpec::from_json(&spec_json).map_err(|e| e.to_string())?;
+            let policy = policy_name(&rec.policy, "policy").map_err(|e| e.message)?;
+            let options = policy.options();
+            match snapshot {
+                Some(s) => {
+                    let snap: EnvSnapshot = serde_json::from_str(&s).map_err(|e| e.to_string())?;
+                    let env = Environment::restore(spec, options, snap).map_err(|e| e.to_string())?;
+                    Ok((policy, env.with_screener(self.screener.make()?)))
+                }
+                None => {
+                    let mut env = Environment::new(spec, options)
+                        .map_err(|e| e.to_string())?
+                        .with_screener(self.screener.make()?);
+                    env.reset(rec.seed as u64);
+                    Ok((policy, env))
+                }
+            }
+        })();
+        let result = match result {
+            Ok((policy, env)) => {
+                let fine_tasks = env.fine_task_reports().count() as u32;
+                match self.store.rewind(&fence, &rec.id, env.steps(), fine_tasks).await {
+                    Ok(discarded) => Ok((policy, env, discarded)),
+                    Err(e @ crate::store::StoreError::Fenced { .. }) => return Err(e.into()),
+                    Err(e) => Err(format!("rewinding to step {}: {e}", env.steps())),
+                }
+            }
+            Err(e) => Err(e),
+        };
+        match result {
+            Ok((policy, env, discarded)) => {
+                tracing::info!(mission = %rec.id, step = env.steps(), discarded, token = fence.token, "mission resumed");
+                self.views.forget(&rec.id);
+                // The store may be ahead of the snapshot: rewrite every element at the first commit.
+                self.spawn(rec.id.clone(), fence, policy, rec.lockstep, env, Vec::new());
+                Ok(true)
+            }
+            Err(e) => {
+                tracing::error!(mission = %rec.id, error = %e, "cannot resume mission");
+                let why = format!("cannot resume: {e}");
+                self.store.finish_mission(&fence, &rec.id, "failed", &rec.metrics_json, Some(&why)).await?;
+                self.views.refresh(&self.store, &rec.id).await?;
+                Ok(false)
+            }
+        }
+    }
+
+    /// One round of lease keeping: renews this replica's mission leases, stops the runners of
+    /// missions another replica has taken (they could commit nothing anyway: the fence), and
+    /// takes over missions whose lease lapsed. Run every third of a lease.
+    pub async fn keep_leases(&self) -> Result<(), ApiError> {
+        let held = self.store.renew_leases(&self.replica).await?;
+        let lost: Vec<String> = self
+            .runners()
+            .iter()
+            .filter(|(id, h)| !h.inbox.is_closed() && held.get(*id) != Some(&h.fence.token))
+            .map(|(id, _)| id.clone())
+            .collect();
+        for id in lost {
+            // Still running in the store, but not under our lease: someone took it over.
+            let still_running = self.store.mission(&id).await?.is_some_and(|m| m.status == "running");
+            if let Some(h) = self.runners().get(&id).filter(|_| still_running) {
+                tracing::warn!(mission = %id, token = h.fence.token, "another replica took the mission over; stopping here");
+                h.lost.store(true, Ordering::SeqCst);
+                h.cancel.cancel();
+            }
+        }
+        let resumed = self.take_over(false).await?;
+        if resumed > 0 {
+            tracing::info!(resumed, replica = %self.replica, "took missions over");
+        }
+        Ok(())
     }
 
     /// Passes a worker's message to the mission's runner; false if the mission is not running.
@@ -292,6 +358,9 @@ impl Missions {
             cancel.cancel();
             let _ =
                 tokio::time::timeout(Duration::from_secs(5), async { while progress.changed().await.is_ok() {} }).await;
+        } else if self.store.cancel_elsewhere(id, &self.replica).await? {
+            // Another replica flies it: its lease is ours now, so its runner commits nothing more.
+            tracing::info!(mission = %id, "cancelled a mission another replica flew");
         }
         self.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
     }

@@ -20,7 +20,7 @@ use tokio_util::sync::CancellationToken;
 
 use crate::error::ApiError;
 use crate::registry::Registry;
-use crate::store::{DetectionRow, Store};
+use crate::store::{DetectionRow, Fence, Store, StoreError};
 
 /// A message for a mission's runner, routed from a worker's session.
 #[derive(Debug)]
@@ -105,6 +105,10 @@ type Asked = Option<(String, u64, Instant)>;
 pub struct Runner {
     /// Mission id.
     pub id: String,
+    /// The lease this replica flies the mission under; every commit checks it.
+    pub fence: Fence,
+    /// Set when another replica took the mission over (with `cancel`): stop, recording nothing.
+    pub lost: Arc<std::sync::atomic::AtomicBool>,
     /// Policy the workers run.
     pub policy: kestrel_core::policy_name::PolicyName,
     /// Wait for every action before stepping.
@@ -163,20 +167,38 @@ impl Runner {
             (Ok(ending), Ok(())) => Ok(ending),
             (Err(e), _) | (Ok(_), Err(e)) => Err(e),
         };
+        let fenced = matches!(outcome, Err(RunError::Store(StoreError::Fenced { .. })));
+        if fenced || self.lost.load(std::sync::atomic::Ordering::SeqCst) {
+            return self.moved_away();
+        }
         let metrics = serde_json::to_string(&self.env.metrics()).unwrap_or_else(|_| "{}".into());
         let (status, error) = match &outcome {
             Ok(Ending::Completed) => ("completed", None),
             Ok(Ending::Cancelled) => ("cancelled", None),
             Err(e) => ("failed", Some(e.to_string())),
         };
-        tracing::info!(mission = %self.id, status, steps = self.env.steps(), "mission ended");
-        if let Err(e) = self.store.finish_mission(&self.id, status, &metrics, error.as_deref()).await {
-            tracing::error!(mission = %self.id, error = %e, "could not record the end of the mission");
+        match self.store.finish_mission(&self.fence, &self.id, status, &metrics, error.as_deref()).await {
+            Ok(()) => tracing::info!(mission = %self.id, status, steps = self.env.steps(), "mission ended"),
+            // A store error (a connection the database closed while this replica was paused, say)
+            // after another replica took over: the mission is not ours to end.
+            Err(StoreError::Fenced { .. }) => return self.moved_away(),
+            Err(e) => {
+                tracing::error!(mission = %self.id, status, error = %e, "could not record the end of the mission")
+            }
         }
         if let Err(e) = self.views.refresh(&self.store, &self.id).await {
             tracing::warn!(mission = %self.id, error = %e, "could not read the mission back");
         }
         self.registry.release_mission(&self.id, status);
+        self.progress.send_replace(self.env.steps());
+    }
+
+    /// Another replica flies the mission now, from its last committed step: this runner stops
+    /// and writes nothing more.
+    fn moved_away(&self) {
+        tracing::warn!(mission = %self.id, token = self.fence.token, steps = self.env.steps(), "lease lost; another replica flies the mission");
+        self.registry.release_mission(&self.id, "the mission moved to another U0 replica");
+        self.views.forget(&self.id);
         self.progress.send_replace(self.env.steps());
     }
 
@@ -452,6 +474,7 @@ impl Runner {
         };
         let episode = self.env.metrics();
         let write = StepWrite {
+            fence: self.fence.clone(),
             store: self.store.clone(),
             id: self.id.clone(),
             step: self.env.steps(),
@@ -491,6 +514,8 @@ impl Runner {
 
 /// One step's writes, made by [`Runner::commit`] and committed by their own task.
 struct StepWrite {
+    /// The lease the commit is made under.
+    fence: Fence,
     /// The store.
     store: Store,
     /// Mission id.
@@ -529,6 +554,7 @@ impl StepWrite {
             self.accepted.iter().map(|a| (a.step, a.uav, a.rows.as_slice())).collect();
         self.store
             .commit_step(
+                &self.fence,
                 &self.id,
                 self.step,
                 &self.metrics,

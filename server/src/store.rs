@@ -1,13 +1,26 @@
-//! The store: every SQL statement Kestrel runs, behind one type, so that moving to another
-//! database (PostgreSQL for several U0 replicas) changes this file and little else.
-//! SQLite in WAL mode with a busy timeout; writes that must not be lost run in transactions,
-//! and `synchronous = FULL` makes a commit durable before anything is acknowledged.
+//! The store: every SQL statement Kestrel runs, behind one type, on one of two engines chosen by
+//! the URL given to `kestrel serve --db`:
+//!
+//! - SQLite (a path or `sqlite://...`), the embedded default: WAL mode with a busy timeout, writes
+//!   that must not be lost in transactions, and `synchronous = FULL` so a commit is durable before
+//!   anything is acknowledged. One U0 per file.
+//! - PostgreSQL (`postgres://...`), for several U0 replicas on one database: each running mission
+//!   is flown by one replica under a lease row whose fencing token every step's commit checks in
+//!   its own transaction; jobs are claimed with `FOR UPDATE SKIP LOCKED`.
+//!
+//! Each statement is written once; `dialect` translates it for PostgreSQL, and `on_backend!`
+//! compiles each method's body once per engine (sqlx's executor is generic only through two dozen
+//! higher-ranked bounds, which a concrete type per arm avoids).
 
-use std::path::Path;
+mod dialect;
+
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::time::Duration;
 
+use dialect::Dialect;
 use kestrel_core::env::{ElementReport, FineTaskReport, UavReport};
+use sqlx::postgres::{PgConnectOptions, PgPool, PgPoolOptions};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous};
 use sqlx::{FromRow, Row};
 
@@ -20,15 +33,148 @@ pub enum StoreError {
     /// The schema could not be brought up to date.
     #[error("database migration: {0}")]
     Migrate(#[from] sqlx::migrate::MigrateError),
+    /// This replica no longer holds the mission's lease: another replica took it over, and this
+    /// one's writes for it are refused (the fencing token did not match).
+    #[error("mission {mission} is flown by another replica now (this replica's lease on it ended)")]
+    Fenced {
+        /// The mission.
+        mission: String,
+    },
 }
 
 type Result<T> = std::result::Result<T, StoreError>;
+
+/// Where U0 keeps its state, as `kestrel serve --db` names it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Database {
+    /// A SQLite file (created if missing).
+    Sqlite(PathBuf),
+    /// A PostgreSQL database, by its `postgres://` URL.
+    Postgres(String),
+}
+
+impl FromStr for Database {
+    type Err = std::convert::Infallible;
+
+    /// `postgres://...` or `postgresql://...` is PostgreSQL; `sqlite://PATH` or a plain path is SQLite.
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        Ok(if s.starts_with("postgres://") || s.starts_with("postgresql://") {
+            Database::Postgres(s.to_string())
+        } else {
+            Database::Sqlite(PathBuf::from(s.strip_prefix("sqlite://").unwrap_or(s)))
+        })
+    }
+}
+
+impl From<PathBuf> for Database {
+    fn from(path: PathBuf) -> Self {
+        Database::Sqlite(path)
+    }
+}
+
+impl From<&Path> for Database {
+    fn from(path: &Path) -> Self {
+        Database::Sqlite(path.to_path_buf())
+    }
+}
+
+impl std::fmt::Display for Database {
+    /// The SQLite path, or the PostgreSQL URL without its password.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Database::Sqlite(path) => write!(f, "{}", path.display()),
+            Database::Postgres(url) => match (url.find("://"), url.rfind('@')) {
+                (Some(scheme), Some(at)) if url[scheme + 3..at].contains(':') => {
+                    let user_end = scheme + 3 + url[scheme + 3..at].find(':').unwrap_or(0);
+                    write!(f, "{}:***{}", &url[..user_end], &url[at..])
+                }
+                _ => f.write_str(url),
+            },
+        }
+    }
+}
+
+/// The connection pool of one engine.
+#[derive(Clone, Debug)]
+enum Pool {
+    /// SQLite.
+    Sqlite(SqlitePool),
+    /// PostgreSQL.
+    Postgres(PgPool),
+}
+
+/// Runs `$body` with `$pool` the engine's concrete pool, `$d` its [`Dialect`] and `$db` its sqlx
+/// database type: one body, compiled once per engine.
+macro_rules! on_backend {
+    ($store:expr, $pool:ident, $d:ident, $db:ident => $body:block) => {
+        match &$store.pool {
+            Pool::Sqlite($pool) => {
+                #[allow(dead_code)]
+                type $db = sqlx::Sqlite;
+                #[allow(unused_variables)]
+                let $d = Dialect::Sqlite;
+                $body
+            }
+            Pool::Postgres($pool) => {
+                #[allow(dead_code)]
+                type $db = sqlx::Postgres;
+                #[allow(unused_variables)]
+                let $d = Dialect::Postgres;
+                $body
+            }
+        }
+    };
+}
+
+/// A write transaction. On SQLite it takes the write lock up front (BEGIN IMMEDIATE): a deferred
+/// one that reads first and writes later can fail at once with SQLITE_BUSY instead of waiting.
+macro_rules! begin {
+    ($pool:ident, $d:ident) => {
+        match $d {
+            Dialect::Sqlite => $pool.begin_with("BEGIN IMMEDIATE").await?,
+            Dialect::Postgres => $pool.begin().await?,
+        }
+    };
+}
+
+/// Checks in transaction `$tx` that `$fence` still holds mission `$id`'s lease, and renews the
+/// lease for `$lease_ms`; the row stays locked until the transaction ends, so no other replica
+/// can take the mission over between this check and the commit. Returns `Fenced` if not.
+macro_rules! check_fence {
+    ($tx:ident, $d:ident, $id:expr, $fence:expr, $lease_ms:expr) => {
+        let held = sqlx::query($d.sql(
+            "UPDATE mission_leases SET expires_ms = {now_ms} + ? WHERE mission_id = ? AND owner = ? AND token = ?",
+        ))
+        .bind($lease_ms)
+        .bind($id)
+        .bind(&$fence.replica)
+        .bind($fence.token)
+        .execute(&mut *$tx)
+        .await?
+        .rows_affected();
+        if held != 1 {
+            return Err(StoreError::Fenced { mission: $id.to_string() });
+        }
+    };
+}
 
 /// Handle to the database; cheap to clone.
 #[derive(Clone, Debug)]
 pub struct Store {
     /// Connection pool.
-    pool: SqlitePool,
+    pool: Pool,
+    /// How long a mission lease lasts past its last renewal, in ms.
+    lease_ms: i64,
+}
+
+/// The right to write one mission's steps: the replica that holds its lease and the fencing
+/// token the lease had when this replica took it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Fence {
+    /// The replica's id.
+    pub replica: String,
+    /// The lease's token when taken.
+    pub token: i64,
 }
 
 /// What [`Store::status_counts`] found: (status, count) of missions and of jobs.
@@ -333,112 +479,315 @@ fn assignment_name(k: kestrel_core::observation::AssignmentKind) -> &'static str
     }
 }
 
+/// Rows per multi-row INSERT: 11 parameters a row, under the 32,766 bound parameters SQLite allows
+/// since 3.32 (the bundled library is newer) and PostgreSQL's 65,535.
+const ROWS_PER_INSERT: usize = 2_900;
+
+/// Inserts (step, uav, detection) rows of any number of images into transaction `$tx`, each
+/// image at most once (the `images` table says which are stored), up to [`ROWS_PER_INSERT`] rows
+/// a statement: the fewer round trips, the closer to the engine's own speed. Evaluates to the
+/// rows inserted.
+macro_rules! insert_detections_flat {
+    ($tx:ident, $d:ident, $db:ty, $mission:expr, $rows:expr) => {{
+        let rows: &[(u32, u32, &DetectionRow)] = $rows;
+        let mut inserted: u64 = 0;
+        if !rows.is_empty() {
+            let seq: i64 =
+                sqlx::query($d.sql("SELECT seq FROM missions WHERE id = ?")).bind($mission).fetch_one(&mut *$tx).await?.get(0);
+            // Which images are new: claim each (step, uav) once, in one statement; RETURNING lists
+            // the rows actually inserted (those not stored before).
+            let images: std::collections::BTreeSet<(u32, u32)> = rows.iter().map(|(s, u, _)| (*s, *u)).collect();
+            let images: Vec<(u32, u32)> = images.into_iter().collect();
+            let mut new_images = std::collections::BTreeSet::new();
+            for chunk in images.chunks(10_000) {
+                let mut qb = sqlx::QueryBuilder::<$db>::new("INSERT INTO images (mission, step, uav) ");
+                qb.push_values(chunk, |mut b, (step, uav)| {
+                    b.push_bind(seq).push_bind(i64::from(*step)).push_bind(i64::from(*uav));
+                });
+                qb.push(" ON CONFLICT DO NOTHING RETURNING step, uav");
+                // Its text changes with the number of images: not kept in the statement cache.
+                for row in qb.build().persistent(false).fetch_all(&mut *$tx).await? {
+                    new_images.insert((row.get::<i64, _>(0) as u32, row.get::<i64, _>(1) as u32));
+                }
+            }
+            let fresh: Vec<&(u32, u32, &DetectionRow)> =
+                rows.iter().filter(|(s, u, _)| new_images.contains(&(*s, *u))).collect();
+            for chunk in fresh.chunks(ROWS_PER_INSERT) {
+                let mut qb = sqlx::QueryBuilder::<$db>::new(
+                    "INSERT INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
+                );
+                qb.push_values(chunk, |mut b, (step, uav, row)| {
+                    b.push_bind(seq)
+                        .push_bind(i64::from(*step))
+                        .push_bind(i64::from(*uav))
+                        .push_bind(i64::from(row.task))
+                        .push_bind(i64::from(row.element))
+                        .push_bind(row.quality)
+                        .push_bind(row.scores[0])
+                        .push_bind(row.scores[1])
+                        .push_bind(row.scores[2])
+                        .push_bind(row.scores[3])
+                        .push_bind(row.c_coarse());
+                });
+                // Full chunks share one text and one cached statement; the last chunk's text is new
+                // almost every step, and cached, each such statement (tens of thousands of
+                // parameters) would hold memory until sqlx's cache of 100 a connection evicted it.
+                let full = chunk.len() == ROWS_PER_INSERT;
+                inserted += qb.build().persistent(full).execute(&mut *$tx).await?.rows_affected();
+            }
+        }
+        inserted
+    }};
+}
+
+/// Fine tasks a statement of [`upsert_fine_tasks`] (11 parameters a row, under SQLite's 32,766).
+const FINE_TASKS_PER_UPSERT: usize = 2_900;
+
+/// Upserts fine tasks into transaction `$tx`, many a statement: a mission's last commit can
+/// carry thousands, and one statement each cost more than its 3 MB snapshot.
+macro_rules! upsert_fine_tasks {
+    ($tx:ident, $db:ty, $mission:expr, $fine:expr) => {{
+        let fine: &[FineTaskReport] = $fine;
+        for chunk in fine.chunks(FINE_TASKS_PER_UPSERT) {
+            let mut qb = sqlx::QueryBuilder::<$db>::new(
+                "INSERT INTO fine_tasks (mission_id, id, task, element, priority, status, deadline, views_done, cooperators, views_json, offered_by) ",
+            );
+            qb.push_values(chunk, |mut b, f| {
+                let coop = serde_json::to_string(&f.cooperators).unwrap_or_else(|_| "[]".into());
+                let views = serde_json::to_string(&f.views).unwrap_or_else(|_| "[]".into());
+                b.push_bind($mission)
+                    .push_bind(i64::from(f.id))
+                    .push_bind(i64::from(f.task))
+                    .push_bind(i64::from(f.element))
+                    .push_bind(f.priority)
+                    .push_bind(fine_status_name(f.status))
+                    .push_bind(i64::from(f.deadline))
+                    .push_bind(i64::from(f.views_done))
+                    .push_bind(coop)
+                    .push_bind(views)
+                    .push_bind(f.offered_by.map(i64::from));
+            });
+            qb.push(
+                " ON CONFLICT (mission_id, id) DO UPDATE SET task = excluded.task, element = excluded.element,
+                   priority = excluded.priority, status = excluded.status, deadline = excluded.deadline,
+                   views_done = excluded.views_done, cooperators = excluded.cooperators, views_json = excluded.views_json,
+                   offered_by = excluded.offered_by",
+            );
+            // Its text changes with the number of tasks: not kept in the statement cache.
+            qb.build().persistent(chunk.len() == FINE_TASKS_PER_UPSERT).execute(&mut *$tx).await?;
+        }
+    }};
+}
+
+/// Elements a statement of [`upsert_elements`] (9 parameters a row, under SQLite's 32,766).
+const ELEMENTS_PER_UPSERT: usize = 3_600;
+
+/// Upserts elements into transaction `$tx`, many a statement (9 parameters a row).
+macro_rules! upsert_elements {
+    ($tx:ident, $db:ty, $mission:expr, $elements:expr) => {{
+        let elements: &[ElementReport] = $elements;
+        for chunk in elements.chunks(ELEMENTS_PER_UPSERT) {
+            let mut qb = sqlx::QueryBuilder::<$db>::new(
+                "INSERT INTO elements (mission_id, task, element, class, weight, captured, c_coarse, q_final, suspected) ",
+            );
+            qb.push_values(chunk, |mut b, e| {
+                b.push_bind($mission)
+                    .push_bind(i64::from(e.task))
+                    .push_bind(i64::from(e.element))
+                    .push_bind(class_name(e.class))
+                    .push_bind(e.weight)
+                    .push_bind(e.captured)
+                    .push_bind(e.c_coarse)
+                    .push_bind(e.q_final)
+                    .push_bind(e.suspected);
+            });
+            qb.push(
+                " ON CONFLICT (mission_id, task, element) DO UPDATE SET weight = excluded.weight, captured = excluded.captured,
+                   c_coarse = excluded.c_coarse, q_final = excluded.q_final, suspected = excluded.suspected",
+            );
+            qb.build().persistent(chunk.len() == ELEMENTS_PER_UPSERT).execute(&mut *$tx).await?;
+        }
+    }};
+}
+
+/// Upserts UAV `$i` of a mission, with the worker holding its lease, into transaction `$tx`.
+macro_rules! upsert_uav {
+    ($tx:ident, $d:ident, $mission:expr, $i:expr, $u:expr, $worker:expr) => {{
+        let u: &UavReport = $u;
+        sqlx::query($d.sql(
+            "INSERT INTO uavs (mission_id, uav, x, y, z, energy, assignment, worker_id) VALUES (?, ?, ?, ?, ?, ?, ?, ?)
+             ON CONFLICT (mission_id, uav) DO UPDATE SET x = excluded.x, y = excluded.y, z = excluded.z,
+               energy = excluded.energy, assignment = excluded.assignment, worker_id = excluded.worker_id",
+        ))
+        .bind($mission)
+        .bind($i as i64)
+        .bind(u.position.x)
+        .bind(u.position.y)
+        .bind(u.position.z)
+        .bind(u.energy)
+        .bind(assignment_name(u.assignment))
+        .bind($worker)
+        .execute(&mut *$tx)
+        .await?;
+    }};
+}
+
+/// What a replica found when it renewed its leases: the missions it still holds, by token.
+pub type HeldLeases = std::collections::HashMap<String, i64>;
+
 impl Store {
-    /// Opens (creating if needed) the database file and brings its schema up to date.
-    pub async fn open(path: &Path) -> Result<Self> {
-        let url = format!("sqlite://{}", path.display());
-        let options = SqliteConnectOptions::from_str(&url)?
-            .create_if_missing(true)
-            .journal_mode(SqliteJournalMode::Wal)
-            .synchronous(SqliteSynchronous::Full)
-            .busy_timeout(Duration::from_secs(10))
-            .foreign_keys(true);
-        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
-        sqlx::migrate!("../migrations").run(&pool).await?;
-        Ok(Store { pool })
+    /// Opens the database (a SQLite file is created if missing) and brings its schema up to date;
+    /// mission leases last `lease` past their last renewal.
+    pub async fn open(database: &Database, lease: Duration) -> Result<Self> {
+        let pool = match database {
+            Database::Sqlite(path) => {
+                let url = format!("sqlite://{}", path.display());
+                let options = SqliteConnectOptions::from_str(&url)?
+                    .create_if_missing(true)
+                    .journal_mode(SqliteJournalMode::Wal)
+                    .synchronous(SqliteSynchronous::Full)
+                    .busy_timeout(Duration::from_secs(10))
+                    .foreign_keys(true);
+                let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+                sqlx::migrate!("../migrations").run(&pool).await?;
+                Pool::Sqlite(pool)
+            }
+            Database::Postgres(url) => {
+                // A replica paused inside a transaction (SIGSTOP, a VM freeze) must not hold its
+                // row locks, and so its missions, past its lease: the server ends such a session.
+                let idle_ms = lease.as_millis().clamp(100, 60_000).to_string();
+                let options =
+                    PgConnectOptions::from_str(url)?.options([("idle_in_transaction_session_timeout", idle_ms)]);
+                let pool = PgPoolOptions::new()
+                    .max_connections(8)
+                    .acquire_timeout(Duration::from_secs(10))
+                    .connect_with(options)
+                    .await?;
+                sqlx::migrate!("../migrations/postgres").run(&pool).await?;
+                Pool::Postgres(pool)
+            }
+        };
+        Ok(Store { pool, lease_ms: lease.as_millis().min(i64::MAX as u128) as i64 })
     }
 
-    /// What readiness checks: whether U0 can take the database's write lock now (taken and
-    /// released, nothing written), and the migrations applied against those this build knows.
+    /// `sqlite` or `postgres`, for logs and `/metrics`.
+    pub fn engine(&self) -> &'static str {
+        match self.pool {
+            Pool::Sqlite(_) => "sqlite",
+            Pool::Postgres(_) => "postgres",
+        }
+    }
+
+    /// What readiness checks: whether U0 can take the write lock it commits steps under now
+    /// (taken and released, nothing written: SQLite's database lock, within its busy timeout;
+    /// on PostgreSQL a writer's lock on the mission leases, within 5 s, which a read-only
+    /// server refuses), and the migrations applied against those this build knows.
     pub async fn readiness(&self) -> Readiness {
-        let writable = match self.write().await {
-            Ok(tx) => tx.rollback().await.map_err(|e| e.to_string()),
-            Err(e) => Err(e.to_string()),
-        };
-        let known = sqlx::migrate!("../migrations").iter().filter(|m| m.migration_type.is_up_migration()).count();
-        let applied = sqlx::query("SELECT COUNT(*) FROM _sqlx_migrations WHERE success")
-            .fetch_one(&self.pool)
+        on_backend!(self, pool, d, DB => {
+            let writable = async {
+                let mut tx = begin!(pool, d);
+                if d == Dialect::Postgres {
+                    sqlx::query("SET LOCAL lock_timeout = '5s'").execute(&mut *tx).await?;
+                    sqlx::query("LOCK TABLE mission_leases IN ROW EXCLUSIVE MODE").execute(&mut *tx).await?;
+                }
+                tx.rollback().await?;
+                Ok::<(), StoreError>(())
+            }
             .await
-            .map(|r| r.get::<i64, _>(0) as usize)
             .map_err(|e| e.to_string());
-        Readiness { writable, applied, known }
+            let known = match d {
+                Dialect::Sqlite => sqlx::migrate!("../migrations"),
+                Dialect::Postgres => sqlx::migrate!("../migrations/postgres"),
+            }
+            .iter()
+            .filter(|m| m.migration_type.is_up_migration())
+            .count();
+            let applied = sqlx::query(d.sql("SELECT COUNT(*) FROM _sqlx_migrations WHERE success"))
+                .fetch_one(pool)
+                .await
+                .map(|r| r.get::<i64, _>(0) as usize)
+                .map_err(|e| e.to_string());
+            Readiness { writable, applied, known }
+        })
     }
 
     /// How many missions and jobs there are in each status, for `/metrics`.
     pub async fn status_counts(&self) -> Result<StatusCounts> {
-        let count = |sql: &'static str| async move {
-            let rows = sqlx::query(sql).fetch_all(&self.pool).await?;
-            Ok::<_, sqlx::Error>(
-                rows.iter().map(|r| (r.get::<String, _>(0), r.get::<i64, _>(1).max(0) as u64)).collect(),
-            )
-        };
-        Ok(StatusCounts {
-            missions: count("SELECT status, COUNT(*) FROM missions GROUP BY status").await?,
-            jobs: count("SELECT status, COUNT(*) FROM jobs GROUP BY status").await?,
+        on_backend!(self, pool, d, DB => {
+            let mut counts = StatusCounts::default();
+            for (sql, into) in [
+                ("SELECT status, COUNT(*) FROM missions GROUP BY status", &mut counts.missions),
+                ("SELECT status, COUNT(*) FROM jobs GROUP BY status", &mut counts.jobs),
+            ] {
+                let rows = sqlx::query(d.sql(sql)).fetch_all(pool).await?;
+                *into = rows.iter().map(|r| (r.get::<String, _>(0), r.get::<i64, _>(1).max(0) as u64)).collect();
+            }
+            Ok(counts)
         })
     }
 
-    /// A write transaction, taking the write lock up front (BEGIN IMMEDIATE): a deferred one that
-    /// reads first and writes later can fail at once with SQLITE_BUSY instead of waiting.
-    async fn write(&self) -> Result<sqlx::Transaction<'static, sqlx::Sqlite>> {
-        Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?)
-    }
-
-    /// Creates a mission with its task points, elements and UAVs in one transaction. With an
-    /// idempotency key already used, creates nothing and returns the earlier mission; with its
-    /// owner at its quota of running missions (counted in the same transaction), nothing either.
+    /// Creates a mission with its task points, elements and UAVs in one transaction, its lease
+    /// held by `replica`. With an idempotency key already used, creates nothing and returns the
+    /// earlier mission; with its owner at its quota of running missions (counted in the same
+    /// transaction), nothing either.
     pub async fn insert_mission(
         &self,
         m: &NewMission<'_>,
         spec: &kestrel_core::MissionSpec,
         elements: &[ElementReport],
         uavs: &[UavReport],
-    ) -> Result<std::result::Result<(), NotCreated>> {
-        let mut tx = self.write().await?;
-        if let Some(key) = m.idempotency_key {
-            let existing =
-                sqlx::query("SELECT id, spec_json, seed, policy, lockstep FROM missions WHERE idempotency_key = ?")
-                    .bind(key)
-                    .fetch_optional(&mut *tx)
-                    .await?;
-            if let Some(row) = existing {
-                let same_request = row.get::<String, _>(1) == m.spec_json
-                    && row.get::<i64, _>(2) == m.seed as i64
-                    && row.get::<String, _>(3) == m.policy
-                    && row.get::<bool, _>(4) == m.lockstep;
-                return Ok(Err(NotCreated::Earlier(EarlierMission { id: row.get(0), same_request })));
+        replica: &str,
+    ) -> Result<std::result::Result<Fence, NotCreated>> {
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            if let Some(key) = m.idempotency_key {
+                let existing = sqlx::query(d.sql(
+                    "SELECT id, spec_json, seed, policy, lockstep FROM missions WHERE idempotency_key = ?",
+                ))
+                .bind(key)
+                .fetch_optional(&mut *tx)
+                .await?;
+                if let Some(row) = existing {
+                    let same_request = row.get::<String, _>(1) == m.spec_json
+                        && row.get::<i64, _>(2) == m.seed as i64
+                        && row.get::<String, _>(3) == m.policy
+                        && row.get::<bool, _>(4) == m.lockstep;
+                    return Ok(Err(NotCreated::Earlier(EarlierMission { id: row.get(0), same_request })));
+                }
             }
-        }
-        if let Some((owner, quota)) = m.owner {
-            let running: i64 = sqlx::query("SELECT COUNT(*) FROM missions WHERE token_id = ? AND status = 'running'")
-                .bind(owner)
-                .fetch_one(&mut *tx)
-                .await?
-                .get(0);
-            if running >= i64::from(quota) {
-                return Ok(Err(NotCreated::OverQuota(quota)));
+            if let Some((owner, quota)) = m.owner {
+                let running: i64 =
+                    sqlx::query(d.sql("SELECT COUNT(*) FROM missions WHERE token_id = ? AND status = 'running'"))
+                        .bind(owner)
+                        .fetch_one(&mut *tx)
+                        .await?
+                        .get(0);
+                if running >= i64::from(quota) {
+                    return Ok(Err(NotCreated::OverQuota(quota)));
+                }
             }
-        }
-        sqlx::query(
-            "INSERT INTO missions (id, name, spec_json, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, idempotency_key, token_id)
-             VALUES (?, ?, ?, ?, ?, ?, 'running', 0, ?, ?, ?, ?, ?, ?)",
-        )
-        .bind(m.id)
-        .bind(m.name)
-        .bind(m.spec_json)
-        .bind(m.seed as i64)
-        .bind(m.policy)
-        .bind(m.lockstep)
-        .bind(i64::from(m.horizon))
-        .bind(spec.uavs.len() as i64)
-        .bind(spec.task_points.len() as i64)
-        .bind(m.metrics_json)
-        .bind(m.idempotency_key)
-        .bind(m.owner.map(|(o, _)| o))
-        .execute(&mut *tx)
-        .await?;
-        for (j, t) in spec.task_points.iter().enumerate() {
-            sqlx::query("INSERT INTO task_points (mission_id, task, x, y, z, radius, bands, sectors) VALUES (?, ?, ?, ?, ?, ?, ?, ?)")
+            sqlx::query(d.sql(
+                "INSERT INTO missions (id, name, spec_json, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, idempotency_key, token_id)
+                 VALUES (?, ?, ?, ?, ?, ?, 'running', 0, ?, ?, ?, ?, ?, ?)",
+            ))
+            .bind(m.id)
+            .bind(m.name)
+            .bind(m.spec_json)
+            .bind(m.seed as i64)
+            .bind(m.policy)
+            .bind(m.lockstep)
+            .bind(i64::from(m.horizon))
+            .bind(spec.uavs.len() as i64)
+            .bind(spec.task_points.len() as i64)
+            .bind(m.metrics_json)
+            .bind(m.idempotency_key)
+            .bind(m.owner.map(|(o, _)| o))
+            .execute(&mut *tx)
+            .await?;
+            for (j, t) in spec.task_points.iter().enumerate() {
+                sqlx::query(d.sql(
+                    "INSERT INTO task_points (mission_id, task, x, y, z, radius, bands, sectors) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                ))
                 .bind(m.id)
                 .bind(j as i64)
                 .bind(t.center.x)
@@ -449,68 +798,191 @@ impl Store {
                 .bind(i64::from(t.sectors))
                 .execute(&mut *tx)
                 .await?;
-        }
-        upsert_elements(&mut tx, m.id, elements).await?;
-        for (i, u) in uavs.iter().enumerate() {
-            upsert_uav(&mut tx, m.id, i, u, None).await?;
-        }
-        tx.commit().await?;
-        Ok(Ok(()))
+            }
+            upsert_elements!(tx, DB, m.id, elements);
+            for (i, u) in uavs.iter().enumerate() {
+                upsert_uav!(tx, d, m.id, i, u, None::<&str>);
+            }
+            sqlx::query(d.sql(
+                "INSERT INTO mission_leases (mission_id, owner, token, expires_ms) VALUES (?, ?, 1, {now_ms} + ?)",
+            ))
+            .bind(m.id)
+            .bind(replica)
+            .bind(self.lease_ms)
+            .execute(&mut *tx)
+            .await?;
+            tx.commit().await?;
+            Ok(Ok(Fence { replica: replica.to_string(), token: 1 }))
+        })
     }
 
     /// One mission.
     pub async fn mission(&self, id: &str) -> Result<Option<MissionRecord>> {
-        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at FROM missions WHERE id = ?";
-        Ok(sqlx::query_as(sql).bind(id).fetch_optional(&self.pool).await?)
+        on_backend!(self, pool, d, DB => {
+            let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at FROM missions WHERE id = ?";
+            Ok(sqlx::query_as(d.sql(sql)).bind(id).fetch_optional(pool).await?)
+        })
     }
 
     /// Missions newest first, at most `limit`, those created before the mission with key `before`
     /// when given; each with its key, for the next page.
     pub async fn missions(&self, before: Option<i64>, limit: i64) -> Result<Vec<(i64, MissionRecord)>> {
-        let sql = "SELECT seq, id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at
-                   FROM missions WHERE ?1 IS NULL OR seq < ?1 ORDER BY seq DESC LIMIT ?2";
-        let rows: Vec<Keyed<MissionRecord>> =
-            sqlx::query_as(sql).bind(before).bind(limit).fetch_all(&self.pool).await?;
-        Ok(rows.into_iter().map(|k| (k.key, k.row)).collect())
+        on_backend!(self, pool, d, DB => {
+            let sql = "SELECT seq, id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at
+                       FROM missions WHERE ?1 IS NULL OR seq < ?1 ORDER BY seq DESC LIMIT ?2";
+            let rows: Vec<Keyed<MissionRecord>> =
+                sqlx::query_as(d.sql(sql)).bind(before).bind(limit).fetch_all(pool).await?;
+            Ok(rows.into_iter().map(|k| (k.key, k.row)).collect())
+        })
     }
 
     /// A mission's validated spec, as the JSON it was stored as; `None` for an unknown id.
     pub async fn mission_spec(&self, id: &str) -> Result<Option<String>> {
-        Ok(sqlx::query("SELECT spec_json FROM missions WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?
-            .map(|row| row.get(0)))
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query(d.sql("SELECT spec_json FROM missions WHERE id = ?"))
+                .bind(id)
+                .fetch_optional(pool)
+                .await?
+                .map(|row| row.get(0)))
+        })
     }
 
-    /// Missions still running, with their spec and latest snapshot: what a restart resumes.
-    pub async fn running_missions(&self) -> Result<Vec<(MissionRecord, String, Option<String>)>> {
-        let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at FROM missions WHERE status = 'running' ORDER BY created_at, id";
-        let records: Vec<MissionRecord> = sqlx::query_as(sql).fetch_all(&self.pool).await?;
-        let mut out = Vec::with_capacity(records.len());
-        for r in records {
-            let spec: String = sqlx::query("SELECT spec_json FROM missions WHERE id = ?")
-                .bind(&r.id)
-                .fetch_one(&self.pool)
-                .await?
-                .get(0);
-            let snap: Option<String> = sqlx::query("SELECT state_json FROM snapshots WHERE mission_id = ?")
-                .bind(&r.id)
-                .fetch_optional(&self.pool)
+    /// A running mission with its spec and latest snapshot: what a replica that takes it over
+    /// resumes from. `None` if it is not running.
+    pub async fn running_mission(&self, id: &str) -> Result<Option<(MissionRecord, String, Option<String>)>> {
+        let Some(record) = self.mission(id).await?.filter(|r| r.status == "running") else { return Ok(None) };
+        on_backend!(self, pool, d, DB => {
+            let spec: String =
+                sqlx::query(d.sql("SELECT spec_json FROM missions WHERE id = ?")).bind(id).fetch_one(pool).await?.get(0);
+            let snap: Option<String> = sqlx::query(d.sql("SELECT state_json FROM snapshots WHERE mission_id = ?"))
+                .bind(id)
+                .fetch_optional(pool)
                 .await?
                 .map(|row| row.get(0));
-            out.push((r, spec, snap));
-        }
-        Ok(out)
+            Ok(Some((record, spec, snap)))
+        })
     }
 
-    /// Commits one step: the mission's progress, the snapshot to resume from (when one is due),
-    /// and every element, fine task and UAV that changed, all or nothing.
+    /// Records replica `id` as alive now, reachable by workers at `grpc_url`.
+    pub async fn register_replica(&self, id: &str, grpc_url: &str) -> Result<()> {
+        on_backend!(self, pool, d, DB => {
+            sqlx::query(d.sql(
+                "INSERT INTO replicas (id, grpc_url, heartbeat_ms) VALUES (?, ?, {now_ms})
+                 ON CONFLICT (id) DO UPDATE SET grpc_url = excluded.grpc_url, heartbeat_ms = excluded.heartbeat_ms",
+            ))
+            .bind(id)
+            .bind(grpc_url)
+            .execute(pool)
+            .await?;
+            Ok(())
+        })
+    }
+
+    /// Replica `replica` is alive: records its heartbeat and renews every mission lease it
+    /// holds. Returns the missions it still holds, with their tokens (one it lost to another
+    /// replica is not among them).
+    pub async fn renew_leases(&self, replica: &str) -> Result<HeldLeases> {
+        on_backend!(self, pool, d, DB => {
+            sqlx::query(d.sql("UPDATE replicas SET heartbeat_ms = {now_ms} WHERE id = ?")).bind(replica).execute(pool).await?;
+            let rows = sqlx::query(d.sql(
+                "UPDATE mission_leases SET expires_ms = {now_ms} + ? WHERE owner = ?
+                 AND mission_id IN (SELECT id FROM missions WHERE status = 'running') RETURNING mission_id, token",
+            ))
+            .bind(self.lease_ms)
+            .bind(replica)
+            .fetch_all(pool)
+            .await?;
+            Ok(rows.iter().map(|r| (r.get::<String, _>(0), r.get::<i64, _>(1))).collect())
+        })
+    }
+
+    /// The gRPC addresses of the replicas heard from within `within`, in id order.
+    pub async fn live_replicas(&self, within: Duration) -> Result<Vec<String>> {
+        on_backend!(self, pool, d, DB => {
+            let rows = sqlx::query(d.sql("SELECT grpc_url FROM replicas WHERE heartbeat_ms > {now_ms} - ? ORDER BY id"))
+                .bind(within.as_millis() as i64)
+                .fetch_all(pool)
+                .await?;
+            Ok(rows.iter().map(|r| r.get::<String, _>(0)).collect())
+        })
+    }
+
+    /// Takes over running missions whose lease has expired (and, with `own`, those whose lease
+    /// is `replica`'s own, as a restarted replica does), at most `limit`: each lease passes to
+    /// `replica` with its token one higher, which fences the previous owner out. Rows another
+    /// replica is claiming at the same moment are skipped, not waited for.
+    pub async fn claim_missions(&self, replica: &str, own: bool, limit: i64) -> Result<Vec<(String, Fence)>> {
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            // Missions from before leases existed get an expired one.
+            sqlx::query(d.sql(
+                "INSERT INTO mission_leases (mission_id, owner, token, expires_ms)
+                 SELECT id, '', 0, 0 FROM missions WHERE status = 'running'
+                 AND id NOT IN (SELECT mission_id FROM mission_leases) ON CONFLICT DO NOTHING",
+            ))
+            .execute(&mut *tx)
+            .await?;
+            let ids: Vec<String> = sqlx::query(d.sql(
+                "SELECT mission_id FROM mission_leases WHERE (expires_ms < {now_ms} OR (?1 AND owner = ?2))
+                 AND mission_id IN (SELECT id FROM missions WHERE status = 'running')
+                 ORDER BY mission_id LIMIT ?3 {skip_locked}",
+            ))
+            .bind(own)
+            .bind(replica)
+            .bind(limit)
+            .fetch_all(&mut *tx)
+            .await?
+            .iter()
+            .map(|r| r.get(0))
+            .collect();
+            let mut claimed = Vec::with_capacity(ids.len());
+            for id in ids {
+                let token: i64 = sqlx::query(d.sql(
+                    "UPDATE mission_leases SET owner = ?, token = token + 1, expires_ms = {now_ms} + ? WHERE mission_id = ? RETURNING token",
+                ))
+                .bind(replica)
+                .bind(self.lease_ms)
+                .bind(&id)
+                .fetch_one(&mut *tx)
+                .await?
+                .get(0);
+                claimed.push((id, Fence { replica: replica.to_string(), token }));
+            }
+            tx.commit().await?;
+            Ok(claimed)
+        })
+    }
+
+    /// Cancels a running mission that another replica flies: takes its lease (fencing the owner
+    /// out, whose runner stops at its next commit) and records the end, in one transaction.
+    /// False if it was not running.
+    pub async fn cancel_elsewhere(&self, id: &str, replica: &str) -> Result<bool> {
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            sqlx::query(d.sql("UPDATE mission_leases SET owner = ?, token = token + 1 WHERE mission_id = ?"))
+                .bind(replica)
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+            let done = sqlx::query(d.sql("UPDATE missions SET status = 'cancelled' WHERE id = ? AND status = 'running'"))
+                .bind(id)
+                .execute(&mut *tx)
+                .await?
+                .rows_affected();
+            tx.commit().await?;
+            Ok(done == 1)
+        })
+    }
+
+    /// Commits one step under `fence`: the mission's progress, the snapshot to resume from (when
+    /// one is due), and every element, fine task and UAV that changed, all or nothing, and only
+    /// if this replica still holds the mission's lease ([`StoreError::Fenced`] otherwise).
     /// The step's detection batches (`(step, uav, rows)`) go in the same transaction: one
     /// durable commit for the whole step, after which every batch can be acknowledged.
     #[allow(clippy::too_many_arguments)]
     pub async fn commit_step(
         &self,
+        fence: &Fence,
         id: &str,
         step: u32,
         metrics_json: &str,
@@ -520,79 +992,100 @@ impl Store {
         fine: &[FineTaskReport],
         uavs: &[(usize, UavReport, Option<String>)],
     ) -> Result<()> {
-        let mut tx = self.write().await?;
-        let flat: Vec<(u32, u32, &DetectionRow)> =
-            detections.iter().flat_map(|(step, uav, rows)| rows.iter().map(move |r| (*step, *uav, r))).collect();
-        let inserted = insert_detections_flat(&mut tx, id, &flat).await?;
-        sqlx::query("UPDATE missions SET step = ?, metrics_json = ?, detections = detections + ? WHERE id = ?")
-            .bind(i64::from(step))
-            .bind(metrics_json)
-            .bind(inserted as i64)
-            .bind(id)
-            .execute(&mut *tx)
-            .await?;
-        if let Some(snapshot) = snapshot_json {
-            sqlx::query("INSERT INTO snapshots (mission_id, step, state_json) VALUES (?, ?, ?) ON CONFLICT (mission_id) DO UPDATE SET step = excluded.step, state_json = excluded.state_json")
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            check_fence!(tx, d, id, fence, self.lease_ms);
+            let flat: Vec<(u32, u32, &DetectionRow)> =
+                detections.iter().flat_map(|(step, uav, rows)| rows.iter().map(move |r| (*step, *uav, r))).collect();
+            let inserted = insert_detections_flat!(tx, d, DB, id, &flat);
+            sqlx::query(d.sql("UPDATE missions SET step = ?, metrics_json = ?, detections = detections + ? WHERE id = ?"))
+                .bind(i64::from(step))
+                .bind(metrics_json)
+                .bind(inserted as i64)
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+            if let Some(snapshot) = snapshot_json {
+                sqlx::query(d.sql(
+                    "INSERT INTO snapshots (mission_id, step, state_json) VALUES (?, ?, ?)
+                     ON CONFLICT (mission_id) DO UPDATE SET step = excluded.step, state_json = excluded.state_json",
+                ))
                 .bind(id)
                 .bind(i64::from(step))
                 .bind(snapshot)
                 .execute(&mut *tx)
                 .await?;
-        }
-        upsert_elements(&mut tx, id, elements).await?;
-        upsert_fine_tasks(&mut tx, id, fine).await?;
-        for (i, u, worker) in uavs {
-            upsert_uav(&mut tx, id, *i, u, worker.as_deref()).await?;
-        }
-        tx.commit().await?;
-        Ok(())
+            }
+            upsert_elements!(tx, DB, id, elements);
+            upsert_fine_tasks!(tx, DB, id, fine);
+            for (i, u, worker) in uavs {
+                upsert_uav!(tx, d, id, *i, u, worker.as_deref());
+            }
+            tx.commit().await?;
+            Ok(())
+        })
     }
 
-    /// Rewinds a mission to the snapshot it resumes from, `step` steps done and `fine_tasks`
-    /// fine tasks created: the images and detections of steps `step` and later, and fine tasks
-    /// created since, belong to the run that crashed, which the resumed run replays, so they go,
-    /// and the replayed steps store their own. Kept, an image of the abandoned run would hold its
-    /// (step, uav) key and the replayed step's batch, acknowledged, would be ignored. Returns the
-    /// detections dropped.
-    pub async fn rewind(&self, id: &str, step: u32, fine_tasks: u32) -> Result<u64> {
-        let mut tx = self.write().await?;
-        let seq: i64 = sqlx::query("SELECT seq FROM missions WHERE id = ?").bind(id).fetch_one(&mut *tx).await?.get(0);
-        let gone = sqlx::query("DELETE FROM detections WHERE mission = ? AND step >= ?")
-            .bind(seq)
-            .bind(i64::from(step))
-            .execute(&mut *tx)
-            .await?
-            .rows_affected();
-        sqlx::query("DELETE FROM images WHERE mission = ? AND step >= ?")
-            .bind(seq)
-            .bind(i64::from(step))
-            .execute(&mut *tx)
-            .await?;
-        sqlx::query("DELETE FROM fine_tasks WHERE mission_id = ? AND id >= ?")
-            .bind(id)
-            .bind(i64::from(fine_tasks))
-            .execute(&mut *tx)
-            .await?;
-        sqlx::query("UPDATE missions SET step = ?, detections = detections - ? WHERE id = ?")
-            .bind(i64::from(step))
-            .bind(gone as i64)
-            .bind(id)
-            .execute(&mut *tx)
-            .await?;
-        tx.commit().await?;
-        Ok(gone)
+    /// Before a resumed mission's first step, under `fence`: forgets what was stored for steps
+    /// `step` and later and for fine tasks created since: the images and detections of steps
+    /// `step` and later, and fine tasks created since, belong to the run that crashed, which the
+    /// resumed run replays, so they go, and the replayed steps store their own. Kept, an image of
+    /// the abandoned run would hold its (step, uav) key and the replayed step's batch,
+    /// acknowledged, would be ignored. Returns the detections dropped.
+    pub async fn rewind(&self, fence: &Fence, id: &str, step: u32, fine_tasks: u32) -> Result<u64> {
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            check_fence!(tx, d, id, fence, self.lease_ms);
+            let seq: i64 = sqlx::query(d.sql("SELECT seq FROM missions WHERE id = ?")).bind(id).fetch_one(&mut *tx).await?.get(0);
+            let gone = sqlx::query(d.sql("DELETE FROM detections WHERE mission = ? AND step >= ?"))
+                .bind(seq)
+                .bind(i64::from(step))
+                .execute(&mut *tx)
+                .await?
+                .rows_affected();
+            sqlx::query(d.sql("DELETE FROM images WHERE mission = ? AND step >= ?"))
+                .bind(seq)
+                .bind(i64::from(step))
+                .execute(&mut *tx)
+                .await?;
+            sqlx::query(d.sql("DELETE FROM fine_tasks WHERE mission_id = ? AND id >= ?"))
+                .bind(id)
+                .bind(i64::from(fine_tasks))
+                .execute(&mut *tx)
+                .await?;
+            sqlx::query(d.sql("UPDATE missions SET step = ?, detections = detections - ? WHERE id = ?"))
+                .bind(i64::from(step))
+                .bind(gone as i64)
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(gone)
+        })
     }
 
-    /// Marks a mission ended (completed, cancelled or failed).
-    pub async fn finish_mission(&self, id: &str, status: &str, metrics_json: &str, error: Option<&str>) -> Result<()> {
-        sqlx::query("UPDATE missions SET status = ?, metrics_json = ?, error = ? WHERE id = ?")
-            .bind(status)
-            .bind(metrics_json)
-            .bind(error)
-            .bind(id)
-            .execute(&self.pool)
-            .await?;
-        Ok(())
+    /// Marks a mission ended (completed, cancelled or failed), under `fence`.
+    pub async fn finish_mission(
+        &self,
+        fence: &Fence,
+        id: &str,
+        status: &str,
+        metrics_json: &str,
+        error: Option<&str>,
+    ) -> Result<()> {
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            check_fence!(tx, d, id, fence, self.lease_ms);
+            sqlx::query(d.sql("UPDATE missions SET status = ?, metrics_json = ?, error = ? WHERE id = ?"))
+                .bind(status)
+                .bind(metrics_json)
+                .bind(error)
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(())
+        })
     }
 
     /// Stores one image's detections as a group; a batch stored before is ignored row by row.
@@ -600,15 +1093,18 @@ impl Store {
     /// ([`Store::commit_step`]); this one-transaction-per-image path is the benchmark's rival.
     #[cfg(feature = "bench-store")]
     pub async fn insert_detections(&self, mission: &str, step: u32, uav: u32, rows: &[DetectionRow]) -> Result<u64> {
-        let mut tx = self.write().await?;
-        let n = insert_detection_rows(&mut tx, mission, step, uav, rows).await?;
-        sqlx::query("UPDATE missions SET detections = detections + ? WHERE id = ?")
-            .bind(n as i64)
-            .bind(mission)
-            .execute(&mut *tx)
-            .await?;
-        tx.commit().await?;
-        Ok(n)
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            let flat: Vec<(u32, u32, &DetectionRow)> = rows.iter().map(|r| (step, uav, r)).collect();
+            let n = insert_detections_flat!(tx, d, DB, mission, &flat);
+            sqlx::query(d.sql("UPDATE missions SET detections = detections + ? WHERE id = ?"))
+                .bind(n as i64)
+                .bind(mission)
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(n)
+        })
     }
 
     /// Detections after row id `after`, oldest first, at most `limit`.
@@ -619,123 +1115,142 @@ impl Store {
         after: i64,
         limit: i64,
     ) -> Result<Vec<DetectionRecord>> {
-        Ok(sqlx::query_as(
-            "SELECT id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse
-             FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND (? IS NULL OR task = ?)
-             AND id > ? ORDER BY id LIMIT ?",
-        )
-        .bind(mission)
-        .bind(task)
-        .bind(task)
-        .bind(after)
-        .bind(limit)
-        .fetch_all(&self.pool)
-        .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse
+                 FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?1) AND (?2 IS NULL OR task = ?2)
+                 AND id > ?3 ORDER BY id LIMIT ?4",
+            ))
+            .bind(mission)
+            .bind(task)
+            .bind(after)
+            .bind(limit)
+            .fetch_all(pool)
+            .await?)
+        })
     }
 
     /// Per screened element of a mission, the highest confidence of each class over its
     /// detections: `(task, element, [crack, corrosion, loosening, deformation])`.
     pub async fn element_scores(&self, mission: &str) -> Result<Vec<(i64, i64, [f64; 4])>> {
-        let rows: Vec<(i64, i64, f64, f64, f64, f64)> = sqlx::query_as(
-            "SELECT task, element, MAX(crack), MAX(corrosion), MAX(loosening), MAX(deformation) FROM detections
-             WHERE mission = (SELECT seq FROM missions WHERE id = ?) GROUP BY task, element ORDER BY task, element",
-        )
-        .bind(mission)
-        .fetch_all(&self.pool)
-        .await?;
-        Ok(rows.into_iter().map(|(t, e, a, b, c, d)| (t, e, [a, b, c, d])).collect())
+        on_backend!(self, pool, d, DB => {
+            let rows: Vec<(i64, i64, f64, f64, f64, f64)> = sqlx::query_as(d.sql(
+                "SELECT task, element, MAX(crack), MAX(corrosion), MAX(loosening), MAX(deformation) FROM detections
+                 WHERE mission = (SELECT seq FROM missions WHERE id = ?) GROUP BY task, element ORDER BY task, element",
+            ))
+            .bind(mission)
+            .fetch_all(pool)
+            .await?;
+            Ok(rows.into_iter().map(|(t, e, a, b, c, d)| (t, e, [a, b, c, d])).collect())
+        })
     }
 
     /// Every element of a mission.
     pub async fn elements(&self, mission: &str) -> Result<Vec<ElementRecord>> {
-        Ok(sqlx::query_as(
-            "SELECT task, element, class, weight, captured, c_coarse, q_final, suspected FROM elements WHERE mission_id = ? ORDER BY task, element",
-        )
-        .bind(mission)
-        .fetch_all(&self.pool)
-        .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT task, element, class, weight, captured, c_coarse, q_final, suspected FROM elements WHERE mission_id = ? ORDER BY task, element",
+            ))
+            .bind(mission)
+            .fetch_all(pool)
+            .await?)
+        })
     }
 
     /// Every UAV of a mission as last committed, with the worker holding its lease.
     pub async fn uavs(&self, mission: &str) -> Result<Vec<UavRecord>> {
-        Ok(sqlx::query_as(
-            "SELECT uav, x, y, z, energy, assignment, worker_id FROM uavs WHERE mission_id = ? ORDER BY uav",
-        )
-        .bind(mission)
-        .fetch_all(&self.pool)
-        .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT uav, x, y, z, energy, assignment, worker_id FROM uavs WHERE mission_id = ? ORDER BY uav",
+            ))
+            .bind(mission)
+            .fetch_all(pool)
+            .await?)
+        })
     }
 
     /// Every fine task of a mission, in creation order.
     pub async fn fine_tasks(&self, mission: &str) -> Result<Vec<FineTaskRecord>> {
-        Ok(sqlx::query_as(
-            "SELECT id, task, element, priority, status, deadline, views_done, cooperators, views_json, offered_by FROM fine_tasks WHERE mission_id = ? ORDER BY id",
-        )
-        .bind(mission)
-        .fetch_all(&self.pool)
-        .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT id, task, element, priority, status, deadline, views_done, cooperators, views_json, offered_by FROM fine_tasks WHERE mission_id = ? ORDER BY id",
+            ))
+            .bind(mission)
+            .fetch_all(pool)
+            .await?)
+        })
     }
 
     /// Records a registered worker and the token that registered it.
     pub async fn insert_worker(&self, id: &str, name: &str, capabilities_json: &str, token_id: &str) -> Result<()> {
-        sqlx::query("INSERT INTO workers (id, name, capabilities_json, token_id) VALUES (?, ?, ?, ?)")
-            .bind(id)
-            .bind(name)
-            .bind(capabilities_json)
-            .bind(token_id)
-            .execute(&self.pool)
-            .await?;
-        Ok(())
+        on_backend!(self, pool, d, DB => {
+            sqlx::query(d.sql("INSERT INTO workers (id, name, capabilities_json, token_id) VALUES (?, ?, ?, ?)"))
+                .bind(id)
+                .bind(name)
+                .bind(capabilities_json)
+                .bind(token_id)
+                .execute(pool)
+                .await?;
+            Ok(())
+        })
     }
 
     /// A registered worker: its capabilities and the token it belongs to.
     pub async fn worker(&self, id: &str) -> Result<Option<WorkerRecord>> {
-        Ok(sqlx::query_as("SELECT capabilities_json, token_id FROM workers WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql("SELECT capabilities_json, token_id FROM workers WHERE id = ?"))
+                .bind(id)
+                .fetch_optional(pool)
+                .await?)
+        })
     }
 
     /// Stores a new token's hash; returns the row.
     pub async fn insert_token(&self, id: &str, name: &str, role: &str, secret_hash: &str) -> Result<TokenRecord> {
-        Ok(sqlx::query_as(
-            "INSERT INTO tokens (id, name, role, secret_hash) VALUES (?, ?, ?, ?)
-             RETURNING id, name, role, secret_hash, created_at, revoked_at",
-        )
-        .bind(id)
-        .bind(name)
-        .bind(role)
-        .bind(secret_hash)
-        .fetch_one(&self.pool)
-        .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "INSERT INTO tokens (id, name, role, secret_hash) VALUES (?, ?, ?, ?)
+                 RETURNING id, name, role, secret_hash, created_at, revoked_at",
+            ))
+            .bind(id)
+            .bind(name)
+            .bind(role)
+            .bind(secret_hash)
+            .fetch_one(pool)
+            .await?)
+        })
     }
 
     /// Every token, oldest first.
     pub async fn tokens(&self) -> Result<Vec<TokenRecord>> {
-        Ok(sqlx::query_as(
-            "SELECT id, name, role, secret_hash, created_at, revoked_at FROM tokens ORDER BY created_at, id",
-        )
-        .fetch_all(&self.pool)
-        .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT id, name, role, secret_hash, created_at, revoked_at FROM tokens ORDER BY created_at, id",
+            ))
+            .fetch_all(pool)
+            .await?)
+        })
     }
 
     /// One token by its id.
     pub async fn token(&self, id: &str) -> Result<Option<TokenRecord>> {
-        Ok(sqlx::query_as("SELECT id, name, role, secret_hash, created_at, revoked_at FROM tokens WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql("SELECT id, name, role, secret_hash, created_at, revoked_at FROM tokens WHERE id = ?"))
+                .bind(id)
+                .fetch_optional(pool)
+                .await?)
+        })
     }
 
     /// Revokes a token; false if there is no such token (revoking twice keeps the first time).
     pub async fn revoke_token(&self, id: &str) -> Result<bool> {
-        let done = sqlx::query(
-            "UPDATE tokens SET revoked_at = COALESCE(revoked_at, strftime('%Y-%m-%dT%H:%M:%fZ', 'now')) WHERE id = ?",
-        )
-        .bind(id)
-        .execute(&self.pool)
-        .await?;
-        Ok(done.rows_affected() == 1)
+        on_backend!(self, pool, d, DB => {
+            let done = sqlx::query(d.sql("UPDATE tokens SET revoked_at = COALESCE(revoked_at, {now_text}) WHERE id = ?"))
+                .bind(id)
+                .execute(pool)
+                .await?;
+            Ok(done.rows_affected() == 1)
+        })
     }
 
     /// Creates a queued job; with `owner` at its quota of queued and running jobs (counted in the
@@ -747,54 +1262,104 @@ impl Store {
         spec_json: &str,
         owner: Option<(&str, u32)>,
     ) -> Result<std::result::Result<(), u32>> {
-        let mut tx = self.write().await?;
-        if let Some((owner, quota)) = owner {
-            let waiting: i64 =
-                sqlx::query("SELECT COUNT(*) FROM jobs WHERE token_id = ? AND status IN ('queued', 'running')")
-                    .bind(owner)
-                    .fetch_one(&mut *tx)
-                    .await?
-                    .get(0);
-            if waiting >= i64::from(quota) {
-                return Ok(Err(quota));
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            if let Some((owner, quota)) = owner {
+                let waiting: i64 =
+                    sqlx::query(d.sql("SELECT COUNT(*) FROM jobs WHERE token_id = ? AND status IN ('queued', 'running')"))
+                        .bind(owner)
+                        .fetch_one(&mut *tx)
+                        .await?
+                        .get(0);
+                if waiting >= i64::from(quota) {
+                    return Ok(Err(quota));
+                }
             }
-        }
-        sqlx::query("INSERT INTO jobs (id, kind, spec_json, status, token_id) VALUES (?, ?, ?, 'queued', ?)")
-            .bind(id)
-            .bind(kind)
-            .bind(spec_json)
-            .bind(owner.map(|(o, _)| o))
-            .execute(&mut *tx)
-            .await?;
-        tx.commit().await?;
-        Ok(Ok(()))
+            sqlx::query(d.sql("INSERT INTO jobs (id, kind, spec_json, status, token_id) VALUES (?, ?, ?, 'queued', ?)"))
+                .bind(id)
+                .bind(kind)
+                .bind(spec_json)
+                .bind(owner.map(|(o, _)| o))
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(Ok(()))
+        })
     }
 
     /// One job.
     pub async fn job(&self, id: &str) -> Result<Option<JobRecord>> {
-        Ok(sqlx::query_as("SELECT id, kind, spec_json, status, worker_id, result_json, error FROM jobs WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?)
-    }
-
-    /// Jobs, newest first; only those with `status` when given.
-    pub async fn jobs(&self, status: Option<&str>) -> Result<Vec<JobRecord>> {
-        Ok(sqlx::query_as(
-            "SELECT id, kind, spec_json, status, worker_id, result_json, error FROM jobs WHERE ?1 IS NULL OR status = ?1 ORDER BY created_at DESC, id",
-        )
-        .bind(status)
-        .fetch_all(&self.pool)
-        .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql("SELECT id, kind, spec_json, status, worker_id, result_json, error FROM jobs WHERE id = ?"))
+                .bind(id)
+                .fetch_optional(pool)
+                .await?)
+        })
     }
 
     /// Jobs newest first (by insertion), at most `limit`, those inserted before the job with key
     /// `before` when given; each with its key, for the next page.
     pub async fn jobs_page(&self, before: Option<i64>, limit: i64) -> Result<Vec<(i64, JobRecord)>> {
-        let sql = "SELECT rowid AS seq, id, kind, spec_json, status, worker_id, result_json, error
-                   FROM jobs WHERE ?1 IS NULL OR rowid < ?1 ORDER BY rowid DESC LIMIT ?2";
-        let rows: Vec<Keyed<JobRecord>> = sqlx::query_as(sql).bind(before).bind(limit).fetch_all(&self.pool).await?;
-        Ok(rows.into_iter().map(|k| (k.key, k.row)).collect())
+        on_backend!(self, pool, d, DB => {
+            let sql = "SELECT {job_seq} AS seq, id, kind, spec_json, status, worker_id, result_json, error
+                       FROM jobs WHERE ?1 IS NULL OR {job_seq} < ?1 ORDER BY {job_seq} DESC LIMIT ?2";
+            let rows: Vec<Keyed<JobRecord>> = sqlx::query_as(d.sql(sql)).bind(before).bind(limit).fetch_all(pool).await?;
+            Ok(rows.into_iter().map(|k| (k.key, k.row)).collect())
+        })
+    }
+
+    /// Jobs `replica` handed to a worker that still run.
+    pub async fn jobs_running_on(&self, replica: &str) -> Result<Vec<JobRecord>> {
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT id, kind, spec_json, status, worker_id, result_json, error FROM jobs WHERE status = 'running' AND replica = ? ORDER BY id",
+            ))
+            .bind(replica)
+            .fetch_all(pool)
+            .await?)
+        })
+    }
+
+    /// Puts back in the queue the running jobs whose replica has not been heard from within
+    /// `within` (its workers' sessions ended with it); returns how many.
+    pub async fn requeue_orphaned_jobs(&self, within: Duration) -> Result<u64> {
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query(d.sql(
+                "UPDATE jobs SET status = 'queued', worker_id = NULL, replica = NULL WHERE status = 'running'
+                 AND (replica IS NULL OR replica NOT IN (SELECT id FROM replicas WHERE heartbeat_ms > {now_ms} - ?))",
+            ))
+            .bind(within.as_millis() as i64)
+            .execute(pool)
+            .await?
+            .rows_affected())
+        })
+    }
+
+    /// Claims the oldest queued job for `worker`, connected to `replica`: marks it running there
+    /// and returns it; `None` when none is queued. A job another replica is claiming at the same
+    /// moment is skipped, not waited for (`FOR UPDATE SKIP LOCKED`), so no job starts twice.
+    pub async fn claim_job(&self, replica: &str, worker: &str) -> Result<Option<JobRecord>> {
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            let id: Option<String> = sqlx::query(d.sql(
+                "SELECT id FROM jobs WHERE status = 'queued' ORDER BY {job_seq} LIMIT 1 {skip_locked}",
+            ))
+            .fetch_optional(&mut *tx)
+            .await?
+            .map(|r| r.get(0));
+            let Some(id) = id else { return Ok(None) };
+            let job: JobRecord = sqlx::query_as(d.sql(
+                "UPDATE jobs SET status = 'running', worker_id = ?, replica = ? WHERE id = ?
+                 RETURNING id, kind, spec_json, status, worker_id, result_json, error",
+            ))
+            .bind(worker)
+            .bind(replica)
+            .bind(&id)
+            .fetch_one(&mut *tx)
+            .await?;
+            tx.commit().await?;
+            Ok(Some(job))
+        })
     }
 
     /// Sets a job's status, worker, result and error.
@@ -806,220 +1371,55 @@ impl Store {
         result: Option<&str>,
         error: Option<&str>,
     ) -> Result<()> {
-        sqlx::query(
-            "UPDATE jobs SET status = ?, worker_id = ?, result_json = COALESCE(?, result_json), error = ? WHERE id = ?",
-        )
-        .bind(status)
-        .bind(worker)
-        .bind(result)
-        .bind(error)
-        .bind(id)
-        .execute(&self.pool)
-        .await?;
-        Ok(())
+        on_backend!(self, pool, d, DB => {
+            sqlx::query(d.sql(
+                "UPDATE jobs SET status = ?, worker_id = ?, result_json = COALESCE(?, result_json), error = ? WHERE id = ?",
+            ))
+            .bind(status)
+            .bind(worker)
+            .bind(result)
+            .bind(error)
+            .bind(id)
+            .execute(pool)
+            .await?;
+            Ok(())
+        })
     }
 
     /// Stores job metrics; a metric sent twice is stored once.
     pub async fn insert_job_metrics(&self, job: &str, metrics: &[(u64, String, f64)]) -> Result<()> {
-        let mut tx = self.write().await?;
-        for (step, name, value) in metrics {
-            sqlx::query("INSERT OR REPLACE INTO job_metrics (job_id, step, name, value) VALUES (?, ?, ?, ?)")
+        on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
+            for (step, name, value) in metrics {
+                sqlx::query(d.sql(
+                    "INSERT INTO job_metrics (job_id, step, name, value) VALUES (?, ?, ?, ?)
+                     ON CONFLICT (job_id, step, name) DO UPDATE SET value = excluded.value",
+                ))
                 .bind(job)
                 .bind(*step as i64)
                 .bind(name)
                 .bind(value)
                 .execute(&mut *tx)
                 .await?;
-        }
-        tx.commit().await?;
-        Ok(())
+            }
+            tx.commit().await?;
+            Ok(())
+        })
     }
 
     /// A job's metrics with step greater than `after` (all when `None`), in step order.
     pub async fn job_metrics(&self, job: &str, after: Option<i64>, limit: i64) -> Result<Vec<JobMetricRecord>> {
-        Ok(sqlx::query_as(
-            "SELECT step, name, value FROM job_metrics WHERE job_id = ? AND step > ? ORDER BY step, name LIMIT ?",
-        )
-        .bind(job)
-        .bind(after.unwrap_or(-1))
-        .bind(limit)
-        .fetch_all(&self.pool)
-        .await?)
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT step, name, value FROM job_metrics WHERE job_id = ? AND step > ? ORDER BY step, name LIMIT ?",
+            ))
+            .bind(job)
+            .bind(after.unwrap_or(-1))
+            .bind(limit)
+            .fetch_all(pool)
+            .await?)
+        })
     }
-}
-
-/// Rows per multi-row INSERT: 11 parameters a row, under the 32,766 bound parameters SQLite allows
-/// since 3.32 (the bundled library is newer).
-const ROWS_PER_INSERT: usize = 2_900;
-
-/// Inserts detections of one image with multi-row INSERT OR IGNORE statements.
-#[cfg(feature = "bench-store")]
-async fn insert_detection_rows(
-    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
-    mission: &str,
-    step: u32,
-    uav: u32,
-    rows: &[DetectionRow],
-) -> Result<u64> {
-    let flat: Vec<(u32, u32, &DetectionRow)> = rows.iter().map(|r| (step, uav, r)).collect();
-    insert_detections_flat(tx, mission, &flat).await
-}
-
-/// Inserts (step, uav, detection) rows of any number of images, each image at most once (the
-/// `images` table says which are stored), up to [`ROWS_PER_INSERT`] rows a statement: the fewer
-/// round trips, the closer to SQLite's own speed.
-async fn insert_detections_flat(
-    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
-    mission: &str,
-    rows: &[(u32, u32, &DetectionRow)],
-) -> Result<u64> {
-    if rows.is_empty() {
-        return Ok(0);
-    }
-    let seq: i64 =
-        sqlx::query("SELECT seq FROM missions WHERE id = ?").bind(mission).fetch_one(&mut **tx).await?.get(0);
-    // Which images are new: claim each (step, uav) once, in one statement; RETURNING lists the
-    // rows actually inserted (those not stored before).
-    let images: std::collections::BTreeSet<(u32, u32)> = rows.iter().map(|(s, u, _)| (*s, *u)).collect();
-    let images: Vec<(u32, u32)> = images.into_iter().collect();
-    let mut new_images = std::collections::BTreeSet::new();
-    for chunk in images.chunks(10_000) {
-        let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new("INSERT OR IGNORE INTO images (mission, step, uav) ");
-        qb.push_values(chunk, |mut b, (step, uav)| {
-            b.push_bind(seq).push_bind(i64::from(*step)).push_bind(i64::from(*uav));
-        });
-        qb.push(" RETURNING step, uav");
-        // Its text changes with the number of images: not kept in the statement cache.
-        for row in qb.build().persistent(false).fetch_all(&mut **tx).await? {
-            new_images.insert((row.get::<i64, _>(0) as u32, row.get::<i64, _>(1) as u32));
-        }
-    }
-    let fresh: Vec<&(u32, u32, &DetectionRow)> =
-        rows.iter().filter(|(s, u, _)| new_images.contains(&(*s, *u))).collect();
-    let mut inserted = 0;
-    for chunk in fresh.chunks(ROWS_PER_INSERT) {
-        let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-            "INSERT INTO detections (mission, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse) ",
-        );
-        qb.push_values(chunk, |mut b, (step, uav, row)| {
-            b.push_bind(seq)
-                .push_bind(i64::from(*step))
-                .push_bind(i64::from(*uav))
-                .push_bind(i64::from(row.task))
-                .push_bind(i64::from(row.element))
-                .push_bind(row.quality)
-                .push_bind(row.scores[0])
-                .push_bind(row.scores[1])
-                .push_bind(row.scores[2])
-                .push_bind(row.scores[3])
-                .push_bind(row.c_coarse());
-        });
-        // Full chunks share one text and one cached statement; the last chunk's text is new
-        // almost every step, and cached, each such statement (tens of thousands of parameters)
-        // would hold memory until sqlx's cache of 100 a connection evicted it.
-        let full = chunk.len() == ROWS_PER_INSERT;
-        inserted += qb.build().persistent(full).execute(&mut **tx).await?.rows_affected();
-    }
-    Ok(inserted)
-}
-
-/// Fine tasks a statement of [`upsert_fine_tasks`] (11 parameters a row, under SQLite's 32,766).
-const FINE_TASKS_PER_UPSERT: usize = 2_900;
-
-/// Upserts fine tasks, many a statement: a mission's last commit can carry thousands, and one
-/// statement each cost more than its 3 MB snapshot.
-async fn upsert_fine_tasks(
-    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
-    mission: &str,
-    fine: &[FineTaskReport],
-) -> Result<()> {
-    for chunk in fine.chunks(FINE_TASKS_PER_UPSERT) {
-        let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-            "INSERT INTO fine_tasks (mission_id, id, task, element, priority, status, deadline, views_done, cooperators, views_json, offered_by) ",
-        );
-        qb.push_values(chunk, |mut b, f| {
-            let coop = serde_json::to_string(&f.cooperators).unwrap_or_else(|_| "[]".into());
-            let views = serde_json::to_string(&f.views).unwrap_or_else(|_| "[]".into());
-            b.push_bind(mission)
-                .push_bind(i64::from(f.id))
-                .push_bind(i64::from(f.task))
-                .push_bind(i64::from(f.element))
-                .push_bind(f.priority)
-                .push_bind(fine_status_name(f.status))
-                .push_bind(i64::from(f.deadline))
-                .push_bind(i64::from(f.views_done))
-                .push_bind(coop)
-                .push_bind(views)
-                .push_bind(f.offered_by.map(i64::from));
-        });
-        qb.push(
-            " ON CONFLICT (mission_id, id) DO UPDATE SET task = excluded.task, element = excluded.element,
-               priority = excluded.priority, status = excluded.status, deadline = excluded.deadline,
-               views_done = excluded.views_done, cooperators = excluded.cooperators, views_json = excluded.views_json,
-               offered_by = excluded.offered_by",
-        );
-        // Its text changes with the number of tasks: not kept in the statement cache.
-        qb.build().persistent(chunk.len() == FINE_TASKS_PER_UPSERT).execute(&mut **tx).await?;
-    }
-    Ok(())
-}
-
-/// Elements a statement of [`upsert_elements`] (9 parameters a row, under SQLite's 32,766).
-const ELEMENTS_PER_UPSERT: usize = 3_600;
-
-/// Upserts elements, many a statement (9 parameters a row).
-async fn upsert_elements(
-    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
-    mission: &str,
-    elements: &[ElementReport],
-) -> Result<()> {
-    for chunk in elements.chunks(ELEMENTS_PER_UPSERT) {
-        let mut qb = sqlx::QueryBuilder::<sqlx::Sqlite>::new(
-            "INSERT INTO elements (mission_id, task, element, class, weight, captured, c_coarse, q_final, suspected) ",
-        );
-        qb.push_values(chunk, |mut b, e| {
-            b.push_bind(mission)
-                .push_bind(i64::from(e.task))
-                .push_bind(i64::from(e.element))
-                .push_bind(class_name(e.class))
-                .push_bind(e.weight)
-                .push_bind(e.captured)
-                .push_bind(e.c_coarse)
-                .push_bind(e.q_final)
-                .push_bind(e.suspected);
-        });
-        qb.push(
-            " ON CONFLICT (mission_id, task, element) DO UPDATE SET weight = excluded.weight, captured = excluded.captured,
-               c_coarse = excluded.c_coarse, q_final = excluded.q_final, suspected = excluded.suspected",
-        );
-        qb.build().persistent(chunk.len() == ELEMENTS_PER_UPSERT).execute(&mut **tx).await?;
-    }
-    Ok(())
-}
-
-async fn upsert_uav(
-    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
-    mission: &str,
-    i: usize,
-    u: &UavReport,
-    worker: Option<&str>,
-) -> Result<()> {
-    sqlx::query(
-        "INSERT INTO uavs (mission_id, uav, x, y, z, energy, assignment, worker_id) VALUES (?, ?, ?, ?, ?, ?, ?, ?)
-         ON CONFLICT (mission_id, uav) DO UPDATE SET x = excluded.x, y = excluded.y, z = excluded.z,
-           energy = excluded.energy, assignment = excluded.assignment, worker_id = excluded.worker_id",
-    )
-    .bind(mission)
-    .bind(i as i64)
-    .bind(u.position.x)
-    .bind(u.position.y)
-    .bind(u.position.z)
-    .bind(u.energy)
-    .bind(assignment_name(u.assignment))
-    .bind(worker)
-    .execute(&mut **tx)
-    .await?;
-    Ok(())
 }
 
 #[cfg(test)]

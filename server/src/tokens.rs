@@ -1,9 +1,9 @@
 //! Token administration, the one part of U0 used without a running server: `kestrel token
 //! create|list|revoke` and `kestrel demo` mint, list and revoke bearer tokens straight in U0's
-//! database file (whoever can write that file administers U0); a running U0 picks a change up
+//! database (whoever can write it administers U0); a running U0 picks a change up
 //! within [`crate::auth::RELOAD_EVERY`].
 
-use std::path::Path;
+use std::time::Duration;
 
 pub use crate::auth::Role;
 use crate::store::{Store, StoreError};
@@ -31,22 +31,22 @@ impl From<crate::store::TokenRecord> for TokenInfo {
 
 /// Mints a token of `role` for `name` in the database at `db` (created and migrated when new);
 /// returns it and the token itself, shown only this once.
-pub async fn create(db: &Path, role: Role, name: &str) -> Result<(TokenInfo, String), StoreError> {
-    let store = Store::open(db).await?;
+pub async fn create(db: &crate::store::Database, role: Role, name: &str) -> Result<(TokenInfo, String), StoreError> {
+    let store = Store::open(db, Duration::from_secs(3)).await?;
     let (record, token) = crate::auth::create_token(&store, role, name).await?;
     Ok((record.into(), token))
 }
 
 /// Every token in the database at `db`, oldest first.
-pub async fn list(db: &Path) -> Result<Vec<TokenInfo>, StoreError> {
-    let store = Store::open(db).await?;
+pub async fn list(db: &crate::store::Database) -> Result<Vec<TokenInfo>, StoreError> {
+    let store = Store::open(db, Duration::from_secs(3)).await?;
     let tokens = store.tokens().await?;
     Ok(tokens.into_iter().map(TokenInfo::from).collect())
 }
 
 /// Revokes the token `id` in the database at `db`; false when there is no such token.
-pub async fn revoke(db: &Path, id: &str) -> Result<bool, StoreError> {
-    let store = Store::open(db).await?;
+pub async fn revoke(db: &crate::store::Database, id: &str) -> Result<bool, StoreError> {
+    let store = Store::open(db, Duration::from_secs(3)).await?;
     let revoked = store.revoke_token(id).await?;
     Ok(revoked)
 }

@@ -44,7 +44,15 @@ impl MissionViews {
         Ok(())
     }
 
-    /// Mission `id`: from memory when held, else from the store (and kept if it has ended).
+    /// A runner here stopped flying mission `id` without ending it (another replica took it
+    /// over): its row is read from the store from now on.
+    pub fn forget(&self, id: &str) {
+        self.rows().remove(id);
+    }
+
+    /// Mission `id`: from memory when held, else from the store, and kept if it has ended (a
+    /// running mission read from the store is flown by another replica, whose commits this one
+    /// does not see).
     pub async fn get(&self, store: &Store, id: &str) -> Result<Option<Arc<MissionRecord>>, StoreError> {
         if let Some(r) = self.rows().get(id) {
             return Ok(Some(r.clone()));
@@ -52,7 +60,7 @@ impl MissionViews {
         let Some(record) = store.mission(id).await? else { return Ok(None) };
         let record = Arc::new(record);
         let mut rows = self.rows();
-        if rows.len() < MAX_ENDED {
+        if rows.len() < MAX_ENDED && record.status != "running" {
             // A runner may have published a newer row meanwhile: keep that one.
             return Ok(Some(rows.entry(id.to_string()).or_insert(record).clone()));
         }
@@ -72,15 +80,16 @@ mod tests {
         let store = crate::store::tests::store_with_a_mission("views").await;
         let views = MissionViews::default();
         assert!(views.get(&store, "nope").await.unwrap().is_none());
+        views.refresh(&store, "m").await.unwrap();
         assert_eq!(views.get(&store, "m").await.unwrap().unwrap().step, 0);
 
-        store.commit_step("m", 1, "{}", None, &[], &[], &[], &[]).await.unwrap();
+        store.commit_step(&crate::store::tests::fence(), "m", 1, "{}", None, &[], &[], &[], &[]).await.unwrap();
         // Not yet published: the row read before is served, not a new SQLite read.
         assert_eq!(views.get(&store, "m").await.unwrap().unwrap().step, 0);
         views.refresh(&store, "m").await.unwrap();
         assert_eq!(views.get(&store, "m").await.unwrap().unwrap().step, 1);
 
-        store.finish_mission("m", "completed", "{}", None).await.unwrap();
+        store.finish_mission(&crate::store::tests::fence(), "m", "completed", "{}", None).await.unwrap();
         views.refresh(&store, "m").await.unwrap();
         let done = views.get(&store, "m").await.unwrap().unwrap();
         assert_eq!((done.status.as_str(), done.step), ("completed", 1));

@@ -78,19 +78,7 @@ async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
     let done = wait_for(&server.rest(), &m.id, Duration::from_secs(300), |m| m.status != "running").await;
     eprintln!("{name}: seed {seed}, snapshot every {snapshot_every}: {injected:?}, ended at step {}", done.step);
     assert!(injected.worker_kills >= 20 && injected.u0_restarts >= 5, "too few faults reached: {injected:?}");
-    assert_eq!(done.status, "completed", "{:?}", done.error);
-    let (expected, expected_detections) = in_process(Preset::PaperDefault, SEED);
-    let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
-    assert_eq!(got, expected, "the mission must end exactly as an undisturbed one");
-    let stored = stored_detections(server.db(), &m.id).await;
-    assert_eq!(stored as u64, expected_detections, "every detection stored exactly once");
-    let distinct = count(
-        server.db(),
-        "SELECT COUNT(*) FROM (SELECT DISTINCT step, uav, task, element FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?))",
-        &m.id,
-    )
-    .await;
-    assert_eq!(distinct, stored, "no detection stored twice");
+    assert_ended_as_in_process(server.db(), &done, Preset::PaperDefault, SEED).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]

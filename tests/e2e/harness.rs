@@ -1,5 +1,9 @@
 //! Real processes on loopback: a `kestrel serve` and `kestrel worker`s, each test in its own
-//! folder with its own SQLite file and ports.
+//! folder with its own database and ports.
+//!
+//! The suite runs on either store: SQLite files by default, and PostgreSQL with
+//! `KESTREL_E2E_STORE=postgres`, where each test's U0 gets a fresh database on the server that
+//! `KESTREL_TEST_POSTGRES` names (`.ci/run` starts one and runs the suite once on each store).
 
 use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
@@ -28,6 +32,60 @@ pub fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("free port")
 }
 
+/// Whether this run of the suite puts U0 on PostgreSQL (`KESTREL_E2E_STORE=postgres`).
+pub fn on_postgres() -> bool {
+    match std::env::var("KESTREL_E2E_STORE").as_deref() {
+        Ok("postgres") => true,
+        Ok("sqlite") | Err(_) => false,
+        Ok(other) => panic!("KESTREL_E2E_STORE={other}: say sqlite or postgres"),
+    }
+}
+
+/// The PostgreSQL server the suite tests against: `KESTREL_TEST_POSTGRES`, or else a throwaway
+/// cluster in `target/pg` that `tests/postgres.sh start` starts once (and `tests/postgres.sh
+/// stop` stops; `.ci/run` does both).
+pub fn postgres_admin() -> &'static str {
+    static URL: OnceLock<String> = OnceLock::new();
+    URL.get_or_init(|| {
+        if let Ok(url) = std::env::var("KESTREL_TEST_POSTGRES") {
+            return url;
+        }
+        let out = Command::new(repo().join("tests/postgres.sh")).arg("start").output().expect("tests/postgres.sh");
+        assert!(
+            out.status.success(),
+            "no KESTREL_TEST_POSTGRES, and tests/postgres.sh could not start a PostgreSQL cluster \
+             (install Debian's postgresql package):\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).lines().last().unwrap_or_default().trim().to_string()
+    })
+}
+
+/// A fresh PostgreSQL database on the [`postgres_admin`] server, made with psql; its URL.
+pub fn fresh_postgres(name: &str) -> String {
+    let admin = postgres_admin();
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let name: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).take(40).collect();
+    let db = format!("e2e_{name}_{}_{nanos}", std::process::id()).to_lowercase();
+    let out = Command::new("psql")
+        .arg(admin)
+        .args(["-v", "ON_ERROR_STOP=1", "-qc", &format!("CREATE DATABASE {db}")])
+        .output()
+        .expect("psql");
+    assert!(out.status.success(), "CREATE DATABASE: {}", String::from_utf8_lossy(&out.stderr));
+    let base = admin.rsplit_once('/').map_or(admin, |(base, _)| base);
+    format!("{base}/{db}")
+}
+
+/// The `--db` of a test's U0 in `dir`: `dir/kestrel.db`, or a fresh PostgreSQL database.
+pub fn database_for(dir: &Path) -> String {
+    if on_postgres() {
+        fresh_postgres(&dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default())
+    } else {
+        dir.join("kestrel.db").to_string_lossy().to_string()
+    }
+}
+
 /// The tokens a test's U0 accepts, minted with `kestrel token create` before it starts.
 #[derive(Clone, Debug)]
 pub struct Tokens {
@@ -40,10 +98,9 @@ pub struct Tokens {
 }
 
 /// Mints a token of `role` in the database `db` with the real CLI.
-pub fn mint(db: &Path, role: &str, name: &str) -> String {
+pub fn mint(db: &str, role: &str, name: &str) -> String {
     let out = kestrel()
-        .args(["token", "create", "--db"])
-        .arg(db)
+        .args(["token", "create", "--db", db])
         .args(["--role", role, "--name", name])
         .output()
         .expect("kestrel token create");
@@ -62,7 +119,10 @@ pub struct Server {
     pub grpc: String,
     /// gRPC host:port.
     pub grpc_addr: String,
-    db: PathBuf,
+    /// `dir/kestrel.db`: the SQLite file, and the stem of the logs' names on either store.
+    file: PathBuf,
+    /// The `--db` it was started with.
+    database: String,
     ports: (u16, u16),
     lease_ttl_ms: u64,
     snapshot_every: u32,
@@ -86,19 +146,50 @@ impl Server {
         Self::start_fresh(dir, lease_ttl_ms, 1, extra.iter().map(|s| s.to_string()).collect())
     }
 
-    /// Mints the tokens in `dir/kestrel.db`, then starts U0 on it with free ports.
-    fn start_fresh(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32, extra: Vec<String>) -> Server {
-        let db = dir.join("kestrel.db");
-        let tokens = Tokens {
-            operator: mint(&db, "operator", "e2e operator"),
-            viewer: mint(&db, "viewer", "e2e viewer"),
-            worker: mint(&db, "worker", "e2e workers"),
-        };
-        Self::start_on(db, tokens, (free_port(), free_port()), lease_ttl_ms, snapshot_every, extra)
+    /// As [`Server::start_with_args`], on a fresh PostgreSQL database whatever store the suite
+    /// runs on (several replicas need one).
+    pub fn start_on_postgres(dir: &Path, lease_ttl_ms: u64, extra: &[&str]) -> Server {
+        let database = fresh_postgres(&dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default());
+        let extra = extra.iter().map(|s| s.to_string()).collect();
+        Self::start_in(dir, database, lease_ttl_ms, 1, extra)
     }
 
+    /// Mints the tokens in the test's database, then starts U0 on it with free ports.
+    fn start_fresh(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32, extra: Vec<String>) -> Server {
+        Self::start_in(dir, database_for(dir), lease_ttl_ms, snapshot_every, extra)
+    }
+
+    /// Mints the tokens in `database`, then starts U0 on it with free ports, logging in `dir`.
+    fn start_in(dir: &Path, database: String, lease_ttl_ms: u64, snapshot_every: u32, extra: Vec<String>) -> Server {
+        let tokens = Tokens {
+            operator: mint(&database, "operator", "e2e operator"),
+            viewer: mint(&database, "viewer", "e2e viewer"),
+            worker: mint(&database, "worker", "e2e workers"),
+        };
+        let file = dir.join("kestrel.db");
+        Self::start_on(file, database, tokens, (free_port(), free_port()), lease_ttl_ms, snapshot_every, extra)
+    }
+
+    /// Another U0 replica on this one's database, named `replica` (its log is
+    /// `kestrel-<replica>.server.log`), with the same tokens, free ports and `extra` arguments.
+    pub fn replica(&self, replica: &str, extra: &[&str]) -> Server {
+        let mut args: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
+        args.extend(["--replica-id".to_string(), replica.to_string()]);
+        Self::start_on(
+            self.file.with_file_name(format!("kestrel-{replica}.db")),
+            self.database.clone(),
+            self.tokens.clone(),
+            (free_port(), free_port()),
+            self.lease_ttl_ms,
+            self.snapshot_every,
+            args,
+        )
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn start_on(
-        db: PathBuf,
+        file: PathBuf,
+        database: String,
         tokens: Tokens,
         ports: (u16, u16),
         lease_ttl_ms: u64,
@@ -108,11 +199,10 @@ impl Server {
         let log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
-            .open(db.with_extension("server.log"))
+            .open(file.with_extension("server.log"))
             .expect("log file");
         let mut child = kestrel()
-            .args(["serve", "--db"])
-            .arg(&db)
+            .args(["serve", "--db", &database])
             .args(["--http", &format!("127.0.0.1:{}", ports.0), "--grpc", &format!("127.0.0.1:{}", ports.1)])
             .args(["--lease-ttl-ms", &lease_ttl_ms.to_string(), "--snapshot-every", &snapshot_every.to_string()])
             .args(&extra)
@@ -131,7 +221,8 @@ impl Server {
             http: format!("http://127.0.0.1:{}", ports.0),
             grpc: format!("http://{grpc_addr}"),
             grpc_addr,
-            db,
+            file,
+            database,
             ports,
             lease_ttl_ms,
             snapshot_every,
@@ -144,7 +235,8 @@ impl Server {
         self.child.kill().expect("kill server");
         let _ = self.child.wait();
         let again = Self::start_on(
-            self.db.clone(),
+            self.file.clone(),
+            self.database.clone(),
             self.tokens.clone(),
             self.ports,
             self.lease_ttl_ms,
@@ -167,9 +259,26 @@ impl Server {
         builder.default_headers(headers).build().expect("http client")
     }
 
-    /// The database file.
-    pub fn db(&self) -> &Path {
-        &self.db
+    /// The database it runs on, as its `--db` (a SQLite path or a PostgreSQL URL).
+    pub fn db(&self) -> &str {
+        &self.database
+    }
+
+    /// The server's log file.
+    pub fn log(&self) -> PathBuf {
+        self.file.with_extension("server.log")
+    }
+
+    /// The server's log so far.
+    pub fn log_text(&self) -> String {
+        std::fs::read_to_string(self.log()).unwrap_or_default()
+    }
+
+    /// Sends `signal` (STOP, CONT, KILL, ...) with kill(1).
+    pub fn signal(&self, signal: &str) {
+        let status =
+            Command::new("kill").args([&format!("-{signal}"), &self.child.id().to_string()]).status().expect("kill");
+        assert!(status.success(), "kill -{signal}");
     }
 }
 
@@ -200,9 +309,9 @@ impl Worker {
     }
 
     fn spawn(server: &Server, uavs: u32, name: &str, policies: Option<&Path>, token: &str) -> Worker {
-        let log = std::fs::File::create(server.db.with_extension(format!("{name}.log"))).expect("log file");
+        let log = std::fs::File::create(server.file.with_extension(format!("{name}.log"))).expect("log file");
         // Workers of one U0 share a runs folder, as workers that may take over train jobs must.
-        let runs = server.db.with_file_name("runs");
+        let runs = server.file.with_file_name("runs");
         let child = kestrel()
             .args(["worker", "--server", &server.grpc, "--uavs", &uavs.to_string(), "--name", name])
             .arg("--runs-dir")
@@ -329,18 +438,97 @@ pub fn in_process(preset: kestrel_core::Preset, seed: u64) -> (kestrel_core::met
     (env.metrics(), detections)
 }
 
-/// Detections stored for mission `id` in the SQLite file `db`.
-pub async fn stored_detections(db: &Path, id: &str) -> i64 {
+/// Mission `done` (on the database `db`) completed as an undisturbed `preset` mission with
+/// `seed` would: `kestrel eval`'s metrics, and each of its detections stored exactly once.
+pub async fn assert_ended_as_in_process(
+    db: &str,
+    done: &kestrel_client::Mission,
+    preset: kestrel_core::Preset,
+    seed: u64,
+) {
+    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let (expected, expected_detections) = in_process(preset, seed);
+    let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
+    assert_eq!(got, expected, "the mission must end exactly as an undisturbed one");
+    let stored = stored_detections(db, &done.id).await;
+    assert_eq!(stored as u64, expected_detections, "every detection stored exactly once");
+    assert_eq!(done.detections, expected_detections, "the mission's count follows the rows");
+    let distinct = count(
+        db,
+        "SELECT COUNT(*) FROM (SELECT DISTINCT step, uav, task, element FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?)) AS d",
+        &done.id,
+    )
+    .await;
+    assert_eq!(distinct, stored, "no detection stored twice");
+}
+
+/// Detections stored for mission `id` in the database `db` (a `--db`).
+pub async fn stored_detections(db: &str, id: &str) -> i64 {
     count(db, "SELECT COUNT(*) FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?)", id).await
 }
 
-/// Counts rows in the mission's SQLite file.
-pub async fn count(db: &Path, sql: &'static str, mission: &str) -> i64 {
+/// Counts rows in the database `db` (a `--db`, SQLite or PostgreSQL) with `sql`, whose one `?`
+/// is the mission's id.
+pub async fn count(db: &str, sql: &'static str, mission: &str) -> i64 {
     use sqlx::Row;
-    use sqlx::sqlite::SqliteConnectOptions;
-    let options = SqliteConnectOptions::new().filename(db).read_only(true);
-    let mut conn = sqlx::ConnectOptions::connect(&options).await.expect("open db");
-    sqlx::query(sql).bind(mission).fetch_one(&mut conn).await.expect("query").get(0)
+    if db.starts_with("postgres://") {
+        let mut conn = <sqlx::PgConnection as sqlx::Connection>::connect(db).await.expect("connect to postgres");
+        let sql = sql.replacen('?', "$1", 1);
+        sqlx::query(sqlx::AssertSqlSafe(sql)).bind(mission).fetch_one(&mut conn).await.expect("query").get(0)
+    } else {
+        let options = sqlx::sqlite::SqliteConnectOptions::new().filename(db).read_only(true);
+        let mut conn = sqlx::ConnectOptions::connect(&options).await.expect("open db");
+        sqlx::query(sql).bind(mission).fetch_one(&mut conn).await.expect("query").get(0)
+    }
+}
+
+/// The first column of the first row `sql` returns, as text, from the database `db`.
+pub async fn first_text(db: &str, sql: &'static str) -> String {
+    use sqlx::Row;
+    if db.starts_with("postgres://") {
+        let mut conn = <sqlx::PgConnection as sqlx::Connection>::connect(db).await.expect("connect to postgres");
+        sqlx::query(sql).fetch_one(&mut conn).await.expect("query").get(0)
+    } else {
+        let options = sqlx::sqlite::SqliteConnectOptions::new().filename(db).read_only(true);
+        let mut conn = sqlx::ConnectOptions::connect(&options).await.expect("open db");
+        sqlx::query(sql).fetch_one(&mut conn).await.expect("query").get(0)
+    }
+}
+
+/// Another process's hold on U0's write lock: SQLite's (BEGIN IMMEDIATE), or on PostgreSQL an
+/// exclusive lock on the mission leases, which every step's commit needs.
+pub enum WriteLock {
+    /// A SQLite connection inside BEGIN IMMEDIATE.
+    Sqlite(sqlx::SqliteConnection),
+    /// A PostgreSQL connection holding the lock.
+    Postgres(sqlx::PgConnection),
+}
+
+/// Takes U0's write lock in the database `db` (a `--db`) until released.
+pub async fn hold_write_lock(db: &str) -> WriteLock {
+    use sqlx::Connection;
+    if db.starts_with("postgres://") {
+        let mut conn = sqlx::PgConnection::connect(db).await.expect("connect to postgres");
+        sqlx::query("BEGIN").execute(&mut conn).await.expect("begin");
+        sqlx::query("LOCK TABLE mission_leases IN ACCESS EXCLUSIVE MODE").execute(&mut conn).await.expect("lock");
+        WriteLock::Postgres(conn)
+    } else {
+        let options = sqlx::sqlite::SqliteConnectOptions::new().filename(db);
+        let mut conn = sqlx::SqliteConnection::connect_with(&options).await.expect("open db");
+        sqlx::query("BEGIN IMMEDIATE").execute(&mut conn).await.expect("begin immediate");
+        WriteLock::Sqlite(conn)
+    }
+}
+
+impl WriteLock {
+    /// Lets go of the lock.
+    pub async fn release(self) {
+        match self {
+            WriteLock::Sqlite(mut c) => sqlx::query("ROLLBACK").execute(&mut c).await.map(|_| ()),
+            WriteLock::Postgres(mut c) => sqlx::query("ROLLBACK").execute(&mut c).await.map(|_| ()),
+        }
+        .expect("rollback");
+    }
 }
 
 /// The public id of a token `kst_<id>_<secret>`, as `kestrel token revoke` takes it.
@@ -349,13 +537,9 @@ pub fn token_id(token: &str) -> &str {
 }
 
 /// Revokes a token with the real CLI.
-pub fn revoke(db: &Path, token: &str) {
-    let out = kestrel()
-        .args(["token", "revoke", "--db"])
-        .arg(db)
-        .arg(token_id(token))
-        .output()
-        .expect("kestrel token revoke");
+pub fn revoke(db: &str, token: &str) {
+    let out =
+        kestrel().args(["token", "revoke", "--db", db]).arg(token_id(token)).output().expect("kestrel token revoke");
     assert!(out.status.success(), "kestrel token revoke: {}", String::from_utf8_lossy(&out.stderr));
 }
 

@@ -123,7 +123,7 @@ async fn a_worker_that_heartbeats_but_never_screens_loses_its_uavs_and_the_missi
     assert_eq!(got, expected);
     assert_eq!(done.detections, expected_detections);
     hung.abort();
-    let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
+    let log = server.log_text();
     assert!(log.contains("no answer in time; lease moved"), "the lease never moved");
 }
 

@@ -15,6 +15,7 @@ mod missions;
 mod observability;
 mod protocol;
 mod relocated;
+mod replicas;
 mod resilience;
 mod screener;
 mod tls;

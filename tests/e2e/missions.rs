@@ -26,12 +26,9 @@ async fn a_rest_mission_completes_stores_its_data_and_equals_the_in_process_run(
     let db = server.db();
     assert_eq!(stored_detections(db, &m.id).await as u64, expected_detections);
     assert_eq!(done.detections, expected_detections);
-    let captured = count(
-        db,
-        "SELECT COUNT(*) FROM elements WHERE mission_id = ? AND captured = 1 AND class != 'uninspected'",
-        &m.id,
-    )
-    .await;
+    let captured =
+        count(db, "SELECT COUNT(*) FROM elements WHERE mission_id = ? AND captured AND class != 'uninspected'", &m.id)
+            .await;
     let inspected =
         count(db, "SELECT COUNT(*) FROM elements WHERE mission_id = ? AND class != 'uninspected'", &m.id).await;
     assert_eq!(captured, inspected, "coverage 1 means every inspected element is captured");

@@ -24,7 +24,7 @@ async fn a_killed_workers_leases_expire_and_another_worker_finishes_the_mission(
     assert_eq!(got, expected);
     let stored = stored_detections(server.db(), &m.id).await;
     assert_eq!(stored as u64, expected_detections, "no detection lost or stored twice");
-    let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
+    let log = server.log_text();
     assert!(log.contains("lease expired"), "the doomed worker's leases should have expired");
 }
 
@@ -53,7 +53,7 @@ async fn restart_mid_mission(name: &str, snapshot_every: u32) {
     assert_eq!(got, expected, "the resumed mission must end exactly as an uninterrupted one");
     let stored = stored_detections(server.db(), &m.id).await;
     assert_eq!(stored as u64, expected_detections, "no detection lost or stored twice across the restart");
-    let log = std::fs::read_to_string(server.db().with_extension("server.log")).unwrap();
+    let log = server.log_text();
     let resumed = log.lines().find(|l| l.contains("mission resumed")).expect("the restarted U0 resumed the mission");
     let step: u32 = resumed
         .split("step=")

@@ -1,16 +1,21 @@
 //! kestrel-worker: the UAV agent runtime and job runner.
 //!
-//! A worker registers with U0, opens one session stream, and then does what U0 asks: for each
+//! A worker registers with U0, opens a session stream, and then does what U0 asks: for each
 //! UAV it holds a lease on, it chooses the action from the UAV's local observation with the
 //! mission's policy (decentralised execution) and screens the UAV's images; it streams the
 //! detections back and keeps each batch until U0 acknowledges it, so nothing is lost when the
 //! connection drops. It renews its leases with heartbeats, reconnects with backoff, and runs
 //! jobs (evaluations, reports, training) when it offers to.
 //!
+//! With several U0 replicas, each flies its own missions and leases their UAVs only to workers
+//! connected to it. The replica a worker first registers with tells it the others (the
+//! registration's `replicas`), and the worker keeps a session with each, so the replica that
+//! takes a mission over from one that died already has the fleet's workers.
+//!
 //! # Layout
 //!
 //! - [`WorkerConfig`]: what `kestrel worker` is told.
-//! - [`run`]: the reconnect loop around one session.
+//! - [`run`]: a session with every U0 replica, each in its reconnect loop.
 //! - `session`: one session: leases, actions, screenings, acks, heartbeats.
 //! - `job`: running one job on a blocking thread and reporting its metrics.
 
@@ -90,6 +95,9 @@ pub enum WorkerError {
     /// The screener could not be loaded.
     #[error("screener: {0}")]
     Screener(#[from] kestrel_screener::ScreenerError),
+    /// A replica's session task stopped unexpectedly.
+    #[error("session task: {0}")]
+    Task(String),
 }
 
 /// The screener a worker's UAVs use on board.
@@ -97,9 +105,38 @@ pub fn screener(config: &WorkerConfig) -> Result<Box<dyn kestrel_core::screening
     Ok(kestrel_screener::onnx_screener::load_or_surrogate(config.screener_model.as_deref())?)
 }
 
-/// Serves U0 until the process is stopped: reconnects with backoff whenever the session ends.
-/// Fails only if the screener cannot be loaded or U0 refuses the token (retrying cannot help).
+/// Serves U0 until the process is stopped: a session with `config.server` and with every other
+/// replica it names, each reconnecting with backoff whenever it ends. Fails only if the screener
+/// cannot be loaded or a U0 refuses the token (retrying cannot help).
 pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
+    let (found_tx, mut found) = tokio::sync::mpsc::unbounded_channel::<Vec<String>>();
+    let mut known = std::collections::BTreeSet::from([config.server.clone()]);
+    let mut replicas = tokio::task::JoinSet::new();
+    replicas.spawn(serve_replica(config.clone(), found_tx.clone()));
+    loop {
+        tokio::select! {
+            Some(urls) = found.recv() => {
+                for url in urls {
+                    if known.insert(url.clone()) {
+                        tracing::info!(replica = %url, "another U0 replica; keeping a session with it too");
+                        replicas.spawn(serve_replica(WorkerConfig { server: url, ..config.clone() }, found_tx.clone()));
+                    }
+                }
+            }
+            Some(ended) = replicas.join_next() => match ended {
+                Ok(result) => return result,
+                Err(e) => return Err(WorkerError::Task(e.to_string())),
+            },
+        }
+    }
+}
+
+/// Serves one U0 replica (`config.server`) until the process is stopped, reconnecting with
+/// backoff; the replicas its registration names go to `found`.
+async fn serve_replica(
+    config: WorkerConfig,
+    found: tokio::sync::mpsc::UnboundedSender<Vec<String>>,
+) -> Result<(), WorkerError> {
     let mut screener = screener(&config)?;
     tracing::info!(screener = screener.name(), "on-board screener");
     let library = kestrel_learn::policy::PolicyLibrary::load(&config.policies_dir);
@@ -109,7 +146,7 @@ pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
     // Said once at the default log level, so a worker started before U0 does not look hung.
     let mut said_waiting = false;
     loop {
-        match session::run_session(&config, &library, &mut state, screener.as_mut()).await {
+        match session::run_session(&config, &library, &mut state, screener.as_mut(), &found).await {
             Ok(()) => backoff = config.initial_backoff,
             Err(WorkerError::Status(s))
                 if matches!(s.code(), tonic::Code::Unauthenticated | tonic::Code::PermissionDenied) =>

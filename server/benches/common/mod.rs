@@ -112,6 +112,7 @@ pub async fn start_u0(dir: &std::path::Path, snapshot_every: u32) -> BenchU0 {
     std::fs::create_dir_all(dir).expect("dir");
     let database = dir.join("kestrel.db");
     let tokens = kestrel_server::tokens::Role::Worker;
+    let database = kestrel_server::Database::Sqlite(database);
     let (_, worker_token) = kestrel_server::tokens::create(&database, tokens, "bench").await.expect("token");
     let operator = kestrel_server::tokens::Role::Operator;
     let (_, operator_token) = kestrel_server::tokens::create(&database, operator, "bench").await.expect("token");

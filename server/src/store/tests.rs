@@ -1,20 +1,51 @@
 //! The store's own tests, and what the crate's other tests share: a fresh database holding one
-//! `small` mission, id `m`.
+//! `small` mission, id `m`, whose lease [`fence`] holds.
 //!
 //! A mission resumed from an older snapshot replays the steps since: the store drops what the
 //! crashed run stored for them, so the replayed steps' batches are stored, not ignored (issue 14:
 //! with `--snapshot-every` > 1, 29 of 39 batches acknowledged for replayed steps were dropped).
+//!
+//! Every test here runs on SQLite, and on PostgreSQL too when `KESTREL_TEST_POSTGRES` names a
+//! server (`.ci/run` starts one; each test gets a database of its own).
+
+use std::time::Duration;
 
 use kestrel_core::env::{FineStatus, FineTaskReport};
 
-use super::{DetectionRow, NewMission, Store};
+use super::{Database, DetectionRow, Fence, NewMission, Store, StoreError};
 
-/// A store in a fresh folder named after `name`, with mission `m` (the `small` preset, seed 1).
-pub(crate) async fn store_with_a_mission(name: &str) -> Store {
+/// The lease that [`store_with_a_mission`] gives replica `test` on mission `m`.
+pub(crate) fn fence() -> Fence {
+    Fence { replica: "test".into(), token: 1 }
+}
+
+/// A fresh, empty PostgreSQL database on the server `KESTREL_TEST_POSTGRES` names, or `None`
+/// without one; its URL.
+pub(crate) async fn fresh_postgres(name: &str) -> Option<String> {
+    let admin = std::env::var("KESTREL_TEST_POSTGRES").ok()?;
+    let db = format!("k_{name}_{}", uuid::Uuid::new_v4().simple());
+    let mut conn = <sqlx::PgConnection as sqlx::Connection>::connect(&admin).await.expect("KESTREL_TEST_POSTGRES");
+    sqlx::query(sqlx::AssertSqlSafe(format!("CREATE DATABASE {db}")))
+        .execute(&mut conn)
+        .await
+        .expect("create database");
+    let base = admin.rsplit_once('/').map_or(admin.as_str(), |(base, _)| base);
+    Some(format!("{base}/{db}"))
+}
+
+/// Fresh databases to run a test on: a SQLite file in a folder named after `name`, and a
+/// PostgreSQL database when there is a server to test against.
+pub(crate) async fn fresh_databases(name: &str) -> Vec<Database> {
     let dir = std::env::temp_dir().join(format!("kestrel-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let store = Store::open(&dir.join("k.db")).await.unwrap();
+    let mut out = vec![Database::Sqlite(dir.join("k.db"))];
+    out.extend(fresh_postgres(name).await.map(Database::Postgres));
+    out
+}
+
+/// Mission `m` (the `small` preset, seed 1) in `store`, leased to replica `test`.
+async fn insert_m(store: &Store) {
     let spec = kestrel_core::Preset::Small.generate(1);
     let env = kestrel_core::Environment::new(spec.clone(), Default::default()).unwrap();
     let elements: Vec<_> = env.element_reports().collect();
@@ -31,8 +62,25 @@ pub(crate) async fn store_with_a_mission(name: &str) -> Store {
         idempotency_key: None,
         owner: None,
     };
-    store.insert_mission(&new, &spec, &elements, &uavs).await.unwrap().unwrap();
+    assert_eq!(store.insert_mission(&new, &spec, &elements, &uavs, "test").await.unwrap().unwrap(), fence());
+}
+
+/// A SQLite store in a fresh folder named after `name`, with mission `m`.
+pub(crate) async fn store_with_a_mission(name: &str) -> Store {
+    let store = Store::open(&fresh_databases(name).await[0], Duration::from_secs(3)).await.unwrap();
+    insert_m(&store).await;
     store
+}
+
+/// Each engine's store with mission `m`, its lease lasting `lease`.
+async fn stores_with_a_mission(name: &str, lease: Duration) -> Vec<Store> {
+    let mut out = Vec::new();
+    for db in fresh_databases(name).await {
+        let store = Store::open(&db, lease).await.unwrap();
+        insert_m(&store).await;
+        out.push(store);
+    }
+    out
 }
 
 fn rows(quality: f64) -> Vec<DetectionRow> {
@@ -41,7 +89,13 @@ fn rows(quality: f64) -> Vec<DetectionRow> {
 
 #[tokio::test]
 async fn a_rewound_mission_stores_the_replayed_steps_batches() {
-    let store = store_with_a_mission("rewind").await;
+    for store in stores_with_a_mission("rewind", Duration::from_secs(3)).await {
+        rewound_mission_stores_the_replayed_steps_batches(&store).await;
+    }
+}
+
+async fn rewound_mission_stores_the_replayed_steps_batches(store: &Store) {
+    let f = fence();
     // The crashed run stored steps 0..5, each one image of UAV 0, and raised fine tasks 0 and 1.
     let crashed = rows(0.25);
     let task = |id, element| FineTaskReport {
@@ -60,15 +114,21 @@ async fn a_rewound_mission_stores_the_replayed_steps_batches() {
     for step in 0..5 {
         let fine = [task(0, 7), task(1, 8)];
         let fine: &[FineTaskReport] = if step == 4 { &fine } else { &[] };
-        store.commit_step("m", step + 1, "{}", None, &[(step, 0, crashed.as_slice())], &[], fine, &[]).await.unwrap();
+        store
+            .commit_step(&f, "m", step + 1, "{}", None, &[(step, 0, crashed.as_slice())], &[], fine, &[])
+            .await
+            .unwrap();
     }
     // Its last snapshot was taken with 3 steps done and one fine task: steps 3 and 4 are replayed.
-    assert_eq!(store.rewind("m", 3, 1).await.unwrap(), 10);
+    assert_eq!(store.rewind(&f, "m", 3, 1).await.unwrap(), 10);
     let fine = store.fine_tasks("m").await.unwrap();
     assert_eq!(fine.len(), 1, "a task the replayed run has not raised is gone");
     let replayed = rows(0.75);
     for step in 3..5 {
-        store.commit_step("m", step + 1, "{}", None, &[(step, 0, replayed.as_slice())], &[], &[], &[]).await.unwrap();
+        store
+            .commit_step(&f, "m", step + 1, "{}", None, &[(step, 0, replayed.as_slice())], &[], &[], &[])
+            .await
+            .unwrap();
     }
     let stored = store.detections("m", None, 0, 1000).await.unwrap();
     assert_eq!(stored.len(), 25, "each image once");
@@ -83,4 +143,61 @@ async fn a_rewound_mission_stores_the_replayed_steps_batches() {
         assert_eq!(d.quality, want, "step {}: the replayed run's screening, not the crashed run's", d.step);
     }
     assert_eq!(store.mission("m").await.unwrap().unwrap().detections, 25, "the count follows the rows");
+}
+
+#[tokio::test]
+async fn a_replica_that_lost_its_lease_commits_nothing() {
+    for store in stores_with_a_mission("fence", Duration::from_millis(300)).await {
+        let engine = store.engine();
+        let first = fence();
+        store.commit_step(&first, "m", 1, "{}", None, &[], &[], &[], &[]).await.unwrap();
+        // While the lease is live nobody else can take it, and its owner's renewal keeps it.
+        assert!(store.claim_missions("other", false, 10).await.unwrap().is_empty(), "{engine}");
+        assert_eq!(store.renew_leases("test").await.unwrap().get("m"), Some(&1), "{engine}");
+        tokio::time::sleep(Duration::from_millis(400)).await;
+        let taken = store.claim_missions("other", false, 10).await.unwrap();
+        assert_eq!(taken, vec![("m".to_string(), Fence { replica: "other".into(), token: 2 })], "{engine}");
+        // The old owner's step, snapshot and end are all refused, and change nothing.
+        let rows = rows(0.5);
+        let stale =
+            store.commit_step(&first, "m", 2, "{}", Some("{}"), &[(1, 0, rows.as_slice())], &[], &[], &[]).await;
+        assert!(matches!(stale, Err(StoreError::Fenced { .. })), "{engine}: {stale:?}");
+        let end = store.finish_mission(&first, "m", "completed", "{}", None).await;
+        assert!(matches!(end, Err(StoreError::Fenced { .. })), "{engine}: {end:?}");
+        assert!(matches!(store.rewind(&first, "m", 0, 0).await, Err(StoreError::Fenced { .. })), "{engine}");
+        let m = store.mission("m").await.unwrap().unwrap();
+        assert_eq!((m.step, m.detections, m.status.as_str()), (1, 0, "running"), "{engine}");
+        assert!(store.renew_leases("test").await.unwrap().is_empty(), "{engine}: the old owner holds nothing");
+        // The new owner commits.
+        store.commit_step(&taken[0].1, "m", 2, "{}", None, &[(1, 0, rows.as_slice())], &[], &[], &[]).await.unwrap();
+        assert_eq!(store.mission("m").await.unwrap().unwrap().detections, 5, "{engine}");
+        // A restarted replica takes its own live leases back at once (and fences its old self).
+        let back = store.claim_missions("other", true, 10).await.unwrap();
+        assert_eq!(back[0].1.token, 3, "{engine}");
+        assert!(matches!(
+            store.commit_step(&taken[0].1, "m", 3, "{}", None, &[], &[], &[], &[]).await,
+            Err(StoreError::Fenced { .. })
+        ));
+    }
+}
+
+#[tokio::test]
+async fn a_queued_job_is_claimed_once() {
+    for db in fresh_databases("jobs").await {
+        let store = Store::open(&db, Duration::from_secs(3)).await.unwrap();
+        let engine = store.engine();
+        store.insert_job("j1", "eval", "{}", None).await.unwrap().unwrap();
+        store.insert_job("j2", "eval", "{}", None).await.unwrap().unwrap();
+        let (a, b, c) =
+            tokio::join!(store.claim_job("r1", "w1"), store.claim_job("r2", "w2"), store.claim_job("r1", "w3"));
+        let mut got: Vec<String> = [a, b, c].into_iter().filter_map(|j| j.unwrap()).map(|j| j.id).collect();
+        got.sort();
+        assert_eq!(got, ["j1", "j2"], "{engine}: each job once, and the third claim finds none");
+        // Jobs of a replica that never heartbeats go back to the queue.
+        store.register_replica("r1", "http://r1").await.unwrap();
+        let requeued = store.requeue_orphaned_jobs(Duration::from_secs(60)).await.unwrap();
+        let left: Vec<String> = store.jobs_running_on("r1").await.unwrap().into_iter().map(|j| j.id).collect();
+        assert_eq!((requeued as usize, left.len()), (2 - left.len(), left.len()), "{engine}");
+        assert!(store.jobs_running_on("r2").await.unwrap().is_empty(), "{engine}");
+    }
 }
