@@ -7,8 +7,8 @@
 #
 # The cluster lives in ${CARGO_TARGET_DIR:-REPO/target}/pg (or /tmp/kestrel-pg-PORT when run as
 # root and the postgres user cannot reach that), listens only on 127.0.0.1:${KESTREL_PG_PORT:-55432},
-# trusts every local connection and trades durability for speed. A data dir left by an earlier
-# run is reused.
+# trusts every local connection and trades durability for speed (unless KESTREL_PG_DURABLE=1).
+# A data dir left by an earlier run is reused.
 set -euo pipefail
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -75,7 +75,11 @@ start() {
       || { cat "$BASE/initdb.log" >&2; die "initdb failed"; }
   fi
   local opts="-c listen_addresses=127.0.0.1 -p $PORT -c unix_socket_directories=$SOCK"
-  opts+=" -c fsync=off -c synchronous_commit=off -c full_page_writes=off"
+  # Tests trade durability for speed; KESTREL_PG_DURABLE=1 keeps PostgreSQL's defaults (fsync,
+  # synchronous commit), for benchmarks against SQLite's synchronous = FULL.
+  if [ "${KESTREL_PG_DURABLE:-0}" != 1 ]; then
+    opts+=" -c fsync=off -c synchronous_commit=off -c full_page_writes=off"
+  fi
   opts+=" -c max_connections=400 -c shared_buffers=128MB"
   if ! pg "$BIN/pg_ctl" -D "$DATA" -l "$LOG" -w -t 60 -o "$opts" start >/dev/null 2>&1; then
     tail -n 30 "$LOG" >&2 2>/dev/null || true

@@ -1,7 +1,8 @@
-//! Detection ingest into SQLite: the store's two paths (one transaction per image, and a step's
-//! images grouped in the step's commit, which the runner uses) against the ceiling, raw batched
-//! multi-row inserts of the same rows in one transaction.
-//! `cargo bench -p kestrel-server --bench ingest --features bench-store`.
+//! Detection ingest: the store's two paths (one transaction per image, and a step's images grouped
+//! in the step's commit, which the runner uses) on SQLite and, with `KESTREL_BENCH_POSTGRES`, on
+//! PostgreSQL, against the ceiling, raw batched multi-row inserts of the same rows into SQLite in
+//! one transaction.
+//! `KESTREL_BENCH_POSTGRES=postgres://... cargo bench -p kestrel-server --bench ingest --features bench-store`.
 
 use std::time::Duration;
 
@@ -29,52 +30,62 @@ fn ingest(c: &mut Criterion) {
     group.throughput(Throughput::Elements((PER_IMAGE * IMAGES) as u64));
     group.measurement_time(Duration::from_secs(8));
 
-    // Ours: one transaction per image, as the runner stores each batch before acknowledging it.
-    let store =
-        rt.block_on(Store::open(&Database::Sqlite(dir.join("store.db")), Duration::from_secs(3))).expect("store");
-    let spec = kestrel_core::Preset::Small.generate(1);
-    let env = kestrel_core::Environment::new(spec.clone(), Default::default()).expect("env");
-    let elements: Vec<_> = env.element_reports().collect();
-    let uavs: Vec<_> = env.uav_reports().collect();
-    let new = kestrel_server::store::NewMission {
-        id: "bench",
-        name: "bench",
-        spec_json: "{}",
-        seed: 1,
-        policy: "greedy-fine",
-        lockstep: true,
-        horizon: 1,
-        metrics_json: "{}",
-        idempotency_key: None,
-        owner: None,
-    };
-    let fence =
-        rt.block_on(store.insert_mission(&new, &spec, &elements, &uavs, "bench")).expect("mission").expect("new");
-    let mut step = 0u32;
-    group.bench_function("store_per_image_transaction", |b| {
-        b.iter(|| {
-            rt.block_on(async {
-                for uav in 0..IMAGES as u32 {
-                    store.insert_detections("bench", step, uav, &rows(step)).await.expect("insert");
-                }
-            });
-            step += 1;
-        })
-    });
+    // Ours on each engine: SQLite, and PostgreSQL when `KESTREL_BENCH_POSTGRES` names a database
+    // (emptied first; start a durable cluster with `KESTREL_PG_DURABLE=1 tests/postgres.sh start`).
+    let mut engines = vec![("sqlite", Database::Sqlite(dir.join("store.db")))];
+    if let Ok(url) = std::env::var("KESTREL_BENCH_POSTGRES") {
+        rt.block_on(empty_postgres(&url));
+        engines.push(("postgres", Database::Postgres(url)));
+    }
+    for (engine, database) in engines {
+        let store = rt.block_on(Store::open(&database, Duration::from_secs(3))).expect("store");
+        let spec = kestrel_core::Preset::Small.generate(1);
+        let env = kestrel_core::Environment::new(spec.clone(), Default::default()).expect("env");
+        let elements: Vec<_> = env.element_reports().collect();
+        let uavs: Vec<_> = env.uav_reports().collect();
+        let new = kestrel_server::store::NewMission {
+            id: "bench",
+            name: "bench",
+            spec_json: "{}",
+            seed: 1,
+            policy: "greedy-fine",
+            lockstep: true,
+            horizon: 1,
+            metrics_json: "{}",
+            idempotency_key: None,
+            owner: None,
+        };
+        let fence =
+            rt.block_on(store.insert_mission(&new, &spec, &elements, &uavs, "bench")).expect("mission").expect("new");
 
-    // Ours, grouped: a step's images in the step's one transaction (what the runner does).
-    let mut step = 1_000_000u32;
-    group.bench_function("store_step_group_commit", |b| {
-        b.iter(|| {
-            let images: Vec<(u32, u32, Vec<DetectionRow>)> =
-                (0..IMAGES as u32).map(|uav| (step, uav, rows(step))).collect();
-            let images: Vec<(u32, u32, &[DetectionRow])> =
-                images.iter().map(|(s, u, r)| (*s, *u, r.as_slice())).collect();
-            rt.block_on(store.commit_step(&fence, "bench", 1, "{}", Some("{}"), &images, &[], &[], &[]))
-                .expect("commit");
-            step += 1;
-        })
-    });
+        // One transaction per image, as the runner once stored each batch before acknowledging it.
+        let mut step = 0u32;
+        group.bench_function(format!("{engine}/store_per_image_transaction"), |b| {
+            b.iter(|| {
+                rt.block_on(async {
+                    for uav in 0..IMAGES as u32 {
+                        store.insert_detections("bench", step, uav, &rows(step)).await.expect("insert");
+                    }
+                });
+                step += 1;
+            })
+        });
+
+        // Grouped: a step's images in the step's one transaction, under the mission's lease (what
+        // the runner does).
+        let mut step = 1_000_000u32;
+        group.bench_function(format!("{engine}/store_step_group_commit"), |b| {
+            b.iter(|| {
+                let images: Vec<(u32, u32, Vec<DetectionRow>)> =
+                    (0..IMAGES as u32).map(|uav| (step, uav, rows(step))).collect();
+                let images: Vec<(u32, u32, &[DetectionRow])> =
+                    images.iter().map(|(s, u, r)| (*s, *u, r.as_slice())).collect();
+                rt.block_on(store.commit_step(&fence, "bench", 1, "{}", Some("{}"), &images, &[], &[], &[]))
+                    .expect("commit");
+                step += 1;
+            })
+        });
+    }
 
     // Ceiling: the same rows into the same schema, one multi-row statement per 90 rows, one
     // transaction, nothing else.
@@ -117,6 +128,14 @@ fn ingest(c: &mut Criterion) {
     });
     group.finish();
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Drops every table of the database at `url`, so the store migrates a fresh schema.
+async fn empty_postgres(url: &str) {
+    use sqlx::Connection;
+    let mut conn = sqlx::PgConnection::connect(url).await.expect("KESTREL_BENCH_POSTGRES");
+    sqlx::query("DROP SCHEMA public CASCADE").execute(&mut conn).await.expect("drop schema");
+    sqlx::query("CREATE SCHEMA public").execute(&mut conn).await.expect("create schema");
 }
 
 criterion_group!(benches, ingest);

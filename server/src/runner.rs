@@ -160,6 +160,11 @@ pub struct AcceptedBatch {
 impl Runner {
     /// Flies the mission to its end and records how it ended.
     pub async fn run(mut self) {
+        // Readers are served this replica's row from memory from the start (a running mission's
+        // row read from the store is not kept: another replica may be flying it).
+        if let Err(e) = self.views.refresh(&self.store, &self.id).await {
+            tracing::warn!(mission = %self.id, error = %e, "could not read the mission back");
+        }
         let flown = self.fly().await;
         // Whatever ended the flight, the last step's commit lands (or fails) before the end is
         // recorded.

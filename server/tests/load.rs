@@ -16,7 +16,7 @@ const GROWTH_MIB: f64 = 48.0;
 async fn fifty_streaming_workers_and_polling_operators_lose_nothing_and_memory_levels_off() {
     let seconds = std::env::var("KESTREL_LOAD_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(SECONDS);
     let dir = std::env::temp_dir().join(format!("kestrel-test-load-{}", std::process::id()));
-    let r = common::load::run(&dir, seconds).await;
+    let r = common::load::run(&dir, seconds, None).await;
     println!(
         "{} steps, {} detections acked, {} stored, {} batches refused, {} polls ({} failed); memory {:.0} MiB at start, {:?} (s, MiB), {:.0} at the end",
         r.steps, r.acked, r.stored, r.rejected, r.polls, r.poll_errors, r.rss_start, r.rss_series, r.rss_end

@@ -1,6 +1,7 @@
 //! `kestrel demo` as a new user runs it: by default it flies the real detector on every worker and
 //! still equals the in-process run with the same screener; the dashboard address it prints works,
-//! and `--keep` keeps U0 up after the mission until Ctrl-C (flown here with the surrogate).
+//! and `--keep` keeps U0 up after the mission until Ctrl-C (flown here with the surrogate); with
+//! `--replicas 2` on PostgreSQL, two U0 replicas share the fleet.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
@@ -76,4 +77,27 @@ fn demo_flies_the_real_detector_by_default_and_equals_the_in_process_run_with_it
     );
     let worker_log = std::fs::read_to_string(dir.join("out/worker-0.log")).unwrap();
     assert!(worker_log.contains("screener=\"onnx:"), "the workers screened with the detector: {worker_log}");
+}
+
+#[test]
+fn demo_flies_two_replicas_on_postgres_and_refuses_two_on_one_sqlite_file() {
+    let dir = temp_dir("demo-replicas");
+    let db = fresh_postgres("demo_replicas");
+    let o = kestrel()
+        .args(["demo", "--scenario", "small", "--screener", "surrogate", "--replicas", "2", "--db", &db, "--dir"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{text}");
+    assert!(text.contains("U0 replica u0-0 listening") && text.contains("U0 replica u0-1 listening"), "{text}");
+    assert!(text.contains("in-process on the same mission and seed: yes"), "{text}");
+    assert!(text.contains("(PostgreSQL: missions"), "{text}");
+    // Each worker found the second replica through the first and kept a session with it.
+    let worker_log = std::fs::read_to_string(dir.join("out/worker-0.log")).unwrap();
+    assert!(worker_log.contains("another U0 replica; keeping a session with it too"), "{worker_log}");
+
+    let o = kestrel().args(["demo", "--replicas", "2", "--dir"]).arg(dir.join("sqlite")).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("needs a PostgreSQL --db"), "{o:?}");
 }

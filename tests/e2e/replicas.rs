@@ -26,7 +26,8 @@ const LEASE_MS: &str = "1000";
 struct MidMission {
     a: Server,
     b: Server,
-    _workers: Vec<Worker>,
+    /// The three workers, killed on drop.
+    workers: Vec<Worker>,
     /// The mission as `b` served it at step 25 or later.
     before: kestrel_client::Mission,
 }
@@ -35,12 +36,12 @@ async fn mid_mission(name: &str) -> MidMission {
     let dir = temp_dir(name);
     let a = Server::start_on_postgres(&dir, 3000, &["--replica-id", "a", "--mission-lease-ms", LEASE_MS]);
     let b = a.replica("b", &["--mission-lease-ms", LEASE_MS]);
-    let _workers = (0..3).map(|k| Worker::start(&a, 4, &format!("w{k}"))).collect();
+    let workers = (0..3).map(|k| Worker::start(&a, 4, &format!("w{k}"))).collect();
     let m = submit(&a.rest(), "paper-default", SEED, true).await;
     // Any replica answers: follow the mission on b, which does not fly it.
     let before = wait_for(&b.rest(), &m.id, Duration::from_secs(120), |m| m.step >= 25).await;
     assert_eq!(before.status, "running", "the mission ended before the fault; make it longer");
-    MidMission { a, b, _workers, before }
+    MidMission { a, b, workers, before }
 }
 
 /// The value of the counter `name` on `server`'s `/metrics` (0 when absent).
@@ -82,7 +83,7 @@ fn resumed_step(b: &Server) -> u32 {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_killed_replicas_mission_is_taken_over_and_completes_exactly() {
-    let MidMission { a, b, before, .. } = mid_mission("replica-kill").await;
+    let MidMission { a, b, before, workers: _alive } = mid_mission("replica-kill").await;
     a.signal("KILL");
     let done = wait_for(&b.rest(), &before.id, Duration::from_secs(300), |m| m.status != "running").await;
     assert_ended_as_in_process(b.db(), &done, Preset::PaperDefault, SEED).await;
@@ -93,7 +94,7 @@ async fn a_killed_replicas_mission_is_taken_over_and_completes_exactly() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_paused_owner_commits_nothing_after_another_replica_took_over() {
-    let MidMission { a, b, before, .. } = mid_mission("replica-pause").await;
+    let MidMission { a, b, before, workers: _alive } = mid_mission("replica-pause").await;
     a.signal("STOP");
     wait_owner(b.db(), &before.id, "b", Duration::from_secs(30)).await;
     let from = resumed_step_when_logged(&b, Duration::from_secs(30)).await;

@@ -63,10 +63,11 @@ pub fn percentile(sorted: &[Duration], p: f64) -> Duration {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
-/// Runs the load for `seconds` on a fresh U0 in `dir`.
-pub async fn run(dir: &std::path::Path, seconds: u64) -> LoadReport {
+/// Runs the load for `seconds` on a fresh U0 in `dir` (on SQLite, or the PostgreSQL database
+/// `postgres` names, emptied first).
+pub async fn run(dir: &std::path::Path, seconds: u64, postgres: Option<&str>) -> LoadReport {
     let rss_start = rss_mib();
-    let u0 = super::start_u0(dir, 10).await;
+    let u0 = super::start_u0_on(dir, 10, postgres).await;
     let workers: Vec<_> =
         (0..WORKERS).map(|_| tokio::spawn(super::bench_worker(u0.grpc(), u0.worker_token.clone(), 1))).collect();
     // Let every worker connect before the mission leases its UAVs.

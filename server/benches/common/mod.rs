@@ -108,11 +108,24 @@ impl BenchU0 {
 /// Starts a U0 on a fresh database in `dir` with tokens of its own, as `kestrel serve` would
 /// with `--snapshot-every snapshot_every` and no rate limit.
 pub async fn start_u0(dir: &std::path::Path, snapshot_every: u32) -> BenchU0 {
+    start_u0_on(dir, snapshot_every, None).await
+}
+
+/// [`start_u0`] on `postgres` (a `postgres://` URL, emptied first) instead of SQLite when given.
+pub async fn start_u0_on(dir: &std::path::Path, snapshot_every: u32, postgres: Option<&str>) -> BenchU0 {
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).expect("dir");
-    let database = dir.join("kestrel.db");
+    let database = match postgres {
+        Some(url) => {
+            use sqlx::Connection;
+            let mut conn = sqlx::PgConnection::connect(url).await.expect("postgres");
+            sqlx::query("DROP SCHEMA public CASCADE").execute(&mut conn).await.expect("drop schema");
+            sqlx::query("CREATE SCHEMA public").execute(&mut conn).await.expect("create schema");
+            kestrel_server::Database::Postgres(url.to_string())
+        }
+        None => kestrel_server::Database::Sqlite(dir.join("kestrel.db")),
+    };
     let tokens = kestrel_server::tokens::Role::Worker;
-    let database = kestrel_server::Database::Sqlite(database);
     let (_, worker_token) = kestrel_server::tokens::create(&database, tokens, "bench").await.expect("token");
     let operator = kestrel_server::tokens::Role::Operator;
     let (_, operator_token) = kestrel_server::tokens::create(&database, operator, "bench").await.expect("token");
