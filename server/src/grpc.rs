@@ -155,7 +155,8 @@ impl AgentService for Services {
         Ok(Response::new(v1::RegisterResponse {
             worker_id: id,
             lease_ttl_ms: self.0.registry.ttl().as_millis() as u32,
-            replicas,
+            replicas: replicas.into_iter().map(|(id, grpc_url)| v1::Replica { id, grpc_url }).collect(),
+            replica_id: self.0.replica.clone(),
         }))
     }
 

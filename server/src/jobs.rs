@@ -30,6 +30,8 @@ pub struct Jobs {
     replica: String,
     /// A replica not heard from for this long is gone, and its running jobs are requeued.
     replica_window: Duration,
+    /// Dispatch rounds so far.
+    rounds: std::sync::atomic::AtomicU64,
 }
 
 /// A stored job on the wire.
@@ -59,7 +61,16 @@ impl Jobs {
         replica: String,
         replica_window: Duration,
     ) -> Self {
-        Jobs { store, registry, quota, telemetry, changed: watch::channel(0).0, replica, replica_window }
+        Jobs {
+            store,
+            registry,
+            quota,
+            telemetry,
+            changed: watch::channel(0).0,
+            replica,
+            replica_window,
+            rounds: Default::default(),
+        }
     }
 
     /// A receiver that changes whenever a job or metric changes.
@@ -112,7 +123,11 @@ impl Jobs {
     pub async fn update(&self, worker: &str, u: v1::JobUpdate) -> Result<(), ApiError> {
         let job = self.get(&u.job_id).await?;
         if job.worker_id.as_deref() != Some(worker) || job.status != "running" {
-            // A report from a worker that lost the job (or after a cancel): not its to make.
+            // A report from a worker that lost the job (or after a cancel): not its to make; and
+            // the worker is free for another (a requeue elsewhere did not tell this registry).
+            if self.registry.job_of(worker).as_deref() == Some(job.id.as_str()) {
+                self.registry.set_job(worker, None);
+            }
             return Ok(());
         }
         let metrics: Vec<(u64, String, f64)> = u.metrics.iter().map(|m| (m.step, m.name.clone(), m.value)).collect();
@@ -148,7 +163,10 @@ impl Jobs {
                 self.bump();
             }
         }
-        let orphaned = self.store.requeue_orphaned_jobs(self.replica_window).await?;
+        // Orphans appear only when a replica dies: looked for once every 25 rounds (5 s), not
+        // with every write lock SQLite's dispatch would otherwise take.
+        let round = self.rounds.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let orphaned = if round % 25 == 0 { self.store.requeue_orphaned_jobs(self.replica_window).await? } else { 0 };
         if orphaned > 0 {
             tracing::warn!(jobs = orphaned, "the replica running these jobs is gone; requeued");
             self.bump();

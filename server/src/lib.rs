@@ -78,6 +78,8 @@ pub(crate) struct App {
     pub started: std::time::Instant,
     /// A replica heard from within this long is alive (told to registering workers).
     pub replica_window: Duration,
+    /// This replica's id.
+    pub replica: String,
 }
 
 /// Why the server could not start.
@@ -162,6 +164,7 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         telemetry: telemetry.clone(),
         started: std::time::Instant::now(),
         replica_window,
+        replica: replica.clone(),
     });
 
     let http_listener =
@@ -171,10 +174,19 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     let http = http_listener.local_addr().map_err(|source| ServerError::Bind { addr: config.http, source })?;
     let grpc = grpc_listener.local_addr().map_err(|source| ServerError::Bind { addr: config.grpc, source })?;
     let scheme = if config.tls.is_some() { "https" } else { "http" };
-    let advertised = config.advertise_grpc.clone().unwrap_or_else(|| format!("{scheme}://{grpc}"));
+    // Bound to every interface, U0 cannot know which address workers elsewhere reach it at: it
+    // advertises none (workers of other replicas then do not connect to it) unless told.
+    let advertised = config.advertise_grpc.clone().unwrap_or_else(|| {
+        if grpc.ip().is_unspecified() {
+            tracing::warn!(%grpc, "bound to every interface and no --advertise-grpc: other replicas' workers will not be sent here");
+            String::new()
+        } else {
+            format!("{scheme}://{grpc}")
+        }
+    });
     app.store.register_replica(&replica, &advertised).await?;
 
-    let resumed = missions.take_over(true).await.map_err(|e| ServerError::Resume(e.message))?;
+    let resumed = missions.take_back_all().await.map_err(|e| ServerError::Resume(e.message))?;
     if resumed > 0 {
         tracing::info!(resumed, "resumed running missions");
     }
@@ -187,14 +199,28 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
             keeper.reap();
         }
     });
+    // Renewals on a task and a pool of their own, so that they never wait behind takeovers or
+    // step commits; takeovers on another task.
     let renew_every = (config.mission_lease / 3).max(Duration::from_millis(50));
+    let leases = store::Store::open_pool(&config.database, config.mission_lease, 2).await?;
+    let renewer = missions.clone();
     tokio::spawn(async move {
         let mut tick = tokio::time::interval(renew_every);
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         loop {
             tick.tick().await;
-            if let Err(e) = missions.keep_leases().await {
-                tracing::error!(error = %e.message, "keeping mission leases failed");
+            if let Err(e) = renewer.renew_leases(&leases).await {
+                tracing::error!(error = %e.message, "renewing mission leases failed");
+            }
+        }
+    });
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(renew_every);
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        loop {
+            tick.tick().await;
+            if let Err(e) = missions.take_over_lapsed().await {
+                tracing::error!(error = %e.message, "taking missions over failed");
             }
         }
     });

@@ -7,7 +7,7 @@
 //! stops the runners of missions another replica took, and takes over missions whose lease lapsed.
 
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -21,8 +21,11 @@ use tokio_util::sync::CancellationToken;
 
 use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
-use crate::runner::{Inbound, Runner};
+use crate::runner::{Inbound, Ownership, Runner};
 use crate::store::{Fence, MissionRecord, NewMission, NotCreated, Store};
+
+/// Missions a replica claims in one statement when taking missions over.
+const TAKEOVER_BATCH: i64 = 16;
 
 /// A request to create a mission, already parsed.
 #[derive(Clone, Debug)]
@@ -49,8 +52,8 @@ struct Handle {
     cancel: CancellationToken,
     /// The lease the runner flies under.
     fence: Fence,
-    /// Set when another replica took the mission over: the runner stops without recording an end.
-    lost: Arc<AtomicBool>,
+    /// Whether the runner still flies under its lease ([`crate::runner::Ownership`]).
+    ownership: Arc<AtomicU8>,
 }
 
 /// All missions this U0 runs.
@@ -211,11 +214,11 @@ impl Missions {
         let (progress, progress_rx) = watch::channel(env.steps());
         let progress = std::sync::Arc::new(progress);
         let cancel = CancellationToken::new();
-        let lost = Arc::new(AtomicBool::new(false));
+        let ownership = Arc::new(AtomicU8::new(Ownership::Ours as u8));
         let runner = Runner {
             id: id.clone(),
             fence: fence.clone(),
-            lost: lost.clone(),
+            ownership: ownership.clone(),
             policy,
             lockstep,
             pace: self.pace,
@@ -233,30 +236,43 @@ impl Missions {
             accepted: Vec::new(),
             in_flight: None,
         };
-        self.runners().insert(id, Handle { elements, inbox: inbox_tx, progress: progress_rx, cancel, fence, lost });
+        self.runners()
+            .insert(id, Handle { elements, inbox: inbox_tx, progress: progress_rx, cancel, fence, ownership });
         tokio::spawn(runner.run());
     }
 
-    /// Takes over running missions whose lease lapsed (with `own`, also those this replica's id
-    /// holds, as at start: a restarted U0 takes its missions back at once) and resumes each from
-    /// its last snapshot; returns how many it resumed.
-    pub async fn take_over(&self, own: bool) -> Result<usize, ApiError> {
-        let claimed = self.store.claim_missions(&self.replica, own, 64).await?;
-        let mut resumed = 0;
+    /// Takes over at most `limit` running missions whose lease lapsed (with `own`, also those
+    /// this replica's id holds, as at start: a restarted U0 takes its missions back at once) and
+    /// resumes each from its last snapshot; returns how many it claimed.
+    pub async fn take_over(&self, own: bool, limit: i64) -> Result<usize, ApiError> {
+        let claimed = self.store.claim_missions(&self.replica, own, limit).await?;
+        let count = claimed.len();
         for (id, fence) in claimed {
-            // A runner of ours still on it (a lease that lapsed while this replica was paused)
-            // is out of date: the new one replays from the snapshot.
+            // A runner of ours still on it (its lease lapsed while this replica was slow or
+            // paused) is out of date and fenced out: the new one replays from the snapshot.
             if let Some(old) = self.runners().remove(&id) {
-                old.lost.store(true, Ordering::SeqCst);
+                old.ownership.store(Ownership::Replaced as u8, Ordering::SeqCst);
                 old.cancel.cancel();
             }
-            match self.resume(&id, fence).await {
-                Ok(true) => resumed += 1,
-                Ok(false) => {}
-                Err(e) => tracing::error!(mission = %id, error = %e.message, "cannot take the mission over"),
+            if let Err(e) = self.resume(&id, fence).await {
+                // Its lease lapses again, unrenewed, and it is claimed once more.
+                tracing::error!(mission = %id, error = %e.message, "cannot take the mission over");
             }
         }
-        Ok(resumed)
+        Ok(count)
+    }
+
+    /// Takes back every running mission whose lease is this replica's or has lapsed, as a
+    /// (re)started replica does; returns how many.
+    pub async fn take_back_all(&self) -> Result<usize, ApiError> {
+        let mut total = 0;
+        loop {
+            let claimed = self.take_over(true, TAKEOVER_BATCH).await?;
+            total += claimed;
+            if claimed < TAKEOVER_BATCH as usize {
+                return Ok(total);
+            }
+        }
     }
 
     /// Restarts mission `id` under `fence` from its last snapshot; false if it is not running.
@@ -310,27 +326,32 @@ impl Missions {
         }
     }
 
-    /// One round of lease keeping: renews this replica's mission leases, stops the runners of
-    /// missions another replica has taken (they could commit nothing anyway: the fence), and
-    /// takes over missions whose lease lapsed. Run every third of a lease.
-    pub async fn keep_leases(&self) -> Result<(), ApiError> {
-        let held = self.store.renew_leases(&self.replica).await?;
-        let lost: Vec<String> = self
+    /// Renews this replica's lease on each mission it flies (through `leases`, the keeper's own
+    /// pool) and stops the runners of those another replica has taken, or that ended elsewhere
+    /// (they could commit nothing anyway: the fence). Run every third of a lease.
+    pub async fn renew_leases(&self, leases: &Store) -> Result<(), ApiError> {
+        // Judged: the runners that existed before the renewal (one created meanwhile is not).
+        let flying: Vec<(String, i64)> = self
             .runners()
             .iter()
-            .filter(|(id, h)| !h.inbox.is_closed() && held.get(*id) != Some(&h.fence.token))
-            .map(|(id, _)| id.clone())
+            .filter(|(_, h)| !h.inbox.is_closed() && h.ownership.load(Ordering::SeqCst) == Ownership::Ours as u8)
+            .map(|(id, h)| (id.clone(), h.fence.token))
             .collect();
-        for id in lost {
-            // Still running in the store, but not under our lease: someone took it over.
-            let still_running = self.store.mission(&id).await?.is_some_and(|m| m.status == "running");
-            if let Some(h) = self.runners().get(&id).filter(|_| still_running) {
-                tracing::warn!(mission = %id, token = h.fence.token, "another replica took the mission over; stopping here");
-                h.lost.store(true, Ordering::SeqCst);
+        let held = leases.renew_leases(&self.replica, &flying).await?;
+        for (id, token) in flying.into_iter().filter(|(id, _)| !held.contains(id)) {
+            if let Some(h) = self.runners().get(&id).filter(|h| h.fence.token == token && !h.inbox.is_closed()) {
+                tracing::warn!(mission = %id, token, "the mission's lease is no longer ours; stopping here");
+                h.ownership.store(Ownership::Lost as u8, Ordering::SeqCst);
                 h.cancel.cancel();
             }
         }
-        let resumed = self.take_over(false).await?;
+        Ok(())
+    }
+
+    /// One round of takeovers: claims at most a few missions whose lease lapsed and resumes them
+    /// (a few a round, so that many at once do not keep this replica from its own work).
+    pub async fn take_over_lapsed(&self) -> Result<(), ApiError> {
+        let resumed = self.take_over(false, TAKEOVER_BATCH).await?;
         if resumed > 0 {
             tracing::info!(resumed, replica = %self.replica, "took missions over");
         }
@@ -353,14 +374,23 @@ impl Missions {
         if rec.status != "running" {
             return Ok(rec);
         }
-        let handle = self.runners().get(id).map(|h| (h.cancel.clone(), h.progress.clone()));
+        // A runner here that still flies under its lease, if any.
+        let handle = self
+            .runners()
+            .get(id)
+            .filter(|h| !h.inbox.is_closed() && h.ownership.load(Ordering::SeqCst) == Ownership::Ours as u8)
+            .map(|h| (h.cancel.clone(), h.progress.clone()));
         if let Some((cancel, mut progress)) = handle {
             cancel.cancel();
             let _ =
                 tokio::time::timeout(Duration::from_secs(5), async { while progress.changed().await.is_ok() {} }).await;
-        } else if self.store.cancel_elsewhere(id, &self.replica).await? {
-            // Another replica flies it: its lease is ours now, so its runner commits nothing more.
+        }
+        let rec = self.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
+        // Still running: another replica flies it (or this one's runner lost its lease meanwhile).
+        // Its lease becomes ours with the end, so that replica's runner commits nothing more.
+        if rec.status == "running" && self.store.cancel_elsewhere(id, &self.replica).await? {
             tracing::info!(mission = %id, "cancelled a mission another replica flew");
+            self.views.forget(id);
         }
         self.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
     }

@@ -98,6 +98,19 @@ pub struct Pace {
     pub step_interval: Duration,
 }
 
+/// Whether a runner still flies under its lease, shared with the replica's lease keeper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Ownership {
+    /// It does.
+    Ours = 0,
+    /// Another replica took the lease (or ended the mission): stop, write nothing.
+    Lost = 1,
+    /// This replica took the mission over again with a new token and a new runner: stop, and
+    /// leave the registry's leases and the published row to the new runner.
+    Replaced = 2,
+}
+
 /// What the runner last asked a UAV's holder: which worker, in which session, and when.
 type Asked = Option<(String, u64, Instant)>;
 
@@ -107,8 +120,9 @@ pub struct Runner {
     pub id: String,
     /// The lease this replica flies the mission under; every commit checks it.
     pub fence: Fence,
-    /// Set when another replica took the mission over (with `cancel`): stop, recording nothing.
-    pub lost: Arc<std::sync::atomic::AtomicBool>,
+    /// Whether it still flies under its lease ([`Ownership`], set with `cancel` when not): if not,
+    /// it stops and records nothing.
+    pub ownership: Arc<std::sync::atomic::AtomicU8>,
     /// Policy the workers run.
     pub policy: kestrel_core::policy_name::PolicyName,
     /// Wait for every action before stepping.
@@ -172,9 +186,22 @@ impl Runner {
             (Ok(ending), Ok(())) => Ok(ending),
             (Err(e), _) | (Ok(_), Err(e)) => Err(e),
         };
-        let fenced = matches!(outcome, Err(RunError::Store(StoreError::Fenced { .. })));
-        if fenced || self.lost.load(std::sync::atomic::Ordering::SeqCst) {
-            return self.moved_away();
+        let ownership = self.ownership.load(std::sync::atomic::Ordering::SeqCst);
+        if ownership == Ownership::Replaced as u8 {
+            // A newer runner of this replica flies it now, with the same registry and views.
+            tracing::info!(mission = %self.id, token = self.fence.token, "superseded by a newer runner here");
+            return;
+        }
+        match &outcome {
+            Err(RunError::Store(StoreError::Fenced { .. })) => return self.moved_away(),
+            _ if ownership == Ownership::Lost as u8 => return self.moved_away(),
+            Err(RunError::Store(e)) if e.is_transient() => {
+                // The database is out of reach: not a reason to fail the mission. Its lease,
+                // unrenewed, lapses, and a replica (this one, maybe) resumes it from its last commit.
+                tracing::warn!(mission = %self.id, error = %e, "the store is out of reach; the mission will be resumed from its last commit");
+                return self.moved_away();
+            }
+            _ => {}
         }
         let metrics = serde_json::to_string(&self.env.metrics()).unwrap_or_else(|_| "{}".into());
         let (status, error) = match &outcome {
@@ -184,9 +211,9 @@ impl Runner {
         };
         match self.store.finish_mission(&self.fence, &self.id, status, &metrics, error.as_deref()).await {
             Ok(()) => tracing::info!(mission = %self.id, status, steps = self.env.steps(), "mission ended"),
-            // A store error (a connection the database closed while this replica was paused, say)
-            // after another replica took over: the mission is not ours to end.
-            Err(StoreError::Fenced { .. }) => return self.moved_away(),
+            // Another replica took over meanwhile, or the database is out of reach (a connection
+            // it closed while this replica was paused, say): not ours to end, or not now.
+            Err(e) if matches!(e, StoreError::Fenced { .. }) || e.is_transient() => return self.moved_away(),
             Err(e) => {
                 tracing::error!(mission = %self.id, status, error = %e, "could not record the end of the mission")
             }
@@ -198,10 +225,10 @@ impl Runner {
         self.progress.send_replace(self.env.steps());
     }
 
-    /// Another replica flies the mission now, from its last committed step: this runner stops
-    /// and writes nothing more.
+    /// Another replica flies the mission now (or will, once the lease this runner leaves
+    /// unrenewed lapses), from its last committed step: this runner stops and writes nothing more.
     fn moved_away(&self) {
-        tracing::warn!(mission = %self.id, token = self.fence.token, steps = self.env.steps(), "lease lost; another replica flies the mission");
+        tracing::warn!(mission = %self.id, token = self.fence.token, steps = self.env.steps(), "lease lost; another replica flies the mission, or will");
         self.registry.release_mission(&self.id, "the mission moved to another U0 replica");
         self.views.forget(&self.id);
         self.progress.send_replace(self.env.steps());

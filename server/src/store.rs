@@ -42,6 +42,31 @@ pub enum StoreError {
     },
 }
 
+impl StoreError {
+    /// Whether the database could not be reached or dropped the connection (rather than refusing
+    /// the statement): retrying later, on a new connection, may well succeed.
+    pub fn is_transient(&self) -> bool {
+        match self {
+            StoreError::Db(sqlx::Error::Database(e)) => {
+                let code = e.code().unwrap_or_default();
+                // PostgreSQL: connection exceptions, the server shutting down or ending an idle
+                // session, serialisation failures and deadlocks; SQLite: busy and locked.
+                code.starts_with("08")
+                    || matches!(code.as_ref(), "57P01" | "57P02" | "57P03" | "25P03" | "40001" | "40P01" | "5" | "6")
+            }
+            StoreError::Db(
+                sqlx::Error::Io(_)
+                | sqlx::Error::Tls(_)
+                | sqlx::Error::Protocol(_)
+                | sqlx::Error::PoolTimedOut
+                | sqlx::Error::PoolClosed
+                | sqlx::Error::WorkerCrashed,
+            ) => true,
+            _ => false,
+        }
+    }
+}
+
 type Result<T> = std::result::Result<T, StoreError>;
 
 /// Where U0 keeps its state, as `kestrel serve --db` names it.
@@ -56,9 +81,11 @@ pub enum Database {
 impl FromStr for Database {
     type Err = std::convert::Infallible;
 
-    /// `postgres://...` or `postgresql://...` is PostgreSQL; `sqlite://PATH` or a plain path is SQLite.
+    /// `postgres://...` or `postgresql://...` is PostgreSQL (a URL sqlx then checks; `postgres:`
+    /// with a typo after it is an error at open, not a file of that name); `sqlite://PATH` or a
+    /// plain path is SQLite.
     fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
-        Ok(if s.starts_with("postgres://") || s.starts_with("postgresql://") {
+        Ok(if s.starts_with("postgres:") || s.starts_with("postgresql:") {
             Database::Postgres(s.to_string())
         } else {
             Database::Sqlite(PathBuf::from(s.strip_prefix("sqlite://").unwrap_or(s)))
@@ -79,17 +106,24 @@ impl From<&Path> for Database {
 }
 
 impl std::fmt::Display for Database {
-    /// The SQLite path, or the PostgreSQL URL without its password.
+    /// The SQLite path, or the PostgreSQL URL without its password (in the user part or as a
+    /// `password=` parameter).
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Database::Sqlite(path) => write!(f, "{}", path.display()),
-            Database::Postgres(url) => match (url.find("://"), url.rfind('@')) {
-                (Some(scheme), Some(at)) if url[scheme + 3..at].contains(':') => {
-                    let user_end = scheme + 3 + url[scheme + 3..at].find(':').unwrap_or(0);
-                    write!(f, "{}:***{}", &url[..user_end], &url[at..])
+            Database::Postgres(url) => {
+                let mut shown = url.clone();
+                if let (Some(scheme), Some(at)) = (shown.find("://"), shown.rfind('@')) {
+                    if let Some(colon) = shown[scheme + 3..at].find(':') {
+                        shown.replace_range(scheme + 3 + colon + 1..at, "***");
+                    }
                 }
-                _ => f.write_str(url),
-            },
+                if let Some(p) = shown.find("password=") {
+                    let end = shown[p..].find('&').map_or(shown.len(), |e| p + e);
+                    shown.replace_range(p + "password=".len()..end, "***");
+                }
+                f.write_str(&shown)
+            }
         }
     }
 }
@@ -639,6 +673,13 @@ impl Store {
     /// Opens the database (a SQLite file is created if missing) and brings its schema up to date;
     /// mission leases last `lease` past their last renewal.
     pub async fn open(database: &Database, lease: Duration) -> Result<Self> {
+        Store::open_pool(database, lease, 16).await
+    }
+
+    /// [`Store::open`] with at most `connections` connections to PostgreSQL (SQLite: 4, its one
+    /// writer at a time needs no more): the lease keeper has a small pool of its own, so that its
+    /// renewals never queue behind step commits.
+    pub async fn open_pool(database: &Database, lease: Duration, connections: u32) -> Result<Self> {
         let pool = match database {
             Database::Sqlite(path) => {
                 let url = format!("sqlite://{}", path.display());
@@ -648,18 +689,19 @@ impl Store {
                     .synchronous(SqliteSynchronous::Full)
                     .busy_timeout(Duration::from_secs(10))
                     .foreign_keys(true);
-                let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+                let pool = SqlitePoolOptions::new().max_connections(connections.min(4)).connect_with(options).await?;
                 sqlx::migrate!("../migrations").run(&pool).await?;
                 Pool::Sqlite(pool)
             }
             Database::Postgres(url) => {
                 // A replica paused inside a transaction (SIGSTOP, a VM freeze) must not hold its
-                // row locks, and so its missions, past its lease: the server ends such a session.
-                let idle_ms = lease.as_millis().clamp(100, 60_000).to_string();
+                // row locks, and so its missions, much past its lease: the server ends such a session.
+                // At least a second, so that a live commit slowed by a busy machine is not cut off.
+                let idle_ms = lease.as_millis().clamp(1_000, 60_000).to_string();
                 let options =
                     PgConnectOptions::from_str(url)?.options([("idle_in_transaction_session_timeout", idle_ms)]);
                 let pool = PgPoolOptions::new()
-                    .max_connections(8)
+                    .max_connections(connections)
                     .acquire_timeout(Duration::from_secs(10))
                     .connect_with(options)
                     .await?;
@@ -878,32 +920,50 @@ impl Store {
         })
     }
 
-    /// Replica `replica` is alive: records its heartbeat and renews every mission lease it
-    /// holds. Returns the missions it still holds, with their tokens (one it lost to another
-    /// replica is not among them).
-    pub async fn renew_leases(&self, replica: &str) -> Result<HeldLeases> {
+    /// Replica `replica` is alive: records its heartbeat and renews its lease on each mission of
+    /// `flying` (`(mission, token)`: the runners it has), each only if the lease is still that
+    /// token's and the mission still runs. Returns the missions it still holds; a mission of
+    /// `flying` not among them was taken over, or ended, elsewhere. A lease this replica holds but
+    /// flies nothing under is not renewed, so it lapses and is taken over.
+    pub async fn renew_leases(
+        &self,
+        replica: &str,
+        flying: &[(String, i64)],
+    ) -> Result<std::collections::HashSet<String>> {
         on_backend!(self, pool, d, DB => {
             sqlx::query(d.sql("UPDATE replicas SET heartbeat_ms = {now_ms} WHERE id = ?")).bind(replica).execute(pool).await?;
-            let rows = sqlx::query(d.sql(
-                "UPDATE mission_leases SET expires_ms = {now_ms} + ? WHERE owner = ?
-                 AND mission_id IN (SELECT id FROM missions WHERE status = 'running') RETURNING mission_id, token",
-            ))
-            .bind(self.lease_ms)
-            .bind(replica)
-            .fetch_all(pool)
-            .await?;
-            Ok(rows.iter().map(|r| (r.get::<String, _>(0), r.get::<i64, _>(1))).collect())
+            let mut held = std::collections::HashSet::with_capacity(flying.len());
+            for (mission, token) in flying {
+                let renewed = sqlx::query(d.sql(
+                    "UPDATE mission_leases SET expires_ms = {now_ms} + ? WHERE mission_id = ? AND owner = ? AND token = ?
+                     AND mission_id IN (SELECT id FROM missions WHERE status = 'running')",
+                ))
+                .bind(self.lease_ms)
+                .bind(mission)
+                .bind(replica)
+                .bind(token)
+                .execute(pool)
+                .await?
+                .rows_affected();
+                if renewed == 1 {
+                    held.insert(mission.clone());
+                }
+            }
+            Ok(held)
         })
     }
 
-    /// The gRPC addresses of the replicas heard from within `within`, in id order.
-    pub async fn live_replicas(&self, within: Duration) -> Result<Vec<String>> {
+    /// The replicas heard from within `within`, in id order: `(id, gRPC address)`, leaving out
+    /// those that advertise no address.
+    pub async fn live_replicas(&self, within: Duration) -> Result<Vec<(String, String)>> {
         on_backend!(self, pool, d, DB => {
-            let rows = sqlx::query(d.sql("SELECT grpc_url FROM replicas WHERE heartbeat_ms > {now_ms} - ? ORDER BY id"))
-                .bind(within.as_millis() as i64)
-                .fetch_all(pool)
-                .await?;
-            Ok(rows.iter().map(|r| r.get::<String, _>(0)).collect())
+            let rows = sqlx::query(d.sql(
+                "SELECT id, grpc_url FROM replicas WHERE heartbeat_ms > {now_ms} - ? AND grpc_url <> '' ORDER BY id",
+            ))
+            .bind(within.as_millis() as i64)
+            .fetch_all(pool)
+            .await?;
+            Ok(rows.iter().map(|r| (r.get::<String, _>(0), r.get::<String, _>(1))).collect())
         })
     }
 
@@ -959,16 +1019,18 @@ impl Store {
     pub async fn cancel_elsewhere(&self, id: &str, replica: &str) -> Result<bool> {
         on_backend!(self, pool, d, DB => {
             let mut tx = begin!(pool, d);
-            sqlx::query(d.sql("UPDATE mission_leases SET owner = ?, token = token + 1 WHERE mission_id = ?"))
-                .bind(replica)
-                .bind(id)
-                .execute(&mut *tx)
-                .await?;
             let done = sqlx::query(d.sql("UPDATE missions SET status = 'cancelled' WHERE id = ? AND status = 'running'"))
                 .bind(id)
                 .execute(&mut *tx)
                 .await?
                 .rows_affected();
+            if done == 1 {
+                sqlx::query(d.sql("UPDATE mission_leases SET owner = ?, token = token + 1 WHERE mission_id = ?"))
+                    .bind(replica)
+                    .bind(id)
+                    .execute(&mut *tx)
+                    .await?;
+            }
             tx.commit().await?;
             Ok(done == 1)
         })
@@ -1340,6 +1402,11 @@ impl Store {
     /// moment is skipped, not waited for (`FOR UPDATE SKIP LOCKED`), so no job starts twice.
     pub async fn claim_job(&self, replica: &str, worker: &str) -> Result<Option<JobRecord>> {
         on_backend!(self, pool, d, DB => {
+            // A plain read first: with nothing queued, no write lock (SQLite's is the database's).
+            let any = sqlx::query(d.sql("SELECT 1 FROM jobs WHERE status = 'queued' LIMIT 1")).fetch_optional(pool).await?;
+            if any.is_none() {
+                return Ok(None);
+            }
             let mut tx = begin!(pool, d);
             let id: Option<String> = sqlx::query(d.sql(
                 "SELECT id FROM jobs WHERE status = 'queued' ORDER BY {job_seq} LIMIT 1 {skip_locked}",

@@ -108,7 +108,7 @@ async fn a_paused_owner_commits_nothing_after_another_replica_took_over() {
         "a committed a step after b took over"
     );
     let log = a.log_text();
-    assert!(log.contains("lease lost") || log.contains("another replica took the mission over"), "a noticed: {log}");
+    assert!(log.contains("lease lost") || log.contains("the mission's lease is no longer ours"), "a noticed: {log}");
     assert!(!log.contains("mission ended"), "a recorded no end of a mission it no longer flew");
 }
 

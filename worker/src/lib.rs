@@ -105,26 +105,37 @@ pub fn screener(config: &WorkerConfig) -> Result<Box<dyn kestrel_core::screening
     Ok(kestrel_screener::onnx_screener::load_or_surrogate(config.screener_model.as_deref())?)
 }
 
+/// What a replica's registration told a worker: the id of the replica that answered, and every
+/// live replica as `(id, gRPC address)`.
+pub(crate) type Found = (String, Vec<(String, String)>);
+
 /// Serves U0 until the process is stopped: a session with `config.server` and with every other
-/// replica it names, each reconnecting with backoff whenever it ends. Fails only if the screener
-/// cannot be loaded or a U0 refuses the token (retrying cannot help).
+/// replica it names (told apart by id, whatever address reached them), each reconnecting with
+/// backoff whenever it ends. Fails only if the screener cannot be loaded or `config.server`
+/// refuses the token (retrying cannot help); another replica refusing it ends only that session.
 pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
-    let (found_tx, mut found) = tokio::sync::mpsc::unbounded_channel::<Vec<String>>();
-    let mut known = std::collections::BTreeSet::from([config.server.clone()]);
+    let (found_tx, mut found) = tokio::sync::mpsc::unbounded_channel::<Found>();
+    let mut known = std::collections::BTreeSet::new();
     let mut replicas = tokio::task::JoinSet::new();
-    replicas.spawn(serve_replica(config.clone(), found_tx.clone()));
+    let primary = replicas.spawn(serve_replica(config.clone(), found_tx.clone())).id();
     loop {
         tokio::select! {
-            Some(urls) = found.recv() => {
-                for url in urls {
-                    if known.insert(url.clone()) {
-                        tracing::info!(replica = %url, "another U0 replica; keeping a session with it too");
+            Some((answered, live)) = found.recv() => {
+                known.insert(answered);
+                for (id, url) in live {
+                    if known.insert(id.clone()) {
+                        tracing::info!(replica = %id, %url, "another U0 replica; keeping a session with it too");
                         replicas.spawn(serve_replica(WorkerConfig { server: url, ..config.clone() }, found_tx.clone()));
                     }
                 }
             }
-            Some(ended) = replicas.join_next() => match ended {
-                Ok(result) => return result,
+            Some(ended) = replicas.join_next_with_id() => match ended {
+                Ok((task, result)) if task == primary => return result,
+                Ok((_, result)) => {
+                    if let Err(e) = result {
+                        tracing::warn!(error = %e, "a session with another U0 replica ended for good");
+                    }
+                }
                 Err(e) => return Err(WorkerError::Task(e.to_string())),
             },
         }
@@ -135,7 +146,7 @@ pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
 /// backoff; the replicas its registration names go to `found`.
 async fn serve_replica(
     config: WorkerConfig,
-    found: tokio::sync::mpsc::UnboundedSender<Vec<String>>,
+    found: tokio::sync::mpsc::UnboundedSender<Found>,
 ) -> Result<(), WorkerError> {
     let mut screener = screener(&config)?;
     tracing::info!(screener = screener.name(), "on-board screener");

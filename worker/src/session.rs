@@ -94,7 +94,7 @@ pub(crate) async fn run_session(
     library: &PolicyLibrary,
     state: &mut State,
     screener: &mut dyn Screener,
-    found: &mpsc::UnboundedSender<Vec<String>>,
+    found: &mpsc::UnboundedSender<crate::Found>,
 ) -> Result<(), WorkerError> {
     let channel = kestrel_client::grpc::channel(&config.server, config.ca_pem.as_deref())
         .await
@@ -120,9 +120,10 @@ pub(crate) async fn run_session(
             })
             .await?
             .into_inner();
-        tracing::info!(worker = %reply.worker_id, server = %config.server, replicas = ?reply.replicas, "registered with U0");
+        let replicas: Vec<(String, String)> = reply.replicas.into_iter().map(|r| (r.id, r.grpc_url)).collect();
+        tracing::info!(worker = %reply.worker_id, server = %config.server, replica = %reply.replica_id, ?replicas, "registered with U0");
         state.worker_id = Some(reply.worker_id);
-        let _ = found.send(reply.replicas);
+        let _ = found.send((reply.replica_id, replicas));
     }
     let worker_id = state.worker_id.clone().unwrap_or_default();
     let (tx, rx) = mpsc::unbounded_channel();

@@ -43,6 +43,15 @@ impl Dialect {
         if self == Dialect::Sqlite {
             return filled;
         }
+        // SQLite numbers a bare `?` after `?N` as N+1; this counts bare ones from 1. No statement
+        // mixes the two.
+        let bytes = filled.as_bytes();
+        let numbered_at = |i: usize| bytes.get(i + 1).is_some_and(u8::is_ascii_digit);
+        let marks: Vec<usize> = (0..bytes.len()).filter(|&i| bytes[i] == b'?').collect();
+        debug_assert!(
+            marks.iter().all(|&i| numbered_at(i)) || marks.iter().all(|&i| !numbered_at(i)),
+            "a statement mixes ? and ?N: {sql}"
+        );
         let mut out = String::with_capacity(filled.len() + 16);
         let mut next = 1;
         let mut chars = filled.chars().peekable();

@@ -153,7 +153,10 @@ async fn a_replica_that_lost_its_lease_commits_nothing() {
         store.commit_step(&first, "m", 1, "{}", None, &[], &[], &[], &[]).await.unwrap();
         // While the lease is live nobody else can take it, and its owner's renewal keeps it.
         assert!(store.claim_missions("other", false, 10).await.unwrap().is_empty(), "{engine}");
-        assert_eq!(store.renew_leases("test").await.unwrap().get("m"), Some(&1), "{engine}");
+        let flying = [("m".to_string(), 1)];
+        assert!(store.renew_leases("test", &flying).await.unwrap().contains("m"), "{engine}");
+        // A lease held without a runner under it is not renewed (nothing flies it).
+        assert!(store.renew_leases("test", &[]).await.unwrap().is_empty(), "{engine}");
         tokio::time::sleep(Duration::from_millis(400)).await;
         let taken = store.claim_missions("other", false, 10).await.unwrap();
         assert_eq!(taken, vec![("m".to_string(), Fence { replica: "other".into(), token: 2 })], "{engine}");
@@ -167,7 +170,7 @@ async fn a_replica_that_lost_its_lease_commits_nothing() {
         assert!(matches!(store.rewind(&first, "m", 0, 0).await, Err(StoreError::Fenced { .. })), "{engine}");
         let m = store.mission("m").await.unwrap().unwrap();
         assert_eq!((m.step, m.detections, m.status.as_str()), (1, 0, "running"), "{engine}");
-        assert!(store.renew_leases("test").await.unwrap().is_empty(), "{engine}: the old owner holds nothing");
+        assert!(store.renew_leases("test", &flying).await.unwrap().is_empty(), "{engine}: the old owner holds nothing");
         // The new owner commits.
         store.commit_step(&taken[0].1, "m", 2, "{}", None, &[(1, 0, rows.as_slice())], &[], &[], &[]).await.unwrap();
         assert_eq!(store.mission("m").await.unwrap().unwrap().detections, 5, "{engine}");
@@ -200,4 +203,15 @@ async fn a_queued_job_is_claimed_once() {
         assert_eq!((requeued as usize, left.len()), (2 - left.len(), left.len()), "{engine}");
         assert!(store.jobs_running_on("r2").await.unwrap().is_empty(), "{engine}");
     }
+}
+
+#[test]
+fn a_database_is_named_by_its_url_and_shown_without_its_password() {
+    assert_eq!("k.db".parse::<Database>().unwrap(), Database::Sqlite("k.db".into()));
+    assert_eq!("sqlite:///tmp/k.db".parse::<Database>().unwrap(), Database::Sqlite("/tmp/k.db".into()));
+    let pg: Database = "postgres://u:secret@h:5432/k?sslmode=disable&password=other".parse().unwrap();
+    assert!(matches!(pg, Database::Postgres(_)));
+    assert_eq!(pg.to_string(), "postgres://u:***@h:5432/k?sslmode=disable&password=***");
+    // A typo after the scheme is PostgreSQL's to refuse, not a SQLite file of that name.
+    assert!(matches!("postgres:/h/k".parse::<Database>().unwrap(), Database::Postgres(_)));
 }
