@@ -186,19 +186,6 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     });
     app.store.register_replica(&replica, &advertised).await?;
 
-    let resumed = missions.take_back_all().await.map_err(|e| ServerError::Resume(e.message))?;
-    if resumed > 0 {
-        tracing::info!(resumed, "resumed running missions");
-    }
-    tokio::spawn(jobs.dispatch_forever(Duration::from_millis(200)));
-    let keeper = missions.clone();
-    tokio::spawn(async move {
-        let mut tick = tokio::time::interval(Duration::from_secs(1));
-        loop {
-            tick.tick().await;
-            keeper.reap();
-        }
-    });
     // Renewals on a task and a pool of their own, so that they never wait behind takeovers or
     // step commits; takeovers on another task.
     let renew_every = (config.mission_lease / 3).max(Duration::from_millis(50));
@@ -212,6 +199,19 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
             if let Err(e) = renewer.renew_leases(&leases).await {
                 tracing::error!(error = %e.message, "renewing mission leases failed");
             }
+        }
+    });
+    let resumed = missions.take_back_all().await.map_err(|e| ServerError::Resume(e.message))?;
+    if resumed > 0 {
+        tracing::info!(resumed, "resumed running missions");
+    }
+    tokio::spawn(jobs.dispatch_forever(Duration::from_millis(200)));
+    let keeper = missions.clone();
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(Duration::from_secs(1));
+        loop {
+            tick.tick().await;
+            keeper.reap();
         }
     });
     tokio::spawn(async move {

@@ -3,8 +3,9 @@
 //! watchers follow them.
 //!
 //! With several replicas on one database, each running mission is flown by the replica holding
-//! its lease ([`crate::store::Fence`]); [`Missions::keep_leases`] renews this replica's leases,
-//! stops the runners of missions another replica took, and takes over missions whose lease lapsed.
+//! its lease ([`crate::store::Fence`]); [`Missions::renew_leases`] renews this replica's leases and
+//! stops the runners of missions another replica took, and [`Missions::take_over_lapsed`] takes
+//! over missions whose lease lapsed.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -250,29 +251,32 @@ impl Missions {
         for (id, fence) in claimed {
             // A runner of ours still on it (its lease lapsed while this replica was slow or
             // paused) is out of date and fenced out: the new one replays from the snapshot.
-            if let Some(old) = self.runners().remove(&id) {
+            let replaced = self.runners().remove(&id);
+            if let Some(old) = &replaced {
                 old.ownership.store(Ownership::Replaced as u8, Ordering::SeqCst);
                 old.cancel.cancel();
             }
-            if let Err(e) = self.resume(&id, fence).await {
-                // Its lease lapses again, unrenewed, and it is claimed once more.
-                tracing::error!(mission = %id, error = %e.message, "cannot take the mission over");
+            let resumed = match self.resume(&id, fence).await {
+                Ok(resumed) => resumed,
+                Err(e) => {
+                    // Its lease lapses again, unrenewed, and it is claimed once more.
+                    tracing::error!(mission = %id, error = %e.message, "cannot take the mission over");
+                    false
+                }
+            };
+            if replaced.is_some() && !resumed {
+                // The replaced runner left its leases and row to a successor that did not come.
+                self.registry.release_mission(&id, "the mission is not flown here any more");
+                self.views.forget(&id);
             }
         }
         Ok(count)
     }
 
     /// Takes back every running mission whose lease is this replica's or has lapsed, as a
-    /// (re)started replica does; returns how many.
+    /// (re)started replica does, in one claim; returns how many.
     pub async fn take_back_all(&self) -> Result<usize, ApiError> {
-        let mut total = 0;
-        loop {
-            let claimed = self.take_over(true, TAKEOVER_BATCH).await?;
-            total += claimed;
-            if claimed < TAKEOVER_BATCH as usize {
-                return Ok(total);
-            }
-        }
+        self.take_over(true, i64::MAX).await
     }
 
     /// Restarts mission `id` under `fence` from its last snapshot; false if it is not running.
@@ -302,7 +306,10 @@ impl Missions {
                 let fine_tasks = env.fine_task_reports().count() as u32;
                 match self.store.rewind(&fence, &rec.id, env.steps(), fine_tasks).await {
                     Ok(discarded) => Ok((policy, env, discarded)),
-                    Err(e @ crate::store::StoreError::Fenced { .. }) => return Err(e.into()),
+                    // Not the mission's fault: left to lapse and be claimed again.
+                    Err(e) if matches!(e, crate::store::StoreError::Fenced { .. }) || e.is_transient() => {
+                        return Err(e.into());
+                    }
                     Err(e) => Err(format!("rewinding to step {}: {e}", env.steps())),
                 }
             }

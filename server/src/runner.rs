@@ -228,6 +228,10 @@ impl Runner {
     /// Another replica flies the mission now (or will, once the lease this runner leaves
     /// unrenewed lapses), from its last committed step: this runner stops and writes nothing more.
     fn moved_away(&self) {
+        if self.ownership.load(std::sync::atomic::Ordering::SeqCst) == Ownership::Replaced as u8 {
+            // A newer runner here took over meanwhile: the registry's leases and the row are its.
+            return;
+        }
         tracing::warn!(mission = %self.id, token = self.fence.token, steps = self.env.steps(), "lease lost; another replica flies the mission, or will");
         self.registry.release_mission(&self.id, "the mission moved to another U0 replica");
         self.views.forget(&self.id);

@@ -113,14 +113,20 @@ impl std::fmt::Display for Database {
             Database::Sqlite(path) => write!(f, "{}", path.display()),
             Database::Postgres(url) => {
                 let mut shown = url.clone();
-                if let (Some(scheme), Some(at)) = (shown.find("://"), shown.rfind('@')) {
-                    if let Some(colon) = shown[scheme + 3..at].find(':') {
-                        shown.replace_range(scheme + 3 + colon + 1..at, "***");
+                // The user info ends at the authority's last '@' (a password may hold '@').
+                if let Some(scheme) = shown.find("://").map(|s| s + 3) {
+                    let end = shown[scheme..].find(['/', '?', '#']).map_or(shown.len(), |e| scheme + e);
+                    if let Some(at) = shown[scheme..end].rfind('@').map(|a| scheme + a) {
+                        if let Some(colon) = shown[scheme..at].find(':').map(|c| scheme + c) {
+                            shown.replace_range(colon + 1..at, "***");
+                        }
                     }
                 }
-                if let Some(p) = shown.find("password=") {
+                let mut from = 0;
+                while let Some(p) = shown[from..].find("password=").map(|p| from + p + "password=".len()) {
                     let end = shown[p..].find('&').map_or(shown.len(), |e| p + e);
-                    shown.replace_range(p + "password=".len()..end, "***");
+                    shown.replace_range(p..end, "***");
+                    from = p + 3;
                 }
                 f.write_str(&shown)
             }
@@ -666,9 +672,6 @@ macro_rules! upsert_uav {
     }};
 }
 
-/// What a replica found when it renewed its leases: the missions it still holds, by token.
-pub type HeldLeases = std::collections::HashMap<String, i64>;
-
 impl Store {
     /// Opens the database (a SQLite file is created if missing) and brings its schema up to date;
     /// mission leases last `lease` past their last renewal.
@@ -931,7 +934,9 @@ impl Store {
         flying: &[(String, i64)],
     ) -> Result<std::collections::HashSet<String>> {
         on_backend!(self, pool, d, DB => {
-            sqlx::query(d.sql("UPDATE replicas SET heartbeat_ms = {now_ms} WHERE id = ?")).bind(replica).execute(pool).await?;
+            // One transaction: on SQLite one write lock and one sync a round, not one per mission.
+            let mut tx = begin!(pool, d);
+            sqlx::query(d.sql("UPDATE replicas SET heartbeat_ms = {now_ms} WHERE id = ?")).bind(replica).execute(&mut *tx).await?;
             let mut held = std::collections::HashSet::with_capacity(flying.len());
             for (mission, token) in flying {
                 let renewed = sqlx::query(d.sql(
@@ -942,13 +947,14 @@ impl Store {
                 .bind(mission)
                 .bind(replica)
                 .bind(token)
-                .execute(pool)
+                .execute(&mut *tx)
                 .await?
                 .rows_affected();
                 if renewed == 1 {
                     held.insert(mission.clone());
                 }
             }
+            tx.commit().await?;
             Ok(held)
         })
     }

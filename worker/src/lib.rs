@@ -136,7 +136,8 @@ pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
                         tracing::warn!(error = %e, "a session with another U0 replica ended for good");
                     }
                 }
-                Err(e) => return Err(WorkerError::Task(e.to_string())),
+                Err(e) if e.id() == primary => return Err(WorkerError::Task(e.to_string())),
+                Err(e) => tracing::error!(error = %e, "a session with another U0 replica stopped"),
             },
         }
     }

@@ -212,6 +212,12 @@ fn a_database_is_named_by_its_url_and_shown_without_its_password() {
     let pg: Database = "postgres://u:secret@h:5432/k?sslmode=disable&password=other".parse().unwrap();
     assert!(matches!(pg, Database::Postgres(_)));
     assert_eq!(pg.to_string(), "postgres://u:***@h:5432/k?sslmode=disable&password=***");
+    let at_in_query: Database = "postgres://h:5432/k?application_name=a@b&password=x&password=y".parse().unwrap();
+    assert_eq!(at_in_query.to_string(), "postgres://h:5432/k?application_name=a@b&password=***&password=***");
+    let at_in_password: Database = "postgres://u:p@ss@h/k".parse().unwrap();
+    assert_eq!(at_in_password.to_string(), "postgres://u:***@h/k");
+    // No scheme separator before the '@': shown as given, without a panic.
+    assert!(!"postgres:u:p@h/k?sslrootcert=file:///x".parse::<Database>().unwrap().to_string().is_empty());
     // A typo after the scheme is PostgreSQL's to refuse, not a SQLite file of that name.
     assert!(matches!("postgres:/h/k".parse::<Database>().unwrap(), Database::Postgres(_)));
 }
