@@ -33,7 +33,10 @@ async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
     const SEED: u64 = 1000;
     const LEASE_MS: u64 = 600;
     let dir = temp_dir(name);
-    let mut server = Server::start_with(&dir, LEASE_MS, snapshot_every);
+    // Paced at 40 ms a step (about 14 s of flight), so that the 32 faults, whose injection takes
+    // about as long (six 1.2 s stalls, six restarts), all land before the mission ends on either
+    // store; unpaced, a fast run could end with some still to come.
+    let mut server = Server::start_with_all(&dir, LEASE_MS, snapshot_every, &["--step-interval-ms", "40"]);
     let mut workers: Vec<Worker> = (0..3).map(|k| Worker::start(&server, 3, &format!("w{k}"))).collect();
     let m = submit(&server.rest(), "paper-default", SEED, true).await;
 

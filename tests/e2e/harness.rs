@@ -141,6 +141,11 @@ impl Server {
         Self::start_fresh(dir, lease_ttl_ms, snapshot_every, Vec::new())
     }
 
+    /// As [`Server::start_with`], with more `kestrel serve` arguments.
+    pub fn start_with_all(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32, extra: &[&str]) -> Server {
+        Self::start_fresh(dir, lease_ttl_ms, snapshot_every, extra.iter().map(|s| s.to_string()).collect())
+    }
+
     /// As [`Server::start`], with more `kestrel serve` arguments.
     pub fn start_with_args(dir: &Path, lease_ttl_ms: u64, extra: &[&str]) -> Server {
         Self::start_fresh(dir, lease_ttl_ms, 1, extra.iter().map(|s| s.to_string()).collect())
