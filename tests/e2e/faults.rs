@@ -40,7 +40,7 @@ async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
     let mut workers: Vec<Worker> = (0..3).map(|k| Worker::start(&server, 3, &format!("w{k}"))).collect();
     let m = submit(&server.rest(), "paper-default", SEED, true).await;
 
-    // The schedule: 32 points, one every 8 steps from step 8 (the mission ends near step 291);
+    // The schedule: 32 points, one every 8 steps from step 8 (the mission ends at step 342);
     // 6 restart U0, 6 stall a worker, 20 kill one. The order and the victims come from the seed.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut faults = vec![Fault::RestartU0; 6];
