@@ -119,6 +119,23 @@ pub struct Running {
     pub grpc_task: JoinHandle<Result<(), tonic::transport::Error>>,
 }
 
+/// Runs `round` every `period` on a task of its own, forever; a round that overruns delays the
+/// next instead of bunching them.
+fn every<F, Fut>(period: Duration, mut round: F)
+where
+    F: FnMut() -> Fut + Send + 'static,
+    Fut: std::future::Future<Output = ()> + Send,
+{
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(period);
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        loop {
+            tick.tick().await;
+            round().await;
+        }
+    });
+}
+
 /// Opens the store, resumes running missions, and starts both APIs.
 pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     let store = store::Store::open(&config.database, config.mission_lease).await?;
@@ -189,13 +206,11 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     // Renewals on a task and a pool of their own, so that they never wait behind takeovers or
     // step commits; takeovers on another task.
     let renew_every = (config.mission_lease / 3).max(Duration::from_millis(50));
-    let leases = store::Store::open_pool(&config.database, config.mission_lease, 2).await?;
+    let leases = store::Store::connect(&config.database, config.mission_lease, 2).await?;
     let renewer = missions.clone();
-    tokio::spawn(async move {
-        let mut tick = tokio::time::interval(renew_every);
-        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-        loop {
-            tick.tick().await;
+    every(renew_every, move || {
+        let (renewer, leases) = (renewer.clone(), leases.clone());
+        async move {
             if let Err(e) = renewer.renew_leases(&leases).await {
                 tracing::error!(error = %e.message, "renewing mission leases failed");
             }
@@ -207,18 +222,13 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
     }
     tokio::spawn(jobs.dispatch_forever(Duration::from_millis(200)));
     let keeper = missions.clone();
-    tokio::spawn(async move {
-        let mut tick = tokio::time::interval(Duration::from_secs(1));
-        loop {
-            tick.tick().await;
-            keeper.reap();
-        }
+    every(Duration::from_secs(1), move || {
+        keeper.reap();
+        std::future::ready(())
     });
-    tokio::spawn(async move {
-        let mut tick = tokio::time::interval(renew_every);
-        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
-        loop {
-            tick.tick().await;
+    every(renew_every, move || {
+        let missions = missions.clone();
+        async move {
             if let Err(e) = missions.take_over_lapsed().await {
                 tracing::error!(error = %e.message, "taking missions over failed");
             }

@@ -307,7 +307,7 @@ impl Missions {
                 match self.store.rewind(&fence, &rec.id, env.steps(), fine_tasks).await {
                     Ok(discarded) => Ok((policy, env, discarded)),
                     // Not the mission's fault: left to lapse and be claimed again.
-                    Err(e) if matches!(e, crate::store::StoreError::Fenced { .. }) || e.is_transient() => {
+                    Err(e) if e.hands_mission_over() => {
                         return Err(e.into());
                     }
                     Err(e) => Err(format!("rewinding to step {}: {e}", env.steps())),

@@ -213,7 +213,7 @@ impl Runner {
             Ok(()) => tracing::info!(mission = %self.id, status, steps = self.env.steps(), "mission ended"),
             // Another replica took over meanwhile, or the database is out of reach (a connection
             // it closed while this replica was paused, say): not ours to end, or not now.
-            Err(e) if matches!(e, StoreError::Fenced { .. }) || e.is_transient() => return self.moved_away(),
+            Err(e) if e.hands_mission_over() => return self.moved_away(),
             Err(e) => {
                 tracing::error!(mission = %self.id, status, error = %e, "could not record the end of the mission")
             }

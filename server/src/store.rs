@@ -43,6 +43,12 @@ pub enum StoreError {
 }
 
 impl StoreError {
+    /// Whether a runner meeting this error should stop and leave its mission to a takeover
+    /// (its lease is another's, or the database is out of reach) rather than end it.
+    pub fn hands_mission_over(&self) -> bool {
+        matches!(self, StoreError::Fenced { .. }) || self.is_transient()
+    }
+
     /// Whether the database could not be reached or dropped the connection (rather than refusing
     /// the statement): retrying later, on a new connection, may well succeed.
     pub fn is_transient(&self) -> bool {
@@ -676,13 +682,18 @@ impl Store {
     /// Opens the database (a SQLite file is created if missing) and brings its schema up to date;
     /// mission leases last `lease` past their last renewal.
     pub async fn open(database: &Database, lease: Duration) -> Result<Self> {
-        Store::open_pool(database, lease, 16).await
+        let store = Store::connect(database, lease, 16).await?;
+        match &store.pool {
+            Pool::Sqlite(pool) => sqlx::migrate!("../migrations").run(pool).await?,
+            Pool::Postgres(pool) => sqlx::migrate!("../migrations/postgres").run(pool).await?,
+        }
+        Ok(store)
     }
 
-    /// [`Store::open`] with at most `connections` connections to PostgreSQL (SQLite: 4, its one
-    /// writer at a time needs no more): the lease keeper has a small pool of its own, so that its
-    /// renewals never queue behind step commits.
-    pub async fn open_pool(database: &Database, lease: Duration, connections: u32) -> Result<Self> {
+    /// Another handle on a database [`Store::open`] has brought up to date, with at most
+    /// `connections` connections of its own to PostgreSQL (SQLite: at most 4, its one writer at a
+    /// time needs no more): the lease keeper's, so that its renewals never queue behind step commits.
+    pub async fn connect(database: &Database, lease: Duration, connections: u32) -> Result<Self> {
         let pool = match database {
             Database::Sqlite(path) => {
                 let url = format!("sqlite://{}", path.display());
@@ -692,9 +703,7 @@ impl Store {
                     .synchronous(SqliteSynchronous::Full)
                     .busy_timeout(Duration::from_secs(10))
                     .foreign_keys(true);
-                let pool = SqlitePoolOptions::new().max_connections(connections.min(4)).connect_with(options).await?;
-                sqlx::migrate!("../migrations").run(&pool).await?;
-                Pool::Sqlite(pool)
+                Pool::Sqlite(SqlitePoolOptions::new().max_connections(connections.min(4)).connect_with(options).await?)
             }
             Database::Postgres(url) => {
                 // A replica paused inside a transaction (SIGSTOP, a VM freeze) must not hold its
@@ -703,13 +712,13 @@ impl Store {
                 let idle_ms = lease.as_millis().clamp(1_000, 60_000).to_string();
                 let options =
                     PgConnectOptions::from_str(url)?.options([("idle_in_transaction_session_timeout", idle_ms)]);
-                let pool = PgPoolOptions::new()
-                    .max_connections(connections)
-                    .acquire_timeout(Duration::from_secs(10))
-                    .connect_with(options)
-                    .await?;
-                sqlx::migrate!("../migrations/postgres").run(&pool).await?;
-                Pool::Postgres(pool)
+                Pool::Postgres(
+                    PgPoolOptions::new()
+                        .max_connections(connections)
+                        .acquire_timeout(Duration::from_secs(10))
+                        .connect_with(options)
+                        .await?,
+                )
             }
         };
         Ok(Store { pool, lease_ms: lease.as_millis().min(i64::MAX as u128) as i64 })

@@ -116,8 +116,11 @@ pub(crate) type Found = (String, Vec<(String, String)>);
 pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
     let (found_tx, mut found) = tokio::sync::mpsc::unbounded_channel::<Found>();
     let mut known = std::collections::BTreeSet::new();
+    // Read once; each replica's session flies from its own copy.
+    let library = kestrel_learn::policy::PolicyLibrary::load(&config.policies_dir);
+    tracing::info!(dir = %config.policies_dir.display(), learned = ?library.decentralised_algos(), "learned policies");
     let mut replicas = tokio::task::JoinSet::new();
-    let primary = replicas.spawn(serve_replica(config.clone(), found_tx.clone())).id();
+    let primary = replicas.spawn(serve_replica(config.clone(), library.clone(), found_tx.clone())).id();
     loop {
         tokio::select! {
             Some((answered, live)) = found.recv() => {
@@ -125,7 +128,8 @@ pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
                 for (id, url) in live {
                     if known.insert(id.clone()) {
                         tracing::info!(replica = %id, %url, "another U0 replica; keeping a session with it too");
-                        replicas.spawn(serve_replica(WorkerConfig { server: url, ..config.clone() }, found_tx.clone()));
+                        let config = WorkerConfig { server: url, ..config.clone() };
+                        replicas.spawn(serve_replica(config, library.clone(), found_tx.clone()));
                     }
                 }
             }
@@ -143,16 +147,16 @@ pub async fn run(config: WorkerConfig) -> Result<(), WorkerError> {
     }
 }
 
-/// Serves one U0 replica (`config.server`) until the process is stopped, reconnecting with
-/// backoff; the replicas its registration names go to `found`.
+/// Serves one U0 replica (`config.server`) with the policies of `library` until the process is
+/// stopped, reconnecting with backoff; the replicas its registration names go to `found`.
 async fn serve_replica(
     config: WorkerConfig,
+    library: kestrel_learn::policy::PolicyLibrary,
     found: tokio::sync::mpsc::UnboundedSender<Found>,
 ) -> Result<(), WorkerError> {
+    // Each session screens on its own (a screener is used mutably).
     let mut screener = screener(&config)?;
     tracing::info!(screener = screener.name(), "on-board screener");
-    let library = kestrel_learn::policy::PolicyLibrary::load(&config.policies_dir);
-    tracing::info!(dir = %config.policies_dir.display(), learned = ?library.decentralised_algos(), "learned policies");
     let mut state = session::State::default();
     let mut backoff = config.initial_backoff;
     // Said once at the default log level, so a worker started before U0 does not look hung.

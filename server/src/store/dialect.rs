@@ -35,11 +35,9 @@ impl Dialect {
     /// from 1) and `?N` becomes `$N`. No statement of the store has a `?` or `{` inside a string
     /// literal, which this does not look into.
     fn translate(self, sql: &str) -> String {
-        let filled = sql
-            .replace("{now_ms}", self.now_ms())
-            .replace("{now_text}", self.now_text())
-            .replace("{skip_locked}", self.skip_locked())
-            .replace("{job_seq}", self.job_seq());
+        let filled = FRAGMENTS.iter().fold(sql.to_string(), |text, (template, sqlite, postgres)| {
+            text.replace(template, if self == Dialect::Sqlite { sqlite } else { postgres })
+        });
         if self == Dialect::Sqlite {
             return filled;
         }
@@ -72,35 +70,23 @@ impl Dialect {
         }
         out
     }
-
-    fn now_ms(self) -> &'static str {
-        match self {
-            Dialect::Sqlite => "CAST((julianday('now') - 2440587.5) * 86400000.0 AS INTEGER)",
-            Dialect::Postgres => "CAST(EXTRACT(EPOCH FROM clock_timestamp()) * 1000 AS BIGINT)",
-        }
-    }
-
-    fn now_text(self) -> &'static str {
-        match self {
-            Dialect::Sqlite => "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')",
-            Dialect::Postgres => "to_char(clock_timestamp() AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"')",
-        }
-    }
-
-    fn skip_locked(self) -> &'static str {
-        match self {
-            Dialect::Sqlite => "",
-            Dialect::Postgres => "FOR UPDATE SKIP LOCKED",
-        }
-    }
-
-    fn job_seq(self) -> &'static str {
-        match self {
-            Dialect::Sqlite => "rowid",
-            Dialect::Postgres => "seq",
-        }
-    }
 }
+
+/// Each template and what it becomes on SQLite and on PostgreSQL.
+const FRAGMENTS: [(&str, &str, &str); 4] = [
+    (
+        "{now_ms}",
+        "CAST((julianday('now') - 2440587.5) * 86400000.0 AS INTEGER)",
+        "CAST(EXTRACT(EPOCH FROM clock_timestamp()) * 1000 AS BIGINT)",
+    ),
+    (
+        "{now_text}",
+        "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')",
+        "to_char(clock_timestamp() AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"')",
+    ),
+    ("{skip_locked}", "", "FOR UPDATE SKIP LOCKED"),
+    ("{job_seq}", "rowid", "seq"),
+];
 
 #[cfg(test)]
 mod tests {
