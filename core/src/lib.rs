@@ -17,6 +17,8 @@
 //! - [`surrogate`]: the training-time screener, sampling the real detector's measured scores.
 //! - [`feedback`]: the closed loop at U0: weight updates and the fine-task priority queue.
 //! - [`allocation`]: the replaceable strategy that hands task points to idle UAVs.
+//! - [`plan`]: the ceiling (a lower bound on completion time) and the planner's routing: survey
+//!   paths, the fleet's routes (vrp-core) and insertion of view slots as suspects arrive.
 //! - [`action`], [`observation`], [`reward`]: the composite action, the local state's five groups,
 //!   and the reward (eq 20-23).
 //! - [`env`]: the multi-agent environment that ties them together.
@@ -43,6 +45,7 @@ pub mod kinematics;
 pub mod metrics;
 pub mod mission;
 pub mod observation;
+pub mod plan;
 pub mod policy;
 pub mod policy_name;
 pub mod preset;
