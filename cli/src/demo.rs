@@ -36,7 +36,7 @@ pub struct DemoArgs {
     /// Worker processes to spawn.
     #[arg(long, default_value_t = 3)]
     workers: u32,
-    /// greedy-fine, greedy-coop, greedy-u0, auction, an ablation (no-screening, no-feedback), or a shipped learned policy flown
+    /// greedy-fine, greedy-coop, greedy-u0, auction, planner, an ablation (no-screening, no-feedback), or a shipped learned policy flown
     /// by the workers from local observations (maddpg, iql).
     #[arg(long, default_value_t = PolicyName::default())]
     policy: PolicyName,

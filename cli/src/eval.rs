@@ -21,8 +21,8 @@ pub struct EvalArgs {
     #[arg(long)]
     mission: Option<PathBuf>,
     /// Policy: greedy-fine (the paper's), greedy-coop (decentralised offers), greedy-u0 (U0's
-    /// queue), auction (the SSI planner), no-screening or no-feedback (the ablations), or a learned
-    /// one: maddpg, iql or cddpg.
+    /// queue), auction (the SSI auction), planner (U0's planned routes), no-screening or
+    /// no-feedback (the ablations), or a learned one: maddpg, iql or cddpg.
     #[arg(long, default_value_t = PolicyName::default())]
     policy: PolicyName,
     /// With a learned policy: its file (default: the shipped policy for the scenario).
@@ -50,6 +50,20 @@ pub fn parse_preset(name: &str) -> Result<Preset> {
     Preset::from_name(name).with_context(|| {
         let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
         format!("unknown scenario preset '{name}'; choose one of {}", names.join(", "))
+    })
+}
+
+/// The scenario of `--scenario`, or the fixed mission of `--mission` when given.
+pub fn parse_scenario(preset: &str, mission: Option<&Path>) -> Result<Scenario> {
+    Ok(match mission {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read mission file {}", path.display()))?;
+            let spec =
+                MissionSpec::from_json(&text).with_context(|| format!("invalid mission file {}", path.display()))?;
+            Scenario::Fixed(Box::new(spec))
+        }
+        None => Scenario::Preset(parse_preset(preset)?),
     })
 }
 
@@ -89,16 +103,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let scenario = match &args.mission {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read mission file {}", path.display()))?;
-            let spec =
-                MissionSpec::from_json(&text).with_context(|| format!("invalid mission file {}", path.display()))?;
-            Scenario::Fixed(Box::new(spec))
-        }
-        None => Scenario::Preset(parse_preset(&args.scenario)?),
-    };
+    let scenario = parse_scenario(&args.scenario, args.mission.as_deref())?;
     let bar = output::progress_bar(u64::from(args.episodes), args.quiet);
     bar.set_style(
         ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} episodes{msg}, {elapsed} elapsed, eta {eta}")

@@ -288,7 +288,7 @@ pub enum MissionCommand {
         /// A mission spec JSON file instead of a preset.
         #[arg(long)]
         mission: Option<PathBuf>,
-        /// greedy-fine, greedy-coop, greedy-u0, auction, no-screening, no-feedback, or a learned policy the
+        /// greedy-fine, greedy-coop, greedy-u0, auction, planner, no-screening, no-feedback, or a learned policy the
         /// workers hold (maddpg, iql).
         #[arg(long, default_value_t = PolicyName::default())]
         policy: PolicyName,

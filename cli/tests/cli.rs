@@ -68,10 +68,9 @@ fn unknown_names_list_the_choices() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("small, medium, paper-default"));
     let out = kestrel().args(["eval", "--policy", "ppo"]).output().unwrap();
-    assert!(
-        String::from_utf8_lossy(&out.stderr)
-            .contains("greedy-fine, greedy-coop, greedy-u0, auction, no-screening, no-feedback, maddpg, iql, cddpg")
-    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains(
+        "greedy-fine, greedy-coop, greedy-u0, auction, planner, no-screening, no-feedback, maddpg, iql, cddpg"
+    ));
     let out =
         kestrel().args(["eval", "--policy", "maddpg", "--policy-file", "/nonexistent/p.safetensors"]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);

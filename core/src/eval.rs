@@ -32,6 +32,10 @@ pub enum Method {
     /// Greedy flight on the plan of a sequential single-item auction over view slots, re-run as
     /// suspects arrive ([`crate::auction`]): the strongest hand-written rival.
     Auction,
+    /// Greedy flight on U0's plan ([`crate::plan`]): survey routes for the whole fleet solved
+    /// before take-off, each survey its shortest tour of viewpoints, and view slots inserted as
+    /// suspects arrive where they add least with every deadline kept.
+    Planner,
     /// Ablation: no coarse screening; Greedy-Fine flight, every image uploaded at one resolution.
     NoScreening,
     /// Ablation: no closed-loop feedback; screening on board, but fine tasks wait unranked
@@ -41,11 +45,12 @@ pub enum Method {
 
 impl Method {
     /// Every rule-based method, in table order.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::GreedyFine,
         Method::GreedyCoop,
         Method::GreedyU0,
         Method::Auction,
+        Method::Planner,
         Method::NoScreening,
         Method::NoFeedback,
     ];
@@ -57,6 +62,7 @@ impl Method {
             Method::GreedyCoop => "greedy-coop",
             Method::GreedyU0 => "greedy-u0",
             Method::Auction => "auction",
+            Method::Planner => "planner",
             Method::NoScreening => "no-screening",
             Method::NoFeedback => "no-feedback",
         }
@@ -74,6 +80,7 @@ impl Method {
             Method::GreedyFine | Method::GreedyCoop => EnvOptions { service: FineService::Detector, ..method },
             Method::GreedyU0 => EnvOptions { service: FineService::U0Queue, ..method },
             Method::Auction => EnvOptions { service: FineService::Auction, ..method },
+            Method::Planner => EnvOptions { service: FineService::Planner, ..method },
             Method::NoScreening => EnvOptions { screening: false, ..method },
             Method::NoFeedback => EnvOptions { feedback: false, ..method },
         }
@@ -402,6 +409,57 @@ pub fn evaluate_policy(
         episodes: results,
     })
 }
+
+/// The planner and the clairvoyant reference over the same seeds: for each, the planner flies
+/// the mission on line, then the clairvoyant plan flies it again knowing at take-off every fine
+/// task the planner's run raised, false alarms included ([`Environment::with_foresight`]; its
+/// fine tasks have no deadline, the relaxation docs/model.md states). Returns (planner,
+/// clairvoyant); `progress` hears of each seed once, after both.
+pub fn evaluate_clairvoyant(
+    scenario: &Scenario,
+    episodes: u32,
+    seed: u64,
+    screener: Box<dyn Screener>,
+    mut progress: impl EvalProgress,
+) -> Result<(EvalReport, EvalReport), SpecError> {
+    let screener_name = screener.name().to_string();
+    let options = Method::Planner.options();
+    let mut policy = Method::Planner.policy();
+    let mut spare = Some(screener);
+    let (mut online, mut foresight, mut seeds) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..episodes {
+        let s = seed.wrapping_add(u64::from(k));
+        let spec = scenario.mission(s);
+        let Some(screener) = spare.take() else { unreachable!("the screener is returned after every episode") };
+        let mut env = Environment::with_parts(spec.clone(), options, screener, Box::new(NearestFirst))?;
+        let horizon = env.spec().horizon;
+        let m = run_episode_observed(&mut env, policy.as_mut(), s, |step| progress.step(k, step, horizon));
+        let known = env.fine_work();
+        let mut env =
+            Environment::with_parts(spec, options, env.into_screener(), Box::new(NearestFirst))?.with_foresight(known);
+        let c = run_episode_observed(&mut env, policy.as_mut(), s, |step| progress.step(k, step, horizon));
+        spare = Some(env.into_screener());
+        let go_on = progress.episode(k, &c);
+        seeds.push(s);
+        online.push(m);
+        foresight.push(c);
+        if !go_on {
+            break;
+        }
+    }
+    let report = |method: &str, episodes: Vec<EpisodeMetrics>| EvalReport {
+        scenario: scenario.name(),
+        method: method.to_string(),
+        screener: screener_name.clone(),
+        seeds: seeds.clone(),
+        summary: summarize(&episodes),
+        episodes,
+    };
+    Ok((report(Method::Planner.name(), online), report(CLAIRVOYANT, foresight)))
+}
+
+/// The name of the clairvoyant reference in tables and files.
+pub const CLAIRVOYANT: &str = "clairvoyant";
 
 /// Mean and 95% interval of every scalar metric over `episodes`.
 pub fn summarize(episodes: &[EpisodeMetrics]) -> Vec<MetricSummary> {

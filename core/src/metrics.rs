@@ -49,6 +49,11 @@ pub struct EpisodeMetrics {
     pub episode_return: f64,
     /// Steps run.
     pub steps: u32,
+    /// A lower bound on the completion time for any policy facing the fine tasks this episode
+    /// raised ([`crate::plan::bound`]): `completion_time` over it is how far the episode is from
+    /// the best mission that could have been flown.
+    #[serde(default)]
+    pub lower_bound: f64,
 }
 
 impl EpisodeMetrics {
@@ -79,6 +84,7 @@ impl EpisodeMetrics {
             ("separation_interventions".to_string(), f64::from(self.separation_interventions)),
             ("episode_return".to_string(), self.episode_return),
             ("steps".to_string(), f64::from(self.steps)),
+            ("lower_bound".to_string(), self.lower_bound),
         ]);
         v
     }

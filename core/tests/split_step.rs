@@ -2,7 +2,7 @@
 //! snapshots restored mid-episode, give exactly what the in-process `step` gives.
 
 use kestrel_core::env::{EnvSnapshot, StepError};
-use kestrel_core::eval::run_episode;
+use kestrel_core::eval::{Method, run_episode};
 use kestrel_core::policy::{GreedyFine, Policy};
 use kestrel_core::screening::Screener;
 use kestrel_core::surrogate::CalibratedSurrogate;
@@ -11,6 +11,16 @@ use kestrel_core::{Action, EnvOptions, Environment, Preset};
 /// Runs an episode the way a server and its workers do: actions from observations, then each
 /// frame screened by a separate screener seeded as the environment says.
 fn run_split(env: &mut Environment, seed: u64, snapshot_at: Option<u32>) -> kestrel_core::metrics::EpisodeMetrics {
+    run_split_with(env, EnvOptions::default(), seed, snapshot_at)
+}
+
+/// [`run_split`] for an environment built with `options` (a restored one is built alike).
+fn run_split_with(
+    env: &mut Environment,
+    options: EnvOptions,
+    seed: u64,
+    snapshot_at: Option<u32>,
+) -> kestrel_core::metrics::EpisodeMetrics {
     env.reset(seed);
     let mut policy = GreedyFine;
     let mut worker_screener = CalibratedSurrogate::embedded();
@@ -35,7 +45,7 @@ fn run_split(env: &mut Environment, seed: u64, snapshot_at: Option<u32>) -> kest
             let text = serde_json::to_string(&e.snapshot().unwrap()).unwrap();
             let snap: EnvSnapshot = serde_json::from_str(&text).unwrap();
             assert_eq!(snap.step(), e.steps());
-            owned = Some(Environment::restore(e.spec().clone(), EnvOptions::default(), snap).unwrap());
+            owned = Some(Environment::restore(e.spec().clone(), options, snap).unwrap());
         }
     }
     owned.as_ref().unwrap_or(env).metrics()
@@ -58,6 +68,22 @@ fn a_restored_snapshot_continues_exactly() {
     let whole = run_episode(&mut env, &mut GreedyFine, seed);
     for at in [1, 57, 150] {
         assert_eq!(run_split(&mut env, seed, Some(at)), whole, "restored after step {at}");
+    }
+}
+
+#[test]
+fn the_planner_flies_the_same_mission_split_and_restored() {
+    // U0 plans at take-off and re-plans as suspects arrive; a networked mission and a restarted
+    // U0 (its routes in the snapshot) must fly it exactly as in-process.
+    let options = Method::Planner.options();
+    for (preset, seed) in [(Preset::Small, 5), (Preset::Medium, 6)] {
+        let mut env = Environment::new(preset.generate(seed), options).unwrap();
+        let whole = run_episode(&mut env, &mut GreedyFine, seed);
+        assert!(whole.completed, "{preset:?} seed {seed}: {whole:?}");
+        assert_eq!(run_split_with(&mut env, options, seed, None), whole, "{preset:?} seed {seed}, split");
+        for at in [1, 40, 90] {
+            assert_eq!(run_split_with(&mut env, options, seed, Some(at)), whole, "{preset:?} restored after step {at}");
+        }
     }
 }
 

@@ -263,6 +263,7 @@ pub fn metrics(m: &EpisodeMetrics) -> v1::Metrics {
         episode_return: m.episode_return,
         steps: m.steps,
         fine_retakes: m.fine_retakes,
+        lower_bound: m.lower_bound,
     }
 }
 

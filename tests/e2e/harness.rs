@@ -421,16 +421,24 @@ pub async fn create_mission(
 /// What the same mission gives in-process, and how many detections it stores (one per element in
 /// each on-board screened image).
 pub fn in_process(preset: kestrel_core::Preset, seed: u64) -> (kestrel_core::metrics::EpisodeMetrics, u64) {
-    use kestrel_core::policy::{GreedyFine, Policy};
+    in_process_with(preset, seed, kestrel_core::eval::Method::GreedyFine)
+}
+
+/// [`in_process`] for the rule-based `method`.
+pub fn in_process_with(
+    preset: kestrel_core::Preset,
+    seed: u64,
+    method: kestrel_core::eval::Method,
+) -> (kestrel_core::metrics::EpisodeMetrics, u64) {
     use kestrel_core::screening::Screener;
     let mut screener = kestrel_core::surrogate::CalibratedSurrogate::embedded();
-    let options = kestrel_core::eval::Method::GreedyFine.options();
-    let mut env = kestrel_core::Environment::new(preset.generate(seed), options).expect("valid preset");
+    let mut env = kestrel_core::Environment::new(preset.generate(seed), method.options()).expect("valid preset");
+    let mut policy = method.policy();
     env.reset(seed);
     let mut actions = vec![kestrel_core::Action::default(); env.agents()];
     let mut detections = 0u64;
     while !env.done() {
-        GreedyFine.act(env.observations(), &mut actions);
+        policy.act(env.observations(), &mut actions);
         env.begin_step(&actions).expect("step");
         let mut screened = vec![Vec::new(); env.agents()];
         let frames: Vec<_> = env.frames().map(|(i, s, f)| (i, s, f.to_vec())).collect();

@@ -58,6 +58,26 @@ async fn a_rest_mission_completes_stores_its_data_and_equals_the_in_process_run(
 }
 
 #[tokio::test(flavor = "multi_thread")]
+async fn a_planner_mission_is_planned_at_u0_flown_by_workers_and_equals_the_in_process_run() {
+    // U0 solves the survey routes at take-off and re-plans as suspects arrive; the workers fly the
+    // greedy flight to whatever U0 assigns. Lockstep, the mission is the in-process one exactly.
+    let dir = temp_dir("planner");
+    let server = Server::start(&dir, 3000);
+    let _w1 = Worker::start(&server, 2, "w1");
+    let _w2 = Worker::start(&server, 2, "w2");
+    let rest = server.rest();
+    let body = serde_json::json!({ "preset": { "name": "small", "seed": 22 }, "lockstep": true, "policy": "planner" });
+    let m = create_mission(&rest, &body).await.unwrap();
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
+    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let (expected, expected_detections) = in_process_with(Preset::Small, 22, kestrel_core::eval::Method::Planner);
+    let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
+    assert_eq!(got, expected, "lockstep planner metrics must equal kestrel eval's");
+    assert!(expected.completed && expected.lower_bound > 0.0);
+    assert_eq!(stored_detections(server.db(), &m.id).await as u64, expected_detections);
+}
+
+#[tokio::test(flavor = "multi_thread")]
 async fn bad_requests_get_4xx_json_naming_the_field() {
     let dir = temp_dir("bad");
     let server = Server::start(&dir, 3000);

@@ -16,6 +16,8 @@ impl Environment {
     /// to the next auction (`Auction`). Without the loop it always waits in the queue.
     pub(super) fn closed_loop(&mut self, detector: usize, task: u32, element: u32, scores: &ClassScores) {
         let gi = self.offsets[task as usize] + element as usize;
+        // With foresight the fine tasks are known: screening only starts their deadlines.
+        let foreseen = self.reveal_known(detector, gi);
         let el = &mut self.elements[gi];
         if el.class == ElementClass::Uninspected || !screening::is_suspected(scores, el.class, &self.spec.screening) {
             return;
@@ -24,7 +26,7 @@ impl Environment {
         if self.options.feedback {
             el.weight = feedback::updated_weight(el.weight, screening::c_coarse(scores), true);
         }
-        if el.fine_task.is_some() {
+        if el.fine_task.is_some() || foreseen {
             return;
         }
         let id = self.fine.len() as u32;
@@ -39,21 +41,7 @@ impl Environment {
             fs.views_required
         };
         let slots = self.view_slots(task as usize, element as usize, views as usize);
-        self.fine.push(FineTask {
-            task,
-            element,
-            detector,
-            deadline: self.step + self.spec.fine.deadline,
-            offered_by: None,
-            solo_finish: None,
-            priority,
-            slots,
-            views: Vec::new(),
-            accepted: Vec::new(),
-            coop: Vec::new(),
-            status: FineStatus::Queued,
-            help_requested: false,
-        });
+        self.fine.push(FineTask::new(task, element, detector, self.step + self.spec.fine.deadline, priority, slots));
         let u = &self.uavs[detector];
         let active = !u.ledger.depleted();
         match self.service() {
@@ -65,7 +53,7 @@ impl Environment {
             // A grounded detector's suspect is adopted by the nearest active UAV (`serve_fine`).
             FineService::Detector if active => self.uavs[detector].own.push(id),
             FineService::Detector => {}
-            FineService::Auction => self.replan = true,
+            FineService::Auction | FineService::Planner => self.replan = true,
         }
     }
 
@@ -154,7 +142,7 @@ impl Environment {
     }
 
     /// Whether UAV i can take fine work now: active and not on a fine task.
-    fn free_for_fine(&self, i: usize) -> bool {
+    pub(super) fn free_for_fine(&self, i: usize) -> bool {
         let u = &self.uavs[i];
         !u.ledger.depleted() && !matches!(u.assignment, Assignment::Fine { .. })
     }
@@ -180,6 +168,7 @@ impl Environment {
                     }
                 }
             }
+            FineService::Planner => self.serve_planned(),
             FineService::Auction => {
                 if self.replan {
                     self.run_auction();
@@ -281,7 +270,7 @@ impl Environment {
     /// active UAV bids from where it will be free (its position, or the end of the slot it flies
     /// to now), at its speed limit, holding still `hover_steps` per shot; a slot must be shot before its task's
     /// deadline. Each UAV's plan is replaced by what it wins.
-    fn run_auction(&mut self) {
+    pub(super) fn run_auction(&mut self) {
         self.replan = false;
         let dt = self.spec.time_step;
         let shot = dt * f64::from(self.spec.fine.hover_steps.max(1));
@@ -374,7 +363,10 @@ impl Environment {
         let q_final = imaging::q_final(f.coop.iter().filter(|(_, b)| *b > 0.0).map(|(_, b)| *b));
         self.elements[gi].delivered_quality = q_final;
         let separated = f.views.iter().all(|v| v.dot(&view.dir).clamp(-1.0, 1.0).acos() >= min_angle - 1e-9);
-        let accepted = q >= self.spec.fine.quality_threshold && separated;
+        // The planner keeps only views shot from their slots, so the slots still open stay as
+        // far from the accepted ones as they were laid out.
+        let planned = service != FineService::Planner || view.on_viewpoint;
+        let accepted = q >= self.spec.fine.quality_threshold && separated && planned;
         let slot = &mut f.slots[view.slot];
         if !accepted {
             // "Adjusts its position and repeats imaging": a view short from where it was planned
@@ -382,6 +374,16 @@ impl Environment {
             // only wasted.
             if view.on_viewpoint {
                 slot.attempts += 1;
+            }
+            // The planner times the retake with the rest of the fleet's uploads, so UAVs that
+            // crowded the uplink together do not all retake together.
+            if service == FineService::Planner {
+                slot.holder = None;
+                self.release_from_fine(i);
+                self.replan = true;
+                if !separated {
+                    self.relay_slots(view.task);
+                }
             }
             return;
         }
@@ -475,7 +477,7 @@ impl Environment {
             // Its fine work goes back: to U0's queue (`U0Queue`), to the nearest active UAV
             // (`Detector`, in `serve_fine`), or to the next auction.
             let own = std::mem::take(&mut self.uavs[i].own);
-            self.replan |= !self.uavs[i].plan.is_empty() || held.is_some();
+            self.replan |= !self.uavs[i].plan.is_empty() || !self.uavs[i].route.is_empty() || held.is_some();
             self.uavs[i].plan.clear();
             let queued = self.service() == FineService::U0Queue;
             for task in held.into_iter().chain(own) {
@@ -503,6 +505,10 @@ impl Environment {
     /// suspected regions first), else a survey chosen by the allocation strategy.
     /// Without the closed loop, fine tasks wait until no survey is open.
     pub(super) fn allocate_idle(&mut self) {
+        if self.service() == FineService::Planner {
+            self.allocate_planned();
+            return;
+        }
         for i in 0..self.uavs.len() {
             if self.uavs[i].assignment != Assignment::Idle || self.uavs[i].ledger.depleted() {
                 continue;
@@ -512,18 +518,23 @@ impl Environment {
                 self.assign_fine(i, id);
                 continue;
             }
-            let p = self.uavs[i].position;
-            let mut open = self
-                .surveys
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| !s.done && s.holder.is_none())
-                .map(|(j, _)| (j, self.grids[j].center));
-            if let Some(j) = self.allocator.next_coarse(&p, &mut open) {
+            if let Some(j) = self.next_survey(i) {
                 self.surveys[j].holder = Some(i);
                 self.uavs[i].assignment = Assignment::Coarse(j);
             }
         }
+    }
+
+    /// The survey nobody holds that the allocation strategy gives UAV i next, if any is open.
+    pub(super) fn next_survey(&self, i: usize) -> Option<usize> {
+        let p = self.uavs[i].position;
+        let mut open = self
+            .surveys
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| !s.done && s.holder.is_none())
+            .map(|(j, _)| (j, self.grids[j].center));
+        self.allocator.next_coarse(&p, &mut open)
     }
 
     pub(super) fn check_completion(&mut self) {

@@ -47,6 +47,7 @@ mod capture;
 mod cooperation;
 mod fine;
 mod observe;
+mod planner;
 mod report;
 mod snapshot;
 mod state;
@@ -55,7 +56,7 @@ mod survey;
 pub use report::{ElementReport, FineTaskReport, UavReport};
 pub use snapshot::{EnvSnapshot, RestoreError};
 pub use state::{AcceptedView, FineStatus};
-use state::{Assignment, CoarseSurvey, ElementState, Exposure, FineTask, PendingView, UavState, ViewSlot};
+use state::{Assignment, CoarseSurvey, ElementState, Exposure, FineTask, PendingView, Stop, UavState, ViewSlot};
 
 /// Coarse viewpoints per task point: directions spread over the sphere (Fibonacci lattice).
 const COARSE_VIEWPOINTS: usize = 14;
@@ -163,6 +164,10 @@ pub enum FineService {
     /// A sequential single-item auction over view slots ([`crate::auction`]), re-run whenever
     /// the set of open slots changes: each UAV serves the slots it won, in its plan's order.
     Auction,
+    /// U0 plans every UAV's route ([`crate::plan`]): the surveys before take-off, for the fleet to
+    /// finish soonest, each laid out as its shortest tour of viewpoints; view slots inserted as
+    /// suspects arrive, where they add least with every deadline kept.
+    Planner,
 }
 
 /// What one step returned.
@@ -211,8 +216,15 @@ pub struct Environment {
     uploaders_last_step: usize,
     shots: u32,
     interventions: u32,
-    /// The open view slots changed since the auction last ran ([`FineService::Auction`]).
+    /// The open view slots changed since the auction last ran ([`FineService::Auction`]), or
+    /// since the planner last re-planned ([`FineService::Planner`]).
     replan: bool,
+    /// What each task point's survey costs the planner (empty unless [`FineService::Planner`]).
+    survey_costs: Vec<planner::SurveyCost>,
+    /// The fine tasks known at take-off ([`Environment::with_foresight`]).
+    foresight: Option<Vec<crate::plan::FineWork>>,
+    /// Set while the constructor resets: the first real reset plans the take-off.
+    constructing: bool,
     // Reused buffers.
     observations: Vec<LocalObservation>,
     rewards: Vec<f64>,
@@ -307,6 +319,9 @@ impl Environment {
             shots: 0,
             interventions: 0,
             replan: false,
+            survey_costs: Vec::new(),
+            foresight: None,
+            constructing: true,
             observations: vec![LocalObservation::default(); n],
             rewards: vec![0.0; n],
             current: Vec::with_capacity(n),
@@ -327,6 +342,7 @@ impl Environment {
         };
         env.build_static();
         env.reset(0);
+        env.constructing = false;
         Ok(env)
     }
 
@@ -409,6 +425,7 @@ impl Environment {
                 own: Vec::new(),
                 plan: Vec::new(),
                 exposure: None,
+                route: Vec::new(),
             })
             .collect();
         self.step = 0;
@@ -420,6 +437,10 @@ impl Environment {
         self.interventions = 0;
         self.replan = false;
         self.rewards.iter_mut().for_each(|r| *r = 0.0);
+        if self.service() == FineService::Planner && !self.constructing {
+            self.plan_take_off();
+            self.serve_planned();
+        }
         self.allocate_idle();
         self.check_completion();
         self.refresh_targets();

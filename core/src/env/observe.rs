@@ -27,7 +27,12 @@ impl Environment {
                 Assignment::Coarse(j) => {
                     let s = &self.surveys[j];
                     let p = self.uavs[i].position;
-                    let mut best: Option<(u32, f64, usize)> = None;
+                    // The planner's route names the viewpoint; otherwise the most new elements.
+                    let planned = match self.uavs[i].route.first() {
+                        Some(&Stop::Viewpoint { task, viewpoint }) if task as usize == j => Some(viewpoint as usize),
+                        _ => None,
+                    };
+                    let mut best: Option<(u32, f64, usize)> = planned.map(|k| (u32::MAX, 0.0, k));
                     for k in 0..s.viewpoints.len() {
                         if s.used[k] {
                             continue;

@@ -108,6 +108,20 @@ impl Environment {
         })
     }
 
+    /// The fine work this episode has raised so far: each fine task's element and views.
+    pub fn fine_work(&self) -> Vec<crate::plan::FineWork> {
+        self.fine
+            .iter()
+            .map(|f| crate::plan::FineWork { task: f.task, element: f.element, views: f.slots.len() as u32 })
+            .collect()
+    }
+
+    /// A lower bound on this mission's completion time for any policy facing the fine tasks this
+    /// episode raised ([`crate::plan::bound`]).
+    pub fn lower_bound(&self) -> crate::plan::LowerBound {
+        crate::plan::lower_bound(&self.spec, &self.fine_work())
+    }
+
     /// The metrics of the episode so far (final once [`Environment::done`]).
     pub fn metrics(&self) -> EpisodeMetrics {
         let n = self.uavs.len() as f64;
@@ -177,6 +191,7 @@ impl Environment {
             separation_interventions: self.interventions,
             episode_return: self.uavs.iter().map(|u| u.reward_sum).sum::<f64>() / n,
             steps: self.step,
+            lower_bound: self.lower_bound().time(&self.spec),
         }
     }
 }

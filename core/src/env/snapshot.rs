@@ -84,7 +84,10 @@ impl Environment {
         if !fits {
             return Err(RestoreError::Mismatch);
         }
+        // The snapshot holds the routes the planner made; planning again would only be overwritten.
+        env.constructing = true;
         env.reset(snapshot.seed);
+        env.constructing = false;
         for (mine, theirs) in env.surveys.iter_mut().zip(snapshot.surveys) {
             mine.used = theirs.used;
             mine.uncaptured = theirs.uncaptured;

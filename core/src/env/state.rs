@@ -65,6 +65,30 @@ pub(super) struct UavState {
     /// A fine image being exposed: the UAV holds still until it is taken.
     #[serde(default)]
     pub(super) exposure: Option<Exposure>,
+    /// What it does next, in order ([`super::FineService::Planner`]).
+    #[serde(default)]
+    pub(super) route: Vec<Stop>,
+}
+
+/// One stop of a UAV's route under the planner.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub(super) enum Stop {
+    /// Survey task point j; laid out as viewpoints ([`Stop::Viewpoint`]) when the UAV begins it.
+    Survey(u32),
+    /// Shoot from coarse viewpoint `viewpoint` of task point `task`.
+    Viewpoint {
+        /// Task point index.
+        task: u32,
+        /// Its viewpoint.
+        viewpoint: u32,
+    },
+    /// Fly view slot `slot` of fine task `task`.
+    View {
+        /// Fine task id.
+        task: u32,
+        /// Its view slot.
+        slot: u32,
+    },
 }
 
 /// A fine image in the making: shot on the viewpoint, taken after the UAV has held still for
@@ -174,6 +198,7 @@ pub(super) struct ViewSlot {
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
+/// One fine task: a suspect's view slots, who works on it, and what U0 has of it.
 pub(super) struct FineTask {
     /// Task point index.
     pub(super) task: u32,
@@ -207,6 +232,34 @@ pub(super) struct FineTask {
     pub(super) status: FineStatus,
     /// Offered to neighbours in range (a_coop = 1).
     pub(super) help_requested: bool,
+}
+
+impl FineTask {
+    /// A new task for element `element` of task point `task`, queued, with nothing done yet.
+    pub(super) fn new(
+        task: u32,
+        element: u32,
+        detector: usize,
+        deadline: u32,
+        priority: f64,
+        slots: Vec<ViewSlot>,
+    ) -> Self {
+        FineTask {
+            task,
+            element,
+            detector,
+            deadline,
+            offered_by: None,
+            solo_finish: None,
+            priority,
+            slots,
+            views: Vec::new(),
+            accepted: Vec::new(),
+            coop: Vec::new(),
+            status: FineStatus::Queued,
+            help_requested: false,
+        }
+    }
 }
 
 /// A fine view U0 accepted: who shot it, when, how well, and from where.

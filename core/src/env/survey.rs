@@ -36,6 +36,9 @@ impl Environment {
                 mean_weight: 0.0,
             });
         }
+        if self.options.service == FineService::Planner {
+            self.cost_surveys();
+        }
     }
 
     /// Survey viewpoints of task point `j`, with their aim points and what each would capture.
