@@ -1,5 +1,6 @@
 //! The `kestrel` command line: parses arguments and calls the library crates, nothing more.
 
+mod bound;
 mod config_file;
 mod demo;
 mod errors;
@@ -65,6 +66,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Evaluate every method and ablation on held-out seeds at each scale: figures 4-10, CSV, summary.
     Report(report::ReportArgs),
+    /// How good any fleet could be: the lower bound, the clairvoyant plan and the planner, per seed.
+    Bound(bound::BoundArgs),
     /// Train a learner (MADDPG-Fine) in-process; resumes from the run folder's checkpoint.
     Train(train::TrainArgs),
     /// Write a YOLO-format data set of rendered defect images.
@@ -156,6 +159,7 @@ async fn run(command: Command) -> Result<()> {
         Command::Screener { command } => tokio::task::block_in_place(|| screener::screener(command)),
         Command::Eval(args) => tokio::task::block_in_place(|| eval::run(args)),
         Command::Report(args) => tokio::task::block_in_place(|| report::run(args)),
+        Command::Bound(args) => tokio::task::block_in_place(|| bound::run(args)),
         Command::Train(args) => tokio::task::block_in_place(|| train::run(args)),
         Command::Scenario { preset, seed, sites, origin, out } => {
             let preset = eval::parse_preset(&preset)?;

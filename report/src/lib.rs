@@ -105,20 +105,23 @@ impl ReportConfig {
     }
 }
 
-/// A row of the report: a rule-based method or a learned one.
+/// A row of the report: a rule-based method, a learned one, or the clairvoyant reference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Row {
-    /// Greedy-Fine, Greedy-U0, the auction planner or an ablation.
+    /// Greedy-Fine, Greedy-U0, the auction, the planner or an ablation.
     Rule(Method),
     /// MADDPG-Fine, IQL or Centralized-DDPG.
     Learned(Algo),
+    /// The planner knowing every fine task at take-off ([`eval::evaluate_clairvoyant`]): a
+    /// reference no method can fly, not a method.
+    Clairvoyant,
 }
 
 impl Row {
-    /// The report's rows in order: the four methods of figures 7-10, the three rule-based rivals
-    /// the paper lacks (decentralised cooperation, U0's queue and the auction planner), then the
-    /// two ablations.
-    pub const ALL: [Row; 9] = [
+    /// The report's rows in order: the four methods of figures 7-10, the four rule-based rivals
+    /// the paper lacks (decentralised cooperation, U0's queue, the auction and the planner), the
+    /// clairvoyant reference, then the two ablations.
+    pub const ALL: [Row; 11] = [
         Row::Learned(Algo::Maddpg),
         Row::Rule(Method::GreedyFine),
         Row::Learned(Algo::Iql),
@@ -126,6 +129,8 @@ impl Row {
         Row::Rule(Method::GreedyCoop),
         Row::Rule(Method::GreedyU0),
         Row::Rule(Method::Auction),
+        Row::Rule(Method::Planner),
+        Row::Clairvoyant,
         Row::Rule(Method::NoScreening),
         Row::Rule(Method::NoFeedback),
     ];
@@ -135,6 +140,7 @@ impl Row {
         match self {
             Row::Rule(m) => m.name(),
             Row::Learned(a) => a.name(),
+            Row::Clairvoyant => eval::CLAIRVOYANT,
         }
     }
 
@@ -148,6 +154,8 @@ impl Row {
             Row::Rule(Method::GreedyCoop) => "Greedy-Coop",
             Row::Rule(Method::GreedyU0) => "Greedy-U0",
             Row::Rule(Method::Auction) => "SSI auction",
+            Row::Rule(Method::Planner) => "Planner",
+            Row::Clairvoyant => "Clairvoyant plan",
             Row::Rule(Method::NoScreening) => "no screening",
             Row::Rule(Method::NoFeedback) => "no feedback",
         }
@@ -165,6 +173,14 @@ impl Row {
             Row::Rule(Method::GreedyCoop) => "Greedy-Fine that offers views to nearer idle UAVs",
             Row::Rule(Method::GreedyU0) => "greedy flight on U0's priority queue",
             Row::Rule(Method::Auction) => "greedy flight on a sequential single-item auction over view slots",
+            Row::Rule(Method::Planner) => {
+                "greedy flight on U0's routes: surveys planned for the fleet before take-off, each its shortest \
+                 tour of viewpoints, view slots inserted as suspects arrive"
+            }
+            Row::Clairvoyant => {
+                "a reference, not a method: the planner knowing at take-off every fine task its own run met, \
+                 deadlines relaxed"
+            }
             Row::Rule(Method::NoScreening) => "ablation: no on-board screening, every image uploaded at one resolution",
             Row::Rule(Method::NoFeedback) => "ablation: no closed loop, fine tasks wait for the survey",
         }
@@ -227,6 +243,8 @@ pub fn build(
     for &preset in &config.scenarios {
         let scenario = Scenario::Preset(preset);
         curves.extend(Algo::ALL.iter().filter_map(|&algo| sources::curve(&config.policies, algo, preset.name())));
+        // The clairvoyant plan flies each seed after the planner, which finds its fine tasks.
+        let mut foreseen: Option<EvalReport> = None;
         for contender in Row::ALL {
             let mut cell = Cell {
                 scenario: preset.name().to_string(),
@@ -252,6 +270,15 @@ pub fn build(
                 go_on
             };
             let result = match contender {
+                Row::Clairvoyant => foreseen.take().map(Ok),
+                Row::Rule(Method::Planner) => {
+                    let s = screener().map_err(ReportError::Screener)?;
+                    let both = eval::evaluate_clairvoyant(&scenario, config.episodes, config.seed, s, &mut on_episode);
+                    Some(both.map(|(planner, clairvoyant)| {
+                        foreseen = Some(clairvoyant);
+                        planner
+                    }))
+                }
                 Row::Rule(method) => {
                     let s = screener().map_err(ReportError::Screener)?;
                     Some(eval::evaluate(&scenario, method, config.episodes, config.seed, s, &mut on_episode))
@@ -333,8 +360,8 @@ pub const CURVES: [(&str, &str, &str); 3] = [
 ];
 
 impl Report {
-    /// Writes `report.json`, `summary.csv`, `episodes.csv`, `curves.csv`, `summary.md` and the
-    /// figures into `dir`; returns the files written.
+    /// Writes `report.json`, `summary.csv`, `episodes.csv`, `curves.csv`, `summary.md`,
+    /// `ceiling.csv` and the figures into `dir`; returns the files written.
     pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         let io = |path: &Path, e: &dyn std::fmt::Display| ReportError::Write {
             path: path.to_path_buf(),
@@ -354,6 +381,7 @@ impl Report {
         put("episodes.csv", table::episodes_csv(self).into_bytes())?;
         put("curves.csv", table::curves_csv(self).into_bytes())?;
         put("summary.md", table::markdown(self).into_bytes())?;
+        put("ceiling.csv", table::ceiling_csv(self).into_bytes())?;
         let maddpg: Vec<Curve> = self.curves.iter().filter(|c| c.algo == Algo::Maddpg.name()).cloned().collect();
         for (file, metric, label) in CURVES {
             let path = dir.join(file);

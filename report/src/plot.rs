@@ -24,7 +24,7 @@ const SIZE: (u32, u32) = (1500, 540);
 static FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
 /// One colour per row of [`Row::ALL`], and per scale in the curve figures.
-const COLOURS: [RGBColor; 9] = [
+const COLOURS: [RGBColor; 11] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -34,6 +34,8 @@ const COLOURS: [RGBColor; 9] = [
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(0, 0, 0),
 ];
 
 fn register_font() {
@@ -294,6 +296,8 @@ pub(crate) fn short(c: Row) -> &'static str {
         "Greedy-U0" => "G-U0",
         "Greedy-Coop" => "G-Coop",
         "SSI auction" => "SSI",
+        "Planner" => "Plan",
+        "Clairvoyant plan" => "Clairv",
         "no screening" => "no-scr",
         "no feedback" => "no-fb",
         other => other,

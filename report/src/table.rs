@@ -78,6 +78,78 @@ pub fn curves_csv(report: &Report) -> String {
     csv(&header, rows)
 }
 
+/// Per held-out episode of `cell`, its completion time over its own lower bound
+/// (`lower_bound`, for the fine tasks it met).
+fn to_bound(cell: &Cell) -> Vec<f64> {
+    cell.eval
+        .iter()
+        .flat_map(|e| &e.episodes)
+        .filter(|m| m.lower_bound > 0.0)
+        .map(|m| m.completion_time / m.lower_bound)
+        .collect()
+}
+
+/// Per held-out seed, `cell`'s completion time over the clairvoyant plan's on the same seed.
+fn to_clairvoyant(cell: &Cell, clairvoyant: Option<&Cell>) -> Vec<f64> {
+    let (Some(eval), Some(cv)) = (&cell.eval, clairvoyant.and_then(|c| c.eval.as_ref())) else { return Vec::new() };
+    eval.seeds
+        .iter()
+        .zip(&eval.episodes)
+        .filter_map(|(seed, m)| {
+            let k = cv.seeds.iter().position(|s| s == seed)?;
+            let c = cv.episodes[k].completion_time;
+            (c > 0.0).then(|| m.completion_time / c)
+        })
+        .collect()
+}
+
+/// Mean and 95% half-width of some ratios.
+fn ratio(values: &[f64]) -> Option<(f64, f64)> {
+    kestrel_core::stats::summarize(values).map(|s| (s.mean, s.ci95))
+}
+
+/// `ceiling.csv`: per scenario and method, completion time as a ratio to the lower bound and to
+/// the clairvoyant plan (mean over the held-out seeds and the 95% half-width).
+pub fn ceiling_csv(report: &Report) -> String {
+    let header = ["scenario", "method", "to_bound_mean", "to_bound_ci95", "to_clairvoyant_mean", "to_clairvoyant_ci95"];
+    let rows = report.cells.iter().filter(|c| c.eval.is_some()).map(|cell| {
+        let cv =
+            report.cells.iter().find(|c| c.scenario == cell.scenario && c.method == kestrel_core::eval::CLAIRVOYANT);
+        let f =
+            |x: Option<(f64, f64)>| x.map_or((String::new(), String::new()), |(m, c)| (m.to_string(), c.to_string()));
+        let (bm, bc) = f(ratio(&to_bound(cell)));
+        let (cm, cc) = f(ratio(&to_clairvoyant(cell, cv)));
+        vec![cell.scenario.clone(), cell.method.clone(), bm, bc, cm, cc]
+    });
+    csv(&header, rows)
+}
+
+/// Each scenario's methods against the ceiling: completion time over the lower bound and over
+/// the clairvoyant plan.
+fn ceiling_markdown(report: &Report, scenario: &str) -> String {
+    let cells: Vec<&Cell> = report.cells.iter().filter(|c| c.scenario == scenario && c.eval.is_some()).collect();
+    let cv = cells.iter().copied().find(|c| c.method == kestrel_core::eval::CLAIRVOYANT);
+    let mut out = String::from(
+        "| method | completion time / lower bound | completion time / clairvoyant plan |\n|---|---|---|\n",
+    );
+    for cell in &cells {
+        let r = |x: Option<(f64, f64)>| x.map_or_else(|| "—".to_string(), |(m, c)| format!("{m:.2} ± {c:.2}"));
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} |",
+            cell.label,
+            r(ratio(&to_bound(cell))),
+            r(ratio(&to_clairvoyant(cell, cv)))
+        );
+    }
+    out.push_str(
+        "\nThe lower bound holds for every policy that meets the fine tasks the episode met (docs/model.md, \
+         \"The ceiling\"); the clairvoyant plan is the planner knowing them all at take-off, with their deadlines \
+         relaxed. A mission not completed counts the horizon.\n\n",
+    );
+    out
+}
+
 /// `mean ± ci95` with a precision that suits the magnitude.
 fn pm(stat: Option<(f64, f64)>) -> String {
     match stat {
@@ -143,7 +215,7 @@ fn versus(cells: &[&Cell]) -> Option<String> {
     out.push_str(" |\n|---|");
     out.push_str(&"---|".repeat(COMPARISONS.len()));
     out.push('\n');
-    for rival in ["greedy-fine", "iql", "cddpg", "greedy-u0", "auction"] {
+    for rival in ["greedy-fine", "iql", "cddpg", "greedy-u0", "auction", "planner"] {
         let Some(other) = cells.iter().find(|c| c.method == rival && c.eval.is_some()) else { continue };
         let verdicts: Vec<String> = COMPARISONS
             .iter()
@@ -244,6 +316,8 @@ pub fn markdown(report: &Report) -> String {
             );
         }
         out.push('\n');
+        let _ = writeln!(out, "### {scenario}: against the ceiling\n");
+        out.push_str(&ceiling_markdown(report, scenario));
         if let Some(line) = headline(&cells) {
             let _ = writeln!(out, "{line}\n");
         }
@@ -311,6 +385,10 @@ fn figures_and_words(report: &Report) -> String {
          - **bandwidth**: data sent over the uplink, in uplink units (the uplink carries 100 a step; a fine image is 25).\n\
          - **movement**: distance flown per UAV, in metres.\n\
          - **image quality**: mean Q_final of the defects' fine images, 0 to 1.\n\
+         - **planned surveys**: only the planner and the clairvoyant plan fly survey routes planned before take-off \
+         and each survey's shortest tour of viewpoints; every other row surveys nearest first, as the environment \
+         assigns.\n\
+         - **lower bound**: no policy facing an episode's fine tasks completes it sooner (docs/model.md, \"The ceiling\").\n\
          - **95% interval**: mean ± t_{0.975, n-1} · s / √n over the held-out episodes.\n\n",
     );
     out

@@ -46,9 +46,20 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
     let evaluated: Vec<&str> = report.cells.iter().filter(|c| c.eval.is_some()).map(|c| c.method.as_str()).collect();
     assert_eq!(
         evaluated,
-        ["maddpg", "greedy-fine", "greedy-coop", "greedy-u0", "auction", "no-screening", "no-feedback"]
+        [
+            "maddpg",
+            "greedy-fine",
+            "greedy-coop",
+            "greedy-u0",
+            "auction",
+            "planner",
+            "clairvoyant",
+            "no-screening",
+            "no-feedback"
+        ]
     );
-    assert_eq!(seen, 7 * 3, "progress after every episode");
+    // The clairvoyant plan flies each seed right after the planner, which reports both at once.
+    assert_eq!(seen, 8 * 3, "progress after every episode");
     for cell in report.cells.iter().filter(|c| c.eval.is_none()) {
         let why = cell.missing.as_deref().unwrap();
         assert!(why.contains("kestrel train --algo") && why.contains(&cell.method), "{why}");
@@ -62,8 +73,8 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
     let files = report.write(&out).unwrap();
     assert_eq!(
         files.len(),
-        5 + 2 * (7 + 4),
-        "report.json, 3 CSV, summary.md, figures 4-10 and 7-10 over training, each PNG and SVG"
+        6 + 2 * (7 + 4),
+        "report.json, 4 CSV, summary.md, figures 4-10 and 7-10 over training, each PNG and SVG"
     );
     for file in &files {
         let bytes = std::fs::read(file).unwrap();
@@ -81,12 +92,15 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
     let svg = std::fs::read_to_string(out.join("fig7_completion_time_training.svg")).unwrap();
     assert!(svg.contains("Greedy-Fine (held-out mean)") && svg.contains("MADDPG-Fine (training)"), "{svg}");
     let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-    assert_eq!(episodes.lines().count(), 1 + 7 * 3);
+    assert_eq!(episodes.lines().count(), 1 + 9 * 3);
+    let ceiling = std::fs::read_to_string(out.join("ceiling.csv")).unwrap();
+    assert_eq!(ceiling.lines().count(), 1 + 9, "a ratio to the bound and to the clairvoyant plan per method");
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     for c in Row::ALL {
         assert!(md.contains(c.label()), "summary names {}", c.label());
     }
     assert!(md.contains("MADDPG-Fine's completion time is"), "{md}");
+    assert!(md.contains("against the ceiling") && md.contains("completion time / lower bound"), "{md}");
     for file in files.iter().filter(|f| f.extension().is_some_and(|e| e == "png")) {
         let name = file.file_name().unwrap().to_string_lossy();
         assert!(md.contains(&format!("`{name}`")), "summary.md lists {name}");
@@ -96,6 +110,40 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
     assert!(versus.is_some(), "a verdict per metric against Greedy-Fine: {md}");
     let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
     assert_eq!(curves.lines().count(), 1 + 2);
+}
+
+#[test]
+fn every_method_shipped_ends_at_or_above_the_lower_bound_and_the_clairvoyant_plan_too() {
+    // The test set: three seeds of the small and medium scales, every row of the report with the
+    // shipped policies (the learners among them).
+    let config = ReportConfig {
+        scenarios: vec![Preset::Small, Preset::Medium],
+        episodes: 3,
+        seed: 1000,
+        ..ReportConfig::paper()
+    };
+    let report = kestrel_report::build(&config, &mut surrogate, &mut |_, _, _| true).unwrap();
+    let flown: Vec<&str> = report.cells.iter().filter(|c| c.eval.is_some()).map(|c| c.method.as_str()).collect();
+    assert_eq!(flown.len(), 2 * Row::ALL.len(), "every row flew: {flown:?}");
+    for cell in report.cells.iter().filter_map(|c| c.eval.as_ref().map(|e| (c, e))) {
+        let (cell, eval) = cell;
+        let cv = report.cells.iter().find(|c| c.scenario == cell.scenario && c.method == "clairvoyant").unwrap();
+        for (k, (seed, m)) in eval.seeds.iter().zip(&eval.episodes).enumerate() {
+            assert!(m.lower_bound > 0.0, "{} {} seed {seed}: no bound", cell.scenario, cell.method);
+            assert!(
+                m.lower_bound <= m.completion_time,
+                "{} {} seed {seed}: bound {} above completion time {}",
+                cell.scenario,
+                cell.method,
+                m.lower_bound,
+                m.completion_time
+            );
+            // The clairvoyant plan met the planner's fine tasks: their bound lies below its time.
+            let planner = report.cells.iter().find(|c| c.scenario == cell.scenario && c.method == "planner").unwrap();
+            let bound = planner.eval.as_ref().unwrap().episodes[k].lower_bound;
+            assert!(bound <= cv.eval.as_ref().unwrap().episodes[k].completion_time, "{} seed {seed}", cell.scenario);
+        }
+    }
 }
 
 #[test]

@@ -120,7 +120,8 @@ async fn a_report_job_runs_on_a_worker_and_writes_the_figures() {
     assert!(maddpg["stats"]["completion_time"]["mean"].is_number(), "{maddpg}");
     let iql = cells.iter().find(|c| c["method"] == "iql").unwrap();
     assert!(iql["missing"].as_str().unwrap().contains("kestrel train --algo iql"), "{iql}");
-    // Progress was streamed: one row per episode of the seven methods that ran.
+    // Progress was streamed: one row per episode of the eight evaluations that ran (the planner's
+    // reports its clairvoyant plan with it).
     let page = rest.get_json(&format!("/jobs/{id}/metrics")).await.unwrap();
-    assert_eq!(page["metrics"].as_array().unwrap().len(), 7 * 2);
+    assert_eq!(page["metrics"].as_array().unwrap().len(), 8 * 2);
 }
