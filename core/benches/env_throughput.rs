@@ -1,6 +1,7 @@
 //! Environment throughput: agent-steps per second on `paper-default`, one thread: in the
 //! learners' environment (the decentralised service) with Greedy-Coop offering and taking views,
-//! and with the auction planner re-planning as suspects arrive.
+//! with the auction re-planning as suspects arrive, and with the planner (its take-off plan
+//! included: every iteration is a whole episode from reset).
 //! `cargo bench -p kestrel-core --bench env_throughput`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -13,6 +14,7 @@ fn paper_default_episode(c: &mut Criterion) {
     for (name, options, method) in [
         ("paper_default_greedy_coop_episode", EnvOptions::default(), Method::GreedyCoop),
         ("paper_default_auction_episode", Method::Auction.options(), Method::Auction),
+        ("paper_default_planner_episode", Method::Planner.options(), Method::Planner),
     ] {
         let mut env = Environment::new(Preset::PaperDefault.generate(seed), options).expect("valid preset");
         let mut policy = method.policy();
