@@ -319,14 +319,18 @@ struct Bars<'a> {
 impl Figure for Bars<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let (report, metric, label) = (self.report, self.metric, self.label);
-        let (title, body) = root.split_vertically(64);
+        let (title, body) = root.split_vertically(80);
         title.draw(&Text::new(label.to_string(), (16, 8), ("sans-serif", 24).into_font())).map_err(text)?;
+        // The abbreviations on two lines: eleven rows do not fit on one.
+        let names: Vec<String> = Row::ALL.iter().map(|&c| format!("{} = {}", short(c), c.label())).collect();
+        let half = names.len().div_ceil(2);
         let legend = format!(
             "bars: mean over {} held-out episodes, whiskers: 95% interval. {}",
             report.config.episodes,
-            Row::ALL.iter().map(|&c| format!("{} = {}", short(c), c.label())).collect::<Vec<_>>().join(", ")
+            names[..half].join(", ")
         );
         title.draw(&Text::new(legend, (16, 40), ("sans-serif", 13).into_font())).map_err(text)?;
+        title.draw(&Text::new(names[half..].join(", "), (16, 58), ("sans-serif", 13).into_font())).map_err(text)?;
         let scenarios: Vec<&str> = report.config.scenarios.iter().map(|p| p.name()).collect();
         let panels = body.split_evenly((1, scenarios.len().max(1)));
         let m = Row::ALL.len() as i32;
@@ -355,6 +359,7 @@ impl Figure for Bars<'_> {
                 .configure_mesh()
                 .disable_x_mesh()
                 .label_style(("sans-serif", 14))
+                .x_label_style(("sans-serif", 10))
                 .x_label_formatter(&|x| match x {
                     SegmentValue::CenterOf(j) => {
                         Row::ALL.get(*j as usize).map_or_else(String::new, |&c| short(c).into())
