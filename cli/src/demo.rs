@@ -19,7 +19,8 @@ use kestrel_server::tokens::{self, Role};
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::{Child, Command};
 
-use crate::output;
+use crate::children::Children;
+use crate::{output, shutdown};
 
 /// Arguments of `kestrel demo`.
 #[derive(Args, Debug)]
@@ -81,7 +82,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let spec = preset.generate(args.seed);
     let options = args.policy.options();
     // The policy the workers will fly, picked as they pick it, for the in-process check.
-    let mut local_policy: Box<dyn kestrel_core::policy::Policy> = match args.policy {
+    let local_policy: Box<dyn kestrel_core::policy::Policy> = match args.policy {
         PolicyName::Rule(method) => method.policy(),
         PolicyName::Learned(learner) => {
             let library = kestrel_learn::policy::PolicyLibrary::load(&kestrel_learn::shipped::dir());
@@ -118,7 +119,8 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     let interval = args.step_interval_ms.to_string();
     let model_arg = model.as_ref().map(|m| m.to_str().context("a model path that is UTF-8")).transpose()?;
 
-    let mut servers = Vec::new();
+    // Every process the demo starts, stopped with it however it ends (SIGTERM and SIGINT included).
+    let mut children = Children::default();
     let mut addresses = Vec::new();
     for k in 0..args.replicas {
         let replica = format!("u0-{k}");
@@ -134,6 +136,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         let log = if k == 0 { "server.log".to_string() } else { format!("server-{k}.log") };
         let mut server = spawn(&serve_args, &[], &args.dir.join(&log), Stdio::piped())?;
         let stdout = server.stdout.take().context("no stdout from the server")?;
+        children.push(server);
         let mut line = String::new();
         tokio::time::timeout(Duration::from_secs(30), BufReader::new(stdout).read_line(&mut line))
             .await
@@ -142,14 +145,13 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
             parse_listening(&line).with_context(|| format!("unexpected server output '{}'", line.trim()))?;
         let name = if args.replicas > 1 { format!("U0 replica {replica}") } else { "U0".to_string() };
         output::print(&format!("{name} listening: REST http://{http}, gRPC http://{grpc}, database {db}\n"))?;
-        servers.push(server);
         addresses.push((http, grpc));
     }
+    let servers = addresses.len();
     let (http, grpc) = addresses[0].clone();
 
     let per_worker = spec.uavs.len().div_ceil(args.workers as usize).to_string();
     let grpc_url = format!("http://{grpc}");
-    let mut workers = Vec::new();
     for k in 0..args.workers {
         let name = format!("worker-{k}");
         let log = args.dir.join(format!("{name}.log"));
@@ -157,7 +159,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         if let Some(m) = model_arg {
             worker_args.extend(["--screener", "onnx", "--model", m]);
         }
-        workers.push(spawn(
+        children.push(spawn(
             &worker_args,
             // In the environment, not the arguments, where `ps` would show it.
             &[("KESTREL_WORKER_TOKEN", &worker_token)],
@@ -167,7 +169,61 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
     }
     output::print(&format!("{} workers for {} UAVs ({} each)\n", args.workers, spec.uavs.len(), per_worker))?;
 
-    let rest = Rest::new(format!("http://{http}")).with_token(&operator);
+    let flown =
+        until_signal(fly(&args, &preset, &spec, &http, &operator, &viewer, options, local_policy, &model)).await;
+    // The workers are done with the mission either way; U0 stays for --keep.
+    children.stop_after(servers).await;
+    let (done, text) = match flown {
+        Ok(flown) => flown,
+        Err(e) => {
+            children.stop().await;
+            return Err(e);
+        }
+    };
+    let engine = if matches!(db, kestrel_server::Database::Postgres(_)) { "PostgreSQL" } else { "SQLite" };
+    let text = text
+        + &format!(
+            "data: {db} ({engine}: missions, elements, fine_tasks, detections); logs in {}\n",
+            args.dir.display()
+        );
+    output::print(&text)?;
+    if args.keep {
+        output::print(&format!(
+            "U0 stays up for the dashboard at http://{http}/#/missions/{}?token={viewer} (Ctrl-C stops it)\n",
+            done.id
+        ))?;
+        shutdown::signal().await;
+    }
+    children.stop().await;
+    if done.status != "completed" {
+        bail!("the mission ended {}: {}", done.status, done.error.unwrap_or_default());
+    }
+    Ok(())
+}
+
+/// `fut`, unless SIGTERM or SIGINT comes first.
+async fn until_signal<T>(fut: impl std::future::Future<Output = Result<T>>) -> Result<T> {
+    tokio::select! {
+        r = fut => r,
+        _ = shutdown::signal() => bail!("stopped by a signal; U0 and the workers are stopped with the demo"),
+    }
+}
+
+/// Submits the mission over REST, follows it to its end, and checks it against the in-process
+/// run: the mission as it ended, and the text that reports it.
+#[allow(clippy::too_many_arguments)]
+async fn fly(
+    args: &DemoArgs,
+    preset: &kestrel_core::Preset,
+    spec: &kestrel_core::MissionSpec,
+    http: &str,
+    operator: &str,
+    viewer: &str,
+    options: kestrel_core::EnvOptions,
+    mut local_policy: Box<dyn kestrel_core::policy::Policy>,
+    model: &Option<PathBuf>,
+) -> Result<(kestrel_client::Mission, String)> {
+    let rest = Rest::new(format!("http://{http}")).with_token(operator);
     let body = serde_json::json!({
         "preset": { "name": preset.name(), "seed": args.seed },
         "seed": args.seed,
@@ -222,9 +278,6 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         tokio::time::sleep(Duration::from_millis(100)).await;
     };
     bar.finish_and_clear();
-    for mut w in workers {
-        let _ = w.kill().await;
-    }
 
     let metrics: EpisodeMetrics = serde_json::from_value(done.metrics.clone()).context("unreadable metrics")?;
     let mut text = format!(
@@ -241,24 +294,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         if model.is_some() { " --screener onnx" } else { "" },
         if local == metrics { "yes" } else { "NO" }
     );
-    let engine = if matches!(db, kestrel_server::Database::Postgres(_)) { "PostgreSQL" } else { "SQLite" };
-    text +=
-        &format!("data: {db} ({engine}: missions, elements, fine_tasks, detections); logs in {}\n", args.dir.display());
-    output::print(&text)?;
-    if args.keep {
-        output::print(&format!(
-            "U0 stays up for the dashboard at http://{http}/#/missions/{}?token={viewer} (Ctrl-C stops it)\n",
-            done.id
-        ))?;
-        tokio::signal::ctrl_c().await.context("waiting for Ctrl-C")?;
-    }
-    for mut server in servers {
-        let _ = server.kill().await;
-    }
-    if done.status != "completed" {
-        bail!("the mission ended {}: {}", done.status, done.error.unwrap_or_default());
-    }
-    Ok(())
+    Ok((done, text))
 }
 
 /// Parses `listening http=ADDR grpc=ADDR`.

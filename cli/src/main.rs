@@ -1,6 +1,7 @@
 //! The `kestrel` command line: parses arguments and calls the library crates, nothing more.
 
 mod bound;
+mod children;
 mod config_file;
 mod demo;
 mod errors;
@@ -11,6 +12,7 @@ mod output;
 mod report;
 mod screener;
 mod service;
+mod shutdown;
 mod sites;
 mod token;
 mod train;

@@ -144,29 +144,9 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
     tokio::select! {
         r = running.http_task => r??,
         r = running.grpc_task => r??,
-        _ = shutdown_signal() => tracing::info!("shutting down"),
+        _ = crate::shutdown::signal() => tracing::info!("shutting down"),
     }
     Ok(())
-}
-
-async fn shutdown_signal() {
-    let ctrl_c = tokio::signal::ctrl_c();
-    #[cfg(unix)]
-    {
-        let mut term = match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(s) => s,
-            Err(_) => {
-                let _ = ctrl_c.await;
-                return;
-            }
-        };
-        tokio::select! {
-            _ = ctrl_c => {}
-            _ = term.recv() => {}
-        }
-    }
-    #[cfg(not(unix))]
-    let _ = ctrl_c.await;
 }
 
 /// Arguments of `kestrel worker`.
@@ -225,7 +205,7 @@ pub async fn worker(args: WorkerArgs) -> Result<()> {
     };
     tokio::select! {
         r = kestrel_worker::run(config) => r?,
-        _ = shutdown_signal() => {}
+        _ = crate::shutdown::signal() => {}
     }
     Ok(())
 }

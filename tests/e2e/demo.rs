@@ -65,6 +65,64 @@ async fn demo_keep_serves_the_dashboard_after_the_mission_until_ctrl_c() {
     assert!(reqwest::get(format!("{base}/healthz")).await.is_err(), "U0 stopped with the demo");
 }
 
+/// The processes `pid` started that are still alive (its children, read from every one of its
+/// threads' `children` lists in /proc).
+fn children_of(pid: u32) -> Vec<u32> {
+    let mut kids = Vec::new();
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else { return kids };
+    for task in tasks.flatten() {
+        let text = std::fs::read_to_string(task.path().join("children")).unwrap_or_default();
+        kids.extend(text.split_whitespace().filter_map(|p| p.parse::<u32>().ok()));
+    }
+    kids.sort_unstable();
+    kids.dedup();
+    kids
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn sigterm_mid_mission_stops_the_demo_and_every_process_it_started() {
+    // As a service manager or `timeout` stops it: SIGTERM to the demo alone, not its process group.
+    let dir = temp_dir("demo-term");
+    let mut child = kestrel()
+        .args(["demo", "--scenario", "small", "--screener", "surrogate", "--step-interval-ms", "100", "--dir"])
+        .arg(dir.join("out"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    let mut seen = Vec::new();
+    loop {
+        let line = rx.recv_timeout(Duration::from_secs(120)).unwrap_or_else(|_| panic!("demo stalled: {seen:#?}"));
+        seen.push(line.clone());
+        if line.starts_with("dashboard: http://") {
+            break;
+        }
+    }
+    let kids = children_of(child.id());
+    assert!(kids.len() >= 4, "U0 and three workers are running: {kids:?}");
+    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "a mission cut short is not a success: {status:?}");
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert!(stderr.contains("stopped by a signal"), "{stderr}");
+    // The demo waited for them: none is left, not even as a zombie of an orphan.
+    for kid in kids {
+        assert!(!std::path::Path::new(&format!("/proc/{kid}")).exists(), "process {kid} outlived the demo");
+    }
+    let log = std::fs::read_to_string(dir.join("out/server.log")).unwrap();
+    assert!(log.contains("shutting down"), "U0 was asked to stop, not killed: {log}");
+}
+
 #[test]
 fn demo_flies_the_real_detector_by_default_and_equals_the_in_process_run_with_it() {
     let dir = temp_dir("demo-onnx");
