@@ -54,7 +54,7 @@ pub fn postgres_admin() -> &'static str {
         assert!(
             out.status.success(),
             "no KESTREL_TEST_POSTGRES, and tests/postgres.sh could not start a PostgreSQL cluster \
-             (install Debian's postgresql package):\n{}",
+             (tests/setup.sh installs Debian's postgresql package):\n{}",
             String::from_utf8_lossy(&out.stderr)
         );
         String::from_utf8_lossy(&out.stdout).lines().last().unwrap_or_default().trim().to_string()

@@ -35,7 +35,7 @@ fn promtool_accepts(text: &str) {
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("promtool (Debian's prometheus package; .ci/run installs it)");
+        .expect("promtool (Debian's prometheus package; tests/setup.sh installs it)");
     child.stdin.take().expect("stdin").write_all(text.as_bytes()).expect("write the scrape");
     let out = child.wait_with_output().expect("promtool ran");
     assert!(

@@ -17,6 +17,8 @@ from pathlib import Path
 from playwright.sync_api import sync_playwright
 
 CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+if not os.path.exists(CHROMIUM):
+    sys.exit(f"no Chromium at {CHROMIUM}: tests/setup.sh installs Debian's chromium package (or set CHROMIUM)")
 
 
 def main(url, token, mission, job, out):
