@@ -46,8 +46,8 @@ pub async fn run(args: TokenArgs) -> Result<()> {
             let Some(role) = Role::from_name(&role) else {
                 bail!("unknown role '{role}'; choose viewer, operator or worker");
             };
-            if name.trim().is_empty() || name.len() > 200 || name.chars().any(char::is_control) {
-                bail!("--name: give 1 to 200 characters, no control characters");
+            if name.trim().is_empty() || kestrel_core::validation::check_text("name", &name, 200).is_err() {
+                bail!("--name: give 1 to 200 characters, no control or bidirectional characters");
             }
             let (_, token) = tokens::create(&args.db, role, &name).await.with_context(cannot_open)?;
             output::print(&format!("{token}\n"))

@@ -87,17 +87,50 @@ fn inside(field: &str, v: &Vec3, size: &Vec3) -> Check {
     Ok(())
 }
 
+/// Whether `c` reorders or hides text where it is shown: the Unicode bidirectional controls
+/// (embeddings, overrides, isolates and marks). A name holding one can make a log line or a table
+/// read as something else (U+202E turns what follows right to left).
+pub fn is_bidi_control(c: char) -> bool {
+    matches!(c, '\u{061C}' | '\u{200E}' | '\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}')
+}
+
+/// Checks a name a client sends that U0 logs or shows people: at most `max_chars` characters, no
+/// control characters (a newline would forge a log line, an escape recolour a terminal) and no
+/// bidirectional controls ([`is_bidi_control`]).
+pub fn check_text(field: &str, text: &str, max_chars: usize) -> Check {
+    if text.chars().count() > max_chars {
+        return Err(SpecError::new(field, format!("at most {max_chars} characters")));
+    }
+    if text.chars().any(char::is_control) {
+        return Err(SpecError::new(field, "must not contain control characters (newlines, tabs, escapes)"));
+    }
+    if text.chars().any(is_bidi_control) {
+        return Err(SpecError::new(field, "must not contain bidirectional controls (U+202A-202E, U+2066-2069)"));
+    }
+    Ok(())
+}
+
+/// `text` fit to log and show whatever a client put in it: control and bidirectional characters
+/// replaced by U+FFFD, and cut to `max_chars` characters (with "…" where it was cut). For free text
+/// U0 keeps rather than refuses (a failing job's error still belongs in its record).
+pub fn clean_text(text: &str, max_chars: usize) -> String {
+    let mut out: String = text
+        .chars()
+        .take(max_chars)
+        .map(|c| if c.is_control() || is_bidi_control(c) { '\u{FFFD}' } else { c })
+        .collect();
+    if text.chars().nth(max_chars).is_some() {
+        out.push('…');
+    }
+    out
+}
+
 impl MissionSpec {
     /// Checks every field; the first violation found is returned.
     pub fn validate(&self) -> Check {
         // A name is shown in logs and tables: no control characters (a newline would forge a
         // log line), and not unbounded.
-        if self.name.chars().count() > MAX_NAME_CHARS {
-            return Err(SpecError::new("name", format!("at most {MAX_NAME_CHARS} characters")));
-        }
-        if self.name.chars().any(char::is_control) {
-            return Err(SpecError::new("name", "must not contain control characters (newlines, tabs, escapes)"));
-        }
+        check_text("name", &self.name, MAX_NAME_CHARS)?;
         let size = &self.space.size;
         finite_vec("space.size", size)?;
         for (i, axis) in ["x", "y", "z"].iter().enumerate() {
@@ -332,4 +365,19 @@ fn check_element(field: &str, e: &[u32; 2], bands: u32, sectors: u32) -> Check {
         return Err(SpecError::new(field, format!("sector {} is outside 0..{sectors}", e[1])));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_with_controls_or_bidi_overrides_is_refused_or_cleaned() {
+        assert!(check_text("n", "plain name", 20).is_ok());
+        for bad in ["a\nb", "a\u{1b}[31m", "a\u{202E}b", "a\u{2067}b", &"x".repeat(21)] {
+            assert_eq!(check_text("n", bad, 20).unwrap_err().field, "n", "{bad:?}");
+        }
+        assert_eq!(clean_text("a\nb\u{202E}c", 10), "a\u{FFFD}b\u{FFFD}c");
+        assert_eq!(clean_text("abcdef", 3), "abc…");
+    }
 }

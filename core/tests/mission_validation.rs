@@ -63,6 +63,8 @@ fn each_bad_field_is_named() {
         ("horizon", Box::new(|v| v["horizon"] = json!(0))),
         ("name", Box::new(|v| v["name"] = json!("ok\n2026-12-17T00:00:00Z INFO forged line"))),
         ("name", Box::new(|v| v["name"] = json!("x".repeat(201)))),
+        ("name", Box::new(|v| v["name"] = json!("site \u{202E}1 tsil"))),
+        ("name", Box::new(|v| v["name"] = json!("\u{2066}isolated"))),
         (
             "task_points",
             Box::new(|v| {

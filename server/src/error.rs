@@ -87,6 +87,22 @@ impl From<kestrel_core::validation::SpecError> for ApiError {
     }
 }
 
+/// Longest message an error carries back, in characters: a client's 16 MiB id is not echoed
+/// back as a 16 MiB `grpc-message`.
+pub const MAX_MESSAGE_CHARS: usize = 500;
+
+/// A client-sent id as an error message shows it: as it is when it looks like an id U0 mints (at
+/// most 64 of `A-Z a-z 0-9 - _ . :`), else its first 32 characters escaped and its length, so
+/// nothing a client sends reaches a log line or a status raw.
+pub fn shown(id: &str) -> String {
+    let plain = id.len() <= 64 && id.chars().all(|c| c.is_ascii_alphanumeric() || "-_.:".contains(c));
+    if plain {
+        return id.to_string();
+    }
+    let head: String = id.chars().take(32).flat_map(char::escape_default).collect();
+    format!("{head}… ({} bytes)", id.len())
+}
+
 /// The JSON body of an error response.
 #[derive(Serialize, utoipa::ToSchema)]
 pub struct ErrorBody {
@@ -94,9 +110,27 @@ pub struct ErrorBody {
     pub error: ApiError,
 }
 
+impl ApiError {
+    /// The message, cut to [`MAX_MESSAGE_CHARS`] and made safe to show.
+    fn bounded(mut self) -> Self {
+        if self.message.chars().count() > MAX_MESSAGE_CHARS
+            || self.message.chars().any(|c| c.is_control() || kestrel_core::validation::is_bidi_control(c))
+        {
+            self.message = kestrel_core::validation::clean_text(&self.message, MAX_MESSAGE_CHARS);
+        }
+        if let Some(f) = &self.field {
+            if f.chars().count() > 64 {
+                self.field = Some(kestrel_core::validation::clean_text(f, 64));
+            }
+        }
+        self
+    }
+}
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let status = match self.code {
+        let this = self.bounded();
+        let status = match this.code {
             ErrorCode::InvalidArgument => StatusCode::BAD_REQUEST,
             ErrorCode::Unauthenticated => StatusCode::UNAUTHORIZED,
             ErrorCode::PermissionDenied => StatusCode::FORBIDDEN,
@@ -108,12 +142,13 @@ impl IntoResponse for ApiError {
             ErrorCode::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             ErrorCode::Internal => StatusCode::INTERNAL_SERVER_ERROR,
         };
-        (status, Json(ErrorBody { error: self })).into_response()
+        (status, Json(ErrorBody { error: this })).into_response()
     }
 }
 
 impl From<ApiError> for tonic::Status {
     fn from(e: ApiError) -> Self {
+        let e = e.bounded();
         let message = match &e.field {
             Some(f) => format!("{f}: {}", e.message),
             None => e.message.clone(),
@@ -129,5 +164,29 @@ impl From<ApiError> for tonic::Status {
             ErrorCode::QuotaExceeded | ErrorCode::TooLarge => tonic::Status::resource_exhausted(message),
             ErrorCode::Internal => tonic::Status::internal(message),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_id_a_client_sent_is_shown_escaped_and_short() {
+        assert_eq!(shown("0123abcd-ef"), "0123abcd-ef");
+        let forged = shown("x\nERROR kestrel_server: forged");
+        assert!(!forged.contains('\n') && forged.starts_with("x\\nERROR"), "{forged}");
+        let huge = shown(&"a".repeat(15 << 20));
+        assert!(huge.len() < 64 && huge.ends_with("(15728640 bytes)"), "{huge}");
+    }
+
+    #[test]
+    fn an_error_message_is_bounded_and_clean_on_both_apis() {
+        let e = ApiError::invalid("f", format!("{}\u{202E}", "m".repeat(10_000)));
+        let status = tonic::Status::from(e.clone());
+        assert!(status.message().chars().count() <= MAX_MESSAGE_CHARS + 8, "{}", status.message().len());
+        assert!(!status.message().contains('\u{202E}'));
+        let body = e.bounded();
+        assert!(body.message.chars().count() <= MAX_MESSAGE_CHARS + 1);
     }
 }

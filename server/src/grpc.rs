@@ -17,7 +17,7 @@ use tokio_stream::wrappers::{ReceiverStream, UnboundedReceiverStream};
 use tonic::{Request, Response, Status, Streaming};
 
 use crate::App;
-use crate::error::ApiError;
+use crate::error::{ApiError, shown};
 use crate::missions::{self, CreateMission};
 use crate::paging::Page;
 use crate::registry::Capabilities;
@@ -142,9 +142,11 @@ impl AgentService for Services {
     async fn register(&self, request: Request<v1::RegisterRequest>) -> Result<Response<v1::RegisterResponse>, Status> {
         let token_id = caller(&request)?.token_id;
         let r = request.into_inner();
-        if r.name.trim().is_empty() || r.name.len() > 200 {
+        if r.name.trim().is_empty() {
             return Err(ApiError::invalid("name", "give the worker a name of 1 to 200 characters").into());
         }
+        // The name goes into U0's log: a newline or an escape in it would forge or recolour lines.
+        kestrel_core::validation::check_text("name", &r.name, 200).map_err(ApiError::from)?;
         let caps = Capabilities::from(&r.capabilities.unwrap_or_default());
         caps.check()?;
         let id = format!("w-{}", uuid::Uuid::new_v4().simple());
@@ -174,12 +176,13 @@ impl AgentService for Services {
         };
         let worker = hello.worker_id;
         let Some(record) = self.0.store.worker(&worker).await.map_err(ApiError::from)? else {
-            return Err(ApiError::not_found(format!("no worker '{worker}'; register first")).into());
+            return Err(ApiError::not_found(format!("no worker '{}'; register first", shown(&worker))).into());
         };
         // A worker's identity is its token's: anyone can read worker ids, nobody else can use them.
         if record.token_id.as_deref() != Some(token_id.as_str()) {
             return Err(Status::permission_denied(format!(
-                "worker_id: worker '{worker}' belongs to another token; register with your own"
+                "worker_id: worker '{}' belongs to another token; register with your own",
+                shown(&worker)
             )));
         }
         let caps: Capabilities = serde_json::from_str(&record.capabilities_json).unwrap_or_default();
@@ -210,12 +213,12 @@ impl AgentService for Services {
                         app.missions.route(&mission, Inbound::Actions { worker: worker.clone(), batch });
                     }
                     Some(AgentKind::Detections(batch)) => {
-                        let seq = batch.seq;
+                        let (seq, step, uav) = (batch.seq, batch.step, batch.uav);
                         let mission = batch.mission_id.clone();
                         let (reply, answer) = oneshot::channel();
                         let inbound = Inbound::Detections { worker: worker.clone(), batch, reply };
                         let routed = app.missions.route(&mission, inbound);
-                        let (app, tx) = (app.clone(), tx.clone());
+                        let (app, tx, worker) = (app.clone(), tx.clone(), worker.clone());
                         // The ack comes when the step commits: wait for it aside, so the next
                         // batches of this stream keep flowing meanwhile.
                         tokio::spawn(async move {
@@ -226,11 +229,14 @@ impl AgentService for Services {
                                     // Running but not here: another replica flies it, and asks
                                     // again for what this batch held (from its last commit on).
                                     Ok(Some(m)) if m.status == "running" => Err(ApiError::precondition(format!(
-                                        "mission '{mission}' is flown by another U0 replica now; it asks for its screenings itself"
+                                        "mission '{}' is flown by another U0 replica now; it asks for its screenings itself",
+                                        shown(&mission)
                                     ))),
-                                    // A batch for a mission that has ended was stored before it ended.
-                                    Ok(Some(_)) => Ok(()),
-                                    _ => Err(ApiError::not_found(format!("no mission '{mission}'"))),
+                                    // A mission that has ended: its last holder's resent batch for an image
+                                    // stored before the end is acknowledged (the first ack was lost); nothing
+                                    // else is, so another token learns nothing of the mission from the answer.
+                                    Ok(Some(_)) => ended_batch(&app, &mission, &worker, step, uav).await,
+                                    _ => Err(ApiError::not_found(format!("no mission '{}'", shown(&mission)))),
                                 }
                             };
                             let reply = match result {
@@ -261,10 +267,25 @@ impl AgentService for Services {
         &self,
         request: Request<v1::NeighboursRequest>,
     ) -> Result<Response<v1::NeighboursResponse>, Status> {
+        let token_id = caller(&request)?.token_id;
         let r = request.into_inner();
+        // Only for a UAV one of the caller's workers holds, and one answer for every other case
+        // (not running, not here, not yours), so it tells nobody else which missions fly.
+        let not_yours = || {
+            Status::permission_denied(format!(
+                "uav {} of mission '{}' is not leased to a worker of this token",
+                r.uav,
+                shown(&r.mission_id)
+            ))
+        };
+        let Some(holder) = self.0.registry.holder(&r.mission_id, r.uav) else { return Err(not_yours()) };
+        let owner = self.0.store.worker(&holder).await.map_err(ApiError::from)?.and_then(|w| w.token_id);
+        if owner.as_deref() != Some(token_id.as_str()) {
+            return Err(not_yours());
+        }
         let (reply, answer) = oneshot::channel();
         if !self.0.missions.route(&r.mission_id, Inbound::Neighbours { uav: r.uav, reply }) {
-            return Err(ApiError::not_found(format!("no running mission '{}'", r.mission_id)).into());
+            return Err(not_yours());
         }
         let neighbours = answer.await.map_err(|_| ApiError::precondition("the mission ended"))?;
         Ok(Response::new(v1::NeighboursResponse { neighbours }))
@@ -381,4 +402,15 @@ pub fn routes(app: Arc<App>, limit: usize) -> Result<tonic::service::Routes, ton
 /// A page's cursor as a gRPC `next_page_token` (empty on the last page).
 fn next_token(next: Option<i64>) -> String {
     next.map(|k| k.to_string()).unwrap_or_default()
+}
+
+/// A detection batch for a mission that has ended: acknowledged only when it comes from the UAV's
+/// last holder (as the mission's last commit recorded it) for an image stored before the end, the
+/// resend of a batch whose ack was lost; refused otherwise.
+async fn ended_batch(app: &App, mission: &str, worker: &str, step: u32, uav: u32) -> Result<(), ApiError> {
+    let holder = app.store.uavs(mission).await?.into_iter().find(|u| u.uav == i64::from(uav)).and_then(|u| u.worker_id);
+    if holder.as_deref() == Some(worker) && app.store.image_stored(mission, step, uav).await? {
+        return Ok(());
+    }
+    Err(ApiError::precondition("the mission ended; this batch was not stored"))
 }

@@ -16,6 +16,11 @@ use crate::registry::Registry;
 use crate::store::{JobRecord, Store};
 use crate::telemetry::Telemetry;
 
+/// Longest metric name a worker may report, in characters (the dashboard draws them as labels).
+const MAX_METRIC_NAME_CHARS: usize = 64;
+/// Longest error text of a failed job that U0 keeps, in characters.
+const MAX_ERROR_CHARS: usize = 2_000;
+
 /// The job queue.
 pub struct Jobs {
     store: Store,
@@ -101,7 +106,7 @@ impl Jobs {
 
     /// One job, or NOT_FOUND.
     pub async fn get(&self, id: &str) -> Result<JobRecord, ApiError> {
-        self.store.job(id).await?.ok_or_else(|| ApiError::not_found(format!("no job '{id}'")))
+        self.store.job(id).await?.ok_or_else(|| ApiError::not_found(format!("no job '{}'", crate::error::shown(id))))
     }
 
     /// Cancels a job that has not ended; its worker is told to stop.
@@ -131,8 +136,12 @@ impl Jobs {
             return Ok(());
         }
         let metrics: Vec<(u64, String, f64)> = u.metrics.iter().map(|m| (m.step, m.name.clone(), m.value)).collect();
-        if metrics.iter().any(|(_, name, v)| name.is_empty() || !v.is_finite()) {
-            return Err(ApiError::invalid("metrics", "every metric needs a name and a finite value"));
+        for (k, (_, name, v)) in metrics.iter().enumerate() {
+            if name.is_empty() || !v.is_finite() {
+                return Err(ApiError::invalid(format!("metrics[{k}]"), "every metric needs a name and a finite value"));
+            }
+            // Metric names are the dashboard's chart labels.
+            kestrel_core::validation::check_text(&format!("metrics[{k}].name"), name, MAX_METRIC_NAME_CHARS)?;
         }
         self.store.insert_job_metrics(&job.id, &metrics).await?;
         if !metrics.is_empty() {
@@ -143,7 +152,9 @@ impl Jobs {
         }
         if u.done {
             let status = if u.error.is_some() { "failed" } else { "succeeded" };
-            self.store.update_job(&job.id, status, Some(worker), u.result_json.as_deref(), u.error.as_deref()).await?;
+            // A failure is recorded whatever its text: kept, but safe to log and show.
+            let error = u.error.as_deref().map(|e| kestrel_core::validation::clean_text(e, MAX_ERROR_CHARS));
+            self.store.update_job(&job.id, status, Some(worker), u.result_json.as_deref(), error.as_deref()).await?;
             self.registry.set_job(worker, None);
             tracing::info!(job = %job.id, status, "job ended");
         }

@@ -377,7 +377,11 @@ impl Missions {
 
     /// Stops a running mission and waits (a little) until its end is recorded.
     pub async fn cancel(&self, id: &str) -> Result<MissionRecord, ApiError> {
-        let rec = self.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
+        let rec = self
+            .store
+            .mission(id)
+            .await?
+            .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))?;
         if rec.status != "running" {
             return Ok(rec);
         }
@@ -392,19 +396,29 @@ impl Missions {
             let _ =
                 tokio::time::timeout(Duration::from_secs(5), async { while progress.changed().await.is_ok() {} }).await;
         }
-        let rec = self.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))?;
+        let rec = self
+            .store
+            .mission(id)
+            .await?
+            .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))?;
         // Still running: another replica flies it (or this one's runner lost its lease meanwhile).
         // Its lease becomes ours with the end, so that replica's runner commits nothing more.
         if rec.status == "running" && self.store.cancel_elsewhere(id, &self.replica).await? {
             tracing::info!(mission = %id, "cancelled a mission another replica flew");
             self.views.forget(id);
         }
-        self.store.mission(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
+        self.store
+            .mission(id)
+            .await?
+            .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))
     }
 
     /// Mission `id` as last committed (from memory where it can).
     pub async fn record(&self, id: &str) -> Result<Arc<MissionRecord>, ApiError> {
-        self.views.get(&self.store, id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
+        self.views
+            .get(&self.store, id)
+            .await?
+            .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))
     }
 
     /// Missions with a runner here whose task still takes messages (taking the runners' lock,

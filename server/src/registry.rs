@@ -48,12 +48,10 @@ impl Capabilities {
                 ));
             }
         }
-        if self.screener.len() > MAX_NAME_BYTES || self.screener.chars().any(char::is_control) {
-            return Err(ApiError::invalid(
-                "capabilities.screener",
-                format!("at most {MAX_NAME_BYTES} bytes, no control characters"),
-            ));
+        if self.screener.len() > MAX_NAME_BYTES {
+            return Err(ApiError::invalid("capabilities.screener", format!("at most {MAX_NAME_BYTES} bytes")));
         }
+        kestrel_core::validation::check_text("capabilities.screener", &self.screener, MAX_NAME_BYTES)?;
         if self.max_uavs > MAX_UAVS_PER_WORKER {
             return Err(ApiError::invalid("capabilities.max_uavs", format!("at most {MAX_UAVS_PER_WORKER}")));
         }

@@ -462,7 +462,10 @@ async fn find_mission(app: &App, id: &str) -> Result<Arc<MissionRecord>, ApiErro
 
 /// Mission `id`'s spec as stored, JSON.
 async fn stored_spec(app: &App, id: &str) -> Result<String, ApiError> {
-    app.store.mission_spec(id).await?.ok_or_else(|| ApiError::not_found(format!("no mission '{id}'")))
+    app.store
+        .mission_spec(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))
 }
 
 /// One mission: status, progress and metrics.

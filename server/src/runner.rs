@@ -437,7 +437,11 @@ impl Runner {
                 if self.registry.holder(&self.id, batch.uav).as_deref() != Some(worker.as_str()) {
                     let _ = reply.send(Err(ApiError::invalid(
                         "uav",
-                        format!("uav {} of this mission is not leased to worker '{worker}'", batch.uav),
+                        format!(
+                            "uav {} of this mission is not leased to worker '{}'",
+                            batch.uav,
+                            crate::error::shown(&worker)
+                        ),
                     )));
                     return Ok(None);
                 }

@@ -1246,6 +1246,22 @@ impl Store {
         })
     }
 
+    /// Whether the image UAV `uav` took in step `step` of a mission is stored (its screening
+    /// committed).
+    pub async fn image_stored(&self, mission: &str, step: u32, uav: u32) -> Result<bool> {
+        on_backend!(self, pool, d, DB => {
+            let n: i64 = sqlx::query_scalar(d.sql(
+                "SELECT COUNT(*) FROM images WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND step = ? AND uav = ?",
+            ))
+            .bind(mission)
+            .bind(i64::from(step))
+            .bind(i64::from(uav))
+            .fetch_one(pool)
+            .await?;
+            Ok(n > 0)
+        })
+    }
+
     /// Every fine task of a mission, in creation order.
     pub async fn fine_tasks(&self, mission: &str) -> Result<Vec<FineTaskRecord>> {
         on_backend!(self, pool, d, DB => {

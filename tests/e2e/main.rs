@@ -20,3 +20,4 @@ mod resilience;
 mod screener;
 mod tls;
 mod training;
+mod trust;
