@@ -44,7 +44,7 @@
 //! use kestrel_client::grpc;
 //! let mut jobs = grpc::jobs("http://127.0.0.1:50051", Some("kst_...")).await?;
 //! let spec = r#"{"scenario": "small", "method": "greedy-fine", "episodes": 5, "seed": 1000}"#;
-//! let job = jobs.submit_job(grpc::SubmitJobRequest { kind: "eval".into(), spec_json: spec.into() }).await?.into_inner();
+//! let job = jobs.submit_job(grpc::SubmitJobRequest { kind: "eval".into(), spec_json: spec.into(), ..Default::default() }).await?.into_inner();
 //! let mut metrics = jobs.watch_job_metrics(grpc::WatchJobMetricsRequest { id: job.id, after_step: 0 }).await?.into_inner();
 //! while let Some(m) = metrics.message().await? {
 //!     println!("{} {} = {}", m.step, m.name, m.value);

@@ -297,7 +297,9 @@ impl JobService for Services {
     async fn submit_job(&self, request: Request<v1::SubmitJobRequest>) -> Result<Response<v1::Job>, Status> {
         let owner = caller(&request)?.token_id;
         let r = request.into_inner();
-        let job = self.0.jobs.submit(&r.kind, &r.spec_json, Some(&owner)).await?;
+        let key =
+            missions::idempotency_key((!r.idempotency_key.is_empty()).then_some(r.idempotency_key), "idempotency_key")?;
+        let (job, _) = self.0.jobs.submit(&r.kind, &r.spec_json, Some(&owner), key.as_deref()).await?;
         Ok(Response::new(crate::jobs::to_proto(&job)))
     }
 

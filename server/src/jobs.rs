@@ -11,9 +11,9 @@ use kestrel_core::job::JobRequest;
 use kestrel_proto::v1::{self, server_message::Kind};
 use tokio::sync::watch;
 
-use crate::error::ApiError;
+use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
-use crate::store::{JobRecord, Store};
+use crate::store::{JobRecord, NotQueued, Store};
 use crate::telemetry::Telemetry;
 
 /// Longest metric name a worker may report, in characters (the dashboard draws them as labels).
@@ -87,21 +87,40 @@ impl Jobs {
         self.changed.send_modify(|n| *n += 1);
     }
 
-    /// Validates and queues a job of `kind` asked for by `owner` (whose quota of jobs applies).
-    pub async fn submit(&self, kind: &str, spec_json: &str, owner: Option<&str>) -> Result<JobRecord, ApiError> {
+    /// Validates and queues a job of `kind` asked for by `owner` (whose quota of jobs applies):
+    /// the job and whether it is new. With an idempotency `key` that `owner` used before, the
+    /// earlier job for the same request, or FAILED_PRECONDITION for another request.
+    pub async fn submit(
+        &self,
+        kind: &str,
+        spec_json: &str,
+        owner: Option<&str>,
+        key: Option<&str>,
+    ) -> Result<(JobRecord, bool), ApiError> {
         // Parsed once here, so a bad spec is refused with its field; the worker parses the
         // stored spec again into the same type.
         let kind = JobRequest::parse(kind, spec_json).map_err(|e| ApiError::invalid(e.field, e.reason))?.kind();
         let id = uuid::Uuid::new_v4().simple().to_string();
-        if let Err(quota) = self.store.insert_job(&id, kind, spec_json, owner.map(|o| (o, self.quota))).await? {
-            return Err(ApiError::quota(format!(
+        match self.store.insert_job(&id, kind, spec_json, owner.map(|o| (o, self.quota)), key).await? {
+            Err(NotQueued::OverQuota(quota)) => Err(ApiError::quota(format!(
                 "this token has {quota} jobs queued or running, its quota (--max-jobs-per-token); \
                  cancel one or wait for one to end"
-            )));
+            ))),
+            Err(NotQueued::Earlier { id, same_request: false }) => Err(ApiError {
+                code: ErrorCode::FailedPrecondition,
+                message: format!(
+                    "this key was first used for job {id} with a different request; send that request again \
+                     or use a new key"
+                ),
+                field: Some("Idempotency-Key".into()),
+            }),
+            Err(NotQueued::Earlier { id, same_request: true }) => Ok((self.get(&id).await?, false)),
+            Ok(()) => {
+                self.bump();
+                tracing::info!(job = %id, kind, "job queued");
+                Ok((self.get(&id).await?, true))
+            }
         }
-        self.bump();
-        tracing::info!(job = %id, kind, "job queued");
-        self.get(&id).await
     }
 
     /// One job, or NOT_FOUND.

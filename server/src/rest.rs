@@ -402,6 +402,16 @@ pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<Cr
     })
 }
 
+/// The request's `Idempotency-Key` header, unchecked but for being text.
+fn idempotency_header(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
+    headers
+        .get("idempotency-key")
+        .map(|v| {
+            v.to_str().map(str::to_string).map_err(|_| ApiError::invalid("Idempotency-Key", "must be visible ASCII"))
+        })
+        .transpose()
+}
+
 /// Creates a mission.
 #[utoipa::path(post, path = "/missions", request_body = CreateMissionBody,
     params(("Idempotency-Key" = Option<String>, Header, description = "Retries with the same key return the first mission")),
@@ -416,13 +426,7 @@ async fn create_mission(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<impl IntoResponse, ApiError> {
     let body: CreateMissionBody = parse_json(&body.map_err(body_error)?)?;
-    let key = match headers.get("idempotency-key") {
-        Some(v) => {
-            Some(v.to_str().map_err(|_| ApiError::invalid("Idempotency-Key", "must be visible ASCII"))?.to_string())
-        }
-        None => None,
-    };
-    let mut req = create_request(body, key)?;
+    let mut req = create_request(body, idempotency_header(&headers)?)?;
     req.owner = caller.map(|Extension(p)| p.token_id);
     let (rec, created) = app.missions.create(req).await?;
     let status = if created { StatusCode::CREATED } else { StatusCode::OK };
@@ -699,18 +703,26 @@ async fn mission_detections(
 
 /// Queues a job.
 #[utoipa::path(post, path = "/jobs", request_body = CreateJobBody,
+    params(("Idempotency-Key" = Option<String>, Header, description = "Retries with the same key return the first job")),
     responses((status = 201, body = JobView, description = "Queued",
-               headers(("Location" = String, description = "The job's path, /jobs/{id}"))), (status = 400, body = ErrorBody), (status = 413, body = ErrorBody)))]
+               headers(("Location" = String, description = "The job's path, /jobs/{id}"))),
+              (status = 200, body = JobView, description = "Already queued with this Idempotency-Key"),
+              (status = 400, body = ErrorBody), (status = 409, body = ErrorBody, description = "Idempotency-Key used before for a different request"),
+              (status = 413, body = ErrorBody)))]
 async fn create_job(
     State(app): State<Arc<App>>,
     caller: Option<Extension<Principal>>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<impl IntoResponse, ApiError> {
     let body: CreateJobBody = parse_json(&body.map_err(body_error)?)?;
+    let key = missions::idempotency_key(idempotency_header(&headers)?, "Idempotency-Key")?;
     let owner = caller.map(|Extension(p)| p.token_id);
-    let job = app.jobs.submit(body.kind.name(), &body.spec.to_string(), owner.as_deref()).await?;
+    let (job, created) =
+        app.jobs.submit(body.kind.name(), &body.spec.to_string(), owner.as_deref(), key.as_deref()).await?;
+    let status = if created { StatusCode::CREATED } else { StatusCode::OK };
     let location = [(axum::http::header::LOCATION, format!("/jobs/{}", job.id))];
-    Ok((StatusCode::CREATED, location, Json(job_view(job))))
+    Ok((status, location, Json(job_view(job))))
 }
 
 /// One job.

@@ -43,6 +43,11 @@ pub enum StoreError {
 }
 
 impl StoreError {
+    /// Whether the statement broke a unique index (a key already taken).
+    pub fn is_unique_violation(&self) -> bool {
+        matches!(self, StoreError::Db(sqlx::Error::Database(e)) if e.is_unique_violation())
+    }
+
     /// Whether a runner meeting this error should stop and leave its mission to a takeover
     /// (its lease is another's, or the database is out of reach) rather than end it.
     pub fn hands_mission_over(&self) -> bool {
@@ -300,6 +305,21 @@ pub struct MissionRecord {
     pub error: Option<String>,
     /// When it was created (UTC, ISO 8601).
     pub created_at: String,
+}
+
+/// Why a job was not queued.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum NotQueued {
+    /// The token has this many jobs queued or running, its quota.
+    OverQuota(u32),
+    /// The token used this idempotency key before, for job `id`: for the same request (kind and
+    /// spec) or not.
+    Earlier {
+        /// The earlier job.
+        id: String,
+        /// Whether it was the same request.
+        same_request: bool,
+    },
 }
 
 /// Why a mission was not created.
@@ -792,12 +812,33 @@ impl Store {
         uavs: &[UavReport],
         replica: &str,
     ) -> Result<std::result::Result<Fence, NotCreated>> {
+        match self.try_insert_mission(m, spec, elements, uavs, replica).await {
+            // Two first uses of one key raced (PostgreSQL's default isolation lets both look): the
+            // loser's insert hit the unique index, and a second look finds the winner's mission.
+            Err(e) if m.idempotency_key.is_some() && e.is_unique_violation() => {
+                self.try_insert_mission(m, spec, elements, uavs, replica).await
+            }
+            answer => answer,
+        }
+    }
+
+    async fn try_insert_mission(
+        &self,
+        m: &NewMission<'_>,
+        spec: &kestrel_core::MissionSpec,
+        elements: &[ElementReport],
+        uavs: &[UavReport],
+        replica: &str,
+    ) -> Result<std::result::Result<Fence, NotCreated>> {
         on_backend!(self, pool, d, DB => {
             let mut tx = begin!(pool, d);
+            // A key is the token's own (the IETF Idempotency-Key draft): another token's use of the
+            // same key is another request.
             if let Some(key) = m.idempotency_key {
                 let existing = sqlx::query(d.sql(
-                    "SELECT id, spec_json, seed, policy, lockstep FROM missions WHERE idempotency_key = ?",
+                    "SELECT id, spec_json, seed, policy, lockstep FROM missions WHERE COALESCE(token_id, '') = COALESCE(?, '') AND request_key = ?",
                 ))
+                .bind(m.owner.map(|(o, _)| o))
                 .bind(key)
                 .fetch_optional(&mut *tx)
                 .await?;
@@ -821,7 +862,7 @@ impl Store {
                 }
             }
             sqlx::query(d.sql(
-                "INSERT INTO missions (id, name, spec_json, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, idempotency_key, token_id)
+                "INSERT INTO missions (id, name, spec_json, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, request_key, token_id)
                  VALUES (?, ?, ?, ?, ?, ?, 'running', 0, ?, ?, ?, ?, ?, ?)",
             ))
             .bind(m.id)
@@ -1346,17 +1387,47 @@ impl Store {
         })
     }
 
-    /// Creates a queued job; with `owner` at its quota of queued and running jobs (counted in the
-    /// same transaction), creates nothing and returns the quota.
+    /// Creates a queued job; with `key` used by `owner` before, creates nothing and names the
+    /// earlier job; with `owner` at its quota of queued and running jobs (counted in the same
+    /// transaction), creates nothing and returns the quota.
     pub async fn insert_job(
         &self,
         id: &str,
         kind: &str,
         spec_json: &str,
         owner: Option<(&str, u32)>,
-    ) -> Result<std::result::Result<(), u32>> {
+        key: Option<&str>,
+    ) -> Result<std::result::Result<(), NotQueued>> {
+        match self.try_insert_job(id, kind, spec_json, owner, key).await {
+            // Two first uses of one key raced: see `insert_mission`.
+            Err(e) if key.is_some() && e.is_unique_violation() => {
+                self.try_insert_job(id, kind, spec_json, owner, key).await
+            }
+            answer => answer,
+        }
+    }
+
+    async fn try_insert_job(
+        &self,
+        id: &str,
+        kind: &str,
+        spec_json: &str,
+        owner: Option<(&str, u32)>,
+        key: Option<&str>,
+    ) -> Result<std::result::Result<(), NotQueued>> {
         on_backend!(self, pool, d, DB => {
             let mut tx = begin!(pool, d);
+            if let Some(key) = key {
+                let existing = sqlx::query(d.sql("SELECT id, kind, spec_json FROM jobs WHERE COALESCE(token_id, '') = COALESCE(?, '') AND request_key = ?"))
+                    .bind(owner.map(|(o, _)| o))
+                    .bind(key)
+                    .fetch_optional(&mut *tx)
+                    .await?;
+                if let Some(row) = existing {
+                    let same_request = row.get::<String, _>(1) == kind && row.get::<String, _>(2) == spec_json;
+                    return Ok(Err(NotQueued::Earlier { id: row.get(0), same_request }));
+                }
+            }
             if let Some((owner, quota)) = owner {
                 let waiting: i64 =
                     sqlx::query(d.sql("SELECT COUNT(*) FROM jobs WHERE token_id = ? AND status IN ('queued', 'running')"))
@@ -1365,16 +1436,19 @@ impl Store {
                         .await?
                         .get(0);
                 if waiting >= i64::from(quota) {
-                    return Ok(Err(quota));
+                    return Ok(Err(NotQueued::OverQuota(quota)));
                 }
             }
-            sqlx::query(d.sql("INSERT INTO jobs (id, kind, spec_json, status, token_id) VALUES (?, ?, ?, 'queued', ?)"))
-                .bind(id)
-                .bind(kind)
-                .bind(spec_json)
-                .bind(owner.map(|(o, _)| o))
-                .execute(&mut *tx)
-                .await?;
+            sqlx::query(d.sql(
+                "INSERT INTO jobs (id, kind, spec_json, status, token_id, request_key) VALUES (?, ?, ?, 'queued', ?, ?)",
+            ))
+            .bind(id)
+            .bind(kind)
+            .bind(spec_json)
+            .bind(owner.map(|(o, _)| o))
+            .bind(key)
+            .execute(&mut *tx)
+            .await?;
             tx.commit().await?;
             Ok(Ok(()))
         })

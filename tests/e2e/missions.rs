@@ -2,6 +2,7 @@
 
 use std::time::Duration;
 
+use kestrel_client::Rest;
 use kestrel_core::Preset;
 
 use crate::harness::*;
@@ -188,9 +189,61 @@ async fn an_idempotency_key_makes_a_retry_return_the_first_mission() {
     let clash: serde_json::Value = clash.json().await.unwrap();
     assert_eq!(clash["error"]["field"], "Idempotency-Key", "{clash}");
     assert_eq!(server.rest().missions().await.unwrap().len(), 1);
+    // A key is its token's own: another operator using it (with the same body, even) asks for a
+    // mission of its own, and learns nothing of the first.
+    let second = Rest::new(&server.http).with_token(mint(server.db(), "operator", "second"));
+    let theirs = second.create_mission(&body, Some("k-1")).await.unwrap();
+    assert_ne!(theirs.id, first["id"].as_str().unwrap());
+    assert_eq!(second.create_mission(&body, Some("k-1")).await.unwrap().id, theirs.id);
+    assert_eq!(server.rest().missions().await.unwrap().len(), 2);
     // Cancelling works and is reported.
     let c = server.rest().cancel_mission(first["id"].as_str().unwrap()).await.unwrap();
     assert_eq!(c.status, "cancelled");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_idempotency_key_makes_a_retried_job_submission_return_the_first_job() {
+    let dir = temp_dir("idem-job");
+    let server = Server::start(&dir, 3000);
+    let http = server.http_client(reqwest::Client::builder());
+    let submit = |key: &'static str, seed: u64| {
+        let body = serde_json::json!({ "kind": "eval", "spec": { "scenario": "small", "method": "greedy-fine", "episodes": 1, "seed": seed } });
+        http.post(format!("{}/jobs", server.http)).header("Idempotency-Key", key).json(&body).send()
+    };
+    let first = submit("j-1", 50).await.unwrap();
+    assert_eq!(first.status().as_u16(), 201);
+    let first: serde_json::Value = first.json().await.unwrap();
+    let again = submit("j-1", 50).await.unwrap();
+    assert_eq!(again.status().as_u16(), 200);
+    let again: serde_json::Value = again.json().await.unwrap();
+    assert_eq!(first["id"], again["id"]);
+    let clash = submit("j-1", 51).await.unwrap();
+    assert_eq!(clash.status().as_u16(), 409);
+    let clash: serde_json::Value = clash.json().await.unwrap();
+    assert_eq!(clash["error"]["field"], "Idempotency-Key", "{clash}");
+    let too_long = "k".repeat(201);
+    let long = http
+        .post(format!("{}/jobs", server.http))
+        .header("Idempotency-Key", too_long)
+        .json(&serde_json::json!({ "kind": "eval", "spec": { "scenario": "small", "method": "greedy-fine" } }))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(long.status().as_u16(), 400);
+    let jobs_stored = || first_text(server.db(), "SELECT CAST(COUNT(*) AS TEXT) FROM jobs");
+    assert_eq!(jobs_stored().await, "1");
+    // Another operator's use of the key queues its own job.
+    let second = mint(server.db(), "operator", "second");
+    let mut jobs = kestrel_client::grpc::jobs(&server.grpc, Some(&second)).await.unwrap();
+    let request = || kestrel_client::grpc::SubmitJobRequest {
+        kind: "eval".into(),
+        spec_json: r#"{"scenario": "small", "method": "greedy-fine", "episodes": 1, "seed": 50}"#.into(),
+        idempotency_key: "j-1".into(),
+    };
+    let theirs = jobs.submit_job(request()).await.unwrap().into_inner();
+    assert_ne!(theirs.id, first["id"].as_str().unwrap());
+    assert_eq!(jobs.submit_job(request()).await.unwrap().into_inner().id, theirs.id);
+    assert_eq!(jobs_stored().await, "2");
 }
 
 #[tokio::test(flavor = "multi_thread")]

@@ -147,9 +147,11 @@ class Rest:
         """`DELETE /missions/{id}`."""
         return _typed(Mission, self._call("DELETE", f"/missions/{urllib.parse.quote(mission_id)}"))
 
-    def create_job(self, kind: str, spec: Dict[str, Any]) -> Job:
-        """`POST /jobs`: `eval`, `report` or `train` with its spec."""
-        return _typed(Job, self._call("POST", "/jobs", {"kind": kind, "spec": spec}))
+    def create_job(self, kind: str, spec: Dict[str, Any], idempotency_key: Optional[str] = None) -> Job:
+        """`POST /jobs`: `eval`, `report` or `train` with its spec; a retry with the same
+        `idempotency_key` returns the first job instead of queuing a second."""
+        headers = {"Idempotency-Key": idempotency_key} if idempotency_key else None
+        return _typed(Job, self._call("POST", "/jobs", {"kind": kind, "spec": spec}, headers))
 
     def job(self, job_id: str) -> Job:
         """`GET /jobs/{id}`."""
