@@ -64,6 +64,18 @@ pub struct ServeArgs {
     /// Longest a REST request may take, its body's upload included, in ms (then 408).
     #[arg(long, default_value_t = 30_000, value_parser = clap::value_parser!(u64).range(1..))]
     http_request_timeout_ms: u64,
+    /// Connections U0 holds open at once, REST and gRPC together; one more is closed at once.
+    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u32).range(1..))]
+    max_connections: u32,
+    /// Connections U0 holds open at once from one IP address.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..))]
+    max_connections_per_peer: u32,
+    /// A connection on which no request has presented a valid token within this many ms is closed.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
+    authenticate_within_ms: u64,
+    /// A gRPC or HTTP/2 connection this many ms old is asked to close (GOAWAY) once its open calls end.
+    #[arg(long, default_value_t = 300_000, value_parser = clap::value_parser!(u64).range(1..))]
+    max_connection_age_ms: u64,
     /// Largest REST request body, in bytes (then 413).
     #[arg(long, default_value_t = 4 * 1024 * 1024)]
     max_body_bytes: usize,
@@ -135,6 +147,12 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
         http_timeouts: kestrel_server::HttpTimeouts {
             header: Duration::from_millis(args.http_header_timeout_ms),
             request: Duration::from_millis(args.http_request_timeout_ms),
+        },
+        connections: kestrel_server::ConnectionLimits {
+            total: args.max_connections,
+            per_peer: args.max_connections_per_peer,
+            authenticate_within: Duration::from_millis(args.authenticate_within_ms),
+            max_age: Duration::from_millis(args.max_connection_age_ms),
         },
         snapshot_every: args.snapshot_every,
         screener: screener_source(&args.screener)?,

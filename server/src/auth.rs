@@ -372,6 +372,7 @@ impl Auth {
 /// the handlers, tonic's included, find it), or why it is refused.
 async fn admit(auth: &Auth, access: Access, mut req: Request) -> Result<Request, Denied> {
     if let Some(p) = auth.check(req.headers(), access).await? {
+        crate::admission::mark_authenticated(req.extensions());
         req.extensions_mut().insert(p);
     }
     Ok(req)

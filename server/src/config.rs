@@ -87,6 +87,8 @@ pub struct ServerConfig {
     pub answer_timeout: Duration,
     /// The REST API's header, idle and request timeouts.
     pub http_timeouts: crate::listen::HttpTimeouts,
+    /// Caps on connections and how soon each must present a token, for both APIs.
+    pub connections: crate::admission::ConnectionLimits,
     /// Serve both APIs over TLS with this certificate; plain HTTP/2 and HTTP/1.1 without.
     pub tls: Option<crate::tls::TlsIdentity>,
     /// Quotas and rate limits.
@@ -117,6 +119,7 @@ impl Default for ServerConfig {
             step_interval: Duration::ZERO,
             answer_timeout: Duration::from_secs(10),
             http_timeouts: Default::default(),
+            connections: Default::default(),
             tls: None,
             limits: Limits::default(),
             max_body_bytes: 4 * 1024 * 1024,

@@ -16,6 +16,8 @@
 //! - `runner`: one running mission, stepping the world model with the workers' actions and screenings.
 //! - `missions`: creating, resuming, watching and cancelling missions.
 //! - `listen`: the REST listener, with header, idle and request timeouts ([`HttpTimeouts`]).
+//! - `admission`: the caps on connections, per peer and in total, and the deadline to present a
+//!   token ([`ConnectionLimits`]), for both listeners.
 //! - `jobs`: the job queue (evaluations, reports, training) and its dispatch to workers.
 //! - `grpc`: the mission, agent and job services, health and reflection.
 //! - `rest`: the REST API and its OpenAPI document.
@@ -26,6 +28,7 @@
 //! - `paging`: keyset paging for every list, REST and gRPC.
 //! - `error`: the one error type, as JSON for REST and as a status for gRPC.
 
+mod admission;
 mod auth;
 mod config;
 mod dashboard;
@@ -53,6 +56,7 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
 
+pub use admission::{ConnectionInfo, ConnectionLimits};
 pub use config::{Limits, ScreenerSource, ServerConfig};
 pub use listen::HttpTimeouts;
 pub use store::{Database, StoreError};
@@ -241,20 +245,27 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         .layer(axum::middleware::from_fn_with_state(config.http_timeouts.request, listen::request_deadline))
         .layer(tower_http::trace::TraceLayer::new_for_http());
     let rest_tls = config.tls.as_ref().map(tls::TlsIdentity::rest_acceptor).transpose()?;
-    let http_task = tokio::spawn(listen::serve(http_listener, router, config.http_timeouts, rest_tls));
+    let gate = admission::Gate::new(config.connections);
+    let http_task = tokio::spawn(listen::serve(http_listener, router, config.http_timeouts, rest_tls, gate.clone()));
     let routes = grpc::routes(app.clone(), config.max_message_bytes)?;
-    let mut grpc_server = tonic::transport::Server::builder();
+    let header = config.http_timeouts.header;
+    let mut grpc_server = tonic::transport::Server::builder()
+        // Bounds a call until its answer's headers: a Session that never says hello, say.
+        .timeout(config.http_timeouts.request)
+        // tonic otherwise lifts hyper's default cap on streams per connection.
+        .max_concurrent_streams(Some(256))
+        // Pings find dead peers; the connection age closes idle live ones (GOAWAY, then once
+        // their calls end); the gate closes those that never present a token.
+        .http2_keepalive_interval(Some(header))
+        .http2_keepalive_timeout(Some(header))
+        .max_connection_age(config.connections.max_age);
     if let Some(identity) = &config.tls {
-        grpc_server = grpc_server.tls_config(identity.grpc_config()).map_err(tls::TlsError::from)?;
+        grpc_server = grpc_server.tls_config(identity.grpc_config(header)).map_err(tls::TlsError::from)?;
     }
-    let grpc_task = tokio::spawn(async move {
-        grpc_server
-            .add_routes(routes)
-            // Without TCP_NODELAY, each small message after a large one (an Observe after the
-            // acks) waits for the peer's delayed ACK: about 30 ms a lockstep step.
-            .serve_with_incoming(tonic::transport::server::TcpIncoming::from(grpc_listener).with_nodelay(Some(true)))
-            .await
-    });
+    let grpc_task =
+        tokio::spawn(
+            async move { grpc_server.add_routes(routes).serve_with_incoming(gate.incoming(grpc_listener)).await },
+        );
     tracing::info!(%http, %grpc, tls = config.tls.is_some(), database = %config.database, engine = app.store.engine(), %replica, %advertised, "U0 listening");
     Ok(Running { http, grpc, http_task, grpc_task })
 }

@@ -43,16 +43,34 @@ pub async fn request_deadline(State(limit): State<Duration>, req: Request, next:
     }
 }
 
-/// Serves `router` on `listener` until the listener fails; over TLS with `tls`.
+/// Serves one connection; once it is `max_age` old, shuts it down gracefully (HTTP/2: GOAWAY, and
+/// the open requests finish; HTTP/1: after the current response).
+macro_rules! serve_until_old {
+    ($connection:expr, $max_age:expr) => {{
+        let mut connection = std::pin::pin!($connection);
+        tokio::select! {
+            ended = connection.as_mut() => ended,
+            () = tokio::time::sleep($max_age) => {
+                connection.as_mut().graceful_shutdown();
+                connection.await
+            }
+        }
+    }};
+}
+
+/// Serves `router` on `listener` until the listener fails; over TLS with `tls`. Each connection
+/// passes `gate` first, and an HTTP/2 one is asked to close (GOAWAY) at the gate's maximum age.
 pub async fn serve(
     listener: TcpListener,
     router: Router,
     timeouts: HttpTimeouts,
     tls: Option<tokio_rustls::TlsAcceptor>,
+    gate: std::sync::Arc<crate::admission::Gate>,
 ) -> std::io::Result<()> {
     let mut builder = auto::Builder::new(TokioExecutor::new());
     builder.http1().timer(TokioTimer::new()).header_read_timeout(timeouts.header);
     builder.http2().timer(TokioTimer::new()).keep_alive_interval(timeouts.header).keep_alive_timeout(timeouts.header);
+    let max_age = gate.limits().max_age;
     loop {
         let (stream, peer) = match listener.accept().await {
             Ok(s) => s,
@@ -64,19 +82,26 @@ pub async fn serve(
             }
             Err(e) => return Err(e),
         };
-        // Small answers are not held back for the peer's delayed ACK (Nagle's algorithm).
-        if let Err(e) = stream.set_nodelay(true) {
-            tracing::debug!(%peer, error = %e, "could not set TCP_NODELAY");
-        }
-        let service = TowerToHyperService::new(router.clone());
+        let Some(stream) = gate.admit(stream) else { continue };
+        // The authentication middleware finds the connection here to mark it.
+        let info = stream.info();
+        let service = TowerToHyperService::new(tower::ServiceExt::map_request(
+            router.clone(),
+            move |mut req: hyper::Request<hyper::body::Incoming>| {
+                req.extensions_mut().insert(info.clone());
+                req
+            },
+        ));
         let builder = builder.clone();
         let tls = tls.clone();
         tokio::spawn(async move {
             let ended = match tls {
-                None => builder.serve_connection(TokioIo::new(stream), service).await,
+                None => serve_until_old!(builder.serve_connection(TokioIo::new(stream), service), max_age),
                 // The handshake gets the header timeout too, or a silent client holds the socket.
                 Some(acceptor) => match tokio::time::timeout(timeouts.header, acceptor.accept(stream)).await {
-                    Ok(Ok(stream)) => builder.serve_connection(TokioIo::new(stream), service).await,
+                    Ok(Ok(stream)) => {
+                        serve_until_old!(builder.serve_connection(TokioIo::new(stream), service), max_age)
+                    }
                     Ok(Err(e)) => Err(e.into()),
                     Err(_) => Err("TLS handshake timed out".into()),
                 },

@@ -49,9 +49,9 @@ impl TlsIdentity {
         Ok(tokio_rustls::TlsAcceptor::from(Arc::new(config)))
     }
 
-    /// The gRPC server's TLS settings.
-    pub fn grpc_config(&self) -> tonic::transport::ServerTlsConfig {
+    /// The gRPC server's TLS settings; a handshake not done within `handshake` is dropped.
+    pub fn grpc_config(&self, handshake: std::time::Duration) -> tonic::transport::ServerTlsConfig {
         let identity = tonic::transport::Identity::from_pem(&self.cert_pem, &self.key_pem);
-        tonic::transport::ServerTlsConfig::new().identity(identity)
+        tonic::transport::ServerTlsConfig::new().identity(identity).timeout(handshake)
     }
 }

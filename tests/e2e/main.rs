@@ -2,6 +2,7 @@
 
 mod auth;
 mod cli;
+mod connections;
 mod dashboard;
 mod demo;
 mod faults;
