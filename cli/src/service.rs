@@ -91,7 +91,11 @@ pub struct ServeArgs {
     /// Elements of all running missions together.
     #[arg(long, default_value_t = 2_000_000)]
     max_running_elements: u64,
-    /// Requests a second one viewer or operator token may make, in bursts of twice that (0: no limit).
+    /// Workers one token may have registered; a registration past it forgets the token's oldest.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
+    max_workers_per_token: u32,
+    /// Calls a second one token may make, in bursts of twice that (0: no limit); a worker's
+    /// session is one call, whatever it streams.
     #[arg(long, default_value_t = 200)]
     rate_limit_per_token: u32,
     /// Serve REST and gRPC over TLS with this PEM certificate chain (with --tls-key).
@@ -100,6 +104,11 @@ pub struct ServeArgs {
     /// The PEM private key of --tls-cert.
     #[arg(long, requires = "tls_cert")]
     tls_key: Option<PathBuf>,
+    /// Verify client certificates against this PEM CA on the gRPC port (mutual TLS for
+    /// workers; needs --tls-cert): a token minted with `token create --cert` is then accepted
+    /// only from a connection that presented that certificate.
+    #[arg(long, requires = "tls_cert")]
+    tls_client_ca: Option<PathBuf>,
     /// Store each mission's snapshot every this many steps; a restart replays the steps since.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     snapshot_every: u32,
@@ -121,6 +130,11 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
         (Some(cert), Some(key)) => Some(kestrel_server::TlsIdentity {
             cert_pem: std::fs::read(cert).with_context(|| format!("--tls-cert: cannot read {}", cert.display()))?,
             key_pem: std::fs::read(key).with_context(|| format!("--tls-key: cannot read {}", key.display()))?,
+            client_ca_pem: args
+                .tls_client_ca
+                .as_ref()
+                .map(|ca| std::fs::read(ca).with_context(|| format!("--tls-client-ca: cannot read {}", ca.display())))
+                .transpose()?,
         }),
         _ => None,
     };
@@ -137,6 +151,7 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
             jobs_per_token: args.max_jobs_per_token,
             running_elements: args.max_running_elements,
             requests_per_second: args.rate_limit_per_token,
+            workers_per_token: args.max_workers_per_token,
         },
         http: args.http,
         grpc: args.grpc,
@@ -182,6 +197,13 @@ pub struct WorkerArgs {
     /// PEM certificate to verify an `https://` U0 against (default: the system's roots).
     #[arg(long, env = "KESTREL_CA_CERT")]
     ca_cert: Option<PathBuf>,
+    /// This worker's client certificate (PEM) to present to U0 over TLS (with --tls-key), for a
+    /// token bound to it (`kestrel token create --cert`).
+    #[arg(long, requires = "tls_key")]
+    tls_cert: Option<PathBuf>,
+    /// The PEM private key of --tls-cert.
+    #[arg(long, requires = "tls_cert")]
+    tls_key: Option<PathBuf>,
     /// The most UAVs this worker flies.
     #[arg(long, default_value_t = 4)]
     uavs: u32,
@@ -213,6 +235,13 @@ pub async fn worker(args: WorkerArgs) -> Result<()> {
         server: args.server,
         token: args.token,
         ca_pem: read_ca(args.ca_cert.as_ref())?,
+        client_identity: match (&args.tls_cert, &args.tls_key) {
+            (Some(cert), Some(key)) => Some((
+                std::fs::read(cert).with_context(|| format!("--tls-cert: cannot read {}", cert.display()))?,
+                std::fs::read(key).with_context(|| format!("--tls-key: cannot read {}", key.display()))?,
+            )),
+            _ => None,
+        },
         name: args.name,
         max_uavs: args.uavs,
         jobs: !args.no_jobs,

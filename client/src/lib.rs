@@ -110,6 +110,16 @@ pub mod grpc {
     /// A channel to U0's gRPC address. An `https://` address is verified against `ca_pem` (a
     /// PEM certificate, for a U0 with its own CA) or else the system's roots.
     pub async fn channel(url: &str, ca_pem: Option<&[u8]>) -> Result<Channel, tonic::transport::Error> {
+        channel_as(url, ca_pem, None).await
+    }
+
+    /// As [`channel`], presenting the client certificate and key `identity` (PEM, certificate
+    /// first) over TLS: a worker whose token is bound to its certificate (mutual TLS).
+    pub async fn channel_as(
+        url: &str,
+        ca_pem: Option<&[u8]>,
+        identity: Option<(&[u8], &[u8])>,
+    ) -> Result<Channel, tonic::transport::Error> {
         let mut endpoint = tonic::transport::Endpoint::from_shared(url.to_string())?
             .connect_timeout(CONNECT_TIMEOUT)
             .timeout(CALL_TIMEOUT);
@@ -118,6 +128,10 @@ pub mod grpc {
             let tls = match ca_pem {
                 Some(pem) => tls.ca_certificate(tonic::transport::Certificate::from_pem(pem)),
                 None => tls.with_native_roots(),
+            };
+            let tls = match identity {
+                Some((cert, key)) => tls.identity(tonic::transport::Identity::from_pem(cert, key)),
+                None => tls,
             };
             endpoint = endpoint.tls_config(tls)?;
         }
@@ -196,6 +210,9 @@ pub struct Mission {
     pub metrics: serde_json::Value,
     /// Why it failed.
     pub error: Option<String>,
+    /// The id of the token that created it (an operator sees only its own missions).
+    #[serde(default)]
+    pub owner: Option<String>,
 }
 
 /// A small REST client for U0.

@@ -9,7 +9,7 @@ use std::future::Future;
 use std::io;
 use std::net::IpAddr;
 use std::pin::Pin;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::task::{Context, Poll};
 use std::time::Duration;
@@ -90,6 +90,7 @@ impl Gate {
         let info = ConnectionInfo {
             tcp: TcpConnectInfo { local_addr: stream.local_addr().ok(), remote_addr: Some(peer) },
             authenticated: Arc::new(AtomicBool::new(false)),
+            in_flight: Arc::new(AtomicU32::new(0)),
         };
         Some(GatedStream {
             io: stream,
@@ -155,6 +156,9 @@ pub struct ConnectionInfo {
     pub tcp: TcpConnectInfo,
     /// Set once a request on this connection has presented a valid token.
     authenticated: Arc<AtomicBool>,
+    /// Requests on this connection being answered: the deadline waits for them (a readiness
+    /// probe may take the database's busy timeout to answer).
+    in_flight: Arc<AtomicU32>,
 }
 
 impl ConnectionInfo {
@@ -192,6 +196,12 @@ impl GatedStream {
         }
         let Some(deadline) = self.deadline.as_mut() else { return Ok(()) };
         if deadline.as_mut().poll(cx).is_pending() {
+            return Ok(());
+        }
+        if self.info.in_flight.load(Ordering::Relaxed) > 0 {
+            // A request is being answered: look again shortly, and close once it is done.
+            deadline.as_mut().reset(tokio::time::Instant::now() + Duration::from_millis(250));
+            let _ = deadline.as_mut().poll(cx);
             return Ok(());
         }
         tracing::debug!(peer = %self.slot.peer, "connection closed: no valid token in time");
@@ -242,12 +252,39 @@ impl Connected for GatedStream {
     }
 }
 
-/// Marks the connection a request came on authenticated (plain or TLS, REST or gRPC).
+/// The connection a request came on (plain or TLS, REST or gRPC).
+fn connection_of(extensions: &axum::http::Extensions) -> Option<&ConnectionInfo> {
+    extensions.get::<ConnectionInfo>().or_else(|| {
+        extensions.get::<tonic::transport::server::TlsConnectInfo<ConnectionInfo>>().map(|tls| tls.get_ref())
+    })
+}
+
+/// Marks the connection a request came on authenticated.
 pub(crate) fn mark_authenticated(extensions: &axum::http::Extensions) {
-    if let Some(info) = extensions.get::<ConnectionInfo>() {
+    if let Some(info) = connection_of(extensions) {
         info.authenticated();
-    } else if let Some(tls) = extensions.get::<tonic::transport::server::TlsConnectInfo<ConnectionInfo>>() {
-        tls.get_ref().authenticated();
+    }
+}
+
+/// The leaf client certificate (DER) the request's TLS connection presented, if any.
+pub(crate) fn client_certificate(extensions: &axum::http::Extensions) -> Option<Vec<u8>> {
+    let tls = extensions.get::<tonic::transport::server::TlsConnectInfo<ConnectionInfo>>()?;
+    tls.peer_certs()?.first().map(|c| c.as_ref().to_vec())
+}
+
+/// Counts a request in flight on its connection until the guard is dropped.
+pub(crate) fn in_flight(extensions: &axum::http::Extensions) -> Option<InFlight> {
+    let counter = connection_of(extensions)?.in_flight.clone();
+    counter.fetch_add(1, Ordering::Relaxed);
+    Some(InFlight(counter))
+}
+
+/// A request being answered, counted on its connection.
+pub(crate) struct InFlight(Arc<AtomicU32>);
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
     }
 }
 

@@ -28,17 +28,20 @@ pub const RELOAD_EVERY: Duration = Duration::from_secs(1);
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
-    /// Reads missions and jobs (REST GETs, gRPC Get/List/Watch).
+    /// Reads every mission and job (REST GETs, gRPC Get/List/Watch): the read-only grant a
+    /// dashboard or an auditor holds.
     Viewer,
-    /// Everything a viewer does, and creates and cancels missions and jobs.
+    /// Creates missions and jobs, and reads and cancels its own (another's is not found).
     Operator,
     /// The agent service only: registers, opens its session, streams detections and job results.
     Worker,
+    /// What an operator does, on every mission and job.
+    Admin,
 }
 
 impl Role {
     /// Every role, for help texts.
-    pub const ALL: [Role; 3] = [Role::Viewer, Role::Operator, Role::Worker];
+    pub const ALL: [Role; 4] = [Role::Viewer, Role::Operator, Role::Worker, Role::Admin];
 
     /// The name stored and typed on the command line.
     pub fn name(self) -> &'static str {
@@ -46,6 +49,7 @@ impl Role {
             Role::Viewer => "viewer",
             Role::Operator => "operator",
             Role::Worker => "worker",
+            Role::Admin => "admin",
         }
     }
 
@@ -62,9 +66,9 @@ pub enum Access {
     Open,
     /// Any valid token (reflection: the schema, nothing more).
     Authenticated,
-    /// A viewer or an operator.
+    /// A viewer, an operator or an admin.
     Read,
-    /// An operator.
+    /// An operator or an admin.
     Write,
     /// A worker.
     Agent,
@@ -74,8 +78,8 @@ impl Access {
     fn allows(self, role: Role) -> bool {
         match self {
             Access::Open | Access::Authenticated => true,
-            Access::Read => matches!(role, Role::Viewer | Role::Operator),
-            Access::Write => role == Role::Operator,
+            Access::Read => matches!(role, Role::Viewer | Role::Operator | Role::Admin),
+            Access::Write => matches!(role, Role::Operator | Role::Admin),
             Access::Agent => role == Role::Worker,
         }
     }
@@ -83,8 +87,8 @@ impl Access {
     fn needs(self) -> &'static str {
         match self {
             Access::Open | Access::Authenticated => "any token",
-            Access::Read => "a viewer or operator token",
-            Access::Write => "an operator token",
+            Access::Read => "a viewer, operator or admin token",
+            Access::Write => "an operator or admin token",
             Access::Agent => "a worker token",
         }
     }
@@ -128,6 +132,23 @@ pub struct Principal {
     pub token_id: String,
     /// Its role.
     pub role: Role,
+}
+
+impl Principal {
+    /// Whether this caller sees (and, with the role for it, cancels) what token `owner` created:
+    /// a viewer or an admin sees everything, an operator its own; anything else is not found
+    /// for it, so nobody learns of another's missions by trying ids. No caller (U0 itself) sees all.
+    pub fn sees(caller: Option<&Principal>, owner: Option<&str>) -> bool {
+        match caller {
+            None => true,
+            Some(p) => matches!(p.role, Role::Viewer | Role::Admin) || owner == Some(p.token_id.as_str()),
+        }
+    }
+
+    /// The owner a list is cut to for `caller`: its own token for an operator, none (all) else.
+    pub fn only_own(caller: Option<&Principal>) -> Option<&str> {
+        caller.filter(|p| !matches!(p.role, Role::Viewer | Role::Admin)).map(|p| p.token_id.as_str())
+    }
 }
 
 /// Why a request was refused.
@@ -190,6 +211,8 @@ struct Known {
     role: Role,
     secret_hash: [u8; 32],
     revoked: bool,
+    /// SHA-256 of the client certificate the token is bound to: without it, the token is refused.
+    certificate: Option<[u8; 32]>,
 }
 
 /// The tokens U0 accepts, reloaded from the store.
@@ -211,7 +234,16 @@ fn known(t: TokenRecord) -> Option<(String, Known)> {
         tracing::warn!(token = %t.id, "unreadable token row ignored");
         return None;
     };
-    Some((t.id, Known { role, secret_hash, revoked: t.revoked_at.is_some() }))
+    let certificate = match t.cert_sha256.as_deref().map(unhex) {
+        None => None,
+        Some(Some(hash)) => Some(hash),
+        // A bound token whose binding cannot be read must not become an unbound one.
+        Some(None) => {
+            tracing::warn!(token = %t.id, "unreadable certificate binding; token ignored");
+            return None;
+        }
+    };
+    Some((t.id, Known { role, secret_hash, revoked: t.revoked_at.is_some(), certificate }))
 }
 
 /// A token's two parts, `kst_<id>_<secret>`.
@@ -245,14 +277,25 @@ fn unhex(text: &str) -> Option<[u8; 32]> {
     Some(out)
 }
 
-/// Mints a token of `role` named `name` and stores its hash; returns the token, the only time
-/// it is seen.
-pub async fn create_token(store: &Store, role: Role, name: &str) -> Result<(TokenRecord, String), StoreError> {
+/// SHA-256 of a certificate's DER: what a token is bound to.
+pub fn certificate_sha256(der: &[u8]) -> [u8; 32] {
+    Sha256::digest(der).into()
+}
+
+/// Mints a token of `role` named `name` and stores its hash, bound to the client certificate
+/// whose DER has SHA-256 `certificate` when given; returns the token, the only time it is seen.
+pub async fn create_token(
+    store: &Store,
+    role: Role,
+    name: &str,
+    certificate: Option<[u8; 32]>,
+) -> Result<(TokenRecord, String), StoreError> {
     use rand::Rng;
     let mut rng = rand::rng();
     let id = hex(&rng.random::<[u8; 6]>());
     let secret = hex(&rng.random::<[u8; 32]>());
-    let record = store.insert_token(&id, name, role.name(), &hex(&sha256(&secret))).await?;
+    let bound = certificate.map(|c| hex(&c));
+    let record = store.insert_token(&id, name, role.name(), &hex(&sha256(&secret)), bound.as_deref()).await?;
     Ok((record, format!("kst_{id}_{secret}")))
 }
 
@@ -315,8 +358,14 @@ impl Auth {
         self.tokens.read().unwrap_or_else(|p| p.into_inner()).get(id).is_some_and(|k| !k.revoked)
     }
 
-    /// The caller of a request with `headers`, checked against `access`.
-    pub async fn check(&self, headers: &HeaderMap, access: Access) -> Result<Option<Principal>, Denied> {
+    /// The caller of a request with `headers`, on a connection that presented the client
+    /// certificate with SHA-256 `certificate` (if any), checked against `access`.
+    pub async fn check(
+        &self,
+        headers: &HeaderMap,
+        access: Access,
+        certificate: Option<[u8; 32]>,
+    ) -> Result<Option<Principal>, Denied> {
         if access == Access::Open {
             return Ok(None);
         }
@@ -342,6 +391,16 @@ impl Auth {
             },
             answer => answer?,
         };
+        let bound =
+            self.tokens.read().unwrap_or_else(|p| p.into_inner()).get(&principal.token_id).and_then(|k| k.certificate);
+        if let Some(bound) = bound {
+            let presented: bool = certificate.is_some_and(|c| bool::from(c.ct_eq(&bound)));
+            if !presented {
+                return Err(Denied::Unauthenticated(
+                    "this token is bound to a client certificate: connect over TLS with that certificate",
+                ));
+            }
+        }
         if !access.allows(principal.role) {
             return Err(Denied::Forbidden(format!(
                 "this needs {}; token {} is a {} token",
@@ -350,9 +409,7 @@ impl Auth {
                 principal.role.name()
             )));
         }
-        if principal.role != Role::Worker {
-            self.take(&principal.token_id)?;
-        }
+        self.take(&principal.token_id)?;
         Ok(Some(principal))
     }
 
@@ -371,7 +428,8 @@ impl Auth {
 /// Checks `req` against `access`: the request with its [`Principal`] in the extensions (where
 /// the handlers, tonic's included, find it), or why it is refused.
 async fn admit(auth: &Auth, access: Access, mut req: Request) -> Result<Request, Denied> {
-    if let Some(p) = auth.check(req.headers(), access).await? {
+    let certificate = crate::admission::client_certificate(req.extensions()).map(|der| certificate_sha256(&der));
+    if let Some(p) = auth.check(req.headers(), access, certificate).await? {
         crate::admission::mark_authenticated(req.extensions());
         req.extensions_mut().insert(p);
     }
@@ -380,6 +438,7 @@ async fn admit(auth: &Auth, access: Access, mut req: Request) -> Result<Request,
 
 /// The REST middleware: 401, 403 or 429 (with `Retry-After`) with the usual JSON error body.
 pub async fn rest_middleware(State(auth): State<Arc<Auth>>, req: Request, next: Next) -> Response {
+    let _in_flight = crate::admission::in_flight(req.extensions());
     let access = rest_access(req.method(), req.uri().path());
     match admit(&auth, access, req).await {
         Ok(req) => next.run(req).await,
@@ -399,6 +458,7 @@ pub async fn rest_middleware(State(auth): State<Arc<Auth>>, req: Request, next: 
 
 /// The gRPC middleware: UNAUTHENTICATED, PERMISSION_DENIED or RESOURCE_EXHAUSTED.
 pub async fn grpc_middleware(State(auth): State<Arc<Auth>>, req: Request, next: Next) -> Response {
+    let _in_flight = crate::admission::in_flight(req.extensions());
     match admit(&auth, grpc_access(req.uri().path()), req).await {
         Ok(req) => next.run(req).await,
         Err(denied) => tonic::Status::from(denied.api_error()).into_http(),
@@ -456,5 +516,26 @@ mod tests {
         assert_eq!(grpc_access("/nope.Service/X"), Access::Authenticated);
         assert!(Access::Read.allows(Role::Viewer) && !Access::Write.allows(Role::Viewer));
         assert!(!Access::Read.allows(Role::Worker) && !Access::Agent.allows(Role::Operator));
+        assert!(
+            Access::Read.allows(Role::Admin) && Access::Write.allows(Role::Admin) && !Access::Agent.allows(Role::Admin)
+        );
+    }
+
+    #[test]
+    fn an_operator_sees_its_own_a_viewer_and_an_admin_everything() {
+        let as_role = |role| Principal { token_id: "me".into(), role };
+        let (operator, viewer, admin) = (as_role(Role::Operator), as_role(Role::Viewer), as_role(Role::Admin));
+        assert!(Principal::sees(Some(&operator), Some("me")));
+        assert!(!Principal::sees(Some(&operator), Some("you")));
+        // Rows from before tokens have no owner: an admin's, not any operator's.
+        assert!(!Principal::sees(Some(&operator), None));
+        for all in [&viewer, &admin] {
+            assert!(Principal::sees(Some(all), Some("you")) && Principal::sees(Some(all), None));
+        }
+        assert_eq!(Principal::only_own(Some(&operator)), Some("me"));
+        assert_eq!((Principal::only_own(Some(&viewer)), Principal::only_own(Some(&admin))), (None, None));
+        for role in Role::ALL {
+            assert_eq!(Role::from_name(role.name()), Some(role));
+        }
     }
 }

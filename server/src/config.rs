@@ -17,9 +17,13 @@ pub struct Limits {
     pub jobs_per_token: u32,
     /// Elements of all running missions together (one mission is bounded by core's validation).
     pub running_elements: u64,
-    /// Requests per second one viewer or operator token may make, in bursts of up to twice that
-    /// (workers' calls are bounded by the protocol and not counted).
+    /// Requests per second one token may make, in bursts of up to twice that; for a worker token
+    /// each call counts (a registration, a session opened), not the messages within a session,
+    /// which its bounded queue paces.
     pub requests_per_second: u32,
+    /// Workers one token may have registered: a new registration past it forgets the token's
+    /// oldest (a worker that restarts registers anew and leaves its old row behind).
+    pub workers_per_token: u32,
 }
 
 impl Default for Limits {
@@ -29,6 +33,7 @@ impl Default for Limits {
             jobs_per_token: 16,
             running_elements: 2_000_000,
             requests_per_second: 200,
+            workers_per_token: 256,
         }
     }
 }

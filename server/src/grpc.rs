@@ -11,17 +11,22 @@ use kestrel_proto::v1::job_service_server::JobService;
 use kestrel_proto::v1::mission_service_server::MissionService;
 use kestrel_proto::v1::server_message::Kind;
 use kestrel_proto::v1::{self, create_mission_request::Source};
-use tokio::sync::{mpsc, oneshot};
+use tokio::sync::{Semaphore, mpsc, oneshot};
 use tokio_stream::StreamExt;
-use tokio_stream::wrappers::{ReceiverStream, UnboundedReceiverStream};
+use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status, Streaming};
 
 use crate::App;
+use crate::auth::Principal;
 use crate::error::{ApiError, shown};
 use crate::missions::{self, CreateMission};
 use crate::paging::Page;
-use crate::registry::Capabilities;
+use crate::registry::{Capabilities, Outbox};
 use crate::runner::Inbound;
+
+/// Detection batches of one session waiting for their commit: two steps of the most UAVs a
+/// worker flies.
+const ACKS_IN_FLIGHT: usize = 2 * crate::registry::MAX_UAVS_PER_WORKER as usize;
 
 type Boxed<T> = Pin<Box<dyn Stream<Item = Result<T, Status>> + Send + 'static>>;
 
@@ -50,8 +55,9 @@ pub fn create_request(r: v1::CreateMissionRequest) -> Result<CreateMission, ApiE
 }
 
 impl Services {
-    async fn mission_proto(&self, id: &str) -> Result<v1::Mission, ApiError> {
-        Ok(missions::to_proto(&*self.0.missions.record(id).await?))
+    /// Mission `id` as `caller` may see it.
+    async fn mission_proto(&self, id: &str, caller: Option<&Principal>) -> Result<v1::Mission, ApiError> {
+        Ok(missions::to_proto(&*self.0.missions.visible(id, caller).await?))
     }
 }
 
@@ -65,20 +71,23 @@ impl MissionService for Services {
         let mut req = create_request(request.into_inner())?;
         req.owner = Some(owner);
         let (rec, _) = self.0.missions.create(req).await?;
-        Ok(Response::new(self.mission_proto(&rec.id).await?))
+        Ok(Response::new(self.mission_proto(&rec.id, None).await?))
     }
 
     async fn get_mission(&self, request: Request<v1::GetMissionRequest>) -> Result<Response<v1::Mission>, Status> {
-        Ok(Response::new(self.mission_proto(&request.into_inner().id).await?))
+        let who = seen_by(&request);
+        Ok(Response::new(self.mission_proto(&request.into_inner().id, who.as_ref()).await?))
     }
 
     async fn list_missions(
         &self,
         request: Request<v1::ListMissionsRequest>,
     ) -> Result<Response<v1::ListMissionsResponse>, Status> {
+        let who = seen_by(&request);
         let r = request.into_inner();
         let page = Page::from_request(r.page_size, &r.page_token)?;
-        let rows = self.0.store.missions(page.before, page.fetch()).await.map_err(ApiError::from)?;
+        let owner = Principal::only_own(who.as_ref());
+        let rows = self.0.store.missions(page.before, page.fetch(), owner).await.map_err(ApiError::from)?;
         let (missions, next) = page.cut(rows);
         let missions = missions.iter().map(missions::to_proto).collect();
         Ok(Response::new(v1::ListMissionsResponse { missions, next_page_token: next_token(next) }))
@@ -90,8 +99,9 @@ impl MissionService for Services {
         &self,
         request: Request<v1::WatchMissionRequest>,
     ) -> Result<Response<Self::WatchMissionStream>, Status> {
+        let who = seen_by(&request);
         let id = request.into_inner().id;
-        let first = self.mission_proto(&id).await?;
+        let first = self.mission_proto(&id, who.as_ref()).await?;
         let (tx, rx) = mpsc::channel(16);
         let me = self.clone();
         let mut progress = self.0.missions.subscribe(&id);
@@ -105,7 +115,7 @@ impl MissionService for Services {
                     Some(p) => p.changed().await.is_ok(),
                     None => false,
                 };
-                let m = match me.mission_proto(&id).await {
+                let m = match me.mission_proto(&id, who.as_ref()).await {
                     Ok(m) => m,
                     Err(e) => {
                         let _ = tx.send(Err(e.into())).await;
@@ -131,9 +141,10 @@ impl MissionService for Services {
         &self,
         request: Request<v1::CancelMissionRequest>,
     ) -> Result<Response<v1::Mission>, Status> {
+        let who = seen_by(&request);
         let id = request.into_inner().id;
-        self.0.missions.cancel(&id).await?;
-        Ok(Response::new(self.mission_proto(&id).await?))
+        self.0.missions.cancel(&id, who.as_ref()).await?;
+        Ok(Response::new(self.mission_proto(&id, who.as_ref()).await?))
     }
 }
 
@@ -151,8 +162,13 @@ impl AgentService for Services {
         caps.check()?;
         let id = format!("w-{}", uuid::Uuid::new_v4().simple());
         let caps_json = serde_json::to_string(&caps).map_err(ApiError::internal)?;
-        self.0.store.insert_worker(&id, &r.name, &caps_json, &token_id).await.map_err(ApiError::from)?;
-        tracing::info!(worker = %id, name = %r.name, token = %token_id, max_uavs = caps.max_uavs, "worker registered");
+        let forgotten = self
+            .0
+            .store
+            .insert_worker(&id, &r.name, &caps_json, &token_id, self.0.workers_per_token)
+            .await
+            .map_err(ApiError::from)?;
+        tracing::info!(worker = %id, name = %r.name, token = %token_id, max_uavs = caps.max_uavs, forgotten, "worker registered");
         let replicas = self.0.store.live_replicas(self.0.replica_window).await.map_err(ApiError::from)?;
         Ok(Response::new(v1::RegisterResponse {
             worker_id: id,
@@ -186,13 +202,24 @@ impl AgentService for Services {
             )));
         }
         let caps: Capabilities = serde_json::from_str(&record.capabilities_json).unwrap_or_default();
-        let (tx, rx) = mpsc::unbounded_channel();
+        let (tx, stream) = Outbox::open();
         let session = self.0.registry.connect(&worker, caps, tx.clone());
         tracing::info!(%worker, session, "worker connected");
         let app = self.0.clone();
+        // Batches waiting for their step's commit: when the worker does not read its acks, this
+        // loop stops reading its batches and HTTP/2 flow control slows the worker down.
+        let acks_in_flight = Arc::new(Semaphore::new(ACKS_IN_FLIGHT));
         tokio::spawn(async move {
             loop {
-                let msg = match inbound.next().await {
+                let next = tokio::select! {
+                    biased;
+                    () = tx.was_cut() => {
+                        tracing::warn!(%worker, "the worker's reply stream is cut or gone; session closed");
+                        break;
+                    }
+                    next = inbound.next() => next,
+                };
+                let msg = match next {
                     Some(Ok(m)) => m,
                     Some(Err(e)) => {
                         tracing::info!(%worker, status = %e, "worker stream ended");
@@ -202,7 +229,7 @@ impl AgentService for Services {
                 };
                 if !app.auth.still_valid(&token_id) {
                     tracing::warn!(%worker, token = %token_id, "token revoked; closing the session");
-                    let _ = tx.send(Err(Status::unauthenticated("this token was revoked")));
+                    tx.send(Err(Status::unauthenticated("this token was revoked")));
                     break;
                 }
                 app.registry.touch(&worker);
@@ -215,6 +242,17 @@ impl AgentService for Services {
                     Some(AgentKind::Detections(batch)) => {
                         let (seq, step, uav) = (batch.seq, batch.step, batch.uav);
                         let mission = batch.mission_id.clone();
+                        let permit = tokio::select! {
+                            biased;
+                            () = tx.was_cut() => {
+                                tracing::warn!(%worker, "the worker's reply stream is cut or gone; session closed");
+                                break;
+                            }
+                            permit = acks_in_flight.clone().acquire_owned() => match permit {
+                                Ok(p) => p,
+                                Err(_) => break,
+                            },
+                        };
                         let (reply, answer) = oneshot::channel();
                         let inbound = Inbound::Detections { worker: worker.clone(), batch, reply };
                         let routed = app.missions.route(&mission, inbound);
@@ -247,7 +285,8 @@ impl AgentService for Services {
                                     reason: e.message,
                                 }),
                             };
-                            let _ = tx.send(Ok(v1::ServerMessage { kind: Some(reply) }));
+                            tx.send_within(Ok(v1::ServerMessage { kind: Some(reply) }), app.ack_wait).await;
+                            drop(permit);
                         });
                     }
                     Some(AgentKind::JobUpdate(u)) => {
@@ -260,7 +299,7 @@ impl AgentService for Services {
             app.registry.disconnect(&worker, session);
             tracing::info!(%worker, session, "worker disconnected");
         });
-        Ok(Response::new(Box::pin(UnboundedReceiverStream::new(rx))))
+        Ok(Response::new(stream))
     }
 
     async fn neighbours(
@@ -304,13 +343,16 @@ impl JobService for Services {
     }
 
     async fn get_job(&self, request: Request<v1::GetJobRequest>) -> Result<Response<v1::Job>, Status> {
-        Ok(Response::new(crate::jobs::to_proto(&self.0.jobs.get(&request.into_inner().id).await?)))
+        let who = seen_by(&request);
+        Ok(Response::new(crate::jobs::to_proto(&self.0.jobs.visible(&request.into_inner().id, who.as_ref()).await?)))
     }
 
     async fn list_jobs(&self, request: Request<v1::ListJobsRequest>) -> Result<Response<v1::ListJobsResponse>, Status> {
+        let who = seen_by(&request);
         let r = request.into_inner();
         let page = Page::from_request(r.page_size, &r.page_token)?;
-        let rows = self.0.store.jobs_page(page.before, page.fetch()).await.map_err(ApiError::from)?;
+        let owner = Principal::only_own(who.as_ref());
+        let rows = self.0.store.jobs_page(page.before, page.fetch(), owner).await.map_err(ApiError::from)?;
         let (jobs, next) = page.cut(rows);
         let jobs = jobs.iter().map(crate::jobs::to_proto).collect();
         Ok(Response::new(v1::ListJobsResponse { jobs, next_page_token: next_token(next) }))
@@ -322,8 +364,9 @@ impl JobService for Services {
         &self,
         request: Request<v1::WatchJobMetricsRequest>,
     ) -> Result<Response<Self::WatchJobMetricsStream>, Status> {
+        let who = seen_by(&request);
         let r = request.into_inner();
-        self.0.jobs.get(&r.id).await?;
+        self.0.jobs.visible(&r.id, who.as_ref()).await?;
         let (tx, rx) = mpsc::channel(64);
         let app = self.0.clone();
         let mut changed = app.jobs.subscribe();
@@ -363,13 +406,20 @@ impl JobService for Services {
     }
 
     async fn cancel_job(&self, request: Request<v1::CancelJobRequest>) -> Result<Response<v1::Job>, Status> {
-        Ok(Response::new(crate::jobs::to_proto(&self.0.jobs.cancel(&request.into_inner().id).await?)))
+        let who = seen_by(&request);
+        Ok(Response::new(crate::jobs::to_proto(&self.0.jobs.cancel(&request.into_inner().id, who.as_ref()).await?)))
     }
 }
 
 /// The caller the auth middleware found; every Kestrel method has one.
-fn caller<T>(request: &Request<T>) -> Result<crate::auth::Principal, Status> {
-    request.extensions().get::<crate::auth::Principal>().cloned().ok_or_else(|| Status::unauthenticated("no token"))
+fn caller<T>(request: &Request<T>) -> Result<Principal, Status> {
+    seen_by(request).ok_or_else(|| Status::unauthenticated("no token"))
+}
+
+/// The caller the authentication middleware found, whose view of missions and jobs a read or a
+/// cancel takes.
+fn seen_by<T>(request: &Request<T>) -> Option<Principal> {
+    request.extensions().get::<Principal>().cloned()
 }
 
 /// Routes of the gRPC server: Kestrel's services (messages up to `limit` bytes), health and reflection.

@@ -11,6 +11,7 @@ use kestrel_core::job::JobRequest;
 use kestrel_proto::v1::{self, server_message::Kind};
 use tokio::sync::watch;
 
+use crate::auth::Principal;
 use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
 use crate::store::{JobRecord, NotQueued, Store};
@@ -49,6 +50,7 @@ pub fn to_proto(j: &JobRecord) -> v1::Job {
         worker_id: j.worker_id.clone().unwrap_or_default(),
         result_json: j.result_json.clone().unwrap_or_default(),
         error: j.error.clone().unwrap_or_default(),
+        owner: j.owner.clone().unwrap_or_default(),
     }
 }
 
@@ -128,9 +130,18 @@ impl Jobs {
         self.store.job(id).await?.ok_or_else(|| ApiError::not_found(format!("no job '{}'", crate::error::shown(id))))
     }
 
-    /// Cancels a job that has not ended; its worker is told to stop.
-    pub async fn cancel(&self, id: &str) -> Result<JobRecord, ApiError> {
+    /// Job `id` if `caller` may see it (else NOT_FOUND, as for no job).
+    pub async fn visible(&self, id: &str, caller: Option<&Principal>) -> Result<JobRecord, ApiError> {
         let job = self.get(id).await?;
+        if !Principal::sees(caller, job.owner.as_deref()) {
+            return Err(ApiError::not_found(format!("no job '{}'", crate::error::shown(id))));
+        }
+        Ok(job)
+    }
+
+    /// Cancels a job `caller` may see that has not ended; its worker is told to stop.
+    pub async fn cancel(&self, id: &str, caller: Option<&Principal>) -> Result<JobRecord, ApiError> {
+        let job = self.visible(id, caller).await?;
         if ended(&job.status) {
             return Ok(job);
         }

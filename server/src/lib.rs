@@ -11,7 +11,8 @@
 //!   administers them.
 //! - `store`: SQLite or PostgreSQL through sqlx, with the mission leases that let several
 //!   replicas share one database; every SQL statement lives there.
-//! - `registry`: connected workers and their leases on UAVs and jobs.
+//! - `registry`: connected workers and their leases on UAVs and jobs; `outbox`: the bounded
+//!   queue back to each worker's session.
 //! - `views`: the missions' latest rows in memory, for readers.
 //! - `runner`: one running mission, stepping the world model with the workers' actions and screenings.
 //! - `missions`: creating, resuming, watching and cancelling missions.
@@ -38,6 +39,7 @@ mod jobs;
 mod listen;
 pub mod mission_report;
 mod missions;
+mod outbox;
 mod paging;
 mod registry;
 mod rest;
@@ -84,6 +86,11 @@ pub(crate) struct App {
     pub replica_window: Duration,
     /// This replica's id.
     pub replica: String,
+    /// How long an ack waits for room in a session's queue before the session is cut (the
+    /// answer timeout: a worker that long behind has lost its leases anyway).
+    pub ack_wait: Duration,
+    /// Workers one token may have registered (see [`Limits::workers_per_token`]).
+    pub workers_per_token: u32,
 }
 
 /// Why the server could not start.
@@ -186,6 +193,8 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         started: std::time::Instant::now(),
         replica_window,
         replica: replica.clone(),
+        ack_wait: config.answer_timeout,
+        workers_per_token: config.limits.workers_per_token,
     });
 
     let http_listener =

@@ -20,6 +20,7 @@ use kestrel_proto::{convert, v1};
 use tokio::sync::{mpsc, watch};
 use tokio_util::sync::CancellationToken;
 
+use crate::auth::Principal;
 use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
 use crate::runner::{Inbound, Ownership, Runner};
@@ -375,12 +376,13 @@ impl Missions {
         self.runners().get(mission).map(|h| h.progress.clone())
     }
 
-    /// Stops a running mission and waits (a little) until its end is recorded.
-    pub async fn cancel(&self, id: &str) -> Result<MissionRecord, ApiError> {
+    /// Stops a running mission `caller` may see and waits (a little) until its end is recorded.
+    pub async fn cancel(&self, id: &str, caller: Option<&Principal>) -> Result<MissionRecord, ApiError> {
         let rec = self
             .store
             .mission(id)
             .await?
+            .filter(|m| Principal::sees(caller, m.owner.as_deref()))
             .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))?;
         if rec.status != "running" {
             return Ok(rec);
@@ -413,11 +415,12 @@ impl Missions {
             .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))
     }
 
-    /// Mission `id` as last committed (from memory where it can).
-    pub async fn record(&self, id: &str) -> Result<Arc<MissionRecord>, ApiError> {
+    /// Mission `id` as last committed (from memory where it can), if `caller` may see it.
+    pub async fn visible(&self, id: &str, caller: Option<&Principal>) -> Result<Arc<MissionRecord>, ApiError> {
         self.views
             .get(&self.store, id)
             .await?
+            .filter(|m| Principal::sees(caller, m.owner.as_deref()))
             .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))
     }
 
@@ -454,6 +457,7 @@ pub fn to_proto(rec: &MissionRecord) -> v1::Mission {
         metrics: Some(convert::metrics(&metrics_of(rec))),
         detections: rec.detections as u64,
         error: rec.error.clone().unwrap_or_default(),
+        owner: rec.owner.clone().unwrap_or_default(),
     }
 }
 

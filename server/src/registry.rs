@@ -6,11 +6,8 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+pub use crate::outbox::Outbox;
 use kestrel_proto::v1::{self, server_message::Kind};
-use tokio::sync::mpsc::UnboundedSender;
-
-/// Outbound half of a worker's session stream.
-pub type Outbox = UnboundedSender<Result<v1::ServerMessage, tonic::Status>>;
 
 /// What a worker said it can do.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
@@ -221,13 +218,19 @@ impl Registry {
     /// A session closed. Its UAV leases stay until they expire: the worker may be back in time.
     /// Its job does not: the worker stops its jobs when its session ends, so U0 hands the job
     /// out again.
+    /// A worker with no lease left and no suspension running is forgotten, so registrations
+    /// that come and go do not grow the registry.
     pub fn disconnect(&self, worker: &str, session: u64) {
         let mut g = self.lock();
-        if let Some(w) = g.workers.get_mut(worker) {
-            if w.session == session {
-                w.outbox = None;
-                w.job = None;
-            }
+        let Some(w) = g.workers.get_mut(worker) else { return };
+        if w.session != session {
+            return;
+        }
+        w.outbox = None;
+        w.job = None;
+        let suspended = w.suspended_until.is_some_and(|t| t > Instant::now());
+        if !suspended && !g.leases.values().any(|l| l.worker == worker) {
+            g.workers.remove(worker);
         }
     }
 
@@ -271,7 +274,7 @@ impl Registry {
     pub fn send(&self, worker: &str, kind: Kind) -> bool {
         let g = self.lock();
         match g.workers.get(worker).and_then(|w| w.outbox.as_ref()) {
-            Some(tx) => tx.send(Ok(v1::ServerMessage { kind: Some(kind) })).is_ok(),
+            Some(tx) => tx.send(Ok(v1::ServerMessage { kind: Some(kind) })),
             None => false,
         }
     }

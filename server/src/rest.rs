@@ -80,6 +80,9 @@ pub struct MissionView {
     pub error: Option<String>,
     /// Creation time, UTC.
     pub created_at: String,
+    /// The id of the token that created it (`null` for missions from before tokens): an
+    /// operator sees and cancels its own missions, viewers and admins every one.
+    pub owner: Option<String>,
 }
 
 /// A list of missions.
@@ -276,6 +279,8 @@ pub struct JobView {
     pub result: Option<serde_json::Value>,
     /// Error when failed.
     pub error: Option<String>,
+    /// The id of the token that submitted it (`null` for jobs from before tokens).
+    pub owner: Option<String>,
 }
 
 /// The kinds of job U0 queues (`kestrel_core::job::JobRequest`).
@@ -344,6 +349,7 @@ fn mission_view(r: &MissionRecord) -> MissionView {
         detections: r.detections as u64,
         error: r.error.clone(),
         created_at: r.created_at.clone(),
+        owner: r.owner.clone(),
     }
 }
 
@@ -356,6 +362,7 @@ fn job_view(j: JobRecord) -> JobView {
         status: j.status,
         worker_id: j.worker_id,
         error: j.error,
+        owner: j.owner,
     }
 }
 
@@ -439,11 +446,13 @@ async fn create_mission(
     responses((status = 200, body = MissionList), (status = 400, body = ErrorBody)))]
 async fn list_missions(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     q: Result<Query<ListParams>, QueryRejection>,
 ) -> Result<Json<MissionList>, ApiError> {
     let q = query(q)?;
     let page = Page::from_query(q.cursor, q.limit)?;
-    let (missions, next_cursor) = page.cut(app.store.missions(page.before, page.fetch()).await?);
+    let owner = Principal::only_own(who(&caller));
+    let (missions, next_cursor) = page.cut(app.store.missions(page.before, page.fetch(), owner).await?);
     Ok(Json(MissionList { missions: missions.iter().map(mission_view).collect(), next_cursor }))
 }
 
@@ -452,16 +461,24 @@ async fn list_missions(
     responses((status = 200, body = JobList), (status = 400, body = ErrorBody)))]
 async fn list_jobs(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     q: Result<Query<ListParams>, QueryRejection>,
 ) -> Result<Json<JobList>, ApiError> {
     let q = query(q)?;
     let page = Page::from_query(q.cursor, q.limit)?;
-    let (jobs, next_cursor) = page.cut(app.store.jobs_page(page.before, page.fetch()).await?);
+    let owner = Principal::only_own(who(&caller));
+    let (jobs, next_cursor) = page.cut(app.store.jobs_page(page.before, page.fetch(), owner).await?);
     Ok(Json(JobList { jobs: jobs.into_iter().map(job_view).collect(), next_cursor }))
 }
 
-async fn find_mission(app: &App, id: &str) -> Result<Arc<MissionRecord>, ApiError> {
-    app.missions.record(id).await
+/// Mission `id` if `caller` may see it (see [`Principal::sees`]), else NOT_FOUND as for no mission.
+async fn find_mission(app: &App, id: &str, caller: Option<&Principal>) -> Result<Arc<MissionRecord>, ApiError> {
+    app.missions.visible(id, caller).await
+}
+
+/// The caller the authentication middleware found.
+fn who(caller: &Option<Extension<Principal>>) -> Option<&Principal> {
+    caller.as_ref().map(|Extension(p)| p)
 }
 
 /// Mission `id`'s spec as stored, JSON.
@@ -477,10 +494,11 @@ async fn stored_spec(app: &App, id: &str) -> Result<String, ApiError> {
     responses((status = 200, body = MissionView), (status = 404, body = ErrorBody)))]
 async fn get_mission(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<MissionView>, ApiError> {
     let id = path_id(id)?;
-    Ok(Json(mission_view(&*find_mission(&app, &id).await?)))
+    Ok(Json(mission_view(&*find_mission(&app, &id, who(&caller)).await?)))
 }
 
 /// Cancels a running mission (a finished one is returned as it is).
@@ -488,10 +506,11 @@ async fn get_mission(
     responses((status = 200, body = MissionView), (status = 404, body = ErrorBody)))]
 async fn cancel_mission(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<MissionView>, ApiError> {
     let id = path_id(id)?;
-    Ok(Json(mission_view(&app.missions.cancel(&id).await?)))
+    Ok(Json(mission_view(&app.missions.cancel(&id, who(&caller)).await?)))
 }
 
 /// The mission's spec as U0 flies it (a preset's generated in full): the world, the fleet, the
@@ -501,9 +520,11 @@ async fn cancel_mission(
         (status = 404, body = ErrorBody)))]
 async fn mission_spec(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Response, ApiError> {
     let id = path_id(id)?;
+    find_mission(&app, &id, who(&caller)).await?;
     let spec = stored_spec(&app, &id).await?;
     Ok(([(axum::http::header::CONTENT_TYPE, "application/json")], spec).into_response())
 }
@@ -513,10 +534,11 @@ async fn mission_spec(
     responses((status = 200, body = TaskList), (status = 404, body = ErrorBody)))]
 async fn mission_tasks(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<TaskList>, ApiError> {
     let id = path_id(id)?;
-    find_mission(&app, &id).await?;
+    find_mission(&app, &id, who(&caller)).await?;
     let tasks = app
         .store
         .fine_tasks(&id)
@@ -569,13 +591,14 @@ pub enum ReportFormat {
         (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
 async fn mission_report(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
     params: Result<Query<ReportParams>, QueryRejection>,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
     let id = path_id(id)?;
     let p = query(params)?;
-    let record = find_mission(&app, &id).await?;
+    let record = find_mission(&app, &id, who(&caller)).await?;
     let spec = missions::spec_from_json(&stored_spec(&app, &id).await?, "spec")?;
     let elements = app.store.elements(&id).await?;
     let tasks = app.store.fine_tasks(&id).await?;
@@ -613,10 +636,11 @@ async fn mission_report(
     responses((status = 200, body = UavList), (status = 404, body = ErrorBody)))]
 async fn mission_uavs(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<UavList>, ApiError> {
     let id = path_id(id)?;
-    find_mission(&app, &id).await?;
+    find_mission(&app, &id, who(&caller)).await?;
     let uavs = app
         .store
         .uavs(&id)
@@ -638,10 +662,11 @@ async fn mission_uavs(
     responses((status = 200, body = ElementList), (status = 404, body = ErrorBody)))]
 async fn mission_elements(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<ElementList>, ApiError> {
     let id = path_id(id)?;
-    find_mission(&app, &id).await?;
+    find_mission(&app, &id, who(&caller)).await?;
     let elements = app
         .store
         .elements(&id)
@@ -666,6 +691,7 @@ async fn mission_elements(
     responses((status = 200, body = DetectionPage), (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
 async fn mission_detections(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
     params: Result<Query<PageParams>, QueryRejection>,
 ) -> Result<Json<DetectionPage>, ApiError> {
@@ -679,7 +705,7 @@ async fn mission_detections(
     if cursor < 0 {
         return Err(ApiError::invalid("cursor", "must be >= 0"));
     }
-    find_mission(&app, &id).await?;
+    find_mission(&app, &id, who(&caller)).await?;
     if p.task.is_some_and(|t| t < 0) {
         return Err(ApiError::invalid("task", "must be >= 0"));
     }
@@ -730,9 +756,10 @@ async fn create_job(
     responses((status = 200, body = JobView), (status = 404, body = ErrorBody)))]
 async fn get_job(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
 ) -> Result<Json<JobView>, ApiError> {
-    Ok(Json(job_view(app.jobs.get(&path_id(id)?).await?)))
+    Ok(Json(job_view(app.jobs.visible(&path_id(id)?, who(&caller)).await?)))
 }
 
 /// A job's metrics after a step, for dashboards that poll.
@@ -740,12 +767,13 @@ async fn get_job(
     responses((status = 200, body = MetricList), (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
 async fn job_metrics(
     State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
     params: Result<Query<MetricParams>, QueryRejection>,
 ) -> Result<Json<MetricList>, ApiError> {
     let id = path_id(id)?;
     let p = query(params)?;
-    app.jobs.get(&id).await?;
+    app.jobs.visible(&id, who(&caller)).await?;
     let metrics = app
         .store
         .job_metrics(&id, p.after, 100_000)

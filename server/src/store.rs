@@ -263,6 +263,8 @@ pub struct TokenRecord {
     pub created_at: String,
     /// Revocation time, UTC, once revoked.
     pub revoked_at: Option<String>,
+    /// Hex SHA-256 of the client certificate (DER) the token is bound to, if any.
+    pub cert_sha256: Option<String>,
 }
 
 /// A registered worker as stored.
@@ -305,6 +307,9 @@ pub struct MissionRecord {
     pub error: Option<String>,
     /// When it was created (UTC, ISO 8601).
     pub created_at: String,
+    /// The id of the token that created it (`None` for missions from before tokens).
+    #[sqlx(rename = "token_id")]
+    pub owner: Option<String>,
 }
 
 /// Why a job was not queued.
@@ -506,6 +511,9 @@ pub struct JobRecord {
     pub result_json: Option<String>,
     /// Error when failed.
     pub error: Option<String>,
+    /// The id of the token that submitted it (`None` for jobs from before tokens).
+    #[sqlx(rename = "token_id")]
+    pub owner: Option<String>,
 }
 
 /// One job metric.
@@ -914,19 +922,24 @@ impl Store {
     /// One mission.
     pub async fn mission(&self, id: &str) -> Result<Option<MissionRecord>> {
         on_backend!(self, pool, d, DB => {
-            let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at FROM missions WHERE id = ?";
+            let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at, token_id FROM missions WHERE id = ?";
             Ok(sqlx::query_as(d.sql(sql)).bind(id).fetch_optional(pool).await?)
         })
     }
 
     /// Missions newest first, at most `limit`, those created before the mission with key `before`
-    /// when given; each with its key, for the next page.
-    pub async fn missions(&self, before: Option<i64>, limit: i64) -> Result<Vec<(i64, MissionRecord)>> {
+    /// when given, only those of token `owner` when given; each with its key, for the next page.
+    pub async fn missions(
+        &self,
+        before: Option<i64>,
+        limit: i64,
+        owner: Option<&str>,
+    ) -> Result<Vec<(i64, MissionRecord)>> {
         on_backend!(self, pool, d, DB => {
-            let sql = "SELECT seq, id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at
-                       FROM missions WHERE ?1 IS NULL OR seq < ?1 ORDER BY seq DESC LIMIT ?2";
+            let sql = "SELECT seq, id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at, token_id
+                       FROM missions WHERE (?1 IS NULL OR seq < ?1) AND (?3 IS NULL OR token_id = ?3) ORDER BY seq DESC LIMIT ?2";
             let rows: Vec<Keyed<MissionRecord>> =
-                sqlx::query_as(d.sql(sql)).bind(before).bind(limit).fetch_all(pool).await?;
+                sqlx::query_as(d.sql(sql)).bind(before).bind(limit).bind(owner).fetch_all(pool).await?;
             Ok(rows.into_iter().map(|k| (k.key, k.row)).collect())
         })
     }
@@ -1316,16 +1329,38 @@ impl Store {
     }
 
     /// Records a registered worker and the token that registered it.
-    pub async fn insert_worker(&self, id: &str, name: &str, capabilities_json: &str, token_id: &str) -> Result<()> {
+    /// Registers a worker of `token_id`, forgetting the token's oldest beyond `keep` (their
+    /// sessions, if any are open, go on; a reconnect asks them to register again). Returns how
+    /// many were forgotten.
+    pub async fn insert_worker(
+        &self,
+        id: &str,
+        name: &str,
+        capabilities_json: &str,
+        token_id: &str,
+        keep: u32,
+    ) -> Result<u64> {
         on_backend!(self, pool, d, DB => {
+            let mut tx = begin!(pool, d);
             sqlx::query(d.sql("INSERT INTO workers (id, name, capabilities_json, token_id) VALUES (?, ?, ?, ?)"))
                 .bind(id)
                 .bind(name)
                 .bind(capabilities_json)
                 .bind(token_id)
-                .execute(pool)
+                .execute(&mut *tx)
                 .await?;
-            Ok(())
+            let forgotten = sqlx::query(d.sql(
+                "DELETE FROM workers WHERE token_id = ? AND id NOT IN \
+                 (SELECT id FROM workers WHERE token_id = ? ORDER BY registered_at DESC, id DESC LIMIT ?)",
+            ))
+            .bind(token_id)
+            .bind(token_id)
+            .bind(i64::from(keep))
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+            tx.commit().await?;
+            Ok(forgotten)
         })
     }
 
@@ -1339,17 +1374,26 @@ impl Store {
         })
     }
 
-    /// Stores a new token's hash; returns the row.
-    pub async fn insert_token(&self, id: &str, name: &str, role: &str, secret_hash: &str) -> Result<TokenRecord> {
+    /// Stores a new token's hash, bound to the client certificate with hex SHA-256 `cert_sha256`
+    /// when given; returns the row.
+    pub async fn insert_token(
+        &self,
+        id: &str,
+        name: &str,
+        role: &str,
+        secret_hash: &str,
+        cert_sha256: Option<&str>,
+    ) -> Result<TokenRecord> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
-                "INSERT INTO tokens (id, name, role, secret_hash) VALUES (?, ?, ?, ?)
-                 RETURNING id, name, role, secret_hash, created_at, revoked_at",
+                "INSERT INTO tokens (id, name, role, secret_hash, cert_sha256) VALUES (?, ?, ?, ?, ?)
+                 RETURNING id, name, role, secret_hash, created_at, revoked_at, cert_sha256",
             ))
             .bind(id)
             .bind(name)
             .bind(role)
             .bind(secret_hash)
+            .bind(cert_sha256)
             .fetch_one(pool)
             .await?)
         })
@@ -1359,7 +1403,7 @@ impl Store {
     pub async fn tokens(&self) -> Result<Vec<TokenRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
-                "SELECT id, name, role, secret_hash, created_at, revoked_at FROM tokens ORDER BY created_at, id",
+                "SELECT id, name, role, secret_hash, created_at, revoked_at, cert_sha256 FROM tokens ORDER BY created_at, id",
             ))
             .fetch_all(pool)
             .await?)
@@ -1369,7 +1413,7 @@ impl Store {
     /// One token by its id.
     pub async fn token(&self, id: &str) -> Result<Option<TokenRecord>> {
         on_backend!(self, pool, d, DB => {
-            Ok(sqlx::query_as(d.sql("SELECT id, name, role, secret_hash, created_at, revoked_at FROM tokens WHERE id = ?"))
+            Ok(sqlx::query_as(d.sql("SELECT id, name, role, secret_hash, created_at, revoked_at, cert_sha256 FROM tokens WHERE id = ?"))
                 .bind(id)
                 .fetch_optional(pool)
                 .await?)
@@ -1457,7 +1501,7 @@ impl Store {
     /// One job.
     pub async fn job(&self, id: &str) -> Result<Option<JobRecord>> {
         on_backend!(self, pool, d, DB => {
-            Ok(sqlx::query_as(d.sql("SELECT id, kind, spec_json, status, worker_id, result_json, error FROM jobs WHERE id = ?"))
+            Ok(sqlx::query_as(d.sql("SELECT id, kind, spec_json, status, worker_id, result_json, error, token_id FROM jobs WHERE id = ?"))
                 .bind(id)
                 .fetch_optional(pool)
                 .await?)
@@ -1465,12 +1509,19 @@ impl Store {
     }
 
     /// Jobs newest first (by insertion), at most `limit`, those inserted before the job with key
-    /// `before` when given; each with its key, for the next page.
-    pub async fn jobs_page(&self, before: Option<i64>, limit: i64) -> Result<Vec<(i64, JobRecord)>> {
+    /// `before` when given, only those of token `owner` when given; each with its key, for the
+    /// next page.
+    pub async fn jobs_page(
+        &self,
+        before: Option<i64>,
+        limit: i64,
+        owner: Option<&str>,
+    ) -> Result<Vec<(i64, JobRecord)>> {
         on_backend!(self, pool, d, DB => {
-            let sql = "SELECT {job_seq} AS seq, id, kind, spec_json, status, worker_id, result_json, error
-                       FROM jobs WHERE ?1 IS NULL OR {job_seq} < ?1 ORDER BY {job_seq} DESC LIMIT ?2";
-            let rows: Vec<Keyed<JobRecord>> = sqlx::query_as(d.sql(sql)).bind(before).bind(limit).fetch_all(pool).await?;
+            let sql = "SELECT {job_seq} AS seq, id, kind, spec_json, status, worker_id, result_json, error, token_id
+                       FROM jobs WHERE (?1 IS NULL OR {job_seq} < ?1) AND (?3 IS NULL OR token_id = ?3) ORDER BY {job_seq} DESC LIMIT ?2";
+            let rows: Vec<Keyed<JobRecord>> =
+                sqlx::query_as(d.sql(sql)).bind(before).bind(limit).bind(owner).fetch_all(pool).await?;
             Ok(rows.into_iter().map(|k| (k.key, k.row)).collect())
         })
     }
@@ -1479,7 +1530,7 @@ impl Store {
     pub async fn jobs_running_on(&self, replica: &str) -> Result<Vec<JobRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
-                "SELECT id, kind, spec_json, status, worker_id, result_json, error FROM jobs WHERE status = 'running' AND replica = ? ORDER BY id",
+                "SELECT id, kind, spec_json, status, worker_id, result_json, error, token_id FROM jobs WHERE status = 'running' AND replica = ? ORDER BY id",
             ))
             .bind(replica)
             .fetch_all(pool)
@@ -1522,7 +1573,7 @@ impl Store {
             let Some(id) = id else { return Ok(None) };
             let job: JobRecord = sqlx::query_as(d.sql(
                 "UPDATE jobs SET status = 'running', worker_id = ?, replica = ? WHERE id = ?
-                 RETURNING id, kind, spec_json, status, worker_id, result_json, error",
+                 RETURNING id, kind, spec_json, status, worker_id, result_json, error, token_id",
             ))
             .bind(worker)
             .bind(replica)

@@ -1,5 +1,6 @@
 //! TLS for both APIs when `kestrel serve` is given a certificate: rustls (aws-lc-rs) for REST
-//! through tokio-rustls, and tonic's rustls acceptor for gRPC, from the same PEM files.
+//! through tokio-rustls, and tonic's rustls acceptor for gRPC, from the same PEM files; with a
+//! client CA, gRPC also verifies the client certificates workers present (mutual TLS).
 
 use std::sync::Arc;
 
@@ -14,6 +15,10 @@ pub struct TlsIdentity {
     pub cert_pem: Vec<u8>,
     /// The private key (PKCS#8, PKCS#1 or SEC1).
     pub key_pem: Vec<u8>,
+    /// CA certificates (PEM) that client certificates are verified against on the gRPC port;
+    /// a client may still connect without one (operators, viewers), and a token bound to a
+    /// certificate is accepted only with it.
+    pub client_ca_pem: Option<Vec<u8>>,
 }
 
 /// Why the certificate could not be used.
@@ -52,6 +57,10 @@ impl TlsIdentity {
     /// The gRPC server's TLS settings; a handshake not done within `handshake` is dropped.
     pub fn grpc_config(&self, handshake: std::time::Duration) -> tonic::transport::ServerTlsConfig {
         let identity = tonic::transport::Identity::from_pem(&self.cert_pem, &self.key_pem);
-        tonic::transport::ServerTlsConfig::new().identity(identity).timeout(handshake)
+        let config = tonic::transport::ServerTlsConfig::new().identity(identity).timeout(handshake);
+        match &self.client_ca_pem {
+            Some(ca) => config.client_ca_root(tonic::transport::Certificate::from_pem(ca)).client_auth_optional(true),
+            None => config,
+        }
     }
 }

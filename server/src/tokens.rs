@@ -15,17 +15,26 @@ pub struct TokenInfo {
     pub id: String,
     /// Who or what it is for.
     pub name: String,
-    /// viewer, operator or worker.
+    /// viewer, operator, admin or worker.
     pub role: String,
     /// Creation time, UTC.
     pub created_at: String,
     /// Revocation time, UTC, once revoked.
     pub revoked_at: Option<String>,
+    /// Hex SHA-256 of the client certificate the token is bound to, if any.
+    pub certificate_sha256: Option<String>,
 }
 
 impl From<crate::store::TokenRecord> for TokenInfo {
     fn from(t: crate::store::TokenRecord) -> Self {
-        TokenInfo { id: t.id, name: t.name, role: t.role, created_at: t.created_at, revoked_at: t.revoked_at }
+        TokenInfo {
+            id: t.id,
+            name: t.name,
+            role: t.role,
+            created_at: t.created_at,
+            revoked_at: t.revoked_at,
+            certificate_sha256: t.cert_sha256,
+        }
     }
 }
 
@@ -33,8 +42,30 @@ impl From<crate::store::TokenRecord> for TokenInfo {
 /// returns it and the token itself, shown only this once.
 pub async fn create(db: &crate::store::Database, role: Role, name: &str) -> Result<(TokenInfo, String), StoreError> {
     let store = Store::open(db, Duration::from_secs(3)).await?;
-    let (record, token) = crate::auth::create_token(&store, role, name).await?;
+    let (record, token) = crate::auth::create_token(&store, role, name, None).await?;
     Ok((record.into(), token))
+}
+
+/// As [`create`], the token bound to the client certificate `cert_der` (its leaf, DER): U0
+/// accepts it only on a TLS connection that presented that certificate (`kestrel serve
+/// --tls-client-ca` verifies it against the CA).
+pub async fn create_bound(
+    db: &crate::store::Database,
+    role: Role,
+    name: &str,
+    cert_der: &[u8],
+) -> Result<(TokenInfo, String), StoreError> {
+    let store = Store::open(db, Duration::from_secs(3)).await?;
+    let hash = crate::auth::certificate_sha256(cert_der);
+    let (record, token) = crate::auth::create_token(&store, role, name, Some(hash)).await?;
+    Ok((record.into(), token))
+}
+
+/// The DER of the first certificate in `pem`, or why there is none.
+pub fn first_certificate(pem: &[u8]) -> Result<Vec<u8>, String> {
+    use rustls_pki_types::pem::PemObject;
+    let first = rustls_pki_types::CertificateDer::pem_slice_iter(pem).next().ok_or("no certificate")?;
+    Ok(first.map_err(|e| e.to_string())?.as_ref().to_vec())
 }
 
 /// Every token in the database at `db`, oldest first.

@@ -111,9 +111,17 @@ fn one_connection_over_the_per_peer_cap_is_closed_and_a_closed_one_gives_its_pla
     );
     let http = server.http.trim_start_matches("http://").to_string();
     let grpc = server.grpc.trim_start_matches("http://").to_string();
-    // Four connections from 127.0.0.1, on both ports: the cap is for both APIs together.
+    // Four connections from 127.0.0.1, on both ports: the cap is for both APIs together. U0
+    // accepts them from the kernel's backlog at its own pace: wait until it holds all four.
+    let files = server.open_files();
     let held: Vec<TcpStream> =
         (0..4).map(|i| TcpStream::connect(if i % 2 == 0 { &http } else { &grpc }).unwrap()).collect();
+    for _ in 0..200 {
+        if server.open_files() >= files + 4 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(25));
+    }
     // The fifth, with a complete request and a valid token, gets no answer: it is closed at once.
     let mut over = TcpStream::connect(&http).unwrap();
     over.write_all(

@@ -33,6 +33,8 @@ pub struct WorkerConfig {
     pub token: Option<String>,
     /// PEM certificate to verify an `https://` U0 against (else the system's roots).
     pub ca_pem: Option<Vec<u8>>,
+    /// Client certificate and key (PEM) to present to U0 over TLS, for a token bound to it.
+    pub client_identity: Option<(Vec<u8>, Vec<u8>)>,
     /// Name shown in U0's logs.
     pub name: String,
     /// The most UAVs this worker flies at once.
@@ -60,6 +62,7 @@ impl Default for WorkerConfig {
             server: "http://127.0.0.1:50051".into(),
             token: None,
             ca_pem: None,
+            client_identity: None,
             name: "worker".into(),
             max_uavs: 4,
             jobs: true,

@@ -96,7 +96,8 @@ pub(crate) async fn run_session(
     screener: &mut dyn Screener,
     found: &mpsc::UnboundedSender<crate::Found>,
 ) -> Result<(), WorkerError> {
-    let channel = kestrel_client::grpc::channel(&config.server, config.ca_pem.as_deref())
+    let identity = config.client_identity.as_ref().map(|(cert, key)| (cert.as_slice(), key.as_slice()));
+    let channel = kestrel_client::grpc::channel_as(&config.server, config.ca_pem.as_deref(), identity)
         .await
         .map_err(|source| WorkerError::Connect { server: config.server.clone(), source })?;
     let bearer = kestrel_client::grpc::Bearer::new(config.token.as_deref());

@@ -144,9 +144,9 @@ function missionsView(view, alive) {
   poll(async () => {
     const { missions } = await api("/missions?limit=50");
     body.replaceChildren(missions.length === 0 ? h("p", { class: "muted" }, "No missions yet: kestrel mission submit, or POST /missions.") :
-      table(["mission", "name", "status", "progress", "step", "detections", "policy", "created"],
+      table(["mission", "name", "status", "progress", "step", "detections", "policy", "created", "owner"],
         missions.map((m) => [h("a", { href: `#/missions/${m.id}` }, m.id.slice(0, 12)), m.name, m.status,
-          h("progress", { max: m.horizon, value: m.step }), `${m.step}/${m.horizon}`, m.detections, m.policy, m.created_at])));
+          h("progress", { max: m.horizon, value: m.step }), `${m.step}/${m.horizon}`, m.detections, m.policy, m.created_at, m.owner ?? "—"])));
   }, alive);
 }
 
@@ -276,7 +276,7 @@ function jobsView(view, alive) {
   poll(async () => {
     const { jobs } = await api("/jobs?limit=50");
     body.replaceChildren(jobs.length === 0 ? h("p", { class: "muted" }, "No jobs yet: kestrel job submit, or POST /jobs.") :
-      table(["job", "kind", "status", "worker", "error"], jobs.map((j) => [h("a", { href: `#/jobs/${j.id}` }, j.id.slice(0, 12)), j.kind, j.status, j.worker_id ?? "—", j.error ?? ""])));
+      table(["job", "kind", "status", "worker", "error", "owner"], jobs.map((j) => [h("a", { href: `#/jobs/${j.id}` }, j.id.slice(0, 12)), j.kind, j.status, j.worker_id ?? "—", j.error ?? "", j.owner ?? "—"])));
   }, alive);
 }
 

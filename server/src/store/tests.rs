@@ -249,3 +249,27 @@ fn a_database_is_named_by_its_url_and_shown_without_its_password() {
     // A typo after the scheme is PostgreSQL's to refuse, not a SQLite file of that name.
     assert!(matches!("postgres:/h/k".parse::<Database>().unwrap(), Database::Postgres(_)));
 }
+
+#[tokio::test]
+async fn registrations_past_a_tokens_cap_forget_its_oldest_workers_and_no_one_elses() {
+    for db in fresh_databases("workers_cap").await {
+        let store = Store::open(&db, Duration::from_secs(3)).await.unwrap();
+        let engine = store.engine();
+        for token in ["tok-a", "tok-b"] {
+            store.insert_token(token, token, "worker", "hash", None).await.unwrap();
+        }
+        store.insert_worker("b-0", "other", "{}", "tok-b", 3).await.unwrap();
+        let mut forgotten = Vec::new();
+        for i in 0..6 {
+            forgotten.push(store.insert_worker(&format!("a-{i}"), "w", "{}", "tok-a", 3).await.unwrap());
+            // registered_at has millisecond resolution: keep the order of age unambiguous.
+            tokio::time::sleep(Duration::from_millis(3)).await;
+        }
+        assert_eq!(forgotten, [0, 0, 0, 1, 1, 1], "{engine}");
+        for i in 0..6 {
+            let kept = store.worker(&format!("a-{i}")).await.unwrap().is_some();
+            assert_eq!(kept, i >= 3, "{engine}: worker a-{i}");
+        }
+        assert!(store.worker("b-0").await.unwrap().is_some(), "{engine}: another token's worker was forgotten");
+    }
+}

@@ -39,6 +39,8 @@ class Mission:
     metrics: Dict[str, Any]
     error: Optional[str]
     created_at: str
+    # The id of the token that created it: an operator sees and cancels only its own missions.
+    owner: Optional[str] = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +54,7 @@ class Job:
     worker_id: Optional[str] = None
     result: Any = None
     error: Optional[str] = None
+    owner: Optional[str] = None
 
 
 def _typed(cls, body: Dict[str, Any]):
