@@ -195,7 +195,9 @@ async fn an_idempotency_key_makes_a_retry_return_the_first_mission() {
     let theirs = second.create_mission(&body, Some("k-1")).await.unwrap();
     assert_ne!(theirs.id, first["id"].as_str().unwrap());
     assert_eq!(second.create_mission(&body, Some("k-1")).await.unwrap().id, theirs.id);
-    assert_eq!(server.rest().missions().await.unwrap().len(), 2);
+    // Each operator lists its own one.
+    assert_eq!(server.rest().missions().await.unwrap().len(), 1);
+    assert_eq!(second.missions().await.unwrap().len(), 1);
     // Cancelling works and is reported.
     let c = server.rest().cancel_mission(first["id"].as_str().unwrap()).await.unwrap();
     assert_eq!(c.status, "cancelled");

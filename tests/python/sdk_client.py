@@ -36,6 +36,13 @@ def main() -> int:
     page = grpc.missions.ListMissions(mission_pb2.ListMissionsRequest(page_size=1))
     assert len(page.missions) == 1
     assert list(rest.jobs()) == [] and grpc.jobs.ListJobs(job_pb2.ListJobsRequest()).jobs == []
+    # A mission and a job are their token's: owner is the token's public id.
+    assert done.owner == token.split("_")[1], done
+    # A retried job submission with the same key returns the first job.
+    spec = {"scenario": "small", "method": "greedy-fine", "episodes": 1, "seed": 12}
+    job = rest.create_job("eval", spec, idempotency_key="py-job-1")
+    again = rest.create_job("eval", spec, idempotency_key="py-job-1")
+    assert again.id == job.id and job.owner == done.owner, (job, again)
 
     try:
         rest.mission("no-such-mission")
