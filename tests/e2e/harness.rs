@@ -172,11 +172,11 @@ impl Server {
             worker: mint(&database, "worker", "e2e workers"),
         };
         let file = dir.join("kestrel.db");
-        Self::start_on(file, database, tokens, (free_port(), free_port()), lease_ttl_ms, snapshot_every, extra)
+        Self::start_on(file, database, tokens, (0, 0), lease_ttl_ms, snapshot_every, extra)
     }
 
     /// Another U0 replica on this one's database, named `replica` (its log is
-    /// `kestrel-<replica>.server.log`), with the same tokens, free ports and `extra` arguments.
+    /// `kestrel-<replica>.server.log`), with the same tokens, ports of its own and `extra` arguments.
     pub fn replica(&self, replica: &str, extra: &[&str]) -> Server {
         let mut args: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
         args.extend(["--replica-id".to_string(), replica.to_string()]);
@@ -184,13 +184,15 @@ impl Server {
             self.file.with_file_name(format!("kestrel-{replica}.db")),
             self.database.clone(),
             self.tokens.clone(),
-            (free_port(), free_port()),
+            (0, 0),
             self.lease_ttl_ms,
             self.snapshot_every,
             args,
         )
     }
 
+    /// Starts U0 on `ports` (0: the system picks, and U0 prints what it bound, so no port is
+    /// handed on between a probe and U0's bind).
     #[allow(clippy::too_many_arguments)]
     fn start_on(
         file: PathBuf,
@@ -219,6 +221,14 @@ impl Server {
         let mut line = String::new();
         BufReader::new(child.stdout.take().expect("stdout")).read_line(&mut line).expect("read listening line");
         assert!(line.starts_with("listening "), "unexpected first line from kestrel serve: {line:?}");
+        let bound = |key: &str| -> u16 {
+            line.split_whitespace()
+                .find_map(|w| w.strip_prefix(key))
+                .and_then(|addr| addr.rsplit(':').next())
+                .and_then(|port| port.parse().ok())
+                .unwrap_or_else(|| panic!("no {key}PORT in {line:?}"))
+        };
+        let ports = (bound("http="), bound("grpc="));
         let grpc_addr = format!("127.0.0.1:{}", ports.1);
         Server {
             child,
