@@ -266,10 +266,12 @@ impl AgentService for Services {
                                 match app.store.mission(&mission).await {
                                     // Running but not here: another replica flies it, and asks
                                     // again for what this batch held (from its last commit on).
-                                    Ok(Some(m)) if m.status == "running" => Err(ApiError::precondition(format!(
-                                        "mission '{}' is flown by another U0 replica now; it asks for its screenings itself",
-                                        shown(&mission)
-                                    ))),
+                                    Ok(Some(m)) if m.status == crate::store::MissionStatus::Running => {
+                                        Err(ApiError::precondition(format!(
+                                            "mission '{}' is flown by another U0 replica now; it asks for its screenings itself",
+                                            shown(&mission)
+                                        )))
+                                    }
                                     // A mission that has ended: its last holder's resent batch for an image
                                     // stored before the end is acknowledged (the first ack was lost); nothing
                                     // else is, so another token learns nothing of the mission from the answer.
@@ -394,7 +396,7 @@ impl JobService for Services {
                         return;
                     }
                 }
-                if matches!(job.status.as_str(), "succeeded" | "failed" | "cancelled") {
+                if job.status.is_terminal() {
                     return;
                 }
                 if changed.changed().await.is_err() {

@@ -14,7 +14,7 @@ use tokio::sync::watch;
 use crate::auth::Principal;
 use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
-use crate::store::{JobRecord, NotQueued, Store};
+use crate::store::{JobRecord, JobStatus, NotQueued, Store};
 use crate::telemetry::Telemetry;
 
 /// Longest metric name a worker may report, in characters (the dashboard draws them as labels).
@@ -45,17 +45,13 @@ pub fn to_proto(j: &JobRecord) -> v1::Job {
     v1::Job {
         id: j.id.clone(),
         kind: j.kind.clone(),
-        status: kestrel_proto::status::job_status(&j.status) as i32,
+        status: j.status.wire() as i32,
         spec_json: j.spec_json.clone(),
         worker_id: j.worker_id.clone().unwrap_or_default(),
         result_json: j.result_json.clone().unwrap_or_default(),
         error: j.error.clone().unwrap_or_default(),
         owner: j.owner.clone().unwrap_or_default(),
     }
-}
-
-fn ended(status: &str) -> bool {
-    matches!(status, "succeeded" | "failed" | "cancelled")
 }
 
 impl Jobs {
@@ -142,10 +138,10 @@ impl Jobs {
     /// Cancels a job `caller` may see that has not ended; its worker is told to stop.
     pub async fn cancel(&self, id: &str, caller: Option<&Principal>) -> Result<JobRecord, ApiError> {
         let job = self.visible(id, caller).await?;
-        if ended(&job.status) {
+        if job.status.is_terminal() {
             return Ok(job);
         }
-        self.store.update_job(id, "cancelled", job.worker_id.as_deref(), None, None).await?;
+        self.store.update_job(id, JobStatus::Cancelled, job.worker_id.as_deref(), None, None).await?;
         if let Some(w) = &job.worker_id {
             self.registry.send(w, Kind::JobCancel(v1::JobCancel { job_id: id.to_string() }));
             self.registry.set_job(w, None);
@@ -157,7 +153,7 @@ impl Jobs {
     /// A worker's progress report on the job it runs.
     pub async fn update(&self, worker: &str, u: v1::JobUpdate) -> Result<(), ApiError> {
         let job = self.get(&u.job_id).await?;
-        if job.worker_id.as_deref() != Some(worker) || job.status != "running" {
+        if job.worker_id.as_deref() != Some(worker) || job.status != JobStatus::Running {
             // A report from a worker that lost the job (or after a cancel): not its to make; and
             // the worker is free for another (a requeue elsewhere did not tell this registry).
             if self.registry.job_of(worker).as_deref() == Some(job.id.as_str()) {
@@ -181,12 +177,12 @@ impl Jobs {
             self.telemetry.record_job_update(&job.kind, steps);
         }
         if u.done {
-            let status = if u.error.is_some() { "failed" } else { "succeeded" };
+            let status = if u.error.is_some() { JobStatus::Failed } else { JobStatus::Succeeded };
             // A failure is recorded whatever its text: kept, but safe to log and show.
             let error = u.error.as_deref().map(|e| kestrel_core::validation::clean_text(e, MAX_ERROR_CHARS));
             self.store.update_job(&job.id, status, Some(worker), u.result_json.as_deref(), error.as_deref()).await?;
             self.registry.set_job(worker, None);
-            tracing::info!(job = %job.id, status, "job ended");
+            tracing::info!(job = %job.id, status = status.name(), "job ended");
         }
         self.bump();
         Ok(())
@@ -200,7 +196,7 @@ impl Jobs {
             if !self.registry.alive(w) || self.registry.job_of(w).as_deref() != Some(job.id.as_str()) {
                 tracing::warn!(job = %job.id, worker = w, "job lost its worker; requeued");
                 self.registry.set_job(w, None);
-                self.store.update_job(&job.id, "queued", None, None, None).await?;
+                self.store.update_job(&job.id, JobStatus::Queued, None, None, None).await?;
                 self.bump();
             }
         }
@@ -226,7 +222,7 @@ impl Jobs {
             self.bump();
             if !sent {
                 self.registry.set_job(&w, None);
-                self.store.update_job(&job.id, "queued", None, None, None).await?;
+                self.store.update_job(&job.id, JobStatus::Queued, None, None, None).await?;
                 break;
             }
             tracing::info!(job = %job.id, worker = %w, "job started");

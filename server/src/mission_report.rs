@@ -228,7 +228,7 @@ pub(crate) fn build(inputs: &Inputs<'_>) -> MissionReport {
         mission: ReportedMission {
             id: record.id.clone(),
             name: record.name.clone(),
-            status: record.status.clone(),
+            status: record.status.name().to_string(),
             step: record.step,
             horizon: record.horizon,
             seed: record.seed,

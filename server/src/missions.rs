@@ -24,7 +24,7 @@ use crate::auth::Principal;
 use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
 use crate::runner::{Inbound, Ownership, Runner};
-use crate::store::{Fence, MissionRecord, NewMission, NotCreated, Store};
+use crate::store::{Fence, MissionRecord, MissionStatus, NewMission, NotCreated, Store};
 
 /// Missions a replica claims in one statement when taking missions over.
 const TAKEOVER_BATCH: i64 = 16;
@@ -327,7 +327,9 @@ impl Missions {
             Err(e) => {
                 tracing::error!(mission = %rec.id, error = %e, "cannot resume mission");
                 let why = format!("cannot resume: {e}");
-                self.store.finish_mission(&fence, &rec.id, "failed", &rec.metrics_json, Some(&why)).await?;
+                self.store
+                    .finish_mission(&fence, &rec.id, MissionStatus::Failed, &rec.metrics_json, Some(&why))
+                    .await?;
                 self.views.refresh(&self.store, &rec.id).await?;
                 Ok(false)
             }
@@ -384,7 +386,7 @@ impl Missions {
             .await?
             .filter(|m| Principal::sees(caller, m.owner.as_deref()))
             .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))?;
-        if rec.status != "running" {
+        if rec.status.is_terminal() {
             return Ok(rec);
         }
         // A runner here that still flies under its lease, if any.
@@ -405,7 +407,7 @@ impl Missions {
             .ok_or_else(|| ApiError::not_found(format!("no mission '{}'", crate::error::shown(id))))?;
         // Still running: another replica flies it (or this one's runner lost its lease meanwhile).
         // Its lease becomes ours with the end, so that replica's runner commits nothing more.
-        if rec.status == "running" && self.store.cancel_elsewhere(id, &self.replica).await? {
+        if rec.status == MissionStatus::Running && self.store.cancel_elsewhere(id, &self.replica).await? {
             tracing::info!(mission = %id, "cancelled a mission another replica flew");
             self.views.forget(id);
         }
@@ -446,7 +448,7 @@ pub fn to_proto(rec: &MissionRecord) -> v1::Mission {
     v1::Mission {
         id: rec.id.clone(),
         name: rec.name.clone(),
-        status: kestrel_proto::status::mission_status(&rec.status) as i32,
+        status: rec.status.wire() as i32,
         step: rec.step as u32,
         horizon: rec.horizon as u32,
         seed: rec.seed as u64,

@@ -20,7 +20,7 @@ use tokio_util::sync::CancellationToken;
 
 use crate::error::ApiError;
 use crate::registry::Registry;
-use crate::store::{DetectionRow, Fence, Store, StoreError};
+use crate::store::{DetectionRow, Fence, MissionStatus, Store, StoreError};
 
 /// A message for a mission's runner, routed from a worker's session.
 #[derive(Debug)]
@@ -205,23 +205,25 @@ impl Runner {
         }
         let metrics = serde_json::to_string(&self.env.metrics()).unwrap_or_else(|_| "{}".into());
         let (status, error) = match &outcome {
-            Ok(Ending::Completed) => ("completed", None),
-            Ok(Ending::Cancelled) => ("cancelled", None),
-            Err(e) => ("failed", Some(e.to_string())),
+            Ok(Ending::Completed) => (MissionStatus::Completed, None),
+            Ok(Ending::Cancelled) => (MissionStatus::Cancelled, None),
+            Err(e) => (MissionStatus::Failed, Some(e.to_string())),
         };
         match self.store.finish_mission(&self.fence, &self.id, status, &metrics, error.as_deref()).await {
-            Ok(()) => tracing::info!(mission = %self.id, status, steps = self.env.steps(), "mission ended"),
+            Ok(()) => {
+                tracing::info!(mission = %self.id, status = status.name(), steps = self.env.steps(), "mission ended")
+            }
             // Another replica took over meanwhile, or the database is out of reach (a connection
             // it closed while this replica was paused, say): not ours to end, or not now.
             Err(e) if e.hands_mission_over() => return self.moved_away(),
             Err(e) => {
-                tracing::error!(mission = %self.id, status, error = %e, "could not record the end of the mission")
+                tracing::error!(mission = %self.id, status = status.name(), error = %e, "could not record the end of the mission")
             }
         }
         if let Err(e) = self.views.refresh(&self.store, &self.id).await {
             tracing::warn!(mission = %self.id, error = %e, "could not read the mission back");
         }
-        self.registry.release_mission(&self.id, status);
+        self.registry.release_mission(&self.id, status.name());
         self.progress.send_replace(self.env.steps());
     }
 

@@ -20,6 +20,7 @@ use std::time::Duration;
 
 use dialect::Dialect;
 use kestrel_core::env::{ElementReport, FineTaskReport, UavReport};
+pub use kestrel_proto::status::{JobStatus, MissionStatus};
 use sqlx::postgres::{PgConnectOptions, PgPool, PgPoolOptions};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous};
 use sqlx::{FromRow, Row};
@@ -289,8 +290,9 @@ pub struct MissionRecord {
     pub policy: String,
     /// Whether steps wait for every action.
     pub lockstep: bool,
-    /// running | completed | cancelled | failed.
-    pub status: String,
+    /// Where it is in its life.
+    #[sqlx(try_from = "String")]
+    pub status: MissionStatus,
     /// Steps committed.
     pub step: i64,
     /// Most steps the mission may take.
@@ -503,8 +505,9 @@ pub struct JobRecord {
     pub kind: String,
     /// Parameters as JSON.
     pub spec_json: String,
-    /// queued | running | succeeded | failed | cancelled.
-    pub status: String,
+    /// Where it is in its life.
+    #[sqlx(try_from = "String")]
+    pub status: JobStatus,
     /// Worker running it.
     pub worker_id: Option<String>,
     /// Result as JSON when done.
@@ -958,7 +961,9 @@ impl Store {
     /// A running mission with its spec and latest snapshot: what a replica that takes it over
     /// resumes from. `None` if it is not running.
     pub async fn running_mission(&self, id: &str) -> Result<Option<(MissionRecord, String, Option<String>)>> {
-        let Some(record) = self.mission(id).await?.filter(|r| r.status == "running") else { return Ok(None) };
+        let Some(record) = self.mission(id).await?.filter(|r| r.status == MissionStatus::Running) else {
+            return Ok(None);
+        };
         on_backend!(self, pool, d, DB => {
             let spec: String =
                 sqlx::query(d.sql("SELECT spec_json FROM missions WHERE id = ?")).bind(id).fetch_one(pool).await?.get(0);
@@ -1200,7 +1205,7 @@ impl Store {
         &self,
         fence: &Fence,
         id: &str,
-        status: &str,
+        status: MissionStatus,
         metrics_json: &str,
         error: Option<&str>,
     ) -> Result<()> {
@@ -1208,7 +1213,7 @@ impl Store {
             let mut tx = begin!(pool, d);
             check_fence!(tx, d, id, fence, self.lease_ms);
             sqlx::query(d.sql("UPDATE missions SET status = ?, metrics_json = ?, error = ? WHERE id = ?"))
-                .bind(status)
+                .bind(status.name())
                 .bind(metrics_json)
                 .bind(error)
                 .bind(id)
@@ -1589,7 +1594,7 @@ impl Store {
     pub async fn update_job(
         &self,
         id: &str,
-        status: &str,
+        status: JobStatus,
         worker: Option<&str>,
         result: Option<&str>,
         error: Option<&str>,
@@ -1598,7 +1603,7 @@ impl Store {
             sqlx::query(d.sql(
                 "UPDATE jobs SET status = ?, worker_id = ?, result_json = COALESCE(?, result_json), error = ? WHERE id = ?",
             ))
-            .bind(status)
+            .bind(status.name())
             .bind(worker)
             .bind(result)
             .bind(error)

@@ -20,12 +20,8 @@ use prometheus::{
 };
 
 use crate::registry::RegistryStats;
-use crate::store::StatusCounts;
+use crate::store::{JobStatus, MissionStatus, StatusCounts};
 
-/// Mission statuses, every one exported (0 when none), so a series never vanishes.
-const MISSION_STATUSES: [&str; 4] = ["running", "completed", "cancelled", "failed"];
-/// Job statuses, likewise.
-const JOB_STATUSES: [&str; 5] = ["queued", "running", "succeeded", "failed", "cancelled"];
 /// gRPC methods are labelled by name only when they are U0's own or the standard services';
 /// anything else a client sends is "other", so a caller cannot grow the label set.
 const GRPC_PREFIXES: [&str; 4] =
@@ -206,8 +202,9 @@ impl Telemetry {
                 gauges.with_label_values(&[*status]).set(n as i64);
             }
         };
-        set(&self.missions, &MISSION_STATUSES, &counts.missions);
-        set(&self.jobs, &JOB_STATUSES, &counts.jobs);
+        // Every status is exported (0 when none), so a series never vanishes.
+        set(&self.missions, &MissionStatus::ALL.map(MissionStatus::name), &counts.missions);
+        set(&self.jobs, &JobStatus::ALL.map(JobStatus::name), &counts.jobs);
         self.workers_connected.set(registry.workers_connected as i64);
         self.uav_leases.set(registry.uav_leases as i64);
         // The registry counts its own losses; the counters follow it (it only grows).

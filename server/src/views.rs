@@ -27,7 +27,7 @@ impl MissionViews {
     pub fn publish(&self, record: MissionRecord) {
         let mut rows = self.rows();
         if rows.len() >= MAX_ENDED && !rows.contains_key(&record.id) {
-            let ended = rows.iter().find(|(_, r)| r.status != "running").map(|(id, _)| id.clone());
+            let ended = rows.iter().find(|(_, r)| r.status.is_terminal()).map(|(id, _)| id.clone());
             if let Some(id) = ended {
                 rows.remove(&id);
             }
@@ -60,7 +60,7 @@ impl MissionViews {
         let Some(record) = store.mission(id).await? else { return Ok(None) };
         let record = Arc::new(record);
         let mut rows = self.rows();
-        if rows.len() < MAX_ENDED && record.status != "running" {
+        if rows.len() < MAX_ENDED && record.status.is_terminal() {
             // A runner may have published a newer row meanwhile: keep that one.
             return Ok(Some(rows.entry(id.to_string()).or_insert(record).clone()));
         }
@@ -89,9 +89,12 @@ mod tests {
         views.refresh(&store, "m").await.unwrap();
         assert_eq!(views.get(&store, "m").await.unwrap().unwrap().step, 1);
 
-        store.finish_mission(&crate::store::tests::fence(), "m", "completed", "{}", None).await.unwrap();
+        store
+            .finish_mission(&crate::store::tests::fence(), "m", crate::store::MissionStatus::Completed, "{}", None)
+            .await
+            .unwrap();
         views.refresh(&store, "m").await.unwrap();
         let done = views.get(&store, "m").await.unwrap().unwrap();
-        assert_eq!((done.status.as_str(), done.step), ("completed", 1));
+        assert_eq!((done.status, done.step), (crate::store::MissionStatus::Completed, 1));
     }
 }

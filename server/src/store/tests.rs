@@ -165,11 +165,11 @@ async fn a_replica_that_lost_its_lease_commits_nothing() {
         let stale =
             store.commit_step(&first, "m", 2, "{}", Some("{}"), &[(1, 0, rows.as_slice())], &[], &[], &[]).await;
         assert!(matches!(stale, Err(StoreError::Fenced { .. })), "{engine}: {stale:?}");
-        let end = store.finish_mission(&first, "m", "completed", "{}", None).await;
+        let end = store.finish_mission(&first, "m", super::MissionStatus::Completed, "{}", None).await;
         assert!(matches!(end, Err(StoreError::Fenced { .. })), "{engine}: {end:?}");
         assert!(matches!(store.rewind(&first, "m", 0, 0).await, Err(StoreError::Fenced { .. })), "{engine}");
         let m = store.mission("m").await.unwrap().unwrap();
-        assert_eq!((m.step, m.detections, m.status.as_str()), (1, 0, "running"), "{engine}");
+        assert_eq!((m.step, m.detections, m.status), (1, 0, super::MissionStatus::Running), "{engine}");
         assert!(store.renew_leases("test", &flying).await.unwrap().is_empty(), "{engine}: the old owner holds nothing");
         // The new owner commits.
         store.commit_step(&taken[0].1, "m", 2, "{}", None, &[(1, 0, rows.as_slice())], &[], &[], &[]).await.unwrap();
