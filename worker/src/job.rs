@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use kestrel_core::eval;
 use kestrel_core::job::JobRequest;
 use kestrel_core::surrogate::CalibratedSurrogate;
+use kestrel_learn::run::EpisodeRecord;
 use kestrel_learn::trainer::{self, TrainSpec};
 use kestrel_proto::v1::agent_message::Kind as Out;
 use kestrel_proto::v1::{self, AgentMessage};
@@ -87,6 +88,12 @@ impl JobRunner {
     }
 }
 
+/// The episodes before `episode` in a run folder's `metrics.jsonl` (unreadable lines skipped).
+fn earlier_episodes(path: &Path, episode: u64) -> Vec<EpisodeRecord> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines().filter_map(|l| serde_json::from_str::<EpisodeRecord>(l).ok()).filter(|r| r.episode < episode).collect()
+}
+
 /// Runs one job to its end; returns its result as JSON.
 fn run_job(
     a: &v1::JobAssignment,
@@ -100,14 +107,27 @@ fn run_job(
             let spec = TrainSpec::from_request(&req).map_err(|e| e.to_string())?;
             // The job id is U0's: hex only, so it is a safe folder name.
             let dir = runs_dir.join(&a.job_id);
-            let summary = trainer::run(&spec, &dir, &mut |r| {
-                let metrics = r
-                    .metrics
+            let as_metrics = |r: &EpisodeRecord| -> Vec<v1::JobMetric> {
+                r.metrics
                     .iter()
                     .filter(|(_, v)| v.is_finite())
                     .map(|(name, value)| v1::JobMetric { step: r.episode, name: name.clone(), value: *value })
-                    .collect();
-                let sent = tx.send(update(&a.job_id, metrics, None, None, false)).is_ok();
+                    .collect()
+            };
+            let mut first = true;
+            let summary = trainer::run(&spec, &dir, &mut |r| {
+                if std::mem::take(&mut first) && r.episode > 0 {
+                    // Resumed from a checkpoint: the worker before this one may have died with
+                    // its reports of the last episodes before it still in flight, so every
+                    // episode the run folder holds is sent again (U0 keeps one row per episode
+                    // and metric).
+                    for earlier in earlier_episodes(&trainer::RunDir { dir: dir.clone() }.metrics(), r.episode) {
+                        if tx.send(update(&a.job_id, as_metrics(&earlier), None, None, false)).is_err() {
+                            return ControlFlow::Break(());
+                        }
+                    }
+                }
+                let sent = tx.send(update(&a.job_id, as_metrics(r), None, None, false)).is_ok();
                 if sent && !stop.load(Ordering::Relaxed) { ControlFlow::Continue(()) } else { ControlFlow::Break(()) }
             })
             .map_err(|e| e.to_string())?;
