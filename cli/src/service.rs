@@ -456,8 +456,8 @@ pub enum JobCommand {
     /// Submit a job; prints its id.
     Submit {
         /// eval, report or train.
-        #[arg(long, default_value = "eval")]
-        kind: String,
+        #[arg(long, default_value = "eval", value_parser = |s: &str| kestrel_core::job::JobKind::from_name(s).map_err(|e| e.reason))]
+        kind: kestrel_core::job::JobKind,
         /// Scenario preset (train also takes simple_spread; report takes a comma-separated list,
         /// all three scales when left out).
         #[arg(long)]
@@ -501,12 +501,13 @@ pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
     let rest = ep.rest()?;
     match cmd {
         JobCommand::Submit { kind, scenario, method, algo, episodes, seed } => {
-            let spec = match kind.as_str() {
-                "train" => {
+            use kestrel_core::job::JobKind;
+            let spec = match kind {
+                JobKind::Train => {
                     let scenario = scenario.unwrap_or_else(|| "small".into());
                     serde_json::json!({ "algo": algo, "scenario": scenario, "seed": seed.unwrap_or(1), "episodes": episodes })
                 }
-                "report" => {
+                JobKind::Report => {
                     let mut spec =
                         serde_json::json!({ "episodes": episodes.unwrap_or(20), "seed": seed.unwrap_or(1000) });
                     if let Some(list) = scenario {
@@ -514,12 +515,12 @@ pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
                     }
                     spec
                 }
-                _ => {
+                JobKind::Eval => {
                     let scenario = scenario.unwrap_or_else(|| "small".into());
                     serde_json::json!({ "scenario": scenario, "method": method, "episodes": episodes.unwrap_or(5), "seed": seed.unwrap_or(1000) })
                 }
             };
-            let body = serde_json::json!({ "kind": kind, "spec": spec });
+            let body = serde_json::json!({ "kind": kind.name(), "spec": spec });
             let j = rest.post_json("/jobs", &body).await?;
             output::print(&format!("{}\n", j["id"].as_str().unwrap_or_default()))
         }

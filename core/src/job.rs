@@ -21,31 +21,65 @@ pub enum JobRequest {
     Train(TrainRequest),
 }
 
-impl JobRequest {
-    /// Every kind, as the API spells it.
-    pub const KINDS: [&'static str; 3] = ["eval", "report", "train"];
+/// What a job does; [`JobKind::name`] is how every API spells it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum JobKind {
+    /// Evaluate one method on a scenario over seeds (`kestrel eval`).
+    Eval,
+    /// The paper's tables and figures (`kestrel report`).
+    Report,
+    /// Train a learner (`kestrel train`).
+    Train,
+}
 
+impl JobKind {
+    /// Every kind.
+    pub const ALL: [JobKind; 3] = [JobKind::Eval, JobKind::Report, JobKind::Train];
+
+    /// Its name: `eval`, `report`, `train`.
+    pub fn name(self) -> &'static str {
+        match self {
+            JobKind::Eval => "eval",
+            JobKind::Report => "report",
+            JobKind::Train => "train",
+        }
+    }
+
+    /// The kind called `name`, or an error naming the field `kind`.
+    pub fn from_name(name: &str) -> Result<JobKind, SpecError> {
+        JobKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| {
+            let names: Vec<&str> = JobKind::ALL.iter().map(|k| k.name()).collect();
+            SpecError::new("kind", format!("unknown job kind '{name}'; choose one of {}", names.join(", ")))
+        })
+    }
+}
+
+impl TryFrom<String> for JobKind {
+    type Error = SpecError;
+
+    fn try_from(name: String) -> Result<Self, SpecError> {
+        JobKind::from_name(&name)
+    }
+}
+
+impl JobRequest {
     /// Parses and validates a job of `kind` from its spec's JSON. An error names `kind`, or the
     /// spec's field as `spec.<path>`.
     pub fn parse(kind: &str, spec_json: &str) -> Result<Self, SpecError> {
         let in_spec = |e: SpecError| SpecError::new(format!("spec.{}", e.field), e.reason);
-        match kind {
-            "eval" => EvalRequest::from_json(spec_json).map(JobRequest::Eval).map_err(in_spec),
-            "report" => ReportRequest::from_json(spec_json).map(JobRequest::Report).map_err(in_spec),
-            "train" => TrainRequest::from_json(spec_json).map(JobRequest::Train).map_err(in_spec),
-            other => Err(SpecError::new(
-                "kind",
-                format!("unknown job kind '{other}'; choose one of {}", Self::KINDS.join(", ")),
-            )),
+        match JobKind::from_name(kind)? {
+            JobKind::Eval => EvalRequest::from_json(spec_json).map(JobRequest::Eval).map_err(in_spec),
+            JobKind::Report => ReportRequest::from_json(spec_json).map(JobRequest::Report).map_err(in_spec),
+            JobKind::Train => TrainRequest::from_json(spec_json).map(JobRequest::Train).map_err(in_spec),
         }
     }
 
-    /// The kind, as the API spells it.
-    pub fn kind(&self) -> &'static str {
+    /// Its kind.
+    pub fn kind(&self) -> JobKind {
         match self {
-            JobRequest::Eval(_) => "eval",
-            JobRequest::Report(_) => "report",
-            JobRequest::Train(_) => "train",
+            JobRequest::Eval(_) => JobKind::Eval,
+            JobRequest::Report(_) => JobKind::Report,
+            JobRequest::Train(_) => JobKind::Train,
         }
     }
 }
@@ -57,10 +91,13 @@ mod tests {
     #[test]
     fn each_kind_parses_to_its_request_and_errors_name_the_field() {
         let eval = JobRequest::parse("eval", r#"{"scenario":"small","method":"greedy-fine","episodes":2,"seed":1}"#);
-        assert_eq!(eval.map(|j| j.kind()), Ok("eval"));
+        assert_eq!(eval.map(|j| j.kind()), Ok(JobKind::Eval));
         let train = JobRequest::parse("train", r#"{"algo":"maddpg","scenario":"small","episodes":3,"seed":1}"#);
-        assert_eq!(train.map(|j| j.kind()), Ok("train"));
-        assert_eq!(JobRequest::parse("report", "{}").map(|j| j.kind()), Ok("report"));
+        assert_eq!(train.map(|j| j.kind()), Ok(JobKind::Train));
+        assert_eq!(JobRequest::parse("report", "{}").map(|j| j.kind()), Ok(JobKind::Report));
+        for kind in JobKind::ALL {
+            assert_eq!(JobKind::from_name(kind.name()), Ok(kind));
+        }
         let bad = JobRequest::parse("eval", r#"{"scenario":"small","method":"greedy-fine","episodes":"two","seed":1}"#);
         assert_eq!(bad.unwrap_err().field, "spec.episodes");
         let unknown = JobRequest::parse("bake", "{}").unwrap_err();

@@ -44,7 +44,7 @@ pub struct Jobs {
 pub fn to_proto(j: &JobRecord) -> v1::Job {
     v1::Job {
         id: j.id.clone(),
-        kind: j.kind.clone(),
+        kind: j.kind.name().to_string(),
         status: j.status.wire() as i32,
         spec_json: j.spec_json.clone(),
         worker_id: j.worker_id.clone().unwrap_or_default(),
@@ -115,7 +115,7 @@ impl Jobs {
             Err(NotQueued::Earlier { id, same_request: true }) => Ok((self.get(&id).await?, false)),
             Ok(()) => {
                 self.bump();
-                tracing::info!(job = %id, kind, "job queued");
+                tracing::info!(job = %id, kind = kind.name(), "job queued");
                 Ok((self.get(&id).await?, true))
             }
         }
@@ -174,7 +174,7 @@ impl Jobs {
             // One report per episode; its steps under a name ending in `steps` (`mission/steps`,
             // `eval/steps`), where the job reports them.
             let steps = metrics.iter().find(|(_, name, _)| name.ends_with("/steps")).map(|(_, _, v)| *v);
-            self.telemetry.record_job_update(&job.kind, steps);
+            self.telemetry.record_job_update(job.kind, steps);
         }
         if u.done {
             let status = if u.error.is_some() { JobStatus::Failed } else { JobStatus::Succeeded };
@@ -215,7 +215,7 @@ impl Jobs {
                 &w,
                 Kind::Job(v1::JobAssignment {
                     job_id: job.id.clone(),
-                    kind: job.kind.clone(),
+                    kind: job.kind.name().to_string(),
                     spec_json: job.spec_json.clone(),
                 }),
             );

@@ -296,12 +296,12 @@ pub enum JobKind {
 }
 
 impl JobKind {
-    /// The kind as the API spells it.
-    pub fn name(self) -> &'static str {
+    /// The job kind this names.
+    pub fn kind(self) -> kestrel_core::job::JobKind {
         match self {
-            JobKind::Eval => "eval",
-            JobKind::Report => "report",
-            JobKind::Train => "train",
+            JobKind::Eval => kestrel_core::job::JobKind::Eval,
+            JobKind::Report => kestrel_core::job::JobKind::Report,
+            JobKind::Train => kestrel_core::job::JobKind::Train,
         }
     }
 }
@@ -358,7 +358,7 @@ fn job_view(j: JobRecord) -> JobView {
         spec: serde_json::from_str(&j.spec_json).unwrap_or(serde_json::Value::Null),
         result: j.result_json.as_deref().and_then(|r| serde_json::from_str(r).ok()),
         id: j.id,
-        kind: j.kind,
+        kind: j.kind.name().to_string(),
         status: j.status.name().to_string(),
         worker_id: j.worker_id,
         error: j.error,
@@ -745,7 +745,7 @@ async fn create_job(
     let key = missions::idempotency_key(idempotency_header(&headers)?, "Idempotency-Key")?;
     let owner = caller.map(|Extension(p)| p.token_id);
     let (job, created) =
-        app.jobs.submit(body.kind.name(), &body.spec.to_string(), owner.as_deref(), key.as_deref()).await?;
+        app.jobs.submit(body.kind.kind().name(), &body.spec.to_string(), owner.as_deref(), key.as_deref()).await?;
     let status = if created { StatusCode::CREATED } else { StatusCode::OK };
     let location = [(axum::http::header::LOCATION, format!("/jobs/{}", job.id))];
     Ok((status, location, Json(job_view(job))))
@@ -988,11 +988,12 @@ mod tests {
 
     #[test]
     fn the_documented_job_kinds_are_the_kinds_core_parses() {
-        let documented = [JobKind::Eval, JobKind::Report, JobKind::Train].map(JobKind::name);
-        assert_eq!(documented, kestrel_core::job::JobRequest::KINDS);
+        let documented = [JobKind::Eval, JobKind::Report, JobKind::Train].map(JobKind::kind);
+        assert_eq!(documented, kestrel_core::job::JobKind::ALL);
         for kind in documented {
-            let parsed: JobKind = serde_json::from_value(serde_json::json!(kind)).unwrap();
-            assert_eq!(parsed.name(), kind);
+            // The REST body spells each kind as core names it.
+            let parsed: JobKind = serde_json::from_value(serde_json::json!(kind.name())).unwrap();
+            assert_eq!(parsed.kind(), kind);
         }
     }
 }

@@ -20,6 +20,7 @@ use std::time::Duration;
 
 use dialect::Dialect;
 use kestrel_core::env::{ElementReport, FineTaskReport, UavReport};
+pub use kestrel_core::job::JobKind;
 pub use kestrel_proto::status::{JobStatus, MissionStatus};
 use sqlx::postgres::{PgConnectOptions, PgPool, PgPoolOptions};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous};
@@ -501,8 +502,9 @@ pub struct FineTaskRecord {
 pub struct JobRecord {
     /// Job id.
     pub id: String,
-    /// Kind (eval).
-    pub kind: String,
+    /// What it does.
+    #[sqlx(try_from = "String")]
+    pub kind: JobKind,
     /// Parameters as JSON.
     pub spec_json: String,
     /// Where it is in its life.
@@ -1442,7 +1444,7 @@ impl Store {
     pub async fn insert_job(
         &self,
         id: &str,
-        kind: &str,
+        kind: JobKind,
         spec_json: &str,
         owner: Option<(&str, u32)>,
         key: Option<&str>,
@@ -1459,7 +1461,7 @@ impl Store {
     async fn try_insert_job(
         &self,
         id: &str,
-        kind: &str,
+        kind: JobKind,
         spec_json: &str,
         owner: Option<(&str, u32)>,
         key: Option<&str>,
@@ -1473,7 +1475,7 @@ impl Store {
                     .fetch_optional(&mut *tx)
                     .await?;
                 if let Some(row) = existing {
-                    let same_request = row.get::<String, _>(1) == kind && row.get::<String, _>(2) == spec_json;
+                    let same_request = row.get::<String, _>(1) == kind.name() && row.get::<String, _>(2) == spec_json;
                     return Ok(Err(NotQueued::Earlier { id: row.get(0), same_request }));
                 }
             }
@@ -1492,7 +1494,7 @@ impl Store {
                 "INSERT INTO jobs (id, kind, spec_json, status, token_id, request_key) VALUES (?, ?, ?, 'queued', ?, ?)",
             ))
             .bind(id)
-            .bind(kind)
+            .bind(kind.name())
             .bind(spec_json)
             .bind(owner.map(|(o, _)| o))
             .bind(key)

@@ -183,11 +183,8 @@ impl Telemetry {
     }
 
     /// A worker's progress report on a job of `kind`: one episode, and its steps if it says.
-    pub fn record_job_update(&self, kind: &str, steps: Option<f64>) {
-        let kind = match kind {
-            "eval" | "train" | "report" => kind,
-            _ => "other",
-        };
+    pub fn record_job_update(&self, kind: kestrel_core::job::JobKind, steps: Option<f64>) {
+        let kind = kind.name();
         self.job_episodes.with_label_values(&[kind]).inc();
         if let Some(s) = steps.filter(|s| s.is_finite() && *s > 0.0) {
             self.job_steps.with_label_values(&[kind]).inc_by(s as u64);

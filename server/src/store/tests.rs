@@ -189,8 +189,8 @@ async fn a_queued_job_is_claimed_once() {
     for db in fresh_databases("jobs").await {
         let store = Store::open(&db, Duration::from_secs(3)).await.unwrap();
         let engine = store.engine();
-        store.insert_job("j1", "eval", "{}", None, None).await.unwrap().unwrap();
-        store.insert_job("j2", "eval", "{}", None, None).await.unwrap().unwrap();
+        store.insert_job("j1", super::JobKind::Eval, "{}", None, None).await.unwrap().unwrap();
+        store.insert_job("j2", super::JobKind::Eval, "{}", None, None).await.unwrap().unwrap();
         let (a, b, c) =
             tokio::join!(store.claim_job("r1", "w1"), store.claim_job("r2", "w2"), store.claim_job("r1", "w3"));
         let mut got: Vec<String> = [a, b, c].into_iter().filter_map(|j| j.unwrap()).map(|j| j.id).collect();
@@ -214,8 +214,8 @@ async fn an_idempotency_key_is_its_tokens_own_and_a_race_for_it_queues_one_job()
         // Two first uses at once: one queues, the other finds it (on PostgreSQL through the
         // unique index, since both may look before either inserts).
         let (one, two) = tokio::join!(
-            store.insert_job("j1", "eval", "{}", a, Some("k")),
-            store.insert_job("j2", "eval", "{}", a, Some("k"))
+            store.insert_job("j1", super::JobKind::Eval, "{}", a, Some("k")),
+            store.insert_job("j2", super::JobKind::Eval, "{}", a, Some("k"))
         );
         let mut answers = [one.unwrap(), two.unwrap()];
         answers.sort_by_key(|r| r.is_err());
@@ -225,11 +225,11 @@ async fn an_idempotency_key_is_its_tokens_own_and_a_race_for_it_queues_one_job()
         };
         assert!(earlier == "j1" || earlier == "j2", "{engine}");
         assert_eq!(
-            store.insert_job("j3", "eval", "{\"x\":1}", a, Some("k")).await.unwrap(),
+            store.insert_job("j3", super::JobKind::Eval, "{\"x\":1}", a, Some("k")).await.unwrap(),
             Err(NotQueued::Earlier { id: earlier, same_request: false }),
             "{engine}"
         );
-        assert_eq!(store.insert_job("j4", "eval", "{}", b, Some("k")).await.unwrap(), Ok(()), "{engine}");
+        assert_eq!(store.insert_job("j4", super::JobKind::Eval, "{}", b, Some("k")).await.unwrap(), Ok(()), "{engine}");
     }
 }
 
