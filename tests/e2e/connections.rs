@@ -168,16 +168,22 @@ fn read_until_closed_or_answer(stream: &mut TcpStream) -> String {
 #[test]
 fn ten_thousand_idle_grpc_connections_close_and_memory_comes_back() {
     const CONNECTIONS: usize = 10_000;
-    let limits = std::fs::read_to_string("/proc/self/limits").unwrap_or_default();
-    let open_files: Option<usize> = limits
-        .lines()
-        .find(|l| l.starts_with("Max open files"))
-        .and_then(|l| l.split_whitespace().nth(3))
-        .and_then(|v| v.parse().ok());
+    // This process and U0 (which inherits it) each hold one descriptor a connection: raise the
+    // soft open-files limit as far as the hard one allows.
+    let needed = (CONNECTIONS + 2_000) as libc::rlim_t;
+    let mut limit = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+    // SAFETY: getrlimit and setrlimit only read and write the struct handed to them.
+    unsafe {
+        assert_eq!(libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit), 0, "getrlimit");
+        if limit.rlim_cur < needed {
+            limit.rlim_cur = needed.min(limit.rlim_max);
+            assert_eq!(libc::setrlimit(libc::RLIMIT_NOFILE, &limit), 0, "setrlimit");
+        }
+    }
     assert!(
-        open_files.is_none_or(|n| n > CONNECTIONS + 500),
-        "this test needs more than {} open files (ulimit -n), not {open_files:?}",
-        CONNECTIONS + 500
+        limit.rlim_cur >= needed,
+        "this test needs {needed} open files; the hard limit (ulimit -Hn) is {}",
+        limit.rlim_max
     );
     let dir = temp_dir("idle-connections");
     let server = Server::start_with_args(
