@@ -17,7 +17,7 @@ use std::time::Duration;
 use tokio::io::{AsyncRead, AsyncWrite, ReadBuf};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::time::Sleep;
-use tonic::transport::server::{Connected, TcpConnectInfo};
+use tonic::transport::server::Connected;
 
 /// The caps on connections, for both APIs together.
 #[derive(Clone, Copy, Debug)]
@@ -87,11 +87,8 @@ impl Gate {
         if let Err(e) = stream.set_nodelay(true) {
             tracing::debug!(%peer, error = %e, "could not set TCP_NODELAY");
         }
-        let info = ConnectionInfo {
-            tcp: TcpConnectInfo { local_addr: stream.local_addr().ok(), remote_addr: Some(peer) },
-            authenticated: Arc::new(AtomicBool::new(false)),
-            in_flight: Arc::new(AtomicU32::new(0)),
-        };
+        let info =
+            ConnectionInfo { authenticated: Arc::new(AtomicBool::new(false)), in_flight: Arc::new(AtomicU32::new(0)) };
         Some(GatedStream {
             io: stream,
             deadline: Some(Box::pin(tokio::time::sleep(self.limits.authenticate_within))),
@@ -147,13 +144,11 @@ impl Drop for Slot {
     }
 }
 
-/// What a request knows of its connection: the addresses, and the mark the authentication
-/// middleware sets once a token verified on it. tonic puts it in every request's extensions (as
+/// What a request knows of its connection: the marks the authentication middleware sets (a
+/// token verified on it, requests in flight). tonic puts it in every request's extensions (as
 /// `TlsConnectInfo<ConnectionInfo>` over TLS); the REST listener does the same.
 #[derive(Clone, Debug)]
-pub struct ConnectionInfo {
-    /// Local and peer address.
-    pub tcp: TcpConnectInfo,
+pub(crate) struct ConnectionInfo {
     /// Set once a request on this connection has presented a valid token.
     authenticated: Arc<AtomicBool>,
     /// Requests on this connection being answered: the deadline waits for them (a readiness

@@ -58,7 +58,7 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
 
-pub use admission::{ConnectionInfo, ConnectionLimits};
+pub use admission::ConnectionLimits;
 pub use config::{Limits, ScreenerSource, ServerConfig};
 pub use listen::HttpTimeouts;
 pub use store::{Database, StoreError};
