@@ -36,6 +36,11 @@ pub struct TrainArgs {
     /// best so far is the run's policy (inspection scenarios; 0 keeps the last policy).
     #[arg(long, default_value_t = kestrel_core::train::DEFAULT_VALIDATE_EVERY)]
     validate_every: u64,
+    /// Learn a residual on Greedy-Coop: the network's output is added to the rule's action and
+    /// starts at zero, so training starts at the teacher (inspection scenarios; docs/model.md,
+    /// "Residual learning").
+    #[arg(long)]
+    residual: bool,
     /// Run folder (default out/train/<algo>-<scenario>-seed<seed>); a checkpoint in it is resumed.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -80,6 +85,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         checkpoint_every: args.checkpoint_every,
         demo_episodes: args.demo_episodes,
         validate_every: args.validate_every,
+        residual: args.residual,
     };
     let dir =
         args.out.unwrap_or_else(|| format!("out/train/{}-{}-seed{}", algo.name(), args.scenario, args.seed).into());

@@ -51,6 +51,10 @@ pub struct TrainRequest {
     /// (default 50; 0: the last policy is the run's).
     #[serde(default = "default_validate_every")]
     pub validate_every: u64,
+    /// Learn a residual on Greedy-Coop: the learner's output corrects the rule's action and
+    /// starts at zero (inspection scenarios only; default false, the paper's learners).
+    #[serde(default)]
+    pub residual: bool,
 }
 
 impl TrainRequest {
@@ -86,6 +90,9 @@ impl TrainRequest {
         if self.checkpoint_every == 0 {
             return Err(SpecError::new("checkpoint_every", "must be at least 1"));
         }
+        if self.residual && self.scenario == SIMPLE_SPREAD {
+            return Err(SpecError::new("residual", "simple_spread has no rule to learn a residual on"));
+        }
         if self.demo_episodes > MAX_EPISODES {
             return Err(SpecError::new("demo_episodes", format!("must be at most {MAX_EPISODES}")));
         }
@@ -108,6 +115,7 @@ mod tests {
             (r#"{"algo": "iql", "scenario": "small", "checkpoint_every": 0}"#, "checkpoint_every"),
             (r#"{"algo": "iql", "scenario": "small", "seed": -1}"#, "seed"),
             (r#"{"algo": "iql", "scenario": "small", "lr": 1}"#, "lr"),
+            (r#"{"algo": "maddpg", "scenario": "simple_spread", "residual": true}"#, "residual"),
         ] {
             let e = TrainRequest::from_json(json).unwrap_err();
             assert_eq!(e.field, field, "{json}: {e}");

@@ -13,9 +13,10 @@ for algo in $algos; do
   for scenario in small medium paper-default; do
     run=out/train/$algo-$scenario-seed1
     # 2000 episodes, γ 0.95, lr 1e-4 / 1e-3 (the paper's), after 50 Greedy-Coop demonstration
-    # episodes; the policy kept is the one that flew the validation missions best (checked every
-    # 50 episodes). docs/model.md, "Learning", gives every setting and its reason.
-    "$kestrel" train --algo "$algo" --scenario "$scenario" --seed 1 --demo-episodes 50 --out "$run" --quiet
+    # episodes, as a residual on Greedy-Coop; the policy kept is the one that flew the validation
+    # missions best (checked when the demonstrations end, then every 50 episodes).
+    # docs/model.md, "Learning" and "Residual learning", give every setting and its reason.
+    "$kestrel" train --algo "$algo" --scenario "$scenario" --seed 1 --demo-episodes 50 --residual --out "$run" --quiet
     cp "$run/policy.safetensors" "$here/$algo-$scenario.safetensors"
     python3 "$here/cut_metrics.py" "$run/metrics.jsonl" "$here/$algo-$scenario.metrics.jsonl"
   done

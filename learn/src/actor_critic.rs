@@ -53,6 +53,13 @@ impl ActorCritic {
         })
     }
 
+    /// Actors (and their targets) whose output layers are zero, so they output nothing but
+    /// what is added to them (a residual's start, [`crate::residual`]).
+    pub fn zero_actor_outputs(&self) -> Result<()> {
+        self.actors.zero_output_layer()?;
+        self.target_actors.zero_output_layer()
+    }
+
     /// Soft target updates of both.
     pub fn soft_update(&self, tau: f64) -> Result<()> {
         self.target_actors.soft_update(&self.actors, tau)?;

@@ -21,8 +21,9 @@ use crate::error::Result;
 use crate::maddpg::MaddpgArgs;
 use crate::nn::MlpSnapshot;
 use crate::policy::Executor;
-use crate::policy_head::{self, joint_action};
+use crate::policy_head::{self, Exploration, joint_action};
 use crate::replay::{Batch, ReplayBuffer};
+use crate::residual;
 use crate::run::{self, Learner, RunHooks, TrainState};
 
 /// Algorithm name in checkpoints, jobs and metrics.
@@ -51,12 +52,27 @@ impl Cddpg {
     pub fn new(n: usize, obs_dim: usize, spec: ActionSpec, args: CddpgArgs, rng: &mut ChaCha8Rng) -> Result<Self> {
         let joint_act = n * spec.dim();
         let nets = ActorCritic::new(1, (n * obs_dim, joint_act), n * obs_dim + joint_act, &args, rng)?;
+        if args.residual {
+            nets.zero_actor_outputs()?;
+        }
         Ok(Cddpg { snapshot: nets.actors.snapshot(0)?, nets, args, n, spec })
     }
 
     /// The joint action for the joint observation, every UAV's slice through the action heads.
-    pub fn act(&self, joint_obs: &[f32], explore: Option<(&mut ChaCha8Rng, f64, f64)>) -> Vec<f32> {
-        joint_action(&self.spec, &self.snapshot.forward(joint_obs), explore)
+    pub fn act(&self, joint_obs: &[f32], explore: Option<(&mut ChaCha8Rng, Exploration)>) -> Vec<f32> {
+        let mut raw = self.snapshot.forward(joint_obs);
+        if self.args.residual {
+            let (ad, od) = (self.spec.dim(), joint_obs.len() / self.n);
+            for (r, o) in raw.chunks_exact_mut(ad).zip(joint_obs.chunks_exact(od)) {
+                residual::add(&self.spec, r, o);
+            }
+        }
+        joint_action(&self.spec, &raw, explore)
+    }
+
+    /// The joint actor's raw outputs with the rule's prior when residual ([`residual`]).
+    fn full(&self, raw: Tensor, obs: &Tensor) -> Result<Tensor> {
+        if self.args.residual { residual::add_joint_tensor(&self.spec, &raw, obs, self.n) } else { Ok(raw) }
     }
 
     /// The relaxed joint action of raw outputs `[1, B, N·act]`.
@@ -75,7 +91,8 @@ impl Cddpg {
         let args = &self.args;
         let obs = batch.obs.unsqueeze(0)?;
         let raw = self.nets.actors.forward(&obs)?;
-        let act = self.relaxed(&raw, rng)?;
+        let full = self.full(raw.clone(), &obs)?;
+        let act = self.relaxed(&full, rng)?;
         let q_pi = self.nets.critics.forward_frozen(&Tensor::cat(&[&obs, &act], 2)?)?;
         let reg = raw.sqr()?.mean_all()?.affine(args.actor_reg, 0.0)?;
         let actor_loss = if args.bc_alpha > 0.0 {
@@ -84,7 +101,7 @@ impl Cddpg {
             let (b, ad) = (raw.dim(1)?, self.spec.dim());
             let mean_q = f64::from(q_pi.abs()?.mean_all()?.to_scalar::<f32>()?);
             let q_term = q_pi.mean_all()?.affine(-args.bc_alpha / (mean_q + 1e-6), 0.0)?;
-            let per_uav = raw.reshape((b * self.n, ad))?;
+            let per_uav = full.reshape((b * self.n, ad))?;
             let want = batch.act.reshape((b * self.n, ad))?;
             let gap = policy_head::imitation_loss(&self.spec, &per_uav, &want)?.reshape((b, self.n))?.sum(1)?;
             let gap = (gap * batch.demo.reshape(b)?)?;
@@ -102,7 +119,9 @@ impl Cddpg {
     /// The critic half of [`Self::update`] (targets not moved); returns its TD loss.
     fn critic_step(&mut self, batch: &Batch, rng: &mut ChaCha8Rng) -> Result<f64> {
         let one = |t: &Tensor| -> Result<Tensor> { Ok(t.unsqueeze(0)?) };
-        let next_act = self.relaxed(&self.nets.target_actors.forward_frozen(&one(&batch.next_obs)?)?, rng)?;
+        let next_obs = one(&batch.next_obs)?;
+        let raw_next = self.full(self.nets.target_actors.forward_frozen(&next_obs)?, &next_obs)?;
+        let next_act = self.relaxed(&raw_next, rng)?;
         let q_next = self.nets.target_critics.forward_frozen(&Tensor::cat(&[&one(&batch.next_obs)?, &next_act], 2)?)?;
         let team = one(&batch.rew.mean_keepdim(1)?)?;
         let not_done = one(&(1.0 - &batch.done)?)?;
@@ -114,11 +133,12 @@ impl Cddpg {
     }
 
     /// Behaviour cloning of the joint actor on the demonstrations, then critic-only TD steps,
-    /// as [`crate::maddpg::Maddpg`] pretrains.
+    /// as [`crate::maddpg::Maddpg`] pretrains (a residual actor clones nothing).
     fn pretrain_from(&mut self, buffer: &ReplayBuffer, rng: &mut ChaCha8Rng) -> Result<()> {
         let (b, ad) = (self.args.batch_size, self.spec.dim());
         let mut bc = Adam::new(self.nets.actors.vars(), 1, self.args.bc_lr, Some(self.args.max_grad_norm));
-        for _ in 0..self.args.pretrain_steps {
+        let clone_steps = if self.args.residual { 0 } else { self.args.pretrain_steps };
+        for _ in 0..clone_steps {
             let batch = buffer.sample(b, rng)?;
             let raw = self.nets.actors.forward(&batch.obs.unsqueeze(0)?)?.reshape((b * self.n, ad))?;
             let want = batch.act.reshape((b * self.n, ad))?;
@@ -149,7 +169,7 @@ impl Learner for Cddpg {
     }
 
     fn explore(&self, joint_obs: &[f32], episode: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<f32>) {
-        let a = self.act(joint_obs, Some((rng, self.args.epsilon_at(episode), self.args.noise_std)));
+        let a = self.act(joint_obs, Some((rng, self.args.exploration_at(episode))));
         (a.clone(), a)
     }
 

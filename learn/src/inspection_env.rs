@@ -10,6 +10,7 @@ use kestrel_core::policy::{GreedyCoop, Policy, steer};
 use kestrel_core::{Action, Coop, EnvOptions, Environment, MissionSpec, Preset, Shoot, Vec3};
 
 use crate::env::{ActionSpec, MultiAgentEnv, StepEnd};
+use crate::residual;
 
 /// Choices of a_shoot and a_coop.
 const HEAD: usize = 3;
@@ -123,12 +124,22 @@ pub struct InspectionEnv {
     /// The demonstrator: Greedy-Coop, the strongest rule that runs decentralised (the auction
     /// needs U0 to plan).
     greedy: GreedyCoop,
+    /// Each observation carries Greedy-Coop's prior after its features, for a residual learner
+    /// ([`crate::residual`]).
+    residual: bool,
 }
 
 impl InspectionEnv {
     /// Episodes of `preset`, each mission generated from the episode's seed.
     pub fn new(preset: Preset, options: EnvOptions) -> Self {
-        InspectionEnv { preset, options, env: None, actions: Vec::new(), greedy: GreedyCoop }
+        InspectionEnv { preset, options, env: None, actions: Vec::new(), greedy: GreedyCoop, residual: false }
+    }
+
+    /// The same episodes with Greedy-Coop's prior appended to every observation
+    /// ([`residual::WIDTH`] values after the local features), for residual learners.
+    pub fn with_residual(mut self, residual: bool) -> Self {
+        self.residual = residual;
+        self
     }
 
     /// The mission of the current episode.
@@ -140,10 +151,14 @@ impl InspectionEnv {
         self.preset.generate(0)
     }
 
-    fn write_obs(env: &Environment, obs: &mut [f32]) {
+    fn write_obs(env: &Environment, obs: &mut [f32], residual: bool) {
         let scale = env.scale();
-        for (o, chunk) in env.observations().iter().zip(obs.chunks_mut(FEATURES)) {
+        let width = if residual { FEATURES + residual::WIDTH } else { FEATURES };
+        for (o, chunk) in env.observations().iter().zip(obs.chunks_mut(width)) {
             o.write_features(scale, chunk);
+            if residual {
+                residual::write_rule_prior(o, &mut chunk[FEATURES..]);
+            }
         }
     }
 }
@@ -154,7 +169,7 @@ impl MultiAgentEnv for InspectionEnv {
     }
 
     fn obs_dim(&self) -> usize {
-        FEATURES
+        if self.residual { FEATURES + residual::WIDTH } else { FEATURES }
     }
 
     fn action_spec(&self) -> ActionSpec {
@@ -170,7 +185,7 @@ impl MultiAgentEnv for InspectionEnv {
         };
         let mut env = env.unwrap_or_else(|e| panic!("preset {} generated an invalid mission: {e}", self.preset.name()));
         env.reset(seed);
-        Self::write_obs(&env, obs);
+        Self::write_obs(&env, obs, self.residual);
         self.env = Some(env);
     }
 
@@ -181,19 +196,22 @@ impl MultiAgentEnv for InspectionEnv {
         let d = action_spec().dim();
         self.actions.clear();
         for (a, o) in actions.chunks_exact(d).zip(env.observations()) {
-            self.actions.push(decode_action(a, o));
+            self.actions.push(if self.residual { residual::decode(a, o) } else { decode_action(a, o) });
         }
         let StepOutcome { rewards: r, done, .. } = env.step(&self.actions);
         for (dst, src) in rewards.iter_mut().zip(r) {
             *dst = *src as f32;
         }
         let horizon = env.steps() >= env.spec().horizon;
-        Self::write_obs(env, obs);
+        Self::write_obs(env, obs, self.residual);
         StepEnd { terminal: done && !horizon, truncated: horizon }
     }
 
     fn demonstration(&mut self) -> Option<Vec<f32>> {
         let env = self.env.as_ref()?;
+        if self.residual {
+            return Some(env.observations().iter().flat_map(residual::rule_action).collect());
+        }
         let mut joint = vec![Action::default(); env.agents()];
         self.greedy.act(env.observations(), &mut joint);
         Some(joint.iter().zip(env.observations()).flat_map(|(a, o)| encode_action(a, o)).collect())

@@ -21,6 +21,7 @@ use crate::error::Result;
 use crate::nn::{MlpSnapshot, MlpStack};
 use crate::policy::Executor;
 use crate::replay::{Batch, ReplayBuffer};
+use crate::residual;
 use crate::run::{self, Learner, LoopArgs, RunHooks, TrainState};
 
 /// Algorithm name in checkpoints, jobs and metrics.
@@ -67,6 +68,19 @@ pub struct IqlArgs {
     /// 0 turns it off, leaving TD alone, as before issue 12).
     #[serde(default)]
     pub margin_weight: f64,
+    /// Learn a residual on the rule whose prior each observation carries ([`residual`]): Q is
+    /// the network's value plus [`residual::Q_BONUS`] on the rule's action, the network starting
+    /// at zero (off: plain IQL).
+    #[serde(default)]
+    pub residual: bool,
+    /// Fraction of the episodes over which ε falls from [`Self::epsilon`] to
+    /// [`Self::epsilon_final`] (CleanRL's `exploration_fraction`; 1: the whole run).
+    #[serde(default = "whole_run")]
+    pub exploration_fraction: f64,
+}
+
+fn whole_run() -> f64 {
+    1.0
 }
 
 impl IqlArgs {
@@ -90,6 +104,8 @@ impl IqlArgs {
             pretrain_steps: 2000,
             margin: 0.8,
             margin_weight: 1.0,
+            residual: false,
+            exploration_fraction: 1.0,
         }
     }
 
@@ -134,6 +150,9 @@ impl Iql {
         let sizes: Vec<usize> =
             std::iter::once(obs_dim).chain(args.hidden.iter().copied()).chain(std::iter::once(actions.len())).collect();
         let q = MlpStack::new(n, &sizes, rng)?;
+        if args.residual {
+            q.zero_output_layer()?;
+        }
         Ok(Iql {
             opt: Adam::new(q.vars(), n, args.lr, Some(args.max_grad_norm)),
             args,
@@ -156,7 +175,12 @@ impl Iql {
                         return rng.random_range(0..self.actions.len());
                     }
                 }
-                argmax(&self.snapshots[i].forward(&joint_obs[i * self.obs_dim..(i + 1) * self.obs_dim]))
+                let obs = &joint_obs[i * self.obs_dim..(i + 1) * self.obs_dim];
+                let mut q = self.snapshots[i].forward(obs);
+                if self.args.residual {
+                    residual::add_q_bonus(&mut q, &self.actions, obs);
+                }
+                argmax(&q)
             })
             .collect()
     }
@@ -172,12 +196,17 @@ impl Iql {
         let b = batch.obs.dim(0)?;
         let per_agent =
             |t: &Tensor, w: usize| -> Result<Tensor> { Ok(t.reshape((b, n, w))?.transpose(0, 1)?.contiguous()?) };
-        let q_next = self.target_q.forward_frozen(&per_agent(&batch.next_obs, od)?)?.max_keepdim(2)?;
+        // Q(o, ·): the network's values, plus the rule's bonus when residual.
+        let q_of = |net: Tensor, joint_obs: &Tensor| -> Result<Tensor> {
+            if args.residual { Ok((net + residual::q_bonus_tensor(&self.actions, joint_obs, n)?)?) } else { Ok(net) }
+        };
+        let q_next =
+            q_of(self.target_q.forward_frozen(&per_agent(&batch.next_obs, od)?)?, &batch.next_obs)?.max_keepdim(2)?;
         let rew = batch.rew.t()?.unsqueeze(2)?;
         let not_done = (1.0 - &batch.done)?.unsqueeze(0)?;
         let y = (rew + q_next.broadcast_mul(&not_done)?.affine(args.gamma, 0.0)?)?.detach();
         let idx = batch.act.t()?.unsqueeze(2)?.to_dtype(DType::U32)?.contiguous()?;
-        let q_all = self.q.forward(&per_agent(&batch.obs, od)?)?;
+        let q_all = q_of(self.q.forward(&per_agent(&batch.obs, od)?)?, &batch.obs)?;
         let q = q_all.gather(&idx, 2)?;
         let td = (&q - y)?.sqr()?.mean(1)?.sum_all()?;
         let demonstrated = f64::from(batch.demo.sum_all()?.to_scalar::<f32>()?);
@@ -222,7 +251,8 @@ impl Learner for Iql {
     }
 
     fn explore(&self, joint_obs: &[f32], episode: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<f32>) {
-        let frac = (episode as f64 / self.args.episodes.max(1) as f64).min(1.0);
+        let end = self.args.exploration_fraction * self.args.episodes.max(1) as f64;
+        let frac = if end > 0.0 { (episode as f64 / end).min(1.0) } else { 1.0 };
         let epsilon = self.args.epsilon + (self.args.epsilon_final - self.args.epsilon) * frac;
         let chosen = self.choose(joint_obs, Some((rng, epsilon)));
         let actions = chosen.iter().flat_map(|&k| self.actions.vector(k)).collect();

@@ -11,6 +11,8 @@
 //! - [`action_set`]: the discretised action set IQL learns and acts over.
 //! - [`replay`]: the replay buffer.
 //! - [`replay_log`]: the replay buffer on disk, appended at checkpoints, so a resumed run is exact.
+//! - [`residual`]: residual learning on Greedy-Coop: the rule's action carried in each
+//!   observation, added to what a network outputs, so a learner starts at its teacher.
 //! - [`checkpoint`]: safetensors checkpoint files with the run's state.
 //! - [`run`]: the training loop every learner shares ([`run::train_loop`]), its per-episode
 //!   records under stable metric names, hooks, and the state a checkpoint resumes.
@@ -43,6 +45,7 @@ pub mod policy;
 pub mod policy_head;
 pub mod replay;
 pub mod replay_log;
+pub mod residual;
 pub mod run;
 pub mod shipped;
 pub mod simple_spread;

@@ -22,8 +22,9 @@ use crate::env::{ActionSpec, MultiAgentEnv};
 use crate::error::Result;
 use crate::nn::MlpSnapshot;
 use crate::policy::Executor;
-use crate::policy_head::{self, Sampling};
+use crate::policy_head::{self, Exploration, Sampling};
 use crate::replay::{Batch, ReplayBuffer};
+use crate::residual;
 use crate::run::{self, Learner, LoopArgs, RunHooks, TrainState};
 
 /// `[B, N·w]` (agent-major) → `[N, B, w]`: agent i's own slice as stack member i.
@@ -85,6 +86,16 @@ pub struct MaddpgArgs {
     /// with Q scaled by its mean magnitude (TD3+BC, Fujimoto & Gu 2021: 2.5; 0.5 here, chosen
     /// on validation missions, docs/model.md "Demonstrations"); 0 turns the BC term off.
     pub bc_alpha: f64,
+    /// Learn a residual on the rule whose prior each observation carries ([`residual`]): the
+    /// actor's output is added to the rule's, starts at zero, and executes its mode (off: the
+    /// paper's MADDPG, the actor alone).
+    #[serde(default)]
+    pub residual: bool,
+    /// Fraction of the episodes over which the exploration noise (the Gumbel noise on the heads'
+    /// logits and the move noise) falls linearly to none, so the policy's mode acts from then on
+    /// (None: constant, as the original MADDPG explores).
+    #[serde(default)]
+    pub explore_fraction: Option<f64>,
 }
 
 impl MaddpgArgs {
@@ -112,6 +123,8 @@ impl MaddpgArgs {
             pretrain_steps: 2000,
             bc_lr: 1e-3,
             bc_alpha: 0.5,
+            residual: false,
+            explore_fraction: None,
         }
     }
 
@@ -150,6 +163,16 @@ impl MaddpgArgs {
         let frac = episode as f64 / self.episodes.max(1) as f64;
         self.epsilon + (self.epsilon_final - self.epsilon) * frac.min(1.0)
     }
+
+    /// How the behaviour policy explores in training episode `episode`: ε, and the move and
+    /// Gumbel noise scaled down over [`Self::explore_fraction`] of the run.
+    pub fn exploration_at(&self, episode: u64) -> Exploration {
+        let scale = self.explore_fraction.map_or(1.0, |f| {
+            let end = f * self.episodes.max(1) as f64;
+            if end > 0.0 { (1.0 - episode as f64 / end).max(0.0) } else { 0.0 }
+        });
+        Exploration { epsilon: self.epsilon_at(episode), noise_std: self.noise_std * scale, gumbel_scale: scale }
+    }
 }
 
 /// The MADDPG learner for N agents with identical observation and action shapes. Member i of
@@ -175,21 +198,26 @@ impl Maddpg {
     pub fn new(n: usize, obs_dim: usize, spec: ActionSpec, args: MaddpgArgs, rng: &mut ChaCha8Rng) -> Result<Self> {
         let act_dim = spec.dim();
         let nets = ActorCritic::new(n, (obs_dim, act_dim), n * (obs_dim + act_dim), &args, rng)?;
+        if args.residual {
+            nets.zero_actor_outputs()?;
+        }
         Ok(Maddpg { n, obs_dim, snapshots: nets.actors.snapshots()?, nets, spec, args })
     }
 
     /// The joint action for a joint observation; each agent sees only its own slice.
-    pub fn act(&self, joint_obs: &[f32], explore: Option<(&mut ChaCha8Rng, f64, f64)>) -> Vec<f32> {
+    pub fn act(&self, joint_obs: &[f32], explore: Option<(&mut ChaCha8Rng, Exploration)>) -> Vec<f32> {
         let mut out = Vec::with_capacity(self.n * self.spec.dim());
         let mut explore = explore;
         for (i, actor) in self.snapshots.iter().enumerate() {
-            let raw = actor.forward(&joint_obs[i * self.obs_dim..(i + 1) * self.obs_dim]);
+            let obs = &joint_obs[i * self.obs_dim..(i + 1) * self.obs_dim];
+            let mut raw = actor.forward(obs);
+            if self.args.residual {
+                residual::add(&self.spec, &mut raw, obs);
+            }
             let a = match explore.as_mut() {
-                Some((rng, epsilon, noise_std)) => policy_head::act(
-                    &self.spec,
-                    &raw,
-                    Sampling::Explore { rng: &mut **rng, epsilon: *epsilon, noise_std: *noise_std },
-                ),
+                Some((rng, noise)) => {
+                    policy_head::act(&self.spec, &raw, Sampling::Explore { rng: &mut **rng, noise: *noise })
+                }
                 None => policy_head::act::<ChaCha8Rng>(&self.spec, &raw, Sampling::Greedy),
             };
             out.extend(a);
@@ -209,9 +237,13 @@ impl Maddpg {
         let b = batch.obs.dim(0)?;
         let per_agent = |t: &Tensor, w: usize| per_agent(t, n, w);
         // Actor: agent i's own action re-chosen (relaxed) in row i, the others' from the buffer.
-        let raw = self.nets.actors.forward(&per_agent(&batch.obs, od)?)?;
+        // `raw` is the network's output (what the regulariser keeps small: a residual's
+        // correction), `full` the action's raw outputs (with the rule's prior when residual).
+        let obs = per_agent(&batch.obs, od)?;
+        let raw = self.nets.actors.forward(&obs)?;
+        let full = if args.residual { residual::add_tensor(&self.spec, &raw, &obs)? } else { raw.clone() };
         let noise = policy_head::gumbel_noise(&self.spec, n, b, rng)?;
-        let own = policy_head::act_tensor(&self.spec, &raw, Some(&noise))?;
+        let own = policy_head::act_tensor(&self.spec, &full, Some(&noise))?;
         // Critic i's first layer is linear in its input, so on (o, a_1..π_i..a_N) it is its value
         // on the replayed (o, a), shared by every critic and one product for all, plus its
         // weights on agent i's action block times (π_i − a_i): no joint input per critic.
@@ -229,7 +261,7 @@ impl Maddpg {
             let lambda = (q_pi.abs()?.mean(1)?.detach().affine(1.0, 1e-6)?.recip()? * args.bc_alpha)?;
             let q_term = (q_pi.mean(1)? * lambda)?.sum_all()?.neg()?;
             let want = per_agent(&batch.act, ad)?;
-            let gap = policy_head::imitation_loss(&self.spec, &raw, &want)?.unsqueeze(2)?;
+            let gap = policy_head::imitation_loss(&self.spec, &full, &want)?.unsqueeze(2)?;
             let gap = gap.broadcast_mul(&batch.demo.unsqueeze(0)?)?;
             let demonstrated = f64::from(batch.demo.sum_all()?.to_scalar::<f32>()?).max(1.0);
             (q_term + gap.sum(1)?.sum_all()?.affine(1.0 / demonstrated, 0.0)? + reg)?
@@ -249,7 +281,11 @@ impl Maddpg {
         let b = batch.obs.dim(0)?;
         let per_agent = |t: &Tensor, w: usize| per_agent(t, n, w);
         // Critic target from the target networks, held constant.
-        let raw_next = self.nets.target_actors.forward_frozen(&per_agent(&batch.next_obs, od)?)?;
+        let next_obs = per_agent(&batch.next_obs, od)?;
+        let mut raw_next = self.nets.target_actors.forward_frozen(&next_obs)?;
+        if args.residual {
+            raw_next = residual::add_tensor(&self.spec, &raw_next, &next_obs)?;
+        }
         let noise = policy_head::gumbel_noise(&self.spec, n, b, rng)?;
         let next_act =
             policy_head::act_tensor(&self.spec, &raw_next, Some(&noise))?.transpose(0, 1)?.reshape((b, n * ad))?;
@@ -264,11 +300,14 @@ impl Maddpg {
     }
 
     /// Behaviour cloning (the actors toward the stored demonstrated actions,
-    /// [`policy_head::imitation_loss`]), then critic-only TD steps so Q first learns the cloned policy.
+    /// [`policy_head::imitation_loss`]), then critic-only TD steps so Q first learns the cloned
+    /// policy. A residual actor already is the demonstrator and clones nothing: its critic alone
+    /// pretrains.
     fn pretrain_from(&mut self, buffer: &ReplayBuffer, rng: &mut ChaCha8Rng) -> Result<()> {
         let (n, od, b) = (self.n, self.obs_dim, self.args.batch_size);
         let mut bc = Adam::new(self.nets.actors.vars(), n, self.args.bc_lr, Some(self.args.max_grad_norm));
-        for _ in 0..self.args.pretrain_steps {
+        let clone_steps = if self.args.residual { 0 } else { self.args.pretrain_steps };
+        for _ in 0..clone_steps {
             let batch = buffer.sample(b, rng)?;
             let obs = batch.obs.reshape((b, n, od))?.transpose(0, 1)?.contiguous()?;
             let want = per_agent(&batch.act, n, self.spec.dim())?;
@@ -312,7 +351,7 @@ impl Learner for Maddpg {
     }
 
     fn explore(&self, joint_obs: &[f32], episode: u64, rng: &mut ChaCha8Rng) -> (Vec<f32>, Vec<f32>) {
-        let a = self.act(joint_obs, Some((rng, self.args.epsilon_at(episode), self.args.noise_std)));
+        let a = self.act(joint_obs, Some((rng, self.args.exploration_at(episode))));
         (a.clone(), a)
     }
 

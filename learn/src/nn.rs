@@ -160,6 +160,17 @@ impl MlpStack {
         Ok(Tensor::stack(&cols, 0)?)
     }
 
+    /// Sets the output layer's weights and biases to zero: every member outputs 0 whatever its
+    /// input, while its gradient still reaches the output layer (a residual starts as no change,
+    /// [`crate::residual`]).
+    pub fn zero_output_layer(&self) -> Result<()> {
+        if let Some(l) = self.layers.last() {
+            l.weight.set(&l.weight.as_tensor().zeros_like()?)?;
+            l.bias.set(&l.bias.as_tensor().zeros_like()?)?;
+        }
+        Ok(())
+    }
+
     /// The trainable variables, in a fixed order (weight, bias per layer), each with the
     /// members along its first dimension.
     pub fn vars(&self) -> Vec<Var> {

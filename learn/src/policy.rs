@@ -20,6 +20,7 @@ use crate::error::{LearnError, Result};
 use crate::inspection_env::decode_action;
 use crate::nn::MlpSnapshot;
 use crate::policy_head;
+use crate::residual;
 
 /// What a policy file says about itself.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -52,6 +53,11 @@ pub struct PolicyInfo {
     /// policy, not selected; see [`crate::validation`]).
     #[serde(default)]
     pub validation: Option<crate::validation::Score>,
+    /// A residual on Greedy-Coop ([`crate::residual`]): each observation carries the rule's
+    /// prior after the local features, the networks' outputs are added to it, and the
+    /// actor-critics execute their mode (false: the networks alone).
+    #[serde(default)]
+    pub residual: bool,
 }
 
 impl PolicyInfo {
@@ -180,9 +186,10 @@ impl LearnedPolicy {
     /// this build's local observation (a file from a build with other features is refused).
     pub fn load_for_missions(path: &Path) -> Result<Self> {
         let policy = Self::load(path)?;
-        if policy.info.obs_dim != FEATURES {
+        let want = policy.mission_obs_dim();
+        if policy.info.obs_dim != want {
             return Err(mismatch(format!(
-                "{} was trained on {}-wide observations ({}); this build's local observation has {FEATURES} features",
+                "{} was trained on {}-wide observations ({}); this build's local observation has {want} values",
                 path.display(),
                 policy.info.obs_dim,
                 policy.info.scenario
@@ -191,20 +198,44 @@ impl LearnedPolicy {
         Ok(policy)
     }
 
+    /// Width of one UAV's observation on a mission: the local features, then the rule's prior
+    /// for a residual policy.
+    fn mission_obs_dim(&self) -> usize {
+        if self.info.residual { FEATURES + residual::WIDTH } else { FEATURES }
+    }
+
+    /// One UAV's action from its action vector: a residual's corrects the rule's move.
+    fn decode(&self, v: &[f32], o: &LocalObservation) -> Action {
+        if self.info.residual { residual::decode(v, o) } else { decode_action(v, o) }
+    }
+
+    /// One UAV's observation as this policy reads it, into `out` ([`Self::mission_obs_dim`] values).
+    fn write_observation(&self, o: &LocalObservation, out: &mut [f32]) {
+        o.write_features(o.space_scale, &mut out[..FEATURES]);
+        if self.info.residual {
+            residual::write_rule_prior(o, &mut out[FEATURES..]);
+        }
+    }
+
     /// UAV `i`'s action vector from its own features, for decentralised executors (None for a
     /// joint actor). UAV i of a fleet larger than the one trained uses network i mod N.
     fn own_action(&self, i: usize, features: &[f32]) -> Option<Vec<f32>> {
         let spec = self.info.spec();
         match &self.executor {
-            Executor::Actors(actors) => Some(policy_head::execute(
-                &spec,
-                &actors[i % actors.len()].forward(features),
-                features,
-                i,
-                self.info.move_noise_std,
-            )),
+            Executor::Actors(actors) => {
+                let mut raw = actors[i % actors.len()].forward(features);
+                Some(if self.info.residual {
+                    residual::add(&spec, &mut raw, features);
+                    policy_head::act::<rand_chacha::ChaCha8Rng>(&spec, &raw, policy_head::Sampling::Greedy)
+                } else {
+                    policy_head::execute(&spec, &raw, features, i, self.info.move_noise_std)
+                })
+            }
             Executor::QNetworks(nets) => {
-                let q = nets[i % nets.len()].forward(features);
+                let mut q = nets[i % nets.len()].forward(features);
+                if self.info.residual {
+                    residual::add_q_bonus(&mut q, &self.iql_actions, features);
+                }
                 let best = q.iter().enumerate().fold(0, |b, (k, v)| if *v > q[b] { k } else { b });
                 Some(self.iql_actions.vector(best))
             }
@@ -216,9 +247,16 @@ impl LearnedPolicy {
     pub fn act_features(&self, joint_features: &[f32]) -> Vec<f32> {
         match &self.executor {
             Executor::Joint(actor) => {
-                let (spec, raw) = (self.info.spec(), actor.forward(joint_features));
+                let (spec, mut raw) = (self.info.spec(), actor.forward(joint_features));
+                if self.info.residual {
+                    for (r, o) in raw.chunks_exact_mut(spec.dim()).zip(joint_features.chunks_exact(self.info.obs_dim)) {
+                        residual::add(&spec, r, o);
+                    }
+                    return policy_head::joint_action(&spec, &raw, None);
+                }
                 let mut rng = policy_head::observation_rng(joint_features, 0);
-                policy_head::joint_action(&spec, &raw, Some((&mut rng, 0.0, self.info.move_noise_std)))
+                let noise = policy_head::Exploration::sample(self.info.move_noise_std);
+                policy_head::joint_action(&spec, &raw, Some((&mut rng, noise)))
             }
             _ => joint_features
                 .chunks_exact(self.info.obs_dim)
@@ -239,9 +277,9 @@ impl LearnedPolicy {
     pub fn act_uav(&mut self, uav: usize, o: &LocalObservation) -> Option<Action> {
         let mut features = std::mem::take(&mut self.features);
         features.clear();
-        features.resize(FEATURES, 0.0);
-        o.write_features(o.space_scale, &mut features);
-        let action = self.own_action(uav, &features).map(|v| decode_action(&v, o));
+        features.resize(self.mission_obs_dim(), 0.0);
+        self.write_observation(o, &mut features);
+        let action = self.own_action(uav, &features).map(|v| self.decode(&v, o));
         self.features = features;
         action
     }
@@ -317,15 +355,16 @@ impl Policy for LearnedPolicy {
             Executor::Joint(_) => self.info.n_agents,
             _ => observations.len(),
         };
-        features.resize(slots * FEATURES, 0.0);
-        for (o, chunk) in observations.iter().zip(features.chunks_mut(FEATURES)) {
-            o.write_features(o.space_scale, chunk);
+        let width = self.mission_obs_dim();
+        features.resize(slots * width, 0.0);
+        for (o, chunk) in observations.iter().zip(features.chunks_mut(width)) {
+            self.write_observation(o, chunk);
         }
         let d = self.info.spec().dim();
         let joint = self.act_features(&features);
         actions.iter_mut().for_each(|a| *a = Action::default());
         for ((o, a), v) in observations.iter().zip(actions.iter_mut()).zip(joint.chunks_exact(d)) {
-            *a = decode_action(v, o);
+            *a = self.decode(v, o);
         }
         self.features = features;
     }

@@ -10,19 +10,35 @@ use rand_chacha::ChaCha8Rng;
 use crate::env::ActionSpec;
 use crate::error::Result;
 
+/// How far an exploring action departs from the actor's mode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Exploration {
+    /// Probability of a uniform-random action (the paper's ε-greedy).
+    pub epsilon: f64,
+    /// Standard deviation of the Gaussian added to the continuous part.
+    pub noise_std: f64,
+    /// Scale of the Gumbel noise on each head's logits (1: a sample of the softmax; 0: its mode).
+    pub gumbel_scale: f64,
+}
+
+impl Exploration {
+    /// A Gumbel-softmax sample of each head and N(0, `noise_std`) on the move, no ε.
+    pub fn sample(noise_std: f64) -> Self {
+        Exploration { epsilon: 0.0, noise_std, gumbel_scale: 1.0 }
+    }
+}
+
 /// How [`act`] turns raw outputs into an action.
 pub enum Sampling<'a, R: Rng> {
     /// Evaluation: each discrete head's softmax, the continuous part's tanh; no noise.
     Greedy,
-    /// Training: with probability `epsilon` a uniform-random action, else a Gumbel-softmax
-    /// sample of each head and the continuous part plus N(0, `noise_std`), clipped.
+    /// Training: with probability ε a uniform-random action, else each head's logits plus
+    /// Gumbel noise (scaled) through the softmax and the continuous part plus N(0, σ), clipped.
     Explore {
         /// The run's generator.
         rng: &'a mut R,
-        /// Probability of a uniform-random action (the paper's ε-greedy).
-        epsilon: f64,
-        /// Standard deviation of the Gaussian added to the continuous part.
-        noise_std: f64,
+        /// How much noise.
+        noise: Exploration,
     },
 }
 
@@ -54,7 +70,7 @@ pub fn act<R: Rng>(spec: &ActionSpec, raw: &[f32], sampling: Sampling<'_, R>) ->
             }
             a[cont..].iter_mut().for_each(|v| *v = v.tanh());
         }
-        Sampling::Explore { rng, epsilon, noise_std } => {
+        Sampling::Explore { rng, noise: Exploration { epsilon, noise_std, gumbel_scale } } => {
             if epsilon > 0.0 && rng.random_bool(epsilon.min(1.0)) {
                 for (o, n) in spec.heads() {
                     let pick = rng.random_range(0..n);
@@ -63,7 +79,7 @@ pub fn act<R: Rng>(spec: &ActionSpec, raw: &[f32], sampling: Sampling<'_, R>) ->
                 a[cont..].iter_mut().for_each(|v| *v = rng.random_range(-1.0..1.0));
             } else {
                 for (o, n) in spec.heads() {
-                    a[o..o + n].iter_mut().for_each(|v| *v += gumbel(rng));
+                    a[o..o + n].iter_mut().for_each(|v| *v += gumbel_scale as f32 * gumbel(rng));
                     softmax_in_place(&mut a[o..o + n]);
                 }
                 for v in &mut a[cont..] {
@@ -92,7 +108,7 @@ pub fn observation_rng(features: &[f32], agent: usize) -> ChaCha8Rng {
 /// N(0, `noise_std`), clipped, drawn from [`observation_rng`] of `features`.
 pub fn execute(spec: &ActionSpec, raw: &[f32], features: &[f32], agent: usize, noise_std: f64) -> Vec<f32> {
     let mut rng = observation_rng(features, agent);
-    act(spec, raw, Sampling::Explore { rng: &mut rng, epsilon: 0.0, noise_std })
+    act(spec, raw, Sampling::Explore { rng: &mut rng, noise: Exploration::sample(noise_std) })
 }
 
 /// Gumbel noise for raw outputs of shape `[members, batch, spec.dim()]` (zeros on the
@@ -149,13 +165,11 @@ pub fn imitation_loss(spec: &ActionSpec, raw: &Tensor, want: &Tensor) -> Result<
 }
 
 /// Every UAV's slice of a joint raw action through the action heads (greedy without `explore`).
-pub fn joint_action(spec: &ActionSpec, raw: &[f32], explore: Option<(&mut ChaCha8Rng, f64, f64)>) -> Vec<f32> {
+pub fn joint_action(spec: &ActionSpec, raw: &[f32], explore: Option<(&mut ChaCha8Rng, Exploration)>) -> Vec<f32> {
     let mut explore = explore;
     raw.chunks_exact(spec.dim())
         .flat_map(|slice| match explore.as_mut() {
-            Some((rng, epsilon, noise_std)) => {
-                act(spec, slice, Sampling::Explore { rng: &mut **rng, epsilon: *epsilon, noise_std: *noise_std })
-            }
+            Some((rng, noise)) => act(spec, slice, Sampling::Explore { rng: &mut **rng, noise: *noise }),
             None => act::<ChaCha8Rng>(spec, slice, Sampling::Greedy),
         })
         .collect()
@@ -232,7 +246,8 @@ mod tests {
         let raw = vec![0.0f32, 0.0, 0.0, 5.0, -5.0, 3.0, 0.0];
         let mut random_one_hots = 0;
         for _ in 0..2000 {
-            let a = act(&spec(), &raw, Sampling::Explore { rng: &mut rng, epsilon: 0.2, noise_std: 0.3 });
+            let noise = Exploration { epsilon: 0.2, noise_std: 0.3, gumbel_scale: 1.0 };
+            let a = act(&spec(), &raw, Sampling::Explore { rng: &mut rng, noise });
             assert!((a[0] + a[1] + a[2] - 1.0).abs() < 1e-5 && (a[3] + a[4] - 1.0).abs() < 1e-5);
             assert!(a[5..].iter().all(|v| (-1.0..=1.0).contains(v)));
             if a[..3].iter().all(|v| *v == 0.0 || *v == 1.0) {

@@ -58,6 +58,10 @@ pub struct TrainSpec {
     /// validation, the last policy is the run's).
     #[serde(default)]
     pub validate_every: u64,
+    /// Learn a residual on Greedy-Coop ([`crate::residual`], inspection scenarios only); false:
+    /// the algorithm's networks alone, as the paper has them.
+    #[serde(default)]
+    pub residual: bool,
 }
 
 impl TrainSpec {
@@ -73,6 +77,7 @@ impl TrainSpec {
             checkpoint_every: r.checkpoint_every,
             demo_episodes: r.demo_episodes,
             validate_every: r.validate_every,
+            residual: r.residual,
         })
     }
 }
@@ -175,6 +180,13 @@ pub fn run(
             ),
         })?)
     };
+    if spec.residual && preset.is_none() {
+        return Err(LearnError::Mismatch {
+            field: "residual",
+            reason: "simple_spread has no rule to learn a residual on; residual runs train on the inspection scenarios"
+                .into(),
+        });
+    }
     let files = RunDir { dir: dir.to_path_buf() };
     std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
     let resumed = resume_point(&files.checkpoint())?;
@@ -207,7 +219,7 @@ pub fn run(
             &mut spread_env
         }
         Some(p) => {
-            inspection_env = InspectionEnv::new(p, spec.algo.env_options());
+            inspection_env = InspectionEnv::new(p, spec.algo.env_options()).with_residual(spec.residual);
             &mut inspection_env
         }
     };
@@ -226,6 +238,7 @@ pub fn run(
         move_noise_std,
         continuous: shapes.2.continuous,
         validation: None,
+        residual: spec.residual,
     };
     // Validation (inspection only): the best policy so far is the run's policy file; a resumed
     // run goes on comparing against the one its earlier part kept.
@@ -314,6 +327,10 @@ fn maddpg_args(spec: &TrainSpec, episodes: u64, spread: bool) -> MaddpgArgs {
     let mut a = if spread { MaddpgArgs::simple_spread(spec.seed) } else { MaddpgArgs::paper(spec.seed) };
     a.episodes = episodes;
     a.demo_episodes = spec.demo_episodes;
+    if spec.residual {
+        a.residual = true;
+        a.explore_fraction = Some(crate::residual::EXPLORE_FRACTION);
+    }
     a
 }
 
@@ -341,6 +358,10 @@ fn train_on<E: MultiAgentEnv + ?Sized>(
             let mut a = IqlArgs::paper(spec.seed);
             a.episodes = episodes;
             a.demo_episodes = spec.demo_episodes;
+            if spec.residual {
+                a.residual = true;
+                a.exploration_fraction = crate::residual::EXPLORE_FRACTION;
+            }
             Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec())
         }
     })

@@ -19,6 +19,7 @@ fn maddpg_beats_random_play_after_a_short_run() {
         checkpoint_every: 1000,
         demo_episodes: 0,
         validate_every: 0,
+        residual: false,
     };
     let summary = trainer::run(&spec, &dir, &mut |_| ControlFlow::Continue(())).unwrap();
     let trained = summary.eval_return.unwrap();

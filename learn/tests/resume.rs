@@ -17,6 +17,7 @@ fn spec(episodes: u64) -> TrainSpec {
         checkpoint_every: 400,
         demo_episodes: 0,
         validate_every: 0,
+        residual: false,
     }
 }
 

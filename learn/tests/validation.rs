@@ -18,6 +18,7 @@ fn spec() -> TrainSpec {
         checkpoint_every: 1,
         demo_episodes: 0,
         validate_every: 2,
+        residual: false,
     }
 }
 
@@ -68,4 +69,32 @@ fn a_run_keeps_its_best_validated_policy_across_a_resume() {
     assert_eq!(again, best);
     assert!((0.0..=1.0).contains(&best.coverage) && best.completion_time > 0.0, "{best:?}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_residual_run_is_first_validated_as_its_teacher_when_the_demonstrations_end() {
+    let dir = std::env::temp_dir().join(format!("kestrel-validation-residual-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let files = RunDir { dir: dir.clone() };
+    let spec = TrainSpec { demo_episodes: 2, episodes: Some(3), validate_every: 50, residual: true, ..spec() };
+    let summary = trainer::run(&spec, &dir, &mut |_| ControlFlow::Continue(())).unwrap();
+    let seen = validations(&files);
+    assert_eq!(seen.iter().map(|(e, _)| *e).collect::<Vec<_>>(), vec![2, 3], "when the demonstrations end, and last");
+    let teacher = Validation::new(Preset::Small, Algo::Maddpg.env_options())
+        .score(&mut kestrel_core::policy::GreedyCoop)
+        .unwrap();
+    assert_eq!(seen[0].1, teacher, "before any update the residual policy is Greedy-Coop");
+    assert!(summary.validation.is_some_and(|s| !teacher.better_than(&s)), "the run keeps nothing worse than it");
+    let policy = LearnedPolicy::load_for_missions(&files.policy()).unwrap();
+    assert!(policy.info().residual);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn simple_spread_refuses_a_residual_run() {
+    let dir = std::env::temp_dir().join(format!("kestrel-validation-spread-{}", std::process::id()));
+    let spec = TrainSpec { scenario: "simple_spread".into(), residual: true, ..spec() };
+    let err = trainer::run(&spec, &dir, &mut |_| ControlFlow::Continue(())).unwrap_err();
+    assert!(err.to_string().contains("residual"), "{err}");
+    assert!(!dir.exists(), "nothing is written");
 }

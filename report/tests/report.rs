@@ -33,6 +33,7 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
         checkpoint_every: 50,
         demo_episodes: 0,
         validate_every: 0,
+        residual: false,
     };
     trainer::run(&spec, &policies.join("maddpg-small-seed3"), &mut |_| ControlFlow::Continue(())).unwrap();
 
