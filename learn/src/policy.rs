@@ -53,6 +53,11 @@ pub struct PolicyInfo {
     /// policy, not selected; see [`crate::validation`]).
     #[serde(default)]
     pub validation: Option<crate::validation::Score>,
+    /// Each validation mission's completion time at that selection, so a resumed run gates the
+    /// next checkpoint against the same missions ([`crate::validation::beats`]; empty in files from
+    /// before they were recorded).
+    #[serde(default)]
+    pub validation_times: Vec<f64>,
     /// A residual on Greedy-Coop ([`crate::residual`]): each observation carries the rule's
     /// prior after the local features, the networks' outputs are added to it, and the
     /// actor-critics execute their mode (false: the networks alone).
@@ -143,9 +148,10 @@ impl LearnedPolicy {
         &self.info
     }
 
-    /// Record the score the policy flew on the validation missions ([`PolicyInfo::validation`]).
-    pub fn set_validation(&mut self, score: crate::validation::Score) {
-        self.info.validation = Some(score);
+    /// Record how the policy flew the validation missions ([`PolicyInfo::validation`]).
+    pub fn set_validation(&mut self, flown: &crate::validation::Flown) {
+        self.info.validation = Some(flown.score);
+        self.info.validation_times = flown.completion_times.clone();
     }
 
     /// The networks.

@@ -78,8 +78,8 @@ impl RunHooks<'_> {
 
     /// True when a validation is due after `episodes_done` of `planned` episodes, the first
     /// `demo_episodes` of them demonstrated (their policy is not the learner's): when the
-    /// demonstrations end (the learner's policy after pretraining, before any update), then every
-    /// `validate_every` episodes and at the last.
+    /// demonstrations end (the learner's first policy, before it pretrains: a residual learner's
+    /// is its teacher), then every `validate_every` episodes and at the last.
     pub fn validation_due(&self, episodes_done: u64, planned: u64, demo_episodes: u64) -> bool {
         self.on_validate.is_some()
             && self.validate_every > 0
@@ -242,6 +242,9 @@ pub fn train_loop<E: MultiAgentEnv + ?Sized, L: Learner>(
     while episode < args.episodes {
         env.reset(training_seed(args.seed, episode), &mut obs);
         let demonstrating = episode < args.demo_episodes;
+        if episode == args.demo_episodes && args.demo_episodes > 0 && !buffer.is_empty() {
+            learner.pretrain(&buffer, &mut rng)?;
+        }
         let (mut ret, mut actor_loss, mut critic_loss, mut updates) = (0.0, None::<f64>, 0.0, 0u32);
         loop {
             let demo = if demonstrating { env.demonstration() } else { None };
@@ -272,9 +275,6 @@ pub fn train_loop<E: MultiAgentEnv + ?Sized, L: Learner>(
             }
         }
         episode += 1;
-        if demonstrating && episode == args.demo_episodes && !buffer.is_empty() {
-            learner.pretrain(&buffer, &mut rng)?;
-        }
         let mut metrics = vec![(EPISODIC_RETURN.to_string(), ret)];
         if updates > 0 {
             if let Some(a) = actor_loss {

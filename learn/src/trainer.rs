@@ -20,7 +20,7 @@ use crate::maddpg::{self, MaddpgArgs};
 use crate::policy::{Executor, LearnedPolicy, PolicyInfo};
 use crate::run::{EpisodeRecord, RunHooks, TrainState};
 use crate::simple_spread::{SpreadConfig, SpreadEnv};
-use crate::validation::{Score, Validation};
+use crate::validation::{self, Flown, Score, Validation};
 
 /// The peer benchmark's scenario name.
 pub const SIMPLE_SPREAD: &str = kestrel_core::train::SIMPLE_SPREAD;
@@ -238,26 +238,31 @@ pub fn run(
         move_noise_std,
         continuous: shapes.2.continuous,
         validation: None,
+        validation_times: Vec::new(),
         residual: spec.residual,
     };
-    // Validation (inspection only): the best policy so far is the run's policy file; a resumed
-    // run goes on comparing against the one its earlier part kept.
+    // Validation (inspection only): the kept policy is the run's policy file, replaced by a
+    // checkpoint that beats it beyond the missions' noise; a resumed run goes on gating against
+    // the one its earlier part kept.
     let validation = preset.filter(|_| spec.validate_every > 0).map(|p| Validation::new(p, spec.algo.env_options()));
-    let mut best: Option<(u64, Score)> = match (&validation, resumed) {
-        (Some(_), Some(_)) => LearnedPolicy::load(&files.policy())
-            .ok()
-            .and_then(|p| p.info().validation.map(|score| (p.info().episodes, score))),
+    let mut best: Option<(u64, Flown)> = match (&validation, resumed) {
+        (Some(_), Some(_)) => LearnedPolicy::load(&files.policy()).ok().and_then(|p| {
+            let info = p.info();
+            info.validation
+                .map(|score| (info.episodes, Flown { score, completion_times: info.validation_times.clone() }))
+        }),
         _ => None,
     };
     let policy_path = files.policy();
     let mut validate = |episode: u64, steps: u64, executor: Executor| -> Result<Vec<(String, f64)>> {
         let Some(validation) = &validation else { return Ok(Vec::new()) };
         let mut policy = LearnedPolicy::new(info_at(episode, steps), executor)?;
-        let score = validation.score(&mut policy)?;
-        if best.is_none_or(|(_, b)| score.better_than(&b)) {
-            policy.set_validation(score);
+        let flown = validation.fly(&mut policy)?;
+        let score = flown.score;
+        if best.as_ref().is_none_or(|(_, kept)| validation::beats(&flown, kept)) {
+            policy.set_validation(&flown);
             policy.save(&policy_path)?;
-            best = Some((episode, score));
+            best = Some((episode, flown));
             tracing::info!(
                 episode,
                 completion_time = score.completion_time,
@@ -283,7 +288,7 @@ pub fn run(
     let wall_s = start.elapsed().as_secs_f64();
     let (episodes, steps) = last;
     // With a validated policy kept, that file is the run's policy; otherwise the last one is.
-    let eval_return = match best {
+    let eval_return = match &best {
         Some(_) => None,
         None => {
             let policy = LearnedPolicy::new(info_at(episodes, steps), executor)?;
@@ -299,8 +304,8 @@ pub fn run(
         resumed_from,
         finished: episodes >= episodes_planned,
         eval_return,
-        selected_episode: best.map(|(episode, _)| episode),
-        validation: best.map(|(_, score)| score),
+        selected_episode: best.as_ref().map(|(episode, _)| *episode),
+        validation: best.map(|(_, flown)| flown.score),
     };
     let text = serde_json::to_string_pretty(&summary).map_err(|e| io_error(&files.summary(), e))?;
     std::fs::write(files.summary(), text + "\n").map_err(|e| io_error(&files.summary(), e))?;

@@ -1,9 +1,11 @@
 //! Model selection on validation missions. Every `validate_every` episodes a run flies its
 //! current policy, as it would be deployed (no exploration), on core's
-//! [`VALIDATION_SEEDS`](kestrel_core::eval::VALIDATION_SEEDS) and keeps the best so far as its
-//! policy: an actor-critic's return can fall late in training (docs/model.md, "Validation"),
-//! and the last policy need not be the best one. Those seeds are neither training missions
-//! nor ones a report measures on, so nothing a report shows was chosen on its own missions.
+//! [`VALIDATION_SEEDS`](kestrel_core::eval::VALIDATION_SEEDS) and keeps it when it beats the
+//! policy kept so far beyond the missions' noise ([`beats`]): an actor-critic's return can fall
+//! late in training (docs/model.md, "Validation"), the last policy need not be the best one, and
+//! the best of forty validations on twenty missions is partly luck. Those seeds are neither
+//! training missions nor ones a report measures on, so nothing a report shows was chosen on its
+//! own missions.
 
 use kestrel_core::eval::{self, Scenario, VALIDATION_SEEDS};
 use kestrel_core::surrogate::CalibratedSurrogate;
@@ -50,6 +52,31 @@ impl Score {
     }
 }
 
+/// A policy's validation: its score and each mission's completion time (validation seed order),
+/// which [`beats`] pairs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Flown {
+    /// The means.
+    pub score: Score,
+    /// Completion time of each validation mission, steps (the horizon where not completed).
+    pub completion_times: Vec<f64>,
+}
+
+/// True when `challenger` beats `incumbent` on the same missions beyond their noise (the gate a
+/// new checkpoint passes to replace the kept policy, as AlphaGo Zero's evaluator gates a new
+/// network): the mean of the paired differences in completion time is positive and outside its
+/// 95% interval (Student's t), or, with missing times (a policy file from before they were
+/// recorded), [`Score::better_than`].
+pub fn beats(challenger: &Flown, incumbent: &Flown) -> bool {
+    let (c, i) = (&challenger.completion_times, &incumbent.completion_times);
+    if c.is_empty() || c.len() != i.len() {
+        return challenger.score.better_than(&incumbent.score);
+    }
+    let gains: Vec<f64> = i.iter().zip(c).map(|(a, b)| a - b).collect();
+    let Some(s) = kestrel_core::stats::summarize(&gains) else { return false };
+    s.mean > 1e-9 && s.mean > s.ci95
+}
+
 /// The validation missions of one preset, flown under a learner's environment switches.
 pub struct Validation {
     /// The scale trained on.
@@ -64,9 +91,14 @@ impl Validation {
         Validation { preset, options }
     }
 
-    /// Flies `policy` on every validation mission, screened by the calibrated surrogate as
-    /// training is.
+    /// Flies `policy` on every validation mission: its [`Score`].
     pub fn score(&self, policy: &mut dyn kestrel_core::policy::Policy) -> Result<Score> {
+        Ok(self.fly(policy)?.score)
+    }
+
+    /// Flies `policy` on every validation mission, screened by the calibrated surrogate as
+    /// training is: its score and each mission's completion time.
+    pub fn fly(&self, policy: &mut dyn kestrel_core::policy::Policy) -> Result<Flown> {
         let episodes = (VALIDATION_SEEDS.end - VALIDATION_SEEDS.start) as u32;
         let report = eval::evaluate_policy(
             &Scenario::Preset(self.preset),
@@ -82,11 +114,12 @@ impl Validation {
         let mean = |f: fn(&kestrel_core::metrics::EpisodeMetrics) -> f64| {
             report.episodes.iter().map(f).sum::<f64>() / report.episodes.len().max(1) as f64
         };
-        Ok(Score {
+        let score = Score {
             completion_time: mean(|m| m.completion_time),
             completed: mean(|m| if m.completed { 1.0 } else { 0.0 }),
             coverage: mean(|m| m.coverage),
-        })
+        };
+        Ok(Flown { score, completion_times: report.episodes.iter().map(|m| m.completion_time).collect() })
     }
 }
 
@@ -104,5 +137,25 @@ mod tests {
         assert!(score(500.0, 0.6).better_than(&score(500.0, 0.5)));
         assert!(!score(500.0, 0.5).better_than(&score(500.0, 0.5)));
         assert!(!score(400.0, 1.0).better_than(&score(399.0, 0.1)));
+    }
+
+    fn flown(times: &[f64]) -> Flown {
+        let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
+        Flown { score: score(mean, 1.0), completion_times: times.to_vec() }
+    }
+
+    #[test]
+    fn a_challenger_must_win_beyond_the_noise_of_the_missions() {
+        let incumbent = flown(&[300.0, 320.0, 500.0, 310.0, 305.0]);
+        // One mission saved, the rest a step slower: a better mean, not a reliable gain.
+        let lucky = flown(&[301.0, 321.0, 340.0, 311.0, 306.0]);
+        assert!(lucky.score.better_than(&incumbent.score));
+        assert!(!beats(&lucky, &incumbent));
+        // Faster on every mission by about the same: a gain.
+        let steady = flown(&[290.0, 309.0, 488.0, 301.0, 294.0]);
+        assert!(beats(&steady, &incumbent));
+        assert!(!beats(&incumbent, &steady) && !beats(&incumbent, &incumbent));
+        let no_times = |f: &Flown| Flown { completion_times: Vec::new(), ..f.clone() };
+        assert!(beats(&no_times(&lucky), &no_times(&incumbent)), "without per-mission times the means decide");
     }
 }

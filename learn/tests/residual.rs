@@ -48,6 +48,7 @@ fn policy(env: &InspectionEnv, algo: &str, executor: Executor) -> LearnedPolicy 
         move_noise_std: 0.0,
         continuous: spec.continuous,
         validation: None,
+        validation_times: Vec::new(),
         residual: true,
     };
     LearnedPolicy::new(info, executor).expect("policy")

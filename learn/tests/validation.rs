@@ -54,17 +54,24 @@ fn a_run_keeps_its_best_validated_policy_across_a_resume() {
     let second = trainer::run(&spec(), &dir, &mut |_| ControlFlow::Continue(())).unwrap();
     assert_eq!(second.resumed_from, Some(3));
 
-    // Validated after episodes 2 and 4; the kept one is the better (the earlier on a tie).
+    // Validated after episodes 2 and 4; the later one is kept only if it is the better (and
+    // beats the earlier beyond the missions' noise, which the metrics do not show).
     let seen = validations(&files);
     assert_eq!(seen.iter().map(|(e, _)| *e).collect::<Vec<_>>(), vec![2, 4]);
-    let (best_episode, best) = if seen[1].1.better_than(&seen[0].1) { seen[1] } else { seen[0] };
-    assert_eq!(second.selected_episode, Some(best_episode));
+    let kept = second.selected_episode.expect("a kept policy");
+    let (best_episode, best) = if kept == 4 { seen[1] } else { seen[0] };
+    assert_eq!(best_episode, kept);
+    assert!(kept == 2 || seen[1].1.better_than(&seen[0].1), "{seen:?}");
     assert_eq!(second.validation, Some(best));
 
-    // The policy file is that policy, and it flies the validation missions to the same score.
+    // The policy file is that policy, with each mission's time, and it flies the validation
+    // missions to the same score.
     let mut policy = LearnedPolicy::load(&files.policy()).unwrap();
     assert_eq!(policy.info().episodes, best_episode);
     assert_eq!(policy.info().validation, Some(best));
+    let times = &policy.info().validation_times;
+    assert_eq!(times.len(), 20);
+    assert!((times.iter().sum::<f64>() / 20.0 - best.completion_time).abs() < 1e-9);
     let again = Validation::new(Preset::Small, Algo::Maddpg.env_options()).score(&mut policy).unwrap();
     assert_eq!(again, best);
     assert!((0.0..=1.0).contains(&best.coverage) && best.completion_time > 0.0, "{best:?}");
