@@ -475,6 +475,13 @@ pub enum JobCommand {
         /// Seed (eval: of the first episode, default 1000; train: of the run, default 1).
         #[arg(long)]
         seed: Option<u64>,
+        /// Demonstration episodes of Greedy-Coop before learning (train; default 0, the paper's).
+        #[arg(long, default_value_t = 0)]
+        demo_episodes: u64,
+        /// Learn a residual on Greedy-Coop (train, inspection scenarios; docs/model.md, "Residual
+        /// learning").
+        #[arg(long)]
+        residual: bool,
     },
     /// Print a job.
     Status {
@@ -500,12 +507,13 @@ pub enum JobCommand {
 pub async fn job(cmd: JobCommand, ep: Endpoint) -> Result<()> {
     let rest = ep.rest()?;
     match cmd {
-        JobCommand::Submit { kind, scenario, method, algo, episodes, seed } => {
+        JobCommand::Submit { kind, scenario, method, algo, episodes, seed, demo_episodes, residual } => {
             use kestrel_core::job::JobKind;
             let spec = match kind {
                 JobKind::Train => {
                     let scenario = scenario.unwrap_or_else(|| "small".into());
-                    serde_json::json!({ "algo": algo, "scenario": scenario, "seed": seed.unwrap_or(1), "episodes": episodes })
+                    serde_json::json!({ "algo": algo, "scenario": scenario, "seed": seed.unwrap_or(1), "episodes": episodes,
+                        "demo_episodes": demo_episodes, "residual": residual })
                 }
                 JobKind::Report => {
                     let mut spec =

@@ -1,6 +1,6 @@
 //! A sequential single-item auction (SSI) over fine-task view slots: the classical multi-robot
 //! task-allocation planner that stands beside the learned policies as the strongest hand-written
-//! rival (issue 12). U0 runs it whenever the set of open view slots changes (a suspect arrives, a
+//! rival. U0 runs it whenever the set of open view slots changes (a suspect arrives, a
 //! view is accepted, a task expires, a UAV is grounded), so the plan is re-made as suspects arrive.
 //!
 //! It follows the SSI auctions of Lagoudakis et al., "Auction-Based Multi-Robot Routing" (RSS 2005)

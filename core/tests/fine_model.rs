@@ -1,4 +1,4 @@
-//! The fine-acquisition model of issue 12 on hand-made missions: directional suspects need more
+//! The fine-acquisition model on hand-made missions: directional suspects need more
 //! views, a fine image holds the UAV still while it is exposed, eq 21 pays only cooperation that
 //! finished sooner, and the time, uplink and expiry terms of the reward are charged as written.
 

@@ -65,7 +65,7 @@ pub struct IqlArgs {
     #[serde(default)]
     pub margin: f64,
     /// Weight of the large-margin loss on demonstrated rows, averaged over them (DQfD's λ2: 1.0;
-    /// 0 turns it off, leaving TD alone, as before issue 12).
+    /// 0 turns it off, leaving TD alone).
     #[serde(default)]
     pub margin_weight: f64,
     /// Learn a residual on the rule whose prior each observation carries ([`residual`]): Q is

@@ -1,4 +1,4 @@
-//! The sensitivity sweep (issue 12): MADDPG-Fine's completion-time gain over each rival as the
+//! The sensitivity sweep: MADDPG-Fine's completion-time gain over each rival as the
 //! required angle between a fine task's views and the fleet size vary, on `paper-default` layouts
 //! and the report's held-out seeds, so a reader sees where cooperation pays and where it does not.
 //!

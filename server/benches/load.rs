@@ -1,4 +1,4 @@
-//! Load: 50 worker connections streaming for 60 s while operators poll (issue 14). U0 runs
+//! Load: 50 worker connections streaming for 60 s while operators poll. U0 runs
 //! in-process on a fresh database; 50 bench workers each hold one UAV of one lockstep mission of
 //! 50 task points, hover, shoot every step and stream their detections; 4 operator loops poll
 //! `GET /missions/{id}` and `GET /missions/{id}/tasks` over REST as fast as U0 answers. After 60 s

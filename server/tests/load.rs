@@ -1,4 +1,4 @@
-//! Load as a test (issue 14): 50 worker connections stream for 60 s while 4 operators poll REST,
+//! Load as a test: 50 worker connections stream for 60 s while 4 operators poll REST,
 //! on an in-process U0. Asserted: no batch refused, no REST error, every acknowledged detection
 //! stored and none twice, and memory that levels off (the second half of the run may grow it by
 //! at most [`GROWTH_MIB`]; an uncached-statement leak once grew it 100 MiB in 30 s). Latencies are

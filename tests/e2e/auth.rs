@@ -1,4 +1,4 @@
-//! Who may call U0 (issue 14): bearer tokens and roles on both APIs, revocation, and a worker's
+//! Who may call U0: bearer tokens and roles on both APIs, revocation, and a worker's
 //! identity bound to its token so nobody else can take over its session.
 
 use std::time::{Duration, Instant};

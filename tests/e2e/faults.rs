@@ -1,4 +1,4 @@
-//! Faults as a suite (issue 14): a seeded schedule of worker SIGKILLs, workers stalled past their
+//! Faults as a suite: a seeded schedule of worker SIGKILLs, workers stalled past their
 //! lease (SIGSTOP, then SIGCONT) and U0 SIGKILL-and-restarts during one lockstep paper-default
 //! mission, at two snapshot cadences. After all of it the mission completes with exactly the
 //! in-process metrics and every detection stored once: no acknowledged detection lost, none twice.

@@ -1,5 +1,5 @@
-//! What a hostile client tried (issue 14): each defect found, with the test that failed before
-//! its fix.
+//! What a hostile client tries: each defect the hostile review found, with the test that
+//! failed before its fix.
 
 use std::time::Duration;
 

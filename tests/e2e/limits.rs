@@ -1,4 +1,4 @@
-//! Limits with a knob and a clear error each (issue 14): missions and jobs per token, elements
+//! Limits with a knob and a clear error each: missions and jobs per token, elements
 //! per U0, requests per second per token (each refused with 429 / RESOURCE_EXHAUSTED naming it),
 //! and the sizes of REST bodies and gRPC messages.
 

@@ -1,4 +1,4 @@
-//! Several U0 replicas on one PostgreSQL database (issue 16), on either run of the suite: two
+//! Several U0 replicas on one PostgreSQL database, on either run of the suite: two
 //! `kestrel serve` processes, three workers that keep a session with each, and a paper-default
 //! lockstep mission flown by whichever replica holds its lease.
 //!

@@ -1,4 +1,4 @@
-//! Both APIs over TLS from one certificate (issue 14): a worker, the SDK and the CLI verify U0
+//! Both APIs over TLS from one certificate: a worker, the SDK and the CLI verify U0
 //! against a CA of the test's own, and plain connections to the TLS ports get nowhere.
 
 use std::path::Path;

@@ -62,6 +62,7 @@ async fn a_cancelled_train_job_stops_and_bad_specs_are_refused() {
         (serde_json::json!({ "algo": "ppo", "scenario": "small" }), "spec.algo"),
         (serde_json::json!({ "algo": "maddpg", "scenario": "huge" }), "spec.scenario"),
         (serde_json::json!({ "algo": "maddpg", "scenario": "small", "episodes": 0 }), "spec.episodes"),
+        (serde_json::json!({ "algo": "maddpg", "scenario": "simple_spread", "residual": true }), "spec.residual"),
     ] {
         let err = rest.post_json("/jobs", &serde_json::json!({ "kind": "train", "spec": spec })).await.unwrap_err();
         assert!(err.to_string().contains(field), "{err}");
@@ -84,4 +85,28 @@ async fn a_cancelled_train_job_stops_and_bad_specs_are_refused() {
     assert_eq!(last_episode(&rest, &id).await, before, "metrics still arriving after the cancel");
     assert_eq!(rest.get_json(&format!("/jobs/{id}")).await.unwrap()["status"], "cancelled");
     assert!(last_episode(&rest, &id).await.unwrap() < 1999, "it stopped well before the end");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_residual_train_job_starts_at_its_teacher_and_reports_the_kept_policy() {
+    let dir = temp_dir("train-residual");
+    let server = Server::start(&dir, 600);
+    let _worker = Worker::start(&server, 1, "w");
+    let rest = server.rest();
+    let spec = serde_json::json!({ "algo": "iql", "scenario": "small", "seed": 3, "episodes": 3,
+        "demo_episodes": 2, "validate_every": 50, "residual": true });
+    let job = rest.post_json("/jobs", &serde_json::json!({ "kind": "train", "spec": spec })).await.unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+    let done = wait_job(&rest, &id, Duration::from_secs(240)).await;
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let summary = &done["result"]["summary"];
+    assert_eq!(summary["spec"]["residual"], true, "{summary}");
+    // Validated when the demonstrations end (the teacher) and at the last episode.
+    let rows = metrics(&rest, &id).await;
+    let validated: BTreeSet<i64> =
+        rows.iter().filter(|m| m["name"] == "validation/completion_time").filter_map(|m| m["step"].as_i64()).collect();
+    assert_eq!(validated, BTreeSet::from([1, 2]), "{rows:?}");
+    let kept = summary["selected_episode"].as_u64().expect("a kept policy");
+    assert!(kept == 2 || kept == 3, "{summary}");
+    assert!(summary["validation"]["completed"].as_f64().is_some_and(|c| c > 0.5), "{summary}");
 }

@@ -152,7 +152,7 @@ impl Default for EnvOptions {
 pub enum FineService {
     /// U0's priority queue: the detecting UAV takes a new suspect at once only when it has no
     /// fine task; every other suspect waits in U0's queue for whichever UAV goes idle, however
-    /// far (`greedy-u0`; the shipped learned policies were trained under it, before issue 12).
+    /// far (`greedy-u0`).
     U0Queue,
     /// Decentralised service, the method's (section 4.1): the detecting UAV keeps every suspect
     /// it finds and serves their view slots nearest first, retaking a view that falls short of

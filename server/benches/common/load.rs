@@ -1,4 +1,4 @@
-//! The load run: 50 worker connections streaming while operators poll (issue 14), shared by the
+//! The load run: 50 worker connections streaming while operators poll, shared by the
 //! `load` bench (60 s, figures printed) and the `load` test (asserted: no errors, every
 //! acknowledged detection stored once, memory that levels off).
 //!

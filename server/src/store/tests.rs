@@ -2,8 +2,7 @@
 //! `small` mission, id `m`, whose lease [`fence`] holds.
 //!
 //! A mission resumed from an older snapshot replays the steps since: the store drops what the
-//! crashed run stored for them, so the replayed steps' batches are stored, not ignored (issue 14:
-//! with `--snapshot-every` > 1, 29 of 39 batches acknowledged for replayed steps were dropped).
+//! crashed run stored for them, so the replayed steps' batches are stored, not ignored.
 //!
 //! Every test here runs on SQLite, and on PostgreSQL too when `KESTREL_TEST_POSTGRES` names a
 //! server (`.ci/run` starts one; each test gets a database of its own).
