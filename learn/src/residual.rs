@@ -16,8 +16,8 @@
 //!   ([`rule_index`]).
 //!
 //! Every network's output layer starts at zero, and a residual policy executes its mode (no
-//! Gumbel sample), so before any update it flies exactly as Greedy-Coop does, and validation
-//! sees that policy first.
+//! Gumbel sample), so before any update it flies exactly as Greedy-Coop does; a run with
+//! demonstrations validates that policy first, when they end.
 
 use candle_core::Tensor;
 use kestrel_core::Action;

@@ -66,6 +66,10 @@ pub struct RunHooks<'a> {
     pub on_episode: Option<OnEpisode<'a>>,
     /// Episodes between validations (after the demonstrations, and at the last episode).
     pub validate_every: u64,
+    /// Validate also when the demonstrations end, before pretraining: a residual learner's first
+    /// policy is its teacher, the incumbent later checkpoints must beat (a plain learner's is
+    /// untrained, so it is not validated).
+    pub validate_when_demonstrations_end: bool,
     /// Scores the current policy when a validation is due.
     pub on_validate: Option<OnValidate<'a>>,
 }
@@ -77,13 +81,13 @@ impl RunHooks<'_> {
     }
 
     /// True when a validation is due after `episodes_done` of `planned` episodes, the first
-    /// `demo_episodes` of them demonstrated (their policy is not the learner's): when the
-    /// demonstrations end (the learner's first policy, before it pretrains: a residual learner's
-    /// is its teacher), then every `validate_every` episodes and at the last.
+    /// `demo_episodes` of them demonstrated (their policy is not the learner's): every
+    /// `validate_every` episodes after them and at the last, and when they end if
+    /// [`Self::validate_when_demonstrations_end`].
     pub fn validation_due(&self, episodes_done: u64, planned: u64, demo_episodes: u64) -> bool {
         self.on_validate.is_some()
             && self.validate_every > 0
-            && ((demo_episodes > 0 && episodes_done == demo_episodes)
+            && ((self.validate_when_demonstrations_end && demo_episodes > 0 && episodes_done == demo_episodes)
                 || (episodes_done > demo_episodes
                     && (episodes_done % self.validate_every == 0 || episodes_done == planned)))
     }

@@ -278,6 +278,7 @@ pub fn run(
         replay_log: Some(files.replay_log()),
         on_episode: Some(&mut report),
         validate_every: spec.validate_every,
+        validate_when_demonstrations_end: spec.residual,
         on_validate: Some(&mut validate),
     };
     let executor = train_on(env, spec, episodes_planned, preset.is_none(), &mut hooks)?;

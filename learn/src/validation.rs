@@ -65,11 +65,12 @@ pub struct Flown {
 /// True when `challenger` beats `incumbent` on the same missions beyond their noise (the gate a
 /// new checkpoint passes to replace the kept policy, as AlphaGo Zero's evaluator gates a new
 /// network): the mean of the paired differences in completion time is positive and outside its
-/// 95% interval (Student's t), or, with missing times (a policy file from before they were
-/// recorded), [`Score::better_than`].
+/// 95% interval (Student's t). [`Score::better_than`] decides where the times cannot: with
+/// missing times (a policy file from before they were recorded) and where every mission took
+/// exactly as long (both at the horizon, say), so coverage still ranks runs that complete nothing.
 pub fn beats(challenger: &Flown, incumbent: &Flown) -> bool {
     let (c, i) = (&challenger.completion_times, &incumbent.completion_times);
-    if c.is_empty() || c.len() != i.len() {
+    if c.is_empty() || c.len() != i.len() || c == i {
         return challenger.score.better_than(&incumbent.score);
     }
     let gains: Vec<f64> = i.iter().zip(c).map(|(a, b)| a - b).collect();
@@ -157,5 +158,8 @@ mod tests {
         assert!(!beats(&incumbent, &steady) && !beats(&incumbent, &incumbent));
         let no_times = |f: &Flown| Flown { completion_times: Vec::new(), ..f.clone() };
         assert!(beats(&no_times(&lucky), &no_times(&incumbent)), "without per-mission times the means decide");
+        // Nothing completed by either: the same times, and coverage decides.
+        let horizon = |coverage| Flown { score: score(500.0, coverage), completion_times: vec![500.0; 5] };
+        assert!(beats(&horizon(0.6), &horizon(0.5)) && !beats(&horizon(0.5), &horizon(0.5)));
     }
 }
