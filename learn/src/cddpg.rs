@@ -62,10 +62,7 @@ impl Cddpg {
     pub fn act(&self, joint_obs: &[f32], explore: Option<(&mut ChaCha8Rng, Exploration)>) -> Vec<f32> {
         let mut raw = self.snapshot.forward(joint_obs);
         if self.args.residual {
-            let (ad, od) = (self.spec.dim(), joint_obs.len() / self.n);
-            for (r, o) in raw.chunks_exact_mut(ad).zip(joint_obs.chunks_exact(od)) {
-                residual::add(&self.spec, r, o);
-            }
+            residual::add_joint(&self.spec, &mut raw, joint_obs);
         }
         joint_action(&self.spec, &raw, explore)
     }

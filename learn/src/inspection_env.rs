@@ -153,7 +153,7 @@ impl InspectionEnv {
 
     fn write_obs(env: &Environment, obs: &mut [f32], residual: bool) {
         let scale = env.scale();
-        let width = if residual { FEATURES + residual::WIDTH } else { FEATURES };
+        let width = residual::observation_width(residual);
         for (o, chunk) in env.observations().iter().zip(obs.chunks_mut(width)) {
             o.write_features(scale, chunk);
             if residual {
@@ -169,7 +169,7 @@ impl MultiAgentEnv for InspectionEnv {
     }
 
     fn obs_dim(&self) -> usize {
-        if self.residual { FEATURES + residual::WIDTH } else { FEATURES }
+        residual::observation_width(self.residual)
     }
 
     fn action_spec(&self) -> ActionSpec {

@@ -207,7 +207,7 @@ impl LearnedPolicy {
     /// Width of one UAV's observation on a mission: the local features, then the rule's prior
     /// for a residual policy.
     fn mission_obs_dim(&self) -> usize {
-        if self.info.residual { FEATURES + residual::WIDTH } else { FEATURES }
+        residual::observation_width(self.info.residual)
     }
 
     /// One UAV's action from its action vector: a residual's corrects the rule's move.
@@ -255,9 +255,7 @@ impl LearnedPolicy {
             Executor::Joint(actor) => {
                 let (spec, mut raw) = (self.info.spec(), actor.forward(joint_features));
                 if self.info.residual {
-                    for (r, o) in raw.chunks_exact_mut(spec.dim()).zip(joint_features.chunks_exact(self.info.obs_dim)) {
-                        residual::add(&spec, r, o);
-                    }
+                    residual::add_joint(&spec, &mut raw, joint_features);
                     return policy_head::joint_action(&spec, &raw, None);
                 }
                 let mut rng = policy_head::observation_rng(joint_features, 0);

@@ -21,7 +21,7 @@
 
 use candle_core::Tensor;
 use kestrel_core::Action;
-use kestrel_core::observation::LocalObservation;
+use kestrel_core::observation::{FEATURES, LocalObservation};
 use kestrel_core::policy::{GreedyCoop, Policy};
 
 use crate::action_set::IqlActions;
@@ -85,6 +85,20 @@ pub fn rule_action(o: &LocalObservation) -> Vec<f32> {
     let c = action_spec().continuous_offset();
     v[c..].iter_mut().for_each(|m| *m = 0.0);
     v
+}
+
+/// Width of one UAV's observation: the local features, then the rule's prior when `residual`.
+pub fn observation_width(residual: bool) -> usize {
+    if residual { FEATURES + WIDTH } else { FEATURES }
+}
+
+/// [`add`] for a joint actor: every UAV's slice of `raw` (agent-major) plus the prior its slice
+/// of `joint_obs` carries.
+pub fn add_joint(spec: &ActionSpec, raw: &mut [f32], joint_obs: &[f32]) {
+    let n = (raw.len() / spec.dim()).max(1);
+    for (r, o) in raw.chunks_exact_mut(spec.dim()).zip(joint_obs.chunks_exact(joint_obs.len() / n)) {
+        add(spec, r, o);
+    }
 }
 
 /// The prior an observation carries: its last `width` values.
