@@ -212,8 +212,8 @@ pub struct RewardSpec {
     pub collab: f64,
     /// φ3, weight of the energy penalty (eq 22).
     pub energy: f64,
-    /// Weight of the cost of time: each active UAV pays it every step until the mission is
-    /// complete (not in the paper; docs/model.md says why).
+    /// Weight of the cost of time: every UAV pays it each step until the mission is complete,
+    /// to the horizon for a mission that ends unfinished (not in the paper; docs/model.md says why).
     #[serde(default)]
     pub time: f64,
     /// Weight of the uplink cost: a UAV pays it per unit of data it sends (§1's "bandwidth

@@ -30,7 +30,8 @@ pub struct Terms {
     pub collab: f64,
     /// r_energy (eq 22).
     pub energy: f64,
-    /// −1 for an active UAV in a step of an unfinished mission, else 0.
+    /// −1 for every UAV in a step of an unfinished mission, minus the steps left to the horizon
+    /// when the mission ends unfinished before it.
     pub time: f64,
     /// Minus the data it uploaded this step.
     pub uplink: f64,

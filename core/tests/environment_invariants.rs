@@ -181,3 +181,55 @@ fn an_evaluation_reports_every_step_and_every_episode_and_stops_when_told() {
     let horizon = Preset::Small.generate(3).horizon;
     assert!(steps.iter().all(|s| s.2 == horizon));
 }
+
+#[test]
+fn every_uav_pays_the_time_the_completion_metric_counts() {
+    // Only the time term counts, so each UAV's return is minus the steps it paid for: the
+    // mission's completion time when it completes, the whole horizon when it does not, however
+    // it ended (flat batteries, surveys flown with elements missed, the horizon). Otherwise
+    // ending a mission early and incomplete would be a shortcut for the reward.
+    let mut endings = std::collections::BTreeSet::new();
+    for (seed, energy, random_share) in [(3, 40.0, 0.0), (4, 1000.0, 0.0), (5, 1000.0, 0.6), (6, 1000.0, 0.95)] {
+        let mut spec = Preset::Small.generate(seed);
+        spec.reward = kestrel_core::mission::RewardSpec {
+            time: 1.0,
+            quality: 0.0,
+            collab: 0.0,
+            energy: 0.0,
+            uplink: 0.0,
+            expiry: 0.0,
+        };
+        for u in spec.uavs.iter_mut() {
+            u.energy = energy;
+        }
+        let (horizon, dt) = (spec.horizon, spec.time_step);
+        let mut env = Environment::new(spec, EnvOptions::default()).unwrap();
+        env.reset(seed);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut greedy = GreedyFine;
+        let mut actions = vec![Action::default(); env.agents()];
+        let mut paid = vec![0.0; env.agents()];
+        while !env.done() {
+            kestrel_core::policy::Policy::act(&mut greedy, env.observations(), &mut actions);
+            for a in actions.iter_mut() {
+                if rng.random_bool(random_share) {
+                    *a = random_action(&mut rng, 15.0);
+                }
+            }
+            let out = env.step(&actions);
+            paid.iter_mut().zip(out.rewards).for_each(|(p, r)| *p -= r);
+        }
+        let m = env.metrics();
+        endings.insert((m.completed, env.steps() < horizon));
+        for p in paid {
+            assert_eq!(
+                p * dt,
+                m.completion_time,
+                "seed {seed}: a UAV paid {p} steps, the mission took {}",
+                m.completion_time
+            );
+        }
+    }
+    assert!(endings.contains(&(false, true)), "one mission ends early and incomplete: {endings:?}");
+    assert!(endings.contains(&(true, true)), "one mission completes: {endings:?}");
+}

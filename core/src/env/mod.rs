@@ -468,6 +468,13 @@ impl Environment {
         self.step
     }
 
+    /// Steps a mission that has ended before its horizon without completing forfeits (every
+    /// battery flat, or its surveys flown with elements left uncaptured or a fine task expired):
+    /// the horizon's remaining steps, as the completion-time metric counts them; else 0.
+    fn steps_forfeited(&self) -> f64 {
+        if self.done() && !self.completed() { f64::from(self.spec.horizon.saturating_sub(self.step)) } else { 0.0 }
+    }
+
     /// True once the mission is complete, the horizon reached or every battery empty.
     pub fn done(&self) -> bool {
         self.completion_step.is_some()
@@ -715,14 +722,18 @@ impl Environment {
         self.allocate_idle();
         self.check_completion();
 
-        // The step's time is charged to every UAV that was active in an unfinished mission
-        // (the step that completes it included).
+        // The mission's clock runs for the whole fleet until it completes: every UAV pays the
+        // step's time (the step that completes the mission included), a UAV with a flat battery
+        // too, and a mission that ends before its horizon without completing pays the steps left
+        // to the horizon now. Each UAV's time term then sums to the completion time the metric
+        // counts, so ending a mission early and incomplete is not a shortcut for the reward.
+        let time = -1.0 - self.steps_forfeited();
         for i in 0..n {
             let terms = reward::Terms {
                 quality: self.r_quality[i],
                 collab: self.r_collab[i],
                 energy: reward::energy(self.spent[i]),
-                time: if self.spent[i] > 0.0 || !self.uavs[i].ledger.depleted() { -1.0 } else { 0.0 },
+                time,
                 uplink: -self.allocations[i] * dt,
                 expiry: self.r_expiry[i],
             };

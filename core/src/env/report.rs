@@ -122,6 +122,15 @@ impl Environment {
         crate::plan::lower_bound(&self.spec, &self.fine_work())
     }
 
+    /// Whether the mission is complete: nothing was left undone, every inspected element
+    /// captured and every suspect's views accepted at Q_th. An expired fine task ends the mission
+    /// as a failure.
+    pub(crate) fn completed(&self) -> bool {
+        self.completion_step.is_some()
+            && !self.fine.iter().any(|f| f.status == FineStatus::Expired)
+            && self.elements.iter().all(|el| el.class == ElementClass::Uninspected || el.captured)
+    }
+
     /// The metrics of the episode so far (final once [`Environment::done`]).
     pub fn metrics(&self) -> EpisodeMetrics {
         let n = self.uavs.len() as f64;
@@ -163,9 +172,7 @@ impl Environment {
         }
         let ratio = |a: u32, b: u32| if b == 0 { 1.0 } else { f64::from(a) / f64::from(b) };
         let fine_expired = self.fine.iter().filter(|f| f.status == FineStatus::Expired).count() as u32;
-        // Complete only when nothing was left undone: every inspected element captured and every
-        // suspect's views accepted at Q_th. An expired fine task ends the mission as a failure.
-        let completed = self.completion_step.is_some() && fine_expired == 0 && inspected_captured == inspected;
+        let completed = self.completed();
         // While it runs, the time so far; at the end, the horizon for a mission not completed.
         let steps = match self.completion_step {
             Some(s) if completed => s,
