@@ -38,7 +38,7 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 3)]
     workers: u32,
     /// greedy-fine, greedy-coop, greedy-u0, auction, planner, an ablation (no-screening, no-feedback), or a shipped learned policy flown
-    /// by the workers from local observations (maddpg, iql).
+    /// by the workers from local observations (maddpg, iql, mappo).
     #[arg(long, default_value_t = PolicyName::default())]
     policy: PolicyName,
     /// The workers' on-board screener, the real detector unless `--screener surrogate` (the

@@ -22,7 +22,7 @@ pub struct EvalArgs {
     mission: Option<PathBuf>,
     /// Policy: greedy-fine (the paper's), greedy-coop (decentralised offers), greedy-u0 (U0's
     /// queue), auction (the SSI auction), planner (U0's planned routes), no-screening or
-    /// no-feedback (the ablations), or a learned one: maddpg, iql or cddpg.
+    /// no-feedback (the ablations), or a learned one: maddpg, iql, cddpg or mappo.
     #[arg(long, default_value_t = PolicyName::default())]
     policy: PolicyName,
     /// With a learned policy: its file (default: the shipped policy for the scenario).
@@ -79,7 +79,7 @@ pub enum Contender {
 pub fn parse_policy(policy: PolicyName, file: Option<&Path>, scenario: &str) -> Result<Contender> {
     let algo = match policy {
         PolicyName::Rule(m) if file.is_some() => {
-            bail!("--policy-file goes with a learned policy (maddpg, iql, cddpg), not {m}", m = m.name())
+            bail!("--policy-file goes with a learned policy (maddpg, iql, cddpg, mappo), not {m}", m = m.name())
         }
         PolicyName::Rule(m) => return Ok(Contender::Rule(m)),
         PolicyName::Learned(algo) => algo,

@@ -316,7 +316,7 @@ pub enum MissionCommand {
         #[arg(long)]
         mission: Option<PathBuf>,
         /// greedy-fine, greedy-coop, greedy-u0, auction, planner, no-screening, no-feedback, or a learned policy the
-        /// workers hold (maddpg, iql).
+        /// workers hold (maddpg, iql, mappo).
         #[arg(long, default_value_t = PolicyName::default())]
         policy: PolicyName,
         /// Wait for every action each step (metrics then equal `kestrel eval`'s).
@@ -465,7 +465,7 @@ pub enum JobCommand {
         /// Method (eval).
         #[arg(long, default_value_t = PolicyName::default())]
         method: PolicyName,
-        /// Learner (train): maddpg, iql or cddpg.
+        /// Learner (train): maddpg, iql, cddpg or mappo.
         #[arg(long, default_value = "maddpg")]
         algo: String,
         /// Episodes (eval: default 5; report: per method and scale, default 20; train: the

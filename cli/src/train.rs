@@ -13,7 +13,7 @@ use kestrel_learn::trainer::{self, Algo, TrainSpec};
 /// Arguments of `kestrel train`.
 #[derive(Args, Debug)]
 pub struct TrainArgs {
-    /// Learner: maddpg, iql or cddpg.
+    /// Learner: maddpg, iql, cddpg or mappo.
     #[arg(long, default_value = "maddpg")]
     algo: String,
     /// Scenario: simple_spread (the peer benchmark), small, medium or paper-default.
@@ -89,7 +89,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     let dir =
         args.out.unwrap_or_else(|| format!("out/train/{}-{}-seed{}", algo.name(), args.scenario, args.seed).into());
-    let total = spec.episodes.unwrap_or_else(|| kestrel_learn::trainer::default_episodes(&spec.scenario));
+    let total = spec.episodes.unwrap_or_else(|| kestrel_learn::trainer::default_episodes(spec.algo, &spec.scenario));
     let bar = crate::output::progress_bar(total, args.quiet);
     bar.set_style(
         ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")

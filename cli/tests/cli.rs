@@ -69,7 +69,7 @@ fn unknown_names_list_the_choices() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("small, medium, paper-default"));
     let out = kestrel().args(["eval", "--policy", "ppo"]).output().unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains(
-        "greedy-fine, greedy-coop, greedy-u0, auction, planner, no-screening, no-feedback, maddpg, iql, cddpg"
+        "greedy-fine, greedy-coop, greedy-u0, auction, planner, no-screening, no-feedback, maddpg, iql, cddpg, mappo"
     ));
     let out =
         kestrel().args(["eval", "--policy", "maddpg", "--policy-file", "/nonexistent/p.safetensors"]).output().unwrap();
@@ -79,7 +79,7 @@ fn unknown_names_list_the_choices() {
         "{err}"
     );
     let out = kestrel().args(["train", "--algo", "ppo"]).output().unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("maddpg, iql, cddpg"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("maddpg, iql, cddpg, mappo"));
     let out = kestrel()
         .args(["train", "--scenario", "huge", "--out"])
         .arg(std::env::temp_dir().join("kestrel-huge"))

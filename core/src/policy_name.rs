@@ -20,11 +20,13 @@ pub enum Learner {
     Iql,
     /// Centralized-DDPG.
     Cddpg,
+    /// MAPPO: multi-agent PPO with a shared actor and a centralised value function.
+    Mappo,
 }
 
 impl Learner {
     /// Every learner, in table order.
-    pub const ALL: [Learner; 3] = [Learner::Maddpg, Learner::Iql, Learner::Cddpg];
+    pub const ALL: [Learner; 4] = [Learner::Maddpg, Learner::Iql, Learner::Cddpg, Learner::Mappo];
 
     /// Its name on the command line and in files.
     pub fn name(self) -> &'static str {
@@ -32,6 +34,7 @@ impl Learner {
             Learner::Maddpg => "maddpg",
             Learner::Iql => "iql",
             Learner::Cddpg => "cddpg",
+            Learner::Mappo => "mappo",
         }
     }
 

@@ -90,14 +90,38 @@ impl TrainRequest {
         if self.checkpoint_every == 0 {
             return Err(SpecError::new("checkpoint_every", "must be at least 1"));
         }
-        if self.residual && self.scenario == SIMPLE_SPREAD {
-            return Err(SpecError::new("residual", "simple_spread has no rule to learn a residual on"));
+        if let Some(learner) = crate::policy_name::Learner::from_name(&self.algo) {
+            check_combination(learner, &self.scenario, self.residual, self.demo_episodes)?;
         }
         if self.demo_episodes > MAX_EPISODES {
             return Err(SpecError::new("demo_episodes", format!("must be at most {MAX_EPISODES}")));
         }
         Ok(())
     }
+}
+
+/// The settings no run can train together, for a job and for `kestrel train` alike: a
+/// residual on simple_spread, which has no rule, and demonstrations for MAPPO, which learns
+/// on-policy from its own episodes.
+pub fn check_combination(
+    learner: crate::policy_name::Learner,
+    scenario: &str,
+    residual: bool,
+    demo_episodes: u64,
+) -> Result<(), SpecError> {
+    if residual && scenario == SIMPLE_SPREAD {
+        return Err(SpecError::new(
+            "residual",
+            "simple_spread has no rule to learn a residual on; residual runs train on the inspection scenarios",
+        ));
+    }
+    if learner == crate::policy_name::Learner::Mappo && demo_episodes > 0 {
+        return Err(SpecError::new(
+            "demo_episodes",
+            "mappo learns on-policy from its own episodes and takes no demonstrations; residual starts it at its teacher",
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -116,6 +140,7 @@ mod tests {
             (r#"{"algo": "iql", "scenario": "small", "seed": -1}"#, "seed"),
             (r#"{"algo": "iql", "scenario": "small", "lr": 1}"#, "lr"),
             (r#"{"algo": "maddpg", "scenario": "simple_spread", "residual": true}"#, "residual"),
+            (r#"{"algo": "mappo", "scenario": "small", "demo_episodes": 50}"#, "demo_episodes"),
         ] {
             let e = TrainRequest::from_json(json).unwrap_err();
             assert_eq!(e.field, field, "{json}: {e}");

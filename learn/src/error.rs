@@ -16,6 +16,9 @@ pub enum LearnError {
         /// Why it failed.
         reason: String,
     },
+    /// A run's settings that cannot train together (core's check, naming the field).
+    #[error(transparent)]
+    Settings(#[from] kestrel_core::validation::SpecError),
     /// A checkpoint or policy does not fit the environment it is used with.
     #[error("{field}: {reason}")]
     Mismatch {

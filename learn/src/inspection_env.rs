@@ -9,6 +9,7 @@ use kestrel_core::observation::{FEATURES, LocalObservation};
 use kestrel_core::policy::{GreedyCoop, Policy, steer};
 use kestrel_core::{Action, Coop, EnvOptions, Environment, MissionSpec, Preset, Shoot, Vec3};
 
+use crate::action_set::argmax;
 use crate::env::{ActionSpec, MultiAgentEnv, StepEnd};
 use crate::residual;
 
@@ -94,11 +95,6 @@ pub fn encode_action(a: &Action, o: &LocalObservation) -> Vec<f32> {
         v[2 * HEAD + k] = m as f32;
     }
     v
-}
-
-/// Index of the largest value.
-fn argmax(x: &[f32]) -> usize {
-    x.iter().enumerate().fold(0, |best, (k, v)| if *v > x[best] { k } else { best })
 }
 
 /// One UAV's [`Action`] from its action vector (shape [`action_spec`]) at observation `o`.

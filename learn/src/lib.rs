@@ -19,6 +19,8 @@
 //! - [`maddpg`]: MADDPG-Fine, the paper's learner.
 //! - [`iql`]: independent Q-learning, the decentralised baseline.
 //! - [`cddpg`]: Centralized-DDPG, the centralised baseline.
+//! - [`mappo`]: MAPPO, multi-agent PPO: a shared actor and a centralised value function, on
+//!   its own on-policy loop.
 //! - [`inspection_env`]: Kestrel's mission as a [`env::MultiAgentEnv`], the move head in the
 //!   steering frame ([`inspection_env::MoveFrame`]).
 //! - [`policy`]: a trained policy for execution ([`policy::LearnedPolicy`]), core's `Policy`
@@ -40,6 +42,7 @@ pub mod error;
 pub mod inspection_env;
 pub mod iql;
 pub mod maddpg;
+pub mod mappo;
 pub mod nn;
 pub mod policy;
 pub mod policy_head;

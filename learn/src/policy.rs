@@ -2,7 +2,8 @@
 //! was trained on. MADDPG-Fine runs one actor per UAV on that UAV's own observation
 //! (decentralised), sampled as it was trained ([`policy_head::execute`]); IQL one Q-network per UAV, greedy over its discretised actions
 //! (decentralised); Centralized-DDPG one actor on the joint observation (centralised: it needs
-//! every UAV's state each step, which its evaluation counts as uplink). It implements core's
+//! every UAV's state each step, which its evaluation counts as uplink); MAPPO one actor shared by
+//! every UAV, its mode ([`policy_head::mode`]). It implements core's
 //! [`Policy`], so evaluation, missions and workers run it like Greedy-Fine.
 
 use std::collections::HashMap;
@@ -25,7 +26,7 @@ use crate::residual;
 /// What a policy file says about itself.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct PolicyInfo {
-    /// Algorithm that trained it (`maddpg`, `iql`, `cddpg`).
+    /// Algorithm that trained it (`maddpg`, `iql`, `cddpg`, `mappo`).
     pub algo: String,
     /// Scenario it was trained on.
     pub scenario: String,
@@ -81,6 +82,8 @@ pub enum Executor {
     QNetworks(Vec<MlpSnapshot>),
     /// One actor on the joint observation (Centralized-DDPG).
     Joint(MlpSnapshot),
+    /// One actor shared by every UAV on its own observation, executing its mode (MAPPO).
+    Shared(MlpSnapshot),
 }
 
 impl Executor {
@@ -89,13 +92,14 @@ impl Executor {
             Executor::Actors(_) => "actors",
             Executor::QNetworks(_) => "q_networks",
             Executor::Joint(_) => "joint",
+            Executor::Shared(_) => "shared",
         }
     }
 
     fn nets(&self) -> Vec<&MlpSnapshot> {
         match self {
             Executor::Actors(v) | Executor::QNetworks(v) => v.iter().collect(),
-            Executor::Joint(a) => vec![a],
+            Executor::Joint(a) | Executor::Shared(a) => vec![a],
         }
     }
 }
@@ -123,7 +127,7 @@ impl LearnedPolicy {
         let spec = info.spec();
         let iql_actions = IqlActions::new(spec.clone());
         let (input, output) = match &executor {
-            Executor::Actors(_) => (info.obs_dim, spec.dim()),
+            Executor::Actors(_) | Executor::Shared(_) => (info.obs_dim, spec.dim()),
             Executor::QNetworks(_) => (info.obs_dim, iql_actions.len()),
             Executor::Joint(_) => (info.n_agents * info.obs_dim, info.n_agents * spec.dim()),
         };
@@ -183,6 +187,7 @@ impl LearnedPolicy {
             Some("actors") => Executor::Actors(nets),
             Some("q_networks") => Executor::QNetworks(nets),
             Some("joint") => Executor::Joint(nets.into_iter().next().ok_or_else(|| bad("no network".into()))?),
+            Some("shared") => Executor::Shared(nets.into_iter().next().ok_or_else(|| bad("no network".into()))?),
             other => return Err(bad(format!("unknown policy kind {other:?}"))),
         };
         LearnedPolicy::new(info, executor)
@@ -244,6 +249,13 @@ impl LearnedPolicy {
                 }
                 let best = q.iter().enumerate().fold(0, |b, (k, v)| if *v > q[b] { k } else { b });
                 Some(self.iql_actions.vector(best))
+            }
+            Executor::Shared(actor) => {
+                let mut raw = actor.forward(features);
+                if self.info.residual {
+                    residual::add(&spec, &mut raw, features);
+                }
+                Some(policy_head::mode(&spec, &raw))
             }
             Executor::Joint(_) => None,
         }

@@ -7,6 +7,7 @@ use candle_core::{Device, Tensor};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::action_set::argmax;
 use crate::env::ActionSpec;
 use crate::error::Result;
 
@@ -89,6 +90,31 @@ pub fn act<R: Rng>(spec: &ActionSpec, raw: &[f32], sampling: Sampling<'_, R>) ->
             }
         }
     }
+    a
+}
+
+/// The index of a categorical draw from `logits` by the Gumbel-max trick: argmax(logit + g).
+pub fn gumbel_max(logits: &[f32], rng: &mut impl Rng) -> usize {
+    argmax(&logits.iter().map(|l| l + gumbel(rng)).collect::<Vec<_>>())
+}
+
+/// ln softmax(`logits`)\[k\], computed stably.
+pub fn log_softmax_at(logits: &[f32], k: usize) -> f32 {
+    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let sum: f32 = logits.iter().map(|l| (l - max).exp()).sum();
+    logits[k] - max - sum.ln()
+}
+
+/// A stochastic policy's mode (MAPPO executes it): each head's most likely choice one-hot, the
+/// continuous part's tanh.
+pub fn mode(spec: &ActionSpec, raw: &[f32]) -> Vec<f32> {
+    let mut a = raw.to_vec();
+    for (o, n) in spec.heads() {
+        let pick = argmax(&raw[o..o + n]);
+        a[o..o + n].iter_mut().enumerate().for_each(|(k, v)| *v = f32::from(u8::from(k == pick)));
+    }
+    let c = spec.continuous_offset();
+    a[c..].iter_mut().for_each(|v| *v = v.tanh());
     a
 }
 

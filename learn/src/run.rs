@@ -101,7 +101,7 @@ impl RunHooks<'_> {
 /// The counters and generator a checkpoint carries besides the networks.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct TrainState {
-    /// Algorithm that wrote it (`maddpg`, `iql`, `cddpg`).
+    /// Algorithm that wrote it (`maddpg`, `iql`, `cddpg`, `mappo`).
     pub algo: String,
     /// Episodes finished.
     pub episode: u64,

@@ -23,7 +23,7 @@ macro_rules! policy {
 }
 
 /// Every shipped file (a test checks this list against `learn/policies/`).
-const FILES: [[File; 2]; 9] = [
+const FILES: [[File; 2]; 12] = [
     policy!("maddpg-small"),
     policy!("maddpg-medium"),
     policy!("maddpg-paper-default"),
@@ -33,6 +33,9 @@ const FILES: [[File; 2]; 9] = [
     policy!("cddpg-small"),
     policy!("cddpg-medium"),
     policy!("cddpg-paper-default"),
+    policy!("mappo-small"),
+    policy!("mappo-medium"),
+    policy!("mappo-paper-default"),
 ];
 
 /// The folder's README, which says how each policy was trained.

@@ -17,6 +17,7 @@ use crate::error::{LearnError, Result};
 use crate::inspection_env::InspectionEnv;
 use crate::iql::{self, IqlArgs};
 use crate::maddpg::{self, MaddpgArgs};
+use crate::mappo::{self, MappoArgs};
 use crate::policy::{Executor, LearnedPolicy, PolicyInfo};
 use crate::run::{EpisodeRecord, RunHooks, TrainState};
 use crate::simple_spread::{SpreadConfig, SpreadEnv};
@@ -32,10 +33,15 @@ const SPREAD_EVAL_SEED: u64 = 1_000;
 /// The learners: core's [`Learner`](kestrel_core::policy_name::Learner), the one list of them.
 pub use kestrel_core::policy_name::Learner as Algo;
 
-/// Episodes a learner trains for by default on `scenario`: every learner as long as MADDPG-Fine,
-/// so the comparison is fair.
-pub fn default_episodes(scenario: &str) -> u64 {
-    if scenario == SIMPLE_SPREAD { MaddpgArgs::simple_spread(0).episodes } else { MaddpgArgs::paper(0).episodes }
+/// Episodes a learner trains for by default on `scenario`: on the inspection scenarios every
+/// learner as long as MADDPG-Fine, so the comparison is fair; on simple_spread each its
+/// reference's budget.
+pub fn default_episodes(algo: Algo, scenario: &str) -> u64 {
+    match (scenario == SIMPLE_SPREAD, algo) {
+        (true, Algo::Mappo) => MappoArgs::simple_spread(0).episodes,
+        (true, _) => MaddpgArgs::simple_spread(0).episodes,
+        (false, _) => MaddpgArgs::paper(0).episodes,
+    }
 }
 
 /// What to train.
@@ -180,13 +186,7 @@ pub fn run(
             ),
         })?)
     };
-    if spec.residual && preset.is_none() {
-        return Err(LearnError::Mismatch {
-            field: "residual",
-            reason: "simple_spread has no rule to learn a residual on; residual runs train on the inspection scenarios"
-                .into(),
-        });
-    }
+    kestrel_core::train::check_combination(spec.algo, &spec.scenario, spec.residual, spec.demo_episodes)?;
     let files = RunDir { dir: dir.to_path_buf() };
     std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
     let resumed = resume_point(&files.checkpoint())?;
@@ -210,7 +210,7 @@ pub fn run(
         on_episode(r)
     };
     let start = Instant::now();
-    let episodes_planned = spec.episodes.unwrap_or_else(|| default_episodes(&spec.scenario));
+    let episodes_planned = spec.episodes.unwrap_or_else(|| default_episodes(spec.algo, &spec.scenario));
     let mut spread_env;
     let mut inspection_env;
     let env: &mut dyn MultiAgentEnv = match preset {
@@ -316,10 +316,10 @@ pub fn run(
 /// The move noise a learner's policy executes with ([`policy_head::execute`](crate::policy_head::execute)):
 /// none on the inspection scenarios, where the move head executes DDPG's deterministic μ(o) and
 /// the training noise only explored (docs/model.md, "Execution"); on simple_spread the
-/// actor-critics keep their training noise, as the peer runs they are compared with do; IQL none
-/// (it acts greedily).
+/// actor-critics keep their training noise, as the peer runs they are compared with do; IQL and
+/// MAPPO none (they act by their argmax and mode).
 fn execution_noise(spec: &TrainSpec, spread: bool) -> f64 {
-    if spec.algo == Algo::Iql || !spread { 0.0 } else { maddpg_args(spec, 0, spread).noise_std }
+    if matches!(spec.algo, Algo::Iql | Algo::Mappo) || !spread { 0.0 } else { maddpg_args(spec, 0, spread).noise_std }
 }
 
 /// Hidden width of Centralized-DDPG's joint actor and critic on the inspection scenarios: one
@@ -369,6 +369,11 @@ fn train_on<E: MultiAgentEnv + ?Sized>(
                 a.exploration_fraction = crate::residual::EXPLORE_FRACTION;
             }
             Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec())
+        }
+        Algo::Mappo => {
+            let a = if spread { MappoArgs::simple_spread(spec.seed) } else { MappoArgs::inspection(spec.seed) };
+            let a = if spec.residual { a.with_residual() } else { a };
+            mappo::train(env, &MappoArgs { episodes, ..a }, hooks)?.executor()
         }
     })
 }

@@ -1,5 +1,5 @@
-//! A residual learner starts exactly at its teacher: before any update, MADDPG-Fine, IQL and
-//! Centralized-DDPG on Greedy-Coop's prior fly every mission as Greedy-Coop does, metric for
+//! A residual learner starts exactly at its teacher: before any update, MADDPG-Fine, IQL,
+//! Centralized-DDPG and MAPPO on Greedy-Coop's prior fly every mission as Greedy-Coop does, metric for
 //! metric, and after updates the correction moves them away from it.
 
 use kestrel_core::eval::{self, Scenario};
@@ -12,6 +12,7 @@ use kestrel_learn::env::MultiAgentEnv;
 use kestrel_learn::inspection_env::InspectionEnv;
 use kestrel_learn::iql::{Iql, IqlArgs};
 use kestrel_learn::maddpg::{self, Maddpg, MaddpgArgs};
+use kestrel_learn::mappo::{Mappo, MappoArgs};
 use kestrel_learn::policy::{Executor, LearnedPolicy, PolicyInfo};
 use kestrel_learn::run::{Learner, RunHooks};
 use rand::SeedableRng;
@@ -70,6 +71,10 @@ fn every_fresh_residual_learner_flies_as_greedy_coop() {
             Iql::new(n, od, spec.clone(), IqlArgs { residual: true, ..IqlArgs::paper(9) }, &mut rng)
                 .unwrap()
                 .executor(),
+        ),
+        (
+            "mappo",
+            Mappo::new(n, od, spec.clone(), MappoArgs::inspection(9).with_residual(), &mut rng).unwrap().executor(),
         ),
     ];
     for (algo, executor) in learners {

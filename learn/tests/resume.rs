@@ -1,11 +1,13 @@
 //! A run stopped mid-training resumes from its checkpoint: the counters, the networks, the
 //! replay buffer and the metric history continue where the checkpoint left them.
 
-use std::ops::ControlFlow;
-use std::path::Path;
+mod common;
 
+use std::ops::ControlFlow;
+
+use common::records;
 use kestrel_learn::policy::LearnedPolicy;
-use kestrel_learn::run::{CRITIC_LOSS, EpisodeRecord, SPS};
+use kestrel_learn::run::{CRITIC_LOSS, EpisodeRecord};
 use kestrel_learn::trainer::{self, Algo, RunDir, TrainSpec};
 
 fn spec(episodes: u64) -> TrainSpec {
@@ -19,19 +21,6 @@ fn spec(episodes: u64) -> TrainSpec {
         validate_every: 0,
         residual: false,
     }
-}
-
-/// A run's records without the wall-clock rate, which no two runs share.
-fn records(dir: &Path) -> Vec<EpisodeRecord> {
-    let lines = std::fs::read_to_string(RunDir { dir: dir.to_path_buf() }.metrics()).unwrap();
-    lines
-        .lines()
-        .map(|l| {
-            let mut r = serde_json::from_str::<EpisodeRecord>(l).unwrap();
-            r.metrics.retain(|(name, _)| name != SPS);
-            r
-        })
-        .collect()
 }
 
 fn stop_at(episode: u64) -> impl FnMut(&EpisodeRecord) -> ControlFlow<()> {

@@ -110,7 +110,7 @@ impl ReportConfig {
 pub enum Row {
     /// Greedy-Fine, Greedy-U0, the auction, the planner or an ablation.
     Rule(Method),
-    /// MADDPG-Fine, IQL or Centralized-DDPG.
+    /// MADDPG-Fine, IQL, Centralized-DDPG or MAPPO.
     Learned(Algo),
     /// The planner knowing every fine task at take-off ([`eval::evaluate_clairvoyant`]): a
     /// reference no method can fly, not a method.
@@ -118,14 +118,15 @@ pub enum Row {
 }
 
 impl Row {
-    /// The report's rows in order: the four methods of figures 7-10, the four rule-based rivals
+    /// The report's rows in order: the four methods of figures 7-10, MAPPO, the four rule-based rivals
     /// the paper lacks (decentralised cooperation, U0's queue, the auction and the planner), the
     /// clairvoyant reference, then the two ablations.
-    pub const ALL: [Row; 11] = [
+    pub const ALL: [Row; 12] = [
         Row::Learned(Algo::Maddpg),
         Row::Rule(Method::GreedyFine),
         Row::Learned(Algo::Iql),
         Row::Learned(Algo::Cddpg),
+        Row::Learned(Algo::Mappo),
         Row::Rule(Method::GreedyCoop),
         Row::Rule(Method::GreedyU0),
         Row::Rule(Method::Auction),
@@ -150,6 +151,7 @@ impl Row {
             Row::Learned(Algo::Maddpg) => "MADDPG-Fine",
             Row::Learned(Algo::Iql) => "IQL",
             Row::Learned(Algo::Cddpg) => "Centralized-DDPG",
+            Row::Learned(Algo::Mappo) => "MAPPO",
             Row::Rule(Method::GreedyFine) => "Greedy-Fine",
             Row::Rule(Method::GreedyCoop) => "Greedy-Coop",
             Row::Rule(Method::GreedyU0) => "Greedy-U0",
@@ -167,6 +169,7 @@ impl Row {
             Row::Learned(Algo::Maddpg) => "the paper's method: one actor per UAV trained with centralised critics",
             Row::Learned(Algo::Iql) => "independent Q-learning, one Q-network per UAV over discretised actions",
             Row::Learned(Algo::Cddpg) => "one actor over every UAV's state, paying the uplink for it",
+            Row::Learned(Algo::Mappo) => "multi-agent PPO: one actor shared by every UAV, a centralised value function",
             Row::Rule(Method::GreedyFine) => {
                 "the paper's rule baseline: the detecting UAV serves its suspects, nearest first"
             }

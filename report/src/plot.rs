@@ -433,7 +433,7 @@ struct Sensitivity<'a> {
 
 impl Figure for Sensitivity<'_> {
     fn size(&self) -> (u32, u32) {
-        (1500, 900)
+        (2000, 900)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
@@ -456,7 +456,7 @@ impl Figure for Sensitivity<'_> {
             return empty(root, "sensitivity");
         };
         let (x0, x1) = (ANGLES_DEG[0] - 5.0, ANGLES_DEG[ANGLES_DEG.len() - 1] + 5.0);
-        for (panel, rival) in body.split_evenly((2, 3)).iter().zip(RIVALS) {
+        for (panel, rival) in body.split_evenly((2, RIVALS.len().div_ceil(2))).iter().zip(RIVALS) {
             let mut chart = ChartBuilder::on(panel)
                 .caption(format!("vs {rival}"), ("sans-serif", 20))
                 .margin(12)

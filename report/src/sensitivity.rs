@@ -28,7 +28,7 @@ pub const PRESET: Preset = Preset::PaperDefault;
 /// The learner whose gain is shown.
 pub const LEARNER: Algo = Algo::Maddpg;
 /// The methods it is compared with, in panel order.
-pub const RIVALS: [&str; 6] = ["greedy-fine", "greedy-coop", "greedy-u0", "auction", "planner", "iql"];
+pub const RIVALS: [&str; 7] = ["greedy-fine", "greedy-coop", "greedy-u0", "auction", "planner", "iql", "mappo"];
 /// Most episodes per method and setting: the sweep is 60 evaluations, so it is bounded on its
 /// own whatever a report asks for.
 pub const MAX_EPISODES: u32 = 20;

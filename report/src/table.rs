@@ -215,7 +215,7 @@ fn versus(cells: &[&Cell]) -> Option<String> {
     out.push_str(" |\n|---|");
     out.push_str(&"---|".repeat(COMPARISONS.len()));
     out.push('\n');
-    for rival in ["greedy-fine", "iql", "cddpg", "greedy-u0", "auction", "planner"] {
+    for rival in ["greedy-fine", "iql", "cddpg", "mappo", "greedy-u0", "auction", "planner"] {
         let Some(other) = cells.iter().find(|c| c.method == rival && c.eval.is_some()) else { continue };
         let verdicts: Vec<String> = COMPARISONS
             .iter()

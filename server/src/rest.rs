@@ -32,7 +32,7 @@ pub struct CreateMissionBody {
     /// Episode seed (screening randomness); defaults to the preset's seed, or 0.
     pub seed: Option<u64>,
     /// The policy the workers fly: greedy-fine (default), greedy-coop, greedy-u0, auction, no-screening,
-    /// no-feedback, or a learned one the workers hold (maddpg, iql).
+    /// no-feedback, or a learned one the workers hold (maddpg, iql, mappo).
     pub policy: Option<String>,
     /// Step only when every UAV's action is in; the metrics then equal `kestrel eval`'s.
     pub lockstep: Option<bool>,

@@ -110,3 +110,38 @@ async fn a_residual_train_job_starts_at_its_teacher_and_reports_the_kept_policy(
     assert!(kept == 2 || kept == 3, "{summary}");
     assert!(summary["validation"]["completed"].as_f64().is_some_and(|c| c > 0.5), "{summary}");
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_mappo_train_job_submitted_over_grpc_runs_on_a_worker_and_bad_ones_are_refused() {
+    let dir = temp_dir("train-mappo");
+    let server = Server::start(&dir, 600);
+    let _worker = Worker::start(&server, 1, "w");
+    let rest = server.rest();
+    let mut jobs = grpc::jobs(&server.grpc, Some(&server.tokens.operator)).await.unwrap();
+    let submit =
+        |spec: &str| grpc::SubmitJobRequest { kind: "train".into(), spec_json: spec.into(), ..Default::default() };
+    let refused =
+        jobs.submit_job(submit(r#"{"algo": "mappo", "scenario": "small", "demo_episodes": 50}"#)).await.unwrap_err();
+    assert_eq!(refused.code(), tonic::Code::InvalidArgument, "{refused}");
+    assert!(refused.message().contains("demo_episodes") && refused.message().contains("on-policy"), "{refused}");
+    let job = jobs
+        .submit_job(submit(r#"{"algo": "mappo", "scenario": "simple_spread", "seed": 2, "episodes": 256}"#))
+        .await
+        .unwrap()
+        .into_inner();
+    let done = wait_job(&rest, &job.id, Duration::from_secs(240)).await;
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["result"]["summary"]["episodes"], 256);
+    assert!(done["result"]["summary"]["eval_return"].as_f64().is_some(), "{done}");
+    let rows = metrics(&rest, &job.id).await;
+    let names: BTreeSet<&str> = rows.iter().filter_map(|m| m["name"].as_str()).collect();
+    for name in
+        ["charts/episodic_return", "losses/actor_loss", "losses/critic_loss", "losses/entropy", "losses/approx_kl"]
+    {
+        assert!(names.contains(name), "{name} missing from {names:?}");
+    }
+    // One update per batch of 128 episodes: its losses ride on the batch's last episode.
+    let updated: BTreeSet<i64> =
+        rows.iter().filter(|m| m["name"] == "losses/entropy").filter_map(|m| m["step"].as_i64()).collect();
+    assert_eq!(updated, BTreeSet::from([127, 255]));
+}
