@@ -1,6 +1,7 @@
 //! `kestrel mission export`: a mission's detections and its suspected defects as GeoJSON (RFC
 //! 7946: WGS84 longitude, latitude and height, for QGIS, geopandas or a web map) or CSV (one row
-//! each, local and, with an origin, geographic coordinates). Everything comes from U0's public
+//! each, local and, with an origin, geographic coordinates); its flown routes as flight plans
+//! (`flight_plan`: QGroundControl `.plan`, `QGC WPL 110`, KML). Everything comes from U0's public
 //! REST API (`/spec`, `/report` for the flagged elements, `/detections`), so any client can build
 //! the same.
 
@@ -21,6 +22,12 @@ pub enum Format {
     Geojson,
     /// CSV, one row per defect and per detection.
     Csv,
+    /// One UAV's flown route as a QGroundControl `.plan` (needs an origin and `--uav`).
+    Plan,
+    /// One UAV's flown route as a `QGC WPL 110` waypoint list (needs an origin and `--uav`).
+    Wpl,
+    /// Every UAV's track and shots and the suspected defects, as KML for Google Earth (needs an origin).
+    Kml,
 }
 
 /// One detection as `GET /missions/{id}/detections` gives it.
@@ -225,22 +232,39 @@ fn csv(rows: &[Row]) -> Result<String> {
 }
 
 /// Writes mission `id` in `format` to `out` (standard output without one). `origin` overrides
-/// the spec's; GeoJSON needs one of the two.
+/// the spec's; every format but CSV needs one of the two. `uav` picks the UAV of a flight plan.
 pub async fn export(
     rest: &Rest,
     id: &str,
     format: Format,
     origin: Option<GeoOrigin>,
+    uav: Option<u32>,
     out: Option<&Path>,
 ) -> Result<()> {
-    let (spec, rows) = rows(rest, id, origin).await?;
-    let text = match (format, origin.or(spec.origin)) {
-        (Format::Csv, _) => csv(&rows)?,
-        (Format::Geojson, None) => bail!(
-            "--format geojson: mission {id} has no origin, and GeoJSON positions are WGS84; pass --origin LAT,LON,ALT \
-             or give the mission spec an \"origin\" {{\"lat_deg\", \"lon_deg\", \"alt_m\"}}"
-        ),
-        (Format::Geojson, Some(origin)) => geojson(id, &spec, origin, &rows)?,
+    let spec = mission_spec(rest, id).await?;
+    let geo = origin.or(spec.origin);
+    let text = match (format, geo) {
+        (Format::Csv, _) => csv(&rows(rest, id, origin).await?.1)?,
+        (_, None) => {
+            let name = format!("{format:?}").to_lowercase();
+            bail!(
+                "--format {name}: mission {id} has no origin, and {name} positions are WGS84; pass --origin LAT,LON,ALT \
+                 or give the mission spec an \"origin\" {{\"lat_deg\", \"lon_deg\", \"alt_m\"}}"
+            )
+        }
+        (Format::Geojson, Some(origin)) => geojson(id, &spec, origin, &rows(rest, id, Some(origin)).await?.1)?,
+        (Format::Plan, Some(origin)) => {
+            crate::flight_plan::plan(&spec, &origin, &crate::flight_plan::shots(rest, id).await?, uav)?
+        }
+        (Format::Wpl, Some(origin)) => {
+            crate::flight_plan::wpl(&spec, &origin, &crate::flight_plan::shots(rest, id).await?, uav)?
+        }
+        (Format::Kml, Some(origin)) => {
+            let report: MissionReport =
+                serde_json::from_value(rest.get_json(&format!("/missions/{id}/report?format=json")).await?)
+                    .context("U0's mission report does not parse")?;
+            crate::flight_plan::kml(id, &spec, &origin, &crate::flight_plan::shots(rest, id).await?, &report)
+        }
     };
     match out {
         Some(path) => std::fs::write(path, text).with_context(|| format!("--out: cannot write {}", path.display())),

@@ -7,6 +7,7 @@ mod demo;
 mod errors;
 mod eval;
 mod export;
+mod flight_plan;
 mod mission_report;
 mod output;
 mod report;

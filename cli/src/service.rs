@@ -362,12 +362,16 @@ pub enum MissionCommand {
     Export {
         /// Mission id.
         id: String,
-        /// geojson (RFC 7946 Points in WGS84; needs an origin) or csv.
+        /// geojson (RFC 7946 Points in WGS84), csv, or the flown routes: plan (QGroundControl),
+        /// wpl (QGC WPL 110) or kml (Google Earth); all but csv need an origin.
         #[arg(long, value_enum)]
         format: crate::export::Format,
         /// WGS84 origin of the mission's local frame, LAT,LON,ALT (default: the spec's).
         #[arg(long, value_parser = crate::export::parse_origin, allow_hyphen_values = true)]
         origin: Option<kestrel_core::geo::GeoOrigin>,
+        /// The UAV (0-based) whose route a plan or wpl file holds; may be left out for a fleet of one.
+        #[arg(long)]
+        uav: Option<u32>,
         /// Write to this file instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -424,8 +428,8 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
         MissionCommand::Report { id, out, no_images, model } => {
             crate::mission_report::write(&rest, &id, &out, !no_images, model).await
         }
-        MissionCommand::Export { id, format, origin, out } => {
-            crate::export::export(&rest, &id, format, origin, out.as_deref()).await
+        MissionCommand::Export { id, format, origin, uav, out } => {
+            crate::export::export(&rest, &id, format, origin, uav, out.as_deref()).await
         }
         MissionCommand::Watch { id } => {
             let mut client = grpc::MissionServiceClient::new(ep.channel().await?);

@@ -233,3 +233,31 @@ fn every_uav_pays_the_time_the_completion_metric_counts() {
     assert!(endings.contains(&(false, true)), "one mission ends early and incomplete: {endings:?}");
     assert!(endings.contains(&(true, true)), "one mission completes: {endings:?}");
 }
+
+#[test]
+fn the_shots_each_step_reports_are_the_shots_the_metrics_count() {
+    // Flight-plan export writes one waypoint per reported shot: every image the metrics count is
+    // reported once, in the step it was taken, from where the UAV stood, coarse and fine alike.
+    let spec = Preset::Small.generate(8);
+    let mut env = Environment::new(spec, EnvOptions::default()).unwrap();
+    env.reset(8);
+    let mut greedy = GreedyFine;
+    let mut actions = vec![Action::default(); env.agents()];
+    let (mut reported, mut fine, mut seen) = (0u32, 0u32, std::collections::BTreeSet::new());
+    while !env.done() {
+        kestrel_core::policy::Policy::act(&mut greedy, env.observations(), &mut actions);
+        let step = env.steps();
+        env.step(&actions);
+        let positions: Vec<_> = env.positions().collect();
+        for s in env.step_shots() {
+            assert_eq!(s.step, step);
+            assert_eq!(s.position, positions[s.uav as usize], "{s:?}");
+            assert!(seen.insert((s.step, s.uav)), "one shot a UAV a step: {s:?}");
+            reported += 1;
+            fine += u32::from(s.fine);
+        }
+    }
+    let m = env.metrics();
+    assert!(m.shots > 0 && fine > 0, "{m:?}");
+    assert_eq!(reported, m.shots);
+}

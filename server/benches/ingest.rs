@@ -80,7 +80,7 @@ fn ingest(c: &mut Criterion) {
                     (0..IMAGES as u32).map(|uav| (step, uav, rows(step))).collect();
                 let images: Vec<(u32, u32, &[DetectionRow])> =
                     images.iter().map(|(s, u, r)| (*s, *u, r.as_slice())).collect();
-                rt.block_on(store.commit_step(&fence, "bench", 1, "{}", Some("{}"), &images, &[], &[], &[]))
+                rt.block_on(store.commit_step(&fence, "bench", 1, "{}", Some("{}"), &images, &[], &[], &[], &[]))
                     .expect("commit");
                 step += 1;
             })

@@ -168,6 +168,30 @@ pub struct UavList {
     pub uavs: Vec<UavView>,
 }
 
+/// One image a UAV took: a waypoint with its camera action, as flight-plan export writes it.
+#[derive(Serialize, Deserialize, ToSchema)]
+pub struct ShotView {
+    /// Step it was taken in (its detections carry the same step).
+    pub step: i64,
+    /// UAV index.
+    pub uav: i64,
+    /// Where the UAV stood [x, y, z], metres in the mission's local frame (x east, y north, z up).
+    pub position: [f64; 3],
+    /// The point its gimbal aimed at, in the same frame.
+    pub aim: [f64; 3],
+    /// `fine` (f_max, a close view of one element) or `coarse` (f_min, a survey image).
+    pub resolution: String,
+    /// Surface elements in view (eq 5).
+    pub elements: i64,
+}
+
+/// The images a mission's UAVs took, in step then UAV order.
+#[derive(Serialize, Deserialize, ToSchema)]
+pub struct ShotList {
+    /// Every image, as of the last committed step.
+    pub shots: Vec<ShotView>,
+}
+
 /// A fine task in U0's queue.
 #[derive(Serialize, ToSchema)]
 pub struct TaskView {
@@ -657,6 +681,34 @@ async fn mission_uavs(
     Ok(Json(UavList { uavs }))
 }
 
+/// Every image the UAVs took: where each stood, what it aimed at and at which resolution; the
+/// flown routes that `kestrel mission export --format plan|wpl|kml` turns into flight plans.
+#[utoipa::path(get, path = "/missions/{id}/shots", params(("id" = String, Path)),
+    responses((status = 200, body = ShotList), (status = 404, body = ErrorBody)))]
+async fn mission_shots(
+    State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
+    id: Result<Path<String>, PathRejection>,
+) -> Result<Json<ShotList>, ApiError> {
+    let id = path_id(id)?;
+    find_mission(&app, &id, who(&caller)).await?;
+    let shots = app
+        .store
+        .shots(&id)
+        .await?
+        .into_iter()
+        .map(|s| ShotView {
+            step: s.step,
+            uav: s.uav,
+            position: [s.x, s.y, s.z],
+            aim: [s.aim_x, s.aim_y, s.aim_z],
+            resolution: if s.fine { "fine" } else { "coarse" }.to_string(),
+            elements: s.elements,
+        })
+        .collect();
+    Ok(Json(ShotList { shots }))
+}
+
 /// Every surface element: weight, capture state, c_coarse and Q_final.
 #[utoipa::path(get, path = "/missions/{id}/elements", params(("id" = String, Path)),
     responses((status = 200, body = ElementList), (status = 404, body = ErrorBody)))]
@@ -794,6 +846,7 @@ async fn job_metrics(
         cancel_mission,
         mission_spec,
         mission_uavs,
+        mission_shots,
         mission_report,
         mission_tasks,
         mission_elements,
@@ -964,6 +1017,7 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .route("/missions/{id}", get(get_mission).delete(cancel_mission))
         .route("/missions/{id}/spec", get(mission_spec))
         .route("/missions/{id}/uavs", get(mission_uavs))
+        .route("/missions/{id}/shots", get(mission_shots))
         .route("/missions/{id}/report", get(mission_report))
         .route("/missions/{id}/tasks", get(mission_tasks))
         .route("/missions/{id}/elements", get(mission_elements))

@@ -526,6 +526,7 @@ impl Runner {
             fine: fine_changed,
             uavs,
             accepted: std::mem::take(&mut self.accepted),
+            shots: self.env.step_shots().to_vec(),
             counted: std::mem::replace(&mut self.counted, episode.clone()),
             episode,
             telemetry: self.telemetry.clone(),
@@ -576,6 +577,8 @@ struct StepWrite {
     uavs: Vec<(usize, UavReport, Option<String>)>,
     /// The step's detection batches, acknowledged once committed.
     accepted: Vec<AcceptedBatch>,
+    /// The images the step took.
+    shots: Vec<kestrel_core::env::ShotReport>,
     /// The metrics already counted in the telemetry.
     counted: kestrel_core::metrics::EpisodeMetrics,
     /// The metrics after this step.
@@ -605,6 +608,7 @@ impl StepWrite {
                 &self.elements,
                 &self.fine,
                 &self.uavs,
+                &self.shots,
             )
             .await?;
         let confidences = self.accepted.iter().flat_map(|a| a.rows.iter().map(DetectionRow::c_coarse));

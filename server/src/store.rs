@@ -19,7 +19,7 @@ use std::str::FromStr;
 use std::time::Duration;
 
 use dialect::Dialect;
-use kestrel_core::env::{ElementReport, FineTaskReport, UavReport};
+use kestrel_core::env::{ElementReport, FineTaskReport, ShotReport, UavReport};
 pub use kestrel_core::job::JobKind;
 pub use kestrel_proto::status::{JobStatus, MissionStatus};
 use sqlx::postgres::{PgConnectOptions, PgPool, PgPoolOptions};
@@ -371,6 +371,31 @@ pub struct NewMission<'a> {
     pub idempotency_key: Option<&'a str>,
     /// The token that asks for it, and how many running missions that token may have.
     pub owner: Option<(&'a str, u32)>,
+}
+
+/// A stored shot: one image a UAV took ([`kestrel_core::env::ShotReport`]).
+#[derive(Clone, Debug, FromRow)]
+pub struct ShotRecord {
+    /// Step it was taken in.
+    pub step: i64,
+    /// UAV that took it.
+    pub uav: i64,
+    /// Where the UAV stood, local metres.
+    pub x: f64,
+    /// North.
+    pub y: f64,
+    /// Up.
+    pub z: f64,
+    /// Where its gimbal aimed, local metres.
+    pub aim_x: f64,
+    /// North.
+    pub aim_y: f64,
+    /// Up.
+    pub aim_z: f64,
+    /// At the fine focal length.
+    pub fine: bool,
+    /// Surface elements in view.
+    pub elements: i64,
 }
 
 /// A stored detection.
@@ -1129,10 +1154,33 @@ impl Store {
         elements: &[ElementReport],
         fine: &[FineTaskReport],
         uavs: &[(usize, UavReport, Option<String>)],
+        shots: &[ShotReport],
     ) -> Result<()> {
         on_backend!(self, pool, d, DB => {
             let mut tx = begin!(pool, d);
             check_fence!(tx, d, id, fence, self.lease_ms);
+            if !shots.is_empty() {
+                let seq: i64 =
+                    sqlx::query(d.sql("SELECT seq FROM missions WHERE id = ?")).bind(id).fetch_one(&mut *tx).await?.get(0);
+                let mut qb = sqlx::QueryBuilder::<DB>::new(
+                    "INSERT INTO shots (mission, step, uav, x, y, z, aim_x, aim_y, aim_z, fine, elements) ",
+                );
+                qb.push_values(shots, |mut b, s| {
+                    b.push_bind(seq)
+                        .push_bind(i64::from(s.step))
+                        .push_bind(i64::from(s.uav))
+                        .push_bind(s.position.x)
+                        .push_bind(s.position.y)
+                        .push_bind(s.position.z)
+                        .push_bind(s.aim.x)
+                        .push_bind(s.aim.y)
+                        .push_bind(s.aim.z)
+                        .push_bind(s.fine)
+                        .push_bind(i64::from(s.elements));
+                });
+                qb.push(" ON CONFLICT DO NOTHING");
+                qb.build().persistent(false).execute(&mut *tx).await?;
+            }
             let flat: Vec<(u32, u32, &DetectionRow)> =
                 detections.iter().flat_map(|(step, uav, rows)| rows.iter().map(move |r| (*step, *uav, r))).collect();
             let inserted = insert_detections_flat!(tx, d, DB, id, &flat);
@@ -1182,6 +1230,11 @@ impl Store {
                 .await?
                 .rows_affected();
             sqlx::query(d.sql("DELETE FROM images WHERE mission = ? AND step >= ?"))
+                .bind(seq)
+                .bind(i64::from(step))
+                .execute(&mut *tx)
+                .await?;
+            sqlx::query(d.sql("DELETE FROM shots WHERE mission = ? AND step >= ?"))
                 .bind(seq)
                 .bind(i64::from(step))
                 .execute(&mut *tx)
@@ -1242,6 +1295,19 @@ impl Store {
                 .await?;
             tx.commit().await?;
             Ok(n)
+        })
+    }
+
+    /// Every shot of a mission, in step then UAV order.
+    pub async fn shots(&self, mission: &str) -> Result<Vec<ShotRecord>> {
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT step, uav, x, y, z, aim_x, aim_y, aim_z, fine, elements
+                 FROM shots WHERE mission = (SELECT seq FROM missions WHERE id = ?) ORDER BY step, uav",
+            ))
+            .bind(mission)
+            .fetch_all(pool)
+            .await?)
         })
     }
 

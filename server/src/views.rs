@@ -83,7 +83,7 @@ mod tests {
         views.refresh(&store, "m").await.unwrap();
         assert_eq!(views.get(&store, "m").await.unwrap().unwrap().step, 0);
 
-        store.commit_step(&crate::store::tests::fence(), "m", 1, "{}", None, &[], &[], &[], &[]).await.unwrap();
+        store.commit_step(&crate::store::tests::fence(), "m", 1, "{}", None, &[], &[], &[], &[], &[]).await.unwrap();
         // Not yet published: the row read before is served, not a new SQLite read.
         assert_eq!(views.get(&store, "m").await.unwrap().unwrap().step, 0);
         views.refresh(&store, "m").await.unwrap();

@@ -147,3 +147,99 @@ fn the_data_set_resolves_as_ultralytics_resolves_it_from_any_folder() {
     assert_eq!(found["names"], serde_json::json!(["crack", "corrosion", "loosening", "deformation"]), "{found}");
     assert_eq!(found["images"], serde_json::json!({"train": 8, "val": 2}), "{found}");
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn flown_routes_export_as_flight_plans_that_ground_station_readers_load() {
+    let dir = temp_dir("flight-plans");
+    let server = Server::start(&dir, 3000);
+    let _w = Worker::start(&server, 4, "w1");
+    let rest = server.rest();
+    let m = submit(&rest, "small", 21, true).await;
+    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status != "running").await;
+    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let metrics: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
+    let shots = rest.get_json(&format!("/missions/{}/shots", m.id)).await.unwrap();
+    let shots = shots["shots"].as_array().unwrap().clone();
+    assert_eq!(shots.len() as u32, metrics.shots, "one row per image the metrics count");
+    let spec = kestrel_core::Preset::Small.generate(21);
+    let origin = "47.3769,8.5417,408";
+
+    let export = |format: &str, out: &Path, extra: &[&str]| {
+        kestrel()
+            .args(["mission", "export", &m.id, "--format", format, "--origin", origin, "--http", &server.http, "--out"])
+            .arg(out)
+            .args(extra)
+            .env("KESTREL_TOKEN", &server.tokens.viewer)
+            .output()
+            .unwrap()
+    };
+    let mut fine_total = 0;
+    for uav in 0..spec.uavs.len() {
+        let mine: Vec<&serde_json::Value> = shots.iter().filter(|s| s["uav"] == uav).collect();
+        let fine = mine.iter().filter(|s| s["resolution"] == "fine").count();
+        fine_total += fine;
+        let (plan, wpl) = (dir.join(format!("uav{uav}.plan")), dir.join(format!("uav{uav}.waypoints")));
+        let o = export("plan", &plan, &["--uav", &uav.to_string()]);
+        assert!(o.status.success(), "{}", text(&o));
+        let o = export("wpl", &wpl, &["--uav", &uav.to_string()]);
+        assert!(o.status.success(), "{}", text(&o));
+        // pymavlink loads the list; the .plan holds the same items after its home.
+        let read = check("wpl", &wpl, &dir);
+        let from_plan = check("plan", &plan, &dir);
+        for found in [&read, &from_plan] {
+            assert_eq!(found["commands"]["16"].as_u64(), Some(mine.len() as u64), "a waypoint per shot: {found}");
+            assert_eq!(found["commands"]["2000"].as_u64(), Some(mine.len() as u64), "an image per shot: {found}");
+            assert_eq!(found["commands"]["195"].as_u64(), Some(mine.len() as u64), "the gimbal aimed: {found}");
+            assert_eq!(found["commands"]["22"].as_u64(), Some(1), "one take-off: {found}");
+        }
+        assert_eq!(read["count"].as_u64(), from_plan["count"].as_u64().map(|n| n + 1), "{read} {from_plan}");
+        assert_eq!(read["waypoints"].as_array().unwrap().len(), mine.len());
+        // Home is on the ground below the UAV's start: the origin's level, from which the
+        // waypoints' relative heights count.
+        for home in [&read["home"], &from_plan["home"]] {
+            assert!((home[2].as_f64().unwrap() - 408.0).abs() < 0.1, "{home}");
+        }
+        for (w, p) in read["waypoints"].as_array().unwrap().iter().zip(from_plan["waypoints"].as_array().unwrap()) {
+            // The list rounds to 8 decimals of a degree (1 mm) and to 1 mm of height.
+            for (k, tolerance) in [1e-7, 1e-7, 1e-3].into_iter().enumerate() {
+                assert!((w[k].as_f64().unwrap() - p[k].as_f64().unwrap()).abs() < tolerance, "{w} {p}");
+            }
+            assert!((w[0].as_f64().unwrap() - 47.3769).abs() < 0.01 && (w[1].as_f64().unwrap() - 8.5417).abs() < 0.01);
+        }
+        // A waypoint's height is the shot's height above the origin: its local z, and a few
+        // centimetres of the Earth's curvature this far (under a kilometre) from the origin.
+        if let (Some(w), Some(s)) = (read["waypoints"].as_array().unwrap().first(), mine.first()) {
+            let z = s["position"][2].as_f64().unwrap();
+            assert!((w[2].as_f64().unwrap() - z).abs() < 0.1, "{w} vs {s}");
+        }
+    }
+    assert!(fine_total > 0, "the mission took fine images");
+
+    // KML: a folder per UAV with its track and a point per shot, and the suspected defects.
+    let kml = dir.join("mission.kml");
+    let o = export("kml", &kml, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let found = check("kml", &kml, &dir);
+    for uav in 0..spec.uavs.len() {
+        let mine = shots.iter().filter(|s| s["uav"] == uav).count() as u64;
+        let folder = &found["folders"][format!("UAV {uav}")];
+        assert_eq!(folder["Point"].as_u64().unwrap_or(0), mine, "{found}");
+        assert_eq!(folder["LineString"].as_u64(), Some(1), "{found}");
+    }
+    let elements = rest.get_json(&format!("/missions/{}/elements", m.id)).await.unwrap();
+    let suspected = elements["elements"].as_array().unwrap().iter().filter(|e| e["suspected"] == true).count();
+    assert_eq!(found["folders"]["Suspected defects"]["Point"].as_u64(), Some(suspected as u64), "{found}");
+
+    // A plan is one UAV's: without --uav, or with one the fleet lacks, it says so; without an
+    // origin it asks for one.
+    let o = export("plan", &dir.join("x.plan"), &[]);
+    assert!(!o.status.success() && text(&o).contains("--uav"), "{}", text(&o));
+    let o = export("wpl", &dir.join("x.wpl"), &["--uav", "9"]);
+    assert!(!o.status.success() && text(&o).contains("--uav 9"), "{}", text(&o));
+    let o = kestrel()
+        .args(["mission", "export", &m.id, "--format", "kml", "--http", &server.http])
+        .env("KESTREL_TOKEN", &server.tokens.viewer)
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && text(&o).contains("--origin LAT,LON,ALT"), "{}", text(&o));
+}

@@ -3,6 +3,9 @@
     interchange_check.py geojson FILE   # RFC 7946 per geojson-pydantic (model and its JSON Schema),
                                         # and every position recomputed with PROJ from the local metres
     interchange_check.py data-yaml FILE # data.yaml resolved the way Ultralytics' check_det_dataset does
+    interchange_check.py wpl FILE       # a QGC WPL 110 list loaded by pymavlink's mavwp
+    interchange_check.py plan FILE      # a QGroundControl .plan read against its documented JSON format
+    interchange_check.py kml FILE       # a KML document parsed by fastkml
 
 Prints one JSON line of what it found; exits non-zero with the reason on the first failure.
 """
@@ -76,7 +79,74 @@ def check_data_yaml(path):
     print(json.dumps({"names": names, "images": found}))
 
 
+def check_wpl(path):
+    from pymavlink import mavwp
+
+    loader = mavwp.MAVWPLoader()
+    n = loader.load(path)  # raises on a malformed line
+    items = [loader.wp(i) for i in range(n)]
+    commands = {}
+    for w in items[1:]:
+        commands[str(w.command)] = commands.get(str(w.command), 0) + 1
+    waypoints = [[w.x, w.y, w.z] for w in items[1:] if w.command == 16]
+    print(json.dumps({"count": n, "home": [items[0].x, items[0].y, items[0].z], "commands": commands, "waypoints": waypoints}))
+
+
+def check_plan(path):
+    # QGroundControl's documented .plan format (docs.qgroundcontrol.com, "Plan File Format"):
+    # the members its loader requires, with their types.
+    doc = json.loads(Path(path).read_text())
+    if doc.get("fileType") != "Plan" or doc.get("version") != 1:
+        fail(f"not a version 1 Plan file: {doc.get('fileType')} {doc.get('version')}")
+    for key in ("groundStation", "mission", "geoFence", "rallyPoints"):
+        if key not in doc:
+            fail(f"no {key}")
+    m = doc["mission"]
+    if m.get("version") != 2:
+        fail("mission version is not 2")
+    for key, kind in (("firmwareType", int), ("vehicleType", int), ("cruiseSpeed", (int, float)), ("hoverSpeed", (int, float)), ("items", list), ("plannedHomePosition", list)):
+        if not isinstance(m.get(key), kind):
+            fail(f"mission.{key} missing or not {kind}")
+    if len(m["plannedHomePosition"]) != 3:
+        fail("plannedHomePosition is not [lat, lon, alt]")
+    commands, waypoints = {}, []
+    for k, item in enumerate(m["items"]):
+        if item.get("type") != "SimpleItem":
+            fail(f"items[{k}] is not a SimpleItem")
+        for key, kind in (("autoContinue", bool), ("command", int), ("doJumpId", int), ("frame", int), ("params", list)):
+            if not isinstance(item.get(key), kind):
+                fail(f"items[{k}].{key} missing or not {kind}")
+        if item["doJumpId"] != k + 1:
+            fail(f"items[{k}].doJumpId is {item['doJumpId']}")
+        if len(item["params"]) != 7 or not all(p is None or isinstance(p, (int, float)) for p in item["params"]):
+            fail(f"items[{k}].params is not seven numbers or nulls")
+        commands[str(item["command"])] = commands.get(str(item["command"]), 0) + 1
+        if item["command"] == 16:
+            waypoints.append(item["params"][4:7])
+    print(json.dumps({"count": len(m["items"]), "home": m["plannedHomePosition"], "commands": commands, "waypoints": waypoints}))
+
+
+def check_kml(path):
+    from fastkml import kml
+
+    doc = kml.KML.parse(path)  # raises on what is not KML
+    folders = {}
+
+    def walk(feature, folder):
+        for f in getattr(feature, "features", []) or []:
+            if type(f).__name__ == "Placemark":
+                kinds = folders.setdefault(folder, {})
+                kind = type(f.geometry).__name__
+                kinds[kind] = kinds.get(kind, 0) + 1
+            else:
+                walk(f, f.name or folder)
+
+    walk(doc, None)
+    print(json.dumps({"folders": folders}))
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 3 or sys.argv[1] not in ("geojson", "data-yaml"):
+    checks = {"geojson": check_geojson, "data-yaml": check_data_yaml, "wpl": check_wpl, "plan": check_plan, "kml": check_kml}
+    if len(sys.argv) != 3 or sys.argv[1] not in checks:
         fail(__doc__)
-    {"geojson": check_geojson, "data-yaml": check_data_yaml}[sys.argv[1]](sys.argv[2])
+    checks[sys.argv[1]](sys.argv[2])

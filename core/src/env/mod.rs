@@ -53,7 +53,7 @@ mod snapshot;
 mod state;
 mod survey;
 
-pub use report::{ElementReport, FineTaskReport, UavReport};
+pub use report::{ElementReport, FineTaskReport, ShotReport, UavReport};
 pub use snapshot::{EnvSnapshot, RestoreError};
 pub use state::{AcceptedView, FineStatus};
 use state::{Assignment, CoarseSurvey, ElementState, Exposure, FineTask, PendingView, Stop, UavState, ViewSlot};
@@ -232,6 +232,8 @@ pub struct Environment {
     proposed: Vec<Vec3>,
     resolved: Vec<Vec3>,
     frames: Vec<Vec<ElementInView>>,
+    /// The images taken in the step in progress ([`Environment::step_shots`]).
+    step_shots: Vec<ShotReport>,
     scores: Vec<ClassScores>,
     pending: Vec<Option<PendingView>>,
     demands: Vec<f64>,
@@ -328,6 +330,7 @@ impl Environment {
             proposed: vec![Vec3::zeros(); n],
             resolved: Vec::with_capacity(n),
             frames: vec![Vec::new(); n],
+            step_shots: Vec::with_capacity(n),
             scores: Vec::new(),
             pending: vec![None; n],
             demands: vec![0.0; n],
@@ -546,6 +549,7 @@ impl Environment {
         for i in 0..n {
             self.frames[i].clear();
         }
+        self.step_shots.clear();
         if self.done() {
             self.rewards.iter_mut().for_each(|r| *r = 0.0);
             self.finished_early = true;
@@ -622,6 +626,15 @@ impl Environment {
             self.spent[i] += self.uavs[i].ledger.spend(Spend::Shot, self.spec.energy.per_shot);
             self.shots += 1;
             self.capture(i);
+            let u = &self.uavs[i];
+            self.step_shots.push(ShotReport {
+                uav: i as u32,
+                step: self.step,
+                position: u.position,
+                aim: u.aim,
+                fine: u.fine_mode,
+                elements: self.frames[i].len() as u32,
+            });
         }
         self.awaiting_screening = true;
         Ok(())

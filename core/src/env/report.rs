@@ -62,6 +62,24 @@ pub struct UavReport {
     pub assignment: AssignmentKind,
 }
 
+/// One image a UAV took: where from, what at and at which resolution; the flown route's camera
+/// actions, for flight-plan export.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ShotReport {
+    /// The UAV (0-based).
+    pub uav: u32,
+    /// The step it was taken in (the detections' step).
+    pub step: u32,
+    /// Where the UAV was, local metres.
+    pub position: Vec3,
+    /// The point its gimbal aimed at, local metres.
+    pub aim: Vec3,
+    /// Taken at the fine focal length (f_max) rather than the coarse one.
+    pub fine: bool,
+    /// Surface elements in view (eq 5).
+    pub elements: u32,
+}
+
 impl Environment {
     /// Every element's state, for U0's store and the REST API, task point by task point.
     pub fn element_reports(&self) -> impl Iterator<Item = ElementReport> + '_ {
@@ -97,6 +115,11 @@ impl Environment {
             views: f.accepted.clone(),
             offered_by: f.offered_by.filter(|_| f.help_requested).map(|u| u as u32),
         })
+    }
+
+    /// The images taken in the step last begun, in UAV order (empty once the episode is done).
+    pub fn step_shots(&self) -> &[ShotReport] {
+        &self.step_shots
     }
 
     /// Each UAV's position, energy and assignment.

@@ -110,11 +110,20 @@ async fn rewound_mission_stores_the_replayed_steps_batches(store: &Store) {
         views: vec![],
         offered_by: None,
     };
+    let shot = |step, x| kestrel_core::env::ShotReport {
+        uav: 0,
+        step,
+        position: kestrel_core::Vec3::new(x, 2.0, 30.0),
+        aim: kestrel_core::Vec3::new(0.0, 0.0, 20.0),
+        fine: step % 2 == 1,
+        elements: 5,
+    };
     for step in 0..5 {
         let fine = [task(0, 7), task(1, 8)];
         let fine: &[FineTaskReport] = if step == 4 { &fine } else { &[] };
+        let shots = [shot(step, 1.0)];
         store
-            .commit_step(&f, "m", step + 1, "{}", None, &[(step, 0, crashed.as_slice())], &[], fine, &[])
+            .commit_step(&f, "m", step + 1, "{}", None, &[(step, 0, crashed.as_slice())], &[], fine, &[], &shots)
             .await
             .unwrap();
     }
@@ -125,10 +134,26 @@ async fn rewound_mission_stores_the_replayed_steps_batches(store: &Store) {
     let replayed = rows(0.75);
     for step in 3..5 {
         store
-            .commit_step(&f, "m", step + 1, "{}", None, &[(step, 0, replayed.as_slice())], &[], &[], &[])
+            .commit_step(
+                &f,
+                "m",
+                step + 1,
+                "{}",
+                None,
+                &[(step, 0, replayed.as_slice())],
+                &[],
+                &[],
+                &[],
+                &[shot(step, 9.0)],
+            )
             .await
             .unwrap();
     }
+    // The shots too: the crashed run's first three, then the replayed run's, each step once.
+    let shots = store.shots("m").await.unwrap();
+    let got: Vec<(i64, f64, bool)> = shots.iter().map(|s| (s.step, s.x, s.fine)).collect();
+    assert_eq!(got, [(0, 1.0, false), (1, 1.0, true), (2, 1.0, false), (3, 9.0, true), (4, 9.0, false)]);
+    assert!(shots.iter().all(|s| s.uav == 0 && s.z == 30.0 && s.aim_z == 20.0 && s.elements == 5));
     let stored = store.detections("m", None, 0, 1000).await.unwrap();
     assert_eq!(stored.len(), 25, "each image once");
     // A task point's detections, and none of a task point that has none.
@@ -149,7 +174,7 @@ async fn a_replica_that_lost_its_lease_commits_nothing() {
     for store in stores_with_a_mission("fence", Duration::from_millis(300)).await {
         let engine = store.engine();
         let first = fence();
-        store.commit_step(&first, "m", 1, "{}", None, &[], &[], &[], &[]).await.unwrap();
+        store.commit_step(&first, "m", 1, "{}", None, &[], &[], &[], &[], &[]).await.unwrap();
         // While the lease is live nobody else can take it, and its owner's renewal keeps it.
         assert!(store.claim_missions("other", false, 10).await.unwrap().is_empty(), "{engine}");
         let flying = [("m".to_string(), 1)];
@@ -162,7 +187,7 @@ async fn a_replica_that_lost_its_lease_commits_nothing() {
         // The old owner's step, snapshot and end are all refused, and change nothing.
         let rows = rows(0.5);
         let stale =
-            store.commit_step(&first, "m", 2, "{}", Some("{}"), &[(1, 0, rows.as_slice())], &[], &[], &[]).await;
+            store.commit_step(&first, "m", 2, "{}", Some("{}"), &[(1, 0, rows.as_slice())], &[], &[], &[], &[]).await;
         assert!(matches!(stale, Err(StoreError::Fenced { .. })), "{engine}: {stale:?}");
         let end = store.finish_mission(&first, "m", super::MissionStatus::Completed, "{}", None).await;
         assert!(matches!(end, Err(StoreError::Fenced { .. })), "{engine}: {end:?}");
@@ -171,13 +196,16 @@ async fn a_replica_that_lost_its_lease_commits_nothing() {
         assert_eq!((m.step, m.detections, m.status), (1, 0, super::MissionStatus::Running), "{engine}");
         assert!(store.renew_leases("test", &flying).await.unwrap().is_empty(), "{engine}: the old owner holds nothing");
         // The new owner commits.
-        store.commit_step(&taken[0].1, "m", 2, "{}", None, &[(1, 0, rows.as_slice())], &[], &[], &[]).await.unwrap();
+        store
+            .commit_step(&taken[0].1, "m", 2, "{}", None, &[(1, 0, rows.as_slice())], &[], &[], &[], &[])
+            .await
+            .unwrap();
         assert_eq!(store.mission("m").await.unwrap().unwrap().detections, 5, "{engine}");
         // A restarted replica takes its own live leases back at once (and fences its old self).
         let back = store.claim_missions("other", true, 10).await.unwrap();
         assert_eq!(back[0].1.token, 3, "{engine}");
         assert!(matches!(
-            store.commit_step(&taken[0].1, "m", 3, "{}", None, &[], &[], &[], &[]).await,
+            store.commit_step(&taken[0].1, "m", 3, "{}", None, &[], &[], &[], &[], &[]).await,
             Err(StoreError::Fenced { .. })
         ));
     }
