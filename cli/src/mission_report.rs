@@ -10,38 +10,11 @@ use anyhow::{Context, Result};
 use kestrel_client::Rest;
 use kestrel_core::MissionSpec;
 use kestrel_core::mission::DefectSpec;
-use kestrel_core::screening::{Defect, ScreeningRng};
+use kestrel_core::screening::{Defect, ElementInView};
 use kestrel_core::sphere::SphereGrid;
 use kestrel_screener::detector::{Detector, DetectorOptions};
-use kestrel_screener::render::{self, Scene, Shot};
+use kestrel_screener::evidence::{self, EvidenceRequest};
 use kestrel_server::mission_report::{FlaggedElement, MissionReport};
-
-/// Side of the re-rendered views (the detector's input).
-const SIZE: u32 = 256;
-const GREEN: [u8; 3] = [40, 200, 60];
-const RED: [u8; 3] = [230, 40, 40];
-
-/// A rectangle's outline, `width` pixels wide, clipped to the image.
-fn outline(rgb: &mut [u8], size: u32, [x0, y0, x1, y1]: [f32; 4], colour: [u8; 3], width: i64) {
-    let s = i64::from(size);
-    let (x0, y0, x1, y1) = (x0 as i64, y0 as i64, x1 as i64, y1 as i64);
-    let mut put = |x: i64, y: i64| {
-        if (0..s).contains(&x) && (0..s).contains(&y) {
-            let i = ((y * s + x) * 3) as usize;
-            rgb[i..i + 3].copy_from_slice(&colour);
-        }
-    };
-    for w in 0..width {
-        for x in x0..=x1 {
-            put(x, y0 + w);
-            put(x, y1 - w);
-        }
-        for y in y0..=y1 {
-            put(x0 + w, y);
-            put(x1 - w, y);
-        }
-    }
-}
 
 /// The planted defect of element `element` of task point `task`, as the screener draws it.
 fn defect_at(spec: &MissionSpec, grids: &[SphereGrid], task: u32, element: u32) -> Option<Defect> {
@@ -55,8 +28,9 @@ fn image_name(f: &FlaggedElement, k: usize) -> String {
     format!("images/t{}-e{}-v{}.png", f.task, f.element, k + 1)
 }
 
-/// Renders every accepted view of every flagged element into `dir/images`, with boxes; returns
-/// how many it wrote and how many detections it drew.
+/// Renders every accepted view of every flagged element into `dir/images`, with boxes
+/// ([`kestrel_screener::evidence`], as U0's image route draws them); returns how many it wrote
+/// and how many detections it drew.
 fn render_views(
     report: &MissionReport,
     spec: &MissionSpec,
@@ -68,31 +42,24 @@ fn render_views(
     let (mut written, mut drawn) = (0, 0);
     for f in &report.flagged {
         let defect = defect_at(spec, &grids, f.task, f.element);
-        let scene = Scene::for_element(f.task, f.element, defect.as_ref());
         for (k, v) in f.views.iter().enumerate() {
-            let shot = Shot { quality: v.quality, view_local: kestrel_core::Vec3::from(v.view_local) };
-            let mut img = render::render(&scene, &shot, SIZE, &mut ScreeningRng::new(v.seed));
-            let detections = match detector {
-                Some(d) => d.detect(&img.rgb, SIZE as usize, SIZE as usize)?,
-                None => Vec::new(),
-            };
-            let px = SIZE as f32;
-            for l in &img.labels {
-                let b = [
-                    (l.cx - l.w / 2.0) * px,
-                    (l.cy - l.h / 2.0) * px,
-                    (l.cx + l.w / 2.0) * px,
-                    (l.cy + l.h / 2.0) * px,
-                ];
-                outline(&mut img.rgb, SIZE, b, GREEN, 2);
-            }
-            for d in &detections {
-                outline(&mut img.rgb, SIZE, [d.x0, d.y0, d.x1, d.y1], RED, 1);
-            }
-            drawn += detections.len();
+            let frame = [ElementInView {
+                task: f.task,
+                element: f.element,
+                quality: v.quality,
+                view_local: kestrel_core::Vec3::from(v.view_local),
+                defect,
+            }];
+            let caption = vec![
+                format!("task {} element {} (b{} s{})", f.task, f.element, f.band, f.sector),
+                format!("fine view {} of {}: U{} step {}", k + 1, f.views.len(), v.uav + 1, v.step),
+                format!("quality {:.2}, {:.0} deg off normal", v.quality, v.incidence_deg),
+            ];
+            let picture =
+                evidence::draw(&EvidenceRequest { frame: &frame, index: 0, seed: v.seed, caption }, detector.as_mut())?;
+            drawn += picture.detections.len();
             let path = dir.join(image_name(f, k));
-            kestrel_screener::dataset::write_png(&path, SIZE, &img.rgb)
-                .with_context(|| format!("cannot write {}", path.display()))?;
+            std::fs::write(&path, &picture.png).with_context(|| format!("cannot write {}", path.display()))?;
             written += 1;
         }
     }

@@ -171,6 +171,7 @@ pub async fn serve(args: ServeArgs) -> Result<()> {
         },
         snapshot_every: args.snapshot_every,
         screener: screener_source(&args.screener)?,
+        evidence_model: args.screener.model()?,
     };
     let running = kestrel_server::start(config).await?;
     output::print(&format!("listening http={} grpc={}\n", running.http, running.grpc))?;

@@ -9,12 +9,14 @@
 //! - [`decode`]: the YOLOv5 and YOLOv8 output layouts and NMS, pure functions.
 //! - [`map`]: mAP@0.5 and mAP@0.5:0.95 as pycocotools computes them, per-class precision and recall.
 //! - [`calibrate`]: measures the detector for the surrogate table in `kestrel_core::surrogate`.
+//! - [`evidence`]: an element of a screened image re-drawn as screened, with its boxes and a caption, as PNG.
 //! - [`onnx_screener`]: the real [`kestrel_core::screening::Screener`]: render each element, detect, score.
 
 pub mod calibrate;
 pub mod dataset;
 pub mod decode;
 pub mod detector;
+pub mod evidence;
 pub mod map;
 pub mod onnx_screener;
 pub mod render;

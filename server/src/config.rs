@@ -108,6 +108,9 @@ pub struct ServerConfig {
     pub snapshot_every: u32,
     /// What U0 screens fine views and uploads with.
     pub screener: ScreenerSource,
+    /// The ONNX detector `screener` runs, if it runs one: evidence images draw its boxes; without
+    /// one they show the planted defect and say their scores are the surrogate's.
+    pub evidence_model: Option<PathBuf>,
 }
 
 impl Default for ServerConfig {
@@ -131,6 +134,7 @@ impl Default for ServerConfig {
             max_message_bytes: 16 * 1024 * 1024,
             snapshot_every: 1,
             screener: ScreenerSource::default(),
+            evidence_model: None,
         }
     }
 }

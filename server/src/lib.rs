@@ -24,6 +24,7 @@
 //! - `rest`: the REST API and its OpenAPI document.
 //! - `dashboard`: the live dashboard at `/`, static files that poll the REST API.
 //! - [`mission_report`]: the report of one mission, as JSON or HTML.
+//! - `evidence`: the picture behind an element, re-drawn as it was screened, as PNG.
 //! - `telemetry`: the Prometheus metrics at `/metrics` and the request-latency middlewares.
 //! - `tls`: TLS for both APIs from one certificate ([`TlsIdentity`]).
 //! - `paging`: keyset paging for every list, REST and gRPC.
@@ -34,6 +35,7 @@ mod auth;
 mod config;
 mod dashboard;
 mod error;
+mod evidence;
 mod grpc;
 mod jobs;
 mod listen;
@@ -91,6 +93,8 @@ pub(crate) struct App {
     pub ack_wait: Duration,
     /// Workers one token may have registered (see [`Limits::workers_per_token`]).
     pub workers_per_token: u32,
+    /// What evidence images are drawn with.
+    pub evidence: Arc<evidence::EvidenceDetector>,
 }
 
 /// Why the server could not start.
@@ -195,6 +199,7 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         replica: replica.clone(),
         ack_wait: config.answer_timeout,
         workers_per_token: config.limits.workers_per_token,
+        evidence: Arc::new(evidence::EvidenceDetector::new(config.evidence_model.clone())),
     });
 
     let http_listener =

@@ -709,6 +709,48 @@ async fn mission_shots(
     Ok(Json(ShotList { shots }))
 }
 
+/// The picture behind an element, re-drawn exactly as it was screened: its best accepted fine
+/// view (`view=best`) or the survey image that gave it its highest c_coarse (`view=coarse`), with
+/// the planted defect's box in green, U0's detector's boxes in red, and a caption. The
+/// `X-Kestrel-Screener` header says what drew the boxes (`surrogate`: no detector, the planted
+/// box only, the scores the surrogate's).
+#[utoipa::path(get, path = "/missions/{id}/elements/{task}/{element}/image",
+    params(("id" = String, Path), ("task" = i64, Path), ("element" = i64, Path), crate::evidence::ImageParams),
+    responses((status = 200, description = "A PNG, at most 256 pixels wide and 322 high",
+            content_type = "image/png", body = Vec<u8>),
+        (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
+async fn element_image(
+    State(app): State<Arc<App>>,
+    caller: Option<Extension<Principal>>,
+    path: Result<Path<(String, i64, i64)>, PathRejection>,
+    params: Result<Query<crate::evidence::ImageParams>, QueryRejection>,
+) -> Result<Response, ApiError> {
+    let (id, task, element) = path.map(|Path(p)| p).map_err(|e| ApiError::invalid("task, element", e.body_text()))?;
+    let p = params.map(|Query(p)| p).map_err(|e| ApiError::invalid("view", e.body_text()))?;
+    let record = find_mission(&app, &id, who(&caller)).await?;
+    let spec: kestrel_core::MissionSpec =
+        serde_json::from_str(&stored_spec(&app, &id).await?).map_err(ApiError::internal)?;
+    let png = crate::evidence::picture(
+        &app.store,
+        &app.evidence,
+        &id,
+        record.seed as u64,
+        &spec,
+        (task, element),
+        p.view.unwrap_or_default(),
+    )
+    .await?;
+    Ok((
+        [
+            (axum::http::header::CONTENT_TYPE, "image/png".to_string()),
+            (axum::http::header::X_CONTENT_TYPE_OPTIONS, "nosniff".to_string()),
+            (axum::http::HeaderName::from_static("x-kestrel-screener"), app.evidence.name()),
+        ],
+        png,
+    )
+        .into_response())
+}
+
 /// Every surface element: weight, capture state, c_coarse and Q_final.
 #[utoipa::path(get, path = "/missions/{id}/elements", params(("id" = String, Path)),
     responses((status = 200, body = ElementList), (status = 404, body = ErrorBody)))]
@@ -850,6 +892,7 @@ async fn job_metrics(
         mission_report,
         mission_tasks,
         mission_elements,
+        element_image,
         mission_detections,
         create_job,
         list_jobs,
@@ -859,7 +902,7 @@ async fn job_metrics(
         readyz,
         metrics
     ),
-    components(schemas(ErrorBody, ApiError, LivenessView, ReportFormat)),
+    components(schemas(ErrorBody, ApiError, LivenessView, ReportFormat, crate::evidence::ImageView)),
     modifiers(&BearerAuth),
     security(("bearer" = []))
 )]
@@ -1021,6 +1064,7 @@ pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .route("/missions/{id}/report", get(mission_report))
         .route("/missions/{id}/tasks", get(mission_tasks))
         .route("/missions/{id}/elements", get(mission_elements))
+        .route("/missions/{id}/elements/{task}/{element}/image", get(element_image))
         .route("/missions/{id}/detections", get(mission_detections))
         .route("/jobs", get(list_jobs).post(create_job))
         .route("/jobs/{id}", get(get_job))

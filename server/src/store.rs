@@ -1298,6 +1298,54 @@ impl Store {
         })
     }
 
+    /// The shot UAV `uav` took in step `step`, if it took one.
+    pub async fn shot(&self, mission: &str, step: i64, uav: i64) -> Result<Option<ShotRecord>> {
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT step, uav, x, y, z, aim_x, aim_y, aim_z, fine, elements
+                 FROM shots WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND step = ? AND uav = ?",
+            ))
+            .bind(mission)
+            .bind(step)
+            .bind(uav)
+            .fetch_optional(pool)
+            .await?)
+        })
+    }
+
+    /// The detection of an element with the highest c_coarse (its coarse evidence), the earliest
+    /// of equals.
+    pub async fn best_detection(&self, mission: &str, task: i64, element: i64) -> Result<Option<DetectionRecord>> {
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse
+                 FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND task = ? AND element = ?
+                 ORDER BY c_coarse DESC, id LIMIT 1",
+            ))
+            .bind(mission)
+            .bind(task)
+            .bind(element)
+            .fetch_optional(pool)
+            .await?)
+        })
+    }
+
+    /// The detections of one image, (step, uav), in the order its elements were screened.
+    pub async fn image_detections(&self, mission: &str, step: i64, uav: i64) -> Result<Vec<DetectionRecord>> {
+        on_backend!(self, pool, d, DB => {
+            Ok(sqlx::query_as(d.sql(
+                "SELECT id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse
+                 FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND step = ? AND uav = ?
+                 ORDER BY id",
+            ))
+            .bind(mission)
+            .bind(step)
+            .bind(uav)
+            .fetch_all(pool)
+            .await?)
+        })
+    }
+
     /// Every shot of a mission, in step then UAV order.
     pub async fn shots(&self, mission: &str) -> Result<Vec<ShotRecord>> {
         on_backend!(self, pool, d, DB => {

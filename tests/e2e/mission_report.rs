@@ -70,6 +70,59 @@ async fn the_mission_report_accounts_for_every_planted_defect_and_fine_view() {
     assert_eq!(bad.status(), 400);
     assert!(bad.text().await.unwrap().contains("format"));
 
+    // Every flagged element's pictures, from the image route: a PNG 256 wide with its caption
+    // beneath, inside the stated bound; the best fine view where it has one, else a 404 that
+    // says so; the coarse image always (each was flagged from a screening).
+    let image = |task: &serde_json::Value, element: &serde_json::Value, view: &str| {
+        format!("{}/missions/{}/elements/{task}/{element}/image?view={view}", server.http, m.id)
+    };
+    let png_dir = dir.join("served");
+    std::fs::create_dir_all(&png_dir).unwrap();
+    let mut served = 0;
+    for f in flagged {
+        for view in ["best", "coarse"] {
+            let r = http.get(image(&f["task"], &f["element"], view)).send().await.unwrap();
+            if view == "best" && f["views"].as_array().unwrap().is_empty() {
+                assert_eq!(r.status(), 404, "{f}");
+                assert!(r.text().await.unwrap().contains("no accepted fine view"));
+                continue;
+            }
+            assert_eq!(r.status(), 200, "{view} of {f}");
+            assert_eq!(r.headers()["content-type"], "image/png");
+            assert_eq!(r.headers()["x-kestrel-screener"], "surrogate", "U0 runs the surrogate here");
+            let bytes = r.bytes().await.unwrap();
+            assert!(bytes.len() > 1024 && bytes.len() <= kestrel_screener::evidence::MAX_PNG_BYTES, "{}", bytes.len());
+            let path = png_dir.join(format!("{}-{}-{view}.png", f["task"], f["element"]));
+            std::fs::write(&path, &bytes).unwrap();
+            let (w, h, _) = kestrel_screener::dataset::read_png(&path).unwrap();
+            assert!(w == 256 && h > 256 && h <= 256 + 64, "{w}x{h}");
+            served += 1;
+        }
+    }
+    assert!(served > flagged.len(), "a coarse image of each and some fine ones: {served}");
+    let (t, e) = (&flagged[0]["task"], &flagged[0]["element"]);
+    // The same picture twice: drawn, not sampled.
+    let a = http.get(image(t, e, "coarse")).send().await.unwrap().bytes().await.unwrap();
+    let b = http.get(image(t, e, "coarse")).send().await.unwrap().bytes().await.unwrap();
+    assert_eq!(a, b);
+    // Bad requests name what is wrong; no token, no picture.
+    let r = http.get(image(t, e, "sideways")).send().await.unwrap();
+    assert_eq!(r.status(), 400);
+    assert!(r.text().await.unwrap().contains("view"));
+    let r = http.get(image(&serde_json::json!(99), e, "coarse")).send().await.unwrap();
+    assert_eq!(r.status(), 404);
+    assert!(r.text().await.unwrap().contains("task 99"));
+    let r = http.get(image(t, &serde_json::json!(100000), "coarse")).send().await.unwrap();
+    assert_eq!(r.status(), 404);
+    assert!(r.text().await.unwrap().contains("element 100000"));
+    let r = http.get(image(t, &serde_json::json!("x"), "coarse")).send().await.unwrap();
+    assert_eq!(r.status(), 400);
+    let r = reqwest::Client::new().get(image(t, e, "coarse")).send().await.unwrap();
+    assert_eq!(r.status(), 401);
+    let viewer =
+        reqwest::Client::new().get(image(t, e, "coarse")).bearer_auth(&server.tokens.viewer).send().await.unwrap();
+    assert_eq!(viewer.status(), 200, "a viewer token reads pictures");
+
     // The CLI writes both, with one picture per fine view.
     let out = dir.join("report");
     let o = kestrel()
