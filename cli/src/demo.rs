@@ -180,6 +180,13 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
             return Err(e);
         }
     };
+    // The document a person hands over, from U0 while it is up: HTML, PDF, pictures, exports.
+    let report = Rest::new(format!("http://{http}")).with_token(&viewer);
+    if let Err(e) = crate::mission_report::write(&report, &done.id, &args.dir.join("report"), true, model.clone()).await
+    {
+        children.stop().await;
+        return Err(e.context("the mission report"));
+    }
     let engine = if matches!(db, kestrel_server::Database::Postgres(_)) { "PostgreSQL" } else { "SQLite" };
     let text = text
         + &format!(

@@ -23,17 +23,17 @@ use serde::Deserialize;
 #[derive(Deserialize)]
 pub struct ShotView {
     /// Step it was taken in.
-    step: i64,
+    pub(crate) step: i64,
     /// UAV index.
-    uav: i64,
+    pub(crate) uav: i64,
     /// Where the UAV stood, local metres.
-    position: [f64; 3],
+    pub(crate) position: [f64; 3],
     /// Where its gimbal aimed, local metres.
-    aim: [f64; 3],
+    pub(crate) aim: [f64; 3],
     /// `fine` or `coarse`.
-    resolution: String,
+    pub(crate) resolution: String,
     /// Surface elements in view.
-    elements: i64,
+    pub(crate) elements: i64,
 }
 
 /// Every shot of mission `id`.

@@ -8,6 +8,7 @@ mod errors;
 mod eval;
 mod export;
 mod flight_plan;
+mod handover;
 mod mission_report;
 mod output;
 mod report;

@@ -349,10 +349,10 @@ pub enum MissionCommand {
     Report {
         /// Mission id.
         id: String,
-        /// Folder to write report.json, report.html and images/ into.
+        /// Folder to write report.json, report.html, report.pdf, the GeoJSON and CSV exports and images/ into.
         #[arg(long, default_value = "out/mission-report")]
         out: PathBuf,
-        /// Skip re-rendering the fine views.
+        /// Skip the pictures (the coarse images and the re-rendered fine views).
         #[arg(long)]
         no_images: bool,
         /// The ONNX detector whose detections are drawn on the views (default: the shipped one).

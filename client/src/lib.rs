@@ -261,12 +261,20 @@ impl Rest {
     }
 
     async fn read<T: serde::de::DeserializeOwned>(resp: reqwest::Response) -> Result<T, ClientError> {
-        let status = resp.status();
-        if status.is_success() {
+        if resp.status().is_success() {
             return Ok(resp.json().await?);
         }
-        let text = resp.text().await?;
-        Err(match serde_json::from_str::<ErrorBody>(&text) {
+        Err(Self::error(resp).await)
+    }
+
+    /// The API's error body of a failed response as a [`ClientError`].
+    async fn error(resp: reqwest::Response) -> ClientError {
+        let status = resp.status();
+        let text = match resp.text().await {
+            Ok(t) => t,
+            Err(e) => return e.into(),
+        };
+        match serde_json::from_str::<ErrorBody>(&text) {
             Ok(b) => ClientError::Api {
                 status: status.as_u16(),
                 code: b.error.code,
@@ -274,7 +282,7 @@ impl Rest {
                 field: b.error.field,
             },
             Err(_) => ClientError::Api { status: status.as_u16(), code: "unknown".into(), message: text, field: None },
-        })
+        }
     }
 
     /// `POST /missions` with a body such as `{"preset": {"name": "small", "seed": 1}}`.
@@ -321,6 +329,12 @@ impl Rest {
     /// Any GET, as JSON (elements, tasks, detections, jobs, metrics).
     pub async fn get_json(&self, path: &str) -> Result<serde_json::Value, ClientError> {
         Self::read(self.request(reqwest::Method::GET, path).send().await?).await
+    }
+
+    /// Any GET, as bytes (an element's evidence image: `/missions/{id}/elements/{task}/{element}/image`).
+    pub async fn get_bytes(&self, path: &str) -> Result<Vec<u8>, ClientError> {
+        let resp = self.request(reqwest::Method::GET, path).send().await?;
+        if resp.status().is_success() { Ok(resp.bytes().await?.to_vec()) } else { Err(Self::error(resp).await) }
     }
 
     /// Any POST with a JSON body, as JSON.

@@ -37,4 +37,9 @@ impl DefectClass {
             DefectClass::Deformation => "deformation",
         }
     }
+
+    /// The class of a [`DefectClass::name`], if it is one.
+    pub fn from_name(name: &str) -> Option<DefectClass> {
+        DefectClass::ALL.into_iter().find(|c| c.name() == name)
+    }
 }

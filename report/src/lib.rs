@@ -7,11 +7,13 @@
 //! - [`sources`]: where a learned method's policy file and training curve are found.
 //! - [`plot`]: the figures: training curves (4-6), bars with 95% intervals (7-10).
 //! - [`table`]: the CSV files and the markdown summary.
+//! - [`site_map`]: one mission's sites, tracks and defects from above, for its report.
 //! - [`sensitivity`]: MADDPG-Fine's gain over each rival as view angle and fleet size vary.
 //! - this file: [`ReportConfig`], [`build`] (runs the evaluations) and [`Report::write`].
 
 pub mod plot;
 pub mod sensitivity;
+pub mod site_map;
 pub mod sources;
 pub mod table;
 

@@ -24,7 +24,7 @@ const SIZE: (u32, u32) = (1500, 540);
 static FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
 /// One colour per row of [`Row::ALL`], and per scale in the curve figures.
-const COLOURS: [RGBColor; 11] = [
+pub(crate) const COLOURS: [RGBColor; 11] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -38,7 +38,7 @@ const COLOURS: [RGBColor; 11] = [
     RGBColor(0, 0, 0),
 ];
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         if plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_err() {
@@ -47,7 +47,7 @@ fn register_font() {
     });
 }
 
-fn text<E: std::fmt::Debug>(e: E) -> String {
+pub(crate) fn text<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }
 
@@ -90,7 +90,7 @@ fn empty<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str) -> Resu
 }
 
 /// A figure drawn the same on any backend, so one drawing gives the PNG and the SVG.
-trait Figure {
+pub(crate) trait Figure {
     /// Pixel size.
     fn size(&self) -> (u32, u32) {
         SIZE
@@ -114,18 +114,25 @@ fn save(path: &Path, figure: &impl Figure) -> Result<(), String> {
 }
 
 /// One entry of a legend: a label and its line (colour, dashed or solid).
-struct Key {
-    label: String,
-    colour: RGBColor,
-    dashed: bool,
+pub(crate) struct Key {
+    /// What it stands for.
+    pub label: String,
+    /// Its colour.
+    pub colour: RGBColor,
+    /// Dashed rather than solid.
+    pub dashed: bool,
 }
 
 /// Height of a legend strip.
-const LEGEND_H: u32 = 26;
+pub(crate) const LEGEND_H: u32 = 26;
 
 /// The legend as one row of line samples and labels in `area`, a strip of its own beside the
 /// plots, so no entry hides a curve.
-fn legend_strip<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, keys: &[Key], size: u32) -> Result<(), String> {
+pub(crate) fn legend_strip<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    keys: &[Key],
+    size: u32,
+) -> Result<(), String> {
     let font: TextStyle = ("sans-serif", size).into();
     let (mut x, y) = (70, (LEGEND_H / 2) as i32);
     for key in keys {

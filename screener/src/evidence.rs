@@ -95,6 +95,30 @@ fn text(rgb: &mut [u8], width: u32, x: u32, y: u32, line: &str) {
     }
 }
 
+/// Caption lines folded to [`LINE_CHARS`]: a long line breaks after a comma or a space where it
+/// can, the rest indented on the next line.
+fn wrap(lines: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    for line in lines {
+        let mut rest: &str = line;
+        let mut first = true;
+        loop {
+            let width = if first { LINE_CHARS } else { LINE_CHARS - 2 };
+            let indent = if first { "" } else { "  " };
+            if rest.chars().count() <= width {
+                out.push(format!("{indent}{rest}"));
+                break;
+            }
+            let cut = rest.char_indices().nth(width).map_or(rest.len(), |(i, _)| i);
+            let at = rest[..cut].rfind(' ').filter(|&i| i > 0).map_or(cut, |i| i + 1);
+            out.push(format!("{indent}{}", rest[..at].trim_end()));
+            rest = &rest[at..];
+            first = false;
+        }
+    }
+    out
+}
+
 /// Encodes 8-bit RGB as PNG in memory.
 fn encode(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>, ScreenerError> {
     let mut out = Vec::new();
@@ -146,6 +170,7 @@ pub fn draw(request: &EvidenceRequest<'_>, detector: Option<&mut Detector>) -> R
             format!("detector: {}", found.join(", "))
         });
     }
+    let mut lines = wrap(&lines);
     lines.truncate(MAX_LINES);
     let strip = if lines.is_empty() { 0 } else { LINE_HEIGHT * lines.len() as u32 + 4 };
     let mut rgb = img.rgb;
@@ -185,6 +210,13 @@ mod tests {
         // The same request draws the same picture.
         let again = draw(&EvidenceRequest { frame: &frame, index: 1, seed: 7, caption: Vec::new() }, None).unwrap();
         assert_eq!(second.png, again.png);
+    }
+
+    #[test]
+    fn a_long_caption_line_folds_at_a_space() {
+        let lines = wrap(&["detector: deformation 0.97, corrosion 0.31".to_string(), "short".to_string()]);
+        assert_eq!(lines, ["detector: deformation 0.97,", "  corrosion 0.31", "short"]);
+        assert!(wrap(&["x".repeat(70)]).iter().all(|l| l.chars().count() <= LINE_CHARS));
     }
 
     #[test]

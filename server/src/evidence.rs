@@ -197,7 +197,7 @@ pub(crate) async fn picture(
                 }
                 frame.push(in_view(spec, &grids, r.task as u32, r.element as u32, r.quality, camera));
             }
-            caption.push(format!("coarse image: U{} step {}, {} in view", best.uav + 1, best.step, frame.len()));
+            caption.push(format!("coarse: U{} step {}, {} in view", best.uav + 1, best.step, frame.len()));
             let scores = [best.crack, best.corrosion, best.loosening, best.deformation];
             caption.push(format!("quality {:.2}, c_coarse {:.2}", best.quality, best.c_coarse));
             caption.push(format!("screened: {}", top(&scores)));

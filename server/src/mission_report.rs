@@ -245,26 +245,25 @@ pub(crate) fn build(inputs: &Inputs<'_>) -> MissionReport {
 }
 
 /// Text for HTML: the five characters that could open markup, escaped.
-fn esc(s: &str) -> String {
+pub fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\'', "&#39;")
 }
 
 /// A number as the tables show it.
-fn num(v: f64) -> String {
+pub fn num(v: f64) -> String {
     if v.fract() == 0.0 && v.abs() < 1e15 { format!("{v:.0}") } else { format!("{v:.3}") }
 }
 
-/// The report as one HTML page (no script, no outside resource). `image` names the picture of a
-/// flagged element's k-th view, if there is one (the CLI's re-renders; none from U0 itself).
-pub fn html(report: &MissionReport, image: &dyn Fn(&FlaggedElement, usize) -> Option<String>) -> String {
+/// The style sheet of every report page (screen and print).
+pub const STYLE: &str = "body{font:14px/1.45 system-ui,sans-serif;margin:1.5rem;color:#1d2430}\
+    table{border-collapse:collapse;margin:.4rem 0 1.2rem}\
+    th,td{border:1px solid #d9dee6;padding:.2rem .5rem;text-align:left;vertical-align:top}th{background:#eef1f5}\
+    td.n{text-align:right;font-variant-numeric:tabular-nums}.muted{color:#6b7585}img{display:block;margin:.2rem 0}";
+
+/// The page's title and the mission's line: id, status, progress, fleet, policy and seed.
+pub fn heading(report: &MissionReport) -> String {
     let m = &report.mission;
-    let mut out = String::from(
-        "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>Mission report</title><style>\
-         body{font:14px/1.45 system-ui,sans-serif;margin:1.5rem;color:#1d2430}table{border-collapse:collapse;margin:.4rem 0 1.2rem}\
-         th,td{border:1px solid #d9dee6;padding:.2rem .5rem;text-align:left;vertical-align:top}th{background:#eef1f5}\
-         td.n{text-align:right;font-variant-numeric:tabular-nums}.muted{color:#6b7585}img{display:block;margin:.2rem 0}</style></head><body>",
-    );
-    out += &format!(
+    format!(
         "<h1>Mission report: {}</h1><p>{} · {} · step {}/{} · {} UAVs, {} task points · {} detections · policy {} · seed {}</p>",
         esc(&m.name),
         esc(&m.id),
@@ -276,12 +275,23 @@ pub fn html(report: &MissionReport, image: &dyn Fn(&FlaggedElement, usize) -> Op
         m.detections,
         esc(&m.policy),
         m.seed
-    );
-    out += "<h2>Metrics</h2><table><tr><th>metric</th><th>value</th></tr>";
+    )
+}
+
+/// Every metric, as a table.
+pub fn metrics_table(report: &MissionReport) -> String {
+    let mut out = String::from("<table><tr><th>metric</th><th>value</th></tr>");
     for x in &report.metrics {
         out += &format!("<tr><td>{}</td><td class=\"n\">{}</td></tr>", esc(&x.name), num(x.value));
     }
-    out += "</table><h2>Accuracy per category</h2><table><tr><th>class</th><th>planted</th><th>flagged</th><th>accuracy (flagged with the right class)</th></tr>";
+    out + "</table>"
+}
+
+/// Planted, flagged and accuracy per defect category, as a table.
+pub fn accuracy_table(report: &MissionReport) -> String {
+    let mut out = String::from(
+        "<table><tr><th>class</th><th>planted</th><th>flagged</th><th>accuracy (flagged with the right class)</th></tr>",
+    );
     for a in &report.accuracy {
         let acc = a.accuracy.map_or("—".to_string(), num);
         out += &format!(
@@ -291,8 +301,55 @@ pub fn html(report: &MissionReport, image: &dyn Fn(&FlaggedElement, usize) -> Op
             a.flagged
         );
     }
+    out + "</table>"
+}
+
+/// One flagged element's fine views, a line each: which UAV, when, quality and angle.
+pub fn view_line(v: &FineView) -> String {
+    format!(
+        "U{} at step {}: quality {}, {}° from the normal",
+        v.uav + 1,
+        v.step,
+        num(v.quality),
+        num(v.incidence_deg.round())
+    )
+}
+
+/// The planted defects never flagged, as a table (or "None."); `place` adds a position column.
+pub fn missed_table(report: &MissionReport, place: &dyn Fn(&MissedDefect) -> Option<String>) -> String {
+    if report.missed.is_empty() {
+        return "<p>None.</p>".into();
+    }
+    let with_place = report.missed.first().and_then(place).is_some();
+    let mut out = String::from("<table><tr><th>task point</th><th>element</th><th>class</th>");
+    if with_place {
+        out += "<th>where</th>";
+    }
+    out += "</tr>";
+    for x in &report.missed {
+        out +=
+            &format!("<tr><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td>", x.task, x.element, esc(&x.class));
+        if with_place {
+            out += &format!("<td>{}</td>", place(x).unwrap_or_default());
+        }
+        out += "</tr>";
+    }
+    out + "</table>"
+}
+
+/// The report as one HTML page (no script, no outside resource), as U0 serves it: the metrics,
+/// the accuracy per category, the flagged elements in task order and the missed defects.
+pub fn html(report: &MissionReport) -> String {
+    let mut out = format!(
+        "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>Mission report</title><style>{STYLE}</style></head><body>"
+    );
+    out += &heading(report);
+    out += "<h2>Metrics</h2>";
+    out += &metrics_table(report);
+    out += "<h2>Accuracy per category</h2>";
+    out += &accuracy_table(report);
     out += &format!(
-        "</table><h2>Flagged elements ({})</h2><p class=\"muted\">Each element U0 flagged as a suspected defect, \
+        "<h2>Flagged elements ({})</h2><p class=\"muted\">Each element U0 flagged as a suspected defect, \
          with the class planted there (none: a false alarm), the class its detections scored highest, and the fine views \
          U0 accepted: which UAV, its quality (eq 9) and its angle from the element's normal.</p>\
          <table><tr><th>task point</th><th>element (band, sector)</th><th>planted</th><th>identified</th><th>c_coarse</th>\
@@ -300,22 +357,7 @@ pub fn html(report: &MissionReport, image: &dyn Fn(&FlaggedElement, usize) -> Op
         report.flagged.len()
     );
     for f in &report.flagged {
-        let mut views = String::new();
-        for (k, v) in f.views.iter().enumerate() {
-            views += &format!(
-                "U{} at step {}: quality {}, {}° from the normal",
-                v.uav + 1,
-                v.step,
-                num(v.quality),
-                num(v.incidence_deg.round())
-            );
-            if let Some(src) = image(f, k) {
-                views +=
-                    &format!("<img src=\"{}\" width=\"192\" height=\"192\" alt=\"fine view {}\">", esc(&src), k + 1);
-            } else {
-                views += "<br>";
-            }
-        }
+        let views: Vec<String> = f.views.iter().map(view_line).collect();
         out += &format!(
             "<tr><td class=\"n\">{}</td><td>{} ({}, {})</td><td>{}</td><td>{} {}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td><td>{}</td></tr>",
             f.task,
@@ -328,24 +370,11 @@ pub fn html(report: &MissionReport, image: &dyn Fn(&FlaggedElement, usize) -> Op
             num(f.c_coarse),
             num(f.q_final),
             f.fine_status.as_deref().map_or("—".to_string(), esc),
-            if views.is_empty() { "—".to_string() } else { views }
+            if views.is_empty() { "—".to_string() } else { views.join("<br>") }
         );
     }
     out += &format!("</table><h2>Planted defects never flagged ({})</h2>", report.missed.len());
-    if report.missed.is_empty() {
-        out += "<p>None.</p>";
-    } else {
-        out += "<table><tr><th>task point</th><th>element</th><th>class</th></tr>";
-        for x in &report.missed {
-            out += &format!(
-                "<tr><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td></tr>",
-                x.task,
-                x.element,
-                esc(&x.class)
-            );
-        }
-        out += "</table>";
-    }
+    out += &missed_table(report, &|_| None);
     out += "</body></html>\n";
     out
 }

@@ -649,7 +649,7 @@ async fn mission_report(
                 (axum::http::header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
                 (axum::http::header::VARY, "Accept"),
             ],
-            crate::mission_report::html(&report, &|_, _| None),
+            crate::mission_report::html(&report),
         )
             .into_response()),
     }

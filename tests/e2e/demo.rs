@@ -135,6 +135,16 @@ fn demo_flies_the_real_detector_by_default_and_equals_the_in_process_run_with_it
     );
     let worker_log = std::fs::read_to_string(dir.join("out/worker-0.log")).unwrap();
     assert!(worker_log.contains("screener=\"onnx:"), "the workers screened with the detector: {worker_log}");
+    // It hands over the mission's report: every flagged element's coarse image and fine views
+    // inlined in the HTML, and its PDF.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/report/report.json")).unwrap()).unwrap();
+    let flagged = report["flagged"].as_array().unwrap();
+    let pictures = flagged.len() + flagged.iter().map(|f| f["views"].as_array().unwrap().len()).sum::<usize>();
+    assert!(!flagged.is_empty(), "{report}");
+    let html = std::fs::read_to_string(dir.join("out/report/report.html")).unwrap();
+    assert_eq!(html.matches("<img src=\"data:image/png;base64,").count(), pictures, "{text}");
+    assert_eq!(&std::fs::read(dir.join("out/report/report.pdf")).unwrap()[..5], b"%PDF-", "{text}");
 }
 
 #[test]

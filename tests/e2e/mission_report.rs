@@ -123,7 +123,8 @@ async fn the_mission_report_accounts_for_every_planted_defect_and_fine_view() {
         reqwest::Client::new().get(image(t, e, "coarse")).bearer_auth(&server.tokens.viewer).send().await.unwrap();
     assert_eq!(viewer.status(), 200, "a viewer token reads pictures");
 
-    // The CLI writes both, with one picture per fine view.
+    // The CLI writes the document a person hands over: the HTML with every picture inlined (a
+    // coarse image per flagged element and every fine view), its PDF, and the CSV beside them.
     let out = dir.join("report");
     let o = kestrel()
         .args(["mission", "report", &m.id, "--http", &server.http, "--out"])
@@ -134,14 +135,53 @@ async fn the_mission_report_accounts_for_every_planted_defect_and_fine_view() {
     let said = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "{said}");
     let all_views: usize = flagged.iter().map(|f| f["views"].as_array().unwrap().len()).sum();
+    let pictures = flagged.len() + all_views;
     let images: Vec<_> = std::fs::read_dir(out.join("images")).unwrap().flatten().collect();
-    assert_eq!(images.len(), all_views, "{said}");
+    assert_eq!(images.len(), pictures, "{said}");
     for i in &images {
         assert_eq!(&std::fs::read(i.path()).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert_eq!(html.matches("<img src=\"images/").count(), all_views);
+    assert_eq!(html.matches("<img src=\"data:image/png;base64,").count(), pictures);
+    assert!(!html.contains("src=\"http") && !html.contains("<script"), "self-contained, no script");
+    assert!(html.contains("Site map") && html.contains("never flagged"), "{said}");
+    assert_eq!(&std::fs::read(out.join("report.pdf")).unwrap()[..5], b"%PDF-", "{said}");
+    assert!(std::fs::read_to_string(out.join("mission.csv")).unwrap().starts_with("kind,"));
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(json, report);
+
+    // Looked at as a person would: the HTML in Chromium loads every picture and fetches nothing
+    // beyond the file; the PDF's pages hold every picture and say what the HTML says.
+    let look = |what: &str, file: &str| {
+        let o = std::process::Command::new(venv().join("bin/python"))
+            .arg(repo().join("tests/python/report_check.py"))
+            .arg(what)
+            .arg(out.join(file))
+            .arg(out.join("looked"))
+            .output()
+            .unwrap();
+        let said = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        assert!(o.status.success(), "report_check {what}: {said}");
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let seen = look("html", "report.html");
+    assert_eq!(seen["images"].as_u64(), Some(pictures as u64), "{seen}");
+    assert_eq!(seen["loaded"].as_u64(), Some(pictures as u64), "{seen}");
+    assert_eq!(seen["widths"], serde_json::json!([256]), "{seen}");
+    assert_eq!(seen["defects"].as_u64(), Some(flagged.len() as u64), "{seen}");
+    assert_eq!(seen["map_svg"].as_u64(), Some(1), "{seen}");
+    assert_eq!(seen["outside_requests"], serde_json::json!([]), "{seen}");
+    assert_eq!(seen["errors"], serde_json::json!([]), "{seen}");
+    assert!(out.join("looked/report.png").is_file());
+    let pdf = look("pdf", "report.pdf");
+    assert_eq!(pdf["images"].as_u64(), Some(pictures as u64), "{}", pdf["pages"]);
+    let pages = pdf["pages"].as_u64().unwrap();
+    assert!(pages >= 2, "{pages} pages");
+    assert!(out.join(format!("looked/page-{pages}.png")).is_file());
+    let text = pdf["text"].as_str().unwrap();
+    assert!(
+        text.contains("Mission report") && text.contains("Suspected defects") && text.contains("Metrics"),
+        "{text}"
+    );
 }
