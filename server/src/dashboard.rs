@@ -18,7 +18,7 @@ const FILES: [(&str, &str, &str); 3] = [
 
 /// Only this origin's script and style, no inline script, no framing: the page renders API text
 /// as text, and this stops anything else from running if that ever slipped.
-const CSP: &str = "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; connect-src 'self'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'";
+const CSP: &str = "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; connect-src 'self'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'";
 
 /// Whether `path` is one of the dashboard's files (open to all: they carry no data).
 pub(crate) fn serves(path: &str) -> bool {

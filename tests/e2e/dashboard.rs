@@ -43,6 +43,8 @@ async fn the_dashboard_shows_the_fleet_moving_the_sphere_grid_and_a_growing_curv
     assert!(seen["sphere_detection_rows"].as_u64() > Some(0), "an imaged task point lists its detections: {seen}");
     assert_eq!(seen["grid_cells"].as_u64(), Some(cells), "{seen}");
     assert_eq!(seen["grid_cells_attr"].as_u64(), Some(cells), "{seen}");
+    assert_eq!(seen["picture"]["width"].as_u64(), Some(256), "a clicked cell shows its picture: {seen}");
+    assert!(["best", "coarse"].contains(&seen["picture"]["view"].as_str().unwrap_or("")), "{seen}");
     let points = seen["curve_points"].as_array().unwrap();
     assert!(points[1].as_u64() > points[0].as_u64(), "the reward curve grew between polls: {seen}");
     // The mission was in flight the whole time.

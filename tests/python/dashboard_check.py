@@ -4,7 +4,8 @@
 
 Loads each page with the viewer token, fails on any console error or uncaught exception, and
 checks, between two of the page's own polls (<body data-polls>): every UAV is on the map and one
-has moved; the sphere view draws its m x n grid; the training job's reward curve gains points.
+has moved; the sphere view draws its m x n grid and shows a clicked cell's picture; the training
+job's reward curve gains points.
 Saves a screenshot of each page in OUT_DIR and prints one JSON line of what it measured.
 """
 
@@ -80,6 +81,11 @@ def main(url, token, mission, job, out):
         for mode in ("captured", "c_coarse", "q_final", "weight"):
             page.select_option("select", mode)
         page.select_option("select", "c_coarse")
+        # A screened cell's picture, drawn by U0 and fetched with the token.
+        page.wait_for_selector("svg.grid rect.cell[data-screened='1']", timeout=20000)
+        page.locator("svg.grid rect.cell[data-screened='1']").first.click()
+        page.wait_for_function("() => { const i = document.querySelector('img.evidence'); return i && i.complete && i.naturalWidth > 0; }", timeout=20000)
+        seen["picture"] = page.eval_on_selector("img.evidence", "i => ({width: i.naturalWidth, height: i.naturalHeight, view: i.dataset.view})")
         page.screenshot(path=out / "sphere.png", full_page=True)
 
         # The jobs list and the training job: its reward curve grows between two polls.

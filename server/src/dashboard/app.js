@@ -2,7 +2,7 @@
 // REST API with the bearer token the page was opened with (#/...?token=..., kept in this tab's
 // sessionStorage and removed from the address bar), so it shows nothing a client could not fetch.
 // Views: missions (list), one mission (top-view map, UAVs with trails, task points by state, U0's
-// queue and the tasks in flight), one task point's sphere unfolded as its m x n grid (eq 5-7),
+// queue and the tasks in flight), one task point's sphere unfolded as its m x n grid (eq 5-7) with a clicked cell's picture,
 // jobs (list), one job (reward and loss curves growing, results as tables).
 
 const SVG_NS = "http://www.w3.org/2000/svg";
@@ -73,6 +73,19 @@ async function api(path) {
   const body = await r.json().catch(() => null);
   if (!r.ok) throw new Error(body?.error?.message ?? `${r.status} ${r.statusText}`);
   return body;
+}
+
+/** A GET whose answer is a file (an element's picture), as a Blob; errors as `api` gives them. */
+async function apiBlob(path) {
+  const token = sessionStorage.getItem(TOKEN_KEY);
+  if (!token) throw new NeedToken("no token");
+  const r = await fetch(path, { headers: { Authorization: `Bearer ${token}` } });
+  if (r.status === 401 || r.status === 403) throw new NeedToken(`U0 refused the token (${r.status})`);
+  if (!r.ok) {
+    const body = await r.json().catch(() => null);
+    throw new Error(body?.error?.message ?? `${r.status} ${r.statusText}`);
+  }
+  return r.blob();
 }
 
 /** Counts finished polls on <body data-polls>, so tests and benches can wait for the next one. */
@@ -229,10 +242,27 @@ function sphereView(view, alive, raw, j) {
   const select = h("select", { on: { change: (ev) => { mode = ev.target.value; draw(); } } },
     Object.entries(GRID_MODES).map(([k, [label]]) => h("option", { value: k }, label)));
   const grid = h("div", { class: "panel" }), dets = h("div");
+  const picture = h("div", { class: "panel picture" }, h("p", { class: "muted" }, "Click a cell for its picture: its best fine view, or the survey image that screened it."));
+  let shownUrl = null;
+  // The picture behind a cell, as U0 re-draws it: the best fine view if it has one, else its coarse image.
+  const show = async (element) => {
+    const base = `/missions/${id}/elements/${j}/${element}/image`;
+    picture.replaceChildren(h("p", { class: "muted" }, `element ${element}: drawing…`));
+    // Asking only for what U0 has: a fine view once one is accepted, else the coarse image.
+    const which = viewed.has(Number(element)) ? "best" : "coarse";
+    let blob = null, why = "";
+    try { blob = await apiBlob(`${base}?view=${which}`); } catch (e) { if (e instanceof NeedToken) return tokenForm(e.message); why = e.message; }
+    if (shownUrl) URL.revokeObjectURL(shownUrl);
+    shownUrl = null;
+    if (!blob) return picture.replaceChildren(h("p", { class: "muted" }, `element ${element}: no picture (${why})`));
+    shownUrl = URL.createObjectURL(blob);
+    picture.replaceChildren(h("img", { class: "evidence", src: shownUrl, alt: `element ${element}, ${which} view`, "data-element": element, "data-view": which }),
+      h("p", { class: "muted" }, `element ${element}: ${which === "best" ? "its best fine view" : "the survey image that screened it"}; green: the planted defect (simulation truth), red: U0's detector`));
+  };
   view.replaceChildren(h("p", {}, h("a", { href: `#/missions/${id}` }, "← mission")), h("h2", {}, `Task point ${j}: its sphere unfolded`),
     h("p", {}, "Colour by ", select, h("span", { class: "muted" }, " · rows: elevation bands d (top row the top of the sphere), columns: azimuth sectors b from +x anticlockwise; grey: uninspected (faces the ground); dashed: a planted defect (simulation truth)")),
-    grid, h("h3", {}, "Detections on this task point"), dets);
-  let spec = null, elements = [], detections = [], cursor = 0;
+    h("div", { class: "row" }, grid, picture), h("h3", {}, "Detections on this task point"), dets);
+  let spec = null, elements = [], detections = [], cursor = 0, viewed = new Set();
   const draw = () => {
     if (!spec) return;
     const t = spec.task_points[j];
@@ -243,18 +273,20 @@ function sphereView(view, alive, raw, j) {
       const d = Math.floor(e.element / n), b = e.element % n;
       const x = 36 + b * cell, y = (m - 1 - d) * cell;
       const fill = e.class === "uninspected" ? "#cfd3d9" : GRID_MODES[mode][1](e);
-      g.append(s("rect", { class: "cell", x, y, width: cell, height: cell, fill, "data-element": e.element, "data-band": d, "data-sector": b },
+      g.append(s("rect", { class: "cell", x, y, width: cell, height: cell, fill, "data-element": e.element, "data-band": d, "data-sector": b, "data-screened": e.c_coarse > 0 ? 1 : 0 },
         s("title", {}, `element ${e.element} (band ${d}, sector ${b}), ${e.class}: ω ${fmt(e.weight)}, captured ${e.captured}, c_coarse ${fmt(e.c_coarse)}, Q_final ${fmt(e.q_final)}${e.suspected ? ", suspected" : ""}`)));
       if (planted.has(e.element)) g.append(s("rect", { class: "planted", x: x + 4, y: y + 4, width: cell - 8, height: cell - 8 }));
     }
     for (let d = 0; d < m; d++) g.append(s("text", { x: 2, y: (m - 1 - d) * cell + cell / 2 + 4, "font-size": 11 }, `d${d}`));
     for (let b = 0; b < n; b++) g.append(s("text", { x: 36 + b * cell + 8, y: m * cell + 16, "font-size": 11 }, `b${b}`));
+    g.addEventListener("click", (ev) => { const el = ev.target.closest("rect.cell"); if (el) show(el.dataset.element); });
     grid.replaceChildren(g, h("p", { class: "muted" }, `${m} × ${n} = ${m * n} elements; scale 0 (light) to 1 (dark blue) for the continuous modes`));
   };
   poll(async () => {
     if (!spec) spec = await api(`/missions/${id}/spec`);
     if (!spec.task_points[j]) throw new Error(`the mission has no task point ${j}`);
     elements = (await api(`/missions/${id}/elements`)).elements.filter((e) => e.task === j);
+    viewed = new Set((await api(`/missions/${id}/tasks`)).tasks.filter((t) => t.task === j && t.views_done > 0).map((t) => t.element));
     for (;;) {
       const page = await api(`/missions/${id}/detections?task=${j}&cursor=${cursor}&limit=1000`);
       detections.push(...page.detections);
