@@ -30,6 +30,20 @@ pub enum Format {
     Kml,
 }
 
+/// Where an export is placed on the globe and written (`kestrel mission export`, `kestrel plan`).
+#[derive(clap::Args, Debug)]
+pub struct Placement {
+    /// WGS84 origin of the mission's local frame, LAT,LON,ALT (default: the spec's).
+    #[arg(long, value_parser = parse_origin, allow_hyphen_values = true)]
+    pub origin: Option<GeoOrigin>,
+    /// The UAV (0-based) whose route a plan or wpl file holds; may be left out for a fleet of one.
+    #[arg(long)]
+    pub uav: Option<u32>,
+    /// Write to this file instead of standard output.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+}
+
 /// One detection as `GET /missions/{id}/detections` gives it.
 #[derive(Deserialize)]
 struct Detection {
@@ -263,7 +277,7 @@ pub async fn export(
             let report: MissionReport =
                 serde_json::from_value(rest.get_json(&format!("/missions/{id}/report?format=json")).await?)
                     .context("U0's mission report does not parse")?;
-            crate::flight_plan::kml(id, &spec, &origin, &crate::flight_plan::shots(rest, id).await?, &report)
+            crate::flight_plan::kml(id, &spec, &origin, &crate::flight_plan::shots(rest, id).await?, &report.flagged)
         }
     };
     match out {

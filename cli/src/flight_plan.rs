@@ -16,7 +16,7 @@ use anyhow::{Result, bail};
 use kestrel_core::MissionSpec;
 use kestrel_core::Vec3;
 use kestrel_core::geo::GeoOrigin;
-use kestrel_server::mission_report::MissionReport;
+use kestrel_server::mission_report::FlaggedElement;
 use serde::Deserialize;
 
 /// One shot as `GET /missions/{id}/shots` gives it.
@@ -34,6 +34,10 @@ pub struct ShotView {
     pub(crate) resolution: String,
     /// Surface elements in view.
     pub(crate) elements: i64,
+    /// For a shot of the planner's take-off plan (`kestrel plan`), not yet flown: the task point
+    /// it surveys; `step` is then its place in the UAV's plan.
+    #[serde(skip)]
+    pub(crate) planned_task: Option<u32>,
 }
 
 /// Every shot of mission `id`.
@@ -244,7 +248,7 @@ fn coords(p: Place) -> String {
 
 /// A KML 2.2 document: per UAV a folder with its track (a LineString from its start through
 /// every shot) and one Point per shot; and a folder of the suspected defects U0 flagged.
-pub fn kml(id: &str, spec: &MissionSpec, origin: &GeoOrigin, shots: &[ShotView], report: &MissionReport) -> String {
+pub fn kml(id: &str, spec: &MissionSpec, origin: &GeoOrigin, shots: &[ShotView], flagged: &[FlaggedElement]) -> String {
     let mut out = String::from(
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n",
     );
@@ -264,13 +268,21 @@ pub fn kml(id: &str, spec: &MissionSpec, origin: &GeoOrigin, shots: &[ShotView],
             line.join(" ")
         );
         for s in &mine {
+            let (name, description) = match s.planned_task {
+                Some(j) => {
+                    (format!("UAV {i} planned shot {}", s.step + 1), format!("survey of task point {j}, coarse image"))
+                }
+                None => (
+                    format!("UAV {i} shot at step {}", s.step),
+                    format!("{} image, {} elements in view", s.resolution, s.elements),
+                ),
+            };
             let _ = writeln!(
                 out,
-                "<Placemark><name>UAV {i} shot at step {}</name><description>{} image, {} elements in view</description>\
-                 <styleUrl>#{}</styleUrl><Point><altitudeMode>relativeToGround</altitudeMode><coordinates>{}</coordinates></Point></Placemark>",
-                s.step,
-                xml(&s.resolution),
-                s.elements,
+                "<Placemark><name>{}</name><description>{}</description><styleUrl>#{}</styleUrl>\
+                 <Point><altitudeMode>relativeToGround</altitudeMode><coordinates>{}</coordinates></Point></Placemark>",
+                xml(&name),
+                xml(&description),
                 if s.resolution == "fine" { "fine" } else { "coarse" },
                 coords(place(origin, s.position)),
             );
@@ -280,7 +292,7 @@ pub fn kml(id: &str, spec: &MissionSpec, origin: &GeoOrigin, shots: &[ShotView],
     out += "<Folder><name>Suspected defects</name>\n";
     let grids: Vec<kestrel_core::sphere::SphereGrid> =
         spec.task_points.iter().map(kestrel_core::sphere::SphereGrid::new).collect();
-    for f in &report.flagged {
+    for f in flagged {
         let Some(grid) = grids.get(f.task as usize).filter(|g| (f.element as usize) < g.len()) else { continue };
         let p = grid.point(f.element as usize);
         let class = f.identified.as_deref().unwrap_or("unscored");

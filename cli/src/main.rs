@@ -11,6 +11,7 @@ mod flight_plan;
 mod handover;
 mod mission_report;
 mod output;
+mod plan;
 mod report;
 mod screener;
 mod service;
@@ -72,6 +73,8 @@ enum Command {
     Report(report::ReportArgs),
     /// How good any fleet could be: the lower bound, the clairvoyant plan and the planner, per seed.
     Bound(bound::BoundArgs),
+    /// The planner's survey tours before take-off, as flight plans (QGroundControl .plan, WPL, KML).
+    Plan(plan::PlanArgs),
     /// Train a learner (MADDPG-Fine) in-process; resumes from the run folder's checkpoint.
     Train(train::TrainArgs),
     /// Write a YOLO-format data set of rendered defect images.
@@ -164,6 +167,7 @@ async fn run(command: Command) -> Result<()> {
         Command::Eval(args) => tokio::task::block_in_place(|| eval::run(args)),
         Command::Report(args) => tokio::task::block_in_place(|| report::run(args)),
         Command::Bound(args) => tokio::task::block_in_place(|| bound::run(args)),
+        Command::Plan(args) => tokio::task::block_in_place(|| plan::run(args)),
         Command::Train(args) => tokio::task::block_in_place(|| train::run(args)),
         Command::Scenario { preset, seed, sites, origin, out } => {
             let preset = eval::parse_preset(&preset)?;

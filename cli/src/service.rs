@@ -359,7 +359,8 @@ pub enum MissionCommand {
         #[arg(long)]
         model: Option<PathBuf>,
     },
-    /// Export a mission's suspected defects and detections as GeoJSON or CSV.
+    /// Export a mission's suspected defects and detections (GeoJSON, CSV) or its flown routes
+    /// (QGroundControl .plan, QGC WPL 110, KML).
     Export {
         /// Mission id.
         id: String,
@@ -367,15 +368,9 @@ pub enum MissionCommand {
         /// wpl (QGC WPL 110) or kml (Google Earth); all but csv need an origin.
         #[arg(long, value_enum)]
         format: crate::export::Format,
-        /// WGS84 origin of the mission's local frame, LAT,LON,ALT (default: the spec's).
-        #[arg(long, value_parser = crate::export::parse_origin, allow_hyphen_values = true)]
-        origin: Option<kestrel_core::geo::GeoOrigin>,
-        /// The UAV (0-based) whose route a plan or wpl file holds; may be left out for a fleet of one.
-        #[arg(long)]
-        uav: Option<u32>,
-        /// Write to this file instead of standard output.
-        #[arg(long)]
-        out: Option<PathBuf>,
+        /// Where it is placed and written.
+        #[command(flatten)]
+        to: crate::export::Placement,
     },
 }
 
@@ -429,8 +424,8 @@ pub async fn mission(cmd: MissionCommand, ep: Endpoint) -> Result<()> {
         MissionCommand::Report { id, out, no_images, model } => {
             crate::mission_report::write(&rest, &id, &out, !no_images, model).await
         }
-        MissionCommand::Export { id, format, origin, uav, out } => {
-            crate::export::export(&rest, &id, format, origin, uav, out.as_deref()).await
+        MissionCommand::Export { id, format, to } => {
+            crate::export::export(&rest, &id, format, to.origin, to.uav, to.out.as_deref()).await
         }
         MissionCommand::Watch { id } => {
             let mut client = grpc::MissionServiceClient::new(ep.channel().await?);

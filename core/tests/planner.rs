@@ -93,3 +93,53 @@ fn the_bound_counts_the_fine_work_it_is_given() {
     let floor = (2 * b.views + 1).div_ceil(spec.uavs.len() as u32);
     assert!(b.steps >= floor && b.steps > none.steps, "{b:?} {none:?}");
 }
+
+#[test]
+fn the_take_off_plan_is_the_survey_tours_the_fleet_then_flies() {
+    // Told of no fine task, the planner's fleet flies its surveys and nothing else: every task
+    // point is in one UAV's plan, and the survey each UAV begins at take-off is flown as planned,
+    // from its first viewpoint in its order. A later survey is laid out again when the UAV begins it, from where it stands
+    // then and with what others captured meanwhile, and U0 may hand it to another UAV: the plan
+    // beyond the first survey is the take-off plan, not a promise.
+    let seed = 7003;
+    let spec = Preset::Small.generate(seed);
+    let mut env = Environment::new(spec.clone(), Method::Planner.options()).unwrap().with_foresight(Vec::new());
+    env.reset(seed);
+    let plan = env.planned_surveys();
+    assert_eq!(plan.len(), spec.uavs.len());
+    let mut owners = vec![Vec::new(); spec.task_points.len()];
+    for (i, tour) in plan.iter().enumerate() {
+        for s in tour {
+            if !owners[s.task as usize].contains(&i) {
+                owners[s.task as usize].push(i);
+            }
+        }
+    }
+    assert!(owners.iter().all(|o| o.len() == 1), "each task point in one plan: {owners:?}");
+    let mut flown: Vec<Vec<kestrel_core::Vec3>> = vec![Vec::new(); spec.uavs.len()];
+    let mut policy = Method::Planner.policy();
+    let mut actions = vec![kestrel_core::Action::default(); env.agents()];
+    while !env.done() {
+        policy.act(env.observations(), &mut actions);
+        env.step(&actions);
+        for s in env.step_shots() {
+            flown[s.uav as usize].push(s.position);
+        }
+    }
+    assert!(env.metrics().completed);
+    let tolerance = kestrel_core::observation::ARRIVAL_TOLERANCE + 1e-9;
+    for (i, (tour, shots)) in plan.iter().zip(&flown).enumerate() {
+        let first = tour[0].task;
+        let planned_first: Vec<_> = tour.iter().take_while(|s| s.task == first).collect();
+        // Its shots on that survey: the plan's viewpoints in the plan's order, the first one
+        // first, skipping any that another image made unneeded on the way.
+        let mut planned = planned_first.iter();
+        let followed = shots.iter().take_while(|p| planned.any(|s| (*p - s.position).norm() <= tolerance)).count();
+        assert!((shots[0] - planned_first[0].position).norm() <= tolerance, "UAV {i} began elsewhere");
+        assert!(2 * followed >= planned_first.len(), "UAV {i} followed {followed} of {} planned", planned_first.len());
+    }
+    // The same mission plans the same take-off.
+    let mut again = Environment::new(spec, Method::Planner.options()).unwrap().with_foresight(Vec::new());
+    again.reset(seed);
+    assert_eq!(again.planned_surveys(), plan);
+}

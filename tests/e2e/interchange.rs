@@ -243,3 +243,44 @@ async fn flown_routes_export_as_flight_plans_that_ground_station_readers_load() 
         .unwrap();
     assert!(!o.status.success() && text(&o).contains("--origin LAT,LON,ALT"), "{}", text(&o));
 }
+
+#[test]
+fn the_take_off_plan_exports_as_flight_plans_too() {
+    let dir = temp_dir("take-off-plan");
+    let mut env = kestrel_core::Environment::new(
+        kestrel_core::Preset::Small.generate(21),
+        kestrel_core::eval::Method::Planner.options(),
+    )
+    .unwrap();
+    env.reset(21);
+    let planned = env.planned_surveys();
+    let plan = |format: &str, out: &Path, extra: &[&str]| {
+        kestrel()
+            .args(["plan", "--scenario", "small", "--seed", "21", "--origin", "47.3769,8.5417,408", "--format", format])
+            .arg("--out")
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    for (uav, tour) in planned.iter().enumerate() {
+        let wpl = dir.join(format!("plan{uav}.waypoints"));
+        let o = plan("wpl", &wpl, &["--uav", &uav.to_string()]);
+        assert!(o.status.success(), "{}", text(&o));
+        let read = check("wpl", &wpl, &dir);
+        assert_eq!(read["commands"]["16"].as_u64(), Some(tour.len() as u64), "a waypoint per planned shot: {read}");
+        let qgc = dir.join(format!("plan{uav}.plan"));
+        let o = plan("plan", &qgc, &["--uav", &uav.to_string()]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert_eq!(check("plan", &qgc, &dir)["commands"]["2000"].as_u64(), Some(tour.len() as u64));
+    }
+    let kml = dir.join("plan.kml");
+    let o = plan("kml", &kml, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let found = check("kml", &kml, &dir);
+    for (uav, tour) in planned.iter().enumerate() {
+        assert_eq!(found["folders"][format!("UAV {uav}")]["Point"].as_u64(), Some(tour.len() as u64), "{found}");
+    }
+    let o = kestrel().args(["plan", "--scenario", "small", "--format", "kml"]).output().unwrap();
+    assert!(!o.status.success() && text(&o).contains("--origin"), "{}", text(&o));
+}

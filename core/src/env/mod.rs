@@ -53,6 +53,7 @@ mod snapshot;
 mod state;
 mod survey;
 
+pub use planner::PlannedShot;
 pub use report::{ElementReport, FineTaskReport, ShotReport, UavReport};
 pub use snapshot::{EnvSnapshot, RestoreError};
 pub use state::{AcceptedView, FineStatus};

@@ -22,6 +22,17 @@ const FORESIGHT_GENERATIONS: usize = 200;
 /// deadlines, docs/model.md, "The ceiling").
 pub(super) const NO_DEADLINE: u32 = u32::MAX;
 
+/// One shot of the take-off plan ([`Environment::planned_surveys`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannedShot {
+    /// The task point it surveys.
+    pub task: u32,
+    /// The coarse viewpoint to shoot from, local metres.
+    pub position: Vec3,
+    /// Where the gimbal aims from it.
+    pub aim: Vec3,
+}
+
 /// One task point's survey as the planner costs it before anyone begins it.
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct SurveyCost {
@@ -157,6 +168,41 @@ impl Environment {
             u.route = r.into_iter().flat_map(|k| jobs[k].0.iter().copied()).collect();
         }
         self.replan = true;
+    }
+
+    /// The survey tours the planner gives each UAV at take-off, as each will lay them out: per
+    /// UAV, the coarse viewpoints in the order it will shoot from them and where its gimbal aims
+    /// from each (the plan to fly, before any fine task exists). Each survey is laid out from the
+    /// last viewpoint of the one before, on towards the next, as [`Environment::step`] lays it
+    /// out when the UAV begins it. Empty routes unless the planner ([`FineService::Planner`])
+    /// serves this mission; call it after [`Environment::reset`], before the first step.
+    pub fn planned_surveys(&self) -> Vec<Vec<PlannedShot>> {
+        self.uavs
+            .iter()
+            .map(|u| {
+                let mut from = u.position;
+                let mut tour = Vec::new();
+                let mut shoot = |j: usize, v: usize, from: &mut Vec3| {
+                    let s = &self.surveys[j];
+                    tour.push(PlannedShot { task: j as u32, position: s.viewpoints[v], aim: s.aims[v] });
+                    *from = s.viewpoints[v];
+                };
+                for (k, stop) in u.route.iter().enumerate() {
+                    match *stop {
+                        // The survey it begins at take-off is laid out already.
+                        Stop::Viewpoint { task, viewpoint } => shoot(task as usize, viewpoint as usize, &mut from),
+                        Stop::Survey(j) => {
+                            let exit = u.route.get(k + 1).map(|&s| self.stop_point(s));
+                            for v in survey::plan(&self.survey_view(j as usize), Some(from), exit).order {
+                                shoot(j as usize, v, &mut from);
+                            }
+                        }
+                        Stop::View { .. } => {}
+                    }
+                }
+                tour
+            })
+            .collect()
     }
 
     /// A fine task known by foresight: created at take-off, without a deadline.
