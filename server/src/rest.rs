@@ -716,7 +716,7 @@ async fn mission_shots(
 /// box only, the scores the surrogate's).
 #[utoipa::path(get, path = "/missions/{id}/elements/{task}/{element}/image",
     params(("id" = String, Path), ("task" = i64, Path), ("element" = i64, Path), crate::evidence::ImageParams),
-    responses((status = 200, description = "A PNG, at most 256 pixels wide and 322 high",
+    responses((status = 200, description = "A PNG 256 pixels wide and at most 320 high (the view and its caption)",
             content_type = "image/png", body = Vec<u8>),
         (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
 async fn element_image(
