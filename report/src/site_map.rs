@@ -137,7 +137,7 @@ impl Figure for SiteMap {
                 .draw_series(LineSeries::new(track.iter().copied(), colour.mix(0.55).stroke_width(1)))
                 .map_err(text)?;
             chart.draw_series(track.iter().skip(1).map(|&p| Circle::new(p, 2, colour.filled()))).map_err(text)?;
-            keys.push(Key { label: format!("U{} track, shots", i + 1), colour, dashed: false });
+            keys.push(Key { label: format!("U{}", i + 1), colour, dashed: false });
         }
         for m in &self.flagged {
             let colour = CLASS_COLOURS[m.class.unwrap_or(4).min(4)];
@@ -148,13 +148,20 @@ impl Figure for SiteMap {
             chart.draw_series([Cross::new(m.at, 6, BLACK.stroke_width(2))]).map_err(text)?;
         }
         let (tracks, classes) = strip.split_vertically(LEGEND_H);
+        // Each strip is named in the margin left of its first entry.
+        let name = |area: &DrawingArea<DB, Shift>, label: &str| {
+            let at = (8, (LEGEND_H / 2) as i32 - 8);
+            area.draw(&Text::new(label.to_string(), at, ("sans-serif", 14).into_font().color(&BLACK))).map_err(text)
+        };
+        name(&tracks, "tracks")?;
         legend_strip(&tracks, &keys, 14)?;
+        name(&classes, "flagged")?;
         let mut marks: Vec<Key> = self
             .classes
             .iter()
             .chain(std::iter::once(&"unscored".to_string()))
             .enumerate()
-            .map(|(k, name)| Key { label: format!("flagged: {name}"), colour: CLASS_COLOURS[k.min(4)], dashed: false })
+            .map(|(k, name)| Key { label: name.clone(), colour: CLASS_COLOURS[k.min(4)], dashed: false })
             .collect();
         marks.push(Key { label: "× missed (planted)".into(), colour: BLACK, dashed: true });
         legend_strip(&classes, &marks, 14)
