@@ -120,7 +120,24 @@ fn site_map(inputs: &Inputs<'_>, grids: &[SphereGrid]) -> Result<String> {
 }
 
 /// One defect's card: rank, class and confidence, weight, where, planted truth, views, pictures.
-fn card(rank: usize, f: &FlaggedElement, place: Option<String>, pictures: &[Picture]) -> String {
+/// JPEG quality of the inlined pictures: the caption's 8-pixel font stays crisp, and a picture
+/// takes about a quarter of its PNG (the PNGs under images/ keep every pixel as screened).
+const JPEG_QUALITY: u8 = 90;
+
+/// `png` re-encoded as JPEG, for inlining: Chromium lays out and prints a page of JPEGs several
+/// times faster than the same page of noisy, barely compressible PNGs.
+fn jpeg(png: &[u8]) -> Result<Vec<u8>> {
+    let rgb = image::load_from_memory_with_format(png, image::ImageFormat::Png)
+        .context("an evidence picture is not a PNG")?
+        .to_rgb8();
+    let mut out = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, JPEG_QUALITY)
+        .encode_image(&rgb)
+        .context("cannot encode an evidence picture as JPEG")?;
+    Ok(out)
+}
+
+fn card(rank: usize, f: &FlaggedElement, place: Option<String>, pictures: &[Picture]) -> Result<String> {
     let identified = match (&f.identified, f.confidence) {
         (Some(c), Some(p)) => format!("{} {}", esc(c), num(p)),
         _ => "unscored".to_string(),
@@ -153,13 +170,13 @@ fn card(rank: usize, f: &FlaggedElement, place: Option<String>, pictures: &[Pict
     out += "<div class=\"pictures\">";
     for p in pictures {
         out += &format!(
-            "<figure><img src=\"data:image/png;base64,{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>",
-            base64::engine::general_purpose::STANDARD.encode(&p.png),
+            "<figure><img src=\"data:image/jpeg;base64,{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>",
+            base64::engine::general_purpose::STANDARD.encode(jpeg(&p.png)?),
             esc(&p.label),
             esc(&p.label)
         );
     }
-    out + "</div></section>"
+    Ok(out + "</div></section>")
 }
 
 /// The document.
@@ -204,7 +221,7 @@ pub fn document(inputs: &Inputs<'_>) -> Result<String> {
     for (rank, &k) in ranked(report).iter().enumerate() {
         let f = &report.flagged[k];
         let pictures = inputs.pictures.get(k).map_or(&[][..], Vec::as_slice);
-        out += &card(rank + 1, f, position(&grids, inputs.origin, f.task, f.element), pictures);
+        out += &card(rank + 1, f, position(&grids, inputs.origin, f.task, f.element), pictures)?;
     }
     out += &format!(
         "<h2>Planted defects never flagged ({})</h2><p class=\"muted\">A simulation knows where it planted defects, so \

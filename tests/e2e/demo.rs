@@ -143,7 +143,7 @@ fn demo_flies_the_real_detector_by_default_and_equals_the_in_process_run_with_it
     let pictures = flagged.len() + flagged.iter().map(|f| f["views"].as_array().unwrap().len()).sum::<usize>();
     assert!(!flagged.is_empty(), "{report}");
     let html = std::fs::read_to_string(dir.join("out/report/report.html")).unwrap();
-    assert_eq!(html.matches("<img src=\"data:image/png;base64,").count(), pictures, "{text}");
+    assert_eq!(html.matches("<img src=\"data:image/jpeg;base64,").count(), pictures, "{text}");
     assert_eq!(&std::fs::read(dir.join("out/report/report.pdf")).unwrap()[..5], b"%PDF-", "{text}");
 }
 

@@ -142,7 +142,7 @@ async fn the_mission_report_accounts_for_every_planted_defect_and_fine_view() {
         assert_eq!(&std::fs::read(i.path()).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert_eq!(html.matches("<img src=\"data:image/png;base64,").count(), pictures);
+    assert_eq!(html.matches("<img src=\"data:image/jpeg;base64,").count(), pictures);
     assert!(!html.contains("src=\"http") && !html.contains("<script"), "self-contained, no script");
     assert!(html.contains("Site map") && html.contains("never flagged"), "{said}");
     assert_eq!(&std::fs::read(out.join("report.pdf")).unwrap()[..5], b"%PDF-", "{said}");
