@@ -33,6 +33,19 @@ def main() -> int:
     done = rest.mission(mission.id)
     assert done.status == "completed" and done.step == last.step, done
     assert any(m.id == mission.id for m in rest.missions()), "the paged list holds the mission"
+    # The flown route and the pictures: a shot per image, a PNG per flagged element.
+    shots = rest.shots(mission.id)
+    assert shots and {s.resolution for s in shots} <= {"coarse", "fine"}, shots[:3]
+    assert all(len(s.position) == 3 and len(s.aim) == 3 for s in shots), shots[:3]
+    flagged = rest.report(mission.id)["flagged"]
+    assert flagged, "a small mission flags suspects"
+    png = rest.element_image(mission.id, flagged[0]["task"], flagged[0]["element"], view="coarse")
+    assert isinstance(png, bytes) and png.startswith(b"\x89PNG"), png[:8]
+    try:
+        rest.element_image(mission.id, flagged[0]["task"], flagged[0]["element"], view="sideways")
+        raise AssertionError("an unknown view must be refused")
+    except KestrelError as e:
+        assert (e.status, e.field) == (400, "view"), e
     page = grpc.missions.ListMissions(mission_pb2.ListMissionsRequest(page_size=1))
     assert len(page.missions) == 1
     assert list(rest.jobs()) == [] and grpc.jobs.ListJobs(job_pb2.ListJobsRequest()).jobs == []

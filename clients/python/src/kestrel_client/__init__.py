@@ -3,6 +3,6 @@ services with the bearer token on every call. The message classes are `kestrel.v
 generated from the repository's proto/ when this package was built."""
 
 from .grpc import Grpc
-from .rest import Job, KestrelError, Mission, Rest
+from .rest import Job, KestrelError, Mission, Rest, Shot
 
-__all__ = ["Grpc", "Job", "KestrelError", "Mission", "Rest"]
+__all__ = ["Grpc", "Job", "KestrelError", "Mission", "Rest", "Shot"]

@@ -7,7 +7,7 @@ import json
 import urllib.error
 import urllib.parse
 import urllib.request
-from typing import Any, Dict, Iterator, Optional
+from typing import Any, Dict, Iterator, List, Optional
 
 
 class KestrelError(Exception):
@@ -57,6 +57,22 @@ class Job:
     owner: Optional[str] = None
 
 
+@dataclasses.dataclass(frozen=True)
+class Shot:
+    """One image a UAV took, as `GET /missions/{id}/shots` lists it."""
+
+    step: int
+    uav: int
+    # Where the UAV stood [x, y, z], metres in the mission's local frame (x east, y north, z up).
+    position: List[float]
+    # The point its gimbal aimed at, in the same frame.
+    aim: List[float]
+    # `coarse` (a survey image) or `fine` (a close view of one element).
+    resolution: str
+    # Surface elements in view.
+    elements: int
+
+
 def _typed(cls, body: Dict[str, Any]):
     """`cls` from a JSON object, ignoring fields a newer U0 may add."""
     names = {f.name for f in dataclasses.fields(cls)}
@@ -71,10 +87,17 @@ class Rest:
         self.token = token
         self.timeout = timeout
 
-    def _call(self, method: str, path: str, body: Any = None, headers: Optional[Dict[str, str]] = None) -> Any:
+    def _call(
+        self,
+        method: str,
+        path: str,
+        body: Any = None,
+        headers: Optional[Dict[str, str]] = None,
+        accept: str = "application/json",
+    ) -> Any:
         data = None if body is None else json.dumps(body).encode()
         request = urllib.request.Request(self.base_url + path, data=data, method=method)
-        request.add_header("Accept", "application/json")
+        request.add_header("Accept", accept)
         if data is not None:
             request.add_header("Content-Type", "application/json")
         if self.token:
@@ -84,7 +107,10 @@ class Rest:
         try:
             with urllib.request.urlopen(request, timeout=self.timeout) as answer:
                 text = answer.read()
-                if "json" not in answer.headers.get("Content-Type", ""):
+                content_type = answer.headers.get("Content-Type", "")
+                if content_type.startswith("image/"):
+                    return text
+                if "json" not in content_type:
                     return text.decode()
                 return json.loads(text) if text else None
         except urllib.error.HTTPError as e:
@@ -149,6 +175,23 @@ class Rest:
     def cancel_mission(self, mission_id: str) -> Mission:
         """`DELETE /missions/{id}`."""
         return _typed(Mission, self._call("DELETE", f"/missions/{urllib.parse.quote(mission_id)}"))
+
+    def report(self, mission_id: str) -> Dict[str, Any]:
+        """`GET /missions/{id}/report`: metrics, per-class accuracy, every flagged element with its
+        fine views (`flagged`, each with `task` and `element`) and the planted defects missed."""
+        return self._call("GET", f"/missions/{urllib.parse.quote(mission_id)}/report")
+
+    def shots(self, mission_id: str) -> List[Shot]:
+        """`GET /missions/{id}/shots`: every image the UAVs took, in step then UAV order."""
+        body = self._call("GET", f"/missions/{urllib.parse.quote(mission_id)}/shots")
+        return [_typed(Shot, row) for row in body["shots"]]
+
+    def element_image(self, mission_id: str, task: int, element: int, view: str = "best") -> bytes:
+        """`GET /missions/{id}/elements/{task}/{element}/image`: the PNG of a flagged element's best
+        accepted fine view (`view="best"`) or of the survey image that flagged it (`"coarse"`)."""
+        query = urllib.parse.urlencode({"view": view})
+        path = f"/missions/{urllib.parse.quote(mission_id)}/elements/{int(task)}/{int(element)}/image?{query}"
+        return self._call("GET", path, accept="image/png")
 
     def create_job(self, kind: str, spec: Dict[str, Any], idempotency_key: Optional[str] = None) -> Job:
         """`POST /jobs`: `eval`, `report` or `train` with its spec; a retry with the same
