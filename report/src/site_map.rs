@@ -184,7 +184,10 @@ mod tests {
         };
         let svg = map.svg().unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("east (m)") && svg.contains("T0"), "{svg}");
-        assert!(svg.contains("U1 track") && svg.contains("missed"));
+        assert!(
+            svg.contains(">U1<") && svg.contains(">tracks<") && svg.contains(">flagged<") && svg.contains("missed"),
+            "{svg}"
+        );
         // The flagged element of class 1 is drawn in corrosion's colour.
         assert!(svg.contains("#FF7F0E") || svg.contains("#ff7f0e"), "{svg}");
     }
