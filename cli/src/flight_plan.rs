@@ -16,7 +16,7 @@ use anyhow::{Result, bail};
 use kestrel_core::MissionSpec;
 use kestrel_core::Vec3;
 use kestrel_core::geo::GeoOrigin;
-use kestrel_server::mission_report::FlaggedElement;
+use kestrel_server::mission_report::{FlaggedElement, esc};
 use serde::Deserialize;
 
 /// One shot as `GET /missions/{id}/shots` gives it.
@@ -236,11 +236,6 @@ pub fn wpl(spec: &MissionSpec, origin: &GeoOrigin, shots: &[ShotView], uav: Opti
     Ok(out)
 }
 
-/// Text for XML: the five characters that could open markup, escaped.
-fn xml(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\'', "&apos;")
-}
-
 /// KML coordinates: longitude, latitude, height.
 fn coords(p: Place) -> String {
     format!("{:.8},{:.8},{:.3}", p.lon, p.lat, p.height)
@@ -252,7 +247,7 @@ pub fn kml(id: &str, spec: &MissionSpec, origin: &GeoOrigin, shots: &[ShotView],
     let mut out = String::from(
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n",
     );
-    let _ = writeln!(out, "<name>{}</name>", xml(&format!("{} ({id})", spec.name)));
+    let _ = writeln!(out, "<name>{}</name>", esc(&format!("{} ({id})", spec.name)));
     out += "<Style id=\"coarse\"><IconStyle><color>ffffaa00</color><scale>0.6</scale></IconStyle></Style>\n";
     out += "<Style id=\"fine\"><IconStyle><color>ff00aaff</color><scale>0.8</scale></IconStyle></Style>\n";
     out += "<Style id=\"defect\"><IconStyle><color>ff0000ff</color><scale>1.1</scale></IconStyle></Style>\n";
@@ -281,8 +276,8 @@ pub fn kml(id: &str, spec: &MissionSpec, origin: &GeoOrigin, shots: &[ShotView],
                 out,
                 "<Placemark><name>{}</name><description>{}</description><styleUrl>#{}</styleUrl>\
                  <Point><altitudeMode>relativeToGround</altitudeMode><coordinates>{}</coordinates></Point></Placemark>",
-                xml(&name),
-                xml(&description),
+                esc(&name),
+                esc(&description),
                 if s.resolution == "fine" { "fine" } else { "coarse" },
                 coords(place(origin, s.position)),
             );
@@ -300,12 +295,12 @@ pub fn kml(id: &str, spec: &MissionSpec, origin: &GeoOrigin, shots: &[ShotView],
             out,
             "<Placemark><name>{}</name><description>task point {}, element {} (band {}, sector {}): {} {}, weight {:.2}, Q_final {:.2}</description>\
              <styleUrl>#defect</styleUrl><Point><altitudeMode>relativeToGround</altitudeMode><coordinates>{}</coordinates></Point></Placemark>",
-            xml(class),
+            esc(class),
             f.task,
             f.element,
             f.band,
             f.sector,
-            xml(&f.class),
+            esc(&f.class),
             f.confidence.map_or(String::new(), |c| format!("confidence {c:.2}")),
             f.weight,
             f.q_final,

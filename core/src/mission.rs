@@ -228,6 +228,27 @@ pub struct RewardSpec {
 }
 
 impl MissionSpec {
+    /// The defect planted on element `element` of task point `task` (`grids[task]` its sphere
+    /// grid), as the screeners see it; none when the element is sound or off the grids.
+    pub fn planted_defect(
+        &self,
+        grids: &[crate::sphere::SphereGrid],
+        task: u32,
+        element: u32,
+    ) -> Option<crate::screening::Defect> {
+        let grid = grids.get(task as usize)?;
+        if element as usize >= grid.len() {
+            return None;
+        }
+        let id = grid.id(element as usize);
+        self.task_points
+            .get(task as usize)?
+            .defects
+            .iter()
+            .find(|d| d.element == [id.band, id.sector])
+            .map(DefectSpec::screened)
+    }
+
     /// Parses a mission from JSON and validates it, so every error names its field.
     pub fn from_json(text: &str) -> Result<Self, crate::validation::SpecError> {
         let spec: MissionSpec = crate::validation::parse_json(text)?;

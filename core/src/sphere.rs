@@ -92,6 +92,14 @@ impl SphereGrid {
         (elevation, azimuth)
     }
 
+    /// The unit vector `unit` (from element `i` toward a camera) in the element's frame: normal,
+    /// east, up; its x is the incidence cosine. The screener renders an element's view from it.
+    #[inline]
+    pub fn view_local(&self, i: usize, unit: &Vec3) -> Vec3 {
+        let up = self.normals[i].cross(&self.east[i]);
+        Vec3::new(unit.dot(&self.normals[i]), unit.dot(&self.east[i]), unit.dot(&up))
+    }
+
     /// Cosine of the angle between element `i`'s normal and the line to `p` (1 = head-on).
     pub fn incidence_cos(&self, i: usize, p: &Vec3) -> f64 {
         let v = p - self.point(i);

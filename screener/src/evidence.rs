@@ -130,6 +130,11 @@ fn encode(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>, ScreenerError>
     Ok(out)
 }
 
+/// Which of an element's accepted views is its best: the highest quality, the earliest of equals.
+pub fn best_view(qualities: impl IntoIterator<Item = f64>) -> Option<usize> {
+    qualities.into_iter().enumerate().max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0))).map(|(k, _)| k)
+}
+
 /// Draws element `index` of the frame: renders the frame's elements in order from the image's
 /// seed up to it (the screener draws them from one generator, so the earlier ones shape it),
 /// boxes the planted defects, runs `detector` on it if given and boxes what it finds, and
@@ -185,6 +190,13 @@ pub fn draw(request: &EvidenceRequest<'_>, detector: Option<&mut Detector>) -> R
 mod tests {
     use super::*;
     use kestrel_core::Vec3;
+
+    #[test]
+    fn the_best_view_is_the_sharpest_and_the_first_of_equals() {
+        assert_eq!(best_view([0.5, 0.8, 0.8, 0.3]), Some(1));
+        assert_eq!(best_view([0.2]), Some(0));
+        assert_eq!(best_view([]), None);
+    }
 
     fn element(element: u32, quality: f64) -> ElementInView {
         ElementInView { task: 0, element, quality, view_local: Vec3::new(1.0, 0.0, 0.0), defect: None }

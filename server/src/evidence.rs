@@ -97,30 +97,13 @@ fn in_view(
     let grid = &grids[task as usize];
     let e = element as usize;
     let unit = (camera - grid.point(e)).normalize();
-    let up = grid.normals[e].cross(&grid.east[e]);
     ElementInView {
         task,
         element,
         quality,
-        view_local: Vec3::new(unit.dot(&grid.normals[e]), unit.dot(&grid.east[e]), unit.dot(&up)),
-        defect: planted(spec, grids, task, element),
+        view_local: grid.view_local(e, &unit),
+        defect: spec.planted_defect(grids, task, element),
     }
-}
-
-/// The defect planted on an element, as the screener draws it.
-fn planted(
-    spec: &MissionSpec,
-    grids: &[SphereGrid],
-    task: u32,
-    element: u32,
-) -> Option<kestrel_core::screening::Defect> {
-    let id = grids.get(task as usize)?.id(element as usize);
-    spec.task_points
-        .get(task as usize)?
-        .defects
-        .iter()
-        .find(|d| d.element == [id.band, id.sector])
-        .map(kestrel_core::mission::DefectSpec::screened)
 }
 
 /// The PNG of one element's picture in mission `id` (flown with episode seed `seed`).
@@ -135,7 +118,11 @@ pub(crate) async fn picture(
 ) -> Result<Vec<u8>, ApiError> {
     let grids: Vec<SphereGrid> = spec.task_points.iter().map(SphereGrid::new).collect();
     let Some(grid) = usize::try_from(task).ok().and_then(|t| grids.get(t)) else {
-        return Err(ApiError::not_found(format!("task {task}: the mission has task points 0 to {}", grids.len() - 1)));
+        let held = match grids.len() {
+            0 => "no task points".to_string(),
+            n => format!("task points 0 to {}", n - 1),
+        };
+        return Err(ApiError::not_found(format!("task {task}: the mission has {held}")));
     };
     if usize::try_from(element).map_or(true, |e| e >= grid.len()) {
         return Err(ApiError::not_found(format!(
@@ -158,7 +145,7 @@ pub(crate) async fn picture(
                 })
                 .collect();
             let Some((k, best)) =
-                views.iter().enumerate().max_by(|a, b| a.1.quality.total_cmp(&b.1.quality).then(b.0.cmp(&a.0)))
+                kestrel_screener::evidence::best_view(views.iter().map(|v| v.quality)).map(|k| (k, &views[k]))
             else {
                 return Err(ApiError::not_found(format!(
                     "view=best: task {t} element {e} has no accepted fine view (try view=coarse)"
@@ -171,7 +158,7 @@ pub(crate) async fn picture(
                 element: e,
                 quality: best.quality,
                 view_local: best.view_local,
-                defect: planted(spec, &grids, t, e),
+                defect: spec.planted_defect(&grids, t, e),
             };
             (vec![element], 0, best.seed)
         }
@@ -187,7 +174,9 @@ pub(crate) async fn picture(
             })?;
             let camera = Vec3::new(shot.x, shot.y, shot.z);
             let rows: Vec<DetectionRecord> = store.image_detections(id, best.step, best.uav).await?;
-            let index = rows.iter().position(|r| r.id == best.id).unwrap_or(0);
+            let index = rows.iter().position(|r| r.id == best.id).ok_or_else(|| {
+                ApiError::internal(format!("detection {} is not among its image's detections", best.id))
+            })?;
             // U0 checked every row against the image it screens when it stored them.
             let mut frame = Vec::with_capacity(rows.len());
             for r in &rows {
@@ -197,7 +186,8 @@ pub(crate) async fn picture(
                 }
                 frame.push(in_view(spec, &grids, r.task as u32, r.element as u32, r.quality, camera));
             }
-            caption.push(format!("coarse: U{} step {}, {} in view", best.uav + 1, best.step, frame.len()));
+            let kind = if shot.fine { "close image" } else { "coarse" };
+            caption.push(format!("{kind}: U{} step {}, {} in view", best.uav + 1, best.step, frame.len()));
             let scores = [best.crack, best.corrosion, best.loosening, best.deformation];
             caption.push(format!("quality {:.2}, c_coarse {:.2}", best.quality, best.c_coarse));
             caption.push(format!("screened: {}", top(&scores)));

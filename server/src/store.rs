@@ -1313,14 +1313,18 @@ impl Store {
         })
     }
 
-    /// The detection of an element with the highest c_coarse (its coarse evidence), the earliest
-    /// of equals.
+    /// The detection of an element with the highest c_coarse among survey (f_min) images, the
+    /// earliest of equals: its coarse evidence; a close (f_max) image's only when no survey image
+    /// saw it. Fine shots are screened on board too, so they are in `detections` as well.
     pub async fn best_detection(&self, mission: &str, task: i64, element: i64) -> Result<Option<DetectionRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
-                "SELECT id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse
-                 FROM detections WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND task = ? AND element = ?
-                 ORDER BY c_coarse DESC, id LIMIT 1",
+                "SELECT d.id, d.step, d.uav, d.task, d.element, d.quality, d.crack, d.corrosion, d.loosening,
+                        d.deformation, d.c_coarse
+                 FROM detections d
+                 LEFT JOIN shots s ON s.mission = d.mission AND s.step = d.step AND s.uav = d.uav
+                 WHERE d.mission = (SELECT seq FROM missions WHERE id = ?) AND d.task = ? AND d.element = ?
+                 ORDER BY COALESCE(s.fine, FALSE), d.c_coarse DESC, d.id LIMIT 1",
             ))
             .bind(mission)
             .bind(task)
@@ -1449,7 +1453,6 @@ impl Store {
         })
     }
 
-    /// Records a registered worker and the token that registered it.
     /// Registers a worker of `token_id`, forgetting the token's oldest beyond `keep` (their
     /// sessions, if any are open, go on; a reconnect asks them to register again). Returns how
     /// many were forgotten.

@@ -23,8 +23,7 @@ impl Environment {
                 let to_cam = p - grid.point(e);
                 let dist = to_cam.norm();
                 let unit = to_cam / dist;
-                let up = grid.normals[e].cross(&grid.east[e]);
-                let view_local = Vec3::new(unit.dot(&grid.normals[e]), unit.dot(&grid.east[e]), unit.dot(&up));
+                let view_local = grid.view_local(e, &unit);
                 let quality = imaging::q_shot(camera, focal, dist, view_local.x);
                 frame.push(ElementInView {
                     task: j as u32,

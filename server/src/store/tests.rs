@@ -167,6 +167,20 @@ async fn rewound_mission_stores_the_replayed_steps_batches(store: &Store) {
         assert_eq!(d.quality, want, "step {}: the replayed run's screening, not the crashed run's", d.step);
     }
     assert_eq!(store.mission("m").await.unwrap().unwrap().detections, 25, "the count follows the rows");
+    // An element's coarse evidence is its best survey image, not a close one that scored higher;
+    // a close image only for an element no survey image saw. Step 5 is a close (fine) shot.
+    let sharp = [
+        DetectionRow { task: 0, element: 0, quality: 0.9, scores: [0.95, 0.0, 0.0, 0.0] },
+        DetectionRow { task: 0, element: 6, quality: 0.9, scores: [0.6, 0.0, 0.0, 0.0] },
+    ];
+    store
+        .commit_step(&f, "m", 6, "{}", None, &[(5, 0, sharp.as_slice())], &[], &[], &[], &[shot(5, 9.0)])
+        .await
+        .unwrap();
+    let best = store.best_detection("m", 0, 0).await.unwrap().unwrap();
+    assert!(best.step % 2 == 0 && best.step < 5, "a survey image's detection, not step {}'s", best.step);
+    assert_eq!(store.best_detection("m", 0, 6).await.unwrap().unwrap().step, 5);
+    assert!(store.best_detection("m", 0, 9).await.unwrap().is_none());
 }
 
 #[tokio::test]
