@@ -46,7 +46,7 @@ pub struct Placement {
 
 /// One detection as `GET /missions/{id}/detections` gives it.
 #[derive(Deserialize)]
-struct Detection {
+pub(crate) struct Detection {
     id: i64,
     step: i64,
     uav: i64,
@@ -59,7 +59,7 @@ struct Detection {
 
 /// One exported thing, a defect or a detection: the CSV row and the GeoJSON properties.
 #[derive(Serialize)]
-struct Row {
+pub(crate) struct Row {
     /// `defect` (an element U0 flagged as suspected) or `detection` (one screening result).
     kind: &'static str,
     /// The detection's id; for a defect, `<task>-<element>`.
@@ -143,8 +143,14 @@ pub(crate) async fn mission_spec(rest: &Rest, id: &str) -> Result<MissionSpec> {
         .context("U0's mission spec does not parse")
 }
 
+/// Mission `id`'s report (`GET /missions/{id}/report`): its flagged elements above all.
+pub(crate) async fn mission_report(rest: &Rest, id: &str) -> Result<MissionReport> {
+    serde_json::from_value(rest.get_json(&format!("/missions/{id}/report?format=json")).await?)
+        .context("U0's mission report does not parse")
+}
+
 /// Every page of a mission's detections.
-async fn detections(rest: &Rest, id: &str) -> Result<Vec<Detection>> {
+pub(crate) async fn detections(rest: &Rest, id: &str) -> Result<Vec<Detection>> {
     #[derive(Deserialize)]
     struct Page {
         detections: Vec<Detection>,
@@ -164,14 +170,14 @@ async fn detections(rest: &Rest, id: &str) -> Result<Vec<Detection>> {
     }
 }
 
-/// The rows of mission `id`: its suspected defects first, then every detection.
-async fn rows(rest: &Rest, id: &str, origin: Option<GeoOrigin>) -> Result<(MissionSpec, Vec<Row>)> {
-    let spec = mission_spec(rest, id).await?;
-    let report: MissionReport =
-        serde_json::from_value(rest.get_json(&format!("/missions/{id}/report?format=json")).await?)
-            .context("U0's mission report does not parse")?;
-    let detections = detections(rest, id).await?;
-
+/// The rows of a mission: its suspected defects first, then every detection, placed with
+/// `origin` (or the spec's) when there is one.
+pub(crate) fn rows(
+    spec: &MissionSpec,
+    report: &MissionReport,
+    detections: &[Detection],
+    origin: Option<GeoOrigin>,
+) -> Result<Vec<Row>> {
     let origin = origin.or(spec.origin);
     let grids: Vec<SphereGrid> = spec.task_points.iter().map(SphereGrid::new).collect();
     let place = |task: usize, element: usize| -> Result<Place> {
@@ -197,7 +203,7 @@ async fn rows(rest: &Rest, id: &str, origin: Option<GeoOrigin>) -> Result<(Missi
             ..Row::at("defect", format!("{task}-{element}"), task, element, &place(task, element)?)
         });
     }
-    for d in &detections {
+    for d in detections {
         let top = kestrel_core::screening::top_class(&d.scores);
         rows.push(Row {
             step: Some(d.step),
@@ -209,11 +215,11 @@ async fn rows(rest: &Rest, id: &str, origin: Option<GeoOrigin>) -> Result<(Missi
             ..Row::at("detection", d.id.to_string(), d.task, d.element, &place(d.task, d.element)?)
         });
     }
-    Ok((spec, rows))
+    Ok(rows)
 }
 
 /// The rows as an RFC 7946 FeatureCollection; each row's fields are its feature's properties.
-fn geojson(id: &str, spec: &MissionSpec, origin: GeoOrigin, rows: &[Row]) -> Result<String> {
+pub(crate) fn geojson(id: &str, spec: &MissionSpec, origin: GeoOrigin, rows: &[Row]) -> Result<String> {
     let mut features = Vec::with_capacity(rows.len());
     for row in rows {
         let (Some(lon), Some(lat), Some(alt)) = (row.lon_deg, row.lat_deg, row.alt_m) else {
@@ -237,7 +243,8 @@ fn geojson(id: &str, spec: &MissionSpec, origin: GeoOrigin, rows: &[Row]) -> Res
     Ok(serde_json::to_string_pretty(&doc)? + "\n")
 }
 
-fn csv(rows: &[Row]) -> Result<String> {
+/// The rows as CSV, a header line first.
+pub(crate) fn csv(rows: &[Row]) -> Result<String> {
     let mut w = ::csv::Writer::from_writer(Vec::new());
     for row in rows {
         w.serialize(row)?;
@@ -258,7 +265,7 @@ pub async fn export(
     let spec = mission_spec(rest, id).await?;
     let geo = origin.or(spec.origin);
     let text = match (format, geo) {
-        (Format::Csv, _) => csv(&rows(rest, id, origin).await?.1)?,
+        (Format::Csv, _) => csv(&rows(&spec, &mission_report(rest, id).await?, &detections(rest, id).await?, origin)?)?,
         (_, None) => {
             let name = format!("{format:?}").to_lowercase();
             bail!(
@@ -266,7 +273,10 @@ pub async fn export(
                  or give the mission spec an \"origin\" {{\"lat_deg\", \"lon_deg\", \"alt_m\"}}"
             )
         }
-        (Format::Geojson, Some(origin)) => geojson(id, &spec, origin, &rows(rest, id, Some(origin)).await?.1)?,
+        (Format::Geojson, Some(origin)) => {
+            let rows = rows(&spec, &mission_report(rest, id).await?, &detections(rest, id).await?, Some(origin))?;
+            geojson(id, &spec, origin, &rows)?
+        }
         (Format::Plan, Some(origin)) => {
             crate::flight_plan::plan(&spec, &origin, &crate::flight_plan::shots(rest, id).await?, uav)?
         }
@@ -274,9 +284,7 @@ pub async fn export(
             crate::flight_plan::wpl(&spec, &origin, &crate::flight_plan::shots(rest, id).await?, uav)?
         }
         (Format::Kml, Some(origin)) => {
-            let report: MissionReport =
-                serde_json::from_value(rest.get_json(&format!("/missions/{id}/report?format=json")).await?)
-                    .context("U0's mission report does not parse")?;
+            let report = mission_report(rest, id).await?;
             crate::flight_plan::kml(id, &spec, &origin, &crate::flight_plan::shots(rest, id).await?, &report.flagged)
         }
     };

@@ -12,21 +12,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use kestrel_client::Rest;
 use kestrel_core::MissionSpec;
-use kestrel_core::mission::DefectSpec;
-use kestrel_core::screening::{Defect, ElementInView};
+use kestrel_core::screening::ElementInView;
 use kestrel_core::sphere::SphereGrid;
 use kestrel_screener::detector::{Detector, DetectorOptions};
 use kestrel_screener::evidence::{self, EvidenceRequest};
 use kestrel_server::mission_report::{FlaggedElement, MissionReport};
 
 use crate::handover::Picture;
-
-/// The planted defect of element `element` of task point `task`, as the screener draws it.
-fn defect_at(spec: &MissionSpec, grids: &[SphereGrid], task: u32, element: u32) -> Option<Defect> {
-    let t = spec.task_points.get(task as usize)?;
-    let id = grids.get(task as usize)?.id(element as usize);
-    t.defects.iter().find(|d| d.element == [id.band, id.sector]).map(DefectSpec::screened)
-}
 
 /// The file of picture `k` of a flagged element, relative to the report folder.
 fn image_name(f: &FlaggedElement, k: usize) -> String {
@@ -44,13 +36,8 @@ fn render_views(
     let grids: Vec<SphereGrid> = spec.task_points.iter().map(SphereGrid::new).collect();
     let (mut all, mut drawn) = (Vec::new(), 0);
     for f in &report.flagged {
-        let defect = defect_at(spec, &grids, f.task, f.element);
-        let best = f
-            .views
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.quality.total_cmp(&b.1.quality).then(b.0.cmp(&a.0)))
-            .map(|(k, _)| k);
+        let defect = spec.planted_defect(&grids, f.task, f.element);
+        let best = evidence::best_view(f.views.iter().map(|v| v.quality));
         let mut pictures = Vec::new();
         for (k, v) in f.views.iter().enumerate() {
             let frame = [ElementInView {
@@ -142,11 +129,15 @@ pub async fn write(rest: &Rest, id: &str, dir: &Path, images: bool, model: Optio
         Ok(()) => files.push(written("report.pdf")),
         Err(e) => notes.push(format!("no PDF: {e:#}")),
     }
-    crate::export::export(rest, id, crate::export::Format::Csv, None, None, Some(&dir.join("mission.csv"))).await?;
+    // The tables beside it, from the report and spec already here and the detections fetched once.
+    let rows = crate::export::rows(&spec, &report, &crate::export::detections(rest, id).await?, None)?;
+    let write = |name: &str, text: String| {
+        std::fs::write(dir.join(name), text).with_context(|| format!("--out: cannot write {}", written(name)))
+    };
+    write("mission.csv", crate::export::csv(&rows)?)?;
     files.push(written("mission.csv"));
-    if origin.is_some() {
-        crate::export::export(rest, id, crate::export::Format::Geojson, None, None, Some(&dir.join("mission.geojson")))
-            .await?;
+    if let Some(origin) = origin {
+        write("mission.geojson", crate::export::geojson(id, &spec, origin, &rows)?)?;
         files.push(written("mission.geojson"));
     }
     let pictures: usize = pictures.iter().map(Vec::len).sum();
