@@ -119,7 +119,6 @@ fn site_map(inputs: &Inputs<'_>, grids: &[SphereGrid]) -> Result<String> {
     map.svg().map_err(|e| anyhow::anyhow!("the site map: {e}"))
 }
 
-/// One defect's card: rank, class and confidence, weight, where, planted truth, views, pictures.
 /// JPEG quality of the inlined pictures: the caption's 8-pixel font stays crisp, and a picture
 /// takes about a quarter of its PNG (the PNGs under images/ keep every pixel as screened).
 const JPEG_QUALITY: u8 = 90;
@@ -137,6 +136,7 @@ fn jpeg(png: &[u8]) -> Result<Vec<u8>> {
     Ok(out)
 }
 
+/// One defect's card: rank, class and confidence, weight, where, planted truth, views, pictures.
 fn card(rank: usize, f: &FlaggedElement, place: Option<String>, pictures: &[Picture]) -> Result<String> {
     let identified = match (&f.identified, f.confidence) {
         (Some(c), Some(p)) => format!("{} {}", esc(c), num(p)),
@@ -154,7 +154,7 @@ fn card(rank: usize, f: &FlaggedElement, place: Option<String>, pictures: &[Pict
         f.element,
         f.band,
         f.sector,
-        place.unwrap_or_default(),
+        esc(&place.unwrap_or_default()),
         num(f.q_final),
         num(f.c_coarse),
         f.fine_status.as_deref().map_or("none".to_string(), esc),
@@ -258,6 +258,16 @@ pub fn print_pdf(html: &Path, pdf: &Path) -> Result<()> {
         );
     };
     let html = std::fs::canonicalize(html).with_context(|| format!("cannot find {}", html.display()))?;
+    // A file: URL, percent-encoded, so a folder named with '#', '%' or '?' is still the file.
+    let url =
+        url::Url::from_file_path(&html).map_err(|()| anyhow::anyhow!("{} is not an absolute path", html.display()))?;
+    // A PDF left from an earlier run must not pass for this one.
+    match std::fs::remove_file(pdf) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(e).with_context(|| format!("cannot replace {}", pdf.display()));
+        }
+        _ => {}
+    }
     let profile = std::env::temp_dir().join(format!("kestrel-chromium-{}", std::process::id()));
     let mut cmd = std::process::Command::new(&browser);
     cmd.args(["--headless", "--disable-gpu", "--no-pdf-header-footer", "--no-first-run"])
@@ -267,19 +277,66 @@ pub fn print_pdf(html: &Path, pdf: &Path) -> Result<()> {
     if nix::unistd::geteuid().is_root() {
         cmd.arg("--no-sandbox");
     }
-    let out = cmd.arg(format!("file://{}", html.display())).output();
+    let printed = run_bounded(cmd.arg(url.as_str()), PRINT_TIMEOUT);
     let _ = std::fs::remove_dir_all(&profile);
-    let out = out.with_context(|| format!("cannot run {}", browser.display()))?;
-    if !out.status.success() || !pdf.is_file() {
-        bail!("{} could not print the PDF: {}", browser.display(), String::from_utf8_lossy(&out.stderr).trim());
+    let (success, stderr) = printed.with_context(|| format!("cannot run {}", browser.display()))?;
+    if !success || !pdf.is_file() {
+        bail!("{} could not print the PDF: {}", browser.display(), stderr.trim());
     }
     Ok(())
+}
+
+/// How long Chromium may take to print: the paper-default report takes seconds, and a browser
+/// that hangs must not hang `kestrel demo` with it.
+const PRINT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(300);
+
+/// Runs `cmd` to its end or for `limit` at most (then kills it): whether it succeeded, and what
+/// it wrote on standard error.
+fn run_bounded(cmd: &mut std::process::Command, limit: std::time::Duration) -> std::io::Result<(bool, String)> {
+    use std::io::Read as _;
+    let mut child = cmd.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped()).spawn()?;
+    let mut stderr = child.stderr.take();
+    // Read on a thread, so a chatty child never blocks on a full pipe.
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        if let Some(e) = stderr.as_mut() {
+            let _ = e.read_to_string(&mut text);
+        }
+        text
+    });
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait()? {
+            return Ok((status.success(), reader.join().unwrap_or_default()));
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            // Its helpers may hold the pipe open: the reader is left to end with them.
+            return Ok((false, format!("no answer within {} s; stopped", limit.as_secs())));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use kestrel_server::mission_report::ReportedMission;
+
+    #[cfg(unix)]
+    #[test]
+    fn a_printer_that_never_answers_is_stopped_and_one_that_fails_says_why() {
+        let mut hung = std::process::Command::new("sleep");
+        hung.arg("600");
+        let (ok, why) = run_bounded(&mut hung, std::time::Duration::from_millis(200)).unwrap();
+        assert!(!ok && why.contains("no answer within"), "{why}");
+        let mut failing = std::process::Command::new("sh");
+        failing.args(["-c", "echo cannot open the page >&2; exit 3"]);
+        assert_eq!(run_bounded(&mut failing, PRINT_TIMEOUT).unwrap(), (false, "cannot open the page\n".to_string()));
+        let mut fine = std::process::Command::new("true");
+        assert!(run_bounded(&mut fine, PRINT_TIMEOUT).unwrap().0);
+    }
 
     fn flagged(element: u32, weight: f64, confidence: Option<f64>) -> FlaggedElement {
         FlaggedElement {

@@ -330,7 +330,7 @@ pub fn missed_table(report: &MissionReport, place: &dyn Fn(&MissedDefect) -> Opt
         out +=
             &format!("<tr><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td>", x.task, x.element, esc(&x.class));
         if with_place {
-            out += &format!("<td>{}</td>", place(x).unwrap_or_default());
+            out += &format!("<td>{}</td>", esc(&place(x).unwrap_or_default()));
         }
         out += "</tr>";
     }
