@@ -44,6 +44,10 @@ pub fn run(args: PlanArgs) -> Result<()> {
              or give the mission spec an \"origin\""
         );
     };
+    use crate::export::Format;
+    if matches!(args.format, Format::Geojson | Format::Csv) {
+        bail!("--format: a plan is written as plan, wpl or kml");
+    }
     let mut env = Environment::new(spec.clone(), Method::Planner.options())?;
     env.reset(args.seed);
     let shots: Vec<ShotView> = env
@@ -62,12 +66,11 @@ pub fn run(args: PlanArgs) -> Result<()> {
             })
         })
         .collect();
-    use crate::export::Format;
     let text = match args.format {
         Format::Plan => crate::flight_plan::plan(&spec, &origin, &shots, args.to.uav)?,
         Format::Wpl => crate::flight_plan::wpl(&spec, &origin, &shots, args.to.uav)?,
         Format::Kml => crate::flight_plan::kml(&format!("plan, seed {}", args.seed), &spec, &origin, &shots, &[]),
-        Format::Geojson | Format::Csv => bail!("--format: a plan is written as plan, wpl or kml"),
+        Format::Geojson | Format::Csv => unreachable!("refused above"),
     };
     match &args.to.out {
         Some(path) => std::fs::write(path, text).with_context(|| format!("--out: cannot write {}", path.display())),
