@@ -83,7 +83,7 @@ async function apiBlob(path) {
   if (r.status === 401 || r.status === 403) throw new NeedToken(`U0 refused the token (${r.status})`);
   if (!r.ok) {
     const body = await r.json().catch(() => null);
-    throw new Error(body?.error?.message ?? `${r.status} ${r.statusText}`);
+    throw Object.assign(new Error(body?.error?.message ?? `${r.status} ${r.statusText}`), { status: r.status });
   }
   return r.blob();
 }
@@ -243,15 +243,23 @@ function sphereView(view, alive, raw, j) {
     Object.entries(GRID_MODES).map(([k, [label]]) => h("option", { value: k }, label)));
   const grid = h("div", { class: "panel" }), dets = h("div");
   const picture = h("div", { class: "panel picture" }, h("p", { class: "muted" }, "Click a cell for its picture: its best fine view, or the survey image that screened it."));
-  let shownUrl = null;
+  let shownUrl = null, clicks = 0;
   // The picture behind a cell, as U0 re-draws it: the best fine view if it has one, else its coarse image.
   const show = async (element) => {
+    const click = ++clicks;
     const base = `/missions/${id}/elements/${j}/${element}/image`;
     picture.replaceChildren(h("p", { class: "muted" }, `element ${element}: drawing…`));
-    // Asking only for what U0 has: a fine view once one is accepted, else the coarse image.
-    const which = viewed.has(Number(element)) ? "best" : "coarse";
-    let blob = null, why = "";
-    try { blob = await apiBlob(`${base}?view=${which}`); } catch (e) { if (e instanceof NeedToken) return tokenForm(e.message); why = e.message; }
+    // U0 answers 404 for view=best until a fine view is accepted: then the coarse image.
+    let blob = null, which = "best", why = "";
+    for (which of ["best", "coarse"]) {
+      try { blob = await apiBlob(`${base}?view=${which}`); break; } catch (e) {
+        if (e instanceof NeedToken) return tokenForm(e.message);
+        why = e.message;
+        if (e.status !== 404) break;
+      }
+    }
+    // A later click's answer is the one to show, whichever comes back first.
+    if (click !== clicks) return;
     if (shownUrl) URL.revokeObjectURL(shownUrl);
     shownUrl = null;
     if (!blob) return picture.replaceChildren(h("p", { class: "muted" }, `element ${element}: no picture (${why})`));
@@ -262,7 +270,7 @@ function sphereView(view, alive, raw, j) {
   view.replaceChildren(h("p", {}, h("a", { href: `#/missions/${id}` }, "← mission")), h("h2", {}, `Task point ${j}: its sphere unfolded`),
     h("p", {}, "Colour by ", select, h("span", { class: "muted" }, " · rows: elevation bands d (top row the top of the sphere), columns: azimuth sectors b from +x anticlockwise; grey: uninspected (faces the ground); dashed: a planted defect (simulation truth)")),
     h("div", { class: "row" }, grid, picture), h("h3", {}, "Detections on this task point"), dets);
-  let spec = null, elements = [], detections = [], cursor = 0, viewed = new Set();
+  let spec = null, elements = [], detections = [], cursor = 0;
   const draw = () => {
     if (!spec) return;
     const t = spec.task_points[j];
@@ -286,7 +294,6 @@ function sphereView(view, alive, raw, j) {
     if (!spec) spec = await api(`/missions/${id}/spec`);
     if (!spec.task_points[j]) throw new Error(`the mission has no task point ${j}`);
     elements = (await api(`/missions/${id}/elements`)).elements.filter((e) => e.task === j);
-    viewed = new Set((await api(`/missions/${id}/tasks`)).tasks.filter((t) => t.task === j && t.views_done > 0).map((t) => t.element));
     for (;;) {
       const page = await api(`/missions/${id}/detections?task=${j}&cursor=${cursor}&limit=1000`);
       detections.push(...page.detections);
