@@ -183,10 +183,11 @@ async fn flown_routes_export_as_flight_plans_that_ground_station_readers_load() 
         assert!(o.status.success(), "{}", text(&o));
         let o = export("wpl", &wpl, &["--uav", &uav.to_string()]);
         assert!(o.status.success(), "{}", text(&o));
-        // pymavlink loads the list; the .plan holds the same items after its home.
+        // pymavlink loads the list; the .plan holds the same items after its home, and MAVSDK's
+        // QGroundControl importer reads them all.
         let read = check("wpl", &wpl, &dir);
         let from_plan = check("plan", &plan, &dir);
-        for found in [&read, &from_plan] {
+        for found in [&read, &from_plan, &from_plan["mavsdk"]] {
             assert_eq!(found["commands"]["16"].as_u64(), Some(mine.len() as u64), "a waypoint per shot: {found}");
             assert_eq!(found["commands"]["2000"].as_u64(), Some(mine.len() as u64), "an image per shot: {found}");
             assert_eq!(found["commands"]["195"].as_u64(), Some(mine.len() as u64), "the gimbal aimed: {found}");
@@ -272,7 +273,9 @@ fn the_take_off_plan_exports_as_flight_plans_too() {
         let qgc = dir.join(format!("plan{uav}.plan"));
         let o = plan("plan", &qgc, &["--uav", &uav.to_string()]);
         assert!(o.status.success(), "{}", text(&o));
-        assert_eq!(check("plan", &qgc, &dir)["commands"]["2000"].as_u64(), Some(tour.len() as u64));
+        let found = check("plan", &qgc, &dir);
+        assert_eq!(found["commands"]["2000"].as_u64(), Some(tour.len() as u64), "{found}");
+        assert_eq!(found["mavsdk"]["commands"]["16"].as_u64(), Some(tour.len() as u64), "MAVSDK imports it: {found}");
     }
     let kml = dir.join("plan.kml");
     let o = plan("kml", &kml, &[]);

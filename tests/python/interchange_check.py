@@ -4,7 +4,8 @@
                                         # and every position recomputed with PROJ from the local metres
     interchange_check.py data-yaml FILE # data.yaml resolved the way Ultralytics' check_det_dataset does
     interchange_check.py wpl FILE       # a QGC WPL 110 list loaded by pymavlink's mavwp
-    interchange_check.py plan FILE      # a QGroundControl .plan read against its documented JSON format
+    interchange_check.py plan FILE      # a QGroundControl .plan read against its documented JSON format,
+                                        # then imported by MAVSDK's QGroundControl plan importer
     interchange_check.py kml FILE       # a KML document parsed by fastkml
 
 Prints one JSON line of what it found; exits non-zero with the reason on the first failure.
@@ -123,7 +124,38 @@ def check_plan(path):
         commands[str(item["command"])] = commands.get(str(item["command"]), 0) + 1
         if item["command"] == 16:
             waypoints.append(item["params"][4:7])
-    print(json.dumps({"count": len(m["items"]), "home": m["plannedHomePosition"], "commands": commands, "waypoints": waypoints}))
+    imported = import_with_mavsdk(path)
+    if imported["count"] != len(m["items"]) or imported["commands"] != commands:
+        fail(f"MAVSDK imports {imported} from the plan, which lists {len(m['items'])} items {commands}")
+    print(json.dumps({"count": len(m["items"]), "home": m["plannedHomePosition"], "commands": commands, "waypoints": waypoints, "mavsdk": imported}))
+
+
+def import_with_mavsdk(path):
+    """The mission items MAVSDK (the MAVLink project's SDK, its native binding) imports from a
+    .plan. Its importer belongs to a vehicle, so a second MAVSDK instance plays the autopilot on
+    loopback UDP; nothing is uploaded."""
+    import socket
+
+    from mavsdk.component_type import ComponentType
+    from mavsdk.mavsdk import Configuration, Mavsdk
+    from mavsdk.plugins.mission_raw import MissionRaw
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with Mavsdk(Configuration.create_with_component_type(ComponentType.AUTOPILOT)) as vehicle, Mavsdk(
+        Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    ) as station:
+        station.add_any_connection(f"udpin://127.0.0.1:{port}")
+        vehicle.add_any_connection(f"udpout://127.0.0.1:{port}")
+        system = station.first_autopilot(20.0)
+        if system is None:
+            fail("MAVSDK saw no autopilot on loopback within 20 s")
+        items = MissionRaw(system).import_qgroundcontrol_mission(str(path)).mission_items
+        commands = {}
+        for item in items:
+            commands[str(item.command)] = commands.get(str(item.command), 0) + 1
+        return {"count": len(items), "commands": commands}
 
 
 def check_kml(path):
