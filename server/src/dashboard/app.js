@@ -83,7 +83,7 @@ async function apiBlob(path) {
   if (r.status === 401 || r.status === 403) throw new NeedToken(`U0 refused the token (${r.status})`);
   if (!r.ok) {
     const body = await r.json().catch(() => null);
-    throw Object.assign(new Error(body?.error?.message ?? `${r.status} ${r.statusText}`), { status: r.status });
+    throw new Error(body?.error?.message ?? `${r.status} ${r.statusText}`);
   }
   return r.blob();
 }
@@ -249,15 +249,14 @@ function sphereView(view, alive, raw, j) {
     const click = ++clicks;
     const base = `/missions/${id}/elements/${j}/${element}/image`;
     picture.replaceChildren(h("p", { class: "muted" }, `element ${element}: drawing…`));
-    // U0 answers 404 for view=best until a fine view is accepted: then the coarse image.
-    let blob = null, which = "best", why = "";
-    for (which of ["best", "coarse"]) {
-      try { blob = await apiBlob(`${base}?view=${which}`); break; } catch (e) {
-        if (e instanceof NeedToken) return tokenForm(e.message);
-        why = e.message;
-        if (e.status !== 404) break;
-      }
-    }
+    // Asking only for what U0 has (a 404 would be a console error): the best fine view once one
+    // is accepted, else the coarse image; the fine tasks are asked for on the click, not each poll.
+    let blob = null, which = "coarse", why = "";
+    try {
+      const { tasks } = await api(`/missions/${id}/tasks`);
+      if (tasks.some((t) => t.task === j && t.element === Number(element) && t.views_done > 0)) which = "best";
+      blob = await apiBlob(`${base}?view=${which}`);
+    } catch (e) { if (e instanceof NeedToken) return tokenForm(e.message); why = e.message; }
     // A later click's answer is the one to show, whichever comes back first.
     if (click !== clicks) return;
     if (shownUrl) URL.revokeObjectURL(shownUrl);
