@@ -36,6 +36,7 @@ pub(crate) enum ImageView {
 
 /// The query of the image route.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub(crate) struct ImageParams {
     /// `best` (the default) or `coarse`.
     pub view: Option<ImageView>,
