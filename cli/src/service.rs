@@ -73,7 +73,8 @@ pub struct ServeArgs {
     /// A connection on which no request has presented a valid token within this many ms is closed.
     #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
     authenticate_within_ms: u64,
-    /// A gRPC or HTTP/2 connection this many ms old is asked to close (GOAWAY) once its open calls end.
+    /// A REST connection this many ms old is asked to close (HTTP/2: GOAWAY) once its open calls
+    /// end; a gRPC connection is closed at twice this age (tonic 0.14.5 cannot close it gracefully).
     #[arg(long, default_value_t = 300_000, value_parser = clap::value_parser!(u64).range(1..))]
     max_connection_age_ms: u64,
     /// Largest REST request body, in bytes (then 413).

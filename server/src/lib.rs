@@ -268,11 +268,15 @@ pub async fn start(config: ServerConfig) -> Result<Running, ServerError> {
         .timeout(config.http_timeouts.request)
         // tonic otherwise lifts hyper's default cap on streams per connection.
         .max_concurrent_streams(Some(256))
-        // Pings find dead peers; the connection age closes idle live ones (GOAWAY, then once
-        // their calls end); the gate closes those that never present a token.
+        // Pings find dead peers; the connection age closes live ones; the gate closes those that
+        // never present a token. tonic 0.14.5 panics in the connection's task when the age comes
+        // with no grace (hyperium/tonic#2522: the spent timer is polled again, and the worker's
+        // stream dies with it); with a grace it closes the connection at age + grace instead, so
+        // the grace is one more age: a gRPC connection lives twice --max-connection-age-ms.
         .http2_keepalive_interval(Some(header))
         .http2_keepalive_timeout(Some(header))
-        .max_connection_age(config.connections.max_age);
+        .max_connection_age(config.connections.max_age)
+        .max_connection_age_grace(config.connections.max_age);
     if let Some(identity) = &config.tls {
         grpc_server = grpc_server.tls_config(identity.grpc_config(header)).map_err(tls::TlsError::from)?;
     }
