@@ -97,7 +97,9 @@ async fn a_residual_train_job_starts_at_its_teacher_and_reports_the_kept_policy(
         "demo_episodes": 2, "validate_every": 50, "residual": true });
     let job = rest.post_json("/jobs", &serde_json::json!({ "kind": "train", "spec": spec })).await.unwrap();
     let id = job["id"].as_str().unwrap().to_string();
-    let done = wait_job(&rest, &id, Duration::from_secs(240)).await;
+    // A hang detector, not a timing: on a 2-core machine (2026-12-21) the debug build's residual
+    // IQL run with its validation passed within 240 s once and ran past it twice.
+    let done = wait_job(&rest, &id, Duration::from_secs(900)).await;
     assert_eq!(done["status"], "succeeded", "{done}");
     let summary = &done["result"]["summary"];
     assert_eq!(summary["spec"]["residual"], true, "{summary}");
