@@ -10,12 +10,15 @@ use crate::harness::*;
 #[tokio::test(flavor = "multi_thread")]
 async fn the_dashboard_shows_the_fleet_moving_the_sphere_grid_and_a_growing_curve_with_no_console_error() {
     let dir = temp_dir("dashboard");
-    // 300 ms a step: the mission stays in flight while the browser looks.
-    let server = Server::start_with_args(&dir, 3000, &["--step-interval-ms", "300"]);
+    // 2 s a step: the 342-step mission lasts over 11 minutes, so it is still in flight while the
+    // browser looks even on a loaded CI machine, where Chromium has taken 5 minutes over the pages
+    // (at 300 ms a step the mission ended before the browser reached the map, which then never moved).
+    let server = Server::start_with_args(&dir, 3000, &["--step-interval-ms", "2000"]);
     let _w: Vec<Worker> = (0..3).map(|i| Worker::start(&server, 3, &format!("w{i}"))).collect();
     let rest = server.rest();
     let m = submit(&rest, "paper-default", 1000, true).await;
-    wait_for(&rest, &m.id, Duration::from_secs(60), |m| m.step >= 2).await;
+    // A screened survey image first, so the sphere view has a cell with a picture to click.
+    wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.detections > 0).await;
     let spec = serde_json::json!({ "algo": "maddpg", "scenario": "simple_spread", "seed": 3, "episodes": 100000 });
     let job = rest.post_json("/jobs", &serde_json::json!({ "kind": "train", "spec": spec })).await.unwrap();
     let job = job["id"].as_str().unwrap().to_string();
@@ -30,6 +33,8 @@ async fn the_dashboard_shows_the_fleet_moving_the_sphere_grid_and_a_growing_curv
     let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "dashboard_check: {text}");
     let seen: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|_| panic!("{text}"));
+    // The mission was in flight the whole time (else a still map says nothing of the dashboard).
+    assert_eq!(rest.mission(&m.id).await.unwrap().status, "running", "{seen}");
     assert_eq!(seen["console_errors"], serde_json::json!([]), "{seen}");
     assert_eq!(seen["token_left_in_address"], false, "{seen}");
     let spec = kestrel_core::Preset::PaperDefault.generate(1000);
@@ -47,8 +52,6 @@ async fn the_dashboard_shows_the_fleet_moving_the_sphere_grid_and_a_growing_curv
     assert!(["best", "coarse"].contains(&seen["picture"]["view"].as_str().unwrap_or("")), "{seen}");
     let points = seen["curve_points"].as_array().unwrap();
     assert!(points[1].as_u64() > points[0].as_u64(), "the reward curve grew between polls: {seen}");
-    // The mission was in flight the whole time.
-    assert_eq!(rest.mission(&m.id).await.unwrap().status, "running");
     for page in ["missions", "mission", "sphere", "job"] {
         assert!(shots.join(format!("{page}.png")).is_file(), "{page}.png");
     }
