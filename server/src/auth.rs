@@ -22,7 +22,7 @@ use crate::error::{ApiError, ErrorCode};
 use crate::store::{Store, StoreError, TokenRecord};
 
 /// How often U0 reloads the tokens from the store (a revocation's longest delay).
-pub const RELOAD_EVERY: Duration = Duration::from_secs(1);
+pub(crate) const RELOAD_EVERY: Duration = Duration::from_secs(1);
 
 /// What a token may do.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -61,7 +61,7 @@ impl Role {
 
 /// What a route asks of its caller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Access {
+pub(crate) enum Access {
     /// Anyone: health and readiness.
     Open,
     /// Any valid token (reflection: the schema, nothing more).
@@ -96,7 +96,7 @@ impl Access {
 
 /// What a REST route asks: reads need a viewer, writes an operator; health and the dashboard's
 /// files (no data in them) are open.
-pub fn rest_access(method: &Method, path: &str) -> Access {
+pub(crate) fn rest_access(method: &Method, path: &str) -> Access {
     match path {
         "/healthz" | "/readyz" => Access::Open,
         _ if crate::dashboard::serves(path) && method == Method::GET => Access::Open,
@@ -106,7 +106,7 @@ pub fn rest_access(method: &Method, path: &str) -> Access {
 }
 
 /// What a gRPC method (`/package.Service/Method`) asks.
-pub fn grpc_access(path: &str) -> Access {
+pub(crate) fn grpc_access(path: &str) -> Access {
     let mut parts = path.trim_start_matches('/').splitn(2, '/');
     let (service, method) = (parts.next().unwrap_or_default(), parts.next().unwrap_or_default());
     match service {
@@ -127,7 +127,7 @@ pub fn grpc_access(path: &str) -> Access {
 
 /// The caller of a request, as the middleware found it; handlers read it from the extensions.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Principal {
+pub(crate) struct Principal {
     /// The token's public id.
     pub token_id: String,
     /// Its role.
@@ -138,7 +138,7 @@ impl Principal {
     /// Whether this caller sees (and, with the role for it, cancels) what token `owner` created:
     /// a viewer or an admin sees everything, an operator its own; anything else is not found
     /// for it, so nobody learns of another's missions by trying ids. No caller (U0 itself) sees all.
-    pub fn sees(caller: Option<&Principal>, owner: Option<&str>) -> bool {
+    pub(crate) fn sees(caller: Option<&Principal>, owner: Option<&str>) -> bool {
         match caller {
             None => true,
             Some(p) => matches!(p.role, Role::Viewer | Role::Admin) || owner == Some(p.token_id.as_str()),
@@ -146,14 +146,14 @@ impl Principal {
     }
 
     /// The owner a list is cut to for `caller`: its own token for an operator, none (all) else.
-    pub fn only_own(caller: Option<&Principal>) -> Option<&str> {
+    pub(crate) fn only_own(caller: Option<&Principal>) -> Option<&str> {
         caller.filter(|p| !matches!(p.role, Role::Viewer | Role::Admin)).map(|p| p.token_id.as_str())
     }
 }
 
 /// Why a request was refused.
 #[derive(Debug, PartialEq, Eq)]
-pub enum Denied {
+pub(crate) enum Denied {
     /// No token, a malformed one, an unknown one or a revoked one (401 / UNAUTHENTICATED).
     Unauthenticated(&'static str),
     /// A valid token of the wrong role (403 / PERMISSION_DENIED).
@@ -217,7 +217,7 @@ struct Known {
 
 /// The tokens U0 accepts, reloaded from the store.
 #[derive(Debug)]
-pub struct Auth {
+pub(crate) struct Auth {
     /// Where the tokens live.
     store: Store,
     /// The tokens, by id.
@@ -278,13 +278,13 @@ fn unhex(text: &str) -> Option<[u8; 32]> {
 }
 
 /// SHA-256 of a certificate's DER: what a token is bound to.
-pub fn certificate_sha256(der: &[u8]) -> [u8; 32] {
+pub(crate) fn certificate_sha256(der: &[u8]) -> [u8; 32] {
     Sha256::digest(der).into()
 }
 
 /// Mints a token of `role` named `name` and stores its hash, bound to the client certificate
 /// whose DER has SHA-256 `certificate` when given; returns the token, the only time it is seen.
-pub async fn create_token(
+pub(crate) async fn create_token(
     store: &Store,
     role: Role,
     name: &str,
@@ -301,7 +301,7 @@ pub async fn create_token(
 
 impl Auth {
     /// Loads the tokens from `store`; viewers and operators may make `rate` requests a second.
-    pub async fn load(store: Store, rate: u32) -> Result<Arc<Auth>, StoreError> {
+    pub(crate) async fn load(store: Store, rate: u32) -> Result<Arc<Auth>, StoreError> {
         let auth =
             Arc::new(Auth { store, tokens: RwLock::new(HashMap::new()), rate, buckets: Mutex::new(HashMap::new()) });
         auth.reload().await?;
@@ -309,7 +309,7 @@ impl Auth {
     }
 
     /// Reads the tokens table again.
-    pub async fn reload(&self) -> Result<(), StoreError> {
+    pub(crate) async fn reload(&self) -> Result<(), StoreError> {
         let tokens = self.store.tokens().await?.into_iter().filter_map(known).collect();
         *self.tokens.write().unwrap_or_else(|p| p.into_inner()) = tokens;
         Ok(())
@@ -323,7 +323,7 @@ impl Auth {
     }
 
     /// Reloads every [`RELOAD_EVERY`], forever.
-    pub async fn reload_forever(self: Arc<Self>) {
+    pub(crate) async fn reload_forever(self: Arc<Self>) {
         let mut tick = tokio::time::interval(RELOAD_EVERY);
         loop {
             tick.tick().await;
@@ -334,7 +334,7 @@ impl Auth {
     }
 
     /// The caller a bearer `token` names, if it is valid and not revoked.
-    pub fn verify(&self, token: &str) -> Result<Principal, Denied> {
+    pub(crate) fn verify(&self, token: &str) -> Result<Principal, Denied> {
         let (id, secret) = split(token).ok_or(Denied::Unauthenticated("a token reads kst_<id>_<secret>"))?;
         let tokens = self.tokens.read().unwrap_or_else(|p| p.into_inner());
         // An unknown id still pays for one hash and compare, so timing says nothing about ids.
@@ -354,13 +354,13 @@ impl Auth {
     }
 
     /// Whether the token `id` is still valid (a session checks it on every message).
-    pub fn still_valid(&self, id: &str) -> bool {
+    pub(crate) fn still_valid(&self, id: &str) -> bool {
         self.tokens.read().unwrap_or_else(|p| p.into_inner()).get(id).is_some_and(|k| !k.revoked)
     }
 
     /// The caller of a request with `headers`, on a connection that presented the client
     /// certificate with SHA-256 `certificate` (if any), checked against `access`.
-    pub async fn check(
+    pub(crate) async fn check(
         &self,
         headers: &HeaderMap,
         access: Access,
@@ -437,7 +437,7 @@ async fn admit(auth: &Auth, access: Access, mut req: Request) -> Result<Request,
 }
 
 /// The REST middleware: 401, 403 or 429 (with `Retry-After`) with the usual JSON error body.
-pub async fn rest_middleware(State(auth): State<Arc<Auth>>, req: Request, next: Next) -> Response {
+pub(crate) async fn rest_middleware(State(auth): State<Arc<Auth>>, req: Request, next: Next) -> Response {
     let _in_flight = crate::admission::in_flight(req.extensions());
     let access = rest_access(req.method(), req.uri().path());
     match admit(&auth, access, req).await {
@@ -457,7 +457,7 @@ pub async fn rest_middleware(State(auth): State<Arc<Auth>>, req: Request, next: 
 }
 
 /// The gRPC middleware: UNAUTHENTICATED, PERMISSION_DENIED or RESOURCE_EXHAUSTED.
-pub async fn grpc_middleware(State(auth): State<Arc<Auth>>, req: Request, next: Next) -> Response {
+pub(crate) async fn grpc_middleware(State(auth): State<Arc<Auth>>, req: Request, next: Next) -> Response {
     let _in_flight = crate::admission::in_flight(req.extensions());
     match admit(&auth, grpc_access(req.uri().path()), req).await {
         Ok(req) => next.run(req).await,

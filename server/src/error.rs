@@ -89,12 +89,12 @@ impl From<kestrel_core::validation::SpecError> for ApiError {
 
 /// Longest message an error carries back, in characters: a client's 16 MiB id is not echoed
 /// back as a 16 MiB `grpc-message`.
-pub const MAX_MESSAGE_CHARS: usize = 500;
+pub(crate) const MAX_MESSAGE_CHARS: usize = 500;
 
 /// A client-sent id as an error message shows it: as it is when it looks like an id U0 mints (at
 /// most 64 of `A-Z a-z 0-9 - _ . :`), else its first 32 characters escaped and its length, so
 /// nothing a client sends reaches a log line or a status raw.
-pub fn shown(id: &str) -> String {
+pub(crate) fn shown(id: &str) -> String {
     let plain = id.len() <= 64 && id.chars().all(|c| c.is_ascii_alphanumeric() || "-_.:".contains(c));
     if plain {
         return id.to_string();
@@ -105,7 +105,7 @@ pub fn shown(id: &str) -> String {
 
 /// The JSON body of an error response.
 #[derive(Serialize, utoipa::ToSchema)]
-pub struct ErrorBody {
+pub(crate) struct ErrorBody {
     /// The error.
     pub error: ApiError,
 }

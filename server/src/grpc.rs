@@ -32,10 +32,10 @@ type Boxed<T> = Pin<Box<dyn Stream<Item = Result<T, Status>> + Send + 'static>>;
 
 /// The three Kestrel services over one shared state.
 #[derive(Clone)]
-pub struct Services(pub Arc<App>);
+pub(crate) struct Services(pub Arc<App>);
 
 /// Builds a [`CreateMission`] from the wire request, naming the field at fault.
-pub fn create_request(r: v1::CreateMissionRequest) -> Result<CreateMission, ApiError> {
+pub(crate) fn create_request(r: v1::CreateMissionRequest) -> Result<CreateMission, ApiError> {
     let (spec, default_seed) = match r.source {
         Some(Source::SpecJson(text)) => (missions::spec_from_json(&text, "spec_json")?, 0),
         Some(Source::Preset(p)) => (missions::preset_mission(&p.name, p.seed)?, p.seed),
@@ -425,7 +425,7 @@ fn seen_by<T>(request: &Request<T>) -> Option<Principal> {
 }
 
 /// Routes of the gRPC server: Kestrel's services (messages up to `limit` bytes), health and reflection.
-pub fn routes(app: Arc<App>, limit: usize) -> Result<tonic::service::Routes, tonic_reflection::server::Error> {
+pub(crate) fn routes(app: Arc<App>, limit: usize) -> Result<tonic::service::Routes, tonic_reflection::server::Error> {
     let auth = app.auth.clone();
     let telemetry = app.telemetry.clone();
     use kestrel_proto::v1::agent_service_server::AgentServiceServer;

@@ -23,7 +23,7 @@ const MAX_METRIC_NAME_CHARS: usize = 64;
 const MAX_ERROR_CHARS: usize = 2_000;
 
 /// The job queue.
-pub struct Jobs {
+pub(crate) struct Jobs {
     store: Store,
     registry: Arc<Registry>,
     /// Jobs one token may have queued or running.
@@ -41,7 +41,7 @@ pub struct Jobs {
 }
 
 /// A stored job on the wire.
-pub fn to_proto(j: &JobRecord) -> v1::Job {
+pub(crate) fn to_proto(j: &JobRecord) -> v1::Job {
     v1::Job {
         id: j.id.clone(),
         kind: j.kind.name().to_string(),
@@ -56,7 +56,7 @@ pub fn to_proto(j: &JobRecord) -> v1::Job {
 
 impl Jobs {
     /// An empty queue over `store`.
-    pub fn new(
+    pub(crate) fn new(
         store: Store,
         registry: Arc<Registry>,
         quota: u32,
@@ -77,7 +77,7 @@ impl Jobs {
     }
 
     /// A receiver that changes whenever a job or metric changes.
-    pub fn subscribe(&self) -> watch::Receiver<u64> {
+    pub(crate) fn subscribe(&self) -> watch::Receiver<u64> {
         self.changed.subscribe()
     }
 
@@ -88,7 +88,7 @@ impl Jobs {
     /// Validates and queues a job of `kind` asked for by `owner` (whose quota of jobs applies):
     /// the job and whether it is new. With an idempotency `key` that `owner` used before, the
     /// earlier job for the same request, or FAILED_PRECONDITION for another request.
-    pub async fn submit(
+    pub(crate) async fn submit(
         &self,
         kind: &str,
         spec_json: &str,
@@ -122,12 +122,12 @@ impl Jobs {
     }
 
     /// One job, or NOT_FOUND.
-    pub async fn get(&self, id: &str) -> Result<JobRecord, ApiError> {
+    pub(crate) async fn get(&self, id: &str) -> Result<JobRecord, ApiError> {
         self.store.job(id).await?.ok_or_else(|| ApiError::not_found(format!("no job '{}'", crate::error::shown(id))))
     }
 
     /// Job `id` if `caller` may see it (else NOT_FOUND, as for no job).
-    pub async fn visible(&self, id: &str, caller: Option<&Principal>) -> Result<JobRecord, ApiError> {
+    pub(crate) async fn visible(&self, id: &str, caller: Option<&Principal>) -> Result<JobRecord, ApiError> {
         let job = self.get(id).await?;
         if !Principal::sees(caller, job.owner.as_deref()) {
             return Err(ApiError::not_found(format!("no job '{}'", crate::error::shown(id))));
@@ -136,7 +136,7 @@ impl Jobs {
     }
 
     /// Cancels a job `caller` may see that has not ended; its worker is told to stop.
-    pub async fn cancel(&self, id: &str, caller: Option<&Principal>) -> Result<JobRecord, ApiError> {
+    pub(crate) async fn cancel(&self, id: &str, caller: Option<&Principal>) -> Result<JobRecord, ApiError> {
         let job = self.visible(id, caller).await?;
         if job.status.is_terminal() {
             return Ok(job);
@@ -151,7 +151,7 @@ impl Jobs {
     }
 
     /// A worker's progress report on the job it runs.
-    pub async fn update(&self, worker: &str, u: v1::JobUpdate) -> Result<(), ApiError> {
+    pub(crate) async fn update(&self, worker: &str, u: v1::JobUpdate) -> Result<(), ApiError> {
         let job = self.get(&u.job_id).await?;
         if job.worker_id.as_deref() != Some(worker) || job.status != JobStatus::Running {
             // A report from a worker that lost the job (or after a cancel): not its to make; and
@@ -190,7 +190,7 @@ impl Jobs {
 
     /// Hands queued jobs to this replica's free workers, and requeues jobs whose worker went
     /// silent or whose replica is gone.
-    pub async fn dispatch(&self) -> Result<(), ApiError> {
+    pub(crate) async fn dispatch(&self) -> Result<(), ApiError> {
         for job in self.store.jobs_running_on(&self.replica).await? {
             let Some(w) = job.worker_id.as_deref() else { continue };
             if !self.registry.alive(w) || self.registry.job_of(w).as_deref() != Some(job.id.as_str()) {
@@ -231,7 +231,7 @@ impl Jobs {
     }
 
     /// Runs [`Jobs::dispatch`] forever, every `period`.
-    pub async fn dispatch_forever(self: Arc<Self>, period: Duration) {
+    pub(crate) async fn dispatch_forever(self: Arc<Self>, period: Duration) {
         let mut tick = tokio::time::interval(period);
         loop {
             tick.tick().await;

@@ -31,7 +31,7 @@ impl Default for HttpTimeouts {
 }
 
 /// Middleware: a request not answered within `limit` (a slow body upload included) is 408.
-pub async fn request_deadline(State(limit): State<Duration>, req: Request, next: Next) -> Response {
+pub(crate) async fn request_deadline(State(limit): State<Duration>, req: Request, next: Next) -> Response {
     match tokio::time::timeout(limit, next.run(req)).await {
         Ok(response) => response,
         Err(_) => crate::error::ApiError {
@@ -60,7 +60,7 @@ macro_rules! serve_until_old {
 
 /// Serves `router` on `listener` until the listener fails; over TLS with `tls`. Each connection
 /// passes `gate` first, and an HTTP/2 one is asked to close (GOAWAY) at the gate's maximum age.
-pub async fn serve(
+pub(crate) async fn serve(
     listener: TcpListener,
     router: Router,
     timeouts: HttpTimeouts,

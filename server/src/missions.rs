@@ -31,7 +31,7 @@ const TAKEOVER_BATCH: i64 = 16;
 
 /// A request to create a mission, already parsed.
 #[derive(Clone, Debug)]
-pub struct CreateMission {
+pub(crate) struct CreateMission {
     /// The mission.
     pub spec: MissionSpec,
     /// Episode seed.
@@ -59,7 +59,7 @@ struct Handle {
 }
 
 /// All missions this U0 runs.
-pub struct Missions {
+pub(crate) struct Missions {
     store: Store,
     registry: Arc<Registry>,
     pace: crate::runner::Pace,
@@ -76,12 +76,12 @@ pub struct Missions {
 }
 
 /// A mission spec from JSON; errors name the field under `prefix` (the request field holding it).
-pub fn spec_from_json(text: &str, prefix: &str) -> Result<MissionSpec, ApiError> {
+pub(crate) fn spec_from_json(text: &str, prefix: &str) -> Result<MissionSpec, ApiError> {
     MissionSpec::from_json(text).map_err(|e| ApiError::invalid(format!("{prefix}.{}", e.field), e.reason))
 }
 
 /// The mission a preset generates for `seed`; an unknown name is an error on `preset.name`.
-pub fn preset_mission(name: &str, seed: u64) -> Result<MissionSpec, ApiError> {
+pub(crate) fn preset_mission(name: &str, seed: u64) -> Result<MissionSpec, ApiError> {
     let preset = kestrel_core::Preset::from_name(name).ok_or_else(|| {
         let names: Vec<&str> = kestrel_core::Preset::ALL.iter().map(|p| p.name()).collect();
         ApiError::invalid("preset.name", format!("unknown preset '{name}'; choose one of {}", names.join(", ")))
@@ -90,7 +90,7 @@ pub fn preset_mission(name: &str, seed: u64) -> Result<MissionSpec, ApiError> {
 }
 
 /// The policy called `name` (`field` names it in the request); unknown is a 400, empty the default.
-pub fn policy_name(name: &str, field: &str) -> Result<PolicyName, ApiError> {
+pub(crate) fn policy_name(name: &str, field: &str) -> Result<PolicyName, ApiError> {
     if name.is_empty() {
         return Ok(PolicyName::default());
     }
@@ -99,7 +99,7 @@ pub fn policy_name(name: &str, field: &str) -> Result<PolicyName, ApiError> {
 
 impl Missions {
     /// No missions yet.
-    pub fn new(
+    pub(crate) fn new(
         store: Store,
         registry: Arc<Registry>,
         pace: crate::runner::Pace,
@@ -127,7 +127,7 @@ impl Missions {
 
     /// Creates and starts a mission. Returns it and whether it is new (false: an earlier request
     /// with the same idempotency key created it).
-    pub async fn create(&self, req: CreateMission) -> Result<(MissionRecord, bool), ApiError> {
+    pub(crate) async fn create(&self, req: CreateMission) -> Result<(MissionRecord, bool), ApiError> {
         let options = req.policy.options();
         if !req.policy.decentralised() {
             return Err(ApiError::invalid(
@@ -246,7 +246,7 @@ impl Missions {
     /// Takes over at most `limit` running missions whose lease lapsed (with `own`, also those
     /// this replica's id holds, as at start: a restarted U0 takes its missions back at once) and
     /// resumes each from its last snapshot; returns how many it claimed.
-    pub async fn take_over(&self, own: bool, limit: i64) -> Result<usize, ApiError> {
+    pub(crate) async fn take_over(&self, own: bool, limit: i64) -> Result<usize, ApiError> {
         let claimed = self.store.claim_missions(&self.replica, own, limit).await?;
         let count = claimed.len();
         for (id, fence) in claimed {
@@ -276,7 +276,7 @@ impl Missions {
 
     /// Takes back every running mission whose lease is this replica's or has lapsed, as a
     /// (re)started replica does, in one claim; returns how many.
-    pub async fn take_back_all(&self) -> Result<usize, ApiError> {
+    pub(crate) async fn take_back_all(&self) -> Result<usize, ApiError> {
         self.take_over(true, i64::MAX).await
     }
 
@@ -339,7 +339,7 @@ impl Missions {
     /// Renews this replica's lease on each mission it flies (through `leases`, the keeper's own
     /// pool) and stops the runners of those another replica has taken, or that ended elsewhere
     /// (they could commit nothing anyway: the fence). Run every third of a lease.
-    pub async fn renew_leases(&self, leases: &Store) -> Result<(), ApiError> {
+    pub(crate) async fn renew_leases(&self, leases: &Store) -> Result<(), ApiError> {
         // Judged: the runners that existed before the renewal (one created meanwhile is not).
         let flying: Vec<(String, i64)> = self
             .runners()
@@ -360,7 +360,7 @@ impl Missions {
 
     /// One round of takeovers: claims at most a few missions whose lease lapsed and resumes them
     /// (a few a round, so that many at once do not keep this replica from its own work).
-    pub async fn take_over_lapsed(&self) -> Result<(), ApiError> {
+    pub(crate) async fn take_over_lapsed(&self) -> Result<(), ApiError> {
         let resumed = self.take_over(false, TAKEOVER_BATCH).await?;
         if resumed > 0 {
             tracing::info!(resumed, replica = %self.replica, "took missions over");
@@ -369,17 +369,17 @@ impl Missions {
     }
 
     /// Passes a worker's message to the mission's runner; false if the mission is not running.
-    pub fn route(&self, mission: &str, msg: Inbound) -> bool {
+    pub(crate) fn route(&self, mission: &str, msg: Inbound) -> bool {
         self.runners().get(mission).is_some_and(|h| h.inbox.send(msg).is_ok())
     }
 
     /// A receiver that changes whenever the mission commits a step (closed when it ends).
-    pub fn subscribe(&self, mission: &str) -> Option<watch::Receiver<u32>> {
+    pub(crate) fn subscribe(&self, mission: &str) -> Option<watch::Receiver<u32>> {
         self.runners().get(mission).map(|h| h.progress.clone())
     }
 
     /// Stops a running mission `caller` may see and waits (a little) until its end is recorded.
-    pub async fn cancel(&self, id: &str, caller: Option<&Principal>) -> Result<MissionRecord, ApiError> {
+    pub(crate) async fn cancel(&self, id: &str, caller: Option<&Principal>) -> Result<MissionRecord, ApiError> {
         let rec = self
             .store
             .mission(id)
@@ -418,7 +418,7 @@ impl Missions {
     }
 
     /// Mission `id` as last committed (from memory where it can), if `caller` may see it.
-    pub async fn visible(&self, id: &str, caller: Option<&Principal>) -> Result<Arc<MissionRecord>, ApiError> {
+    pub(crate) async fn visible(&self, id: &str, caller: Option<&Principal>) -> Result<Arc<MissionRecord>, ApiError> {
         self.views
             .get(&self.store, id)
             .await?
@@ -428,23 +428,23 @@ impl Missions {
 
     /// Missions with a runner here whose task still takes messages (taking the runners' lock,
     /// which a liveness probe wants to see free).
-    pub fn hosted(&self) -> usize {
+    pub(crate) fn hosted(&self) -> usize {
         self.runners().values().filter(|h| !h.inbox.is_closed()).count()
     }
 
     /// Forgets runners whose missions ended.
-    pub fn reap(&self) {
+    pub(crate) fn reap(&self) {
         self.runners().retain(|_, h| !h.inbox.is_closed());
     }
 }
 
 /// The stored metrics, parsed (default if unreadable).
-pub fn metrics_of(rec: &MissionRecord) -> EpisodeMetrics {
+pub(crate) fn metrics_of(rec: &MissionRecord) -> EpisodeMetrics {
     serde_json::from_str(&rec.metrics_json).unwrap_or_default()
 }
 
 /// A stored mission on the wire.
-pub fn to_proto(rec: &MissionRecord) -> v1::Mission {
+pub(crate) fn to_proto(rec: &MissionRecord) -> v1::Mission {
     v1::Mission {
         id: rec.id.clone(),
         name: rec.name.clone(),
@@ -464,11 +464,11 @@ pub fn to_proto(rec: &MissionRecord) -> v1::Mission {
 }
 
 /// Longest idempotency key, in bytes.
-pub const MAX_IDEMPOTENCY_KEY: usize = 200;
+pub(crate) const MAX_IDEMPOTENCY_KEY: usize = 200;
 
 /// Checks a client's idempotency key (`field` names it as the client sent it): 1 to
 /// [`MAX_IDEMPOTENCY_KEY`] bytes, as REST and gRPC both require.
-pub fn idempotency_key(key: Option<String>, field: &str) -> Result<Option<String>, ApiError> {
+pub(crate) fn idempotency_key(key: Option<String>, field: &str) -> Result<Option<String>, ApiError> {
     match key {
         Some(k) if k.is_empty() || k.len() > MAX_IDEMPOTENCY_KEY => {
             Err(ApiError::invalid(field, format!("must be 1 to {MAX_IDEMPOTENCY_KEY} characters")))

@@ -15,7 +15,7 @@ pub(crate) const CAPACITY: usize = 4 * crate::registry::MAX_UAVS_PER_WORKER as u
 
 /// One session's queue to its worker, and the switch that cuts the session.
 #[derive(Clone, Debug)]
-pub struct Outbox {
+pub(crate) struct Outbox {
     /// The queue; the session's response stream reads the other end.
     tx: mpsc::Sender<Result<v1::ServerMessage, Status>>,
     /// Cancelled when the worker stopped reading: the session ends.

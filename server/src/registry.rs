@@ -6,12 +6,12 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-pub use crate::outbox::Outbox;
+pub(crate) use crate::outbox::Outbox;
 use kestrel_proto::v1::{self, server_message::Kind};
 
 /// What a worker said it can do.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
-pub struct Capabilities {
+pub(crate) struct Capabilities {
     /// Policies it runs; empty means any.
     pub policies: Vec<String>,
     /// Screener name.
@@ -23,16 +23,16 @@ pub struct Capabilities {
 }
 
 /// Most policy names a worker may offer.
-pub const MAX_POLICIES: usize = 64;
+pub(crate) const MAX_POLICIES: usize = 64;
 /// Longest policy or screener name, in bytes.
-pub const MAX_NAME_BYTES: usize = 64;
+pub(crate) const MAX_NAME_BYTES: usize = 64;
 /// Most UAVs one worker may fly.
-pub const MAX_UAVS_PER_WORKER: u32 = 1024;
+pub(crate) const MAX_UAVS_PER_WORKER: u32 = 1024;
 
 impl Capabilities {
     /// Checks what a worker offers before U0 stores it: a few short names, a bounded fleet
     /// (unbounded, five 15 MB registrations grew the database by 83 MB).
-    pub fn check(&self) -> Result<(), crate::error::ApiError> {
+    pub(crate) fn check(&self) -> Result<(), crate::error::ApiError> {
         use crate::error::ApiError;
         if self.policies.len() > MAX_POLICIES {
             return Err(ApiError::invalid("capabilities.policies", format!("at most {MAX_POLICIES} policies")));
@@ -104,7 +104,7 @@ struct Inner {
 
 /// What [`Registry::stats`] counts, for `/metrics`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RegistryStats {
+pub(crate) struct RegistryStats {
     /// Workers with a session open.
     pub workers_connected: u64,
     /// Live UAV leases.
@@ -117,24 +117,24 @@ pub struct RegistryStats {
 
 /// The registry; shared by the gRPC services and the mission runners.
 #[derive(Debug)]
-pub struct Registry {
+pub(crate) struct Registry {
     inner: Mutex<Inner>,
     ttl: Duration,
 }
 
 impl Registry {
     /// An empty registry whose leases last `ttl`.
-    pub fn new(ttl: Duration) -> Self {
+    pub(crate) fn new(ttl: Duration) -> Self {
         Registry { inner: Mutex::new(Inner::default()), ttl }
     }
 
     /// Lease duration.
-    pub fn ttl(&self) -> Duration {
+    pub(crate) fn ttl(&self) -> Duration {
         self.ttl
     }
 
     /// Connected workers, live leases and the leases lost so far.
-    pub fn stats(&self) -> RegistryStats {
+    pub(crate) fn stats(&self) -> RegistryStats {
         let g = self.lock();
         let now = Instant::now();
         RegistryStats {
@@ -151,7 +151,7 @@ impl Registry {
     }
 
     /// A worker opened its session; returns the session number.
-    pub fn connect(&self, worker: &str, capabilities: Capabilities, outbox: Outbox) -> u64 {
+    pub(crate) fn connect(&self, worker: &str, capabilities: Capabilities, outbox: Outbox) -> u64 {
         let mut g = self.lock();
         g.sessions += 1;
         let session = g.sessions;
@@ -188,7 +188,7 @@ impl Registry {
     }
 
     /// The holder of a live lease on `uav` and its current session number.
-    pub fn holder_session(&self, mission: &str, uav: u32) -> Option<(String, u64)> {
+    pub(crate) fn holder_session(&self, mission: &str, uav: u32) -> Option<(String, u64)> {
         let worker = self.holder(mission, uav)?;
         let session = self.lock().workers.get(&worker).map_or(0, |w| w.session);
         Some((worker, session))
@@ -196,7 +196,7 @@ impl Registry {
 
     /// `worker` did not answer a request about `uav` in time: its lease on it ends, and it gets
     /// no new lease for one lease period, so another worker takes the UAV over.
-    pub fn drop_unanswered(&self, mission: &str, uav: u32, worker: &str, waited: Duration) {
+    pub(crate) fn drop_unanswered(&self, mission: &str, uav: u32, worker: &str, waited: Duration) {
         let mut g = self.lock();
         let key = (mission.to_string(), uav);
         if g.leases.get(&key).is_some_and(|l| l.worker == worker) {
@@ -220,7 +220,7 @@ impl Registry {
     /// out again.
     /// A worker with no lease left and no suspension running is forgotten, so registrations
     /// that come and go do not grow the registry.
-    pub fn disconnect(&self, worker: &str, session: u64) {
+    pub(crate) fn disconnect(&self, worker: &str, session: u64) {
         let mut g = self.lock();
         let Some(w) = g.workers.get_mut(worker) else { return };
         if w.session != session {
@@ -235,7 +235,7 @@ impl Registry {
     }
 
     /// The worker spoke: renew it and every lease it holds.
-    pub fn touch(&self, worker: &str) {
+    pub(crate) fn touch(&self, worker: &str) {
         let mut g = self.lock();
         let now = Instant::now();
         if let Some(w) = g.workers.get_mut(worker) {
@@ -249,13 +249,13 @@ impl Registry {
     }
 
     /// Whether a worker has been heard from within the lease time and has a session open.
-    pub fn alive(&self, worker: &str) -> bool {
+    pub(crate) fn alive(&self, worker: &str) -> bool {
         let g = self.lock();
         g.workers.get(worker).is_some_and(|w| w.outbox.is_some() && w.last_seen.elapsed() < self.ttl)
     }
 
     /// The worker holding a live lease on `uav` of `mission`; an expired lease is dropped here.
-    pub fn holder(&self, mission: &str, uav: u32) -> Option<String> {
+    pub(crate) fn holder(&self, mission: &str, uav: u32) -> Option<String> {
         let mut g = self.lock();
         let key = (mission.to_string(), uav);
         match g.leases.get(&key) {
@@ -271,7 +271,7 @@ impl Registry {
     }
 
     /// Sends a message to a worker's open session; false if it has none.
-    pub fn send(&self, worker: &str, kind: Kind) -> bool {
+    pub(crate) fn send(&self, worker: &str, kind: Kind) -> bool {
         let g = self.lock();
         match g.workers.get(worker).and_then(|w| w.outbox.as_ref()) {
             Some(tx) => tx.send(Ok(v1::ServerMessage { kind: Some(kind) })),
@@ -282,7 +282,7 @@ impl Registry {
     /// Leases every UAV in `uavs` (of a mission of `fleet` UAVs) that has no live lease to a
     /// connected worker that runs `policy` and has room, the one with the most room first, and
     /// tells each worker what it got.
-    pub fn assign(&self, mission: &str, uavs: &[u32], fleet: u32, policy: &str) {
+    pub(crate) fn assign(&self, mission: &str, uavs: &[u32], fleet: u32, policy: &str) {
         let mut g = self.lock();
         let now = Instant::now();
         let before = g.leases.len();
@@ -331,7 +331,7 @@ impl Registry {
     }
 
     /// Ends every lease of a mission and tells the workers why.
-    pub fn release_mission(&self, mission: &str, reason: &str) {
+    pub(crate) fn release_mission(&self, mission: &str, reason: &str) {
         let mut g = self.lock();
         let mut by_worker: BTreeMap<String, Vec<u32>> = BTreeMap::new();
         g.leases.retain(|(m, uav), l| {
@@ -351,7 +351,7 @@ impl Registry {
     }
 
     /// A live worker that runs jobs and has none now.
-    pub fn free_job_worker(&self) -> Option<String> {
+    pub(crate) fn free_job_worker(&self) -> Option<String> {
         let g = self.lock();
         let mut free: Vec<&String> = g
             .workers
@@ -366,14 +366,14 @@ impl Registry {
     }
 
     /// Records which job a worker runs (None: it is free again).
-    pub fn set_job(&self, worker: &str, job: Option<String>) {
+    pub(crate) fn set_job(&self, worker: &str, job: Option<String>) {
         if let Some(w) = self.lock().workers.get_mut(worker) {
             w.job = job;
         }
     }
 
     /// The job a worker runs, if any.
-    pub fn job_of(&self, worker: &str) -> Option<String> {
+    pub(crate) fn job_of(&self, worker: &str) -> Option<String> {
         self.lock().workers.get(worker).and_then(|w| w.job.clone())
     }
 }

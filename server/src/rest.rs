@@ -23,7 +23,7 @@ use crate::store::{DetectionRecord, ElementRecord, FineTaskRecord, JobMetricReco
 /// Body of `POST /missions`: a full mission spec, or a preset and its seed.
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-pub struct CreateMissionBody {
+pub(crate) struct CreateMissionBody {
     /// A mission spec: the JSON document `kestrel scenario` prints.
     #[schema(value_type = Option<Object>)]
     pub spec: Option<serde_json::Value>,
@@ -41,7 +41,7 @@ pub struct CreateMissionBody {
 /// A preset and the seed to generate it with.
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-pub struct PresetBody {
+pub(crate) struct PresetBody {
     /// small, medium or paper-default.
     pub name: String,
     /// Generator seed.
@@ -50,7 +50,7 @@ pub struct PresetBody {
 
 /// A mission.
 #[derive(Debug, Serialize, ToSchema)]
-pub struct MissionView {
+pub(crate) struct MissionView {
     /// Mission id.
     pub id: String,
     /// Name.
@@ -87,7 +87,7 @@ pub struct MissionView {
 
 /// A list of missions.
 #[derive(Serialize, ToSchema)]
-pub struct MissionList {
+pub(crate) struct MissionList {
     /// Newest first.
     pub missions: Vec<MissionView>,
     /// Pass as `cursor` for the next page; absent on the last.
@@ -97,7 +97,7 @@ pub struct MissionList {
 
 /// A page of jobs.
 #[derive(Serialize, ToSchema)]
-pub struct JobList {
+pub(crate) struct JobList {
     /// Newest first.
     pub jobs: Vec<JobView>,
     /// Pass as `cursor` for the next page; absent on the last.
@@ -109,7 +109,7 @@ pub struct JobList {
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
-pub struct ListParams {
+pub(crate) struct ListParams {
     /// The previous page's `next_cursor`; absent for the first page.
     #[param(minimum = 1)]
     pub cursor: Option<i64>,
@@ -120,7 +120,7 @@ pub struct ListParams {
 
 /// A surface element at U0.
 #[derive(Serialize, ToSchema)]
-pub struct ElementView {
+pub(crate) struct ElementView {
     /// Task point.
     pub task: i64,
     /// Element index (band * sectors + sector).
@@ -141,14 +141,14 @@ pub struct ElementView {
 
 /// Elements of a mission.
 #[derive(Serialize, ToSchema)]
-pub struct ElementList {
+pub(crate) struct ElementList {
     /// Task point by task point.
     pub elements: Vec<ElementView>,
 }
 
 /// A UAV as last committed.
 #[derive(Serialize, ToSchema)]
-pub struct UavView {
+pub(crate) struct UavView {
     /// UAV index.
     pub uav: i64,
     /// Position [x, y, z], metres in the mission's local frame (x east, y north, z up).
@@ -163,14 +163,14 @@ pub struct UavView {
 
 /// The UAVs of a mission.
 #[derive(Serialize, ToSchema)]
-pub struct UavList {
+pub(crate) struct UavList {
     /// By index.
     pub uavs: Vec<UavView>,
 }
 
 /// One image a UAV took: a waypoint with its camera action, as flight-plan export writes it.
 #[derive(Serialize, Deserialize, ToSchema)]
-pub struct ShotView {
+pub(crate) struct ShotView {
     /// Step it was taken in (its detections carry the same step).
     pub step: i64,
     /// UAV index.
@@ -187,14 +187,14 @@ pub struct ShotView {
 
 /// The images a mission's UAVs took, in step then UAV order.
 #[derive(Serialize, Deserialize, ToSchema)]
-pub struct ShotList {
+pub(crate) struct ShotList {
     /// Every image, as of the last committed step.
     pub shots: Vec<ShotView>,
 }
 
 /// A fine task in U0's queue.
 #[derive(Serialize, ToSchema)]
-pub struct TaskView {
+pub(crate) struct TaskView {
     /// Id within the mission.
     pub id: i64,
     /// Task point.
@@ -219,14 +219,14 @@ pub struct TaskView {
 
 /// Fine tasks of a mission.
 #[derive(Serialize, ToSchema)]
-pub struct TaskList {
+pub(crate) struct TaskList {
     /// In creation order.
     pub tasks: Vec<TaskView>,
 }
 
 /// One stored detection.
 #[derive(Serialize, ToSchema)]
-pub struct DetectionView {
+pub(crate) struct DetectionView {
     /// Row id (cursor).
     pub id: i64,
     /// Step.
@@ -247,7 +247,7 @@ pub struct DetectionView {
 
 /// A page of detections.
 #[derive(Serialize, ToSchema)]
-pub struct DetectionPage {
+pub(crate) struct DetectionPage {
     /// Oldest first.
     pub detections: Vec<DetectionView>,
     /// Pass as `cursor` for the next page; absent on the last.
@@ -259,7 +259,7 @@ pub struct DetectionPage {
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
-pub struct PageParams {
+pub(crate) struct PageParams {
     /// Start after this detection id (0: from the start).
     #[param(minimum = 0)]
     pub cursor: Option<i64>,
@@ -274,7 +274,7 @@ pub struct PageParams {
 /// Body of `POST /jobs`.
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
-pub struct CreateJobBody {
+pub(crate) struct CreateJobBody {
     /// `eval`, `report` or `train`.
     pub kind: JobKind,
     /// The kind's request: eval {"scenario": "small", "method": "greedy-fine", "episodes": 5, "seed":
@@ -286,7 +286,7 @@ pub struct CreateJobBody {
 
 /// A job.
 #[derive(Serialize, ToSchema)]
-pub struct JobView {
+pub(crate) struct JobView {
     /// Job id.
     pub id: String,
     /// Kind.
@@ -310,7 +310,7 @@ pub struct JobView {
 /// The kinds of job U0 queues (`kestrel_core::job::JobRequest`).
 #[derive(Clone, Copy, Debug, Deserialize, ToSchema)]
 #[serde(rename_all = "lowercase")]
-pub enum JobKind {
+pub(crate) enum JobKind {
     /// Evaluate one method on a scenario over seeds.
     Eval,
     /// The paper's tables and figures.
@@ -321,7 +321,7 @@ pub enum JobKind {
 
 impl JobKind {
     /// The job kind this names.
-    pub fn kind(self) -> kestrel_core::job::JobKind {
+    pub(crate) fn kind(self) -> kestrel_core::job::JobKind {
         match self {
             JobKind::Eval => kestrel_core::job::JobKind::Eval,
             JobKind::Report => kestrel_core::job::JobKind::Report,
@@ -334,14 +334,14 @@ impl JobKind {
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
-pub struct MetricParams {
+pub(crate) struct MetricParams {
     /// Only metrics with a step greater than this.
     pub after: Option<i64>,
 }
 
 /// One job metric.
 #[derive(Serialize, ToSchema)]
-pub struct MetricView {
+pub(crate) struct MetricView {
     /// Step (episode for evaluation jobs).
     pub step: i64,
     /// Stable name, e.g. eval/completion_time.
@@ -352,7 +352,7 @@ pub struct MetricView {
 
 /// Metrics of a job.
 #[derive(Serialize, ToSchema)]
-pub struct MetricList {
+pub(crate) struct MetricList {
     /// In step order.
     pub metrics: Vec<MetricView>,
 }
@@ -415,7 +415,7 @@ fn query<T>(q: Result<Query<T>, QueryRejection>) -> Result<T, ApiError> {
 }
 
 /// Parses the body of `POST /missions` into a [`CreateMission`].
-pub fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<CreateMission, ApiError> {
+pub(crate) fn create_request(body: CreateMissionBody, key: Option<String>) -> Result<CreateMission, ApiError> {
     let (spec, default_seed) = match (body.spec, body.preset) {
         (Some(spec), None) => (missions::spec_from_json(&spec.to_string(), "spec")?, 0),
         (None, Some(p)) => (missions::preset_mission(&p.name, p.seed)?, p.seed),
@@ -592,7 +592,7 @@ async fn mission_tasks(
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
-pub struct ReportParams {
+pub(crate) struct ReportParams {
     /// json or html; without it, html when the client accepts HTML and not JSON, else json.
     pub format: Option<ReportFormat>,
 }
@@ -600,7 +600,7 @@ pub struct ReportParams {
 /// The forms of the mission report.
 #[derive(Clone, Copy, Debug, Deserialize, ToSchema, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
-pub enum ReportFormat {
+pub(crate) enum ReportFormat {
     /// The report as JSON.
     Json,
     /// The report as one HTML page.
@@ -947,13 +947,13 @@ impl utoipa::Modify for BearerAuth {
 }
 
 /// The OpenAPI document of this API.
-pub fn openapi() -> utoipa::openapi::OpenApi {
+pub(crate) fn openapi() -> utoipa::openapi::OpenApi {
     ApiDoc::openapi()
 }
 
 /// What `/readyz` checked.
 #[derive(Serialize, ToSchema)]
-pub struct ReadinessView {
+pub(crate) struct ReadinessView {
     /// Every check passed: U0 can serve.
     pub ready: bool,
     /// U0 could take the database's write lock (nothing written).
@@ -1003,7 +1003,7 @@ async fn metrics(State(app): State<Arc<App>>) -> Result<Response, ApiError> {
 
 /// What `/healthz` checked.
 #[derive(Serialize, ToSchema)]
-pub struct LivenessView {
+pub(crate) struct LivenessView {
     /// U0 answered: its HTTP server and async runtime run, and the worker registry's and the
     /// mission runners' locks were free to take (a deadlock there would hang this answer).
     pub alive: bool,
@@ -1054,7 +1054,7 @@ async fn method_not_allowed(method: axum::http::Method, uri: axum::http::Uri) ->
 }
 
 /// The REST router.
-pub fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
+pub(crate) fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
     Router::new()
         .route("/missions", get(list_missions).post(create_mission))
         .route("/missions/{id}", get(get_mission).delete(cancel_mission))

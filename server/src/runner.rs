@@ -24,7 +24,7 @@ use crate::store::{DetectionRow, Fence, MissionStatus, Store, StoreError};
 
 /// A message for a mission's runner, routed from a worker's session.
 #[derive(Debug)]
-pub enum Inbound {
+pub(crate) enum Inbound {
     /// Actions of some UAVs for one step.
     Actions {
         /// Who sent them.
@@ -52,7 +52,7 @@ pub enum Inbound {
 
 /// How a mission ended.
 #[derive(Debug, PartialEq, Eq)]
-pub enum Ending {
+pub(crate) enum Ending {
     /// The episode is over (complete, horizon or empty batteries).
     Completed,
     /// Cancelled by a user.
@@ -61,7 +61,7 @@ pub enum Ending {
 
 /// Why a runner stopped early.
 #[derive(Debug, thiserror::Error)]
-pub enum RunError {
+pub(crate) enum RunError {
     /// The world model refused a step.
     #[error(transparent)]
     Step(#[from] StepError),
@@ -84,7 +84,7 @@ const TICK: Duration = Duration::from_millis(50);
 
 /// A runner's waits and snapshot cadence (from [`crate::ServerConfig`]).
 #[derive(Clone, Copy, Debug)]
-pub struct Pace {
+pub(crate) struct Pace {
     /// Without lockstep, how long a step waits for actions before missing UAVs hover.
     pub step_timeout: Duration,
     /// How long a lease holder may take to answer an observation or a screening request
@@ -101,7 +101,7 @@ pub struct Pace {
 /// Whether a runner still flies under its lease, shared with the replica's lease keeper.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
-pub enum Ownership {
+pub(crate) enum Ownership {
     /// It does.
     Ours = 0,
     /// Another replica took the lease (or ended the mission): stop, write nothing.
@@ -115,7 +115,7 @@ pub enum Ownership {
 type Asked = Option<(String, u64, Instant)>;
 
 /// The runner of one mission.
-pub struct Runner {
+pub(crate) struct Runner {
     /// Mission id.
     pub id: String,
     /// The lease this replica flies the mission under; every commit checks it.
@@ -160,7 +160,7 @@ pub struct Runner {
 
 /// A checked detection batch, stored with its step and acknowledged after the commit.
 #[derive(Debug)]
-pub struct AcceptedBatch {
+pub(crate) struct AcceptedBatch {
     /// Step of the image.
     step: u32,
     /// UAV that took it.
@@ -173,7 +173,7 @@ pub struct AcceptedBatch {
 
 impl Runner {
     /// Flies the mission to its end and records how it ended.
-    pub async fn run(mut self) {
+    pub(crate) async fn run(mut self) {
         // Readers are served this replica's row from memory from the start (a running mission's
         // row read from the store is not kept: another replica may be flying it).
         if let Err(e) = self.views.refresh(&self.store, &self.id).await {

@@ -20,8 +20,8 @@ use std::time::Duration;
 
 use dialect::Dialect;
 use kestrel_core::env::{ElementReport, FineTaskReport, ShotReport, UavReport};
-pub use kestrel_core::job::JobKind;
-pub use kestrel_proto::status::{JobStatus, MissionStatus};
+pub(crate) use kestrel_core::job::JobKind;
+pub(crate) use kestrel_proto::status::{JobStatus, MissionStatus};
 use sqlx::postgres::{PgConnectOptions, PgPool, PgPoolOptions};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous};
 use sqlx::{FromRow, Row};
@@ -213,7 +213,7 @@ macro_rules! check_fence {
 
 /// Handle to the database; cheap to clone.
 #[derive(Clone, Debug)]
-pub struct Store {
+pub(crate) struct Store {
     /// Connection pool.
     pool: Pool,
     /// How long a mission lease lasts past its last renewal, in ms.
@@ -223,7 +223,7 @@ pub struct Store {
 /// The right to write one mission's steps: the replica that holds its lease and the fencing
 /// token the lease had when this replica took it.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Fence {
+pub(crate) struct Fence {
     /// The replica's id.
     pub replica: String,
     /// The lease's token when taken.
@@ -232,7 +232,7 @@ pub struct Fence {
 
 /// What [`Store::status_counts`] found: (status, count) of missions and of jobs.
 #[derive(Clone, Debug, Default)]
-pub struct StatusCounts {
+pub(crate) struct StatusCounts {
     /// Missions by status.
     pub missions: Vec<(String, u64)>,
     /// Jobs by status.
@@ -241,7 +241,7 @@ pub struct StatusCounts {
 
 /// What [`Store::readiness`] found.
 #[derive(Clone, Debug)]
-pub struct Readiness {
+pub(crate) struct Readiness {
     /// The write lock could be taken, or why not.
     pub writable: std::result::Result<(), String>,
     /// Migrations applied to the database, or why they could not be read.
@@ -271,7 +271,7 @@ pub struct TokenRecord {
 
 /// A registered worker as stored.
 #[derive(Clone, Debug, FromRow)]
-pub struct WorkerRecord {
+pub(crate) struct WorkerRecord {
     /// Its capabilities, as JSON.
     pub capabilities_json: String,
     /// The token that registered it (none for workers registered before tokens existed).
@@ -280,7 +280,7 @@ pub struct WorkerRecord {
 
 /// A mission as stored.
 #[derive(Clone, Debug, FromRow)]
-pub struct MissionRecord {
+pub(crate) struct MissionRecord {
     /// Mission id.
     pub id: String,
     /// Mission name.
@@ -317,7 +317,7 @@ pub struct MissionRecord {
 
 /// Why a job was not queued.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum NotQueued {
+pub(crate) enum NotQueued {
     /// The token has this many jobs queued or running, its quota.
     OverQuota(u32),
     /// The token used this idempotency key before, for job `id`: for the same request (kind and
@@ -332,7 +332,7 @@ pub enum NotQueued {
 
 /// Why a mission was not created.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum NotCreated {
+pub(crate) enum NotCreated {
     /// Its idempotency key was used before.
     Earlier(EarlierMission),
     /// Its owner already has this many missions running, its quota.
@@ -341,7 +341,7 @@ pub enum NotCreated {
 
 /// The mission an idempotency key was first used for.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct EarlierMission {
+pub(crate) struct EarlierMission {
     /// Its id.
     pub id: String,
     /// Whether it was asked for with the same spec, seed, policy and lockstep.
@@ -350,7 +350,7 @@ pub struct EarlierMission {
 
 /// What creating a mission needs.
 #[derive(Clone, Debug)]
-pub struct NewMission<'a> {
+pub(crate) struct NewMission<'a> {
     /// New id.
     pub id: &'a str,
     /// Mission name.
@@ -375,7 +375,7 @@ pub struct NewMission<'a> {
 
 /// A stored shot: one image a UAV took ([`kestrel_core::env::ShotReport`]).
 #[derive(Clone, Debug, FromRow)]
-pub struct ShotRecord {
+pub(crate) struct ShotRecord {
     /// Step it was taken in.
     pub step: i64,
     /// UAV that took it.
@@ -400,7 +400,7 @@ pub struct ShotRecord {
 
 /// A stored detection.
 #[derive(Clone, Debug, FromRow)]
-pub struct DetectionRecord {
+pub(crate) struct DetectionRecord {
     /// Row id, also the pagination cursor.
     pub id: i64,
     /// Step of the image.
@@ -428,7 +428,7 @@ pub struct DetectionRecord {
 /// One detection to store: an element in an image, the image's quality there, and what the
 /// screener said of it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DetectionRow {
+pub(crate) struct DetectionRow {
     /// Task point.
     pub task: u32,
     /// Element of the task point's grid.
@@ -441,7 +441,7 @@ pub struct DetectionRow {
 
 impl DetectionRow {
     /// c_coarse (eq 10), as core computes it.
-    pub fn c_coarse(&self) -> f64 {
+    pub(crate) fn c_coarse(&self) -> f64 {
         kestrel_core::screening::c_coarse(&self.scores)
     }
 }
@@ -459,7 +459,7 @@ struct Keyed<T> {
 
 /// A stored UAV: where it was at the last commit.
 #[derive(Clone, Debug, FromRow)]
-pub struct UavRecord {
+pub(crate) struct UavRecord {
     /// UAV index.
     pub uav: i64,
     /// Position, metres (local frame).
@@ -478,7 +478,7 @@ pub struct UavRecord {
 
 /// A stored element.
 #[derive(Clone, Debug, FromRow)]
-pub struct ElementRecord {
+pub(crate) struct ElementRecord {
     /// Task point.
     pub task: i64,
     /// Element.
@@ -499,7 +499,7 @@ pub struct ElementRecord {
 
 /// A stored fine task.
 #[derive(Clone, Debug, FromRow)]
-pub struct FineTaskRecord {
+pub(crate) struct FineTaskRecord {
     /// Id within the mission.
     pub id: i64,
     /// Task point.
@@ -524,7 +524,7 @@ pub struct FineTaskRecord {
 
 /// A stored job.
 #[derive(Clone, Debug, FromRow)]
-pub struct JobRecord {
+pub(crate) struct JobRecord {
     /// Job id.
     pub id: String,
     /// What it does.
@@ -548,7 +548,7 @@ pub struct JobRecord {
 
 /// One job metric.
 #[derive(Clone, Debug, FromRow)]
-pub struct JobMetricRecord {
+pub(crate) struct JobMetricRecord {
     /// Step (for evaluation jobs: the episode index).
     pub step: i64,
     /// Stable metric name.
@@ -566,7 +566,7 @@ fn class_name(c: kestrel_core::screening::ElementClass) -> &'static str {
 }
 
 /// Stable name of a fine-task status.
-pub fn fine_status_name(s: kestrel_core::env::FineStatus) -> &'static str {
+pub(crate) fn fine_status_name(s: kestrel_core::env::FineStatus) -> &'static str {
     match s {
         kestrel_core::env::FineStatus::Queued => "queued",
         kestrel_core::env::FineStatus::Active => "active",
@@ -739,7 +739,7 @@ macro_rules! upsert_uav {
 impl Store {
     /// Opens the database (a SQLite file is created if missing) and brings its schema up to date;
     /// mission leases last `lease` past their last renewal.
-    pub async fn open(database: &Database, lease: Duration) -> Result<Self> {
+    pub(crate) async fn open(database: &Database, lease: Duration) -> Result<Self> {
         let store = Store::connect(database, lease, 16).await?;
         match &store.pool {
             Pool::Sqlite(pool) => sqlx::migrate!("../migrations").run(pool).await?,
@@ -751,7 +751,7 @@ impl Store {
     /// Another handle on a database [`Store::open`] has brought up to date, with at most
     /// `connections` connections of its own to PostgreSQL (SQLite: at most 4, its one writer at a
     /// time needs no more): the lease keeper's, so that its renewals never queue behind step commits.
-    pub async fn connect(database: &Database, lease: Duration, connections: u32) -> Result<Self> {
+    pub(crate) async fn connect(database: &Database, lease: Duration, connections: u32) -> Result<Self> {
         let pool = match database {
             Database::Sqlite(path) => {
                 let url = format!("sqlite://{}", path.display());
@@ -783,7 +783,7 @@ impl Store {
     }
 
     /// `sqlite` or `postgres`, for logs and `/metrics`.
-    pub fn engine(&self) -> &'static str {
+    pub(crate) fn engine(&self) -> &'static str {
         match self.pool {
             Pool::Sqlite(_) => "sqlite",
             Pool::Postgres(_) => "postgres",
@@ -794,7 +794,7 @@ impl Store {
     /// (taken and released, nothing written: SQLite's database lock, within its busy timeout;
     /// on PostgreSQL a writer's lock on the mission leases, within 5 s, which a read-only
     /// server refuses), and the migrations applied against those this build knows.
-    pub async fn readiness(&self) -> Readiness {
+    pub(crate) async fn readiness(&self) -> Readiness {
         on_backend!(self, pool, d, DB => {
             let writable = async {
                 let mut tx = begin!(pool, d);
@@ -824,7 +824,7 @@ impl Store {
     }
 
     /// How many missions and jobs there are in each status, for `/metrics`.
-    pub async fn status_counts(&self) -> Result<StatusCounts> {
+    pub(crate) async fn status_counts(&self) -> Result<StatusCounts> {
         on_backend!(self, pool, d, DB => {
             let mut counts = StatusCounts::default();
             for (sql, into) in [
@@ -842,7 +842,7 @@ impl Store {
     /// held by `replica`. With an idempotency key already used, creates nothing and returns the
     /// earlier mission; with its owner at its quota of running missions (counted in the same
     /// transaction), nothing either.
-    pub async fn insert_mission(
+    pub(crate) async fn insert_mission(
         &self,
         m: &NewMission<'_>,
         spec: &kestrel_core::MissionSpec,
@@ -950,7 +950,7 @@ impl Store {
     }
 
     /// One mission.
-    pub async fn mission(&self, id: &str) -> Result<Option<MissionRecord>> {
+    pub(crate) async fn mission(&self, id: &str) -> Result<Option<MissionRecord>> {
         on_backend!(self, pool, d, DB => {
             let sql = "SELECT id, name, seed, policy, lockstep, status, step, horizon, uavs, task_points, metrics_json, detections, error, created_at, token_id FROM missions WHERE id = ?";
             Ok(sqlx::query_as(d.sql(sql)).bind(id).fetch_optional(pool).await?)
@@ -959,7 +959,7 @@ impl Store {
 
     /// Missions newest first, at most `limit`, those created before the mission with key `before`
     /// when given, only those of token `owner` when given; each with its key, for the next page.
-    pub async fn missions(
+    pub(crate) async fn missions(
         &self,
         before: Option<i64>,
         limit: i64,
@@ -975,7 +975,7 @@ impl Store {
     }
 
     /// A mission's validated spec, as the JSON it was stored as; `None` for an unknown id.
-    pub async fn mission_spec(&self, id: &str) -> Result<Option<String>> {
+    pub(crate) async fn mission_spec(&self, id: &str) -> Result<Option<String>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query(d.sql("SELECT spec_json FROM missions WHERE id = ?"))
                 .bind(id)
@@ -987,7 +987,7 @@ impl Store {
 
     /// A running mission with its spec and latest snapshot: what a replica that takes it over
     /// resumes from. `None` if it is not running.
-    pub async fn running_mission(&self, id: &str) -> Result<Option<(MissionRecord, String, Option<String>)>> {
+    pub(crate) async fn running_mission(&self, id: &str) -> Result<Option<(MissionRecord, String, Option<String>)>> {
         let Some(record) = self.mission(id).await?.filter(|r| r.status == MissionStatus::Running) else {
             return Ok(None);
         };
@@ -1004,7 +1004,7 @@ impl Store {
     }
 
     /// Records replica `id` as alive now, reachable by workers at `grpc_url`.
-    pub async fn register_replica(&self, id: &str, grpc_url: &str) -> Result<()> {
+    pub(crate) async fn register_replica(&self, id: &str, grpc_url: &str) -> Result<()> {
         on_backend!(self, pool, d, DB => {
             sqlx::query(d.sql(
                 "INSERT INTO replicas (id, grpc_url, heartbeat_ms) VALUES (?, ?, {now_ms})
@@ -1023,7 +1023,7 @@ impl Store {
     /// token's and the mission still runs. Returns the missions it still holds; a mission of
     /// `flying` not among them was taken over, or ended, elsewhere. A lease this replica holds but
     /// flies nothing under is not renewed, so it lapses and is taken over.
-    pub async fn renew_leases(
+    pub(crate) async fn renew_leases(
         &self,
         replica: &str,
         flying: &[(String, i64)],
@@ -1056,7 +1056,7 @@ impl Store {
 
     /// The replicas heard from within `within`, in id order: `(id, gRPC address)`, leaving out
     /// those that advertise no address.
-    pub async fn live_replicas(&self, within: Duration) -> Result<Vec<(String, String)>> {
+    pub(crate) async fn live_replicas(&self, within: Duration) -> Result<Vec<(String, String)>> {
         on_backend!(self, pool, d, DB => {
             let rows = sqlx::query(d.sql(
                 "SELECT id, grpc_url FROM replicas WHERE heartbeat_ms > {now_ms} - ? AND grpc_url <> '' ORDER BY id",
@@ -1072,7 +1072,7 @@ impl Store {
     /// is `replica`'s own, as a restarted replica does), at most `limit`: each lease passes to
     /// `replica` with its token one higher, which fences the previous owner out. Rows another
     /// replica is claiming at the same moment are skipped, not waited for.
-    pub async fn claim_missions(&self, replica: &str, own: bool, limit: i64) -> Result<Vec<(String, Fence)>> {
+    pub(crate) async fn claim_missions(&self, replica: &str, own: bool, limit: i64) -> Result<Vec<(String, Fence)>> {
         on_backend!(self, pool, d, DB => {
             let mut tx = begin!(pool, d);
             // Missions from before leases existed get an expired one.
@@ -1117,7 +1117,7 @@ impl Store {
     /// Cancels a running mission that another replica flies: takes its lease (fencing the owner
     /// out, whose runner stops at its next commit) and records the end, in one transaction.
     /// False if it was not running.
-    pub async fn cancel_elsewhere(&self, id: &str, replica: &str) -> Result<bool> {
+    pub(crate) async fn cancel_elsewhere(&self, id: &str, replica: &str) -> Result<bool> {
         on_backend!(self, pool, d, DB => {
             let mut tx = begin!(pool, d);
             let done = sqlx::query(d.sql("UPDATE missions SET status = 'cancelled' WHERE id = ? AND status = 'running'"))
@@ -1143,7 +1143,7 @@ impl Store {
     /// The step's detection batches (`(step, uav, rows)`) go in the same transaction: one
     /// durable commit for the whole step, after which every batch can be acknowledged.
     #[allow(clippy::too_many_arguments)]
-    pub async fn commit_step(
+    pub(crate) async fn commit_step(
         &self,
         fence: &Fence,
         id: &str,
@@ -1218,7 +1218,7 @@ impl Store {
     /// resumed run replays, so they go, and the replayed steps store their own. Kept, an image of
     /// the abandoned run would hold its (step, uav) key and the replayed step's batch,
     /// acknowledged, would be ignored. Returns the detections dropped.
-    pub async fn rewind(&self, fence: &Fence, id: &str, step: u32, fine_tasks: u32) -> Result<u64> {
+    pub(crate) async fn rewind(&self, fence: &Fence, id: &str, step: u32, fine_tasks: u32) -> Result<u64> {
         on_backend!(self, pool, d, DB => {
             let mut tx = begin!(pool, d);
             check_fence!(tx, d, id, fence, self.lease_ms);
@@ -1256,7 +1256,7 @@ impl Store {
     }
 
     /// Marks a mission ended (completed, cancelled or failed), under `fence`.
-    pub async fn finish_mission(
+    pub(crate) async fn finish_mission(
         &self,
         fence: &Fence,
         id: &str,
@@ -1299,7 +1299,7 @@ impl Store {
     }
 
     /// The shot UAV `uav` took in step `step`, if it took one.
-    pub async fn shot(&self, mission: &str, step: i64, uav: i64) -> Result<Option<ShotRecord>> {
+    pub(crate) async fn shot(&self, mission: &str, step: i64, uav: i64) -> Result<Option<ShotRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT step, uav, x, y, z, aim_x, aim_y, aim_z, fine, elements
@@ -1316,7 +1316,12 @@ impl Store {
     /// The detection of an element with the highest c_coarse among survey (f_min) images, the
     /// earliest of equals: its coarse evidence; a close (f_max) image's only when no survey image
     /// saw it. Fine shots are screened on board too, so they are in `detections` as well.
-    pub async fn best_detection(&self, mission: &str, task: i64, element: i64) -> Result<Option<DetectionRecord>> {
+    pub(crate) async fn best_detection(
+        &self,
+        mission: &str,
+        task: i64,
+        element: i64,
+    ) -> Result<Option<DetectionRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT d.id, d.step, d.uav, d.task, d.element, d.quality, d.crack, d.corrosion, d.loosening,
@@ -1335,7 +1340,7 @@ impl Store {
     }
 
     /// The detections of one image, (step, uav), in the order its elements were screened.
-    pub async fn image_detections(&self, mission: &str, step: i64, uav: i64) -> Result<Vec<DetectionRecord>> {
+    pub(crate) async fn image_detections(&self, mission: &str, step: i64, uav: i64) -> Result<Vec<DetectionRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT id, step, uav, task, element, quality, crack, corrosion, loosening, deformation, c_coarse
@@ -1351,7 +1356,7 @@ impl Store {
     }
 
     /// Every shot of a mission, in step then UAV order.
-    pub async fn shots(&self, mission: &str) -> Result<Vec<ShotRecord>> {
+    pub(crate) async fn shots(&self, mission: &str) -> Result<Vec<ShotRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT step, uav, x, y, z, aim_x, aim_y, aim_z, fine, elements
@@ -1364,7 +1369,7 @@ impl Store {
     }
 
     /// Detections after row id `after`, oldest first, at most `limit`.
-    pub async fn detections(
+    pub(crate) async fn detections(
         &self,
         mission: &str,
         task: Option<i64>,
@@ -1388,7 +1393,7 @@ impl Store {
 
     /// Per screened element of a mission, the highest confidence of each class over its
     /// detections: `(task, element, [crack, corrosion, loosening, deformation])`.
-    pub async fn element_scores(&self, mission: &str) -> Result<Vec<(i64, i64, [f64; 4])>> {
+    pub(crate) async fn element_scores(&self, mission: &str) -> Result<Vec<(i64, i64, [f64; 4])>> {
         on_backend!(self, pool, d, DB => {
             let rows: Vec<(i64, i64, f64, f64, f64, f64)> = sqlx::query_as(d.sql(
                 "SELECT task, element, MAX(crack), MAX(corrosion), MAX(loosening), MAX(deformation) FROM detections
@@ -1402,7 +1407,7 @@ impl Store {
     }
 
     /// Every element of a mission.
-    pub async fn elements(&self, mission: &str) -> Result<Vec<ElementRecord>> {
+    pub(crate) async fn elements(&self, mission: &str) -> Result<Vec<ElementRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT task, element, class, weight, captured, c_coarse, q_final, suspected FROM elements WHERE mission_id = ? ORDER BY task, element",
@@ -1414,7 +1419,7 @@ impl Store {
     }
 
     /// Every UAV of a mission as last committed, with the worker holding its lease.
-    pub async fn uavs(&self, mission: &str) -> Result<Vec<UavRecord>> {
+    pub(crate) async fn uavs(&self, mission: &str) -> Result<Vec<UavRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT uav, x, y, z, energy, assignment, worker_id FROM uavs WHERE mission_id = ? ORDER BY uav",
@@ -1427,7 +1432,7 @@ impl Store {
 
     /// Whether the image UAV `uav` took in step `step` of a mission is stored (its screening
     /// committed).
-    pub async fn image_stored(&self, mission: &str, step: u32, uav: u32) -> Result<bool> {
+    pub(crate) async fn image_stored(&self, mission: &str, step: u32, uav: u32) -> Result<bool> {
         on_backend!(self, pool, d, DB => {
             let n: i64 = sqlx::query_scalar(d.sql(
                 "SELECT COUNT(*) FROM images WHERE mission = (SELECT seq FROM missions WHERE id = ?) AND step = ? AND uav = ?",
@@ -1442,7 +1447,7 @@ impl Store {
     }
 
     /// Every fine task of a mission, in creation order.
-    pub async fn fine_tasks(&self, mission: &str) -> Result<Vec<FineTaskRecord>> {
+    pub(crate) async fn fine_tasks(&self, mission: &str) -> Result<Vec<FineTaskRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT id, task, element, priority, status, deadline, views_done, cooperators, views_json, offered_by FROM fine_tasks WHERE mission_id = ? ORDER BY id",
@@ -1456,7 +1461,7 @@ impl Store {
     /// Registers a worker of `token_id`, forgetting the token's oldest beyond `keep` (their
     /// sessions, if any are open, go on; a reconnect asks them to register again). Returns how
     /// many were forgotten.
-    pub async fn insert_worker(
+    pub(crate) async fn insert_worker(
         &self,
         id: &str,
         name: &str,
@@ -1489,7 +1494,7 @@ impl Store {
     }
 
     /// A registered worker: its capabilities and the token it belongs to.
-    pub async fn worker(&self, id: &str) -> Result<Option<WorkerRecord>> {
+    pub(crate) async fn worker(&self, id: &str) -> Result<Option<WorkerRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql("SELECT capabilities_json, token_id FROM workers WHERE id = ?"))
                 .bind(id)
@@ -1500,7 +1505,7 @@ impl Store {
 
     /// Stores a new token's hash, bound to the client certificate with hex SHA-256 `cert_sha256`
     /// when given; returns the row.
-    pub async fn insert_token(
+    pub(crate) async fn insert_token(
         &self,
         id: &str,
         name: &str,
@@ -1524,7 +1529,7 @@ impl Store {
     }
 
     /// Every token, oldest first.
-    pub async fn tokens(&self) -> Result<Vec<TokenRecord>> {
+    pub(crate) async fn tokens(&self) -> Result<Vec<TokenRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT id, name, role, secret_hash, created_at, revoked_at, cert_sha256 FROM tokens ORDER BY created_at, id",
@@ -1535,7 +1540,7 @@ impl Store {
     }
 
     /// One token by its id.
-    pub async fn token(&self, id: &str) -> Result<Option<TokenRecord>> {
+    pub(crate) async fn token(&self, id: &str) -> Result<Option<TokenRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql("SELECT id, name, role, secret_hash, created_at, revoked_at, cert_sha256 FROM tokens WHERE id = ?"))
                 .bind(id)
@@ -1545,7 +1550,7 @@ impl Store {
     }
 
     /// Revokes a token; false if there is no such token (revoking twice keeps the first time).
-    pub async fn revoke_token(&self, id: &str) -> Result<bool> {
+    pub(crate) async fn revoke_token(&self, id: &str) -> Result<bool> {
         on_backend!(self, pool, d, DB => {
             let done = sqlx::query(d.sql("UPDATE tokens SET revoked_at = COALESCE(revoked_at, {now_text}) WHERE id = ?"))
                 .bind(id)
@@ -1558,7 +1563,7 @@ impl Store {
     /// Creates a queued job; with `key` used by `owner` before, creates nothing and names the
     /// earlier job; with `owner` at its quota of queued and running jobs (counted in the same
     /// transaction), creates nothing and returns the quota.
-    pub async fn insert_job(
+    pub(crate) async fn insert_job(
         &self,
         id: &str,
         kind: JobKind,
@@ -1623,7 +1628,7 @@ impl Store {
     }
 
     /// One job.
-    pub async fn job(&self, id: &str) -> Result<Option<JobRecord>> {
+    pub(crate) async fn job(&self, id: &str) -> Result<Option<JobRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql("SELECT id, kind, spec_json, status, worker_id, result_json, error, token_id FROM jobs WHERE id = ?"))
                 .bind(id)
@@ -1635,7 +1640,7 @@ impl Store {
     /// Jobs newest first (by insertion), at most `limit`, those inserted before the job with key
     /// `before` when given, only those of token `owner` when given; each with its key, for the
     /// next page.
-    pub async fn jobs_page(
+    pub(crate) async fn jobs_page(
         &self,
         before: Option<i64>,
         limit: i64,
@@ -1651,7 +1656,7 @@ impl Store {
     }
 
     /// Jobs `replica` handed to a worker that still run.
-    pub async fn jobs_running_on(&self, replica: &str) -> Result<Vec<JobRecord>> {
+    pub(crate) async fn jobs_running_on(&self, replica: &str) -> Result<Vec<JobRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT id, kind, spec_json, status, worker_id, result_json, error, token_id FROM jobs WHERE status = 'running' AND replica = ? ORDER BY id",
@@ -1664,7 +1669,7 @@ impl Store {
 
     /// Puts back in the queue the running jobs whose replica has not been heard from within
     /// `within` (its workers' sessions ended with it); returns how many.
-    pub async fn requeue_orphaned_jobs(&self, within: Duration) -> Result<u64> {
+    pub(crate) async fn requeue_orphaned_jobs(&self, within: Duration) -> Result<u64> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query(d.sql(
                 "UPDATE jobs SET status = 'queued', worker_id = NULL, replica = NULL WHERE status = 'running'
@@ -1680,7 +1685,7 @@ impl Store {
     /// Claims the oldest queued job for `worker`, connected to `replica`: marks it running there
     /// and returns it; `None` when none is queued. A job another replica is claiming at the same
     /// moment is skipped, not waited for (`FOR UPDATE SKIP LOCKED`), so no job starts twice.
-    pub async fn claim_job(&self, replica: &str, worker: &str) -> Result<Option<JobRecord>> {
+    pub(crate) async fn claim_job(&self, replica: &str, worker: &str) -> Result<Option<JobRecord>> {
         on_backend!(self, pool, d, DB => {
             // A plain read first: with nothing queued, no write lock (SQLite's is the database's).
             let any = sqlx::query(d.sql("SELECT 1 FROM jobs WHERE status = 'queued' LIMIT 1")).fetch_optional(pool).await?;
@@ -1710,7 +1715,7 @@ impl Store {
     }
 
     /// Sets a job's status, worker, result and error.
-    pub async fn update_job(
+    pub(crate) async fn update_job(
         &self,
         id: &str,
         status: JobStatus,
@@ -1734,7 +1739,7 @@ impl Store {
     }
 
     /// Stores job metrics; a metric sent twice is stored once.
-    pub async fn insert_job_metrics(&self, job: &str, metrics: &[(u64, String, f64)]) -> Result<()> {
+    pub(crate) async fn insert_job_metrics(&self, job: &str, metrics: &[(u64, String, f64)]) -> Result<()> {
         on_backend!(self, pool, d, DB => {
             let mut tx = begin!(pool, d);
             for (step, name, value) in metrics {
@@ -1755,7 +1760,7 @@ impl Store {
     }
 
     /// A job's metrics with step greater than `after` (all when `None`), in step order.
-    pub async fn job_metrics(&self, job: &str, after: Option<i64>, limit: i64) -> Result<Vec<JobMetricRecord>> {
+    pub(crate) async fn job_metrics(&self, job: &str, after: Option<i64>, limit: i64) -> Result<Vec<JobMetricRecord>> {
         on_backend!(self, pool, d, DB => {
             Ok(sqlx::query_as(d.sql(
                 "SELECT step, name, value FROM job_metrics WHERE job_id = ? AND step > ? ORDER BY step, name LIMIT ?",

@@ -30,7 +30,7 @@ const GRPC_PREFIXES: [&str; 4] =
 const LATENCY_BUCKETS: [f64; 12] = [0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 5.0];
 
 /// Every metric U0 exports, registered once.
-pub struct Telemetry {
+pub(crate) struct Telemetry {
     /// The registry `/metrics` encodes.
     registry: Registry,
     /// Missions by status (read from the store when scraped).
@@ -76,7 +76,7 @@ fn delta(now: f64, before: f64) -> f64 {
 
 impl Telemetry {
     /// Every metric, registered.
-    pub fn new() -> Arc<Self> {
+    pub(crate) fn new() -> Arc<Self> {
         let registry = Registry::new();
         let gauge_vec = |name: &str, help: &str, label: &str| {
             IntGaugeVec::new(Opts::new(name, help), &[label]).expect("a valid metric name and label")
@@ -169,7 +169,12 @@ impl Telemetry {
 
     /// One committed mission step: its stored detections' confidences, and what the step moved
     /// in the episode's metrics (`before` → `after`).
-    pub fn record_step(&self, confidences: impl Iterator<Item = f64>, before: &EpisodeMetrics, after: &EpisodeMetrics) {
+    pub(crate) fn record_step(
+        &self,
+        confidences: impl Iterator<Item = f64>,
+        before: &EpisodeMetrics,
+        after: &EpisodeMetrics,
+    ) {
         self.mission_steps.inc();
         for c in confidences {
             self.detections.inc();
@@ -183,7 +188,7 @@ impl Telemetry {
     }
 
     /// A worker's progress report on a job of `kind`: one episode, and its steps if it says.
-    pub fn record_job_update(&self, kind: kestrel_core::job::JobKind, steps: Option<f64>) {
+    pub(crate) fn record_job_update(&self, kind: kestrel_core::job::JobKind, steps: Option<f64>) {
         let kind = kind.name();
         self.job_episodes.with_label_values(&[kind]).inc();
         if let Some(s) = steps.filter(|s| s.is_finite() && *s > 0.0) {
@@ -192,7 +197,7 @@ impl Telemetry {
     }
 
     /// The text exposition, with the state gauges set from `counts` and `registry`.
-    pub fn encode(&self, counts: &StatusCounts, registry: RegistryStats) -> String {
+    pub(crate) fn encode(&self, counts: &StatusCounts, registry: RegistryStats) -> String {
         let set = |gauges: &IntGaugeVec, known: &[&str], counts: &[(String, u64)]| {
             for status in known {
                 let n = counts.iter().find(|(s, _)| s == status).map_or(0, |(_, n)| *n);
@@ -217,14 +222,14 @@ impl Telemetry {
     }
 
     /// The content type of [`Telemetry::encode`]'s output.
-    pub fn content_type() -> &'static str {
+    pub(crate) fn content_type() -> &'static str {
         prometheus::TEXT_FORMAT
     }
 }
 
 /// REST middleware: times every request under its route template (`/missions/{id}`), never the
 /// raw path, so ids do not become labels.
-pub async fn http_latency(State(t): State<Arc<Telemetry>>, req: Request, next: Next) -> Response {
+pub(crate) async fn http_latency(State(t): State<Arc<Telemetry>>, req: Request, next: Next) -> Response {
     let route = req.extensions().get::<MatchedPath>().map_or("unmatched", |p| p.as_str()).to_string();
     let method = req.method().as_str().to_string();
     let start = Instant::now();
@@ -238,7 +243,7 @@ pub async fn http_latency(State(t): State<Arc<Telemetry>>, req: Request, next: N
 
 /// gRPC middleware: times every call by its method path (`/kestrel.v1.MissionService/GetMission`);
 /// a path U0 does not serve is timed as `other`.
-pub async fn grpc_latency(State(t): State<Arc<Telemetry>>, req: Request, next: Next) -> Response {
+pub(crate) async fn grpc_latency(State(t): State<Arc<Telemetry>>, req: Request, next: Next) -> Response {
     let path = req.uri().path();
     let method = if GRPC_PREFIXES.iter().any(|p| path.starts_with(p)) && path.len() <= 128 {
         path.to_string()

@@ -13,7 +13,7 @@ const MAX_ENDED: usize = 4096;
 
 /// Mission rows by id.
 #[derive(Debug, Default)]
-pub struct MissionViews {
+pub(crate) struct MissionViews {
     /// The latest row of each mission held.
     rows: Mutex<HashMap<String, Arc<MissionRecord>>>,
 }
@@ -24,7 +24,7 @@ impl MissionViews {
     }
 
     /// A runner committed: `record` is the mission's row now.
-    pub fn publish(&self, record: MissionRecord) {
+    pub(crate) fn publish(&self, record: MissionRecord) {
         let mut rows = self.rows();
         if rows.len() >= MAX_ENDED && !rows.contains_key(&record.id) {
             let ended = rows.iter().find(|(_, r)| r.status.is_terminal()).map(|(id, _)| id.clone());
@@ -37,7 +37,7 @@ impl MissionViews {
 
     /// Reads the row of mission `id` from the store and publishes it (a runner calls this after
     /// each commit and at its end).
-    pub async fn refresh(&self, store: &Store, id: &str) -> Result<(), StoreError> {
+    pub(crate) async fn refresh(&self, store: &Store, id: &str) -> Result<(), StoreError> {
         if let Some(record) = store.mission(id).await? {
             self.publish(record);
         }
@@ -46,14 +46,14 @@ impl MissionViews {
 
     /// A runner here stopped flying mission `id` without ending it (another replica took it
     /// over): its row is read from the store from now on.
-    pub fn forget(&self, id: &str) {
+    pub(crate) fn forget(&self, id: &str) {
         self.rows().remove(id);
     }
 
     /// Mission `id`: from memory when held, else from the store, and kept if it has ended (a
     /// running mission read from the store is flown by another replica, whose commits this one
     /// does not see).
-    pub async fn get(&self, store: &Store, id: &str) -> Result<Option<Arc<MissionRecord>>, StoreError> {
+    pub(crate) async fn get(&self, store: &Store, id: &str) -> Result<Option<Arc<MissionRecord>>, StoreError> {
         if let Some(r) = self.rows().get(id) {
             return Ok(Some(r.clone()));
         }

@@ -6,7 +6,7 @@ use kestrel_core::policy::{GreedyFine, Policy};
 
 /// Greedy-Fine flight, but UAVs on a fine task offer their open views (a_coop = 1) and the
 /// others take any offer (a_coop = 2).
-pub struct Cooperative;
+pub(crate) struct Cooperative;
 
 impl Policy for Cooperative {
     fn name(&self) -> &str {

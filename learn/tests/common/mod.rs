@@ -6,7 +6,7 @@ use kestrel_learn::run::{EpisodeRecord, SPS};
 use kestrel_learn::trainer::RunDir;
 
 /// A run's records without the wall-clock rate, which no two runs share.
-pub fn records(dir: &Path) -> Vec<EpisodeRecord> {
+pub(crate) fn records(dir: &Path) -> Vec<EpisodeRecord> {
     let lines = std::fs::read_to_string(RunDir { dir: dir.to_path_buf() }.metrics()).unwrap();
     lines
         .lines()

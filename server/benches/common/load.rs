@@ -10,13 +10,13 @@
 use std::time::{Duration, Instant};
 
 /// Worker connections, one UAV each.
-pub const WORKERS: usize = 50;
+pub(crate) const WORKERS: usize = 50;
 /// Operator loops polling REST.
-pub const OPERATORS: usize = 4;
+pub(crate) const OPERATORS: usize = 4;
 
 /// What a load run saw.
 #[derive(Debug)]
-pub struct LoadReport {
+pub(crate) struct LoadReport {
     /// Steps the mission made.
     pub steps: i64,
     /// Detections acknowledged to the workers.
@@ -44,7 +44,7 @@ pub struct LoadReport {
 }
 
 /// This process's resident set, in MiB (Linux).
-pub fn rss_mib() -> f64 {
+pub(crate) fn rss_mib() -> f64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
     let kib: f64 = status
         .lines()
@@ -56,7 +56,7 @@ pub fn rss_mib() -> f64 {
 }
 
 /// The `p` quantile of sorted durations.
-pub fn percentile(sorted: &[Duration], p: f64) -> Duration {
+pub(crate) fn percentile(sorted: &[Duration], p: f64) -> Duration {
     if sorted.is_empty() {
         return Duration::ZERO;
     }
@@ -65,7 +65,7 @@ pub fn percentile(sorted: &[Duration], p: f64) -> Duration {
 
 /// Runs the load for `seconds` on a fresh U0 in `dir` (on SQLite, or the PostgreSQL database
 /// `postgres` names, emptied first).
-pub async fn run(dir: &std::path::Path, seconds: u64, postgres: Option<&str>) -> LoadReport {
+pub(crate) async fn run(dir: &std::path::Path, seconds: u64, postgres: Option<&str>) -> LoadReport {
     let rss_start = rss_mib();
     let u0 = super::start_u0_on(dir, 10, postgres).await;
     let workers: Vec<_> =

@@ -3,7 +3,7 @@
 
 #![allow(dead_code)]
 
-pub mod load;
+pub(crate) mod load;
 
 use std::time::{Duration, Instant};
 
@@ -19,7 +19,7 @@ use tokio_stream::wrappers::UnboundedReceiverStream;
 
 /// A mission made for ingest: `uavs` task points of `bands` × `sectors` elements, each UAV
 /// hovering at its task point's coarse standoff, so each image shows about a third of a sphere.
-pub fn mission(uavs: usize, bands: u32, sectors: u32, horizon: u32) -> kestrel_core::MissionSpec {
+pub(crate) fn mission(uavs: usize, bands: u32, sectors: u32, horizon: u32) -> kestrel_core::MissionSpec {
     let mut spec = Preset::Small.generate(1);
     spec.name = "ingest-bench".into();
     spec.space.size = kestrel_core::Vec3::new(150.0 + 230.0 * uavs as f64, 400.0, 200.0);
@@ -51,7 +51,7 @@ pub fn mission(uavs: usize, bands: u32, sectors: u32, horizon: u32) -> kestrel_c
 }
 
 /// A U0 started in-process on a fresh database in `dir`, on ports the system picks.
-pub struct BenchU0 {
+pub(crate) struct BenchU0 {
     /// Where it listens.
     pub running: kestrel_server::Running,
     /// A worker token.
@@ -64,17 +64,17 @@ pub struct BenchU0 {
 
 impl BenchU0 {
     /// The REST base URL.
-    pub fn http(&self) -> String {
+    pub(crate) fn http(&self) -> String {
         format!("http://{}", self.running.http)
     }
 
     /// The gRPC URL.
-    pub fn grpc(&self) -> String {
+    pub(crate) fn grpc(&self) -> String {
         format!("http://{}", self.running.grpc)
     }
 
     /// `GET path` as the operator, as JSON.
-    pub async fn get(&self, path: &str) -> serde_json::Value {
+    pub(crate) async fn get(&self, path: &str) -> serde_json::Value {
         let url = format!("{}{path}", self.http());
         let answer = self.rest.get(url).bearer_auth(&self.operator_token).send().await.expect("GET");
         assert!(answer.status().is_success(), "GET {path}: {}", answer.status());
@@ -82,12 +82,12 @@ impl BenchU0 {
     }
 
     /// The mission `id` as `GET /missions/{id}` shows it.
-    pub async fn mission(&self, id: &str) -> serde_json::Value {
+    pub(crate) async fn mission(&self, id: &str) -> serde_json::Value {
         self.get(&format!("/missions/{id}")).await
     }
 
     /// Workers with a session open, from `/metrics`.
-    pub async fn workers_connected(&self) -> usize {
+    pub(crate) async fn workers_connected(&self) -> usize {
         let url = format!("{}/metrics", self.http());
         let text = self.rest.get(url).bearer_auth(&self.operator_token).send().await.expect("GET /metrics");
         let text = text.text().await.expect("metrics");
@@ -98,7 +98,7 @@ impl BenchU0 {
     }
 
     /// Cancels the mission `id`.
-    pub async fn cancel(&self, id: &str) {
+    pub(crate) async fn cancel(&self, id: &str) {
         let url = format!("{}/missions/{id}", self.http());
         let answer = self.rest.delete(url).bearer_auth(&self.operator_token).send().await.expect("DELETE");
         assert!(answer.status().is_success(), "cancel: {}", answer.status());
@@ -107,12 +107,12 @@ impl BenchU0 {
 
 /// Starts a U0 on a fresh database in `dir` with tokens of its own, as `kestrel serve` would
 /// with `--snapshot-every snapshot_every` and no rate limit.
-pub async fn start_u0(dir: &std::path::Path, snapshot_every: u32) -> BenchU0 {
+pub(crate) async fn start_u0(dir: &std::path::Path, snapshot_every: u32) -> BenchU0 {
     start_u0_on(dir, snapshot_every, None).await
 }
 
 /// [`start_u0`] on `postgres` (a `postgres://` URL, emptied first) instead of SQLite when given.
-pub async fn start_u0_on(dir: &std::path::Path, snapshot_every: u32, postgres: Option<&str>) -> BenchU0 {
+pub(crate) async fn start_u0_on(dir: &std::path::Path, snapshot_every: u32, postgres: Option<&str>) -> BenchU0 {
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).expect("dir");
     let database = match postgres {
@@ -144,7 +144,7 @@ pub async fn start_u0_on(dir: &std::path::Path, snapshot_every: u32, postgres: O
 
 /// Creates `spec` as a lockstep mission flown by the bench workers (their hover-and-shoot rule),
 /// through `POST /missions`; returns its id.
-pub async fn lockstep_mission(u0: &BenchU0, spec: kestrel_core::MissionSpec) -> String {
+pub(crate) async fn lockstep_mission(u0: &BenchU0, spec: kestrel_core::MissionSpec) -> String {
     let body = serde_json::json!({ "spec": spec, "seed": 1, "lockstep": true });
     let url = format!("{}/missions", u0.http());
     let answer = u0.rest.post(url).bearer_auth(&u0.operator_token).json(&body).send().await.expect("POST");
@@ -155,7 +155,7 @@ pub async fn lockstep_mission(u0: &BenchU0, spec: kestrel_core::MissionSpec) -> 
 
 /// What a bench worker saw.
 #[derive(Debug, Default)]
-pub struct WorkerReport {
+pub(crate) struct WorkerReport {
     /// Detections acknowledged.
     pub acked: u64,
     /// Batches refused.
@@ -168,7 +168,7 @@ pub struct WorkerReport {
 
 /// A worker for up to `max_uavs` UAVs: hovers, shoots every step, screens with the surrogate and
 /// streams the detections, until its leases are revoked (the mission ended).
-pub async fn bench_worker(grpc: String, token: String, max_uavs: u32) -> WorkerReport {
+pub(crate) async fn bench_worker(grpc: String, token: String, max_uavs: u32) -> WorkerReport {
     let channel = tonic::transport::Endpoint::from_shared(grpc).expect("url").connect().await.expect("connect");
     let bearer: tonic::metadata::MetadataValue<_> = format!("Bearer {token}").parse().expect("token");
     let mut client = AgentServiceClient::with_interceptor(channel, move |mut req: tonic::Request<()>| {
