@@ -17,7 +17,7 @@ use crate::mission::Vec3;
 
 /// One UAV as a bidder.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Bidder {
+pub(crate) struct Bidder {
     /// Where its path starts: its position, or the viewpoint of the slot it is flying to now.
     pub start: Vec3,
     /// Seconds until it is at `start` and free (0, or the time to finish its current slot).
@@ -30,7 +30,7 @@ pub struct Bidder {
 
 /// One view slot to allocate.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Item {
+pub(crate) struct Item {
     /// The viewpoint to fly to.
     pub position: Vec3,
     /// Seconds from now by which the view must be taken (its task's deadline).
@@ -90,9 +90,12 @@ fn best_insertion(
     best
 }
 
-/// What a bid weighs (Lagoudakis et al. 2005).
+/// What a bid weighs (Lagoudakis et al. 2005). The auction bids MiniSum; MiniMax and MiniAve are the
+/// alternatives docs/model.md measured against it, kept with the test that pins each.
+#[cfg_attr(not(test), allow(dead_code))]
+#[allow(clippy::enum_variant_names, reason = "the literature's names for the three bids")]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Objective {
+pub(crate) enum Objective {
     /// The time the item adds to the bidder's path.
     MiniSum,
     /// The bidder's finishing time with the item.
@@ -103,7 +106,7 @@ pub enum Objective {
 
 /// Allocates every item to one bidder, appending to the bidders' plans (which may already hold
 /// items won earlier). Deterministic: ties go to the lower item, then the lower bidder index.
-pub fn allocate(bidders: &mut [Bidder], items: &[Item], objective: Objective) {
+pub(crate) fn allocate(bidders: &mut [Bidder], items: &[Item], objective: Objective) {
     if bidders.is_empty() {
         return;
     }

@@ -3,7 +3,7 @@
 
 /// Splits `total` among `demands`, writing each allocation to `out` (same length).
 /// Small demands are met in full; what is left is shared equally by the larger ones.
-pub fn allocate(total: f64, demands: &[f64], out: &mut [f64]) {
+pub(crate) fn allocate(total: f64, demands: &[f64], out: &mut [f64]) {
     debug_assert_eq!(demands.len(), out.len());
     out.iter_mut().for_each(|x| *x = 0.0);
     let mut order: Vec<usize> = (0..demands.len()).filter(|&i| demands[i] > 0.0).collect();

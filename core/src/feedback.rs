@@ -3,22 +3,10 @@
 //! a fine task, and fine tasks wait in a queue ordered by priority so later allocation serves the
 //! most suspicious regions first.
 
-use crate::mission::WeightSpec;
-use crate::screening::ElementClass;
-
-/// The base weight ω_{d,b} of eq 6.
-pub fn base_weight(class: ElementClass, weights: &WeightSpec) -> f64 {
-    match class {
-        ElementClass::Key => weights.major,
-        ElementClass::Normal => weights.normal,
-        ElementClass::Uninspected => 0.0,
-    }
-}
-
 /// The weight after a screening result: a suspected element's weight rises towards 1 in
 /// proportion to the confidence, ω' = ω + (1 - ω) · c_coarse; others keep theirs. Bounded in
 /// [0, 1], monotone in both ω and c, and 0 stays 0 (uninspected elements never rise).
-pub fn updated_weight(weight: f64, c_coarse: f64, suspected: bool) -> f64 {
+pub(crate) fn updated_weight(weight: f64, c_coarse: f64, suspected: bool) -> f64 {
     if !suspected || weight <= 0.0 {
         return weight;
     }
@@ -26,13 +14,13 @@ pub fn updated_weight(weight: f64, c_coarse: f64, suspected: bool) -> f64 {
 }
 
 /// Queue priority of a fine task: its updated weight.
-pub fn priority(updated_weight: f64) -> f64 {
+pub(crate) fn priority(updated_weight: f64) -> f64 {
     updated_weight
 }
 
 /// Fine tasks waiting for a UAV, highest priority first, first come first served among equals.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
-pub struct FineQueue {
+pub(crate) struct FineQueue {
     /// (priority, arrival number, task id), kept sorted best first.
     entries: Vec<(f64, u64, u32)>,
     /// Arrival counter for ties.
@@ -41,7 +29,7 @@ pub struct FineQueue {
 
 impl FineQueue {
     /// Inserts task `id` at its place by priority.
-    pub fn push(&mut self, id: u32, priority: f64) {
+    pub(crate) fn push(&mut self, id: u32, priority: f64) {
         let seq = self.arrivals;
         self.arrivals += 1;
         let at = self.entries.partition_point(|&(p, s, _)| p > priority || (p == priority && s < seq));
@@ -49,33 +37,23 @@ impl FineQueue {
     }
 
     /// Removes and returns the best task that `keep` accepts, dropping none of the others.
-    pub fn pop_first(&mut self, mut keep: impl FnMut(u32) -> bool) -> Option<u32> {
+    pub(crate) fn pop_first(&mut self, mut keep: impl FnMut(u32) -> bool) -> Option<u32> {
         let at = self.entries.iter().position(|&(_, _, id)| keep(id))?;
         Some(self.entries.remove(at).2)
     }
 
     /// Removes task `id` wherever it is.
-    pub fn remove(&mut self, id: u32) {
+    pub(crate) fn remove(&mut self, id: u32) {
         self.entries.retain(|&(_, _, i)| i != id);
     }
 
     /// Task ids in service order.
-    pub fn ids(&self) -> impl Iterator<Item = u32> + '_ {
+    pub(crate) fn ids(&self) -> impl Iterator<Item = u32> + '_ {
         self.entries.iter().map(|&(_, _, id)| id)
     }
 
-    /// Number of waiting tasks.
-    pub fn len(&self) -> usize {
-        self.entries.len()
-    }
-
-    /// True when nothing waits.
-    pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
-    }
-
     /// Empties the queue.
-    pub fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         self.entries.clear();
         self.arrivals = 0;
     }

@@ -4,7 +4,7 @@
 use crate::mission::Vec3;
 
 /// Clips a desired velocity to the speed limit; non-finite input means "stay".
-pub fn clip_speed(v: Vec3, max_speed: f64) -> Vec3 {
+pub(crate) fn clip_speed(v: Vec3, max_speed: f64) -> Vec3 {
     if !v.iter().all(|x| x.is_finite()) {
         return Vec3::zeros();
     }
@@ -14,7 +14,7 @@ pub fn clip_speed(v: Vec3, max_speed: f64) -> Vec3 {
 
 /// A sphere no UAV may enter: a task object inflated by a clearance.
 #[derive(Clone, Copy, Debug)]
-pub struct Obstacle {
+pub(crate) struct Obstacle {
     /// Centre of the object.
     pub center: Vec3,
     /// Object radius plus clearance.
@@ -23,7 +23,7 @@ pub struct Obstacle {
 
 /// Geometry every move must respect.
 #[derive(Clone, Debug)]
-pub struct Airspace {
+pub(crate) struct Airspace {
     /// Upper corner of the inspection box (the lower is the origin).
     pub size: Vec3,
     /// Least distance between two UAVs.
@@ -60,7 +60,7 @@ impl Airspace {
     /// and a conflicting move is shortened (by bisection) to the longest safe fraction found;
     /// a move blocked outright is turned aside, so two UAVs cannot lock each other in place.
     /// Returns how many moves had to be shortened.
-    pub fn resolve(&self, current: &[Vec3], proposed: &[Vec3], out: &mut Vec<Vec3>) -> u32 {
+    pub(crate) fn resolve(&self, current: &[Vec3], proposed: &[Vec3], out: &mut Vec<Vec3>) -> u32 {
         out.clear();
         out.extend_from_slice(current);
         let mut shortened = 0;

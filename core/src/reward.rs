@@ -5,25 +5,25 @@
 use crate::mission::RewardSpec;
 
 /// Imaging-quality reward (eq 20): ω_{d,b} · Q of the shot, paid when the UAV shoots.
-pub fn quality(weight: f64, q: f64) -> f64 {
+pub(crate) fn quality(weight: f64, q: f64) -> f64 {
     weight * q
 }
 
 /// Cooperative-completion reward (eq 21): |U_coop| / N_max, paid to every participant when the
 /// fused quality Q_final reaches Q_th (the environment pays it only when the helpers made the
 /// task finish sooner than the offering UAV could have alone).
-pub fn collab(cooperators: usize, max_cooperators: u32, q_final: f64, q_threshold: f64) -> f64 {
+pub(crate) fn collab(cooperators: usize, max_cooperators: u32, q_final: f64, q_threshold: f64) -> f64 {
     if q_final >= q_threshold { cooperators as f64 / f64::from(max_cooperators.max(1)) } else { 0.0 }
 }
 
 /// Resource penalty (eq 22): minus the energy spent this step.
-pub fn energy(spent: f64) -> f64 {
+pub(crate) fn energy(spent: f64) -> f64 {
     -spent
 }
 
 /// One UAV's reward terms of one step, before weighting.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Terms {
+pub(crate) struct Terms {
     /// r_quality (eq 20).
     pub quality: f64,
     /// r_collab (eq 21).
@@ -40,7 +40,7 @@ pub struct Terms {
 }
 
 /// The weighted sum of eq 23, with the time, uplink and expiry terms.
-pub fn total(weights: &RewardSpec, t: &Terms) -> f64 {
+pub(crate) fn total(weights: &RewardSpec, t: &Terms) -> f64 {
     weights.quality * t.quality
         + weights.collab * t.collab
         + weights.energy * t.energy

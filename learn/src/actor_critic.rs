@@ -13,7 +13,7 @@ use crate::maddpg::MaddpgArgs;
 use crate::nn::MlpStack;
 
 /// Actors, critics, targets and optimizers.
-pub struct ActorCritic {
+pub(crate) struct ActorCritic {
     /// π(o) → raw action outputs.
     pub actors: MlpStack,
     /// Q(o, a).
@@ -31,7 +31,7 @@ pub struct ActorCritic {
 impl ActorCritic {
     /// `members` actors `actor_in → act_out` and critics `critic_in → 1`, hidden widths and
     /// learning rates from `args`, targets equal to the networks.
-    pub fn new(
+    pub(crate) fn new(
         members: usize,
         (actor_in, act_out): (usize, usize),
         critic_in: usize,
@@ -55,19 +55,19 @@ impl ActorCritic {
 
     /// Actors (and their targets) whose output layers are zero, so they output nothing but
     /// what is added to them (a residual's start, [`crate::residual`]).
-    pub fn zero_actor_outputs(&self) -> Result<()> {
+    pub(crate) fn zero_actor_outputs(&self) -> Result<()> {
         self.actors.zero_output_layer()?;
         self.target_actors.zero_output_layer()
     }
 
     /// Soft target updates of both.
-    pub fn soft_update(&self, tau: f64) -> Result<()> {
+    pub(crate) fn soft_update(&self, tau: f64) -> Result<()> {
         self.target_actors.soft_update(&self.actors, tau)?;
         self.target_critics.soft_update(&self.critics, tau)
     }
 
     /// Every network and optimizer moment, named.
-    pub fn tensors(&self) -> Result<HashMap<String, Tensor>> {
+    pub(crate) fn tensors(&self) -> Result<HashMap<String, Tensor>> {
         let mut out = HashMap::new();
         self.actors.named_tensors("actor", &mut out);
         self.critics.named_tensors("critic", &mut out);
@@ -79,7 +79,7 @@ impl ActorCritic {
     }
 
     /// Overwrite every network and moment from a checkpoint's tensors.
-    pub fn load(&mut self, t: &HashMap<String, Tensor>) -> Result<()> {
+    pub(crate) fn load(&mut self, t: &HashMap<String, Tensor>) -> Result<()> {
         self.actors.load_named("actor", t)?;
         self.critics.load_named("critic", t)?;
         self.target_actors.load_named("target_actor", t)?;

@@ -14,7 +14,7 @@ use crate::error::{LearnError, Result};
 
 /// Adam over a fixed list of variables.
 #[derive(Debug)]
-pub struct Adam {
+pub(crate) struct Adam {
     /// The parameters it steps.
     vars: Vec<Var>,
     /// Members along each variable's first dimension, clipped separately.
@@ -38,14 +38,14 @@ const EPS: f64 = 1e-8;
 
 impl Adam {
     /// An optimizer with zero moments over variables holding `members` networks each.
-    pub fn new(vars: Vec<Var>, members: usize, lr: f64, max_grad_norm: Option<f64>) -> Self {
+    pub(crate) fn new(vars: Vec<Var>, members: usize, lr: f64, max_grad_norm: Option<f64>) -> Self {
         let m = vars.iter().map(|v| vec![0.0; v.elem_count()]).collect::<Vec<_>>();
         Adam { v: m.clone(), m, vars, members: members.max(1), t: 0, lr, max_grad_norm }
     }
 
     /// One step from the gradients of a backward pass; variables without a gradient stay.
     /// Returns each member's gradient norm before clipping.
-    pub fn step(&mut self, grads: &GradStore) -> Result<Vec<f64>> {
+    pub(crate) fn step(&mut self, grads: &GradStore) -> Result<Vec<f64>> {
         let mut flat = Vec::with_capacity(self.vars.len());
         let mut sq = vec![0.0f64; self.members];
         for var in &self.vars {
@@ -94,7 +94,7 @@ impl Adam {
     }
 
     /// The moments and step count under `prefix`, for a checkpoint.
-    pub fn named_tensors(&self, prefix: &str, out: &mut HashMap<String, Tensor>) -> Result<()> {
+    pub(crate) fn named_tensors(&self, prefix: &str, out: &mut HashMap<String, Tensor>) -> Result<()> {
         for (k, (m, v)) in self.m.iter().zip(&self.v).enumerate() {
             out.insert(format!("{prefix}.m.{k}"), Tensor::from_slice(m, m.len(), &Device::Cpu)?);
             out.insert(format!("{prefix}.v.{k}"), Tensor::from_slice(v, v.len(), &Device::Cpu)?);
@@ -104,7 +104,7 @@ impl Adam {
     }
 
     /// Restore the moments and step count written by [`Self::named_tensors`].
-    pub fn load_named(&mut self, prefix: &str, tensors: &HashMap<String, Tensor>) -> Result<()> {
+    pub(crate) fn load_named(&mut self, prefix: &str, tensors: &HashMap<String, Tensor>) -> Result<()> {
         let get = |key: String| {
             tensors
                 .get(&key)

@@ -17,7 +17,7 @@ fn fail(path: &Path, reason: impl std::fmt::Display) -> LearnError {
 }
 
 /// Write `tensors` and `state` to `path` atomically.
-pub fn write(path: &Path, tensors: &HashMap<String, Tensor>, state: &serde_json::Value) -> Result<()> {
+pub(crate) fn write(path: &Path, tensors: &HashMap<String, Tensor>, state: &serde_json::Value) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| fail(path, e))?;
     }
@@ -31,7 +31,7 @@ pub fn write(path: &Path, tensors: &HashMap<String, Tensor>, state: &serde_json:
 }
 
 /// Read a checkpoint written by [`write`].
-pub fn read(path: &Path) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
+pub(crate) fn read(path: &Path) -> Result<(HashMap<String, Tensor>, serde_json::Value)> {
     let bytes = std::fs::read(path).map_err(|e| fail(path, e))?;
     let (_, meta) = safetensors::SafeTensors::read_metadata(&bytes).map_err(|e| fail(path, e))?;
     let state = meta

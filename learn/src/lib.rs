@@ -32,23 +32,23 @@
 //! - [`simple_spread`]: a port of PettingZoo/MPE2 `simple_spread_v3`, equal to the Python
 //!   environment step for step, the peer environment the learners are proven on.
 
-pub mod action_set;
-pub mod actor_critic;
-pub mod adam;
+mod action_set;
+mod actor_critic;
+mod adam;
 pub mod cddpg;
-pub mod checkpoint;
+mod checkpoint;
 pub mod env;
-pub mod error;
+mod error;
 pub mod inspection_env;
 pub mod iql;
 pub mod maddpg;
 pub mod mappo;
-pub mod nn;
+mod nn;
 pub mod policy;
-pub mod policy_head;
+mod policy_head;
 pub mod replay;
-pub mod replay_log;
-pub mod residual;
+mod replay_log;
+mod residual;
 pub mod run;
 pub mod shipped;
 pub mod simple_spread;

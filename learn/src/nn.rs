@@ -23,7 +23,7 @@ struct Layer {
 /// products: one tensor operation serves every agent, where separate networks would cost one
 /// each (tensor operations, not arithmetic, bound small networks on the CPU).
 #[derive(Debug)]
-pub struct MlpStack {
+pub(crate) struct MlpStack {
     /// Networks in the stack.
     members: usize,
     /// Layer widths, input first.
@@ -35,7 +35,7 @@ pub struct MlpStack {
 impl MlpStack {
     /// `members` networks of the given widths (input first), each initialised as PyTorch's
     /// `nn.Linear`: weights and biases uniform in ±1/√fan_in, member by member from `rng`.
-    pub fn new(members: usize, sizes: &[usize], rng: &mut impl Rng) -> Result<Self> {
+    pub(crate) fn new(members: usize, sizes: &[usize], rng: &mut impl Rng) -> Result<Self> {
         let mut draws: Vec<(Vec<f32>, Vec<f32>)> = vec![(Vec::new(), Vec::new()); sizes.len() - 1];
         for _ in 0..members {
             for (k, w) in sizes.windows(2).enumerate() {
@@ -58,25 +58,15 @@ impl MlpStack {
         Ok(MlpStack { members, sizes: sizes.to_vec(), layers })
     }
 
-    /// Networks in the stack.
-    pub fn members(&self) -> usize {
-        self.members
-    }
-
-    /// Layer widths, input first.
-    pub fn sizes(&self) -> &[usize] {
-        &self.sizes
-    }
-
     /// Forward pass: `[members, B, in]` → `[members, B, out]`, member k on slice k.
-    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+    pub(crate) fn forward(&self, x: &Tensor) -> Result<Tensor> {
         self.forward_with(x, false)
     }
 
     /// Forward pass with the parameters held constant: gradients reach `x` only (a critic
     /// judging an actor's action, whose own weights that backward pass must not touch; a target
     /// network).
-    pub fn forward_frozen(&self, x: &Tensor) -> Result<Tensor> {
+    pub(crate) fn forward_frozen(&self, x: &Tensor) -> Result<Tensor> {
         self.forward_with(x, true)
     }
 
@@ -124,7 +114,7 @@ impl MlpStack {
     /// The first layer of every member on one input `[B, in]` that they all see (MADDPG's
     /// critics on the joint state and action), before its activation: `[members, B, out]`. One
     /// product `[B, in] × [in, members · out]` where a batched product would run one per member.
-    pub fn first_layer_shared(&self, x: &Tensor, frozen: bool) -> Result<Tensor> {
+    pub(crate) fn first_layer_shared(&self, x: &Tensor, frozen: bool) -> Result<Tensor> {
         self.affine(0, &self.shared_product(x, frozen)?, self.ones(self.members, x.dim(0)?, frozen)?.as_ref())
     }
 
@@ -137,7 +127,7 @@ impl MlpStack {
 
     /// [`Self::forward`] (or, `frozen`, [`Self::forward_frozen`]) of one input `[B, in]` that
     /// every member sees: `[members, B, out]`.
-    pub fn forward_shared(&self, x: &Tensor, frozen: bool) -> Result<Tensor> {
+    pub(crate) fn forward_shared(&self, x: &Tensor, frozen: bool) -> Result<Tensor> {
         let ones = self.ones(self.members, x.dim(0)?, frozen)?;
         let first = self.affine(0, &self.shared_product(x, frozen)?, ones.as_ref())?;
         self.forward_after_first(first, ones.as_ref(), frozen)
@@ -145,14 +135,19 @@ impl MlpStack {
 
     /// The rest of a forward pass from a first-layer output computed elsewhere (a shared first
     /// layer with a per-member correction), held constant when `frozen`.
-    pub fn forward_from_first(&self, first: Tensor, frozen: bool) -> Result<Tensor> {
+    pub(crate) fn forward_from_first(&self, first: Tensor, frozen: bool) -> Result<Tensor> {
         let ones = self.ones(first.dim(0)?, first.dim(1)?, frozen)?;
         self.forward_after_first(first, ones.as_ref(), frozen)
     }
 
     /// Member k's first-layer weights on inputs `offset(k) .. offset(k) + width`, stacked:
     /// `[members, out, width]`, detached when `frozen`.
-    pub fn first_layer_columns(&self, offset: impl Fn(usize) -> usize, width: usize, frozen: bool) -> Result<Tensor> {
+    pub(crate) fn first_layer_columns(
+        &self,
+        offset: impl Fn(usize) -> usize,
+        width: usize,
+        frozen: bool,
+    ) -> Result<Tensor> {
         let w = self.weight(0, frozen)?;
         let cols = (0..self.members)
             .map(|k| w.get(k)?.narrow(1, offset(k), width))
@@ -163,7 +158,7 @@ impl MlpStack {
     /// Sets the output layer's weights and biases to zero: every member outputs 0 whatever its
     /// input, while its gradient still reaches the output layer (a residual starts as no change,
     /// [`crate::residual`]).
-    pub fn zero_output_layer(&self) -> Result<()> {
+    pub(crate) fn zero_output_layer(&self) -> Result<()> {
         if let Some(l) = self.layers.last() {
             l.weight.set(&l.weight.as_tensor().zeros_like()?)?;
             l.bias.set(&l.bias.as_tensor().zeros_like()?)?;
@@ -173,12 +168,12 @@ impl MlpStack {
 
     /// The trainable variables, in a fixed order (weight, bias per layer), each with the
     /// members along its first dimension.
-    pub fn vars(&self) -> Vec<Var> {
+    pub(crate) fn vars(&self) -> Vec<Var> {
         self.layers.iter().flat_map(|l| [l.weight.clone(), l.bias.clone()]).collect()
     }
 
     /// A stack with the same widths and a copy of these weights (the target networks).
-    pub fn duplicate(&self) -> Result<Self> {
+    pub(crate) fn duplicate(&self) -> Result<Self> {
         let layers = self
             .layers
             .iter()
@@ -193,7 +188,7 @@ impl MlpStack {
     }
 
     /// Polyak averaging toward `source`: θ ← (1 − τ) θ + τ θ_source (the soft target update).
-    pub fn soft_update(&self, source: &MlpStack, tau: f64) -> Result<()> {
+    pub(crate) fn soft_update(&self, source: &MlpStack, tau: f64) -> Result<()> {
         for (dst, src) in self.vars().iter().zip(source.vars()) {
             let mixed = ((dst.as_tensor() * (1.0 - tau))? + (src.as_tensor() * tau)?)?;
             dst.set(&mixed)?;
@@ -202,7 +197,7 @@ impl MlpStack {
     }
 
     /// The parameters under `prefix` (`{prefix}.{k}.weight`, `{prefix}.{k}.bias`), for a checkpoint.
-    pub fn named_tensors(&self, prefix: &str, out: &mut HashMap<String, Tensor>) {
+    pub(crate) fn named_tensors(&self, prefix: &str, out: &mut HashMap<String, Tensor>) {
         for (k, l) in self.layers.iter().enumerate() {
             out.insert(format!("{prefix}.{k}.weight"), l.weight.as_tensor().clone());
             out.insert(format!("{prefix}.{k}.bias"), l.bias.as_tensor().clone());
@@ -210,7 +205,7 @@ impl MlpStack {
     }
 
     /// Overwrite the parameters from a checkpoint's tensors, checking every name and shape.
-    pub fn load_named(&self, prefix: &str, tensors: &HashMap<String, Tensor>) -> Result<()> {
+    pub(crate) fn load_named(&self, prefix: &str, tensors: &HashMap<String, Tensor>) -> Result<()> {
         for (k, l) in self.layers.iter().enumerate() {
             for (name, var) in [("weight", &l.weight), ("bias", &l.bias)] {
                 let key = format!("{prefix}.{k}.{name}");
@@ -231,7 +226,7 @@ impl MlpStack {
     }
 
     /// A plain copy of member `k`'s weights for execution without a tensor graph.
-    pub fn snapshot(&self, k: usize) -> Result<MlpSnapshot> {
+    pub(crate) fn snapshot(&self, k: usize) -> Result<MlpSnapshot> {
         let mut weights = Vec::with_capacity(self.layers.len());
         let mut biases = Vec::with_capacity(self.layers.len());
         for l in &self.layers {
@@ -242,7 +237,7 @@ impl MlpStack {
     }
 
     /// Plain copies of every member.
-    pub fn snapshots(&self) -> Result<Vec<MlpSnapshot>> {
+    pub(crate) fn snapshots(&self) -> Result<Vec<MlpSnapshot>> {
         (0..self.members).map(|k| self.snapshot(k)).collect()
     }
 }

@@ -30,7 +30,7 @@ impl Exploration {
 }
 
 /// How [`act`] turns raw outputs into an action.
-pub enum Sampling<'a, R: Rng> {
+pub(crate) enum Sampling<'a, R: Rng> {
     /// Evaluation: each discrete head's softmax, the continuous part's tanh; no noise.
     Greedy,
     /// Training: with probability ε a uniform-random action, else each head's logits plus
@@ -61,7 +61,7 @@ fn gumbel(rng: &mut impl Rng) -> f32 {
 }
 
 /// One agent's action from its actor's raw output.
-pub fn act<R: Rng>(spec: &ActionSpec, raw: &[f32], sampling: Sampling<'_, R>) -> Vec<f32> {
+pub(crate) fn act<R: Rng>(spec: &ActionSpec, raw: &[f32], sampling: Sampling<'_, R>) -> Vec<f32> {
     let mut a = raw.to_vec();
     let cont = spec.continuous_offset();
     match sampling {
@@ -94,12 +94,12 @@ pub fn act<R: Rng>(spec: &ActionSpec, raw: &[f32], sampling: Sampling<'_, R>) ->
 }
 
 /// The index of a categorical draw from `logits` by the Gumbel-max trick: argmax(logit + g).
-pub fn gumbel_max(logits: &[f32], rng: &mut impl Rng) -> usize {
+pub(crate) fn gumbel_max(logits: &[f32], rng: &mut impl Rng) -> usize {
     argmax(&logits.iter().map(|l| l + gumbel(rng)).collect::<Vec<_>>())
 }
 
 /// ln softmax(`logits`)\[k\], computed stably.
-pub fn log_softmax_at(logits: &[f32], k: usize) -> f32 {
+pub(crate) fn log_softmax_at(logits: &[f32], k: usize) -> f32 {
     let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     let sum: f32 = logits.iter().map(|l| (l - max).exp()).sum();
     logits[k] - max - sum.ln()
@@ -107,7 +107,7 @@ pub fn log_softmax_at(logits: &[f32], k: usize) -> f32 {
 
 /// A stochastic policy's mode (MAPPO executes it): each head's most likely choice one-hot, the
 /// continuous part's tanh.
-pub fn mode(spec: &ActionSpec, raw: &[f32]) -> Vec<f32> {
+pub(crate) fn mode(spec: &ActionSpec, raw: &[f32]) -> Vec<f32> {
     let mut a = raw.to_vec();
     for (o, n) in spec.heads() {
         let pick = argmax(&raw[o..o + n]);
@@ -121,7 +121,7 @@ pub fn mode(spec: &ActionSpec, raw: &[f32]) -> Vec<f32> {
 /// A generator seeded by what an agent sees (its feature vector's bits, FNV-1a, and its index):
 /// the same observation gives the same draw, so a stochastic policy executes reproducibly and a
 /// worker flying one UAV acts exactly as the in-process run, with no seed to hand around.
-pub fn observation_rng(features: &[f32], agent: usize) -> ChaCha8Rng {
+pub(crate) fn observation_rng(features: &[f32], agent: usize) -> ChaCha8Rng {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for f in features {
         h = (h ^ u64::from(f.to_bits())).wrapping_mul(0x0000_0100_0000_01b3);
@@ -132,14 +132,14 @@ pub fn observation_rng(features: &[f32], agent: usize) -> ChaCha8Rng {
 /// How a trained actor acts on board (docs/model.md, "Execution"): the behaviour policy it was
 /// trained as, without ε: a Gumbel-softmax sample of each head and the move plus
 /// N(0, `noise_std`), clipped, drawn from [`observation_rng`] of `features`.
-pub fn execute(spec: &ActionSpec, raw: &[f32], features: &[f32], agent: usize, noise_std: f64) -> Vec<f32> {
+pub(crate) fn execute(spec: &ActionSpec, raw: &[f32], features: &[f32], agent: usize, noise_std: f64) -> Vec<f32> {
     let mut rng = observation_rng(features, agent);
     act(spec, raw, Sampling::Explore { rng: &mut rng, noise: Exploration::sample(noise_std) })
 }
 
 /// Gumbel noise for raw outputs of shape `[members, batch, spec.dim()]` (zeros on the
 /// continuous part).
-pub fn gumbel_noise(spec: &ActionSpec, members: usize, batch: usize, rng: &mut impl Rng) -> Result<Tensor> {
+pub(crate) fn gumbel_noise(spec: &ActionSpec, members: usize, batch: usize, rng: &mut impl Rng) -> Result<Tensor> {
     let dim = spec.dim();
     let cont = spec.continuous_offset();
     let mut g = vec![0.0f32; members * batch * dim];
@@ -152,7 +152,7 @@ pub fn gumbel_noise(spec: &ActionSpec, members: usize, batch: usize, rng: &mut i
 /// The differentiable action of raw outputs (actions along the last dimension):
 /// softmax(raw + g) per discrete head, tanh(raw) on the continuous part. `noise` from
 /// [`gumbel_noise`]; None gives the softmax.
-pub fn act_tensor(spec: &ActionSpec, raw: &Tensor, noise: Option<&Tensor>) -> Result<Tensor> {
+pub(crate) fn act_tensor(spec: &ActionSpec, raw: &Tensor, noise: Option<&Tensor>) -> Result<Tensor> {
     let last = raw.rank() - 1;
     let logits = match noise {
         Some(g) => (raw + g)?,
@@ -175,7 +175,7 @@ pub fn act_tensor(spec: &ActionSpec, raw: &Tensor, noise: Option<&Tensor>) -> Re
 /// discrete head plus the squared error of the continuous part, summed. Cross-entropy rather
 /// than squared error on the softmax: a rare choice (Greedy-Fine shoots on one step in seven)
 /// still wins its argmax where the demonstrator took it (docs/model.md, "Demonstrations").
-pub fn imitation_loss(spec: &ActionSpec, raw: &Tensor, want: &Tensor) -> Result<Tensor> {
+pub(crate) fn imitation_loss(spec: &ActionSpec, raw: &Tensor, want: &Tensor) -> Result<Tensor> {
     let last = raw.rank() - 1;
     let mut parts = Vec::with_capacity(spec.discrete.len() + 1);
     for (o, n) in spec.heads() {
@@ -191,7 +191,11 @@ pub fn imitation_loss(spec: &ActionSpec, raw: &Tensor, want: &Tensor) -> Result<
 }
 
 /// Every UAV's slice of a joint raw action through the action heads (greedy without `explore`).
-pub fn joint_action(spec: &ActionSpec, raw: &[f32], explore: Option<(&mut ChaCha8Rng, Exploration)>) -> Vec<f32> {
+pub(crate) fn joint_action(
+    spec: &ActionSpec,
+    raw: &[f32],
+    explore: Option<(&mut ChaCha8Rng, Exploration)>,
+) -> Vec<f32> {
     let mut explore = explore;
     raw.chunks_exact(spec.dim())
         .flat_map(|slice| match explore.as_mut() {

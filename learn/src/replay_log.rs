@@ -21,7 +21,7 @@ const HEADER: u64 = 32;
 
 /// An open replay log, holding pushes `first..first + rows` of one buffer.
 #[derive(Debug)]
-pub struct ReplayLog {
+pub(crate) struct ReplayLog {
     /// The file.
     path: PathBuf,
     /// Push index of its first row.
@@ -52,7 +52,7 @@ fn row_bytes(buffer: &ReplayBuffer) -> u64 {
 
 impl ReplayLog {
     /// A new log at `path` holding the rows `buffer` holds now, replacing any file there.
-    pub fn create(path: &Path, buffer: &ReplayBuffer) -> Result<ReplayLog> {
+    pub(crate) fn create(path: &Path, buffer: &ReplayBuffer) -> Result<ReplayLog> {
         let first = buffer.pushed() - buffer.len() as u64;
         let tmp = path.with_extension("tmp");
         let file = File::create(&tmp).map_err(|e| fail(path, e))?;
@@ -70,7 +70,7 @@ impl ReplayLog {
     /// Open the log at `path` and refill the empty `buffer` with the newest of its first `pushed`
     /// rows (the count the checkpoint recorded); later rows are cut off. Fails, leaving `buffer`
     /// to be rebuilt, when the file is missing, belongs to other shapes or holds too few rows.
-    pub fn resume(path: &Path, buffer: &mut ReplayBuffer, pushed: u64) -> Result<ReplayLog> {
+    pub(crate) fn resume(path: &Path, buffer: &mut ReplayBuffer, pushed: u64) -> Result<ReplayLog> {
         let file = File::open(path).map_err(|e| fail(path, e))?;
         let size = file.metadata().map_err(|e| fail(path, e))?.len();
         let mut input = BufReader::with_capacity(1 << 20, file);
@@ -113,7 +113,7 @@ impl ReplayLog {
     /// Append the rows `buffer` gained since the last sync; they are on disk when this returns.
     /// When the ring overwrote rows before they were saved, or the log has grown to twice the
     /// buffer's capacity, the log is rewritten from the ring instead.
-    pub fn sync(&mut self, buffer: &ReplayBuffer) -> Result<()> {
+    pub(crate) fn sync(&mut self, buffer: &ReplayBuffer) -> Result<()> {
         let end = self.first + self.rows;
         let lost = buffer.pushed() - end > buffer.len() as u64;
         if lost || self.rows + (buffer.pushed() - end) > 2 * buffer.capacity() as u64 {
@@ -132,7 +132,7 @@ impl ReplayLog {
     }
 
     /// Delete the file: the run is over and nothing will resume from it.
-    pub fn remove(self) -> Result<()> {
+    pub(crate) fn remove(self) -> Result<()> {
         std::fs::remove_file(&self.path).map_err(|e| fail(&self.path, e))
     }
 }

@@ -30,21 +30,21 @@ use crate::error::Result;
 use crate::inspection_env::{MoveFrame, action_spec, decode_action, encode_action};
 
 /// Width of the prior appended to each UAV's observation: one inspection action vector.
-pub const WIDTH: usize = 9;
+pub(crate) const WIDTH: usize = 9;
 
 /// Logit of the rule's choice in each discrete head, against 0 for the others: with the
 /// Gumbel noise that explores, the rule's choice is drawn with probability e⁵/(e⁵ + 2) ≈ 0.987 a
 /// head, so exploration stays near the teacher while the softmax still passes a gradient.
-pub const LOGIT_MARGIN: f32 = 5.0;
+pub(crate) const LOGIT_MARGIN: f32 = 5.0;
 
 /// What IQL adds to the Q-value of the rule's action (the scale of DQfD's 0.8 margin): enough
 /// to break ties at the zero-initialised start, small against returns the critic can learn.
-pub const Q_BONUS: f32 = 1.0;
+pub(crate) const Q_BONUS: f32 = 1.0;
 
 /// Fraction of a residual run over which exploration falls to none (the actor-critics' Gumbel
 /// and move noise, IQL's ε): the last tenth, 200 of the paper's 2,000 episodes, flies the
 /// policy's mode, so the training curve ends on what the run would ship.
-pub const EXPLORE_FRACTION: f64 = 0.9;
+pub(crate) const EXPLORE_FRACTION: f64 = 0.9;
 
 /// Greedy-Coop's action at `o`.
 fn rule(o: &LocalObservation) -> Action {
@@ -56,7 +56,7 @@ fn rule(o: &LocalObservation) -> Action {
 /// The prior of an encoded action (`spec`'s layout, one-hot heads): [`LOGIT_MARGIN`] on each
 /// head's choice, 0 on the others; the move's frame coordinates as they are (what the rule
 /// flies, for the network to read; the move itself is corrected in [`decode`]).
-pub fn prior_of(spec: &ActionSpec, action: &[f32]) -> Vec<f32> {
+pub(crate) fn prior_of(spec: &ActionSpec, action: &[f32]) -> Vec<f32> {
     let mut raw = action.to_vec();
     for (o, n) in spec.heads() {
         raw[o..o + n].iter_mut().for_each(|v| *v = if *v > 0.5 { LOGIT_MARGIN } else { 0.0 });
@@ -65,13 +65,13 @@ pub fn prior_of(spec: &ActionSpec, action: &[f32]) -> Vec<f32> {
 }
 
 /// Greedy-Coop's prior for a UAV at `o`, written into `out` ([`WIDTH`] values).
-pub fn write_rule_prior(o: &LocalObservation, out: &mut [f32]) {
+pub(crate) fn write_rule_prior(o: &LocalObservation, out: &mut [f32]) {
     out.copy_from_slice(&prior_of(&action_spec(), &encode_action(&rule(o), o)));
 }
 
 /// A residual action vector as the UAV at `o` flies it: the heads' choices, and the rule's
 /// velocity plus the correction the move part asks for in `o`'s [`MoveFrame`].
-pub fn decode(a: &[f32], o: &LocalObservation) -> Action {
+pub(crate) fn decode(a: &[f32], o: &LocalObservation) -> Action {
     let chosen = decode_action(a, o);
     let m = &a[a.len() - 3..];
     let correction = MoveFrame::of(o).velocity([m[0], m[1], m[2]].map(f64::from));
@@ -80,7 +80,7 @@ pub fn decode(a: &[f32], o: &LocalObservation) -> Action {
 
 /// The residual action vector of the rule's own action at `o`: its heads one-hot, no move
 /// correction (what a demonstration stores).
-pub fn rule_action(o: &LocalObservation) -> Vec<f32> {
+pub(crate) fn rule_action(o: &LocalObservation) -> Vec<f32> {
     let mut v = encode_action(&rule(o), o);
     let c = action_spec().continuous_offset();
     v[c..].iter_mut().for_each(|m| *m = 0.0);
@@ -88,13 +88,13 @@ pub fn rule_action(o: &LocalObservation) -> Vec<f32> {
 }
 
 /// Width of one UAV's observation: the local features, then the rule's prior when `residual`.
-pub fn observation_width(residual: bool) -> usize {
+pub(crate) fn observation_width(residual: bool) -> usize {
     if residual { FEATURES + WIDTH } else { FEATURES }
 }
 
 /// [`add`] for a joint actor: every UAV's slice of `raw` (agent-major) plus the prior its slice
 /// of `joint_obs` carries.
-pub fn add_joint(spec: &ActionSpec, raw: &mut [f32], joint_obs: &[f32]) {
+pub(crate) fn add_joint(spec: &ActionSpec, raw: &mut [f32], joint_obs: &[f32]) {
     let n = (raw.len() / spec.dim()).max(1);
     for (r, o) in raw.chunks_exact_mut(spec.dim()).zip(joint_obs.chunks_exact(joint_obs.len() / n)) {
         add(spec, r, o);
@@ -108,7 +108,7 @@ fn prior(obs: &[f32], width: usize) -> &[f32] {
 
 /// raw += the heads' logits of the prior `obs` carries (raw is one agent's action vector in
 /// `spec`'s layout; its move part stays the network's correction).
-pub fn add(spec: &ActionSpec, raw: &mut [f32], obs: &[f32]) {
+pub(crate) fn add(spec: &ActionSpec, raw: &mut [f32], obs: &[f32]) {
     let p = prior(obs, raw.len());
     let c = spec.continuous_offset();
     raw[..c].iter_mut().zip(p).for_each(|(r, q)| *r += q);
@@ -123,7 +123,7 @@ fn heads_mask(spec: &ActionSpec, like: &Tensor) -> Result<Tensor> {
 
 /// [`add`] on tensors: `raw` `[.., act]`, `obs` `[.., obs_dim]`, the prior the last `act` values
 /// of each observation.
-pub fn add_tensor(spec: &ActionSpec, raw: &Tensor, obs: &Tensor) -> Result<Tensor> {
+pub(crate) fn add_tensor(spec: &ActionSpec, raw: &Tensor, obs: &Tensor) -> Result<Tensor> {
     let last = obs.rank() - 1;
     let (od, ad) = (obs.dim(last)?, raw.dim(last)?);
     let logits = obs.narrow(last, od - ad, ad)?.broadcast_mul(&heads_mask(spec, raw)?)?;
@@ -132,7 +132,7 @@ pub fn add_tensor(spec: &ActionSpec, raw: &Tensor, obs: &Tensor) -> Result<Tenso
 
 /// [`add`] for a joint actor: raw outputs `[1, B, N·act]` plus every UAV's prior from the joint
 /// observation `[1, B, N·obs_dim]` (agent-major).
-pub fn add_joint_tensor(spec: &ActionSpec, raw: &Tensor, obs: &Tensor, n: usize) -> Result<Tensor> {
+pub(crate) fn add_joint_tensor(spec: &ActionSpec, raw: &Tensor, obs: &Tensor, n: usize) -> Result<Tensor> {
     let (b, ad, od) = (raw.dim(1)?, spec.dim(), obs.dim(2)? / n);
     let per_uav = obs.reshape((1, b, n, od))?.narrow(3, od - ad, ad)?;
     let logits = per_uav.broadcast_mul(&heads_mask(spec, raw)?)?.reshape((1, b, n * ad))?;
@@ -141,7 +141,7 @@ pub fn add_joint_tensor(spec: &ActionSpec, raw: &Tensor, obs: &Tensor, n: usize)
 
 /// The index in `actions` of the rule's action that `obs` carries as its prior: its heads'
 /// choices with no move correction.
-pub fn rule_index(actions: &IqlActions, obs: &[f32]) -> usize {
+pub(crate) fn rule_index(actions: &IqlActions, obs: &[f32]) -> usize {
     let mut a = prior(obs, actions.spec.dim()).to_vec();
     let c = actions.spec.continuous_offset();
     a[c..].iter_mut().for_each(|m| *m = 0.0);
@@ -149,13 +149,13 @@ pub fn rule_index(actions: &IqlActions, obs: &[f32]) -> usize {
 }
 
 /// IQL's Q-values with the rule's bonus: `q[rule_index] += Q_BONUS`.
-pub fn add_q_bonus(q: &mut [f32], actions: &IqlActions, obs: &[f32]) {
+pub(crate) fn add_q_bonus(q: &mut [f32], actions: &IqlActions, obs: &[f32]) {
     q[rule_index(actions, obs)] += Q_BONUS;
 }
 
 /// The bonus of every agent's rule action over a batch of joint observations `[B, N·obs_dim]`,
 /// as a `[N, B, |actions|]` tensor (zeros but [`Q_BONUS`] at each rule index).
-pub fn q_bonus_tensor(actions: &IqlActions, joint_obs: &Tensor, n: usize) -> Result<Tensor> {
+pub(crate) fn q_bonus_tensor(actions: &IqlActions, joint_obs: &Tensor, n: usize) -> Result<Tensor> {
     let rows: Vec<Vec<f32>> = joint_obs.to_vec2()?;
     let (b, a) = (rows.len(), actions.len());
     let mut bonus = vec![0.0f32; n * b * a];

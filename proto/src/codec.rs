@@ -11,7 +11,7 @@ use tonic_prost::{ProstCodec, ProstDecoder, ProstEncoder};
 
 /// [`ProstCodec`] with parse errors as INVALID_ARGUMENT; named by `build.rs` for the generated code.
 #[derive(Debug, Clone)]
-pub struct KestrelCodec<T, U> {
+pub(crate) struct KestrelCodec<T, U> {
     _pd: PhantomData<(T, U)>,
 }
 
@@ -42,7 +42,7 @@ where
 
 /// prost's decoder, with its errors reclassified.
 #[derive(Debug, Clone)]
-pub struct KestrelDecoder<U>(ProstDecoder<U>);
+pub(crate) struct KestrelDecoder<U>(ProstDecoder<U>);
 
 impl<U: Message + Default> Decoder for KestrelDecoder<U> {
     type Item = U;

@@ -7,7 +7,7 @@ pub mod v1 {
     tonic::include_proto!("kestrel.v1");
 }
 
-pub mod codec;
+mod codec;
 pub mod status;
 
 /// The encoded file descriptor set, for gRPC server reflection.

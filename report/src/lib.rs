@@ -14,7 +14,7 @@
 pub mod plot;
 pub mod sensitivity;
 pub mod site_map;
-pub mod sources;
+mod sources;
 pub mod table;
 
 use std::path::{Path, PathBuf};

@@ -62,7 +62,7 @@ fn candidates(
 
 /// The policy `algo` flies on `scenario`, with the file it came from; the error says what was
 /// looked for and how to make one.
-pub fn policy(dir: &Path, algo: Algo, scenario: &str) -> Result<(PathBuf, LearnedPolicy), String> {
+pub(crate) fn policy(dir: &Path, algo: Algo, scenario: &str) -> Result<(PathBuf, LearnedPolicy), String> {
     let paths = candidates(dir, algo, scenario, "safetensors", RunDir::policy);
     for path in &paths {
         if path.is_file() {
@@ -83,7 +83,7 @@ pub fn policy(dir: &Path, algo: Algo, scenario: &str) -> Result<(PathBuf, Learne
 
 /// The training curve of `algo` on `scenario`, if a `metrics.jsonl` is there; unreadable lines
 /// (a run killed mid-write) are skipped.
-pub fn curve(dir: &Path, algo: Algo, scenario: &str) -> Option<Curve> {
+pub(crate) fn curve(dir: &Path, algo: Algo, scenario: &str) -> Option<Curve> {
     let source = candidates(dir, algo, scenario, "metrics.jsonl", RunDir::metrics).into_iter().find(|p| p.is_file())?;
     let text = std::fs::read_to_string(&source).ok()?;
     let episodes: Vec<EpisodeRecord> = text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();

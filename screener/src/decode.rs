@@ -35,7 +35,7 @@ impl Detection {
 
 /// Which layout an output tensor has.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Layout {
+pub(crate) enum Layout {
     /// `[1, N, 5 + nc]` with objectness.
     YoloV5 {
         /// Candidate boxes.
@@ -56,7 +56,7 @@ impl Layout {
     /// Tells the layout from the output shape. With `classes` known (from metadata) the shape
     /// must match it; without, the smaller axis is taken as the per-box one (N is in the
     /// hundreds or more for any real input size).
-    pub fn from_shape(shape: &[i64], classes: Option<usize>) -> Result<Layout, String> {
+    pub(crate) fn from_shape(shape: &[i64], classes: Option<usize>) -> Result<Layout, String> {
         let dims: Vec<usize> = match shape {
             [1, a, b] if *a > 0 && *b > 0 => vec![*a as usize, *b as usize],
             _ => return Err(format!("expected a YOLO output of shape [1, A, B], got {shape:?}")),
@@ -79,7 +79,7 @@ impl Layout {
     }
 
     /// Number of classes.
-    pub fn classes(&self) -> usize {
+    pub(crate) fn classes(&self) -> usize {
         match *self {
             Layout::YoloV5 { classes, .. } | Layout::YoloV8 { classes, .. } => classes,
         }
@@ -87,7 +87,7 @@ impl Layout {
 }
 
 /// Candidate boxes above `conf`, one per (box, class) pair that passes, before NMS.
-pub fn candidates(layout: Layout, data: &[f32], conf: f32) -> Vec<Detection> {
+pub(crate) fn candidates(layout: Layout, data: &[f32], conf: f32) -> Vec<Detection> {
     let mut out = Vec::new();
     let push = |out: &mut Vec<Detection>, cx: f32, cy: f32, w: f32, h: f32, class: usize, score: f32| {
         if score > conf && w > 0.0 && h > 0.0 {
@@ -133,7 +133,7 @@ pub fn candidates(layout: Layout, data: &[f32], conf: f32) -> Vec<Detection> {
 
 /// Class-wise greedy NMS: highest score first, dropping same-class boxes with IoU above
 /// `iou`; keeps at most `max_det`, best first.
-pub fn nms(mut dets: Vec<Detection>, iou: f32, max_det: usize) -> Vec<Detection> {
+pub(crate) fn nms(mut dets: Vec<Detection>, iou: f32, max_det: usize) -> Vec<Detection> {
     dets.sort_by(|a, b| b.score.total_cmp(&a.score));
     let mut keep: Vec<Detection> = Vec::new();
     for d in dets {

@@ -14,7 +14,7 @@
 
 pub mod calibrate;
 pub mod dataset;
-pub mod decode;
+mod decode;
 pub mod detector;
 pub mod evidence;
 pub mod map;
