@@ -50,6 +50,7 @@ mod runner;
 #[cfg(feature = "bench-store")]
 pub mod store;
 #[cfg(not(feature = "bench-store"))]
+#[allow(unreachable_pub, reason = "its API is public to the benchmark under --features bench-store")]
 mod store;
 mod telemetry;
 mod tls;
