@@ -11,7 +11,6 @@
 //! Each statement is written once; `dialect` translates it for PostgreSQL, and `on_backend!`
 //! compiles each method's body once per engine (sqlx's executor is generic only through two dozen
 //! higher-ranked bounds, which a concrete type per arm avoids).
-
 //!
 //! Layout, one job a file: this file holds the engines, the error, the handle and its health;
 //! `bulk` the multi-row writes that a mission's creation and its steps share; `missions`,
