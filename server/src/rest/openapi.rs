@@ -1,0 +1,80 @@
+//! The OpenAPI document: every route and schema, and the bearer token each route asks for.
+
+use super::*;
+
+#[derive(OpenApi)]
+#[openapi(
+    info(title = "Kestrel", description = "U0, the coordinator of cooperative multi-UAV inspection."),
+    paths(
+        create_mission,
+        list_missions,
+        get_mission,
+        cancel_mission,
+        mission_spec,
+        mission_uavs,
+        mission_shots,
+        mission_report,
+        mission_tasks,
+        mission_elements,
+        element_image,
+        mission_detections,
+        create_job,
+        list_jobs,
+        get_job,
+        job_metrics,
+        healthz,
+        readyz,
+        metrics
+    ),
+    components(schemas(ErrorBody, ApiError, LivenessView, ReportFormat, crate::evidence::ImageView)),
+    modifiers(&BearerAuth),
+    security(("bearer" = []))
+)]
+pub(super) struct ApiDoc;
+
+/// Declares the bearer token every route asks for, and the 401 and 403 every route may answer.
+pub(super) struct BearerAuth;
+
+impl utoipa::Modify for BearerAuth {
+    fn modify(&self, doc: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
+        use utoipa::openapi::{RefOr, ResponseBuilder, content::ContentBuilder};
+        let components = doc.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "bearer",
+            SecurityScheme::Http(
+                Http::builder()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some("A token from `kestrel token create`: viewers read, operators also write"))
+                    .build(),
+            ),
+        );
+        let error = || {
+            ContentBuilder::new().schema(Some(RefOr::Ref(utoipa::openapi::Ref::from_schema_name("ErrorBody")))).build()
+        };
+        for (path, item) in doc.paths.paths.iter_mut() {
+            if crate::auth::rest_access(&axum::http::Method::GET, path) == crate::auth::Access::Open {
+                continue;
+            }
+            for op in [&mut item.get, &mut item.post, &mut item.delete].into_iter().flatten() {
+                for (code, why) in [
+                    ("401", "No token, or one U0 does not accept"),
+                    ("403", "The token's role may not do this"),
+                    ("429", "The token's rate limit or quota is reached"),
+                ] {
+                    let response = ResponseBuilder::new().description(why).content("application/json", error()).build();
+                    op.responses.responses.insert(code.into(), RefOr::T(response));
+                }
+            }
+        }
+    }
+}
+
+/// The OpenAPI document of this API.
+pub(crate) fn openapi() -> utoipa::openapi::OpenApi {
+    ApiDoc::openapi()
+}
+
+pub(super) async fn openapi_json() -> Json<utoipa::openapi::OpenApi> {
+    Json(openapi())
+}
