@@ -4,21 +4,25 @@ mod bound;
 mod children;
 mod config_file;
 mod demo;
+mod endpoint;
 mod errors;
 mod eval;
 mod export;
 mod flight_plan;
 mod handover;
+mod job;
+mod mission;
 mod mission_report;
 mod output;
 mod plan;
 mod report;
 mod screener;
-mod service;
+mod serve;
 mod shutdown;
 mod sites;
 mod token;
 mod train;
+mod worker;
 
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
@@ -47,23 +51,23 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Run U0, the coordinator (REST and gRPC).
     #[command(args_override_self = true)]
-    Serve(service::ServeArgs),
+    Serve(serve::ServeArgs),
     /// Run a worker that flies UAV agents and runs jobs for U0.
     #[command(args_override_self = true)]
-    Worker(service::WorkerArgs),
+    Worker(worker::WorkerArgs),
     /// Submit, follow, list or cancel missions.
     Mission {
         #[command(subcommand)]
-        command: service::MissionCommand,
+        command: mission::MissionCommand,
         #[command(flatten)]
-        endpoint: service::Endpoint,
+        endpoint: endpoint::Endpoint,
     },
     /// Submit, follow or cancel jobs.
     Job {
         #[command(subcommand)]
-        command: service::JobCommand,
+        command: job::JobCommand,
         #[command(flatten)]
-        endpoint: service::Endpoint,
+        endpoint: endpoint::Endpoint,
     },
     /// Mint, list or revoke the bearer tokens U0 accepts.
     Token(token::TokenArgs),
@@ -157,10 +161,10 @@ fn long_flags(subcommand: &str) -> Option<Vec<(String, bool)>> {
 async fn run(command: Command) -> Result<()> {
     match command {
         Command::Demo(args) => demo::demo(args).await,
-        Command::Serve(args) => service::serve(args).await,
-        Command::Worker(args) => service::worker(args).await,
-        Command::Mission { command, endpoint } => service::mission(command, endpoint).await,
-        Command::Job { command, endpoint } => service::job(command, endpoint).await,
+        Command::Serve(args) => serve::serve(args).await,
+        Command::Worker(args) => worker::worker(args).await,
+        Command::Mission { command, endpoint } => mission::mission(command, endpoint).await,
+        Command::Job { command, endpoint } => job::job(command, endpoint).await,
         Command::Token(args) => token::run(args).await,
         Command::Dataset(args) => tokio::task::block_in_place(|| screener::dataset(args)),
         Command::Screener { command } => tokio::task::block_in_place(|| screener::screener(command)),
