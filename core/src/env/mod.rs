@@ -184,11 +184,17 @@ pub struct StepOutcome<'a> {
 
 /// The environment for one mission.
 pub struct Environment {
+    /// The mission flown: site, fleet, weights, budgets (validated).
     spec: MissionSpec,
+    /// How fine work is served and what the UAVs are told ([`EnvOptions`]).
     options: EnvOptions,
+    /// Each task point's sphere of m × n elements and its projection (eq 5), in task order.
     grids: Vec<SphereGrid>,
+    /// The separation rule that resolves proposed moves into flown ones.
     airspace: Airspace,
+    /// The on-board screener that scores each element in view (eq 10's P^k).
     screener: Box<dyn Screener>,
+    /// How U0 hands queued fine tasks to UAVs.
     allocator: Box<dyn Allocator>,
     /// The episode seed given to [`Environment::reset`].
     seed: u64,
@@ -202,20 +208,33 @@ pub struct Environment {
     screened: Vec<Vec<ClassScores>>,
     /// Element state flattened: task j's elements start at `offsets[j]`.
     elements: Vec<ElementState>,
+    /// Where each task point's elements start in `elements`.
     offsets: Vec<usize>,
+    /// Each task point's survey: its viewpoints and which elements no image has captured yet.
     surveys: Vec<CoarseSurvey>,
+    /// Every fine task created so far, by id.
     fine: Vec<FineTask>,
+    /// U0's queue of fine tasks waiting for a UAV, by priority.
     queue: FineQueue,
+    /// Each UAV's position, energy ledger and assignment.
     uavs: Vec<UavState>,
+    /// Steps taken this episode.
     step: u32,
-    /// Inspected elements (weight > 0) in the mission, and how many are captured so far.
+    /// Inspected elements (weight > 0) in the mission.
     inspected: usize,
+    /// Inspected elements some image has captured so far.
     captured_inspected: usize,
+    /// The step at which every task point was served, once it was.
     completion_step: Option<u32>,
+    /// Bandwidth used over the episode, summed over steps (MB).
     total_bandwidth: f64,
+    /// The share of the uplink used in the last step, observed by every UAV.
     last_utilisation: f64,
+    /// UAVs that uploaded in the last step, which sets the share a UAV expects.
     uploaders_last_step: usize,
+    /// Images taken this episode.
     shots: u32,
+    /// Moves the separation rule changed this episode.
     interventions: u32,
     /// The open view slots changed since the auction last ran ([`FineService::Auction`]), or
     /// since the planner last re-planned ([`FineService::Planner`]).
@@ -226,24 +245,40 @@ pub struct Environment {
     foresight: Option<Vec<crate::plan::FineWork>>,
     /// Set while the constructor resets: the first real reset plans the take-off.
     constructing: bool,
-    // Reused buffers.
+    // Per-step buffers, one entry a UAV unless said, kept to avoid allocating each step.
+    /// Each UAV's local observation after the step (section 4.1's local state).
     observations: Vec<LocalObservation>,
+    /// Each UAV's reward for the step (eq 23).
     rewards: Vec<f64>,
+    /// Positions at the step's start.
     current: Vec<Vec3>,
+    /// Positions the actions ask for.
     proposed: Vec<Vec3>,
+    /// Positions after the separation rule.
     resolved: Vec<Vec3>,
+    /// The elements in each UAV's image this step.
     frames: Vec<Vec<ElementInView>>,
     /// The images taken in the step in progress ([`Environment::step_shots`]).
     step_shots: Vec<ShotReport>,
+    /// Scratch for one image's class scores.
     scores: Vec<ClassScores>,
+    /// A fine view taken this step, delivered to its task once the upload is allocated.
     pending: Vec<Option<PendingView>>,
+    /// What each UAV asks of the uplink this step (MB/s).
     demands: Vec<f64>,
+    /// The part of each demand that is the screening report, not the image.
     report_demand: Vec<f64>,
+    /// What the uplink grants each UAV this step (eq 19).
     allocations: Vec<f64>,
+    /// Each UAV's quality term of the reward this step (eq 20).
     r_quality: Vec<f64>,
+    /// Each UAV's cooperation term of the reward this step (eq 21).
     r_collab: Vec<f64>,
+    /// Each UAV's expiry penalty this step.
     r_expiry: Vec<f64>,
+    /// Energy each UAV spent this step (eq 3; eq 22 charges it).
     spent: Vec<f64>,
+    /// Task points whose elements changed this step, for the report.
     touched: Vec<usize>,
 }
 

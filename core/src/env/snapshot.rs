@@ -6,19 +6,33 @@ use super::*;
 /// The dynamic state of an episode between two steps (see [`Environment::snapshot`]).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct EnvSnapshot {
+    /// The episode seed; a snapshot restores only into the episode it came from.
     seed: u64,
+    /// Steps taken when it was taken.
     step: u32,
+    /// The step at which every task point was served, if one was.
     completion_step: Option<u32>,
+    /// Each UAV's position, energy ledger and assignment.
     uavs: Vec<UavState>,
+    /// Every element's state, flattened in task order.
     elements: Vec<ElementState>,
+    /// Each task point's survey progress.
     surveys: Vec<CoarseSurvey>,
+    /// Every fine task created so far.
     fine: Vec<FineTask>,
+    /// U0's queue of waiting fine tasks.
     queue: FineQueue,
+    /// Inspected elements some image has captured.
     captured_inspected: usize,
+    /// Bandwidth used so far, summed over steps (MB).
     total_bandwidth: f64,
+    /// The uplink's share used in the last step.
     last_utilisation: f64,
+    /// UAVs that uploaded in the last step.
     uploaders_last_step: usize,
+    /// Images taken so far.
     shots: u32,
+    /// Moves the separation rule changed so far.
     interventions: u32,
     /// The auction must run again before the next allocation.
     #[serde(default)]
