@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::mission::Vec3;
+use crate::vector::Vec3;
 
 /// Imaging action a_shoot ∈ {0, 1, 2}.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -1,7 +1,7 @@
 //! Allocation of coarse tasks (task points to survey) from U0's queue to idle UAVs. A named,
 //! replaceable strategy: the environment asks it whenever a UAV has nothing to do.
 
-use crate::mission::Vec3;
+use crate::vector::Vec3;
 
 /// Chooses which open task point an idle UAV surveys next.
 pub trait Allocator: Send {

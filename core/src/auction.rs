@@ -13,7 +13,7 @@
 //! insertion can meet are allocated last, by the same rule without deadlines, so they are still
 //! tried.
 
-use crate::mission::Vec3;
+use crate::vector::Vec3;
 
 /// One UAV as a bidder.
 #[derive(Clone, Debug, PartialEq)]

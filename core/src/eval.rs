@@ -12,8 +12,8 @@ use crate::mission::MissionSpec;
 use crate::policy::{GreedyCoop, GreedyFine, Policy};
 use crate::preset::Preset;
 use crate::screening::Screener;
+use crate::spec_error::SpecError;
 use crate::stats::{self, Summary};
-use crate::validation::SpecError;
 
 /// A method to evaluate: a policy together with the environment switches it runs under.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -161,7 +161,7 @@ pub struct EvalRequest {
 impl EvalRequest {
     /// Parses the JSON of a request; errors name the field.
     pub fn from_json(text: &str) -> Result<Self, SpecError> {
-        let req: EvalRequest = crate::validation::parse_json(text)?;
+        let req: EvalRequest = crate::spec_error::parse_json(text)?;
         req.resolve()?;
         Ok(req)
     }
@@ -224,7 +224,7 @@ pub struct ReportRequest {
 impl ReportRequest {
     /// Parses the JSON of a request; errors name the field.
     pub fn from_json(text: &str) -> Result<Self, SpecError> {
-        let req: ReportRequest = crate::validation::parse_json(text)?;
+        let req: ReportRequest = crate::spec_error::parse_json(text)?;
         req.presets()?;
         Ok(req)
     }

@@ -6,8 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::mission::Vec3;
-use crate::validation::SpecError;
+use crate::spec_error::SpecError;
+use crate::vector::Vec3;
 
 /// WGS84 semi-major axis, metres.
 const A: f64 = 6_378_137.0;

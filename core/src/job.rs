@@ -6,8 +6,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::eval::{EvalRequest, ReportRequest};
+use crate::spec_error::SpecError;
 use crate::train::TrainRequest;
-use crate::validation::SpecError;
 
 /// A job's request: its kind and its spec.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]

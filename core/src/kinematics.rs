@@ -1,7 +1,7 @@
 //! UAV kinematics (eq 14): p(t+1) = p(t) + a_move · Δt under a speed limit, kept inside the space,
 //! outside the task objects, and at least `min_separation` from every other UAV.
 
-use crate::mission::Vec3;
+use crate::vector::Vec3;
 
 /// Clips a desired velocity to the speed limit; non-finite input means "stay".
 pub(crate) fn clip_speed(v: Vec3, max_speed: f64) -> Vec3 {

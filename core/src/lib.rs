@@ -51,11 +51,13 @@ pub mod policy_name;
 pub mod preset;
 mod reward;
 pub mod screening;
+mod spec_error;
 pub mod sphere;
 pub mod stats;
 pub mod surrogate;
 pub mod train;
 pub mod validation;
+mod vector;
 
 pub use action::{Action, Coop, Shoot};
 pub use env::{EnvOptions, Environment};

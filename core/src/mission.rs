@@ -1,13 +1,10 @@
 //! The mission spec: the one JSON document that describes a mission, read by `kestrel eval --mission`
 //! and (later) accepted by `POST /missions`. Plain data; [`crate::validation`] checks it.
 
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::defect::DefectClass;
-
-/// A point or direction in world coordinates (x east, y north, z up).
-pub type Vec3 = Vector3<f64>;
+pub use crate::vector::Vec3;
 
 /// A complete mission: the world, the fleet, the task points and every model parameter.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -126,13 +123,6 @@ pub struct DefectSpec {
     pub orientation_deg: Option<f64>,
 }
 
-impl DefectSpec {
-    /// The defect as the screeners see it: its class, and a crack's orientation in radians.
-    pub fn screened(&self) -> crate::screening::Defect {
-        crate::screening::Defect { class: self.class, orientation: self.orientation_deg.unwrap_or(0.0).to_radians() }
-    }
-}
-
 /// Importance weights of eq 6.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -228,30 +218,9 @@ pub struct RewardSpec {
 }
 
 impl MissionSpec {
-    /// The defect planted on element `element` of task point `task` (`grids[task]` its sphere
-    /// grid), as the screeners see it; none when the element is sound or off the grids.
-    pub fn planted_defect(
-        &self,
-        grids: &[crate::sphere::SphereGrid],
-        task: u32,
-        element: u32,
-    ) -> Option<crate::screening::Defect> {
-        let grid = grids.get(task as usize)?;
-        if element as usize >= grid.len() {
-            return None;
-        }
-        let id = grid.id(element as usize);
-        self.task_points
-            .get(task as usize)?
-            .defects
-            .iter()
-            .find(|d| d.element == [id.band, id.sector])
-            .map(DefectSpec::screened)
-    }
-
     /// Parses a mission from JSON and validates it, so every error names its field.
-    pub fn from_json(text: &str) -> Result<Self, crate::validation::SpecError> {
-        let spec: MissionSpec = crate::validation::parse_json(text)?;
+    pub fn from_json(text: &str) -> Result<Self, crate::spec_error::SpecError> {
+        let spec: MissionSpec = crate::spec_error::parse_json(text)?;
         spec.validate()?;
         Ok(spec)
     }

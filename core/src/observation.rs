@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use crate::mission::Vec3;
+use crate::vector::Vec3;
 
 /// How many neighbours within communication range a UAV hears about (the nearest first).
 pub const MAX_NEIGHBOURS: usize = 3;

@@ -6,7 +6,9 @@
 use rand::RngCore;
 
 use crate::defect::DefectClass;
-use crate::mission::{ScreeningSpec, Vec3};
+use crate::mission::{DefectSpec, MissionSpec, ScreeningSpec};
+use crate::sphere::SphereGrid;
+use crate::vector::Vec3;
 
 /// Per-class confidences P_i^k(t), in [`DefectClass::ALL`] order.
 pub type ClassScores = [f64; DefectClass::COUNT];
@@ -120,6 +122,31 @@ pub fn threshold(class: ElementClass, spec: &ScreeningSpec) -> f64 {
 /// The trigger of eq 10: is this element a suspected defect?
 pub fn is_suspected(scores: &ClassScores, class: ElementClass, spec: &ScreeningSpec) -> bool {
     c_coarse(scores) > threshold(class, spec)
+}
+
+impl DefectSpec {
+    /// The defect as the screeners see it: its class, and a crack's orientation in radians.
+    pub fn screened(&self) -> Defect {
+        Defect { class: self.class, orientation: self.orientation_deg.unwrap_or(0.0).to_radians() }
+    }
+}
+
+impl MissionSpec {
+    /// The defect planted on element `element` of task point `task` (`grids[task]` its sphere
+    /// grid), as the screeners see it; none when the element is sound or off the grids.
+    pub fn planted_defect(&self, grids: &[SphereGrid], task: u32, element: u32) -> Option<Defect> {
+        let grid = grids.get(task as usize)?;
+        if element as usize >= grid.len() {
+            return None;
+        }
+        let id = grid.id(element as usize);
+        self.task_points
+            .get(task as usize)?
+            .defects
+            .iter()
+            .find(|d| d.element == [id.band, id.sector])
+            .map(DefectSpec::screened)
+    }
 }
 
 #[cfg(test)]

@@ -1,7 +1,8 @@
 //! Sphere mapping of a task point (section 3.2, eq 5-7): the m x n surface elements c_{d,b},
 //! their geometry, and the projection F(p, d) of a camera onto them.
 
-use crate::mission::{CameraSpec, TaskPointSpec, Vec3};
+use crate::mission::{CameraSpec, TaskPointSpec};
+use crate::vector::Vec3;
 
 /// Largest angle between an element's outward normal and the line to the camera at which the
 /// element still shows in an image. Beyond it the element is seen edge-on (or not at all).

@@ -136,8 +136,8 @@ impl Screener for CalibratedSurrogate {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::Vec3;
     use crate::screening::{Defect, c_coarse};
+    use crate::vector::Vec3;
 
     #[test]
     fn the_embedded_table_is_valid() {

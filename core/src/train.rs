@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::preset::Preset;
-use crate::validation::SpecError;
+use crate::spec_error::SpecError;
 
 /// The peer benchmark's scenario, besides the inspection presets.
 pub const SIMPLE_SPREAD: &str = "simple_spread";
@@ -60,7 +60,7 @@ pub struct TrainRequest {
 impl TrainRequest {
     /// Parses and checks the JSON of a request; errors name the field.
     pub fn from_json(text: &str) -> Result<Self, SpecError> {
-        let req: TrainRequest = crate::validation::parse_json(text)?;
+        let req: TrainRequest = crate::spec_error::parse_json(text)?;
         req.validate()?;
         Ok(req)
     }

@@ -35,13 +35,14 @@ use crate::feedback::{self, FineQueue};
 use crate::imaging;
 use crate::kinematics::{self, Airspace, Obstacle};
 use crate::metrics::EpisodeMetrics;
-use crate::mission::{MissionSpec, Vec3};
+use crate::mission::MissionSpec;
 use crate::observation::{AssignmentKind, LocalObservation, MAX_NEIGHBOURS, Neighbour};
 use crate::reward;
 use crate::screening::{self, ClassScores, ElementClass, ElementInView, Screener, ScreeningRng};
+use crate::spec_error::SpecError;
 use crate::sphere::{self, SphereGrid};
 use crate::surrogate::CalibratedSurrogate;
-use crate::validation::SpecError;
+use crate::vector::Vec3;
 
 mod capture;
 mod cooperation;

@@ -4,9 +4,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::energy::EnergyLedger;
-use crate::mission::Vec3;
 use crate::observation::AssignmentKind;
 use crate::screening::{ClassScores, Defect, ElementClass};
+use crate::vector::Vec3;
 
 /// What a UAV is doing, as U0 assigned it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

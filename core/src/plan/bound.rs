@@ -12,7 +12,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::mission::{MissionSpec, Vec3};
+use crate::mission::MissionSpec;
+use crate::vector::Vec3;
 
 /// One fine task a mission must serve: the element and how many views it needs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -2,7 +2,7 @@
 //! ([`crate::policy::steer`]): straight, unless the straight line would cut into the task
 //! object it works on, in which case it follows the sphere round the object's centre.
 
-use crate::mission::Vec3;
+use crate::vector::Vec3;
 
 /// Metres flown from `a` to `b` by a UAV working on the object centred at `around` (if any):
 /// the straight line, or, where that line comes closer to the centre than the steering allows

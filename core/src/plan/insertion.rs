@@ -3,8 +3,8 @@
 //! constant (the time the stop adds, checked against the least slack of the deadlines after it),
 //! so one insertion is linear in the length of all routes.
 
-use crate::mission::Vec3;
 use crate::plan::flight;
+use crate::vector::Vec3;
 
 /// One stop of a route as the timing sees it.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -3,8 +3,8 @@
 //! and ending towards where it goes next. Exact, by dynamic programming over the subsets of
 //! viewpoints (a task point has 14), in flight steps with metres breaking ties.
 
-use crate::mission::Vec3;
 use crate::plan::flight;
+use crate::vector::Vec3;
 
 /// Most viewpoints the exact search takes; a survey with more is ordered nearest first.
 pub const MAX_EXACT: usize = 16;

@@ -4,9 +4,9 @@
 //! fly to the closer viewpoint it sets and shoot again. No cooperation.
 
 use crate::action::{Action, Coop, Shoot};
-use crate::mission::Vec3;
 use crate::observation::{AssignmentKind, LocalObservation};
 use crate::policy::{Policy, steer};
+use crate::vector::Vec3;
 
 /// The greedy baseline.
 #[derive(Clone, Copy, Debug, Default)]

@@ -1,7 +1,7 @@
 //! Flying to a point without cutting through the task object in the way.
 
-use crate::mission::Vec3;
 use crate::observation::LocalObservation;
+use crate::vector::Vec3;
 
 /// Velocity that brings the UAV to `target_offset` (relative to it) at full speed, arriving
 /// exactly when within one step. When the straight line would pass through the task point the
