@@ -9,8 +9,20 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::adam::Adam;
 use crate::error::Result;
-use crate::maddpg::MaddpgArgs;
 use crate::nn::MlpStack;
+
+/// The networks' shape and optimisation: what every actor-critic learner's arguments give them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct NetworkArgs<'a> {
+    /// Hidden layer widths of actors and critics.
+    pub hidden: &'a [usize],
+    /// Adam learning rate of the actors.
+    pub actor_lr: f64,
+    /// Adam learning rate of the critics.
+    pub critic_lr: f64,
+    /// Gradient-norm clip of each member.
+    pub max_grad_norm: f64,
+}
 
 /// Actors, critics, targets and optimizers.
 pub(crate) struct ActorCritic {
@@ -35,7 +47,7 @@ impl ActorCritic {
         members: usize,
         (actor_in, act_out): (usize, usize),
         critic_in: usize,
-        args: &MaddpgArgs,
+        args: NetworkArgs<'_>,
         rng: &mut ChaCha8Rng,
     ) -> Result<Self> {
         let widths = |input: usize, output: usize| -> Vec<usize> {

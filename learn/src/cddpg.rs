@@ -51,7 +51,7 @@ impl Cddpg {
     /// Fresh networks for a fleet of `n`.
     pub fn new(n: usize, obs_dim: usize, spec: ActionSpec, args: CddpgArgs, rng: &mut ChaCha8Rng) -> Result<Self> {
         let joint_act = n * spec.dim();
-        let nets = ActorCritic::new(1, (n * obs_dim, joint_act), n * obs_dim + joint_act, &args, rng)?;
+        let nets = ActorCritic::new(1, (n * obs_dim, joint_act), n * obs_dim + joint_act, args.networks(), rng)?;
         if args.residual {
             nets.zero_actor_outputs()?;
         }

@@ -8,6 +8,8 @@
 //! - [`actor_critic`]: actor and critic stacks with targets and optimizers (MADDPG, CDDPG).
 //! - [`adam`]: Adam with global gradient-norm clipping, its moments checkpointable.
 //! - [`policy_head`]: raw actor outputs → actions (Gumbel-softmax heads, tanh move).
+//! - [`action_codec`]: the composite action as a learner's vector (discrete shoot and coop heads,
+//!   the move in the steering frame, [`action_codec::MoveFrame`]).
 //! - [`action_set`]: the discretised action set IQL learns and acts over.
 //! - [`replay`]: the replay buffer.
 //! - [`replay_log`]: the replay buffer on disk, appended at checkpoints, so a resumed run is exact.
@@ -21,8 +23,7 @@
 //! - [`cddpg`]: Centralized-DDPG, the centralised baseline.
 //! - [`mappo`]: MAPPO, multi-agent PPO: a shared actor and a centralised value function, on
 //!   its own on-policy loop.
-//! - [`inspection_env`]: Kestrel's mission as a [`env::MultiAgentEnv`], the move head in the
-//!   steering frame ([`inspection_env::MoveFrame`]).
+//! - [`inspection_env`]: Kestrel's mission as a [`env::MultiAgentEnv`].
 //! - [`policy`]: a trained policy for execution ([`policy::LearnedPolicy`]), core's `Policy`
 //!   on plain forward passes, per UAV for workers, its file, and a folder of them
 //!   ([`policy::PolicyLibrary`]).
@@ -32,6 +33,7 @@
 //! - [`simple_spread`]: a port of PettingZoo/MPE2 `simple_spread_v3`, equal to the Python
 //!   environment step for step, the peer environment the learners are proven on.
 
+mod action_codec;
 mod action_set;
 mod actor_critic;
 mod adam;

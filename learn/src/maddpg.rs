@@ -15,7 +15,7 @@ use candle_core::Tensor;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::actor_critic::ActorCritic;
+use crate::actor_critic::{ActorCritic, NetworkArgs};
 use crate::adam::Adam;
 use crate::checkpoint;
 use crate::env::{ActionSpec, MultiAgentEnv};
@@ -99,6 +99,16 @@ pub struct MaddpgArgs {
 }
 
 impl MaddpgArgs {
+    /// The actor and critic networks' shape and learning rates.
+    pub(crate) fn networks(&self) -> NetworkArgs<'_> {
+        NetworkArgs {
+            hidden: &self.hidden,
+            actor_lr: self.actor_lr,
+            critic_lr: self.critic_lr,
+            max_grad_norm: self.max_grad_norm,
+        }
+    }
+
     /// The paper's setting (section 5.1) for the inspection scenarios; what the paper leaves out
     /// follows the original MADDPG (see docs/model.md, "Learning").
     pub fn paper(seed: u64) -> Self {
@@ -197,7 +207,7 @@ impl Maddpg {
     /// Fresh networks for `n` agents, initialised from `rng`.
     pub fn new(n: usize, obs_dim: usize, spec: ActionSpec, args: MaddpgArgs, rng: &mut ChaCha8Rng) -> Result<Self> {
         let act_dim = spec.dim();
-        let nets = ActorCritic::new(n, (obs_dim, act_dim), n * (obs_dim + act_dim), &args, rng)?;
+        let nets = ActorCritic::new(n, (obs_dim, act_dim), n * (obs_dim + act_dim), args.networks(), rng)?;
         if args.residual {
             nets.zero_actor_outputs()?;
         }

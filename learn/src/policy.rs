@@ -14,11 +14,11 @@ use kestrel_core::observation::{FEATURES, LocalObservation};
 use kestrel_core::policy::Policy;
 use serde::{Deserialize, Serialize};
 
+use crate::action_codec::decode_action;
 use crate::action_set::IqlActions;
 use crate::checkpoint;
 use crate::env::ActionSpec;
 use crate::error::{LearnError, Result};
-use crate::inspection_env::decode_action;
 use crate::nn::MlpSnapshot;
 use crate::policy_head;
 use crate::residual;

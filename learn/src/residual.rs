@@ -24,10 +24,10 @@ use kestrel_core::Action;
 use kestrel_core::observation::{FEATURES, LocalObservation};
 use kestrel_core::policy::{GreedyCoop, Policy};
 
+use crate::action_codec::{MoveFrame, action_spec, decode_action, encode_action};
 use crate::action_set::IqlActions;
 use crate::env::ActionSpec;
 use crate::error::Result;
-use crate::inspection_env::{MoveFrame, action_spec, decode_action, encode_action};
 
 /// Width of the prior appended to each UAV's observation: one inspection action vector.
 pub(crate) const WIDTH: usize = 9;
