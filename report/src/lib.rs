@@ -11,6 +11,7 @@
 //! - [`sensitivity`]: MADDPG-Fine's gain over each rival as view angle and fleet size vary.
 //! - this file: [`ReportConfig`], [`build`] (runs the evaluations) and [`Report::write`].
 
+mod csv_text;
 pub mod plot;
 pub mod sensitivity;
 pub mod site_map;

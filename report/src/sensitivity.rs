@@ -193,5 +193,5 @@ pub fn csv(sweep: &Sweep) -> String {
             gain,
         ]
     });
-    crate::table::csv(&header, rows)
+    crate::csv_text::csv(&header, rows)
 }
