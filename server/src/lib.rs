@@ -13,7 +13,7 @@
 //!   replicas share one database; every SQL statement lives there.
 //! - `registry`: connected workers and their leases on UAVs and jobs; `outbox`: the bounded
 //!   queue back to each worker's session.
-//! - `views`: the missions' latest rows in memory, for readers.
+//! - `mission_cache`: the missions' latest rows in memory, for readers.
 //! - `runner`: one running mission, stepping the world model with the workers' actions and screenings.
 //! - `missions`: creating, resuming, watching and cancelling missions.
 //! - `listen`: the REST listener, with header, idle and request timeouts ([`HttpTimeouts`]).
@@ -39,6 +39,7 @@ mod evidence;
 mod grpc;
 mod jobs;
 mod listen;
+mod mission_cache;
 pub mod mission_report;
 mod missions;
 mod outbox;
@@ -55,7 +56,6 @@ mod store;
 mod telemetry;
 mod tls;
 pub mod tokens;
-mod views;
 
 use std::net::SocketAddr;
 use std::sync::Arc;

@@ -65,7 +65,7 @@ pub(crate) struct Missions {
     pace: crate::runner::Pace,
     limits: crate::config::Limits,
     /// The missions' latest rows, for readers.
-    views: Arc<crate::views::MissionViews>,
+    views: Arc<crate::mission_cache::MissionCache>,
     /// Where the runners count what their steps did.
     telemetry: Arc<crate::telemetry::Telemetry>,
     runners: Mutex<HashMap<String, Handle>>,
@@ -115,7 +115,7 @@ impl Missions {
             store,
             registry,
             limits,
-            views: Arc::new(crate::views::MissionViews::default()),
+            views: Arc::new(crate::mission_cache::MissionCache::default()),
             pace: crate::runner::Pace { snapshot_every: pace.snapshot_every.max(1), ..pace },
             runners: Mutex::new(HashMap::new()),
         }

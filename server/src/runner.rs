@@ -134,7 +134,7 @@ pub(crate) struct Runner {
     /// The store.
     pub store: Store,
     /// Where the mission's latest row is published for readers.
-    pub views: Arc<crate::views::MissionViews>,
+    pub views: Arc<crate::mission_cache::MissionCache>,
     /// Workers and leases.
     pub registry: Arc<Registry>,
     /// Where each committed step is counted for `/metrics`.
@@ -586,7 +586,7 @@ struct StepWrite {
     /// Where the step is counted.
     telemetry: Arc<crate::telemetry::Telemetry>,
     /// Where the mission's row is published.
-    views: Arc<crate::views::MissionViews>,
+    views: Arc<crate::mission_cache::MissionCache>,
     /// Where watchers learn the step committed.
     progress: Arc<watch::Sender<u32>>,
 }

@@ -13,12 +13,12 @@ const MAX_ENDED: usize = 4096;
 
 /// Mission rows by id.
 #[derive(Debug, Default)]
-pub(crate) struct MissionViews {
+pub(crate) struct MissionCache {
     /// The latest row of each mission held.
     rows: Mutex<HashMap<String, Arc<MissionRecord>>>,
 }
 
-impl MissionViews {
+impl MissionCache {
     fn rows(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<MissionRecord>>> {
         self.rows.lock().unwrap_or_else(|p| p.into_inner())
     }
@@ -70,15 +70,15 @@ impl MissionViews {
 
 #[cfg(test)]
 mod tests {
-    //! The missions' rows in memory (`views.rs`): read once, then served from memory until the
+    //! The missions' rows in memory (`mission_cache.rs`): read once, then served from memory until the
     //! runner publishes a newer one; what is served is what was committed.
 
-    use super::MissionViews;
+    use super::MissionCache;
 
     #[tokio::test]
     async fn a_mission_row_is_served_from_memory_until_a_commit_publishes_the_next() {
         let store = crate::store::tests::store_with_a_mission("views").await;
-        let views = MissionViews::default();
+        let views = MissionCache::default();
         assert!(views.get(&store, "nope").await.unwrap().is_none());
         views.refresh(&store, "m").await.unwrap();
         assert_eq!(views.get(&store, "m").await.unwrap().unwrap().step, 0);
