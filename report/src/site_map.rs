@@ -184,10 +184,11 @@ mod tests {
         };
         let svg = map.svg().unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("east (m)") && svg.contains("T0"), "{svg}");
-        assert!(
-            svg.contains(">U1<") && svg.contains(">tracks<") && svg.contains(">flagged<") && svg.contains("missed"),
-            "{svg}"
-        );
+        // Each <text> element's content, as plotters writes it: on a line of its own.
+        let texts: Vec<&str> = svg.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('<')).collect();
+        for label in ["U1", "tracks", "flagged", "crack", "× missed (planted)"] {
+            assert!(texts.contains(&label), "no text '{label}' in {texts:?}");
+        }
         // The flagged element of class 1 is drawn in corrosion's colour.
         assert!(svg.contains("#FF7F0E") || svg.contains("#ff7f0e"), "{svg}");
     }
