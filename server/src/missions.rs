@@ -65,7 +65,7 @@ pub(crate) struct Missions {
     pace: crate::runner::Pace,
     limits: crate::config::Limits,
     /// The missions' latest rows, for readers.
-    views: Arc<crate::mission_cache::MissionCache>,
+    cache: Arc<crate::mission_cache::MissionCache>,
     /// Where the runners count what their steps did.
     telemetry: Arc<crate::telemetry::Telemetry>,
     runners: Mutex<HashMap<String, Handle>>,
@@ -115,7 +115,7 @@ impl Missions {
             store,
             registry,
             limits,
-            views: Arc::new(crate::mission_cache::MissionCache::default()),
+            cache: Arc::new(crate::mission_cache::MissionCache::default()),
             pace: crate::runner::Pace { snapshot_every: pace.snapshot_every.max(1), ..pace },
             runners: Mutex::new(HashMap::new()),
         }
@@ -228,7 +228,7 @@ impl Missions {
             counted: env.metrics(),
             env,
             store: self.store.clone(),
-            views: self.views.clone(),
+            cache: self.cache.clone(),
             registry: self.registry.clone(),
             telemetry: self.telemetry.clone(),
             inbox,
@@ -268,7 +268,7 @@ impl Missions {
             if replaced.is_some() && !resumed {
                 // The replaced runner left its leases and row to a successor that did not come.
                 self.registry.release_mission(&id, "the mission is not flown here any more");
-                self.views.forget(&id);
+                self.cache.forget(&id);
             }
         }
         Ok(count)
@@ -319,7 +319,7 @@ impl Missions {
         match result {
             Ok((policy, env, discarded)) => {
                 tracing::info!(mission = %rec.id, step = env.steps(), discarded, token = fence.token, "mission resumed");
-                self.views.forget(&rec.id);
+                self.cache.forget(&rec.id);
                 // The store may be ahead of the snapshot: rewrite every element at the first commit.
                 self.spawn(rec.id.clone(), fence, policy, rec.lockstep, env, Vec::new());
                 Ok(true)
@@ -330,7 +330,7 @@ impl Missions {
                 self.store
                     .finish_mission(&fence, &rec.id, MissionStatus::Failed, &rec.metrics_json, Some(&why))
                     .await?;
-                self.views.refresh(&self.store, &rec.id).await?;
+                self.cache.refresh(&self.store, &rec.id).await?;
                 Ok(false)
             }
         }
@@ -409,7 +409,7 @@ impl Missions {
         // Its lease becomes ours with the end, so that replica's runner commits nothing more.
         if rec.status == MissionStatus::Running && self.store.cancel_elsewhere(id, &self.replica).await? {
             tracing::info!(mission = %id, "cancelled a mission another replica flew");
-            self.views.forget(id);
+            self.cache.forget(id);
         }
         self.store
             .mission(id)
@@ -419,7 +419,7 @@ impl Missions {
 
     /// Mission `id` as last committed (from memory where it can), if `caller` may see it.
     pub(crate) async fn visible(&self, id: &str, caller: Option<&Principal>) -> Result<Arc<MissionRecord>, ApiError> {
-        self.views
+        self.cache
             .get(&self.store, id)
             .await?
             .filter(|m| Principal::sees(caller, m.owner.as_deref()))

@@ -134,7 +134,7 @@ pub(crate) struct Runner {
     /// The store.
     pub store: Store,
     /// Where the mission's latest row is published for readers.
-    pub views: Arc<crate::mission_cache::MissionCache>,
+    pub cache: Arc<crate::mission_cache::MissionCache>,
     /// Workers and leases.
     pub registry: Arc<Registry>,
     /// Where each committed step is counted for `/metrics`.
@@ -176,7 +176,7 @@ impl Runner {
     pub(crate) async fn run(mut self) {
         // Readers are served this replica's row from memory from the start (a running mission's
         // row read from the store is not kept: another replica may be flying it).
-        if let Err(e) = self.views.refresh(&self.store, &self.id).await {
+        if let Err(e) = self.cache.refresh(&self.store, &self.id).await {
             tracing::warn!(mission = %self.id, error = %e, "could not read the mission back");
         }
         let flown = self.fly().await;
@@ -220,7 +220,7 @@ impl Runner {
                 tracing::error!(mission = %self.id, status = status.name(), error = %e, "could not record the end of the mission")
             }
         }
-        if let Err(e) = self.views.refresh(&self.store, &self.id).await {
+        if let Err(e) = self.cache.refresh(&self.store, &self.id).await {
             tracing::warn!(mission = %self.id, error = %e, "could not read the mission back");
         }
         self.registry.release_mission(&self.id, status.name());
@@ -236,7 +236,7 @@ impl Runner {
         }
         tracing::warn!(mission = %self.id, token = self.fence.token, steps = self.env.steps(), "lease lost; another replica flies the mission, or will");
         self.registry.release_mission(&self.id, "the mission moved to another U0 replica");
-        self.views.forget(&self.id);
+        self.cache.forget(&self.id);
         self.progress.send_replace(self.env.steps());
     }
 
@@ -530,7 +530,7 @@ impl Runner {
             counted: std::mem::replace(&mut self.counted, episode.clone()),
             episode,
             telemetry: self.telemetry.clone(),
-            views: self.views.clone(),
+            cache: self.cache.clone(),
             progress: self.progress.clone(),
         };
         if let Some(e) = elements {
@@ -586,7 +586,7 @@ struct StepWrite {
     /// Where the step is counted.
     telemetry: Arc<crate::telemetry::Telemetry>,
     /// Where the mission's row is published.
-    views: Arc<crate::mission_cache::MissionCache>,
+    cache: Arc<crate::mission_cache::MissionCache>,
     /// Where watchers learn the step committed.
     progress: Arc<watch::Sender<u32>>,
 }
@@ -616,7 +616,7 @@ impl StepWrite {
         for a in self.accepted {
             let _ = a.reply.send(Ok(()));
         }
-        self.views.refresh(&self.store, &self.id).await?;
+        self.cache.refresh(&self.store, &self.id).await?;
         self.progress.send_replace(self.step);
         Ok(())
     }
