@@ -17,7 +17,7 @@ use crate::output;
 /// Arguments of `kestrel bound`.
 #[derive(Args, Debug)]
 pub struct BoundArgs {
-    /// Preset scenario: small, medium or paper-default (ignored with --mission).
+    /// Preset scenario: small, medium, paper-default or paper-hard (ignored with --mission).
     #[arg(long, default_value = "paper-default")]
     scenario: String,
     /// A mission spec JSON file to bound instead of a preset.

@@ -14,7 +14,7 @@ use crate::output;
 /// Arguments of `kestrel eval`.
 #[derive(Args, Debug)]
 pub struct EvalArgs {
-    /// Preset scenario: small, medium or paper-default (ignored with --mission).
+    /// Preset scenario: small, medium, paper-default or paper-hard (ignored with --mission).
     #[arg(long, default_value = "paper-default")]
     scenario: String,
     /// A mission spec JSON file to run instead of a preset.

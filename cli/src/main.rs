@@ -90,7 +90,7 @@ enum Command {
     },
     /// Print the mission spec (JSON) a preset generates for a seed.
     Scenario {
-        /// Preset: small, medium or paper-default.
+        /// Preset: small, medium, paper-default or paper-hard.
         #[arg(long, default_value = "paper-default")]
         preset: String,
         /// Seed of the generator.

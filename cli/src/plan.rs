@@ -17,7 +17,7 @@ use crate::flight_plan::ShotView;
 /// Arguments of `kestrel plan`.
 #[derive(Args, Debug)]
 pub struct PlanArgs {
-    /// Preset scenario: small, medium or paper-default (ignored with --mission).
+    /// Preset scenario: small, medium, paper-default or paper-hard (ignored with --mission).
     #[arg(long, default_value = "paper-default")]
     scenario: String,
     /// A mission spec JSON file to plan instead of a preset.

@@ -16,7 +16,7 @@ pub struct TrainArgs {
     /// Learner: maddpg, iql, cddpg or mappo.
     #[arg(long, default_value = "maddpg")]
     algo: String,
-    /// Scenario: simple_spread (the peer benchmark), small, medium or paper-default.
+    /// Scenario: simple_spread (the peer benchmark), small, medium, paper-default or paper-hard.
     #[arg(long, default_value = "paper-default")]
     scenario: String,
     /// Seed of networks, exploration, replay sampling and training missions.

@@ -195,7 +195,7 @@ pub const FIRST_TRAINING_SEED: u64 = 1 << 32;
 pub const VALIDATION_SEEDS: std::ops::Range<u64> = 5000..5020;
 
 fn default_report_scenarios() -> Vec<String> {
-    Preset::ALL.iter().map(|p| p.name().to_string()).collect()
+    Preset::PAPER.iter().map(|p| p.name().to_string()).collect()
 }
 
 fn default_report_episodes() -> u32 {

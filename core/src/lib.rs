@@ -6,12 +6,14 @@
 //! - [`mission`]: the mission spec, the JSON document `kestrel eval --mission` and `POST /missions` take.
 //! - [`geo`]: the local frame's WGS84 origin, local positions to latitude, longitude, height and back.
 //! - [`validation`]: checks a spec; each error names its field.
-//! - [`preset`]: seeded generators for `small`, `medium` and `paper-default`.
+//! - [`preset`]: seeded generators for `small`, `medium`, `paper-default` and `paper-hard`.
 //! - [`defect`]: the defect categories.
 //! - [`sphere`]: sphere mapping, element geometry and the projection F(p, d) (eq 5-7).
 //! - [`imaging`]: Q_fine, Q_shot, the bandwidth factor g, Q_eff and Q_final (eq 8-12).
 //! - [`kinematics`]: moves under a speed limit, separation and keep-out spheres (eq 14).
 //! - [`energy`]: the energy books of a UAV (eq 3, 15).
+//! - `wind`: the mean wind at a height and the Dryden gusts each UAV flies through.
+//! - `occlusion`: whether another task point's sphere stands in a line of sight.
 //! - [`bandwidth`]: sharing the uplink among UAVs uploading in one step (eq 19).
 //! - [`screening`]: the `Screener` trait, c_coarse and the adaptive threshold (eq 10).
 //! - [`surrogate`]: the training-time screener, sampling the real detector's measured scores.
@@ -45,6 +47,7 @@ mod kinematics;
 pub mod metrics;
 pub mod mission;
 pub mod observation;
+mod occlusion;
 pub mod plan;
 pub mod policy;
 pub mod policy_name;
@@ -58,6 +61,7 @@ pub mod surrogate;
 pub mod train;
 pub mod validation;
 mod vector;
+mod wind;
 
 pub use action::{Action, Coop, Shoot};
 pub use env::{EnvOptions, Environment};

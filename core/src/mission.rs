@@ -44,6 +44,40 @@ pub struct MissionSpec {
     /// latitude and longitude ([`crate::geo`]). The paper's missions have none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub origin: Option<crate::geo::GeoOrigin>,
+    /// Mean wind and Dryden turbulence ([`crate::wind`]); none is calm air, the paper's world.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<WindSpec>,
+    /// A line of sight that crosses another task point's sphere sees nothing behind it
+    /// ([`crate::occlusion`]); `false`, the paper's world, lets every object be seen through.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub occlusion: bool,
+}
+
+/// Wind over the site: a mean wind growing with height and the MIL-F-8785C low-altitude Dryden
+/// turbulence on top of it (docs/model.md, "Wind").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindSpec {
+    /// W20: the mean wind speed 6.1 m (20 ft) above the ground, m/s. It sets the mean wind at
+    /// every height (log law) and the turbulence intensities (σ_w = 0.1 W20).
+    pub speed_20ft: f64,
+    /// The direction the mean wind blows towards, degrees from +x (east) towards +y (north).
+    pub direction_deg: f64,
+    /// Time constant of the UAV's position hold, s: a gust of velocity g pushes a UAV g × this
+    /// away from where it was commanded to be.
+    pub position_lag: f64,
+}
+
+/// Motion blur of a camera: how far the UAV moves during the exposure, against what one pixel
+/// covers on the object (docs/model.md, "Motion blur").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlurSpec {
+    /// Exposure time, s.
+    pub exposure: f64,
+    /// What one pixel covers on the object, m, at the full-quality ratio f / d
+    /// (`full_quality_ratio`); it grows with d / f.
+    pub pixel_footprint: f64,
 }
 
 /// The axis-aligned inspection box `[0, size.x] x [0, size.y] x [0, size.z]`.
@@ -82,6 +116,9 @@ pub struct CameraSpec {
     pub full_quality_ratio: f64,
     /// Elements farther than this are not resolved in an image (part of F(p, d), eq 5).
     pub max_range: f64,
+    /// Motion blur; none is the paper's camera, whose images are sharp at any speed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blur: Option<BlurSpec>,
 }
 
 /// One task point T_j and its sphere mapping (section 3.2).

@@ -19,6 +19,9 @@ pub enum Preset {
     Medium,
     /// The paper's scenario: 40 task points, 7 UAVs, 1000 x 1000 x 200.
     PaperDefault,
+    /// `paper-default`'s sites and fleet (seed for seed) in the field's difficulties: wind with
+    /// gusts, motion blur and occlusion (docs/model.md, "paper-hard").
+    PaperHard,
 }
 
 /// The sizes that differ between presets.
@@ -40,12 +43,22 @@ const DEFECT_RATE_KEY: f64 = 0.08;
 const DEFECT_RATE_NORMAL: f64 = 0.02;
 /// Task radius range.
 const RADIUS: (f64, f64) = (5.0, 15.0);
+/// `paper-hard`'s W20, m/s (docs/model.md, "paper-hard", says why this level).
+const HARD_WIND_20FT: f64 = 3.0;
+/// `paper-hard`'s position-hold time constant, s.
+const HARD_POSITION_LAG: f64 = 1.0;
+/// `paper-hard`'s exposure, s: 1/1000, the shutter speed inspection flights are advised to keep.
+const HARD_EXPOSURE: f64 = 1e-3;
+/// `paper-hard`'s pixel footprint at the full-quality ratio, m (docs/model.md, "Motion blur").
+const HARD_PIXEL_FOOTPRINT: f64 = 1.7e-3;
 /// Least gap between two task spheres, so viewpoints around one do not sit inside another.
 const TASK_GAP: f64 = 60.0;
 
 impl Preset {
-    /// All presets, smallest first.
-    pub const ALL: [Preset; 3] = [Preset::Small, Preset::Medium, Preset::PaperDefault];
+    /// All presets, smallest first, `paper-hard` last.
+    pub const ALL: [Preset; 4] = [Preset::Small, Preset::Medium, Preset::PaperDefault, Preset::PaperHard];
+    /// The paper's three scales (section 5.1): what a report covers unless asked otherwise.
+    pub const PAPER: [Preset; 3] = [Preset::Small, Preset::Medium, Preset::PaperDefault];
 
     /// The preset's name as the command line spells it.
     pub fn name(self) -> &'static str {
@@ -53,6 +66,16 @@ impl Preset {
             Preset::Small => "small",
             Preset::Medium => "medium",
             Preset::PaperDefault => "paper-default",
+            Preset::PaperHard => "paper-hard",
+        }
+    }
+
+    /// The preset whose learned policies fly this one: `paper-hard` has `paper-default`'s
+    /// fleet and observation sizes, and its own policies only once they are trained.
+    pub fn trained_on(self) -> Preset {
+        match self {
+            Preset::PaperHard => Preset::PaperDefault,
+            p => p,
         }
     }
 
@@ -65,7 +88,9 @@ impl Preset {
         match self {
             Preset::Small => Scale { task_points: 10, uavs: 3, extent: 500.0, horizon: 400, energy: 3000.0 },
             Preset::Medium => Scale { task_points: 20, uavs: 5, extent: 750.0, horizon: 450, energy: 3500.0 },
-            Preset::PaperDefault => Scale { task_points: 40, uavs: 7, extent: 1000.0, horizon: 500, energy: 4000.0 },
+            Preset::PaperDefault | Preset::PaperHard => {
+                Scale { task_points: 40, uavs: 7, extent: 1000.0, horizon: 500, energy: 4000.0 }
+            }
         }
     }
 
@@ -120,8 +145,14 @@ impl Preset {
             }
         }
 
-        let camera =
-            CameraSpec { fov_deg: 60.0, focal_min: 8.0, focal_max: 24.0, full_quality_ratio: 1.4, max_range: 150.0 };
+        let camera = CameraSpec {
+            fov_deg: 60.0,
+            focal_min: 8.0,
+            focal_max: 24.0,
+            full_quality_ratio: 1.4,
+            max_range: 150.0,
+            blur: None,
+        };
         let mut uavs: Vec<UavSpec> = Vec::with_capacity(scale.uavs);
         while uavs.len() < scale.uavs {
             let start = Vec3::new(
@@ -133,6 +164,18 @@ impl Preset {
             let outside = task_points.iter().all(|t| (t.center - start).norm() >= t.radius + 2.0 * min_separation);
             if apart && outside {
                 uavs.push(UavSpec { start, energy: scale.energy, max_speed: 15.0, camera: camera.clone() });
+            }
+        }
+
+        // Drawn last, so `paper-hard` keeps `paper-default`'s sites and fleet seed for seed.
+        let wind = (self == Preset::PaperHard).then(|| WindSpec {
+            speed_20ft: HARD_WIND_20FT,
+            direction_deg: rng.random_range(0.0..360.0),
+            position_lag: HARD_POSITION_LAG,
+        });
+        if self == Preset::PaperHard {
+            for u in &mut uavs {
+                u.camera.blur = Some(BlurSpec { exposure: HARD_EXPOSURE, pixel_footprint: HARD_PIXEL_FOOTPRINT });
             }
         }
 
@@ -165,6 +208,8 @@ impl Preset {
             time_step: 1.0,
             horizon: scale.horizon,
             origin: None,
+            wind,
+            occlusion: self == Preset::PaperHard,
         }
     }
 }

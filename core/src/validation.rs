@@ -18,6 +18,12 @@ pub const MAX_HORIZON: u32 = 1_000_000;
 /// Most surface elements in one mission, over all its task points (`paper-default` has 2,880):
 /// U0 keeps a row per element, so a mission's size must be bounded, not only each grid's.
 pub const MAX_ELEMENTS: u64 = 200_000;
+/// Strongest mean wind at 20 ft, m/s: MIL-F-8785C's "severe" turbulence (45 kt is 23.2 m/s).
+pub const MAX_WIND_20FT: f64 = 23.2;
+/// Longest position-hold time constant, s.
+pub const MAX_POSITION_LAG: f64 = 60.0;
+/// Longest exposure, s.
+pub const MAX_EXPOSURE: f64 = 1.0;
 /// Longest mission name, in characters.
 pub const MAX_NAME_CHARS: usize = 200;
 
@@ -35,6 +41,12 @@ fn positive(field: &str, v: f64) -> Check {
 fn non_negative(field: &str, v: f64) -> Check {
     finite(field, v)?;
     if v >= 0.0 { Ok(()) } else { Err(SpecError::new(field, format!("must be >= 0, got {v}"))) }
+}
+
+/// A number in [0, max].
+fn at_most(field: &str, v: f64, max: f64) -> Check {
+    non_negative(field, v)?;
+    if v <= max { Ok(()) } else { Err(SpecError::new(field, format!("must be <= {max}, got {v}"))) }
 }
 
 fn unit(field: &str, v: f64) -> Check {
@@ -121,6 +133,11 @@ impl MissionSpec {
         if self.horizon == 0 || self.horizon > MAX_HORIZON {
             return Err(SpecError::new("horizon", format!("must be in 1..={MAX_HORIZON}, got {}", self.horizon)));
         }
+        if let Some(w) = &self.wind {
+            at_most("wind.speed_20ft", w.speed_20ft, MAX_WIND_20FT)?;
+            finite("wind.direction_deg", w.direction_deg)?;
+            at_most("wind.position_lag", w.position_lag, MAX_POSITION_LAG)?;
+        }
         self.validate_fleet()?;
         self.validate_task_points()?;
         self.validate_parameters()
@@ -153,6 +170,10 @@ impl MissionSpec {
             }
             positive(&f("camera.full_quality_ratio"), c.full_quality_ratio)?;
             positive(&f("camera.max_range"), c.max_range)?;
+            if let Some(b) = &c.blur {
+                at_most(&f("camera.blur.exposure"), b.exposure, MAX_EXPOSURE)?;
+                positive(&f("camera.blur.pixel_footprint"), b.pixel_footprint)?;
+            }
         }
         for i in 0..self.uavs.len() {
             for j in 0..i {

@@ -7,7 +7,7 @@ use kestrel_core::{Preset, Vec3};
 use proptest::prelude::*;
 
 fn camera() -> CameraSpec {
-    CameraSpec { fov_deg: 60.0, focal_min: 8.0, focal_max: 24.0, full_quality_ratio: 1.4, max_range: 150.0 }
+    CameraSpec { fov_deg: 60.0, focal_min: 8.0, focal_max: 24.0, full_quality_ratio: 1.4, max_range: 150.0, blur: None }
 }
 
 fn grid() -> SphereGrid {

@@ -57,6 +57,22 @@ fn each_bad_field_is_named() {
         ("task_points[0].key[0]", Box::new(|v| v["task_points"][0]["key"][0] = json!([99, 0]))),
         ("uavs[0].camera.focal_max", Box::new(|v| v["uavs"][0]["camera"]["focal_max"] = json!(1.0))),
         ("uavs[0].energy", Box::new(|v| v["uavs"][0]["energy"] = json!(0.0))),
+        (
+            "wind.speed_20ft",
+            Box::new(|v| v["wind"] = json!({ "speed_20ft": -1.0, "direction_deg": 0.0, "position_lag": 1.0 })),
+        ),
+        (
+            "wind.position_lag",
+            Box::new(|v| v["wind"] = json!({ "speed_20ft": 3.0, "direction_deg": 0.0, "position_lag": 1e9 })),
+        ),
+        (
+            "uavs[0].camera.blur.pixel_footprint",
+            Box::new(|v| v["uavs"][0]["camera"]["blur"] = json!({ "exposure": 0.001, "pixel_footprint": 0.0 })),
+        ),
+        (
+            "uavs[2].camera.blur.exposure",
+            Box::new(|v| v["uavs"][2]["camera"]["blur"] = json!({ "exposure": 5.0, "pixel_footprint": 0.002 })),
+        ),
         ("bandwidth.total", Box::new(|v| v["bandwidth"]["total"] = json!(0.0))),
         ("fine.quality_threshold", Box::new(|v| v["fine"]["quality_threshold"] = json!(2.0))),
         ("fine.views_required", Box::new(|v| v["fine"]["views_required"] = json!(0))),

@@ -72,6 +72,16 @@ fn a_restored_snapshot_continues_exactly() {
 }
 
 #[test]
+fn in_wind_blur_and_occlusion_a_split_and_restored_episode_equals_the_in_process_one() {
+    // paper-hard: the gusts live in the UAVs' state, so a restored U0 must carry them on.
+    let seed = 1000;
+    let mut env = Environment::new(Preset::PaperHard.generate(seed), EnvOptions::default()).unwrap();
+    let whole = run_episode(&mut env, &mut GreedyFine, seed);
+    assert_eq!(whole, run_split(&mut env, seed, None));
+    assert_eq!(whole, run_split(&mut env, seed, Some(40)), "restored after step 40");
+}
+
+#[test]
 fn the_planner_flies_the_same_mission_split_and_restored() {
     // U0 plans at take-off and re-plans as suspects arrive; a networked mission and a restarted
     // U0 (its routes in the snapshot) must fly it exactly as in-process.

@@ -181,7 +181,7 @@ pub fn run(
         Some(Preset::from_name(&spec.scenario).ok_or_else(|| LearnError::Mismatch {
             field: "scenario",
             reason: format!(
-                "unknown scenario '{}'; choose simple_spread, small, medium or paper-default",
+                "unknown scenario '{}'; choose simple_spread, small, medium, paper-default or paper-hard",
                 spec.scenario
             ),
         })?)

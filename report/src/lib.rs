@@ -79,7 +79,7 @@ impl ReportConfig {
     /// The paper's three scales, 20 held-out episodes from seed 1000, the shipped policies.
     pub fn paper() -> Self {
         ReportConfig {
-            scenarios: Preset::ALL.to_vec(),
+            scenarios: Preset::PAPER.to_vec(),
             episodes: 20,
             seed: 1000,
             policies: kestrel_learn::shipped::dir(),
@@ -289,7 +289,11 @@ pub fn build(
                     let s = screener().map_err(ReportError::Screener)?;
                     Some(eval::evaluate(&scenario, method, config.episodes, config.seed, s, &mut on_episode))
                 }
-                Row::Learned(algo) => match sources::policy(&config.policies, algo, preset.name()) {
+                // A preset with no policies of its own flies those of the preset it was trained on.
+                Row::Learned(algo) => match sources::policy(&config.policies, algo, preset.name()).or_else(|why| {
+                    let trained = preset.trained_on();
+                    if trained == preset { Err(why) } else { sources::policy(&config.policies, algo, trained.name()) }
+                }) {
                     Ok((path, mut policy)) => {
                         cell.policy = Some(path);
                         let s = screener().map_err(ReportError::Screener)?;

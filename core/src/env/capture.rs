@@ -17,14 +17,25 @@ impl Environment {
         let mut frame = std::mem::take(&mut self.frames[i]);
         frame.clear();
         let view = sphere::CameraView::new(p, dir, camera, focal);
+        // Its speed at the shot, what blurs: the step's speed if it flies on at its full speed,
+        // else only the gust's push (a move short of the limit brakes onto its point).
+        let dt = self.spec.time_step;
+        let speed = if self.cruising[i] { (p - self.current[i]).norm() / dt } else { self.pushed[i].norm() / dt };
         for (j, grid) in self.grids.iter().enumerate() {
             let start = self.offsets[j];
             sphere::project(grid, &view, |e| {
-                let to_cam = p - grid.point(e);
+                let point = grid.point(e);
+                if self.occluders.as_ref().is_some_and(|o| o.blocked(p, point, j)) {
+                    return;
+                }
+                let to_cam = p - point;
                 let dist = to_cam.norm();
                 let unit = to_cam / dist;
                 let view_local = grid.view_local(e, &unit);
-                let quality = imaging::q_shot(camera, focal, dist, view_local.x);
+                let mut quality = imaging::q_shot(camera, focal, dist, view_local.x);
+                if let Some(blur) = &camera.blur {
+                    quality *= imaging::motion_blur(blur, camera, focal, dist, speed);
+                }
                 frame.push(ElementInView {
                     task: j as u32,
                     element: e as u32,

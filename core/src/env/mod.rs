@@ -37,12 +37,14 @@ use crate::kinematics::{self, Airspace, Obstacle};
 use crate::metrics::EpisodeMetrics;
 use crate::mission::MissionSpec;
 use crate::observation::{AssignmentKind, LocalObservation, MAX_NEIGHBOURS, Neighbour};
+use crate::occlusion::Occluders;
 use crate::reward;
 use crate::screening::{self, ClassScores, ElementClass, ElementInView, Screener, ScreeningRng};
 use crate::spec_error::SpecError;
 use crate::sphere::{self, SphereGrid};
 use crate::surrogate::CalibratedSurrogate;
 use crate::vector::Vec3;
+use crate::wind::{self, WindField};
 
 mod capture;
 mod cooperation;
@@ -194,6 +196,10 @@ pub struct Environment {
     grids: Vec<SphereGrid>,
     /// The separation rule that resolves proposed moves into flown ones.
     airspace: Airspace,
+    /// The wind over the site, if the mission has one ([`crate::wind`]).
+    wind: Option<WindField>,
+    /// The spheres that hide what lies behind them, if the mission models occlusion.
+    occluders: Option<Occluders>,
     /// The on-board screener that scores each element in view (eq 10's P^k).
     screener: Box<dyn Screener>,
     /// How U0 hands queued fine tasks to UAVs.
@@ -258,6 +264,11 @@ pub struct Environment {
     proposed: Vec<Vec3>,
     /// Positions after the separation rule.
     resolved: Vec<Vec3>,
+    /// How far each UAV's gust pushed it this step ([`Environment::blow`]).
+    pushed: Vec<Vec3>,
+    /// Each UAV was asked for its full speed this step: it flies on through its shot instead
+    /// of braking onto its point (what motion blur takes as its speed at the shot).
+    cruising: Vec<bool>,
     /// The elements in each UAV's image this step.
     frames: Vec<Vec<ElementInView>>,
     /// The images taken in the step in progress ([`Environment::step_shots`]).
@@ -424,10 +435,13 @@ impl Environment {
         let e_fly = self.spec.energy.per_distance;
         for (i, (u, a)) in self.uavs.iter().zip(actions).enumerate() {
             // A UAV exposing a fine image holds still.
+            self.cruising[i] = false;
             self.proposed[i] = if u.ledger.depleted() || u.exposure.is_some() {
                 u.position
             } else {
-                let mut v = kinematics::clip_speed(a.movement, self.spec.uavs[i].max_speed) * dt;
+                let max_speed = self.spec.uavs[i].max_speed;
+                let mut v = kinematics::clip_speed(a.movement, max_speed) * dt;
+                self.cruising[i] = v.norm() >= max_speed * dt * (1.0 - 1e-9);
                 let d = v.norm();
                 if e_fly > 0.0 && d * e_fly > u.ledger.remaining {
                     v *= u.ledger.remaining / (d * e_fly);
@@ -437,6 +451,7 @@ impl Environment {
         }
         self.current.clear();
         self.current.extend(self.uavs.iter().map(|u| u.position));
+        self.blow(dt);
         self.interventions += self.airspace.resolve(&self.current, &self.proposed, &mut self.resolved);
 
         // Energy (eq 3 / eq 15): flight distance, time aloft, shots.
@@ -446,9 +461,15 @@ impl Environment {
                 continue;
             }
             let d = (self.resolved[i] - u.position).norm();
+            // Through the air: the powered part of the move against the mean wind (a gust's
+            // push is not flown); in calm air the ground distance.
+            let flown = match &self.wind {
+                Some(w) => (self.resolved[i] - u.position - self.pushed[i] - w.mean_at(u.position.z) * dt).norm(),
+                None => d,
+            };
             u.position = self.resolved[i];
             u.distance += d;
-            self.spent[i] += u.ledger.spend(Spend::Flight, d * e_fly);
+            self.spent[i] += u.ledger.spend(Spend::Flight, flown * e_fly);
             self.spent[i] += u.ledger.spend(Spend::Hover, self.spec.energy.per_time * dt);
         }
         // Where it flew says which of its own fine tasks it serves now (before it shoots).
@@ -600,6 +621,27 @@ impl Environment {
         self.observe();
         let done = self.done();
         Ok(StepOutcome { observations: &self.observations, rewards: &self.rewards, done })
+    }
+
+    /// Wind, between the commands and the separation rule: each flying UAV's gust moves one
+    /// step on (Dryden, [`crate::wind`]), and the change in its offset from where it was
+    /// commanded (position_lag × gust) pushes it. Nothing happens in calm air.
+    fn blow(&mut self, dt: f64) {
+        let Some(w) = &self.wind else { return };
+        let lag = w.position_lag();
+        for i in 0..self.uavs.len() {
+            let u = &mut self.uavs[i];
+            if u.ledger.depleted() {
+                self.pushed[i] = Vec3::zeros();
+                continue;
+            }
+            let air_velocity = (self.proposed[i] - u.position) / dt - w.mean_at(u.position.z);
+            let next =
+                w.next_gust(u.gust, u.position.z, air_velocity.norm(), dt, wind::normals(self.seed, self.step, i));
+            self.pushed[i] = (next - u.gust) * lag;
+            self.proposed[i] += self.pushed[i];
+            u.gust = next;
+        }
     }
 
     /// Seed of the screener's randomness for UAV `uav`'s image (or U0's screening of it) in the

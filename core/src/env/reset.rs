@@ -43,7 +43,11 @@ impl Environment {
             obstacles: grids.iter().map(|g| Obstacle { center: g.center, radius: g.radius + clearance }).collect(),
         };
         let n = spec.uavs.len();
+        let wind = spec.wind.as_ref().map(WindField::new);
+        let occluders = spec.occlusion.then(|| Occluders::new(spec.task_points.iter().map(|t| (t.center, t.radius))));
         let mut env = Environment {
+            wind,
+            occluders,
             options,
             grids,
             airspace,
@@ -78,6 +82,8 @@ impl Environment {
             current: Vec::with_capacity(n),
             proposed: vec![Vec3::zeros(); n],
             resolved: Vec::with_capacity(n),
+            pushed: vec![Vec3::zeros(); n],
+            cruising: vec![false; n],
             frames: vec![Vec::new(); n],
             step_shots: Vec::with_capacity(n),
             scores: Vec::new(),
@@ -160,11 +166,13 @@ impl Environment {
         self.captured_inspected = 0;
         self.fine.clear();
         self.queue.clear();
+        let wind = self.wind.as_ref();
         self.uavs = self
             .spec
             .uavs
             .iter()
-            .map(|u| UavState {
+            .enumerate()
+            .map(|(i, u)| UavState {
                 position: u.start,
                 ledger: EnergyLedger::new(u.energy),
                 fine_mode: false,
@@ -178,6 +186,8 @@ impl Environment {
                 plan: Vec::new(),
                 exposure: None,
                 route: Vec::new(),
+                gust: wind
+                    .map_or_else(Vec3::zeros, |w| w.initial_gust(u.start.z, crate::wind::normals(seed, u32::MAX, i))),
             })
             .collect();
         self.step = 0;

@@ -68,6 +68,9 @@ pub(super) struct UavState {
     /// What it does next, in order ([`super::FineService::Planner`]).
     #[serde(default)]
     pub(super) route: Vec<Stop>,
+    /// The Dryden gust it flies in, world frame, m/s ([`crate::wind`]); zero in calm air.
+    #[serde(default)]
+    pub(super) gust: Vec3,
 }
 
 /// One stop of a UAV's route under the planner.

@@ -24,7 +24,7 @@ pub(crate) struct CreateMissionBody {
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct PresetBody {
-    /// small, medium or paper-default.
+    /// small, medium, paper-default or paper-hard.
     pub name: String,
     /// Generator seed.
     pub seed: u64,
