@@ -1,7 +1,8 @@
 //! Environment throughput: agent-steps per second on `paper-default`, one thread: in the
 //! learners' environment (the decentralised service) with Greedy-Coop offering and taking views,
-//! with the auction re-planning as suspects arrive, and with the planner (its take-off plan
-//! included: every iteration is a whole episode from reset).
+//! the same on `paper-hard` (the same sites in wind, with blur and occlusion), with the auction
+//! re-planning as suspects arrive, and with the planner (its take-off plan included: every
+//! iteration is a whole episode from reset).
 //! `cargo bench -p kestrel-core --bench env_throughput`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -11,12 +12,13 @@ use kestrel_core::{EnvOptions, Environment, Preset};
 fn paper_default_episode(c: &mut Criterion) {
     let seed = 1000;
     let mut group = c.benchmark_group("env");
-    for (name, options, method) in [
-        ("paper_default_greedy_coop_episode", EnvOptions::default(), Method::GreedyCoop),
-        ("paper_default_auction_episode", Method::Auction.options(), Method::Auction),
-        ("paper_default_planner_episode", Method::Planner.options(), Method::Planner),
+    for (name, preset, options, method) in [
+        ("paper_default_greedy_coop_episode", Preset::PaperDefault, EnvOptions::default(), Method::GreedyCoop),
+        ("paper_hard_greedy_coop_episode", Preset::PaperHard, EnvOptions::default(), Method::GreedyCoop),
+        ("paper_default_auction_episode", Preset::PaperDefault, Method::Auction.options(), Method::Auction),
+        ("paper_default_planner_episode", Preset::PaperDefault, Method::Planner.options(), Method::Planner),
     ] {
-        let mut env = Environment::new(Preset::PaperDefault.generate(seed), options).expect("valid preset");
+        let mut env = Environment::new(preset.generate(seed), options).expect("valid preset");
         let mut policy = method.policy();
         // One episode's agent-steps, so criterion reports agent-steps per second.
         let steps = run_episode(&mut env, policy.as_mut(), seed).steps;

@@ -45,16 +45,6 @@ impl Environment {
                 });
             });
         }
-        // Uses up the coarse viewpoint it was taken from.
-        if let Assignment::Coarse(j) = u.assignment {
-            let survey = &mut self.surveys[j];
-            for (k, vp) in survey.viewpoints.iter().enumerate() {
-                if !survey.used[k] && (vp - p).norm() <= crate::observation::ARRIVAL_TOLERANCE {
-                    survey.used[k] = true;
-                    self.touched.push(j);
-                }
-            }
-        }
         // Capture state (eq 7) and the coarse share of the quality reward (eq 20).
         for e in &frame {
             let j = e.task as usize;
@@ -67,6 +57,21 @@ impl Environment {
                     self.surveys[j].uncaptured[bit / 64] &= !(1 << (bit % 64));
                     self.captured_inspected += 1;
                     self.r_quality[i] += reward::quality(el.weight, e.quality);
+                    self.touched.push(j);
+                }
+            }
+        }
+        // Uses up the coarse viewpoint it was taken from, once nothing it covers is left
+        // uncaptured: a shot a gust pushed off its point may miss an edge element, and is
+        // retaken (in calm air a shot on its point captures all it covers).
+        if let Assignment::Coarse(j) = self.uavs[i].assignment {
+            let survey = &mut self.surveys[j];
+            for (k, vp) in survey.viewpoints.iter().enumerate() {
+                if !survey.used[k]
+                    && (vp - p).norm() <= crate::observation::ARRIVAL_TOLERANCE
+                    && and_count(&survey.coverage[k], &survey.uncaptured) == 0
+                {
+                    survey.used[k] = true;
                     self.touched.push(j);
                 }
             }
