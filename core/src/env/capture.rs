@@ -21,19 +21,23 @@ impl Environment {
         // else only the gust's push (a move short of the limit brakes onto its point).
         let dt = self.spec.time_step;
         let speed = if self.cruising[i] { (p - self.current[i]).norm() / dt } else { self.pushed[i].norm() / dt };
+        let occluders = self.occluders.as_ref();
+        let blur = camera.blur.as_ref();
         for (j, grid) in self.grids.iter().enumerate() {
             let start = self.offsets[j];
             sphere::project(grid, &view, |e| {
                 let point = grid.point(e);
-                if self.occluders.as_ref().is_some_and(|o| o.blocked(p, point, j)) {
-                    return;
+                if let Some(o) = occluders {
+                    if o.blocked(p, point, j) {
+                        return;
+                    }
                 }
                 let to_cam = p - point;
                 let dist = to_cam.norm();
                 let unit = to_cam / dist;
                 let view_local = grid.view_local(e, &unit);
                 let mut quality = imaging::q_shot(camera, focal, dist, view_local.x);
-                if let Some(blur) = &camera.blur {
+                if let Some(blur) = blur {
                     quality *= imaging::motion_blur(blur, camera, focal, dist, speed);
                 }
                 frame.push(ElementInView {
