@@ -53,7 +53,12 @@ pub fn run(args: ReportArgs) -> Result<()> {
     } else {
         0
     };
-    let total = config.scenarios.len() as u64 * Row::ALL.len() as u64 * u64::from(config.episodes) + sweep;
+    let wind = if config.scenarios.contains(&kestrel_report::wind_sweep::PRESET) {
+        kestrel_report::wind_sweep::total_episodes(config.episodes)
+    } else {
+        0
+    };
+    let total = config.scenarios.len() as u64 * Row::ALL.len() as u64 * u64::from(config.episodes) + sweep + wind;
     let bar = output::progress_bar(total, args.quiet);
     bar.set_style(
         ProgressStyle::with_template("{msg:32} [{bar:30}] {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")

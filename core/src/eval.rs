@@ -112,6 +112,14 @@ pub enum Scenario {
         /// Least angle between two views of one fine task, in degrees.
         min_view_angle_deg: f64,
     },
+    /// A preset's missions in another wind (the report's wind sweep): its layouts, fleet and
+    /// wind direction, with the mean wind at 20 ft set to `speed_20ft` (0 is calm air).
+    Windy {
+        /// The preset whose missions are used.
+        preset: Preset,
+        /// W20, m/s ([`crate::mission::WindSpec::speed_20ft`]).
+        speed_20ft: f64,
+    },
 }
 
 impl Scenario {
@@ -123,6 +131,7 @@ impl Scenario {
             Scenario::Varied { preset, uavs, min_view_angle_deg } => {
                 format!("{}/{uavs}-uavs/{min_view_angle_deg}deg", preset.name())
             }
+            Scenario::Windy { preset, speed_20ft } => format!("{}/wind-{speed_20ft}mps", preset.name()),
         }
     }
 
@@ -134,6 +143,16 @@ impl Scenario {
             Scenario::Varied { preset, uavs, min_view_angle_deg } => {
                 let mut spec = preset.generate_with_fleet(seed, *uavs);
                 spec.fine.min_view_angle_deg = *min_view_angle_deg;
+                spec
+            }
+            Scenario::Windy { preset, speed_20ft } => {
+                let mut spec = preset.generate(seed);
+                let wind = spec.wind.get_or_insert(crate::mission::WindSpec {
+                    speed_20ft: 0.0,
+                    direction_deg: 0.0,
+                    position_lag: 1.0,
+                });
+                wind.speed_20ft = *speed_20ft;
                 spec
             }
         }

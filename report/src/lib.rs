@@ -9,6 +9,7 @@
 //! - [`table`]: the CSV files and the markdown summary.
 //! - [`site_map`]: one mission's sites, tracks and defects from above, for its report.
 //! - [`sensitivity`]: MADDPG-Fine's gain over each rival as view angle and fleet size vary.
+//! - [`wind_sweep`]: every method's completion time and missions completed as the wind grows.
 //! - this file: [`ReportConfig`], [`build`] (runs the evaluations) and [`Report::write`].
 
 mod csv_text;
@@ -17,6 +18,7 @@ pub mod sensitivity;
 pub mod site_map;
 mod sources;
 pub mod table;
+pub mod wind_sweep;
 
 use std::path::{Path, PathBuf};
 
@@ -231,6 +233,8 @@ pub struct Report {
     pub curves: Vec<Curve>,
     /// The sensitivity sweep ([`sensitivity`]), run when the report covers `paper-default`.
     pub sensitivity: Option<sensitivity::Sweep>,
+    /// The wind sweep ([`wind_sweep`]), run when the report covers `paper-hard`.
+    pub wind: Option<wind_sweep::WindSweep>,
 }
 
 /// Runs every evaluation of `config`. `screener` builds a fresh screener per evaluation;
@@ -322,12 +326,24 @@ pub fn build(
             cells.push(cell);
         }
     }
-    let sweep = if config.scenarios.contains(&sensitivity::PRESET) && !stopped {
-        Some(sensitivity::run(config, screener, progress)?)
+    // The sweeps after the tables; a false answer to `progress` in one stops the rest.
+    let halted = std::cell::Cell::new(stopped);
+    let mut watch = |setting: &str, method: &str, k: u32| {
+        let go_on = progress(setting, method, k);
+        halted.set(halted.get() || !go_on);
+        go_on
+    };
+    let sweep = if config.scenarios.contains(&sensitivity::PRESET) && !halted.get() {
+        Some(sensitivity::run(config, screener, &mut watch)?)
     } else {
         None
     };
-    Ok(Report { config: config.clone(), screener: screener_name, cells, curves, sensitivity: sweep })
+    let wind = if config.scenarios.contains(&wind_sweep::PRESET) && !halted.get() {
+        Some(wind_sweep::run(config, screener, &mut watch)?)
+    } else {
+        None
+    };
+    Ok(Report { config: config.clone(), screener: screener_name, cells, curves, sensitivity: sweep, wind })
 }
 
 /// The figures, in the paper's numbering: file name, the metric, its axis label.
@@ -414,6 +430,14 @@ impl Report {
             written.push(path);
             let path = dir.join("fig11_sensitivity.png");
             plot::sensitivity(&path, sweep).map_err(|e| io(&path, &e))?;
+            written.extend([path.with_extension("svg"), path]);
+        }
+        if let Some(sweep) = &self.wind {
+            let path = dir.join("wind_sensitivity.csv");
+            std::fs::write(&path, wind_sweep::csv(sweep)).map_err(|e| io(&path, &e))?;
+            written.push(path);
+            let path = dir.join("fig12_wind.png");
+            plot::wind(&path, sweep).map_err(|e| io(&path, &e))?;
             written.extend([path.with_extension("svg"), path]);
         }
         Ok(written)

@@ -9,12 +9,14 @@ use std::path::Path;
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use kestrel_core::eval::Method;
 use kestrel_learn::trainer::Algo;
 
 use crate::sensitivity::{ANGLES_DEG, FLEETS, RIVALS, Sweep};
+use crate::wind_sweep::{METHODS, SPEEDS_20FT, WindSweep};
 use crate::{Curve, Report, Row};
 
 /// Pixel size of every figure.
@@ -427,6 +429,49 @@ impl Figure for Bars<'_> {
     }
 }
 
+/// One panel's axes: an optional caption, each axis's range and description, and its labels.
+struct Axes<'a> {
+    /// Title above the panel.
+    caption: Option<String>,
+    /// x from, to, and what it is.
+    x: (f64, f64, &'a str),
+    /// y from, to, and what it is.
+    y: (f64, f64, &'a str),
+    /// Formats an x tick.
+    x_label: &'a dyn Fn(&f64) -> String,
+    /// Formats a y tick.
+    y_label: &'a dyn Fn(&f64) -> String,
+}
+
+impl Axes<'_> {
+    /// A chart on `panel` with these axes and its mesh drawn.
+    fn chart<'b, DB: DrawingBackend>(
+        &self,
+        panel: &'b DrawingArea<DB, Shift>,
+    ) -> Result<ChartContext<'b, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, String> {
+        let mut builder = ChartBuilder::on(panel);
+        if let Some(caption) = &self.caption {
+            builder.caption(caption, ("sans-serif", 20));
+        }
+        let mut chart = builder
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(self.x.0..self.x.1, self.y.0..self.y.1)
+            .map_err(text)?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x.2)
+            .y_desc(self.y.2)
+            .x_label_formatter(self.x_label)
+            .y_label_formatter(self.y_label)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(text)?;
+        Ok(chart)
+    }
+}
+
 /// The sensitivity figure: one panel per rival, MADDPG-Fine's completion-time gain over it (%)
 /// against the required angle between views, one line per fleet size; above zero MADDPG-Fine is
 /// faster.
@@ -464,22 +509,14 @@ impl Figure for Sensitivity<'_> {
         };
         let (x0, x1) = (ANGLES_DEG[0] - 5.0, ANGLES_DEG[ANGLES_DEG.len() - 1] + 5.0);
         for (panel, rival) in body.split_evenly((2, RIVALS.len().div_ceil(2))).iter().zip(RIVALS) {
-            let mut chart = ChartBuilder::on(panel)
-                .caption(format!("vs {rival}"), ("sans-serif", 20))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(70)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(text)?;
-            chart
-                .configure_mesh()
-                .x_desc("required angle between views (degrees)")
-                .y_desc("gain (%)")
-                .x_label_formatter(&|x| format!("{x:.0}"))
-                .y_label_formatter(&|y| format!("{y:.0}"))
-                .label_style(("sans-serif", 14))
-                .draw()
-                .map_err(text)?;
+            let axes = Axes {
+                caption: Some(format!("vs {rival}")),
+                x: (x0, x1, "required angle between views (degrees)"),
+                y: (y0, y1, "gain (%)"),
+                x_label: &|x| format!("{x:.0}"),
+                y_label: &|y| format!("{y:.0}"),
+            };
+            let mut chart = axes.chart(panel)?;
             chart.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK.mix(0.5))).map_err(text)?;
             for (k, &uavs) in FLEETS.iter().enumerate() {
                 let colour = COLOURS[k % COLOURS.len()];
@@ -493,6 +530,96 @@ impl Figure for Sensitivity<'_> {
             .iter()
             .enumerate()
             .map(|(k, uavs)| Key { label: format!("{uavs} UAVs"), colour: COLOURS[k % COLOURS.len()], dashed: false })
+            .collect();
+        legend_strip(&strip, &keys, 14)
+    }
+}
+
+/// The wind figure: each method's completion time (left) and share of missions completed (right)
+/// against the mean wind at 20 ft, with 95% intervals as bars (Student's t; Wilson for the share).
+pub fn wind(path: &Path, sweep: &WindSweep) -> Result<(), String> {
+    save(path, &Wind { sweep })
+}
+
+struct Wind<'a> {
+    sweep: &'a WindSweep,
+}
+
+impl Figure for Wind<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1800, 800)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let sweep = self.sweep;
+        if sweep.points.is_empty() {
+            return empty(root, "wind");
+        }
+        let (title, body) = root.split_vertically(44);
+        let (body, strip) = body.split_vertically(800 - 44 - LEGEND_H - 6);
+        title
+            .draw(&Text::new(
+                "paper-hard as the wind grows: completion time and missions completed (95% intervals)",
+                (16, 10),
+                ("sans-serif", 22).into_font(),
+            ))
+            .map_err(text)?;
+        let methods: Vec<&str> =
+            METHODS.iter().copied().filter(|m| sweep.points.iter().any(|p| p.method == *m)).collect();
+        // Methods side by side within each speed, so their bars do not hide one another.
+        let step = 0.08;
+        let offset = |k: usize| (k as f64 - (methods.len() as f64 - 1.0) / 2.0) * step;
+        let (x0, x1) = (SPEEDS_20FT[0] - 0.8, SPEEDS_20FT[SPEEDS_20FT.len() - 1] + 0.8);
+        let panels = body.split_evenly((1, 2));
+        let times = sweep
+            .points
+            .iter()
+            .flat_map(|p| [p.completion_time - p.completion_time_ci95, p.completion_time + p.completion_time_ci95]);
+        let Some((t0, t1)) = range(times.filter(|t| t.is_finite())) else {
+            return empty(root, "wind");
+        };
+        let panel_specs: [(&str, (f64, f64)); 2] =
+            [("completion time (steps)", (t0, t1)), ("missions completed (share)", (0.0, 1.05))];
+        for (panel, (label, (y0, y1))) in panels.iter().zip(panel_specs) {
+            let axes = Axes {
+                caption: None,
+                x: (x0, x1, "mean wind at 20 ft, W20 (m/s)"),
+                y: (y0, y1, label),
+                x_label: &|x| format!("{x:.1}"),
+                y_label: &|y| tick(*y, (y0, y1)),
+            };
+            let mut chart = axes.chart(panel)?;
+            let share = label.starts_with("missions");
+            for (k, method) in methods.iter().enumerate() {
+                let colour = COLOURS[k % COLOURS.len()];
+                let bars: Vec<(f64, f64, f64, f64)> = SPEEDS_20FT
+                    .iter()
+                    .filter_map(|&s| sweep.point(s, method))
+                    .map(|p| {
+                        let x = p.speed_20ft + offset(k);
+                        if share {
+                            let mid = f64::from(p.completed) / f64::from(p.episodes.max(1));
+                            (x, p.completed_ci95.0, mid, p.completed_ci95.1)
+                        } else {
+                            let (m, h) = (p.completion_time, p.completion_time_ci95);
+                            (x, m - h, m, m + h)
+                        }
+                    })
+                    .collect();
+                chart
+                    .draw_series(LineSeries::new(bars.iter().map(|&(x, _, m, _)| (x, m)), colour.stroke_width(2)))
+                    .map_err(text)?;
+                chart
+                    .draw_series(
+                        bars.iter().map(|&(x, lo, m, hi)| ErrorBar::new_vertical(x, lo, m, hi, colour.filled(), 6)),
+                    )
+                    .map_err(text)?;
+            }
+        }
+        let keys: Vec<Key> = methods
+            .iter()
+            .enumerate()
+            .map(|(k, m)| Key { label: (*m).to_string(), colour: COLOURS[k % COLOURS.len()], dashed: false })
             .collect();
         legend_strip(&strip, &keys, 14)
     }

@@ -327,6 +327,9 @@ pub fn markdown(report: &Report) -> String {
     if let Some(sweep) = &report.sensitivity {
         out.push_str(&sensitivity_markdown(sweep));
     }
+    if let Some(sweep) = &report.wind {
+        out.push_str(&crate::wind_sweep::markdown(sweep));
+    }
     out.push_str(&figures_and_words(report));
     if report.curves.is_empty() {
         out.push_str("No MADDPG-Fine training curve was found: figures 4-6 are empty.\n");
@@ -364,6 +367,9 @@ fn figures_and_words(report: &Report) -> String {
     }
     if report.sensitivity.is_some() {
         out.push_str("- `fig11_sensitivity.png`: MADDPG-Fine's completion-time gain over each rival (%) as the view angle and the fleet vary.\n");
+    }
+    if report.wind.is_some() {
+        out.push_str("- `fig12_wind.png`: every method's completion time and missions completed (95% intervals) as the wind at 20 ft grows, on `paper-hard`.\n");
     }
     out.push_str("\n## Words\n\n");
     for c in crate::Row::ALL {

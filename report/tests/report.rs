@@ -208,3 +208,33 @@ fn the_sensitivity_sweep_covers_every_setting_and_draws_its_figure() {
     assert!(std::fs::metadata(&path).unwrap().len() > 5_000);
     assert!(std::fs::read_to_string(path.with_extension("svg")).unwrap().contains("UAVs"));
 }
+
+#[test]
+fn the_wind_sweep_flies_every_method_at_every_speed_and_draws_its_figure() {
+    use kestrel_report::wind_sweep::{self, METHODS, SPEEDS_20FT};
+    let config = ReportConfig { scenarios: vec![Preset::PaperHard], episodes: 2, seed: 1000, ..ReportConfig::paper() };
+    let sweep = wind_sweep::run(&config, &mut surrogate, &mut |_, _, _| true).unwrap();
+    assert!(sweep.missing.is_empty(), "the shipped paper-default policies fly paper-hard: {:?}", sweep.missing);
+    assert_eq!(sweep.points.len(), SPEEDS_20FT.len() * METHODS.len());
+    for p in &sweep.points {
+        assert_eq!(p.episodes, 2);
+        let share = f64::from(p.completed) / 2.0;
+        assert!(p.completed_ci95.0 <= share && share <= p.completed_ci95.1, "{} at {}: {p:?}", p.method, p.speed_20ft);
+        assert!(p.completion_time.is_finite() && p.completion_time <= 500.0);
+        assert_eq!(p.policy.is_some(), kestrel_core::eval::Method::from_name(&p.method).is_none(), "{}", p.method);
+    }
+    // The wind costs energy, so the calm and the windiest settings are different missions.
+    let planner = |s| sweep.point(s, "planner").unwrap().completion_time;
+    assert_ne!(planner(0.0), planner(6.0));
+    let csv = wind_sweep::csv(&sweep);
+    assert_eq!(csv.lines().count(), 1 + sweep.points.len());
+    assert!(wind_sweep::markdown(&sweep).contains("| planner |"));
+    let path = temp("wind").join("fig12_wind.png");
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    kestrel_report::plot::wind(&path, &sweep).unwrap();
+    assert!(std::fs::metadata(&path).unwrap().len() > 5_000);
+    assert!(
+        std::fs::read_to_string(path.with_extension("svg")).unwrap().contains("greedy-coop"),
+        "the legend names each method"
+    );
+}
