@@ -1,7 +1,8 @@
 //! Faults as a suite: a seeded schedule of worker SIGKILLs, workers stalled past their
-//! lease (SIGSTOP, then SIGCONT) and U0 SIGKILL-and-restarts during one lockstep paper-default
-//! mission, at two snapshot cadences. After all of it the mission completes with exactly the
-//! in-process metrics and every detection stored once: no acknowledged detection lost, none twice.
+//! lease (SIGSTOP, then SIGCONT) and U0 SIGKILL-and-restarts during one lockstep paper-hard
+//! mission (in wind, so each UAV's gust must survive every restart of U0), at two snapshot
+//! cadences. After all of it the mission completes with exactly the in-process metrics and every
+//! detection stored once: no acknowledged detection lost, none twice.
 
 use std::time::Duration;
 
@@ -33,14 +34,14 @@ async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
     const SEED: u64 = 1000;
     const LEASE_MS: u64 = 600;
     let dir = temp_dir(name);
-    // Paced at 40 ms a step (about 14 s of flight), so that the 32 faults, whose injection takes
+    // Paced at 40 ms a step (about 13 s of flight), so that the 32 faults, whose injection takes
     // about as long (six 1.2 s stalls, six restarts), all land before the mission ends on either
     // store; unpaced, a fast run could end with some still to come.
     let mut server = Server::start_with_all(&dir, LEASE_MS, snapshot_every, &["--step-interval-ms", "40"]);
     let mut workers: Vec<Worker> = (0..3).map(|k| Worker::start(&server, 3, &format!("w{k}"))).collect();
-    let m = submit(&server.rest(), "paper-default", SEED, true).await;
+    let m = submit(&server.rest(), "paper-hard", SEED, true).await;
 
-    // The schedule: 32 points, one every 8 steps from step 8 (the mission ends at step 342);
+    // The schedule: 32 points, one every 8 steps from step 8 (the mission ends at step 320);
     // 6 restart U0, 6 stall a worker, 20 kill one. The order and the victims come from the seed.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut faults = vec![Fault::RestartU0; 6];
@@ -81,7 +82,7 @@ async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
     let done = wait_for(&server.rest(), &m.id, Duration::from_secs(300), |m| m.status != "running").await;
     eprintln!("{name}: seed {seed}, snapshot every {snapshot_every}: {injected:?}, ended at step {}", done.step);
     assert!(injected.worker_kills >= 20 && injected.u0_restarts >= 5, "too few faults reached: {injected:?}");
-    assert_ended_as_in_process(server.db(), &done, Preset::PaperDefault, SEED).await;
+    assert_ended_as_in_process(server.db(), &done, Preset::PaperHard, SEED).await;
 }
 
 #[tokio::test(flavor = "multi_thread")]
