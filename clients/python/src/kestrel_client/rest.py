@@ -149,7 +149,7 @@ class Rest:
         lockstep: Optional[bool] = None,
         idempotency_key: Optional[str] = None,
     ) -> Mission:
-        """`POST /missions`: a preset (`small`, `medium`, `paper-default`) or a full spec."""
+        """`POST /missions`: a preset (`small`, `medium`, `paper-default`, `paper-hard`) or a full spec."""
         body: Dict[str, Any] = {}
         if preset is not None:
             body["preset"] = {"name": preset, "seed": seed or 0}
