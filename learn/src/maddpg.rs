@@ -138,7 +138,7 @@ impl MaddpgArgs {
         }
     }
 
-    /// The reference MADDPG's setting on simple_spread (the issue's: 2×64 MLPs, lr 1e-2, batch
+    /// The reference MADDPG's setting on simple_spread (openai/maddpg's defaults: 2×64 MLPs, lr 1e-2, batch
     /// 1024, an update every 100 steps, τ 0.01, clip 0.5), 750,000 steps = 30,000 episodes of 25.
     /// Exploration is the Gumbel-softmax sample alone, as in the original.
     pub fn simple_spread(seed: u64) -> Self {
