@@ -18,7 +18,7 @@ pub fn q_shot(camera: &CameraSpec, focal: f64, distance: f64, incidence_cos: f64
     q_fine(camera, focal, distance) * incidence_cos.clamp(0.0, 1.0)
 }
 
-/// Motion blur's factor on Q_shot: the UAV moves s = speed × exposure during the exposure,
+/// Motion blur's factor on Q_shot (eq 8; not in the paper): the UAV moves s = speed × exposure during the exposure,
 /// and a pixel covers g = pixel_footprint · full_quality_ratio · d / f on the object; the smear
 /// and the pixel add in quadrature, so the detail resolved falls by g / √(g² + s²).
 pub fn motion_blur(blur: &BlurSpec, camera: &CameraSpec, focal: f64, distance: f64, speed: f64) -> f64 {

@@ -5,7 +5,7 @@
 use crate::vector::Vec3;
 
 /// The spheres that may stand in a line of sight: each task point's centre and radius.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub(crate) struct Occluders {
     /// Centre and radius of each task point's sphere, in task order.
     spheres: Vec<(Vec3, f64)>,

@@ -31,7 +31,9 @@ pub(crate) struct WindField {
 
 /// Turbulence intensities σ (m/s) and scale lengths L (m) at one height: along, across, vertical.
 struct Dryden {
+    /// σ_u, σ_v, σ_w, m/s.
     sigma: [f64; 3],
+    /// L_u, L_v, L_w, m.
     length: [f64; 3],
 }
 
@@ -95,6 +97,7 @@ impl WindField {
         self.to_world(next)
     }
 
+    /// A vector given along, across and up in the mean wind's frame, in the world frame.
     fn to_world(&self, local: [f64; 3]) -> Vec3 {
         self.along * local[0] + self.across * local[1] + Vec3::z() * local[2]
     }
@@ -119,6 +122,7 @@ pub(crate) fn normals(seed: u64, step: u32, uav: usize) -> [f64; 3] {
     [r1 * (tau * u2).cos(), r1 * (tau * u2).sin(), r2 * (tau * u4).cos()]
 }
 
+/// One SplitMix64 step.
 fn mix(x: u64) -> u64 {
     let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);

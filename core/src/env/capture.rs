@@ -65,18 +65,22 @@ impl Environment {
                 }
             }
         }
-        // Uses up the coarse viewpoint it was taken from, once nothing it covers is left
-        // uncaptured: a shot a gust pushed off its point may miss an edge element, and is
-        // retaken (in calm air a shot on its point captures all it covers).
+        // Uses up the coarse viewpoint it was taken from. In wind, only once nothing it covers is
+        // left uncaptured: a shot a gust pushed off its point may miss an edge element, and is
+        // retaken, up to SURVEY_SHOTS_MAX shots in all (an element it can never see, e.g. hidden
+        // behind another object, must not hold the survey for ever). In calm air the first shot
+        // on the point uses it up, as in the paper's world.
+        let retake = self.wind.is_some();
         if let Assignment::Coarse(j) = self.uavs[i].assignment {
             let survey = &mut self.surveys[j];
             for (k, vp) in survey.viewpoints.iter().enumerate() {
-                if !survey.used[k]
-                    && (vp - p).norm() <= crate::observation::ARRIVAL_TOLERANCE
-                    && and_count(&survey.coverage[k], &survey.uncaptured) == 0
-                {
-                    survey.used[k] = true;
-                    self.touched.push(j);
+                if !survey.used[k] && (vp - p).norm() <= crate::observation::ARRIVAL_TOLERANCE {
+                    survey.shots[k] += 1;
+                    let covered = and_count(&survey.coverage[k], &survey.uncaptured) == 0;
+                    if !retake || covered || survey.shots[k] >= SURVEY_SHOTS_MAX {
+                        survey.used[k] = true;
+                        self.touched.push(j);
+                    }
                 }
             }
         }
@@ -167,5 +171,29 @@ impl Environment {
         }
         self.scores = scores;
         self.frames[i] = frame;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::policy::GreedyFine;
+
+    #[test]
+    fn in_wind_a_viewpoint_that_cannot_capture_what_it_covers_is_given_up_after_its_retakes() {
+        // Wind with no push, so only the doctored coverage below keeps a viewpoint open: it
+        // claims every element of its sphere, which no single shot captures (the far side never
+        // faces it). Without a cap its UAV would reshoot it until the battery or clock ran out.
+        let mut spec = crate::Preset::Small.generate(3);
+        spec.wind = Some(crate::mission::WindSpec { speed_20ft: 0.0, direction_deg: 0.0, position_lag: 0.0 });
+        let horizon = spec.horizon;
+        let mut env = Environment::new(spec, EnvOptions::default()).expect("valid preset");
+        for bits in env.surveys[0].coverage[0].iter_mut() {
+            *bits = u64::MAX;
+        }
+        let metrics = crate::eval::run_episode(&mut env, &mut GreedyFine, 3);
+        assert!(env.surveys[0].shots[0] <= SURVEY_SHOTS_MAX, "shot {} times", env.surveys[0].shots[0]);
+        assert!(env.surveys.iter().all(|s| s.done), "every survey ends");
+        assert!(metrics.steps < horizon, "the episode ran to its horizon");
     }
 }

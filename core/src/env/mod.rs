@@ -69,6 +69,9 @@ const COARSE_VIEWPOINTS: usize = 14;
 const COARSE_MARGIN: f64 = 1.15;
 /// A fine viewpoint aims for Q_th plus this much, so a slightly-off shot still passes.
 const FINE_QUALITY_MARGIN: f64 = 0.1;
+/// Most shots from one coarse viewpoint in wind: a shot that left something it covers
+/// uncaptured is retaken, at most this many in all.
+const SURVEY_SHOTS_MAX: u32 = 3;
 /// After a fine view fails, its viewpoint moves this factor closer (Greedy's "adjust position").
 const RETRY_CLOSER: f64 = 0.85;
 /// Extra angle in degrees added to the least view separation when laying out view slots.

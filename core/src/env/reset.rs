@@ -156,6 +156,7 @@ impl Environment {
             }
             survey.mean_weight = if inspected > 0 { weight_sum / f64::from(inspected) } else { 0.0 };
             survey.used.iter_mut().for_each(|u| *u = false);
+            survey.shots.iter_mut().for_each(|n| *n = 0);
             survey.holder = None;
             survey.done = false;
         }

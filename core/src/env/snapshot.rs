@@ -104,6 +104,10 @@ impl Environment {
         env.constructing = false;
         for (mine, theirs) in env.surveys.iter_mut().zip(snapshot.surveys) {
             mine.used = theirs.used;
+            // A snapshot from before shots were counted holds none: count from zero.
+            if theirs.shots.len() == mine.shots.len() {
+                mine.shots = theirs.shots;
+            }
             mine.uncaptured = theirs.uncaptured;
             mine.holder = theirs.holder;
             mine.done = theirs.done;

@@ -159,8 +159,12 @@ pub(super) struct CoarseSurvey {
     /// Bitset over elements per viewpoint: what a shot from there would capture.
     #[serde(skip)]
     pub(super) coverage: Vec<Vec<u64>>,
-    /// Viewpoints shot from already.
+    /// Viewpoints used up: shot from (in wind: with nothing they cover left, or
+    /// `SURVEY_SHOTS_MAX` times).
     pub(super) used: Vec<bool>,
+    /// Shots taken from each viewpoint so far.
+    #[serde(default)]
+    pub(super) shots: Vec<u32>,
     /// Bitset of inspected elements not captured yet.
     pub(super) uncaptured: Vec<u64>,
     /// The UAV surveying it.

@@ -27,6 +27,7 @@ impl Environment {
             let (viewpoints, aims, coverage) = self.survey_viewpoints(j);
             self.surveys.push(CoarseSurvey {
                 used: vec![false; viewpoints.len()],
+                shots: vec![0; viewpoints.len()],
                 viewpoints,
                 aims,
                 coverage,
