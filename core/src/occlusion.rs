@@ -4,17 +4,25 @@
 
 use crate::vector::Vec3;
 
-/// The spheres that may stand in a line of sight: each task point's centre and radius.
-#[derive(Clone, Debug)]
+/// The spheres that may stand in a line of sight: task point index, centre and radius.
+#[derive(Clone, Debug, Default)]
 pub(crate) struct Occluders {
-    /// Centre and radius of each task point's sphere, in task order.
-    spheres: Vec<(Vec3, f64)>,
+    /// Task point, centre and radius of each sphere, in task order.
+    spheres: Vec<(usize, Vec3, f64)>,
 }
 
 impl Occluders {
     /// The occluders of a mission's task points.
     pub(crate) fn new(spheres: impl IntoIterator<Item = (Vec3, f64)>) -> Self {
-        Occluders { spheres: spheres.into_iter().collect() }
+        Occluders { spheres: spheres.into_iter().enumerate().map(|(k, (c, r))| (k, c, r)).collect() }
+    }
+
+    /// Into `out`, the spheres that can stand between `eye` and a point within `reach` of it:
+    /// one image's candidates, so each element in it is tested against a few, not all.
+    pub(crate) fn within(&self, eye: Vec3, reach: f64, out: &mut Occluders) {
+        out.spheres.clear();
+        // A point of the segment is within `reach` of the eye; 1 unit of margin for rounding.
+        out.spheres.extend(self.spheres.iter().copied().filter(|&(_, c, r)| (c - eye).norm() <= reach + r + 1.0));
     }
 
     /// True when the segment from `eye` to `target` (a point on task point `own`'s sphere)
@@ -22,7 +30,7 @@ impl Occluders {
     pub(crate) fn blocked(&self, eye: Vec3, target: Vec3, own: usize) -> bool {
         let seg = target - eye;
         let len2 = seg.norm_squared();
-        self.spheres.iter().enumerate().any(|(k, &(c, r))| {
+        self.spheres.iter().any(|&(k, c, r)| {
             if k == own {
                 return false;
             }
@@ -45,5 +53,11 @@ mod tests {
         assert!(occ.blocked(Vec3::new(100.0, 0.0, 0.0), far_side, 0), "sphere 1 stands in the way");
         assert!(!occ.blocked(Vec3::new(100.0, 30.0, 0.0), Vec3::new(0.0, 5.0, 0.0), 0), "the line passes beside");
         assert!(!occ.blocked(Vec3::new(20.0, 0.0, 0.0), far_side, 0), "sphere 1 is behind the eye");
+        // The candidates within reach of an eye keep the one that blocks.
+        let mut near = Occluders::default();
+        occ.within(Vec3::new(100.0, 0.0, 0.0), 150.0, &mut near);
+        assert!(near.blocked(Vec3::new(100.0, 0.0, 0.0), far_side, 0), "sphere 1 is within reach");
+        occ.within(Vec3::new(100.0, 0.0, 0.0), 40.0, &mut near);
+        assert_eq!(near.spheres.len(), 1, "sphere 0 is out of a 40 m reach, sphere 1 within it");
     }
 }

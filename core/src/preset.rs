@@ -168,12 +168,13 @@ impl Preset {
         }
 
         // Drawn last, so `paper-hard` keeps `paper-default`'s sites and fleet seed for seed.
-        let wind = (self == Preset::PaperHard).then(|| WindSpec {
-            speed_20ft: HARD_WIND_20FT,
-            direction_deg: rng.random_range(0.0..360.0),
-            position_lag: HARD_POSITION_LAG,
-        });
+        let mut wind = None;
         if self == Preset::PaperHard {
+            wind = Some(WindSpec {
+                speed_20ft: HARD_WIND_20FT,
+                direction_deg: rng.random_range(0.0..360.0),
+                position_lag: HARD_POSITION_LAG,
+            });
             for u in &mut uavs {
                 u.camera.blur = Some(BlurSpec { exposure: HARD_EXPOSURE, pixel_footprint: HARD_PIXEL_FOOTPRINT });
             }

@@ -7,6 +7,7 @@
 //! in-process one.
 
 use crate::mission::WindSpec;
+use crate::screening::splitmix64;
 use crate::vector::Vec3;
 
 /// Metres in a foot: MIL-F-8785C states its formulas in feet.
@@ -108,10 +109,10 @@ impl WindField {
 pub(crate) fn normals(seed: u64, step: u32, uav: usize) -> [f64; 3] {
     let mut x = seed ^ 0x7769_6e64_0000_0000;
     for v in [u64::from(step), uav as u64] {
-        x = mix(x.wrapping_add(v));
+        x = splitmix64(x.wrapping_add(v));
     }
     let mut uniform = || {
-        x = mix(x);
+        x = splitmix64(x);
         // (0, 1]: never 0, so the logarithm is finite.
         ((x >> 11) as f64 + 1.0) / (1u64 << 53) as f64
     };
@@ -120,14 +121,6 @@ pub(crate) fn normals(seed: u64, step: u32, uav: usize) -> [f64; 3] {
     let r2 = (-2.0 * u3.ln()).sqrt();
     let tau = std::f64::consts::TAU;
     [r1 * (tau * u2).cos(), r1 * (tau * u2).sin(), r2 * (tau * u4).cos()]
-}
-
-/// One SplitMix64 step.
-fn mix(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 #[cfg(test)]

@@ -8,10 +8,13 @@
 //! - [`plot`]: the figures: training curves (4-6), bars with 95% intervals (7-10).
 //! - [`table`]: the CSV files and the markdown summary.
 //! - [`site_map`]: one mission's sites, tracks and defects from above, for its report.
+//! - `contenders`: a method flown by name at one setting of a sweep (a rule, or a learner picked
+//!   for the fleet size).
 //! - [`sensitivity`]: MADDPG-Fine's gain over each rival as view angle and fleet size vary.
 //! - [`wind_sweep`]: every method's completion time and missions completed as the wind grows.
 //! - this file: [`ReportConfig`], [`build`] (runs the evaluations) and [`Report::write`].
 
+mod contenders;
 mod csv_text;
 pub mod plot;
 pub mod sensitivity;

@@ -8,7 +8,7 @@ use kestrel_core::eval::Scenario;
 use kestrel_core::screening::Screener;
 use serde::Serialize;
 
-use crate::sensitivity::Contenders;
+use crate::contenders::Contenders;
 use crate::{ReportConfig, ReportError};
 
 /// Mean wind speeds at 20 ft, m/s: calm, `paper-hard`'s 3, and two stronger (6 m/s at 20 ft is

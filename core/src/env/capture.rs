@@ -21,7 +21,12 @@ impl Environment {
         // else only the gust's push (a move short of the limit brakes onto its point).
         let dt = self.spec.time_step;
         let speed = if self.cruising[i] { (p - self.current[i]).norm() / dt } else { self.pushed[i].norm() / dt };
-        let occluders = self.occluders.as_ref();
+        // The spheres that can hide anything this image shows (all of it lies within max_range).
+        let mut near = std::mem::take(&mut self.near_occluders);
+        if let Some(all) = &self.occluders {
+            all.within(p, camera.max_range, &mut near);
+        }
+        let occluders = self.occluders.as_ref().map(|_| &near);
         let blur = camera.blur.as_ref();
         for (j, grid) in self.grids.iter().enumerate() {
             let start = self.offsets[j];
@@ -49,6 +54,7 @@ impl Environment {
                 });
             });
         }
+        self.near_occluders = near;
         // Capture state (eq 7) and the coarse share of the quality reward (eq 20).
         for e in &frame {
             let j = e.task as usize;
@@ -76,8 +82,10 @@ impl Environment {
             for (k, vp) in survey.viewpoints.iter().enumerate() {
                 if !survey.used[k] && (vp - p).norm() <= crate::observation::ARRIVAL_TOLERANCE {
                     survey.shots[k] += 1;
-                    let covered = and_count(&survey.coverage[k], &survey.uncaptured) == 0;
-                    if !retake || covered || survey.shots[k] >= SURVEY_SHOTS_MAX {
+                    if !retake
+                        || survey.shots[k] >= SURVEY_SHOTS_MAX
+                        || and_count(&survey.coverage[k], &survey.uncaptured) == 0
+                    {
                         survey.used[k] = true;
                         self.touched.push(j);
                     }

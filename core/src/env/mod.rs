@@ -90,10 +90,7 @@ pub enum ScreeningStage {
 pub fn screening_seed(episode_seed: u64, step: u32, uav: usize, stage: ScreeningStage) -> u64 {
     let mut x = episode_seed ^ 0x6b65_7374_7265_6c00;
     for v in [u64::from(step), uav as u64, stage as u64] {
-        x = x.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_add(v);
-        x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        x ^= x >> 31;
+        x = screening::splitmix64(x.wrapping_add(v));
     }
     x
 }
@@ -203,6 +200,8 @@ pub struct Environment {
     wind: Option<WindField>,
     /// The spheres that hide what lies behind them, if the mission models occlusion.
     occluders: Option<Occluders>,
+    /// Scratch: those of them within reach of the image being taken.
+    near_occluders: Occluders,
     /// The on-board screener that scores each element in view (eq 10's P^k).
     screener: Box<dyn Screener>,
     /// How U0 hands queued fine tasks to UAVs.

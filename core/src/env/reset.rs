@@ -48,6 +48,7 @@ impl Environment {
         let mut env = Environment {
             wind,
             occluders,
+            near_occluders: Occluders::default(),
             options,
             grids,
             airspace,
