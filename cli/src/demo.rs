@@ -202,7 +202,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         shutdown::signal().await;
     }
     children.stop().await;
-    if done.status != "completed" {
+    if done.status != kestrel_client::MissionStatus::Completed {
         bail!("the mission ended {}: {}", done.status, done.error.unwrap_or_default());
     }
     Ok(())
@@ -279,7 +279,7 @@ async fn fly(
         let m = rest.mission(&mission.id).await?;
         bar.set_position(m.step);
         bar.set_message(format!("{} detections", m.detections));
-        if m.status != "running" {
+        if m.status.is_terminal() {
             break m;
         }
         tokio::time::sleep(Duration::from_millis(100)).await;

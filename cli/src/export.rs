@@ -88,7 +88,7 @@ pub(crate) struct Row {
     element_class: Option<String>,
     /// Fine views accepted and the fine task's status (done, expired, ...); for a defect only.
     fine_views: Option<u32>,
-    fine_status: Option<String>,
+    fine_status: Option<kestrel_core::env::FineStatus>,
     /// Position of the element's centre on its task point's sphere, local east-north-up metres.
     x_m: f64,
     y_m: f64,
@@ -199,7 +199,7 @@ pub(crate) fn rows(
             weight: Some(f.weight),
             element_class: Some(f.class.clone()),
             fine_views: f.fine_status.as_ref().map(|_| f.views.len() as u32),
-            fine_status: f.fine_status.clone(),
+            fine_status: f.fine_status,
             ..Row::at("defect", format!("{task}-{element}"), task, element, &place(task, element)?)
         });
     }

@@ -157,7 +157,7 @@ fn card(rank: usize, f: &FlaggedElement, place: Option<String>, pictures: &[Pict
         esc(&place.unwrap_or_default()),
         num(f.q_final),
         num(f.c_coarse),
-        f.fine_status.as_deref().map_or("none".to_string(), esc),
+        f.fine_status.map_or("none".to_string(), |s| esc(s.name())),
         f.planted.as_deref().map_or("nothing (a false alarm; the simulation's truth)".to_string(), |c| {
             format!("{} (the simulation's truth)", esc(c))
         }),
@@ -361,7 +361,7 @@ mod tests {
         let mission = ReportedMission {
             id: "m".into(),
             name: "m".into(),
-            status: "completed".into(),
+            status: kestrel_client::MissionStatus::Completed,
             step: 1,
             horizon: 2,
             seed: 0,

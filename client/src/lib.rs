@@ -65,6 +65,7 @@
 //! # Ok(()) }
 //! ```
 
+pub use kestrel_proto::status::{JobStatus, MissionStatus};
 use serde::{Deserialize, Serialize};
 
 /// The generated gRPC clients and messages, and connections that carry a bearer token.
@@ -198,8 +199,8 @@ pub struct Mission {
     pub id: String,
     /// Name.
     pub name: String,
-    /// running, completed, cancelled or failed.
-    pub status: String,
+    /// Where it is in its life.
+    pub status: MissionStatus,
     /// Steps committed.
     pub step: u64,
     /// Most steps.

@@ -62,12 +62,32 @@ impl TryFrom<String> for JobKind {
     }
 }
 
+impl std::fmt::Display for JobKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A kind reads and writes as its name (`"eval"`), in REST bodies as in the store.
+impl Serialize for JobKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for JobKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        JobKind::from_name(&name).map_err(|e| serde::de::Error::custom(e.reason))
+    }
+}
+
 impl JobRequest {
-    /// Parses and validates a job of `kind` from its spec's JSON. An error names `kind`, or the
-    /// spec's field as `spec.<path>`.
-    pub fn parse(kind: &str, spec_json: &str) -> Result<Self, SpecError> {
+    /// Parses and validates a job of `kind` from its spec's JSON. An error names the spec's
+    /// field as `spec.<path>`.
+    pub fn parse(kind: JobKind, spec_json: &str) -> Result<Self, SpecError> {
         let in_spec = |e: SpecError| SpecError::new(format!("spec.{}", e.field), e.reason);
-        match JobKind::from_name(kind)? {
+        match kind {
             JobKind::Eval => EvalRequest::from_json(spec_json).map(JobRequest::Eval).map_err(in_spec),
             JobKind::Report => ReportRequest::from_json(spec_json).map(JobRequest::Report).map_err(in_spec),
             JobKind::Train => TrainRequest::from_json(spec_json).map(JobRequest::Train).map_err(in_spec),
@@ -90,24 +110,31 @@ mod tests {
 
     #[test]
     fn each_kind_parses_to_its_request_and_errors_name_the_field() {
-        let eval = JobRequest::parse("eval", r#"{"scenario":"small","method":"greedy-fine","episodes":2,"seed":1}"#);
+        let eval =
+            JobRequest::parse(JobKind::Eval, r#"{"scenario":"small","method":"greedy-fine","episodes":2,"seed":1}"#);
         assert_eq!(eval.map(|j| j.kind()), Ok(JobKind::Eval));
-        let train = JobRequest::parse("train", r#"{"algo":"maddpg","scenario":"small","episodes":3,"seed":1}"#);
+        let train = JobRequest::parse(JobKind::Train, r#"{"algo":"maddpg","scenario":"small","episodes":3,"seed":1}"#);
         assert_eq!(train.map(|j| j.kind()), Ok(JobKind::Train));
-        assert_eq!(JobRequest::parse("report", "{}").map(|j| j.kind()), Ok(JobKind::Report));
+        assert_eq!(JobRequest::parse(JobKind::Report, "{}").map(|j| j.kind()), Ok(JobKind::Report));
         for kind in JobKind::ALL {
             assert_eq!(JobKind::from_name(kind.name()), Ok(kind));
+            assert_eq!(serde_json::to_value(kind).unwrap(), kind.name());
         }
-        let bad = JobRequest::parse("eval", r#"{"scenario":"small","method":"greedy-fine","episodes":"two","seed":1}"#);
+        let bake = serde_json::from_str::<JobKind>(r#""bake""#).unwrap_err().to_string();
+        assert!(bake.contains("unknown job kind 'bake'; choose one of eval, report, train"), "{bake}");
+        let bad = JobRequest::parse(
+            JobKind::Eval,
+            r#"{"scenario":"small","method":"greedy-fine","episodes":"two","seed":1}"#,
+        );
         assert_eq!(bad.unwrap_err().field, "spec.episodes");
-        let unknown = JobRequest::parse("bake", "{}").unwrap_err();
+        let unknown = JobKind::from_name("bake").unwrap_err();
         assert_eq!(unknown.field, "kind");
         assert!(unknown.reason.contains("eval, report, train"), "{}", unknown.reason);
     }
 
     #[test]
     fn a_request_round_trips_through_its_tagged_json() {
-        let job = JobRequest::parse("report", r#"{"episodes":3}"#).unwrap();
+        let job = JobRequest::parse(JobKind::Report, r#"{"episodes":3}"#).unwrap();
         let text = serde_json::to_string(&job).unwrap();
         assert!(text.starts_with(r#"{"kind":"report","spec":"#), "{text}");
         assert_eq!(serde_json::from_str::<JobRequest>(&text).unwrap(), job);

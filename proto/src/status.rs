@@ -129,6 +129,33 @@ impl TryFrom<String> for JobStatus {
     }
 }
 
+/// Statuses read and write as their names (`"completed"`), in REST bodies and the SDKs alike.
+macro_rules! by_name {
+    ($t:ty) => {
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl serde::Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
+            }
+        }
+
+        impl<'de> serde::Deserialize<'de> for $t {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                let name = String::deserialize(d)?;
+                <$t>::try_from(name).map_err(serde::de::Error::custom)
+            }
+        }
+    };
+}
+
+by_name!(MissionStatus);
+by_name!(JobStatus);
+
 /// A mission status's name (`completed`, not `MISSION_STATUS_COMPLETED`) from its wire code.
 pub fn mission_status_name(code: i32) -> &'static str {
     MISSION_STATUSES.iter().find(|(_, w, _)| *w as i32 == code).map_or("unknown", |(_, _, n)| n)
@@ -157,6 +184,13 @@ mod tests {
         }
         assert_eq!(MissionStatus::try_from("nope".to_string()), Err(UnknownStatus("nope".into())));
         assert_eq!(job_status_name(99), "unknown");
+        for s in JobStatus::ALL {
+            let json = serde_json::to_string(&s).unwrap();
+            assert_eq!(json, format!("\"{}\"", s.name()));
+            assert_eq!(serde_json::from_str::<JobStatus>(&json).unwrap(), s);
+        }
+        let unknown = serde_json::from_str::<MissionStatus>("\"flying\"").unwrap_err().to_string();
+        assert!(unknown.contains("unknown status 'flying'"), "{unknown}");
         assert!(!MissionStatus::Running.is_terminal() && MissionStatus::Failed.is_terminal());
         assert!(!JobStatus::Queued.is_terminal() && !JobStatus::Running.is_terminal());
         assert!(JobStatus::Cancelled.is_terminal());

@@ -23,6 +23,7 @@ use crate::missions::{self, CreateMission};
 use crate::paging::Page;
 use crate::registry::{Capabilities, Outbox};
 use crate::runner::Inbound;
+use crate::store::JobKind;
 
 /// Detection batches of one session waiting for their commit: two steps of the most UAVs a
 /// worker flies.
@@ -340,7 +341,8 @@ impl JobService for Services {
         let r = request.into_inner();
         let key =
             missions::idempotency_key((!r.idempotency_key.is_empty()).then_some(r.idempotency_key), "idempotency_key")?;
-        let (job, _) = self.0.jobs.submit(&r.kind, &r.spec_json, Some(&owner), key.as_deref()).await?;
+        let kind = JobKind::from_name(&r.kind).map_err(|e| ApiError::invalid(e.field, e.reason))?;
+        let (job, _) = self.0.jobs.submit(kind, &r.spec_json, Some(&owner), key.as_deref()).await?;
         Ok(Response::new(crate::jobs::to_proto(&job)))
     }
 

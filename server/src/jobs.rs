@@ -14,7 +14,7 @@ use tokio::sync::watch;
 use crate::auth::Principal;
 use crate::error::{ApiError, ErrorCode};
 use crate::registry::Registry;
-use crate::store::{JobRecord, JobStatus, NotQueued, Store};
+use crate::store::{JobKind, JobRecord, JobStatus, NotQueued, Store};
 use crate::telemetry::Telemetry;
 
 /// Longest metric name a worker may report, in characters (the dashboard draws them as labels).
@@ -90,14 +90,14 @@ impl Jobs {
     /// earlier job for the same request, or FAILED_PRECONDITION for another request.
     pub(crate) async fn submit(
         &self,
-        kind: &str,
+        kind: JobKind,
         spec_json: &str,
         owner: Option<&str>,
         key: Option<&str>,
     ) -> Result<(JobRecord, bool), ApiError> {
         // Parsed once here, so a bad spec is refused with its field; the worker parses the
         // stored spec again into the same type.
-        let kind = JobRequest::parse(kind, spec_json).map_err(|e| ApiError::invalid(e.field, e.reason))?.kind();
+        JobRequest::parse(kind, spec_json).map_err(|e| ApiError::invalid(e.field, e.reason))?;
         let id = uuid::Uuid::new_v4().simple().to_string();
         match self.store.insert_job(&id, kind, spec_json, owner.map(|o| (o, self.quota)), key).await? {
             Err(NotQueued::OverQuota(quota)) => Err(ApiError::quota(format!(

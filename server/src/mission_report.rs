@@ -49,8 +49,9 @@ pub struct ReportedMission {
     pub id: String,
     /// Name.
     pub name: String,
-    /// running, completed, cancelled or failed.
-    pub status: String,
+    /// Where it is in its life.
+    #[schema(schema_with = crate::rest::openapi::mission_status)]
+    pub status: crate::store::MissionStatus,
     /// Steps flown.
     pub step: i64,
     /// Most steps it may take.
@@ -116,7 +117,8 @@ pub struct FlaggedElement {
     /// Q_final (eq 12).
     pub q_final: f64,
     /// Its fine task's status (done, expired, ...), if one was raised.
-    pub fine_status: Option<String>,
+    #[schema(value_type = Option<String>)]
+    pub fine_status: Option<kestrel_core::env::FineStatus>,
     /// The fine views U0 accepted.
     pub views: Vec<FineView>,
 }
@@ -200,7 +202,7 @@ pub(crate) fn build(inputs: &Inputs<'_>) -> MissionReport {
             confidence: top.map(|(k, s)| s[k.index()]),
             c_coarse: e.c_coarse,
             q_final: e.q_final,
-            fine_status: task.map(|t| t.status.clone()),
+            fine_status: task.map(|t| t.status),
             views: task
                 .and_then(|t| serde_json::from_str::<Vec<kestrel_core::env::AcceptedView>>(&t.views_json).ok())
                 .unwrap_or_default()
@@ -228,7 +230,7 @@ pub(crate) fn build(inputs: &Inputs<'_>) -> MissionReport {
         mission: ReportedMission {
             id: record.id.clone(),
             name: record.name.clone(),
-            status: record.status.name().to_string(),
+            status: record.status,
             step: record.step,
             horizon: record.horizon,
             seed: record.seed,
@@ -267,7 +269,7 @@ pub fn heading(report: &MissionReport) -> String {
         "<h1>Mission report: {}</h1><p>{} · {} · step {}/{} · {} UAVs, {} task points · {} detections · policy {} · seed {}</p>",
         esc(&m.name),
         esc(&m.id),
-        esc(&m.status),
+        esc(m.status.name()),
         m.step,
         m.horizon,
         m.uavs,
@@ -369,7 +371,7 @@ pub fn html(report: &MissionReport) -> String {
             f.confidence.map_or(String::new(), num),
             num(f.c_coarse),
             num(f.q_final),
-            f.fine_status.as_deref().map_or("—".to_string(), esc),
+            f.fine_status.map_or("—".to_string(), |s| esc(s.name())),
             if views.is_empty() { "—".to_string() } else { views.join("<br>") }
         );
     }

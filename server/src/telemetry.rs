@@ -198,15 +198,15 @@ impl Telemetry {
 
     /// The text exposition, with the state gauges set from `counts` and `registry`.
     pub(crate) fn encode(&self, counts: &StatusCounts, registry: RegistryStats) -> String {
-        let set = |gauges: &IntGaugeVec, known: &[&str], counts: &[(String, u64)]| {
-            for status in known {
-                let n = counts.iter().find(|(s, _)| s == status).map_or(0, |(_, n)| *n);
-                gauges.with_label_values(&[*status]).set(n as i64);
+        fn set<S: Copy + PartialEq + std::fmt::Display>(gauges: &IntGaugeVec, known: &[S], counts: &[(S, u64)]) {
+            for &status in known {
+                let n = counts.iter().find(|(s, _)| *s == status).map_or(0, |(_, n)| *n);
+                gauges.with_label_values(&[status.to_string()]).set(n as i64);
             }
-        };
+        }
         // Every status is exported (0 when none), so a series never vanishes.
-        set(&self.missions, &MissionStatus::ALL.map(MissionStatus::name), &counts.missions);
-        set(&self.jobs, &JobStatus::ALL.map(JobStatus::name), &counts.jobs);
+        set(&self.missions, &MissionStatus::ALL, &counts.missions);
+        set(&self.jobs, &JobStatus::ALL, &counts.jobs);
         self.workers_connected.set(registry.workers_connected as i64);
         self.uav_leases.set(registry.uav_leases as i64);
         // The registry counts its own losses; the counters follow it (it only grows).

@@ -103,7 +103,7 @@ async fn a_worker_session_cannot_be_taken_over_and_a_revoked_worker_stops() {
     let _victim = Worker::start(&server, 3, "victim");
     let rest = server.rest();
     let m = submit(&rest, "small", 23, true).await;
-    wait_for(&rest, &m.id, Duration::from_secs(60), |m| m.step >= 2 || m.status != "running").await;
+    wait_for(&rest, &m.id, Duration::from_secs(60), |m| m.step >= 2 || m.status.is_terminal()).await;
 
     // Worker ids are no secret (jobs and the database show them); the victim's is in the store.
     let victim_id = first_text(server.db(), "SELECT id FROM workers").await;
@@ -136,8 +136,8 @@ async fn a_worker_session_cannot_be_taken_over_and_a_revoked_worker_stops() {
     assert_eq!(ended.code(), tonic::Code::Aborted, "{ended:?}");
 
     // The mission is undisturbed: it completes with the in-process metrics.
-    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     assert_eq!(got, in_process(Preset::Small, 23).0);
 

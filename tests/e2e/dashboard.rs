@@ -34,7 +34,7 @@ async fn the_dashboard_shows_the_fleet_moving_the_sphere_grid_and_a_growing_curv
     assert!(o.status.success(), "dashboard_check: {text}");
     let seen: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|_| panic!("{text}"));
     // The mission was in flight the whole time (else a still map says nothing of the dashboard).
-    assert_eq!(rest.mission(&m.id).await.unwrap().status, "running", "{seen}");
+    assert_eq!(rest.mission(&m.id).await.unwrap().status, kestrel_client::MissionStatus::Running, "{seen}");
     assert_eq!(seen["console_errors"], serde_json::json!([]), "{seen}");
     assert_eq!(seen["token_left_in_address"], false, "{seen}");
     let spec = kestrel_core::Preset::PaperDefault.generate(1000);

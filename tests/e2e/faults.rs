@@ -55,8 +55,8 @@ async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
     for (k, fault) in faults.iter().enumerate() {
         let at = 8 + 8 * k as u64;
         let now =
-            wait_for(&server.rest(), &m.id, Duration::from_secs(120), |m| m.step >= at || m.status != "running").await;
-        if now.status != "running" {
+            wait_for(&server.rest(), &m.id, Duration::from_secs(120), |m| m.step >= at || m.status.is_terminal()).await;
+        if now.status.is_terminal() {
             break;
         }
         let victim = rng.random_range(0..workers.len());
@@ -79,7 +79,7 @@ async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
             }
         }
     }
-    let done = wait_for(&server.rest(), &m.id, Duration::from_secs(300), |m| m.status != "running").await;
+    let done = wait_for(&server.rest(), &m.id, Duration::from_secs(300), |m| m.status.is_terminal()).await;
     eprintln!("{name}: seed {seed}, snapshot every {snapshot_every}: {injected:?}, ended at step {}", done.step);
     assert!(injected.worker_kills >= 20 && injected.u0_restarts >= 5, "too few faults reached: {injected:?}");
     assert_ended_as_in_process(server.db(), &done, Preset::PaperHard, SEED).await;

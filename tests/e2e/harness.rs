@@ -485,7 +485,7 @@ pub async fn assert_ended_as_in_process(
     preset: kestrel_core::Preset,
     seed: u64,
 ) {
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let (expected, expected_detections) = in_process(preset, seed);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     assert_eq!(got, expected, "the mission must end exactly as an undisturbed one");

@@ -31,7 +31,7 @@ async fn a_detection_batch_from_a_worker_without_the_lease_is_refused_and_shows_
     let send = |kind| tx.send(AgentMessage { kind: Some(kind) }).unwrap();
     send(agent_message::Kind::Hello(Hello { worker_id: id }));
     let mut inbound = client.session(UnboundedReceiverStream::new(rx)).await.unwrap().into_inner();
-    let running = wait_for(&rest, &m.id, Duration::from_secs(60), |m| m.step >= 2 || m.status != "running").await;
+    let running = wait_for(&rest, &m.id, Duration::from_secs(60), |m| m.step >= 2 || m.status.is_terminal()).await;
     let forged = |seq, step| DetectionBatch {
         seq,
         mission_id: m.id.clone(),
@@ -57,8 +57,8 @@ async fn a_detection_batch_from_a_worker_without_the_lease_is_refused_and_shows_
     }
 
     // The real worker's screenings are the ones stored: the mission equals the in-process run.
-    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let (expected, expected_detections) = in_process(Preset::Small, 21);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     assert_eq!(got, expected);
@@ -116,8 +116,8 @@ async fn a_worker_that_heartbeats_but_never_screens_loses_its_uavs_and_the_missi
     tokio::time::timeout(Duration::from_secs(30), leased).await.expect("the hung worker got no lease").unwrap();
     // A real worker joins; once the hung one misses its deadline, the UAVs move to it.
     let _worker = Worker::start(&server, 3, "real");
-    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     let (expected, expected_detections) = in_process(Preset::Small, 25);
     assert_eq!(got, expected);

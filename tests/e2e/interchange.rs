@@ -55,8 +55,8 @@ async fn geojson_sites_fly_and_export_as_geojson_and_csv_that_peers_read() {
     let rest = server.rest();
     let body = serde_json::json!({ "spec": spec, "lockstep": true });
     let m = create_mission(&rest, &body).await.expect("submitted");
-    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let elements = rest.get_json(&format!("/missions/{}/elements", m.id)).await.unwrap();
     let suspected = elements["elements"].as_array().unwrap().iter().filter(|e| e["suspected"] == true).count();
     assert!(suspected > 0, "nothing suspected: nothing to export");
@@ -155,8 +155,8 @@ async fn flown_routes_export_as_flight_plans_that_ground_station_readers_load() 
     let _w = Worker::start(&server, 4, "w1");
     let rest = server.rest();
     let m = submit(&rest, "small", 21, true).await;
-    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let metrics: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     let shots = rest.get_json(&format!("/missions/{}/shots", m.id)).await.unwrap();
     let shots = shots["shots"].as_array().unwrap().clone();

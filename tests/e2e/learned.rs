@@ -39,8 +39,8 @@ async fn workers_fly_a_learned_policy_decentralised_and_match_in_process() {
     let rest = server.rest();
     let body = serde_json::json!({ "preset": { "name": "small", "seed": 1000 }, "seed": 1000, "policy": "maddpg", "lockstep": true });
     let mission = create_mission(&rest, &body).await.expect("U0 accepts a maddpg mission");
-    let done = wait_for(&rest, &mission.id, Duration::from_secs(120), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &mission.id, Duration::from_secs(120), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let remote: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
 
     let mut policy = LearnedPolicy::load_for_missions(&policies.join("maddpg-small.safetensors")).unwrap();

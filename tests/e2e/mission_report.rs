@@ -15,8 +15,8 @@ async fn the_mission_report_accounts_for_every_planted_defect_and_fine_view() {
     let _w = Worker::start(&server, 4, "w1");
     let rest = server.rest();
     let m = submit(&rest, "small", 21, true).await;
-    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let spec = Preset::Small.generate(21);
     let metrics: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
 

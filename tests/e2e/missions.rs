@@ -15,8 +15,8 @@ async fn a_rest_mission_completes_stores_its_data_and_equals_the_in_process_run(
     let _w2 = Worker::start(&server, 2, "w2");
     let rest = server.rest();
     let m = submit(&rest, "small", 21, true).await;
-    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
 
     let (expected, expected_detections) = in_process(Preset::Small, 21);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
@@ -69,8 +69,8 @@ async fn a_planner_mission_is_planned_at_u0_flown_by_workers_and_equals_the_in_p
     let rest = server.rest();
     let body = serde_json::json!({ "preset": { "name": "small", "seed": 22 }, "lockstep": true, "policy": "planner" });
     let m = create_mission(&rest, &body).await.unwrap();
-    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let (expected, expected_detections) = in_process_with(Preset::Small, 22, kestrel_core::eval::Method::Planner);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     assert_eq!(got, expected, "lockstep planner metrics must equal kestrel eval's");
@@ -200,7 +200,7 @@ async fn an_idempotency_key_makes_a_retry_return_the_first_mission() {
     assert_eq!(second.missions().await.unwrap().len(), 1);
     // Cancelling works and is reported.
     let c = server.rest().cancel_mission(first["id"].as_str().unwrap()).await.unwrap();
-    assert_eq!(c.status, "cancelled");
+    assert_eq!(c.status, kestrel_client::MissionStatus::Cancelled);
 }
 
 #[tokio::test(flavor = "multi_thread")]

@@ -58,7 +58,7 @@ async fn metrics_pass_promtool_mid_mission_and_the_counters_follow_the_mission()
     assert_eq!(status, 401, "/metrics needs a token: {body}");
 
     let m = submit(&rest, "small", 31, true).await;
-    wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.step >= 20 || m.status != "running").await;
+    wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.step >= 20 || m.status.is_terminal()).await;
     let (status, mid) = scrape(&server, Some(&server.tokens.viewer)).await;
     assert_eq!(status, 200, "{mid}");
     promtool_accepts(&mid);
@@ -69,8 +69,8 @@ async fn metrics_pass_promtool_mid_mission_and_the_counters_follow_the_mission()
     let detections_mid = sample(&mid, "kestrel_detections_ingested_total").expect("detections counted");
     assert!(steps_mid >= 20.0 && detections_mid > 0.0, "{mid}");
 
-    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let job = rest
         .post_json(
             "/jobs",

@@ -40,7 +40,11 @@ async fn mid_mission(name: &str) -> MidMission {
     let m = submit(&a.rest(), "paper-default", SEED, true).await;
     // Any replica answers: follow the mission on b, which does not fly it.
     let before = wait_for(&b.rest(), &m.id, Duration::from_secs(120), |m| m.step >= 25).await;
-    assert_eq!(before.status, "running", "the mission ended before the fault; make it longer");
+    assert_eq!(
+        before.status,
+        kestrel_client::MissionStatus::Running,
+        "the mission ended before the fault; make it longer"
+    );
     MidMission { a, b, workers, before }
 }
 
@@ -85,7 +89,7 @@ fn resumed_step(b: &Server) -> u32 {
 async fn a_killed_replicas_mission_is_taken_over_and_completes_exactly() {
     let MidMission { a, b, before, workers: _alive } = mid_mission("replica-kill").await;
     a.signal("KILL");
-    let done = wait_for(&b.rest(), &before.id, Duration::from_secs(300), |m| m.status != "running").await;
+    let done = wait_for(&b.rest(), &before.id, Duration::from_secs(300), |m| m.status.is_terminal()).await;
     assert_ended_as_in_process(b.db(), &done, Preset::PaperDefault, SEED).await;
     let from = resumed_step(&b);
     assert!(u64::from(from) >= before.step, "b resumed from the last step a committed ({from} < {})", before.step);
@@ -99,7 +103,7 @@ async fn a_paused_owner_commits_nothing_after_another_replica_took_over() {
     wait_owner(b.db(), &before.id, "b", Duration::from_secs(30)).await;
     let from = resumed_step_when_logged(&b, Duration::from_secs(30)).await;
     a.signal("CONT");
-    let done = wait_for(&b.rest(), &before.id, Duration::from_secs(300), |m| m.status != "running").await;
+    let done = wait_for(&b.rest(), &before.id, Duration::from_secs(300), |m| m.status.is_terminal()).await;
     assert_ended_as_in_process(b.db(), &done, Preset::PaperDefault, SEED).await;
     // a committed steps 1..=from before the pause (b resumed from a's last commit) and none after.
     assert_eq!(

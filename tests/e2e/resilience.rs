@@ -17,8 +17,8 @@ async fn a_killed_workers_leases_expire_and_another_worker_finishes_the_mission(
     wait_for(&rest, &m.id, Duration::from_secs(60), |m| m.step >= 40).await;
     doomed.kill();
     let _rescuer = Worker::start(&server, 8, "rescuer");
-    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed");
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed);
     let (expected, expected_detections) = in_process(Preset::Small, 33);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics).unwrap();
     assert_eq!(got, expected);
@@ -45,8 +45,8 @@ async fn restart_mid_mission(name: &str, snapshot_every: u32) {
     let m = submit(&server.rest(), "small", 44, true).await;
     let before = wait_for(&server.rest(), &m.id, Duration::from_secs(60), |m| m.step >= 50).await;
     server.kill_and_restart();
-    let done = wait_for(&server.rest(), &m.id, Duration::from_secs(120), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed");
+    let done = wait_for(&server.rest(), &m.id, Duration::from_secs(120), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed);
     assert!(done.step > before.step);
     let (expected, expected_detections) = in_process(Preset::Small, 44);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics).unwrap();

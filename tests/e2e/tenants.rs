@@ -65,7 +65,7 @@ async fn an_operator_sees_and_cancels_only_its_own_and_an_admin_every_one() {
     let mut bob_jobs = grpc::jobs(&server.grpc, Some(&bob_token)).await.unwrap();
     assert_eq!(code(bob_jobs.cancel_job(CancelJobRequest { id: job_id.clone() }).await), tonic::Code::NotFound);
     // Still running and queued: Bob's cancels did nothing.
-    assert_eq!(alice.mission(&mission.id).await.unwrap().status, "running");
+    assert_eq!(alice.mission(&mission.id).await.unwrap().status, kestrel_client::MissionStatus::Running);
     assert_eq!(alice.get_json(&j).await.unwrap()["status"], "queued");
 
     // A viewer reads every mission and job, and cancels none.
@@ -77,7 +77,7 @@ async fn an_operator_sees_and_cancels_only_its_own_and_an_admin_every_one() {
     // An admin sees them and cancels them.
     assert!(admin.missions().await.unwrap().iter().any(|x| x.id == mission.id));
     let cancelled = admin.cancel_mission(&mission.id).await.unwrap();
-    assert_eq!(cancelled.status, "cancelled");
+    assert_eq!(cancelled.status, kestrel_client::MissionStatus::Cancelled);
     let mut admin_jobs = grpc::jobs(&server.grpc, Some(&admin_token)).await.unwrap();
     let job = admin_jobs.cancel_job(CancelJobRequest { id: job_id.clone() }).await.unwrap().into_inner();
     assert_eq!(job.owner, token_id(&server.tokens.operator));

@@ -86,10 +86,10 @@ async fn a_mission_flies_over_tls_and_plain_connections_are_refused() {
         .spawn()
         .unwrap();
     let m = submit(&rest, "small", 27, true).await;
-    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status != "running").await;
+    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status.is_terminal()).await;
     let _ = worker.kill();
     let _ = worker.wait();
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     assert_eq!(got, in_process(Preset::Small, 27).0);
 
@@ -210,12 +210,12 @@ async fn a_worker_token_bound_to_its_certificate_flies_only_with_it() {
     // With its certificate: it registers and flies a lockstep mission exactly as in process.
     let mut worker = tls_worker(&dir, &grpcs, &bound, Some("worker-1"), "worker-1");
     let m = submit(&rest, "small", 29, true).await;
-    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status != "running").await;
+    let done = wait_for(&rest, &m.id, Duration::from_secs(180), |m| m.status.is_terminal()).await;
     for w in [&mut without, &mut impostor, &mut worker] {
         let _ = w.kill();
         let _ = w.wait();
     }
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let got: kestrel_core::metrics::EpisodeMetrics = serde_json::from_value(done.metrics.clone()).unwrap();
     assert_eq!(got, in_process(Preset::Small, 29).0);
     let registered = count(server.db(), "SELECT COUNT(*) FROM workers WHERE token_id = ?", token_id(&bound)).await;

@@ -112,7 +112,7 @@ async fn the_agent_service_tells_a_worker_only_of_its_own_uavs_and_echoes_nothin
     let _worker = Worker::start(&server, 3, "w1");
     let rest = server.rest();
     let m = submit(&rest, "small", 21, true).await;
-    wait_for(&rest, &m.id, Duration::from_secs(60), |m| m.step >= 2 || m.status != "running").await;
+    wait_for(&rest, &m.id, Duration::from_secs(60), |m| m.step >= 2 || m.status.is_terminal()).await;
 
     // Another worker token asks where the fleet is: refused, as for a mission that does not run.
     let rogue = mint(server.db(), "worker", "rogue");
@@ -130,8 +130,8 @@ async fn the_agent_service_tells_a_worker_only_of_its_own_uavs_and_echoes_nothin
     assert!(long.message().len() < 600, "{} bytes of message", long.message().len());
 
     // After the end, a batch from a worker that did not hold the UAV is refused, not acknowledged.
-    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status != "running").await;
-    assert_eq!(done.status, "completed", "{:?}", done.error);
+    let done = wait_for(&rest, &m.id, Duration::from_secs(120), |m| m.status.is_terminal()).await;
+    assert_eq!(done.status, kestrel_client::MissionStatus::Completed, "{:?}", done.error);
     let (_, tx, mut inbound) = raw_session(&server, &rogue, false).await;
     let batch = DetectionBatch { seq: 7, mission_id: m.id.clone(), step: 0, uav: 0, detections: vec![] };
     tx.send(AgentMessage { kind: Some(agent_message::Kind::Detections(batch)) }).unwrap();

@@ -9,7 +9,7 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use kestrel_core::eval;
-use kestrel_core::job::JobRequest;
+use kestrel_core::job::{JobKind, JobRequest};
 use kestrel_core::surrogate::CalibratedSurrogate;
 use kestrel_learn::run::EpisodeRecord;
 use kestrel_learn::trainer::{self, TrainSpec};
@@ -102,7 +102,8 @@ fn run_job(
     runs_dir: &Path,
     policies_dir: &Path,
 ) -> Result<String, String> {
-    match JobRequest::parse(&a.kind, &a.spec_json).map_err(|e| e.to_string())? {
+    let kind = JobKind::from_name(&a.kind).map_err(|e| e.to_string())?;
+    match JobRequest::parse(kind, &a.spec_json).map_err(|e| e.to_string())? {
         JobRequest::Train(req) => {
             let spec = TrainSpec::from_request(&req).map_err(|e| e.to_string())?;
             // The job id is U0's: hex only, so it is a safe folder name.

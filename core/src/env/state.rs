@@ -176,8 +176,7 @@ pub(super) struct CoarseSurvey {
 }
 
 /// State of a fine task.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FineStatus {
     /// Waiting in U0's queue.
     Queued,
@@ -187,6 +186,48 @@ pub enum FineStatus {
     Done,
     /// Deadline passed first.
     Expired,
+}
+
+impl FineStatus {
+    /// Every status, in the order [`FineStatus::name`] spells them.
+    pub const ALL: [FineStatus; 4] = [FineStatus::Queued, FineStatus::Active, FineStatus::Done, FineStatus::Expired];
+
+    /// Its name, as snapshots, the store and REST spell it: `queued`, `active`, `done`, `expired`.
+    pub fn name(self) -> &'static str {
+        ["queued", "active", "done", "expired"][self as usize]
+    }
+
+    /// The status called `name`.
+    pub fn from_name(name: &str) -> Option<FineStatus> {
+        FineStatus::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+impl TryFrom<String> for FineStatus {
+    type Error = crate::spec_error::SpecError;
+
+    fn try_from(name: String) -> Result<Self, Self::Error> {
+        FineStatus::from_name(&name)
+            .ok_or_else(|| crate::spec_error::SpecError::new("status", format!("unknown fine-task status '{name}'")))
+    }
+}
+
+impl std::fmt::Display for FineStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl Serialize for FineStatus {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for FineStatus {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        FineStatus::try_from(String::deserialize(d)?).map_err(|e| serde::de::Error::custom(e.reason))
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -308,4 +349,20 @@ pub(super) struct PendingView {
     /// Shot from the slot's viewpoint (within the arrival tolerance): only then does a rejection
     /// move the viewpoint closer for a retake.
     pub(super) on_viewpoint: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FineStatus;
+
+    #[test]
+    fn a_fine_status_reads_and_writes_as_its_name() {
+        for s in FineStatus::ALL {
+            assert_eq!(serde_json::to_value(s).unwrap(), s.name());
+            assert_eq!(serde_json::from_value::<FineStatus>(s.name().into()).unwrap(), s);
+            assert_eq!(FineStatus::try_from(s.to_string()), Ok(s));
+        }
+        let unknown = serde_json::from_str::<FineStatus>(r#""stale""#).unwrap_err().to_string();
+        assert!(unknown.contains("unknown fine-task status 'stale'"), "{unknown}");
+    }
 }

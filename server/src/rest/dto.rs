@@ -37,8 +37,9 @@ pub(crate) struct MissionView {
     pub id: String,
     /// Name.
     pub name: String,
-    /// running, completed, cancelled or failed.
-    pub status: String,
+    /// Where it is in its life.
+    #[schema(schema_with = super::openapi::mission_status)]
+    pub status: MissionStatus,
     /// Steps committed.
     pub step: i64,
     /// Most steps the mission may take.
@@ -185,8 +186,9 @@ pub(crate) struct TaskView {
     pub element: i64,
     /// Priority.
     pub priority: f64,
-    /// queued, active, done or expired.
-    pub status: String,
+    /// Where it is in its life.
+    #[schema(schema_with = super::openapi::fine_status)]
+    pub status: FineStatus,
     /// Deadline step.
     pub deadline: i64,
     /// Accepted views.
@@ -257,7 +259,8 @@ pub(crate) struct PageParams {
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct CreateJobBody {
-    /// `eval`, `report` or `train`.
+    /// What it does.
+    #[schema(schema_with = super::openapi::job_kind)]
     pub kind: JobKind,
     /// The kind's request: eval {"scenario": "small", "method": "greedy-fine", "episodes": 5, "seed":
     /// 1000}; report {"episodes": 20, "seed": 1000}; train {"algo": "maddpg", "scenario": "small",
@@ -271,10 +274,12 @@ pub(crate) struct CreateJobBody {
 pub(crate) struct JobView {
     /// Job id.
     pub id: String,
-    /// Kind.
-    pub kind: String,
-    /// queued, running, succeeded, failed or cancelled.
-    pub status: String,
+    /// What it does.
+    #[schema(schema_with = super::openapi::job_kind)]
+    pub kind: JobKind,
+    /// Where it is in its life.
+    #[schema(schema_with = super::openapi::job_status)]
+    pub status: JobStatus,
     /// Parameters.
     #[schema(value_type = Object)]
     pub spec: serde_json::Value,
@@ -287,29 +292,6 @@ pub(crate) struct JobView {
     pub error: Option<String>,
     /// The id of the token that submitted it (`null` for jobs from before tokens).
     pub owner: Option<String>,
-}
-
-/// The kinds of job U0 queues (`kestrel_core::job::JobRequest`).
-#[derive(Clone, Copy, Debug, Deserialize, ToSchema)]
-#[serde(rename_all = "lowercase")]
-pub(crate) enum JobKind {
-    /// Evaluate one method on a scenario over seeds.
-    Eval,
-    /// The paper's tables and figures.
-    Report,
-    /// Train a learner.
-    Train,
-}
-
-impl JobKind {
-    /// The job kind this names.
-    pub(crate) fn kind(self) -> kestrel_core::job::JobKind {
-        match self {
-            JobKind::Eval => kestrel_core::job::JobKind::Eval,
-            JobKind::Report => kestrel_core::job::JobKind::Report,
-            JobKind::Train => kestrel_core::job::JobKind::Train,
-        }
-    }
 }
 
 /// Metric query.
@@ -344,7 +326,7 @@ pub(super) fn mission_view(r: &MissionRecord) -> MissionView {
         metrics: serde_json::from_str(&r.metrics_json).unwrap_or(serde_json::Value::Null),
         id: r.id.clone(),
         name: r.name.clone(),
-        status: r.status.name().to_string(),
+        status: r.status,
         step: r.step,
         horizon: r.horizon,
         seed: r.seed as u64,
@@ -364,8 +346,8 @@ pub(super) fn job_view(j: JobRecord) -> JobView {
         spec: serde_json::from_str(&j.spec_json).unwrap_or(serde_json::Value::Null),
         result: j.result_json.as_deref().and_then(|r| serde_json::from_str(r).ok()),
         id: j.id,
-        kind: j.kind.name().to_string(),
-        status: j.status.name().to_string(),
+        kind: j.kind,
+        status: j.status,
         worker_id: j.worker_id,
         error: j.error,
         owner: j.owner,

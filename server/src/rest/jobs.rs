@@ -34,8 +34,7 @@ pub(super) async fn create_job(
     let body: CreateJobBody = parse_json(&body.map_err(body_error)?)?;
     let key = crate::missions::idempotency_key(idempotency_header(&headers)?, "Idempotency-Key")?;
     let owner = caller.map(|Extension(p)| p.token_id);
-    let (job, created) =
-        app.jobs.submit(body.kind.kind().name(), &body.spec.to_string(), owner.as_deref(), key.as_deref()).await?;
+    let (job, created) = app.jobs.submit(body.kind, &body.spec.to_string(), owner.as_deref(), key.as_deref()).await?;
     let status = if created { StatusCode::CREATED } else { StatusCode::OK };
     let location = [(axum::http::header::LOCATION, format!("/jobs/{}", job.id))];
     Ok((status, location, Json(job_view(job))))

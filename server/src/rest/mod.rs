@@ -7,7 +7,7 @@
 mod dto;
 mod jobs;
 mod missions;
-mod openapi;
+pub(crate) mod openapi;
 mod probes;
 
 use std::sync::Arc;
@@ -27,7 +27,11 @@ use crate::auth::Principal;
 use crate::error::{ApiError, ErrorBody, ErrorCode};
 use crate::missions::CreateMission;
 use crate::paging::Page;
-use crate::store::{DetectionRecord, ElementRecord, FineTaskRecord, JobMetricRecord, JobRecord, MissionRecord};
+use crate::store::{
+    DetectionRecord, ElementRecord, FineTaskRecord, JobKind, JobMetricRecord, JobRecord, JobStatus, MissionRecord,
+    MissionStatus,
+};
+use kestrel_core::env::FineStatus;
 
 pub(crate) use dto::*;
 use jobs::*;
@@ -126,20 +130,4 @@ pub(crate) fn router(app: Arc<App>, max_body_bytes: usize) -> Router {
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(max_body_bytes))
         .with_state(app)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::JobKind;
-
-    #[test]
-    fn the_documented_job_kinds_are_the_kinds_core_parses() {
-        let documented = [JobKind::Eval, JobKind::Report, JobKind::Train].map(JobKind::kind);
-        assert_eq!(documented, kestrel_core::job::JobKind::ALL);
-        for kind in documented {
-            // The REST body spells each kind as core names it.
-            let parsed: JobKind = serde_json::from_value(serde_json::json!(kind.name())).unwrap();
-            assert_eq!(parsed.kind(), kind);
-        }
-    }
 }

@@ -78,3 +78,57 @@ pub(crate) fn openapi() -> utoipa::openapi::OpenApi {
 pub(super) async fn openapi_json() -> Json<utoipa::openapi::OpenApi> {
     Json(openapi())
 }
+
+/// A string schema whose values are `names`: how each status and kind appears in the document,
+/// from the one table that spells it.
+fn named(names: impl IntoIterator<Item = &'static str>) -> utoipa::openapi::Object {
+    utoipa::openapi::ObjectBuilder::new()
+        .schema_type(utoipa::openapi::schema::Type::String)
+        .enum_values(Some(names))
+        .build()
+}
+
+/// A mission's status.
+pub(crate) fn mission_status() -> utoipa::openapi::Object {
+    named(MissionStatus::ALL.map(MissionStatus::name))
+}
+
+/// A job's status.
+pub(crate) fn job_status() -> utoipa::openapi::Object {
+    named(JobStatus::ALL.map(JobStatus::name))
+}
+
+/// A job's kind.
+pub(crate) fn job_kind() -> utoipa::openapi::Object {
+    named(JobKind::ALL.map(JobKind::name))
+}
+
+/// A fine task's status.
+pub(crate) fn fine_status() -> utoipa::openapi::Object {
+    named(FineStatus::ALL.map(FineStatus::name))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_document_lists_each_status_and_kind_as_its_table_spells_it() {
+        let doc = serde_json::to_value(openapi()).unwrap();
+        let values = |schema: &str, field: &str| -> Vec<String> {
+            let property = &doc["components"]["schemas"][schema]["properties"][field];
+            property["enum"]
+                .as_array()
+                .unwrap_or_else(|| panic!("{schema}.{field}: {property}"))
+                .iter()
+                .map(|v| v.to_string())
+                .collect()
+        };
+        let quoted = |names: &[&str]| -> Vec<String> { names.iter().map(|n| format!("\"{n}\"")).collect() };
+        assert_eq!(values("MissionView", "status"), quoted(&MissionStatus::ALL.map(MissionStatus::name)));
+        assert_eq!(values("JobView", "status"), quoted(&JobStatus::ALL.map(JobStatus::name)));
+        assert_eq!(values("JobView", "kind"), quoted(&JobKind::ALL.map(JobKind::name)));
+        assert_eq!(values("CreateJobBody", "kind"), quoted(&JobKind::ALL.map(JobKind::name)));
+        assert_eq!(values("TaskView", "status"), quoted(&FineStatus::ALL.map(FineStatus::name)));
+    }
+}

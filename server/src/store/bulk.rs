@@ -10,16 +10,6 @@ pub(super) fn class_name(c: kestrel_core::screening::ElementClass) -> &'static s
     }
 }
 
-/// Stable name of a fine-task status.
-pub(super) fn fine_status_name(s: kestrel_core::env::FineStatus) -> &'static str {
-    match s {
-        kestrel_core::env::FineStatus::Queued => "queued",
-        kestrel_core::env::FineStatus::Active => "active",
-        kestrel_core::env::FineStatus::Done => "done",
-        kestrel_core::env::FineStatus::Expired => "expired",
-    }
-}
-
 /// Stable name of an assignment kind.
 pub(super) fn assignment_name(k: kestrel_core::observation::AssignmentKind) -> &'static str {
     match k {
@@ -110,7 +100,7 @@ macro_rules! upsert_fine_tasks {
                     .push_bind(i64::from(f.task))
                     .push_bind(i64::from(f.element))
                     .push_bind(f.priority)
-                    .push_bind($crate::store::bulk::fine_status_name(f.status))
+                    .push_bind(f.status.name())
                     .push_bind(i64::from(f.deadline))
                     .push_bind(i64::from(f.views_done))
                     .push_bind(coop)

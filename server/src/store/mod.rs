@@ -254,9 +254,25 @@ pub struct Fence {
 #[derive(Clone, Debug, Default)]
 pub struct StatusCounts {
     /// Missions by status.
-    pub missions: Vec<(String, u64)>,
+    pub missions: Vec<(MissionStatus, u64)>,
     /// Jobs by status.
-    pub jobs: Vec<(String, u64)>,
+    pub jobs: Vec<(JobStatus, u64)>,
+}
+
+/// The (status, count) rows whose status `S` names; a row another program wrote with a status of
+/// its own is left out, with a warning.
+fn by_status<S: TryFrom<String, Error = kestrel_proto::status::UnknownStatus>>(
+    rows: Vec<(String, u64)>,
+) -> Vec<(S, u64)> {
+    rows.into_iter()
+        .filter_map(|(name, n)| match S::try_from(name) {
+            Ok(s) => Some((s, n)),
+            Err(e) => {
+                tracing::warn!(error = %e, "a row's status is not one of this build's; it is not counted");
+                None
+            }
+        })
+        .collect()
 }
 
 /// What [`Store::readiness`] found.
@@ -360,15 +376,15 @@ impl Store {
     /// How many missions and jobs there are in each status, for `/metrics`.
     pub async fn status_counts(&self) -> Result<StatusCounts> {
         on_backend!(self, pool, d, DB => {
-            let mut counts = StatusCounts::default();
+            let (mut missions, mut jobs) = (Vec::new(), Vec::new());
             for (sql, into) in [
-                ("SELECT status, COUNT(*) FROM missions GROUP BY status", &mut counts.missions),
-                ("SELECT status, COUNT(*) FROM jobs GROUP BY status", &mut counts.jobs),
+                ("SELECT status, COUNT(*) FROM missions GROUP BY status", &mut missions),
+                ("SELECT status, COUNT(*) FROM jobs GROUP BY status", &mut jobs),
             ] {
                 let rows = sqlx::query(d.sql(sql)).fetch_all(pool).await?;
                 *into = rows.iter().map(|r| (r.get::<String, _>(0), r.get::<i64, _>(1).max(0) as u64)).collect();
             }
-            Ok(counts)
+            Ok(StatusCounts { missions: by_status(missions), jobs: by_status(jobs) })
         })
     }
 }

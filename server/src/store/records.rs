@@ -1,6 +1,7 @@
 //! The rows the store reads back, and how they spell the model's kinds.
 
 use super::*;
+use kestrel_core::env::FineStatus;
 
 /// A bearer token as stored: never the secret, only its hash.
 #[derive(Clone, Debug, FromRow)]
@@ -202,8 +203,9 @@ pub struct FineTaskRecord {
     pub element: i64,
     /// Queue priority.
     pub priority: f64,
-    /// queued | active | done | expired.
-    pub status: String,
+    /// Where it is in its life.
+    #[sqlx(try_from = "String")]
+    pub status: FineStatus,
     /// Deadline step.
     pub deadline: i64,
     /// Accepted views.
