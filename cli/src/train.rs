@@ -7,8 +7,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::ProgressStyle;
+use kestrel_core::policy_name::Learner;
 use kestrel_learn::run::{ACTOR_LOSS, CRITIC_LOSS, EPISODIC_RETURN, EpisodeRecord};
-use kestrel_learn::trainer::{self, Algo, TrainSpec};
+use kestrel_learn::trainer::{self, TrainSpec};
 
 /// Arguments of `kestrel train`.
 #[derive(Args, Debug)]
@@ -63,8 +64,8 @@ pub(crate) fn set_kernel_threads(n: usize) {
 
 /// Runs `kestrel train`.
 pub fn run(args: TrainArgs) -> Result<()> {
-    let algo = Algo::from_name(&args.algo).with_context(|| {
-        let names: Vec<&str> = Algo::ALL.iter().map(|a| a.name()).collect();
+    let algo = Learner::from_name(&args.algo).with_context(|| {
+        let names: Vec<&str> = Learner::ALL.iter().map(|a| a.name()).collect();
         format!("unknown --algo '{}'; choose one of {}", args.algo, names.join(", "))
     })?;
     if args.episodes == Some(0) {

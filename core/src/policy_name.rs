@@ -11,8 +11,7 @@ use crate::env::EnvOptions;
 use crate::eval::Method;
 
 /// A learner of kestrel-learn, by the name its training jobs and policy files carry.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Learner {
     /// MADDPG-Fine (Algorithm 2).
     Maddpg,
@@ -107,6 +106,34 @@ impl PolicyName {
         }
     }
 
+    /// How the paper writes it (`MADDPG-Fine`, `Greedy-Fine`), and the short form under a
+    /// figure's bar (`MADDPG`, `Greedy`).
+    fn labels(self) -> (&'static str, &'static str) {
+        match self {
+            PolicyName::Learned(Learner::Maddpg) => ("MADDPG-Fine", "MADDPG"),
+            PolicyName::Learned(Learner::Iql) => ("IQL", "IQL"),
+            PolicyName::Learned(Learner::Cddpg) => ("Centralized-DDPG", "C-DDPG"),
+            PolicyName::Learned(Learner::Mappo) => ("MAPPO", "MAPPO"),
+            PolicyName::Rule(Method::GreedyFine) => ("Greedy-Fine", "Greedy"),
+            PolicyName::Rule(Method::GreedyCoop) => ("Greedy-Coop", "G-Coop"),
+            PolicyName::Rule(Method::GreedyU0) => ("Greedy-U0", "G-U0"),
+            PolicyName::Rule(Method::Auction) => ("SSI auction", "SSI"),
+            PolicyName::Rule(Method::Planner) => ("Planner", "Plan"),
+            PolicyName::Rule(Method::NoScreening) => ("no screening", "no-scr"),
+            PolicyName::Rule(Method::NoFeedback) => ("no feedback", "no-fb"),
+        }
+    }
+
+    /// Its name as the paper writes it: `MADDPG-Fine`, `Greedy-Fine`, `SSI auction`.
+    pub fn label(self) -> &'static str {
+        self.labels().0
+    }
+
+    /// Its label shortened to fit under a figure's bar: `MADDPG`, `Greedy`, `SSI`.
+    pub fn short_label(self) -> &'static str {
+        self.labels().1
+    }
+
     /// Every name, comma-separated, for help texts and errors.
     pub fn names() -> String {
         PolicyName::all().map(PolicyName::name).collect::<Vec<_>>().join(", ")
@@ -137,6 +164,28 @@ impl fmt::Display for PolicyName {
     }
 }
 
+impl fmt::Display for Learner {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl Serialize for Learner {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Learner {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        let names: Vec<&str> = Learner::ALL.iter().map(|l| l.name()).collect();
+        Learner::from_name(&name).ok_or_else(|| {
+            serde::de::Error::custom(format!("unknown learner '{name}'; choose one of {}", names.join(", ")))
+        })
+    }
+}
+
 impl Serialize for PolicyName {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(self.name())
@@ -160,6 +209,11 @@ mod tests {
             assert_eq!(p.name().parse::<PolicyName>(), Ok(p));
             assert_eq!(serde_json::to_string(&p).unwrap(), format!("\"{p}\""));
         }
+        for l in Learner::ALL {
+            assert_eq!(serde_json::from_value::<Learner>(serde_json::to_value(l).unwrap()).unwrap(), l);
+        }
+        let e = serde_json::from_str::<Learner>(r#""ppo""#).unwrap_err().to_string();
+        assert!(e.contains("unknown learner 'ppo'; choose one of maddpg, iql, cddpg, mappo"), "{e}");
         assert_eq!(PolicyName::all().count(), Method::ALL.len() + Learner::ALL.len());
         assert_eq!(PolicyName::default().name(), "greedy-fine");
     }

@@ -24,10 +24,8 @@ use crate::policy::Executor;
 use crate::policy_head::{self, Exploration, joint_action};
 use crate::replay::{Batch, ReplayBuffer};
 use crate::residual;
-use crate::run::{self, Learner, RunHooks, TrainState};
-
-/// Algorithm name in checkpoints, jobs and metrics.
-pub const ALGO: &str = "cddpg";
+use crate::run::{self, OffPolicy, RunHooks, TrainState};
+use kestrel_core::policy_name::Learner;
 
 /// Centralized-DDPG takes MADDPG's hyperparameters ([`MaddpgArgs`]): the same learning rates,
 /// exploration, batch, replay and update cadence, so the comparison isolates centralisation.
@@ -158,8 +156,8 @@ impl Cddpg {
     }
 }
 
-impl Learner for Cddpg {
-    const ALGO: &'static str = ALGO;
+impl OffPolicy for Cddpg {
+    const LEARNER: Learner = Learner::Cddpg;
 
     fn stored_action_dim(&self) -> usize {
         self.spec.dim()
@@ -189,7 +187,7 @@ impl Learner for Cddpg {
 
     fn restore(&mut self, path: &Path) -> Result<TrainState> {
         let (t, meta) = checkpoint::read(path)?;
-        let state = run::read_state(path, &meta, ALGO)?;
+        let state = run::read_state(path, &meta, Learner::Cddpg)?;
         self.nets.load(&t)?;
         self.snapshot = self.nets.actors.snapshot(0)?;
         Ok(state)

@@ -22,10 +22,8 @@ use crate::nn::{MlpSnapshot, MlpStack};
 use crate::policy::Executor;
 use crate::replay::{Batch, ReplayBuffer};
 use crate::residual;
-use crate::run::{self, Learner, LoopArgs, RunHooks, TrainState};
-
-/// Algorithm name in checkpoints, jobs and metrics.
-pub const ALGO: &str = "iql";
+use crate::run::{self, LoopArgs, OffPolicy, RunHooks, TrainState};
+use kestrel_core::policy_name::Learner;
 
 /// IQL's hyperparameters (the paper gives its own learner's; IQL takes the same where they apply).
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
@@ -243,8 +241,8 @@ impl Iql {
     }
 }
 
-impl Learner for Iql {
-    const ALGO: &'static str = ALGO;
+impl OffPolicy for Iql {
+    const LEARNER: Learner = Learner::Iql;
 
     fn stored_action_dim(&self) -> usize {
         1
@@ -289,7 +287,7 @@ impl Learner for Iql {
 
     fn restore(&mut self, path: &Path) -> Result<TrainState> {
         let (t, meta) = checkpoint::read(path)?;
-        let state = run::read_state(path, &meta, ALGO)?;
+        let state = run::read_state(path, &meta, Learner::Iql)?;
         self.q.load_named("q", &t)?;
         self.target_q.load_named("target_q", &t)?;
         self.opt.load_named("q_opt", &t)?;

@@ -25,15 +25,13 @@ use crate::policy::Executor;
 use crate::policy_head::{self, Exploration, Sampling};
 use crate::replay::{Batch, ReplayBuffer};
 use crate::residual;
-use crate::run::{self, Learner, LoopArgs, RunHooks, TrainState};
+use crate::run::{self, LoopArgs, OffPolicy, RunHooks, TrainState};
+use kestrel_core::policy_name::Learner;
 
 /// `[B, N·w]` (agent-major) → `[N, B, w]`: agent i's own slice as stack member i.
 fn per_agent(t: &Tensor, n: usize, w: usize) -> Result<Tensor> {
     Ok(t.reshape((t.dim(0)?, n, w))?.transpose(0, 1)?.contiguous()?)
 }
-
-/// Algorithm name in checkpoints, jobs and metrics.
-pub const ALGO: &str = "maddpg";
 
 /// MADDPG's hyperparameters.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
@@ -353,8 +351,8 @@ impl Maddpg {
     }
 }
 
-impl Learner for Maddpg {
-    const ALGO: &'static str = ALGO;
+impl OffPolicy for Maddpg {
+    const LEARNER: Learner = Learner::Maddpg;
 
     fn stored_action_dim(&self) -> usize {
         self.spec.dim()
@@ -386,7 +384,7 @@ impl Learner for Maddpg {
 
     fn restore(&mut self, path: &Path) -> Result<TrainState> {
         let (tensors, meta) = checkpoint::read(path)?;
-        let state = run::read_state(path, &meta, ALGO)?;
+        let state = run::read_state(path, &meta, Learner::Maddpg)?;
         self.load_tensors(&tensors)?;
         Ok(state)
     }

@@ -33,9 +33,8 @@ use crate::policy::Executor;
 use crate::policy_head;
 use crate::residual;
 use crate::run::{self, ACTOR_LOSS, CRITIC_LOSS, EPISODIC_RETURN, EpisodeRecord, RunHooks, SPS, TrainState};
+use kestrel_core::policy_name::Learner;
 
-/// Algorithm name in checkpoints, jobs and metrics.
-const ALGO: &str = "mappo";
 /// Metric name of the mean policy entropy over the batch's last epoch (CleanRL's).
 pub const ENTROPY: &str = "losses/entropy";
 /// Metric name of the approximate KL divergence of the update, E[(r − 1) − ln r] (CleanRL's).
@@ -483,7 +482,7 @@ impl Mappo {
     /// Restore a checkpoint of the same shapes.
     fn restore(&mut self, path: &Path) -> Result<TrainState> {
         let (t, meta) = checkpoint::read(path)?;
-        let state = run::read_state(path, &meta, ALGO)?;
+        let state = run::read_state(path, &meta, Learner::Mappo)?;
         self.actor.load_named("actor", &t)?;
         self.critic.load_named("critic", &t)?;
         if let Some(v) = &self.log_std {
@@ -613,7 +612,7 @@ pub fn train<E: MultiAgentEnv + ?Sized>(env: &mut E, args: &MappoArgs, hooks: &m
         }
         let due = (batch_start + 1..=episode).any(|e| hooks.checkpoint_due(e));
         if let Some(path) = hooks.checkpoint.clone().filter(|_| stop || due || episode == args.episodes) {
-            learner.save(&path, &TrainState::capture(ALGO, episode, global_step, 0, &rng))?;
+            learner.save(&path, &TrainState::capture(Learner::Mappo, episode, global_step, 0, &rng))?;
         }
         if stop {
             break;

@@ -6,6 +6,7 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use kestrel_core::policy_name::Learner;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -121,9 +122,9 @@ pub struct TrainState {
 
 impl TrainState {
     /// Capture counters and generator.
-    pub fn capture(algo: &str, episode: u64, global_step: u64, replay_rows: u64, rng: &ChaCha8Rng) -> Self {
+    pub fn capture(algo: Learner, episode: u64, global_step: u64, replay_rows: u64, rng: &ChaCha8Rng) -> Self {
         TrainState {
-            algo: algo.to_string(),
+            algo: algo.name().to_string(),
             episode,
             global_step,
             replay_rows,
@@ -151,9 +152,9 @@ impl TrainState {
 }
 
 /// What the loop needs of a learner: act while exploring, learn from a minibatch, checkpoint.
-pub trait Learner: Sized {
-    /// Name in checkpoints and metrics.
-    const ALGO: &'static str;
+pub trait OffPolicy: Sized {
+    /// Which learner it is, as checkpoints and metrics name it.
+    const LEARNER: Learner;
     /// Width of one agent's action as the replay buffer stores it.
     fn stored_action_dim(&self) -> usize;
     /// The joint action for the environment and, agent-major, the actions to store, exploring
@@ -209,7 +210,7 @@ pub fn training_seed(seed: u64, episode: u64) -> u64 {
 /// when it exists, with the replay buffer read back from `hooks.replay_log`, so the resumed run
 /// goes on as the uninterrupted one would; without a usable log it refills `learning_starts`
 /// steps before it updates again.
-pub fn train_loop<E: MultiAgentEnv + ?Sized, L: Learner>(
+pub fn train_loop<E: MultiAgentEnv + ?Sized, L: OffPolicy>(
     env: &mut E,
     learner: &mut L,
     mut rng: ChaCha8Rng,
@@ -300,7 +301,7 @@ pub fn train_loop<E: MultiAgentEnv + ?Sized, L: Learner>(
                 if let Some(log) = log.as_mut() {
                     log.sync(&buffer)?;
                 }
-                let state = TrainState::capture(L::ALGO, episode, global_step, buffer.pushed(), &rng);
+                let state = TrainState::capture(L::LEARNER, episode, global_step, buffer.pushed(), &rng);
                 learner.save(&path, &state)?;
             }
         }
@@ -315,10 +316,10 @@ pub fn train_loop<E: MultiAgentEnv + ?Sized, L: Learner>(
 }
 
 /// Read a checkpoint's [`TrainState`] and check it belongs to `algo`.
-pub fn read_state(path: &Path, meta: &serde_json::Value, algo: &str) -> Result<TrainState> {
+pub fn read_state(path: &Path, meta: &serde_json::Value, algo: Learner) -> Result<TrainState> {
     let state: TrainState = serde_json::from_value(meta["state"].clone())
         .map_err(|e| LearnError::Checkpoint { path: path.to_path_buf(), reason: e.to_string() })?;
-    if state.algo != algo {
+    if state.algo != algo.name() {
         return Err(LearnError::Mismatch {
             field: "algo",
             reason: format!("checkpoint is {}, not {algo}", state.algo),
@@ -338,7 +339,7 @@ mod tests {
         for _ in 0..1001 {
             let _: u32 = rng.random();
         }
-        let state = TrainState::capture("maddpg", 3, 75, 75, &rng);
+        let state = TrainState::capture(Learner::Maddpg, 3, 75, 75, &rng);
         let json = serde_json::to_value(&state).unwrap();
         let mut back = serde_json::from_value::<TrainState>(json).unwrap().rng().unwrap();
         let want: Vec<u64> = (0..8).map(|_| rng.random()).collect();

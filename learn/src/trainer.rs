@@ -30,15 +30,14 @@ const SPREAD_EVAL_EPISODES: u32 = 100;
 /// First held-out seed of that evaluation (training seeds are ≥ 2³²).
 const SPREAD_EVAL_SEED: u64 = 1_000;
 
-/// The learners: core's [`Learner`](kestrel_core::policy_name::Learner), the one list of them.
-pub use kestrel_core::policy_name::Learner as Algo;
+use kestrel_core::policy_name::Learner;
 
 /// Episodes a learner trains for by default on `scenario`: on the inspection scenarios every
 /// learner as long as MADDPG-Fine, so the comparison is fair; on simple_spread each its
 /// reference's budget.
-pub fn default_episodes(algo: Algo, scenario: &str) -> u64 {
+pub fn default_episodes(algo: Learner, scenario: &str) -> u64 {
     match (scenario == SIMPLE_SPREAD, algo) {
-        (true, Algo::Mappo) => MappoArgs::simple_spread(0).episodes,
+        (true, Learner::Mappo) => MappoArgs::simple_spread(0).episodes,
         (true, _) => MaddpgArgs::simple_spread(0).episodes,
         (false, _) => MaddpgArgs::paper(0).episodes,
     }
@@ -48,7 +47,7 @@ pub fn default_episodes(algo: Algo, scenario: &str) -> u64 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainSpec {
     /// The learner.
-    pub algo: Algo,
+    pub algo: Learner,
     /// `simple_spread`, or an inspection preset (`small`, `medium`, `paper-default`).
     pub scenario: String,
     /// Seed of networks, exploration, replay and training missions.
@@ -73,7 +72,7 @@ pub struct TrainSpec {
 impl TrainSpec {
     /// The run a `train` job asks for (checked by [`kestrel_core::train::TrainRequest::from_json`]).
     pub fn from_request(r: &kestrel_core::train::TrainRequest) -> Result<Self> {
-        let algo = Algo::from_name(&r.algo)
+        let algo = Learner::from_name(&r.algo)
             .ok_or_else(|| LearnError::Mismatch { field: "algo", reason: format!("unknown algorithm '{}'", r.algo) })?;
         Ok(TrainSpec {
             algo,
@@ -319,7 +318,11 @@ pub fn run(
 /// actor-critics keep their training noise, as the peer runs they are compared with do; IQL and
 /// MAPPO none (they act by their argmax and mode).
 fn execution_noise(spec: &TrainSpec, spread: bool) -> f64 {
-    if matches!(spec.algo, Algo::Iql | Algo::Mappo) || !spread { 0.0 } else { maddpg_args(spec, 0, spread).noise_std }
+    if matches!(spec.algo, Learner::Iql | Learner::Mappo) || !spread {
+        0.0
+    } else {
+        maddpg_args(spec, 0, spread).noise_std
+    }
 }
 
 /// Hidden width of Centralized-DDPG's joint actor and critic on the inspection scenarios: one
@@ -350,17 +353,17 @@ fn train_on<E: MultiAgentEnv + ?Sized>(
     hooks: &mut RunHooks<'_>,
 ) -> Result<Executor> {
     Ok(match spec.algo {
-        Algo::Maddpg => {
+        Learner::Maddpg => {
             Executor::Actors(maddpg::train(env, &maddpg_args(spec, episodes, spread), hooks)?.actors().to_vec())
         }
-        Algo::Cddpg => {
+        Learner::Cddpg => {
             let mut a = maddpg_args(spec, episodes, spread);
             if !spread {
                 a.hidden = vec![CDDPG_HIDDEN; 2];
             }
             Executor::Joint(cddpg::train(env, &a, hooks)?.actor().clone())
         }
-        Algo::Iql => {
+        Learner::Iql => {
             let mut a = IqlArgs::paper(spec.seed);
             a.episodes = episodes;
             a.demo_episodes = spec.demo_episodes;
@@ -370,7 +373,7 @@ fn train_on<E: MultiAgentEnv + ?Sized>(
             }
             Executor::QNetworks(iql::train(env, &a, hooks)?.q_networks().to_vec())
         }
-        Algo::Mappo => {
+        Learner::Mappo => {
             let a = if spread { MappoArgs::simple_spread(spec.seed) } else { MappoArgs::inspection(spec.seed) };
             let a = if spec.residual { a.with_residual() } else { a };
             mappo::train(env, &MappoArgs { episodes, ..a }, hooks)?.executor()

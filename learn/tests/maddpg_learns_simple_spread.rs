@@ -5,14 +5,15 @@
 
 use std::ops::ControlFlow;
 
+use kestrel_core::policy_name::Learner;
 use kestrel_learn::simple_spread::{SpreadConfig, mean_team_return, random_action};
-use kestrel_learn::trainer::{self, Algo, TrainSpec};
+use kestrel_learn::trainer::{self, TrainSpec};
 
 #[test]
 fn maddpg_beats_random_play_after_a_short_run() {
     let dir = std::env::temp_dir().join(format!("kestrel-spread-{}", std::process::id()));
     let spec = TrainSpec {
-        algo: Algo::Maddpg,
+        algo: Learner::Maddpg,
         scenario: "simple_spread".into(),
         seed: 3,
         episodes: Some(4000),

@@ -8,13 +8,14 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 use common::records;
+use kestrel_core::policy_name::Learner;
 use kestrel_learn::policy::{Executor, LearnedPolicy};
 use kestrel_learn::simple_spread::{SpreadConfig, mean_team_return, random_action};
-use kestrel_learn::trainer::{self, Algo, RunDir, TrainSpec};
+use kestrel_learn::trainer::{self, RunDir, TrainSpec};
 
 fn spec(episodes: u64) -> TrainSpec {
     TrainSpec {
-        algo: Algo::Mappo,
+        algo: Learner::Mappo,
         scenario: "simple_spread".into(),
         seed: 3,
         episodes: Some(episodes),

@@ -14,7 +14,7 @@ use kestrel_learn::iql::{Iql, IqlArgs};
 use kestrel_learn::maddpg::{self, Maddpg, MaddpgArgs};
 use kestrel_learn::mappo::{Mappo, MappoArgs};
 use kestrel_learn::policy::{Executor, LearnedPolicy, PolicyInfo};
-use kestrel_learn::run::{Learner, RunHooks};
+use kestrel_learn::run::{OffPolicy, RunHooks};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

@@ -6,13 +6,14 @@ mod common;
 use std::ops::ControlFlow;
 
 use common::records;
+use kestrel_core::policy_name::Learner;
 use kestrel_learn::policy::LearnedPolicy;
 use kestrel_learn::run::{CRITIC_LOSS, EpisodeRecord};
-use kestrel_learn::trainer::{self, Algo, RunDir, TrainSpec};
+use kestrel_learn::trainer::{self, RunDir, TrainSpec};
 
 fn spec(episodes: u64) -> TrainSpec {
     TrainSpec {
-        algo: Algo::Maddpg,
+        algo: Learner::Maddpg,
         scenario: "simple_spread".into(),
         seed: 5,
         episodes: Some(episodes),

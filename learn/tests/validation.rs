@@ -4,14 +4,15 @@
 use std::ops::ControlFlow;
 
 use kestrel_core::Preset;
+use kestrel_core::policy_name::Learner;
 use kestrel_learn::policy::LearnedPolicy;
 use kestrel_learn::run::EpisodeRecord;
-use kestrel_learn::trainer::{self, Algo, RunDir, TrainSpec};
+use kestrel_learn::trainer::{self, RunDir, TrainSpec};
 use kestrel_learn::validation::{self, Score, Validation};
 
 fn spec() -> TrainSpec {
     TrainSpec {
-        algo: Algo::Maddpg,
+        algo: Learner::Maddpg,
         scenario: "small".into(),
         seed: 2,
         episodes: Some(4),
@@ -72,7 +73,7 @@ fn a_run_keeps_its_best_validated_policy_across_a_resume() {
     let times = &policy.info().validation_times;
     assert_eq!(times.len(), 20);
     assert!((times.iter().sum::<f64>() / 20.0 - best.completion_time).abs() < 1e-9);
-    let again = Validation::new(Preset::Small, Algo::Maddpg.env_options()).score(&mut policy).unwrap();
+    let again = Validation::new(Preset::Small, Learner::Maddpg.env_options()).score(&mut policy).unwrap();
     assert_eq!(again, best);
     assert!((0.0..=1.0).contains(&best.coverage) && best.completion_time > 0.0, "{best:?}");
     std::fs::remove_dir_all(&dir).ok();
@@ -87,7 +88,7 @@ fn a_residual_run_is_first_validated_as_its_teacher_when_the_demonstrations_end(
     let summary = trainer::run(&spec, &dir, &mut |_| ControlFlow::Continue(())).unwrap();
     let seen = validations(&files);
     assert_eq!(seen.iter().map(|(e, _)| *e).collect::<Vec<_>>(), vec![2, 3], "when the demonstrations end, and last");
-    let teacher = Validation::new(Preset::Small, Algo::Maddpg.env_options())
+    let teacher = Validation::new(Preset::Small, Learner::Maddpg.env_options())
         .score(&mut kestrel_core::policy::GreedyCoop)
         .unwrap();
     assert_eq!(seen[0].1, teacher, "before any update the residual policy is Greedy-Coop");

@@ -3,10 +3,10 @@
 
 use std::path::PathBuf;
 
-use kestrel_core::eval::{self, Method, Scenario};
+use kestrel_core::eval::{self, Scenario};
+use kestrel_core::policy_name::PolicyName;
 use kestrel_core::screening::Screener;
 use kestrel_learn::policy::PolicyLibrary;
-use kestrel_learn::trainer::Algo;
 
 use crate::{ReportConfig, ReportError};
 
@@ -46,27 +46,27 @@ impl Contenders {
     /// in [`eval::evaluate`].
     fn fly(
         &self,
-        method: &str,
+        method: PolicyName,
         uavs: usize,
         scenario: &Scenario,
         screener: Box<dyn Screener>,
         on_episode: impl eval::EvalProgress,
     ) -> Result<Flown, ReportError> {
         let fail = |e: kestrel_core::validation::SpecError| ReportError::Eval {
-            method: method.into(),
+            method: method.name().into(),
             scenario: scenario.name(),
             reason: e.to_string(),
         };
-        if let Some(rule) = Method::from_name(method) {
+        if let PolicyName::Rule(rule) = method {
             let report =
                 eval::evaluate(scenario, rule, self.episodes, self.seed, screener, on_episode).map_err(fail)?;
             return Ok(Flown::Done(None, report));
         }
-        let Some((path, learned)) = self.library.pick(method, uavs) else {
+        let Some((path, learned)) = self.library.pick(method.name(), uavs) else {
             return Ok(Flown::Missing(format!("{method}: no policy in {}", self.policies.display())));
         };
         let mut learned = learned.clone();
-        let options = Algo::from_name(method).map(Algo::env_options).unwrap_or_default();
+        let options = method.options();
         let name = learned.info().algo.clone();
         let report = eval::evaluate_policy(
             scenario,
@@ -87,7 +87,7 @@ impl Contenders {
     /// summary (None when it was missing) and whether `progress` asked to stop.
     pub(crate) fn fly_point(
         &self,
-        method: &str,
+        method: PolicyName,
         uavs: usize,
         scenario: &Scenario,
         screener: &mut dyn FnMut() -> Result<Box<dyn Screener>, String>,
@@ -97,7 +97,7 @@ impl Contenders {
         let setting = scenario.name();
         let mut stopped = false;
         let on_episode = |k: u32, _: &kestrel_core::metrics::EpisodeMetrics| {
-            let go_on = progress(&setting, method, k + 1);
+            let go_on = progress(&setting, method.name(), k + 1);
             stopped |= !go_on;
             go_on
         };

@@ -27,8 +27,8 @@ use std::path::{Path, PathBuf};
 
 use kestrel_core::Preset;
 use kestrel_core::eval::{self, EvalReport, Method, ReportRequest, Scenario};
+use kestrel_core::policy_name::{Learner, PolicyName};
 use kestrel_core::screening::Screener;
-use kestrel_learn::trainer::Algo;
 use serde::Serialize;
 
 pub use sources::Curve;
@@ -113,16 +113,27 @@ impl ReportConfig {
     }
 }
 
-/// A row of the report: a rule-based method, a learned one, or the clairvoyant reference.
+/// A row of the report: a policy, rule-based or learned, or the clairvoyant reference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Row {
-    /// Greedy-Fine, Greedy-U0, the auction, the planner or an ablation.
-    Rule(Method),
-    /// MADDPG-Fine, IQL, Centralized-DDPG or MAPPO.
-    Learned(Algo),
+    /// A method the fleet flies: Greedy-Fine, the auction, the planner, an ablation or a learner.
+    Policy(PolicyName),
     /// The planner knowing every fine task at take-off ([`eval::evaluate_clairvoyant`]): a
     /// reference no method can fly, not a method.
     Clairvoyant,
+}
+
+impl std::fmt::Display for Row {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A row reads as its name (`maddpg`, `clairvoyant`) in the report's JSON.
+impl Serialize for Row {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
 }
 
 impl Row {
@@ -130,25 +141,24 @@ impl Row {
     /// the paper lacks (decentralised cooperation, U0's queue, the auction and the planner), the
     /// clairvoyant reference, then the two ablations.
     pub const ALL: [Row; 12] = [
-        Row::Learned(Algo::Maddpg),
-        Row::Rule(Method::GreedyFine),
-        Row::Learned(Algo::Iql),
-        Row::Learned(Algo::Cddpg),
-        Row::Learned(Algo::Mappo),
-        Row::Rule(Method::GreedyCoop),
-        Row::Rule(Method::GreedyU0),
-        Row::Rule(Method::Auction),
-        Row::Rule(Method::Planner),
+        Row::Policy(PolicyName::Learned(Learner::Maddpg)),
+        Row::Policy(PolicyName::Rule(Method::GreedyFine)),
+        Row::Policy(PolicyName::Learned(Learner::Iql)),
+        Row::Policy(PolicyName::Learned(Learner::Cddpg)),
+        Row::Policy(PolicyName::Learned(Learner::Mappo)),
+        Row::Policy(PolicyName::Rule(Method::GreedyCoop)),
+        Row::Policy(PolicyName::Rule(Method::GreedyU0)),
+        Row::Policy(PolicyName::Rule(Method::Auction)),
+        Row::Policy(PolicyName::Rule(Method::Planner)),
         Row::Clairvoyant,
-        Row::Rule(Method::NoScreening),
-        Row::Rule(Method::NoFeedback),
+        Row::Policy(PolicyName::Rule(Method::NoScreening)),
+        Row::Policy(PolicyName::Rule(Method::NoFeedback)),
     ];
 
     /// Name as the command line spells it.
     pub fn name(self) -> &'static str {
         match self {
-            Row::Rule(m) => m.name(),
-            Row::Learned(a) => a.name(),
+            Row::Policy(p) => p.name(),
             Row::Clairvoyant => eval::CLAIRVOYANT,
         }
     }
@@ -156,44 +166,50 @@ impl Row {
     /// Name as the paper writes it.
     pub fn label(self) -> &'static str {
         match self {
-            Row::Learned(Algo::Maddpg) => "MADDPG-Fine",
-            Row::Learned(Algo::Iql) => "IQL",
-            Row::Learned(Algo::Cddpg) => "Centralized-DDPG",
-            Row::Learned(Algo::Mappo) => "MAPPO",
-            Row::Rule(Method::GreedyFine) => "Greedy-Fine",
-            Row::Rule(Method::GreedyCoop) => "Greedy-Coop",
-            Row::Rule(Method::GreedyU0) => "Greedy-U0",
-            Row::Rule(Method::Auction) => "SSI auction",
-            Row::Rule(Method::Planner) => "Planner",
+            Row::Policy(p) => p.label(),
             Row::Clairvoyant => "Clairvoyant plan",
-            Row::Rule(Method::NoScreening) => "no screening",
-            Row::Rule(Method::NoFeedback) => "no feedback",
+        }
+    }
+
+    /// Name shortened to fit under a bar.
+    pub fn short_label(self) -> &'static str {
+        match self {
+            Row::Policy(p) => p.short_label(),
+            Row::Clairvoyant => "Clairv",
         }
     }
 
     /// What the row is, in a line, for the report's glossary.
     pub fn description(self) -> &'static str {
-        match self {
-            Row::Learned(Algo::Maddpg) => "the paper's method: one actor per UAV trained with centralised critics",
-            Row::Learned(Algo::Iql) => "independent Q-learning, one Q-network per UAV over discretised actions",
-            Row::Learned(Algo::Cddpg) => "one actor over every UAV's state, paying the uplink for it",
-            Row::Learned(Algo::Mappo) => "multi-agent PPO: one actor shared by every UAV, a centralised value function",
-            Row::Rule(Method::GreedyFine) => {
+        let Row::Policy(policy) = self else {
+            return "a reference, not a method: the planner knowing at take-off every fine task its own run met, \
+                    deadlines relaxed";
+        };
+        match policy {
+            PolicyName::Learned(Learner::Maddpg) => {
+                "the paper's method: one actor per UAV trained with centralised critics"
+            }
+            PolicyName::Learned(Learner::Iql) => {
+                "independent Q-learning, one Q-network per UAV over discretised actions"
+            }
+            PolicyName::Learned(Learner::Cddpg) => "one actor over every UAV's state, paying the uplink for it",
+            PolicyName::Learned(Learner::Mappo) => {
+                "multi-agent PPO: one actor shared by every UAV, a centralised value function"
+            }
+            PolicyName::Rule(Method::GreedyFine) => {
                 "the paper's rule baseline: the detecting UAV serves its suspects, nearest first"
             }
-            Row::Rule(Method::GreedyCoop) => "Greedy-Fine that offers views to nearer idle UAVs",
-            Row::Rule(Method::GreedyU0) => "greedy flight on U0's priority queue",
-            Row::Rule(Method::Auction) => "greedy flight on a sequential single-item auction over view slots",
-            Row::Rule(Method::Planner) => {
+            PolicyName::Rule(Method::GreedyCoop) => "Greedy-Fine that offers views to nearer idle UAVs",
+            PolicyName::Rule(Method::GreedyU0) => "greedy flight on U0's priority queue",
+            PolicyName::Rule(Method::Auction) => "greedy flight on a sequential single-item auction over view slots",
+            PolicyName::Rule(Method::Planner) => {
                 "greedy flight on U0's routes: surveys planned for the fleet before take-off, each its shortest \
                  tour of viewpoints, view slots inserted as suspects arrive"
             }
-            Row::Clairvoyant => {
-                "a reference, not a method: the planner knowing at take-off every fine task its own run met, \
-                 deadlines relaxed"
+            PolicyName::Rule(Method::NoScreening) => {
+                "ablation: no on-board screening, every image uploaded at one resolution"
             }
-            Row::Rule(Method::NoScreening) => "ablation: no on-board screening, every image uploaded at one resolution",
-            Row::Rule(Method::NoFeedback) => "ablation: no closed loop, fine tasks wait for the survey",
+            PolicyName::Rule(Method::NoFeedback) => "ablation: no closed loop, fine tasks wait for the survey",
         }
     }
 }
@@ -203,8 +219,8 @@ impl Row {
 pub struct Cell {
     /// Scenario name.
     pub scenario: String,
-    /// Method name.
-    pub method: String,
+    /// The method (or the clairvoyant reference), written as its name.
+    pub method: Row,
     /// The paper's label of the method.
     pub label: String,
     /// The policy file a learned method ran (None for rule-based ones).
@@ -255,13 +271,13 @@ pub fn build(
     let mut stopped = false;
     for &preset in &config.scenarios {
         let scenario = Scenario::Preset(preset);
-        curves.extend(Algo::ALL.iter().filter_map(|&algo| sources::curve(&config.policies, algo, preset.name())));
+        curves.extend(Learner::ALL.iter().filter_map(|&algo| sources::curve(&config.policies, algo, preset.name())));
         // The clairvoyant plan flies each seed after the planner, which finds its fine tasks.
         let mut foreseen: Option<EvalReport> = None;
         for contender in Row::ALL {
             let mut cell = Cell {
                 scenario: preset.name().to_string(),
-                method: contender.name().to_string(),
+                method: contender,
                 label: contender.label().to_string(),
                 policy: None,
                 eval: None,
@@ -284,7 +300,7 @@ pub fn build(
             };
             let result = match contender {
                 Row::Clairvoyant => foreseen.take().map(Ok),
-                Row::Rule(Method::Planner) => {
+                Row::Policy(PolicyName::Rule(Method::Planner)) => {
                     let s = screener().map_err(ReportError::Screener)?;
                     let both = eval::evaluate_clairvoyant(&scenario, config.episodes, config.seed, s, &mut on_episode);
                     Some(both.map(|(planner, clairvoyant)| {
@@ -292,15 +308,20 @@ pub fn build(
                         planner
                     }))
                 }
-                Row::Rule(method) => {
+                Row::Policy(PolicyName::Rule(method)) => {
                     let s = screener().map_err(ReportError::Screener)?;
                     Some(eval::evaluate(&scenario, method, config.episodes, config.seed, s, &mut on_episode))
                 }
                 // A preset with no policies of its own flies those of the preset it was trained on.
-                Row::Learned(algo) => match sources::policy(&config.policies, algo, preset.name()).or_else(|why| {
-                    let trained = preset.trained_on();
-                    if trained == preset { Err(why) } else { sources::policy(&config.policies, algo, trained.name()) }
-                }) {
+                Row::Policy(PolicyName::Learned(algo)) => match sources::policy(&config.policies, algo, preset.name())
+                    .or_else(|why| {
+                        let trained = preset.trained_on();
+                        if trained == preset {
+                            Err(why)
+                        } else {
+                            sources::policy(&config.policies, algo, trained.name())
+                        }
+                    }) {
                     Ok((path, mut policy)) => {
                         cell.policy = Some(path);
                         let s = screener().map_err(ReportError::Screener)?;
@@ -411,7 +432,7 @@ impl Report {
         put("curves.csv", table::curves_csv(self).into_bytes())?;
         put("summary.md", table::markdown(self).into_bytes())?;
         put("ceiling.csv", table::ceiling_csv(self).into_bytes())?;
-        let maddpg: Vec<Curve> = self.curves.iter().filter(|c| c.algo == Algo::Maddpg.name()).cloned().collect();
+        let maddpg: Vec<Curve> = self.curves.iter().filter(|c| c.algo == Learner::Maddpg.name()).cloned().collect();
         for (file, metric, label) in CURVES {
             let path = dir.join(file);
             plot::curves(&path, &maddpg, metric, label).map_err(|e| io(&path, &e))?;

@@ -13,7 +13,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use kestrel_core::eval::Method;
-use kestrel_learn::trainer::Algo;
+use kestrel_core::policy_name::{Learner, PolicyName};
 
 use crate::sensitivity::{ANGLES_DEG, FLEETS, RIVALS, Sweep};
 use crate::wind_sweep::{METHODS, SPEEDS_20FT, WindSweep};
@@ -246,14 +246,16 @@ impl Figure for Training<'_> {
                 .curves
                 .iter()
                 .filter(|c| c.scenario == *scenario)
-                .filter_map(|c| Some((Row::Learned(Algo::from_name(&c.algo)?), c.series(self.metric))))
+                .filter_map(|c| {
+                    Some((Row::Policy(PolicyName::Learned(Learner::from_name(&c.algo)?)), c.series(self.metric)))
+                })
                 .filter(|(_, s)| !s.is_empty())
                 .map(|(row, s)| (row, smooth(&s, trend_window(&s))))
                 .collect();
             let greedy = report
                 .cells
                 .iter()
-                .find(|c| c.scenario == *scenario && c.method == Method::GreedyFine.name())
+                .find(|c| c.scenario == *scenario && c.method == Row::Policy(PolicyName::Rule(Method::GreedyFine)))
                 .and_then(|c| c.stat(self.eval_metric))
                 .map(|(mean, _)| mean);
             let values = series.iter().flat_map(|(_, s)| s.iter().map(|p| p.1)).chain(greedy);
@@ -286,30 +288,13 @@ impl Figure for Training<'_> {
                 key(&format!("{} (training)", row.label()), colour, false);
             }
             if let Some(g) = greedy {
-                let colour = colour_of(Row::Rule(Method::GreedyFine));
+                let colour = colour_of(Row::Policy(PolicyName::Rule(Method::GreedyFine)));
                 let style = colour.stroke_width(2);
                 chart.draw_series(DashedLineSeries::new([(0.0, g), (x_max, g)], 10, 6, style)).map_err(text)?;
                 key("Greedy-Fine (held-out mean)", colour, true);
             }
         }
         legend_strip(&strip, &keys, 14)
-    }
-}
-
-/// Short names under the bars.
-pub(crate) fn short(c: Row) -> &'static str {
-    match c.label() {
-        "MADDPG-Fine" => "MADDPG",
-        "Centralized-DDPG" => "C-DDPG",
-        "Greedy-Fine" => "Greedy",
-        "Greedy-U0" => "G-U0",
-        "Greedy-Coop" => "G-Coop",
-        "SSI auction" => "SSI",
-        "Planner" => "Plan",
-        "Clairvoyant plan" => "Clairv",
-        "no screening" => "no-scr",
-        "no feedback" => "no-fb",
-        other => other,
     }
 }
 
@@ -331,7 +316,7 @@ impl Figure for Bars<'_> {
         let (title, body) = root.split_vertically(80);
         title.draw(&Text::new(label.to_string(), (16, 8), ("sans-serif", 24).into_font())).map_err(text)?;
         // The abbreviations on two lines: eleven rows do not fit on one.
-        let names: Vec<String> = Row::ALL.iter().map(|&c| format!("{} = {}", short(c), c.label())).collect();
+        let names: Vec<String> = Row::ALL.iter().map(|&c| format!("{} = {}", c.short_label(), c.label())).collect();
         let half = names.len().div_ceil(2);
         let legend = format!(
             "bars: mean over {} held-out episodes, whiskers: 95% interval. {}",
@@ -344,7 +329,7 @@ impl Figure for Bars<'_> {
         let panels = body.split_evenly((1, scenarios.len().max(1)));
         let m = Row::ALL.len() as i32;
         for (panel, scenario) in panels.iter().zip(&scenarios) {
-            let row = |c: Row| report.cells.iter().find(|x| x.scenario == *scenario && x.method == c.name());
+            let row = |c: Row| report.cells.iter().find(|x| x.scenario == *scenario && x.method == c);
             let stats: Vec<Option<(f64, f64)>> =
                 Row::ALL.iter().map(|&c| row(c).and_then(|x| x.stat(metric))).collect();
             // A mission not completed counts the horizon: mark it on the completion-time panels.
@@ -371,7 +356,7 @@ impl Figure for Bars<'_> {
                 .x_label_style(("sans-serif", 10))
                 .x_label_formatter(&|x| match x {
                     SegmentValue::CenterOf(j) => {
-                        Row::ALL.get(*j as usize).map_or_else(String::new, |&c| short(c).into())
+                        Row::ALL.get(*j as usize).map_or_else(String::new, |&c| c.short_label().into())
                     }
                     _ => String::new(),
                 })
@@ -564,7 +549,7 @@ impl Figure for Wind<'_> {
                 ("sans-serif", 22).into_font(),
             ))
             .map_err(text)?;
-        let methods: Vec<&str> =
+        let methods: Vec<PolicyName> =
             METHODS.iter().copied().filter(|m| sweep.points.iter().any(|p| p.method == *m)).collect();
         // Methods side by side within each speed, so their bars do not hide one another.
         let step = 0.08;
@@ -594,7 +579,7 @@ impl Figure for Wind<'_> {
                 let colour = COLOURS[k % COLOURS.len()];
                 let bars: Vec<(f64, f64, f64, f64)> = SPEEDS_20FT
                     .iter()
-                    .filter_map(|&s| sweep.point(s, method))
+                    .filter_map(|&s| sweep.point(s, *method))
                     .map(|p| {
                         let x = p.speed_20ft + offset(k);
                         if share {

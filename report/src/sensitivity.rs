@@ -11,9 +11,9 @@
 use std::path::PathBuf;
 
 use kestrel_core::Preset;
-use kestrel_core::eval::Scenario;
+use kestrel_core::eval::{Method, Scenario};
+use kestrel_core::policy_name::{Learner, PolicyName};
 use kestrel_core::screening::Screener;
-use kestrel_learn::trainer::Algo;
 use serde::Serialize;
 
 use crate::contenders::Contenders;
@@ -26,9 +26,17 @@ pub const FLEETS: [usize; 3] = [5, 7, 9];
 /// The preset whose layouts the sweep flies.
 pub const PRESET: Preset = Preset::PaperDefault;
 /// The learner whose gain is shown.
-pub const LEARNER: Algo = Algo::Maddpg;
+pub const LEARNER: PolicyName = PolicyName::Learned(Learner::Maddpg);
 /// The methods it is compared with, in panel order.
-pub const RIVALS: [&str; 7] = ["greedy-fine", "greedy-coop", "greedy-u0", "auction", "planner", "iql", "mappo"];
+pub const RIVALS: [PolicyName; 7] = [
+    PolicyName::Rule(Method::GreedyFine),
+    PolicyName::Rule(Method::GreedyCoop),
+    PolicyName::Rule(Method::GreedyU0),
+    PolicyName::Rule(Method::Auction),
+    PolicyName::Rule(Method::Planner),
+    PolicyName::Learned(Learner::Iql),
+    PolicyName::Learned(Learner::Mappo),
+];
 /// Most episodes per method and setting: the sweep is 60 evaluations, so it is bounded on its
 /// own whatever a report asks for.
 pub const MAX_EPISODES: u32 = 20;
@@ -50,8 +58,8 @@ pub struct Point {
     pub min_view_angle_deg: f64,
     /// Fleet size.
     pub uavs: usize,
-    /// Method name.
-    pub method: String,
+    /// The method, written as its name.
+    pub method: PolicyName,
     /// The policy file a learned method flew.
     pub policy: Option<PathBuf>,
     /// Missions completed within the horizon.
@@ -75,15 +83,15 @@ pub struct Sweep {
 
 impl Sweep {
     /// The point of `method` at one setting.
-    pub fn point(&self, angle: f64, uavs: usize, method: &str) -> Option<&Point> {
+    pub fn point(&self, angle: f64, uavs: usize, method: PolicyName) -> Option<&Point> {
         self.points.iter().find(|p| p.min_view_angle_deg == angle && p.uavs == uavs && p.method == method)
     }
 
     /// MADDPG-Fine's completion-time gain over `rival` at one setting, in percent of the rival's
     /// time (positive: MADDPG-Fine is faster); None where neither completed a mission, since both
     /// then count the whole horizon and a gain of 0 would say they tie.
-    pub fn gain(&self, angle: f64, uavs: usize, rival: &str) -> Option<f64> {
-        let ours = self.point(angle, uavs, LEARNER.name())?;
+    pub fn gain(&self, angle: f64, uavs: usize, rival: PolicyName) -> Option<f64> {
+        let ours = self.point(angle, uavs, LEARNER)?;
         let theirs = self.point(angle, uavs, rival)?;
         if ours.completed == 0 && theirs.completed == 0 {
             return None;
@@ -101,7 +109,7 @@ pub fn run(
 ) -> Result<Sweep, ReportError> {
     let contenders = Contenders::new(config, episodes(config.episodes));
     let mut sweep = Sweep::default();
-    let methods: Vec<&str> = std::iter::once(LEARNER.name()).chain(RIVALS).collect();
+    let methods: Vec<PolicyName> = std::iter::once(LEARNER).chain(RIVALS).collect();
     for angle in ANGLES_DEG {
         for uavs in FLEETS {
             let scenario = Scenario::Varied { preset: PRESET, uavs, min_view_angle_deg: angle };
@@ -112,7 +120,7 @@ pub fn run(
                     sweep.points.push(Point {
                         min_view_angle_deg: angle,
                         uavs,
-                        method: method.into(),
+                        method,
                         policy: f.policy,
                         completed: f.completed,
                         episodes: f.episodes,
@@ -142,15 +150,15 @@ pub fn csv(sweep: &Sweep) -> String {
         "maddpg_gain_pct",
     ];
     let rows = sweep.points.iter().map(|p| {
-        let gain = if p.method == LEARNER.name() {
+        let gain = if p.method == LEARNER {
             String::new()
         } else {
-            sweep.gain(p.min_view_angle_deg, p.uavs, &p.method).map_or_else(String::new, |g| format!("{g:.2}"))
+            sweep.gain(p.min_view_angle_deg, p.uavs, p.method).map_or_else(String::new, |g| format!("{g:.2}"))
         };
         vec![
             p.min_view_angle_deg.to_string(),
             p.uavs.to_string(),
-            p.method.clone(),
+            p.method.to_string(),
             p.completed.to_string(),
             p.episodes.to_string(),
             p.completion_time.to_string(),

@@ -5,9 +5,10 @@
 
 use std::path::{Path, PathBuf};
 
+use kestrel_core::policy_name::Learner;
 use kestrel_learn::policy::LearnedPolicy;
 use kestrel_learn::run::EpisodeRecord;
-use kestrel_learn::trainer::{Algo, RunDir};
+use kestrel_learn::trainer::RunDir;
 use serde::Serialize;
 
 /// One training run's per-episode metrics.
@@ -31,7 +32,7 @@ impl Curve {
 }
 
 /// Run folders `<algo>-<scenario>-seed<S>` in `dir`, lowest seed first.
-fn run_dirs(dir: &Path, algo: Algo, scenario: &str) -> Vec<RunDir> {
+fn run_dirs(dir: &Path, algo: Learner, scenario: &str) -> Vec<RunDir> {
     let prefix = format!("{}-{scenario}-seed", algo.name());
     let mut found: Vec<(u64, PathBuf)> = std::fs::read_dir(dir)
         .into_iter()
@@ -50,7 +51,7 @@ fn run_dirs(dir: &Path, algo: Algo, scenario: &str) -> Vec<RunDir> {
 /// Candidate files for one artefact: the shipped name first, then each run folder's.
 fn candidates(
     dir: &Path,
-    algo: Algo,
+    algo: Learner,
     scenario: &str,
     shipped_ext: &str,
     in_run: fn(&RunDir) -> PathBuf,
@@ -62,7 +63,7 @@ fn candidates(
 
 /// The policy `algo` flies on `scenario`, with the file it came from; the error says what was
 /// looked for and how to make one.
-pub(crate) fn policy(dir: &Path, algo: Algo, scenario: &str) -> Result<(PathBuf, LearnedPolicy), String> {
+pub(crate) fn policy(dir: &Path, algo: Learner, scenario: &str) -> Result<(PathBuf, LearnedPolicy), String> {
     let paths = candidates(dir, algo, scenario, "safetensors", RunDir::policy);
     for path in &paths {
         if path.is_file() {
@@ -83,7 +84,7 @@ pub(crate) fn policy(dir: &Path, algo: Algo, scenario: &str) -> Result<(PathBuf,
 
 /// The training curve of `algo` on `scenario`, if a `metrics.jsonl` is there; unreadable lines
 /// (a run killed mid-write) are skipped.
-pub(crate) fn curve(dir: &Path, algo: Algo, scenario: &str) -> Option<Curve> {
+pub(crate) fn curve(dir: &Path, algo: Learner, scenario: &str) -> Option<Curve> {
     let source = candidates(dir, algo, scenario, "metrics.jsonl", RunDir::metrics).into_iter().find(|p| p.is_file())?;
     let text = std::fs::read_to_string(&source).ok()?;
     let episodes: Vec<EpisodeRecord> = text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();

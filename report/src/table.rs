@@ -5,7 +5,13 @@
 use std::fmt::Write;
 
 pub use crate::csv_text::csv;
-use crate::{COMPARISONS, CURVES, Cell, Report, TRAINING};
+use kestrel_core::eval::Method;
+use kestrel_core::policy_name::{Learner, PolicyName};
+
+use crate::{COMPARISONS, CURVES, Cell, Report, Row, TRAINING};
+
+/// The paper's method, the one the headline and the comparisons are of.
+const MADDPG: PolicyName = PolicyName::Learned(Learner::Maddpg);
 
 /// Metrics of `episodes.csv`, after the figures' four.
 const EXTRA: [&str; 5] = ["completed", "energy_used", "coverage", "key_coverage", "episode_return"];
@@ -18,7 +24,7 @@ pub fn summary_csv(report: &Report) -> String {
             let s = &m.summary;
             vec![
                 cell.scenario.clone(),
-                cell.method.clone(),
+                cell.method.to_string(),
                 m.metric.clone(),
                 s.n.to_string(),
                 s.mean.to_string(),
@@ -41,7 +47,7 @@ pub fn episodes_csv(report: &Report) -> String {
         let Some(eval) = &cell.eval else { continue };
         for (seed, episode) in eval.seeds.iter().zip(&eval.episodes) {
             let scalars = episode.scalars();
-            let mut row = vec![cell.scenario.clone(), cell.method.clone(), seed.to_string()];
+            let mut row = vec![cell.scenario.clone(), cell.method.to_string(), seed.to_string()];
             row.extend(
                 metrics
                     .iter()
@@ -103,13 +109,12 @@ fn ratio(values: &[f64]) -> Option<(f64, f64)> {
 pub fn ceiling_csv(report: &Report) -> String {
     let header = ["scenario", "method", "to_bound_mean", "to_bound_ci95", "to_clairvoyant_mean", "to_clairvoyant_ci95"];
     let rows = report.cells.iter().filter(|c| c.eval.is_some()).map(|cell| {
-        let cv =
-            report.cells.iter().find(|c| c.scenario == cell.scenario && c.method == kestrel_core::eval::CLAIRVOYANT);
+        let cv = report.cells.iter().find(|c| c.scenario == cell.scenario && c.method == Row::Clairvoyant);
         let f =
             |x: Option<(f64, f64)>| x.map_or((String::new(), String::new()), |(m, c)| (m.to_string(), c.to_string()));
         let (bm, bc) = f(ratio(&to_bound(cell)));
         let (cm, cc) = f(ratio(&to_clairvoyant(cell, cv)));
-        vec![cell.scenario.clone(), cell.method.clone(), bm, bc, cm, cc]
+        vec![cell.scenario.clone(), cell.method.to_string(), bm, bc, cm, cc]
     });
     csv(&header, rows)
 }
@@ -118,7 +123,7 @@ pub fn ceiling_csv(report: &Report) -> String {
 /// the clairvoyant plan.
 fn ceiling_markdown(report: &Report, scenario: &str) -> String {
     let cells: Vec<&Cell> = report.cells.iter().filter(|c| c.scenario == scenario && c.eval.is_some()).collect();
-    let cv = cells.iter().copied().find(|c| c.method == kestrel_core::eval::CLAIRVOYANT);
+    let cv = cells.iter().copied().find(|c| c.method == Row::Clairvoyant);
     let mut out = String::from(
         "| method | completion time / lower bound | completion time / clairvoyant plan |\n|---|---|---|\n",
     );
@@ -184,9 +189,9 @@ fn higher_is_better(metric: &str) -> bool {
 
 /// One scenario's comparison of MADDPG-Fine with Greedy-Fine's completion time, in words.
 fn headline(cells: &[&Cell]) -> Option<String> {
-    let find = |m: &str| cells.iter().find(|c| c.method == m).copied();
-    let ours = find("maddpg")?.stat("completion_time")?;
-    let greedy = find("greedy-fine")?.stat("completion_time")?;
+    let find = |m: PolicyName| cells.iter().find(|c| c.method == Row::Policy(m)).copied();
+    let ours = find(MADDPG)?.stat("completion_time")?;
+    let greedy = find(PolicyName::Rule(Method::GreedyFine))?.stat("completion_time")?;
     let change = 100.0 * (ours.0 - greedy.0) / greedy.0;
     let apart = if below(ours, greedy) || below(greedy, ours) { "intervals apart" } else { "intervals overlap" };
     let side = if change < 0.0 { "shorter" } else { "longer" };
@@ -199,14 +204,23 @@ fn headline(cells: &[&Cell]) -> Option<String> {
 /// MADDPG-Fine against each of the other three methods on each figure's metric: "better",
 /// "better, apart" (95% intervals do not overlap), "equal", "worse" or "—".
 fn versus(cells: &[&Cell]) -> Option<String> {
-    let ours = cells.iter().find(|c| c.method == "maddpg" && c.eval.is_some())?;
+    let ours = cells.iter().find(|c| c.method == Row::Policy(MADDPG) && c.eval.is_some())?;
     let mut out = String::from("| MADDPG-Fine vs | ");
     out.push_str(&COMPARISONS.iter().map(|c| c.1).collect::<Vec<_>>().join(" | "));
     out.push_str(" |\n|---|");
     out.push_str(&"---|".repeat(COMPARISONS.len()));
     out.push('\n');
-    for rival in ["greedy-fine", "iql", "cddpg", "mappo", "greedy-u0", "auction", "planner"] {
-        let Some(other) = cells.iter().find(|c| c.method == rival && c.eval.is_some()) else { continue };
+    let rivals = [
+        PolicyName::Rule(Method::GreedyFine),
+        PolicyName::Learned(Learner::Iql),
+        PolicyName::Learned(Learner::Cddpg),
+        PolicyName::Learned(Learner::Mappo),
+        PolicyName::Rule(Method::GreedyU0),
+        PolicyName::Rule(Method::Auction),
+        PolicyName::Rule(Method::Planner),
+    ];
+    for rival in rivals {
+        let Some(other) = cells.iter().find(|c| c.method == Row::Policy(rival) && c.eval.is_some()) else { continue };
         let verdicts: Vec<String> = COMPARISONS
             .iter()
             .map(|(_, metric, _)| match (ours.stat(metric), other.stat(metric)) {
@@ -238,14 +252,14 @@ fn sensitivity_markdown(sweep: &crate::sensitivity::Sweep) -> String {
          the rival's time (positive: MADDPG-Fine is faster), as the required angle between a fine task's views \
          and the fleet size vary (`sensitivity.csv`, `fig11_sensitivity.png`).\n\n| angle | UAVs | {} |\n|---|---|{}\n",
         PRESET.name(),
-        RIVALS.join(" | "),
+        RIVALS.map(PolicyName::name).join(" | "),
         "---|".repeat(RIVALS.len())
     );
     for angle in ANGLES_DEG {
         for uavs in FLEETS {
             let cells: Vec<String> = RIVALS
                 .iter()
-                .map(|r| sweep.gain(angle, uavs, r).map_or_else(|| "—".to_string(), |g| format!("{g:+.1}")))
+                .map(|&r| sweep.gain(angle, uavs, r).map_or_else(|| "—".to_string(), |g| format!("{g:+.1}")))
                 .collect();
             let _ = writeln!(out, "| {angle}° | {uavs} | {} |", cells.join(" | "));
         }
@@ -373,7 +387,7 @@ fn figures_and_words(report: &Report) -> String {
     }
     out.push_str("\n## Words\n\n");
     for c in crate::Row::ALL {
-        let _ = writeln!(out, "- **{}** ({}): {}", c.label(), crate::plot::short(c), c.description());
+        let _ = writeln!(out, "- **{}** ({}): {}", c.label(), c.short_label(), c.description());
     }
     out.push_str(
         "- **completed**: every inspected element captured and every fine task given its views at Q_th within the horizon.\n\

@@ -4,7 +4,8 @@
 //! or planned pays more as the wind gets up. Run when a report covers `paper-hard`.
 
 use kestrel_core::Preset;
-use kestrel_core::eval::Scenario;
+use kestrel_core::eval::{Method, Scenario};
+use kestrel_core::policy_name::{Learner, PolicyName};
 use kestrel_core::screening::Screener;
 use serde::Serialize;
 
@@ -19,8 +20,17 @@ pub const PRESET: Preset = Preset::PaperHard;
 /// Its fleet size (the learners fly the policies trained for it).
 const UAVS: usize = 7;
 /// Every method on the figure, in legend order: the learners, then the rules.
-pub const METHODS: [&str; 9] =
-    ["maddpg", "iql", "cddpg", "mappo", "greedy-fine", "greedy-coop", "greedy-u0", "auction", "planner"];
+pub const METHODS: [PolicyName; 9] = [
+    PolicyName::Learned(Learner::Maddpg),
+    PolicyName::Learned(Learner::Iql),
+    PolicyName::Learned(Learner::Cddpg),
+    PolicyName::Learned(Learner::Mappo),
+    PolicyName::Rule(Method::GreedyFine),
+    PolicyName::Rule(Method::GreedyCoop),
+    PolicyName::Rule(Method::GreedyU0),
+    PolicyName::Rule(Method::Auction),
+    PolicyName::Rule(Method::Planner),
+];
 /// Most episodes per method and speed, whatever a report asks for (36 evaluations).
 pub const MAX_EPISODES: u32 = 20;
 /// z for a two-sided 95% interval.
@@ -41,8 +51,8 @@ pub fn total_episodes(episodes: u32) -> u64 {
 pub struct Point {
     /// W20, m/s.
     pub speed_20ft: f64,
-    /// Method name.
-    pub method: String,
+    /// The method, written as its name.
+    pub method: PolicyName,
     /// The policy file a learned method flew.
     pub policy: Option<std::path::PathBuf>,
     /// Missions completed within the horizon.
@@ -68,7 +78,7 @@ pub struct WindSweep {
 
 impl WindSweep {
     /// The point of `method` at one speed.
-    pub fn point(&self, speed_20ft: f64, method: &str) -> Option<&Point> {
+    pub fn point(&self, speed_20ft: f64, method: PolicyName) -> Option<&Point> {
         self.points.iter().find(|p| p.speed_20ft == speed_20ft && p.method == method)
     }
 }
@@ -104,7 +114,7 @@ pub fn run(
             if let Some(f) = summary {
                 sweep.points.push(Point {
                     speed_20ft,
-                    method: method.into(),
+                    method,
                     policy: f.policy,
                     completed: f.completed,
                     episodes: f.episodes,
@@ -136,7 +146,7 @@ pub fn csv(sweep: &WindSweep) -> String {
     let rows = sweep.points.iter().map(|p| {
         vec![
             p.speed_20ft.to_string(),
-            p.method.clone(),
+            p.method.to_string(),
             p.completed.to_string(),
             p.episodes.to_string(),
             format!("{:.4}", p.completed_ci95.0),

@@ -6,9 +6,15 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 use kestrel_core::Preset;
+use kestrel_core::eval::Method;
+use kestrel_core::policy_name::{Learner, PolicyName};
 use kestrel_core::screening::Screener;
 use kestrel_core::surrogate::CalibratedSurrogate;
-use kestrel_learn::trainer::{self, Algo, TrainSpec};
+
+/// The paper's method and its rule baseline, as the sweeps name them.
+const MADDPG: PolicyName = PolicyName::Learned(Learner::Maddpg);
+const GREEDY_FINE: PolicyName = PolicyName::Rule(Method::GreedyFine);
+use kestrel_learn::trainer::{self, TrainSpec};
 use kestrel_report::{ReportConfig, ReportError, Row};
 
 fn temp(name: &str) -> PathBuf {
@@ -26,7 +32,7 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
     let policies = temp("policies");
     // Two episodes of MADDPG-Fine on small: a real (untrained) policy file and a real curve.
     let spec = TrainSpec {
-        algo: Algo::Maddpg,
+        algo: Learner::Maddpg,
         scenario: "small".into(),
         seed: 3,
         episodes: Some(2),
@@ -44,7 +50,7 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
         true
     })
     .unwrap();
-    let evaluated: Vec<&str> = report.cells.iter().filter(|c| c.eval.is_some()).map(|c| c.method.as_str()).collect();
+    let evaluated: Vec<&str> = report.cells.iter().filter(|c| c.eval.is_some()).map(|c| c.method.name()).collect();
     assert_eq!(
         evaluated,
         [
@@ -63,9 +69,9 @@ fn a_report_evaluates_what_it_can_and_names_what_it_cannot() {
     assert_eq!(seen, 8 * 3, "progress after every episode");
     for cell in report.cells.iter().filter(|c| c.eval.is_none()) {
         let why = cell.missing.as_deref().unwrap();
-        assert!(why.contains("kestrel train --algo") && why.contains(&cell.method), "{why}");
+        assert!(why.contains("kestrel train --algo") && why.contains(cell.method.name()), "{why}");
     }
-    let greedy = report.cells.iter().find(|c| c.method == "greedy-fine").unwrap();
+    let greedy = report.cells.iter().find(|c| c.method.name() == "greedy-fine").unwrap();
     assert_eq!(greedy.eval.as_ref().unwrap().seeds, [1000, 1001, 1002]);
     assert_eq!(report.curves.len(), 1);
     assert_eq!(report.curves[0].episodes.len(), 2);
@@ -124,11 +130,11 @@ fn every_method_shipped_ends_at_or_above_the_lower_bound_and_the_clairvoyant_pla
         ..ReportConfig::paper()
     };
     let report = kestrel_report::build(&config, &mut surrogate, &mut |_, _, _| true).unwrap();
-    let flown: Vec<&str> = report.cells.iter().filter(|c| c.eval.is_some()).map(|c| c.method.as_str()).collect();
+    let flown: Vec<&str> = report.cells.iter().filter(|c| c.eval.is_some()).map(|c| c.method.name()).collect();
     assert_eq!(flown.len(), 2 * Row::ALL.len(), "every row flew: {flown:?}");
     for cell in report.cells.iter().filter_map(|c| c.eval.as_ref().map(|e| (c, e))) {
         let (cell, eval) = cell;
-        let cv = report.cells.iter().find(|c| c.scenario == cell.scenario && c.method == "clairvoyant").unwrap();
+        let cv = report.cells.iter().find(|c| c.scenario == cell.scenario && c.method.name() == "clairvoyant").unwrap();
         for (k, (seed, m)) in eval.seeds.iter().zip(&eval.episodes).enumerate() {
             assert!(m.lower_bound > 0.0, "{} {} seed {seed}: no bound", cell.scenario, cell.method);
             assert!(
@@ -140,7 +146,8 @@ fn every_method_shipped_ends_at_or_above_the_lower_bound_and_the_clairvoyant_pla
                 m.completion_time
             );
             // The clairvoyant plan met the planner's fine tasks: their bound lies below its time.
-            let planner = report.cells.iter().find(|c| c.scenario == cell.scenario && c.method == "planner").unwrap();
+            let planner =
+                report.cells.iter().find(|c| c.scenario == cell.scenario && c.method.name() == "planner").unwrap();
             let bound = planner.eval.as_ref().unwrap().episodes[k].lower_bound;
             assert!(bound <= cv.eval.as_ref().unwrap().episodes[k].completion_time, "{} seed {seed}", cell.scenario);
         }
@@ -187,7 +194,7 @@ fn the_sensitivity_sweep_covers_every_setting_and_draws_its_figure() {
             for rival in RIVALS {
                 // A gain wherever either side completed a mission; none where both ran out the
                 // horizon (a 0 would read as a tie).
-                let neither = [rival, "maddpg"].iter().all(|m| sweep.point(angle, uavs, m).unwrap().completed == 0);
+                let neither = [rival, MADDPG].iter().all(|&m| sweep.point(angle, uavs, m).unwrap().completed == 0);
                 let gain = sweep.gain(angle, uavs, rival);
                 match gain {
                     Some(g) => assert!(g.is_finite() && !neither, "{angle}° {uavs} UAVs vs {rival}: {g}"),
@@ -196,9 +203,9 @@ fn the_sensitivity_sweep_covers_every_setting_and_draws_its_figure() {
             }
         }
     }
-    assert!(sweep.gain(60.0, 7, "greedy-fine").is_some(), "the preset's own setting completes missions");
+    assert!(sweep.gain(60.0, 7, GREEDY_FINE).is_some(), "the preset's own setting completes missions");
     // More UAVs share the same missions: the greedy rule finishes them sooner.
-    let greedy = |uavs| sweep.point(30.0, uavs, "greedy-fine").unwrap().completion_time;
+    let greedy = |uavs| sweep.point(30.0, uavs, GREEDY_FINE).unwrap().completion_time;
     assert!(greedy(9) < greedy(5), "9 UAVs {} vs 5 UAVs {}", greedy(9), greedy(5));
     let csv = sensitivity::csv(&sweep);
     assert_eq!(csv.lines().count(), 1 + sweep.points.len());
@@ -221,10 +228,10 @@ fn the_wind_sweep_flies_every_method_at_every_speed_and_draws_its_figure() {
         let share = f64::from(p.completed) / 2.0;
         assert!(p.completed_ci95.0 <= share && share <= p.completed_ci95.1, "{} at {}: {p:?}", p.method, p.speed_20ft);
         assert!(p.completion_time.is_finite() && p.completion_time <= 500.0);
-        assert_eq!(p.policy.is_some(), kestrel_core::eval::Method::from_name(&p.method).is_none(), "{}", p.method);
+        assert_eq!(p.policy.is_some(), matches!(p.method, PolicyName::Learned(_)), "{}", p.method);
     }
     // The wind costs energy, so the calm and the windiest settings are different missions.
-    let planner = |s| sweep.point(s, "planner").unwrap().completion_time;
+    let planner = |s| sweep.point(s, PolicyName::Rule(Method::Planner)).unwrap().completion_time;
     assert_ne!(planner(0.0), planner(6.0));
     let csv = wind_sweep::csv(&sweep);
     assert_eq!(csv.lines().count(), 1 + sweep.points.len());
