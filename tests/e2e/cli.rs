@@ -9,7 +9,7 @@ use crate::harness::*;
 
 #[test]
 fn errors_are_a_line_and_their_causes_with_a_hint_and_no_backtrace() {
-    let nobody = format!("http://127.0.0.1:{}", free_port());
+    let nobody = format!("http://127.0.0.1:{}", closed_port());
     let out = kestrel()
         .args(["mission", "list", "--http", &nobody, "--token", "kst_x_y"])
         .env("RUST_BACKTRACE", "1")
@@ -34,7 +34,7 @@ fn errors_are_a_line_and_their_causes_with_a_hint_and_no_backtrace() {
 
 #[test]
 fn a_worker_started_before_u0_says_where_it_waits() {
-    let nobody = format!("http://127.0.0.1:{}", free_port());
+    let nobody = format!("http://127.0.0.1:{}", closed_port());
     let mut worker = kestrel()
         .args(["worker", "--server", &nobody, "--uavs", "1"])
         .env("KESTREL_WORKER_TOKEN", "kst_x_y")
@@ -62,20 +62,21 @@ fn completions_come_for_each_shell() {
 #[test]
 fn serve_reads_a_config_file_and_its_flags_override_it() {
     let dir = temp_dir("config-file");
-    let (http, grpc_in_file, grpc) = (free_port(), free_port(), free_port());
+    // Addresses the default could not be: REST on 127.0.0.2 from the file, gRPC on 127.0.0.3 from
+    // the flag over the file's TEST-NET address, which no interface here holds, so U0 could not
+    // start on it. Port 0 everywhere: nothing is probed and handed on.
     let config = dir.join("u0.toml");
     let db = dir.join("k.db");
     std::fs::write(
         &config,
         format!(
-            "db = {db:?}\nhttp = \"127.0.0.1:{http}\"\ngrpc = \"127.0.0.1:{grpc_in_file}\"\nsnapshot_every = 3\n",
+            "db = {db:?}\nhttp = \"127.0.0.2:0\"\ngrpc = \"192.0.2.1:9\"\nsnapshot_every = 3\n",
             db = db.to_str().unwrap()
         ),
     )
     .unwrap();
-    let grpc_flag = format!("127.0.0.1:{grpc}");
     let mut server = kestrel()
-        .args(["serve", "--config", config.to_str().unwrap(), "--grpc", &grpc_flag])
+        .args(["serve", "--config", config.to_str().unwrap(), "--grpc", "127.0.0.3:0"])
         .env("RUST_LOG", "info")
         .stderr(Stdio::piped())
         .spawn()
@@ -92,8 +93,8 @@ fn serve_reads_a_config_file_and_its_flags_override_it() {
     let _ = server.kill();
     let _ = server.wait();
     let line = listening.expect("U0 started");
-    assert!(line.contains(&format!("127.0.0.1:{http}")), "REST from the file: {line}");
-    assert!(line.contains(&grpc_flag), "gRPC from the flag, which overrides the file: {line}");
+    assert!(line.contains("127.0.0.2:"), "REST from the file: {line}");
+    assert!(line.contains("127.0.0.3:") && !line.contains("192.0.2.1"), "gRPC from the flag, over the file: {line}");
     assert!(db.exists(), "the database the file names");
 
     std::fs::write(&config, "htp = \"127.0.0.1:1\"\n").unwrap();

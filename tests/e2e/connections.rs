@@ -58,18 +58,16 @@ fn get(stream: &mut TcpStream, path: &str, token: Option<&str>) -> String {
 fn connections_that_never_present_a_token_are_closed_on_both_apis() {
     let dir = temp_dir("unauthenticated-connections");
     // The header timeout and the connection age are far away: only the token deadline can close.
-    let server = Server::start_with_args(
-        &dir,
-        3000,
-        &[
+    let server = Server::builder(&dir, 3000)
+        .args(&[
             "--authenticate-within-ms",
             "1000",
             "--http-header-timeout-ms",
             "600000",
             "--max-connection-age-ms",
             "600000",
-        ],
-    );
+        ])
+        .start();
     let http = server.http.trim_start_matches("http://").to_string();
     let grpc = server.grpc.trim_start_matches("http://").to_string();
     let limit = Duration::from_secs(30);
@@ -97,18 +95,16 @@ fn connections_that_never_present_a_token_are_closed_on_both_apis() {
 #[test]
 fn one_connection_over_the_per_peer_cap_is_closed_and_a_closed_one_gives_its_place_back() {
     let dir = temp_dir("connection-caps");
-    let server = Server::start_with_args(
-        &dir,
-        3000,
-        &[
+    let server = Server::builder(&dir, 3000)
+        .args(&[
             "--max-connections-per-peer",
             "4",
             "--authenticate-within-ms",
             "600000",
             "--http-header-timeout-ms",
             "600000",
-        ],
-    );
+        ])
+        .start();
     let http = server.http.trim_start_matches("http://").to_string();
     let grpc = server.grpc.trim_start_matches("http://").to_string();
     // Four connections from 127.0.0.1, on both ports: the cap is for both APIs together. U0
@@ -186,11 +182,16 @@ fn ten_thousand_idle_grpc_connections_close_and_memory_comes_back() {
         limit.rlim_max
     );
     let dir = temp_dir("idle-connections");
-    let server = Server::start_with_args(
-        &dir,
-        3000,
-        &["--authenticate-within-ms", "3000", "--max-connections", "20000", "--max-connections-per-peer", "20000"],
-    );
+    let server = Server::builder(&dir, 3000)
+        .args(&[
+            "--authenticate-within-ms",
+            "3000",
+            "--max-connections",
+            "20000",
+            "--max-connections-per-peer",
+            "20000",
+        ])
+        .start();
     let grpc = server.grpc.trim_start_matches("http://").to_string();
     let before = server.rss_mib();
     // The attack of the finding: the HTTP/2 preface and SETTINGS, then silence, many times over.

@@ -13,7 +13,7 @@ async fn the_dashboard_shows_the_fleet_moving_the_sphere_grid_and_a_growing_curv
     // 2 s a step: the 342-step mission lasts over 11 minutes, so it is still in flight while the
     // browser looks even on a loaded CI machine, where Chromium has taken 5 minutes over the pages
     // (at 300 ms a step the mission ended before the browser reached the map, which then never moved).
-    let server = Server::start_with_args(&dir, 3000, &["--step-interval-ms", "2000"]);
+    let server = Server::builder(&dir, 3000).args(&["--step-interval-ms", "2000"]).start();
     let _w: Vec<Worker> = (0..3).map(|i| Worker::start(&server, 3, &format!("w{i}"))).collect();
     let rest = server.rest();
     let m = submit(&rest, "paper-default", 1000, true).await;

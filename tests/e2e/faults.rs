@@ -37,7 +37,8 @@ async fn survive_faults(name: &str, snapshot_every: u32, seed: u64) {
     // Paced at 40 ms a step (about 13 s of flight), so that the 32 faults, whose injection takes
     // about as long (six 1.2 s stalls, six restarts), all land before the mission ends on either
     // store; unpaced, a fast run could end with some still to come.
-    let mut server = Server::start_with_all(&dir, LEASE_MS, snapshot_every, &["--step-interval-ms", "40"]);
+    let mut server =
+        Server::builder(&dir, LEASE_MS).snapshot_every(snapshot_every).args(&["--step-interval-ms", "40"]).start();
     let mut workers: Vec<Worker> = (0..3).map(|k| Worker::start(&server, 3, &format!("w{k}"))).collect();
     let m = submit(&server.rest(), "paper-hard", SEED, true).await;
 

@@ -15,7 +15,7 @@ fn capabilities() -> Capabilities {
 async fn a_session_that_never_reads_its_replies_is_cut_off_and_memory_stays_bounded() {
     let dir = temp_dir("unread-session");
     // A worker an answer timeout behind on its acks is cut off: one second here.
-    let server = Server::start_with_args(&dir, 3000, &["--answer-timeout-ms", "1000"]);
+    let server = Server::builder(&dir, 3000).args(&["--answer-timeout-ms", "1000"]).start();
     let flooder = mint(server.db(), "worker", "flooder");
     let mut client = kestrel_client::grpc::agents(&server.grpc, Some(&flooder)).await.unwrap();
     let register = RegisterRequest { name: "flooder".into(), capabilities: Some(capabilities()) };
@@ -59,7 +59,7 @@ async fn a_session_that_never_reads_its_replies_is_cut_off_and_memory_stays_boun
 async fn registrations_are_rate_limited_and_a_token_keeps_at_most_its_cap_of_workers() {
     let dir = temp_dir("register-flood");
     let server =
-        Server::start_with_args(&dir, 3000, &["--max-workers-per-token", "10", "--rate-limit-per-token", "20"]);
+        Server::builder(&dir, 3000).args(&["--max-workers-per-token", "10", "--rate-limit-per-token", "20"]).start();
     let flooder = mint(server.db(), "worker", "flooder");
     let mut client = kestrel_client::grpc::agents(&server.grpc, Some(&flooder)).await.unwrap();
     let (mut registered, mut limited) = (0, 0);

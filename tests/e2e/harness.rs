@@ -27,8 +27,9 @@ pub fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// A free loopback port (bound and released; good enough for a test).
-pub fn free_port() -> u16 {
+/// A loopback port nothing listens on, for a client's "is U0 running there?" error: bound and
+/// released. Every U0 of the suite binds port 0 and reports what it got.
+pub fn closed_port() -> u16 {
     TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("free port")
 }
 
@@ -123,48 +124,79 @@ pub struct Server {
     file: PathBuf,
     /// The `--db` it was started with.
     database: String,
+    /// The (REST, gRPC) ports U0 printed it bound; a restart binds them again.
     ports: (u16, u16),
+    /// `--lease-ttl-ms`.
     lease_ttl_ms: u64,
+    /// `--snapshot-every`.
     snapshot_every: u32,
     /// More `kestrel serve` arguments, kept for restarts.
     extra: Vec<String>,
 }
 
+/// How to start a [`Server`]: [`Server::builder`], then [`ServerBuilder::start`].
+pub struct ServerBuilder {
+    /// The test's folder: its database and logs.
+    dir: PathBuf,
+    /// `--lease-ttl-ms`.
+    lease_ttl_ms: u64,
+    /// `--snapshot-every` (1: every step).
+    snapshot_every: u32,
+    /// More `kestrel serve` arguments.
+    extra: Vec<String>,
+    /// A fresh PostgreSQL database whatever store the suite runs on (several replicas need one).
+    own_postgres: bool,
+}
+
+impl ServerBuilder {
+    /// Snapshots stored only every `steps` steps.
+    pub fn snapshot_every(mut self, steps: u32) -> Self {
+        self.snapshot_every = steps;
+        self
+    }
+
+    /// More `kestrel serve` arguments, kept for restarts.
+    pub fn args(mut self, extra: &[&str]) -> Self {
+        self.extra.extend(extra.iter().map(|s| s.to_string()));
+        self
+    }
+
+    /// On a fresh PostgreSQL database of its own, whatever store the suite runs on.
+    pub fn own_postgres(mut self) -> Self {
+        self.own_postgres = true;
+        self
+    }
+
+    /// Mints the tokens, then starts U0 on ports the system picks.
+    pub fn start(self) -> Server {
+        let database = if self.own_postgres {
+            fresh_postgres(&self.dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default())
+        } else {
+            database_for(&self.dir)
+        };
+        Server::start_in(&self.dir, database, self.lease_ttl_ms, self.snapshot_every, self.extra)
+    }
+}
+
 impl Server {
-    /// Starts U0 on `dir/kestrel.db` with fixed ports (so workers find it again after a restart).
+    /// Starts U0 on `dir`'s database with the defaults; [`Server::builder`] for anything else.
     pub fn start(dir: &Path, lease_ttl_ms: u64) -> Server {
-        Self::start_with(dir, lease_ttl_ms, 1)
+        Self::builder(dir, lease_ttl_ms).start()
     }
 
-    /// As [`Server::start`], storing snapshots only every `snapshot_every` steps.
-    pub fn start_with(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32) -> Server {
-        Self::start_fresh(dir, lease_ttl_ms, snapshot_every, Vec::new())
+    /// A U0 to start on `dir`'s database (`dir/kestrel.db`, or a PostgreSQL database of its
+    /// name when the suite runs on PostgreSQL), UAV leases lasting `lease_ttl_ms`.
+    pub fn builder(dir: &Path, lease_ttl_ms: u64) -> ServerBuilder {
+        ServerBuilder {
+            dir: dir.to_path_buf(),
+            lease_ttl_ms,
+            snapshot_every: 1,
+            extra: Vec::new(),
+            own_postgres: false,
+        }
     }
 
-    /// As [`Server::start_with`], with more `kestrel serve` arguments.
-    pub fn start_with_all(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32, extra: &[&str]) -> Server {
-        Self::start_fresh(dir, lease_ttl_ms, snapshot_every, extra.iter().map(|s| s.to_string()).collect())
-    }
-
-    /// As [`Server::start`], with more `kestrel serve` arguments.
-    pub fn start_with_args(dir: &Path, lease_ttl_ms: u64, extra: &[&str]) -> Server {
-        Self::start_fresh(dir, lease_ttl_ms, 1, extra.iter().map(|s| s.to_string()).collect())
-    }
-
-    /// As [`Server::start_with_args`], on a fresh PostgreSQL database whatever store the suite
-    /// runs on (several replicas need one).
-    pub fn start_on_postgres(dir: &Path, lease_ttl_ms: u64, extra: &[&str]) -> Server {
-        let database = fresh_postgres(&dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default());
-        let extra = extra.iter().map(|s| s.to_string()).collect();
-        Self::start_in(dir, database, lease_ttl_ms, 1, extra)
-    }
-
-    /// Mints the tokens in the test's database, then starts U0 on it with free ports.
-    fn start_fresh(dir: &Path, lease_ttl_ms: u64, snapshot_every: u32, extra: Vec<String>) -> Server {
-        Self::start_in(dir, database_for(dir), lease_ttl_ms, snapshot_every, extra)
-    }
-
-    /// Mints the tokens in `database`, then starts U0 on it with free ports, logging in `dir`.
+    /// Mints the tokens in `database`, then starts U0 on it on ports the system picks, logging in `dir`.
     fn start_in(dir: &Path, database: String, lease_ttl_ms: u64, snapshot_every: u32, extra: Vec<String>) -> Server {
         let tokens = Tokens {
             operator: mint(&database, "operator", "e2e operator"),

@@ -149,8 +149,9 @@ fn read_until_closed(stream: &mut std::net::TcpStream, limit: Duration) -> Strin
 fn slow_headers_slow_bodies_and_idle_connections_are_cut_off() {
     use std::io::Write;
     let dir = temp_dir("http-timeouts");
-    let server =
-        Server::start_with_args(&dir, 3000, &["--http-header-timeout-ms", "1000", "--http-request-timeout-ms", "2000"]);
+    let server = Server::builder(&dir, 3000)
+        .args(&["--http-header-timeout-ms", "1000", "--http-request-timeout-ms", "2000"])
+        .start();
     let addr = server.http.trim_start_matches("http://").to_string();
     let limit = Duration::from_secs(20);
     // Before, each of these held its connection for as long as the client liked (72 s and more).

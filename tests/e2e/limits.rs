@@ -22,10 +22,8 @@ async fn quotas_and_rate_limits_refuse_with_429_and_name_the_limit() {
         Preset::Small.generate(1).task_points.iter().map(|t| u64::from(t.bands) * u64::from(t.sectors)).sum();
     // Room for three small missions' elements, not four.
     let max_elements = (3 * elements + elements / 2).to_string();
-    let server = Server::start_with_args(
-        &dir,
-        3000,
-        &[
+    let server = Server::builder(&dir, 3000)
+        .args(&[
             "--max-missions-per-token",
             "2",
             "--max-jobs-per-token",
@@ -38,8 +36,8 @@ async fn quotas_and_rate_limits_refuse_with_429_and_name_the_limit() {
             "65536",
             "--max-message-bytes",
             "65536",
-        ],
-    );
+        ])
+        .start();
     // No workers: missions stay running, jobs stay queued.
     let rest = server.rest();
     for seed in [1, 2] {

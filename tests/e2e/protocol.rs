@@ -166,8 +166,9 @@ async fn the_openapi_document_passes_openapi_spec_validator() {
 fn schemathesis_finds_no_server_error_and_no_response_off_the_openapi_document() {
     let dir = temp_dir("schemathesis");
     // Unlimited, so that schemathesis's hundreds of calls test the API rather than the quotas.
-    let server =
-        Server::start_with_args(&dir, 3000, &["--rate-limit-per-token", "0", "--max-missions-per-token", "100000"]);
+    let server = Server::builder(&dir, 3000)
+        .args(&["--rate-limit-per-token", "0", "--max-missions-per-token", "100000"])
+        .start();
     // Every check on every operation but the two whose bodies carry a spec that core validates
     // with rules across fields (task points inside the space, seeds clear of the validation
     // missions, ...), which no JSON schema states: there, schema-valid bodies can be refused with

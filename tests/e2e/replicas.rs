@@ -34,7 +34,8 @@ struct MidMission {
 
 async fn mid_mission(name: &str) -> MidMission {
     let dir = temp_dir(name);
-    let a = Server::start_on_postgres(&dir, 3000, &["--replica-id", "a", "--mission-lease-ms", LEASE_MS]);
+    let a =
+        Server::builder(&dir, 3000).args(&["--replica-id", "a", "--mission-lease-ms", LEASE_MS]).own_postgres().start();
     let b = a.replica("b", &["--mission-lease-ms", LEASE_MS]);
     let workers = (0..3).map(|k| Worker::start(&a, 4, &format!("w{k}"))).collect();
     let m = submit(&a.rest(), "paper-default", SEED, true).await;

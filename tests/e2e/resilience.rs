@@ -40,7 +40,7 @@ async fn u0_restarted_from_an_older_snapshot_replays_the_steps_since_exactly() {
 
 async fn restart_mid_mission(name: &str, snapshot_every: u32) {
     let dir = temp_dir(name);
-    let mut server = Server::start_with(&dir, 1000, snapshot_every);
+    let mut server = Server::builder(&dir, 1000).snapshot_every(snapshot_every).start();
     let _w = Worker::start(&server, 8, "steady");
     let m = submit(&server.rest(), "small", 44, true).await;
     let before = wait_for(&server.rest(), &m.id, Duration::from_secs(60), |m| m.step >= 50).await;

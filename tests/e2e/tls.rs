@@ -53,11 +53,9 @@ async fn a_mission_flies_over_tls_and_plain_connections_are_refused() {
     let dir = temp_dir("tls");
     make_certificates(&dir);
     let (cert, key, ca) = (dir.join("cert.pem"), dir.join("key.pem"), dir.join("ca.pem"));
-    let server = Server::start_with_args(
-        &dir,
-        3000,
-        &["--tls-cert", cert.to_str().unwrap(), "--tls-key", key.to_str().unwrap()],
-    );
+    let server = Server::builder(&dir, 3000)
+        .args(&["--tls-cert", cert.to_str().unwrap(), "--tls-key", key.to_str().unwrap()])
+        .start();
     let https = server.http.replace("http://", "https://");
     let grpcs = server.grpc.replace("http://", "https://");
     let ca_pem = std::fs::read(&ca).unwrap();
@@ -176,18 +174,16 @@ async fn a_worker_token_bound_to_its_certificate_flies_only_with_it() {
     make_certificates(&dir);
     make_client_certificate(&dir, "ca", "worker-1");
     make_client_certificate(&dir, "other-ca", "impostor");
-    let server = Server::start_with_args(
-        &dir,
-        3000,
-        &[
+    let server = Server::builder(&dir, 3000)
+        .args(&[
             "--tls-cert",
             dir.join("cert.pem").to_str().unwrap(),
             "--tls-key",
             dir.join("key.pem").to_str().unwrap(),
             "--tls-client-ca",
             dir.join("ca.pem").to_str().unwrap(),
-        ],
-    );
+        ])
+        .start();
     let grpcs = server.grpc.replace("http://", "https://");
     let https = server.http.replace("http://", "https://");
     let rest = Rest::new(&https)

@@ -108,7 +108,7 @@ async fn names_and_ids_a_client_sends_cannot_forge_log_lines_or_reach_people_raw
 async fn the_agent_service_tells_a_worker_only_of_its_own_uavs_and_echoes_nothing_long() {
     use kestrel_client::grpc::{DetectionBatch, NeighboursRequest};
     let dir = temp_dir("trust-agent");
-    let server = Server::start_with_args(&dir, 3000, &["--step-interval-ms", "50"]);
+    let server = Server::builder(&dir, 3000).args(&["--step-interval-ms", "50"]).start();
     let _worker = Worker::start(&server, 3, "w1");
     let rest = server.rest();
     let m = submit(&rest, "small", 21, true).await;
