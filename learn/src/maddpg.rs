@@ -73,7 +73,7 @@ pub struct MaddpgArgs {
     /// Gumbel-softmax logits from saturating.
     pub actor_reg: f64,
     /// Episodes played by the environment's demonstrator (Greedy-Coop) before learning
-    /// (paper: none, the default; see docs/model.md, "Learning", for what it did when tried).
+    /// (paper: none, the default; docs/experiments.md, "Demonstrations and the TD3+BC term", records what it did when tried).
     pub demo_episodes: u64,
     /// Behaviour-cloning steps of the actors on the demonstrations, then as many critic-only
     /// TD steps, before MADDPG proper.

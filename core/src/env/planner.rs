@@ -15,7 +15,7 @@ use crate::plan::{FineWork, flight, insertion, solver, survey};
 /// (docs/model.md, "The planner").
 const PLAN_GENERATIONS: usize = 50;
 /// vrp-core generations for the clairvoyant plan, where every job's time is known: 200 flew
-/// missions 2% shorter than 50 on the design seeds.
+/// missions 2% shorter than 50 on the design seeds (docs/experiments.md, "Planner generations").
 const FORESIGHT_GENERATIONS: usize = 200;
 
 /// The deadline of a fine task known by foresight: none (the clairvoyant reference relaxes

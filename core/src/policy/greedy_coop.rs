@@ -12,7 +12,7 @@ use crate::policy::greedy_fine::act_one;
 
 /// A surveying UAV takes an offered view at most this far away (metres): under three steps at
 /// the presets' 15 m/s. Chosen on seeds 7000..7019 of `paper-default` among 0, 40, 80 and 150
-/// (docs/model.md, "Greedy-Coop").
+/// (docs/experiments.md, "Greedy-Coop parameters").
 pub(super) const ACCEPT_DISTANCE: f64 = 40.0;
 
 /// The cooperative greedy rule.
