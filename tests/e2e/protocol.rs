@@ -110,11 +110,11 @@ fn copy_tracked(from: &std::path::Path, to: &std::path::Path) {
 
 #[test]
 fn the_python_sdk_installs_from_the_repository_and_flies_a_mission() {
-    // `pip install ./clients/python`, as a user would: the build generates the stubs from proto/.
+    // `pip install ./sdk/python`, as a user would: the build generates the stubs from proto/.
     // Into a copy of the checkout's SDK folder, so the in-tree build leaves nothing in the repository.
     let dir = temp_dir("python-sdk");
-    let sdk = dir.join("clients/python");
-    copy_tracked(&repo().join("clients/python"), &sdk);
+    let sdk = dir.join("sdk/python");
+    copy_tracked(&repo().join("sdk/python"), &sdk);
     std::os::unix::fs::symlink(repo().join("proto"), dir.join("proto")).expect("proto beside the copy");
     let ok = Command::new(venv().join("bin/pip"))
         .args(["install", "--quiet", "--disable-pip-version-check", "--force-reinstall", "--no-deps"])
@@ -122,7 +122,7 @@ fn the_python_sdk_installs_from_the_repository_and_flies_a_mission() {
         .status()
         .expect("pip")
         .success();
-    assert!(ok, "pip install clients/python failed");
+    assert!(ok, "pip install sdk/python failed");
     let server = Server::start(&dir, 3000);
     let _w = Worker::start(&server, 4, "sdk");
     let out = Command::new(venv().join("bin/python"))

@@ -1,4 +1,4 @@
-"""The Python SDK (clients/python, installed with pip) against a running U0: a mission created
+"""The Python SDK (sdk/python, installed with pip) against a running U0: a mission created
 over REST, watched over gRPC to its end, found again in the paged list, and a refusal read as a
 typed error. Used by the end-to-end tests.
 

@@ -2,6 +2,11 @@
 //! ([`grpc`]), and a small REST client ([`Rest`]) for what dashboards and scripts use. Light
 //! enough to embed: it depends on the protocol crate only, not on the model.
 //!
+//! Layout: [`grpc`] re-exports the generated clients and messages and adds connections that carry
+//! a bearer token; [`Rest`] and its [`Mission`] cover the REST calls; [`MissionStatus`] and
+//! [`JobStatus`] are the protocol's statuses, by name; [`ClientError`] is every failure, with the
+//! field U0 named.
+//!
 //! # Examples
 //!
 //! REST: create a mission from a preset and read it back (an operator token, `kestrel token
