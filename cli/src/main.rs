@@ -1,4 +1,11 @@
 //! The `kestrel` command line: parses arguments and calls the library crates, nothing more.
+//!
+//! Layout: one file per subcommand, named as the command is (`serve`, `worker`, `demo`, `eval`,
+//! `train`, `report`, `bound`, `plan`, `mission` with `mission_report`, `export`, `flight_plan`
+//! and `handover` for what a mission hands over, `job`, `token`, `screener`, `sites` for
+//! `scenario --sites`); beside them what several share: `endpoint` (where U0 is and how to reach
+//! it), `config_file` (`--config`), `output` (an evaluation's table and files), `errors` (how a
+//! failure is told), `children` (processes started together) and `shutdown` (the ending signal).
 
 mod bound;
 mod children;

@@ -42,7 +42,7 @@ pub struct TrainArgs {
     /// "Residual learning").
     #[arg(long)]
     residual: bool,
-    /// Run folder (default out/train/<algo>-<scenario>-seed<seed>); a checkpoint in it is resumed.
+    /// Run folder (default `out/train/<algo>-<scenario>-seed<seed>`); a checkpoint in it is resumed.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Threads for the tensor kernels. One is fastest for these small networks on 2 cores

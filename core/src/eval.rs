@@ -30,7 +30,7 @@ pub enum Method {
     /// waits for whichever UAV goes idle (the environment the learned policies were trained in).
     GreedyU0,
     /// Greedy flight on the plan of a sequential single-item auction over view slots, re-run as
-    /// suspects arrive ([`crate::auction`]): the strongest hand-written rival.
+    /// suspects arrive (`crate::auction`): the strongest hand-written rival.
     Auction,
     /// Greedy flight on U0's plan ([`crate::plan`]): survey routes for the whole fleet solved
     /// before take-off, each survey its shortest tour of viewpoints, and view slots inserted as

@@ -10,20 +10,20 @@
 //! - [`defect`]: the defect categories.
 //! - [`sphere`]: sphere mapping, element geometry and the projection F(p, d) (eq 5-7).
 //! - [`imaging`]: Q_fine, Q_shot, the bandwidth factor g, Q_eff and Q_final (eq 8-12).
-//! - [`kinematics`]: moves under a speed limit, separation and keep-out spheres (eq 14).
-//! - [`energy`]: the energy books of a UAV (eq 3, 15).
+//! - `kinematics`: moves under a speed limit, separation and keep-out spheres (eq 14).
+//! - `energy`: the energy books of a UAV (eq 3, 15).
 //! - `wind`: the mean wind at a height and the Dryden gusts each UAV flies through.
 //! - `occlusion`: whether another task point's sphere stands in a line of sight.
-//! - [`bandwidth`]: sharing the uplink among UAVs uploading in one step (eq 19).
+//! - `bandwidth`: sharing the uplink among UAVs uploading in one step (eq 19).
 //! - [`screening`]: the `Screener` trait, c_coarse and the adaptive threshold (eq 10).
 //! - [`surrogate`]: the training-time screener, sampling the real detector's measured scores.
-//! - [`feedback`]: the closed loop at U0: weight updates and the fine-task priority queue.
+//! - `feedback`: the closed loop at U0: weight updates and the fine-task priority queue.
 //! - [`allocation`]: the replaceable strategy that hands task points to idle UAVs.
 //! - [`plan`]: the ceiling (a lower bound on completion time) and the planner's routing: survey
 //!   paths, the fleet's routes (vrp-core) and insertion of view slots as suspects arrive.
-//! - [`action`], [`observation`], [`reward`]: the composite action, the local state's five groups,
+//! - [`action`], [`observation`], `reward`: the composite action, the local state's five groups,
 //!   and the reward (eq 20-23).
-//! - [`env`]: the multi-agent environment that ties them together.
+//! - [`env`](mod@env): the multi-agent environment that ties them together.
 //! - [`metrics`]: what an episode achieved and cost.
 //! - [`policy`]: the `Policy` trait and the rule-based policies (Greedy-Fine).
 //! - [`policy_name`]: which policy flies, by name: a rule-based method or a learner.

@@ -44,11 +44,11 @@ pub struct MissionSpec {
     /// latitude and longitude ([`crate::geo`]). The paper's missions have none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub origin: Option<crate::geo::GeoOrigin>,
-    /// Mean wind and Dryden turbulence ([`crate::wind`]); none is calm air, the paper's world.
+    /// Mean wind and Dryden turbulence (`crate::wind`); none is calm air, the paper's world.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wind: Option<WindSpec>,
     /// A line of sight that crosses another task point's sphere sees nothing behind it
-    /// ([`crate::occlusion`]); `false`, the paper's world, lets every object be seen through.
+    /// (`crate::occlusion`); `false`, the paper's world, lets every object be seen through.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub occlusion: bool,
 }

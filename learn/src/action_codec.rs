@@ -52,8 +52,8 @@ impl MoveFrame {
         MoveFrame { toward, side, up: side.cross(&dir), speed: o.max_speed }
     }
 
-    /// The velocity of move-head output `m`, each coordinate in [-1, 1]: within ±[`DEAD_ZONE`]
-    /// none, beyond ±[`SATURATION`] full scale, linear between.
+    /// The velocity of move-head output `m`, each coordinate in [-1, 1]: within ±`DEAD_ZONE`
+    /// none, beyond ±`SATURATION` full scale, linear between.
     pub fn velocity(&self, m: [f64; 3]) -> Vec3 {
         let m = m.map(|x| x.signum() * ((x.abs() - DEAD_ZONE) / (SATURATION - DEAD_ZONE)).clamp(0.0, 1.0));
         self.toward * m[0] + (self.side * m[1] + self.up * m[2]) * self.speed

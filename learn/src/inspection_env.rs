@@ -1,6 +1,6 @@
 //! Kestrel's inspection mission ([`kestrel_core::Environment`]) as a learner sees it: each UAV's
 //! 71 local features (section 4.1's local state) in, the composite action out, as
-//! [`crate::action_codec`] encodes it.
+//! `crate::action_codec` encodes it.
 
 use kestrel_core::allocation::NearestFirst;
 use kestrel_core::env::StepOutcome;
@@ -38,7 +38,7 @@ impl InspectionEnv {
     }
 
     /// The same episodes with Greedy-Coop's prior appended to every observation
-    /// ([`residual::WIDTH`] values after the local features), for residual learners.
+    /// (`residual::WIDTH` values after the local features), for residual learners.
     pub fn with_residual(mut self, residual: bool) -> Self {
         self.residual = residual;
         self

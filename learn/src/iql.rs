@@ -1,9 +1,9 @@
-//! IQL, independent Q-learning (Tan 1993; the paper's baseline [19]): each UAV learns its own
+//! IQL, independent Q-learning (Tan 1993; the paper's baseline \[19\]): each UAV learns its own
 //! Q_i(o_i, a) over a discretised action set by DQN, treating the others as part of the
 //! environment. No centralised critic, no cooperation modelled.
 //!
 //! Read top to bottom: [`IqlArgs`], the learner over the discretised action set
-//! ([`crate::action_set::IqlActions`]),
+//! (`crate::action_set::IqlActions`),
 //! [`Iql`] and its [`Iql::update`], then [`train`], which hands it to [`run::train_loop`].
 
 use std::collections::HashMap;
@@ -66,8 +66,8 @@ pub struct IqlArgs {
     /// 0 turns it off, leaving TD alone).
     #[serde(default)]
     pub margin_weight: f64,
-    /// Learn a residual on the rule whose prior each observation carries ([`residual`]): Q is
-    /// the network's value plus [`residual::Q_BONUS`] on the rule's action, the network starting
+    /// Learn a residual on the rule whose prior each observation carries (`residual`): Q is
+    /// the network's value plus `residual::Q_BONUS` on the rule's action, the network starting
     /// at zero (off: plain IQL).
     #[serde(default)]
     pub residual: bool,

@@ -2,20 +2,20 @@
 //!
 //! # Layout
 //!
-//! - [`env`]: the interface learners train on ([`env::MultiAgentEnv`], [`env::ActionSpec`]).
-//! - [`nn`]: stacks of MLPs trained through candle ([`nn::MlpStack`]) and their plain forward
-//!   pass for on-board execution ([`nn::MlpSnapshot`]).
-//! - [`actor_critic`]: actor and critic stacks with targets and optimizers (MADDPG, CDDPG).
-//! - [`adam`]: Adam with global gradient-norm clipping, its moments checkpointable.
-//! - [`policy_head`]: raw actor outputs → actions (Gumbel-softmax heads, tanh move).
-//! - [`action_codec`]: the composite action as a learner's vector (discrete shoot and coop heads,
+//! - [`env`](mod@env): the interface learners train on ([`env::MultiAgentEnv`], [`env::ActionSpec`]).
+//! - `nn`: stacks of MLPs trained through candle (`nn::MlpStack`) and their plain forward
+//!   pass for on-board execution (`nn::MlpSnapshot`).
+//! - `actor_critic`: actor and critic stacks with targets and optimizers (MADDPG, CDDPG).
+//! - `adam`: Adam with global gradient-norm clipping, its moments checkpointable.
+//! - `policy_head`: raw actor outputs → actions (Gumbel-softmax heads, tanh move).
+//! - `action_codec`: the composite action as a learner's vector (discrete shoot and coop heads,
 //!   the move in the steering frame, [`action_codec::MoveFrame`]).
-//! - [`action_set`]: the discretised action set IQL learns and acts over.
+//! - `action_set`: the discretised action set IQL learns and acts over.
 //! - [`replay`]: the replay buffer.
-//! - [`replay_log`]: the replay buffer on disk, appended at checkpoints, so a resumed run is exact.
-//! - [`residual`]: residual learning on Greedy-Coop: the rule's action carried in each
+//! - `replay_log`: the replay buffer on disk, appended at checkpoints, so a resumed run is exact.
+//! - `residual`: residual learning on Greedy-Coop: the rule's action carried in each
 //!   observation, added to what a network outputs, so a learner starts at its teacher.
-//! - [`checkpoint`]: safetensors checkpoint files with the run's state.
+//! - `checkpoint`: safetensors checkpoint files with the run's state.
 //! - [`run`]: the training loop every learner shares ([`run::train_loop`]), its per-episode
 //!   records under stable metric names, hooks, and the state a checkpoint resumes.
 //! - [`maddpg`]: MADDPG-Fine, the paper's learner.

@@ -84,7 +84,7 @@ pub struct MaddpgArgs {
     /// with Q scaled by its mean magnitude (TD3+BC, Fujimoto & Gu 2021: 2.5; 0.5 here, chosen
     /// on validation missions, docs/model.md "Demonstrations"); 0 turns the BC term off.
     pub bc_alpha: f64,
-    /// Learn a residual on the rule whose prior each observation carries ([`residual`]): the
+    /// Learn a residual on the rule whose prior each observation carries (`residual`): the
     /// actor's output is added to the rule's, starts at zero, and executes its mode (off: the
     /// paper's MADDPG, the actor alone).
     #[serde(default)]

@@ -7,10 +7,10 @@
 //! Each discrete head is a categorical over its logits, the move a Gaussian on the pre-tanh
 //! value u with a learned, state-independent log σ; the environment gets the heads' one-hot
 //! and tanh(u). The ratio π_new/π_old is taken on u, where the tanh's Jacobian cancels. The
-//! policy executes its mode ([`policy_head::mode`]).
+//! policy executes its mode (`policy_head::mode`).
 //!
 //! Read top to bottom: [`MappoArgs`] (every hyperparameter, the paper's MPE values first), the
-//! learner [`Mappo`] (acting, [`Mappo::update`]), then [`train`], its own loop: on-policy, it
+//! learner [`Mappo`] (acting, `Mappo::update`), then [`train`], its own loop: on-policy, it
 //! plays a batch of whole episodes, updates on them, and discards them, so a checkpoint (always
 //! written between batches) carries no rollout.
 
@@ -84,7 +84,7 @@ pub struct MappoArgs {
     pub hidden: Vec<usize>,
     /// Initial log σ of the move's Gaussian (CleanRL: 0).
     pub init_log_std: f64,
-    /// Learn a residual on the rule whose prior each observation carries ([`residual`]).
+    /// Learn a residual on the rule whose prior each observation carries (`residual`).
     #[serde(default)]
     pub residual: bool,
 }

@@ -1,9 +1,9 @@
 //! A trained policy for execution, as plain forward passes, saved as safetensors with what it
 //! was trained on. MADDPG-Fine runs one actor per UAV on that UAV's own observation
-//! (decentralised), sampled as it was trained ([`policy_head::execute`]); IQL one Q-network per UAV, greedy over its discretised actions
+//! (decentralised), sampled as it was trained (`policy_head::execute`); IQL one Q-network per UAV, greedy over its discretised actions
 //! (decentralised); Centralized-DDPG one actor on the joint observation (centralised: it needs
 //! every UAV's state each step, which its evaluation counts as uplink); MAPPO one actor shared by
-//! every UAV, its mode ([`policy_head::mode`]). It implements core's
+//! every UAV, its mode (`policy_head::mode`). It implements core's
 //! [`Policy`], so evaluation, missions and workers run it like Greedy-Fine.
 
 use std::collections::HashMap;
@@ -45,7 +45,7 @@ pub struct PolicyInfo {
     /// Discrete heads of one UAV's action.
     pub discrete: Vec<usize>,
     /// Standard deviation of the Gaussian on the move head when executing (the training
-    /// noise; 0 for IQL and files from before it was recorded), see [`policy_head::execute`].
+    /// noise; 0 for IQL and files from before it was recorded), see `policy_head::execute`.
     #[serde(default)]
     pub move_noise_std: f64,
     /// Continuous width of one UAV's action.
@@ -59,7 +59,7 @@ pub struct PolicyInfo {
     /// before they were recorded).
     #[serde(default)]
     pub validation_times: Vec<f64>,
-    /// A residual on Greedy-Coop ([`crate::residual`]): each observation carries the rule's
+    /// A residual on Greedy-Coop (`crate::residual`): each observation carries the rule's
     /// prior after the local features, the networks' outputs are added to it, and the
     /// actor-critics execute their mode (false: the networks alone).
     #[serde(default)]

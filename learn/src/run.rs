@@ -60,7 +60,7 @@ pub struct RunHooks<'a> {
     pub checkpoint: Option<PathBuf>,
     /// Episodes between checkpoints.
     pub checkpoint_every: u64,
-    /// Replay log beside the checkpoint ([`ReplayLog`]): the buffer's rows, appended at each
+    /// Replay log beside the checkpoint (`ReplayLog`): the buffer's rows, appended at each
     /// checkpoint and read back on resume; deleted when the run finishes.
     pub replay_log: Option<PathBuf>,
     /// Called after every episode; `Break` stops the run after writing a checkpoint (cancel).
@@ -194,7 +194,7 @@ pub struct LoopArgs {
     /// Environment steps between updates.
     pub update_every: u64,
     /// Episodes at the start played by the environment's demonstrator (if it has one) to fill
-    /// the replay buffer; no updates during them, then [`Learner::pretrain`] once.
+    /// the replay buffer; no updates during them, then [`OffPolicy::pretrain`] once.
     pub demo_episodes: u64,
 }
 

@@ -63,7 +63,7 @@ pub struct TrainSpec {
     /// validation, the last policy is the run's).
     #[serde(default)]
     pub validate_every: u64,
-    /// Learn a residual on Greedy-Coop ([`crate::residual`], inspection scenarios only); false:
+    /// Learn a residual on Greedy-Coop (`crate::residual`, inspection scenarios only); false:
     /// the algorithm's networks alone, as the paper has them.
     #[serde(default)]
     pub residual: bool,
@@ -123,7 +123,7 @@ impl RunDir {
     pub fn checkpoint(&self) -> PathBuf {
         self.dir.join("checkpoint.safetensors")
     }
-    /// The replay buffer's rows while the run is unfinished ([`crate::replay_log`]).
+    /// The replay buffer's rows while the run is unfinished (`crate::replay_log`).
     pub fn replay_log(&self) -> PathBuf {
         self.dir.join("replay.log")
     }

@@ -1,6 +1,6 @@
 //! Model selection on validation missions. Every `validate_every` episodes a run flies its
 //! current policy, as it would be deployed (no exploration), on core's
-//! [`VALIDATION_SEEDS`](kestrel_core::eval::VALIDATION_SEEDS) and keeps it when it beats the
+//! [`VALIDATION_SEEDS`] and keeps it when it beats the
 //! policy kept so far beyond the missions' noise ([`beats`]): an actor-critic's return can fall
 //! late in training (docs/model.md, "Validation"), the last policy need not be the best one, and
 //! the best of forty validations on twenty missions is partly luck. Those seeds are neither

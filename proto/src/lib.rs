@@ -1,5 +1,10 @@
 //! kestrel-proto: the `kestrel.v1` protocol (the `.proto` files beside this crate) and its
 //! generated tonic/prost code. The only way between Kestrel's processes.
+//!
+//! Layout: [`v1`] the generated messages and services; [`status`] the mission and job statuses
+//! with their one name table; `codec` the codec every service uses (a message that does not parse
+//! is INVALID_ARGUMENT); `convert`, behind the `core` feature, the conversions to kestrel-core's
+//! types that the server and workers share.
 
 /// Generated messages and services of package `kestrel.v1`.
 pub mod v1 {

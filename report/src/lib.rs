@@ -4,7 +4,7 @@
 //!
 //! # Layout
 //!
-//! - [`sources`]: where a learned method's policy file and training curve are found.
+//! - `sources`: where a learned method's policy file and training curve are found.
 //! - [`plot`]: the figures: training curves (4-6), bars with 95% intervals (7-10).
 //! - [`table`]: the CSV files and the markdown summary.
 //! - [`site_map`]: one mission's sites, tracks and defects from above, for its report.
@@ -76,7 +76,7 @@ pub struct ReportConfig {
     pub episodes: u32,
     /// Seed of the first held-out episode; episode k uses seed + k.
     pub seed: u64,
-    /// Folder where learned policies and their training curves are looked up ([`sources`]).
+    /// Folder where learned policies and their training curves are looked up (`sources`).
     pub policies: PathBuf,
 }
 

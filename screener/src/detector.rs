@@ -1,5 +1,5 @@
 //! A YOLO detector in an ONNX file, run by ONNX Runtime through `ort`: letterbox
-//! pre-processing, either output layout (see [`crate::decode`]), NMS, boxes mapped back to the
+//! pre-processing, either output layout (see `crate::decode`), NMS, boxes mapped back to the
 //! original image.
 //!
 //! Class names and input size come from the model's metadata (`names`, `imgsz`, as Ultralytics

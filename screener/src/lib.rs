@@ -6,7 +6,7 @@
 //! - [`dataset`]: the YOLO-format data set written from the renderer.
 //! - [`runtime`]: finds (or fetches, once) the ONNX Runtime library `ort` loads.
 //! - [`detector`]: an ONNX YOLO model: letterbox, inference, decoding, NMS.
-//! - [`decode`]: the YOLOv5 and YOLOv8 output layouts and NMS, pure functions.
+//! - `decode`: the YOLOv5 and YOLOv8 output layouts and NMS, pure functions.
 //! - [`map`]: mAP@0.5 and mAP@0.5:0.95 as pycocotools computes them, per-class precision and recall.
 //! - [`calibrate`]: measures the detector for the surrogate table in `kestrel_core::surrogate`.
 //! - [`evidence`]: an element of a screened image re-drawn as screened, with its boxes and a caption, as PNG.

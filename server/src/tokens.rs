@@ -1,7 +1,7 @@
 //! Token administration, the one part of U0 used without a running server: `kestrel token
 //! create|list|revoke` and `kestrel demo` mint, list and revoke bearer tokens straight in U0's
 //! database (whoever can write it administers U0); a running U0 picks a change up
-//! within [`crate::auth::RELOAD_EVERY`].
+//! within `crate::auth::RELOAD_EVERY`.
 
 use std::time::Duration;
 

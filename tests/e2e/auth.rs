@@ -107,7 +107,7 @@ async fn a_worker_session_cannot_be_taken_over_and_a_revoked_worker_stops() {
 
     // Worker ids are no secret (jobs and the database show them); the victim's is in the store.
     let victim_id = first_text(server.db(), "SELECT id FROM workers").await;
-    // Before, a Hello with the victim's id took over its leases and the lockstep mission stalled.
+    // A Hello with the victim's id must not take over its leases (the lockstep mission would stall).
     let thief = mint(server.db(), "worker", "thief");
     let mut client = grpc::agents(&server.grpc, Some(&thief)).await.unwrap();
     let (tx, rx) = tokio::sync::mpsc::unbounded_channel();

@@ -71,7 +71,7 @@ fn connections_that_never_present_a_token_are_closed_on_both_apis() {
     let http = server.http.trim_start_matches("http://").to_string();
     let grpc = server.grpc.trim_start_matches("http://").to_string();
     let limit = Duration::from_secs(30);
-    // Before, each of these stayed open for as long as the client liked.
+    // Without the authentication deadline, each of these would stay open for as long as the client liked.
     // gRPC: connects and sends nothing (U0's own SETTINGS come, then the close).
     let mut silent = TcpStream::connect(&grpc).unwrap();
     read_until_closed(&mut silent, limit);

@@ -154,7 +154,7 @@ fn slow_headers_slow_bodies_and_idle_connections_are_cut_off() {
         .start();
     let addr = server.http.trim_start_matches("http://").to_string();
     let limit = Duration::from_secs(20);
-    // Before, each of these held its connection for as long as the client liked (72 s and more).
+    // Without the timeouts, each of these would hold its connection for as long as the client liked.
     // Connects and sends nothing.
     let mut silent = std::net::TcpStream::connect(&addr).unwrap();
     assert_eq!(read_until_closed(&mut silent, limit), "");

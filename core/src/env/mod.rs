@@ -166,7 +166,7 @@ pub enum FineService {
     /// suspects are handed to the nearest active UAV). Greedy-Fine never offers.
     #[default]
     Detector,
-    /// A sequential single-item auction over view slots ([`crate::auction`]), re-run whenever
+    /// A sequential single-item auction over view slots (`crate::auction`), re-run whenever
     /// the set of open slots changes: each UAV serves the slots it won, in its plan's order.
     Auction,
     /// U0 plans every UAV's route ([`crate::plan`]): the surveys before take-off, for the fleet to

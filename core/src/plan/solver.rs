@@ -1,7 +1,7 @@
 //! The fleet's routes, solved by vrp-core (reinterpretcat/vrp): jobs with a place and a service
 //! time, several vehicles with their own starts and open tours, and the makespan (the latest
 //! finish over the fleet) as the objective, then the fleet's total time. vrp-core has no
-//! makespan objective of its own, so [`Makespan`] is one, in its feature API.
+//! makespan objective of its own, so `Makespan` is one, in its feature API.
 //!
 //! Every solve repeats exactly: vrp-core is patched for it (`vendor/vrp-core/KESTREL.md`), runs
 //! the static heuristic for a fixed number of generations, and runs in a fresh one-thread pool
