@@ -134,7 +134,7 @@ macro_rules! by_name {
     ($t:ty) => {
         impl std::fmt::Display for $t {
             fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str(self.name())
+                f.pad(self.name())
             }
         }
 
@@ -189,6 +189,8 @@ mod tests {
             assert_eq!(json, format!("\"{}\"", s.name()));
             assert_eq!(serde_json::from_str::<JobStatus>(&json).unwrap(), s);
         }
+        // Tables pad a status like any other text.
+        assert_eq!(format!("{:<10}|", MissionStatus::Running), "running   |");
         let unknown = serde_json::from_str::<MissionStatus>("\"flying\"").unwrap_err().to_string();
         assert!(unknown.contains("unknown status 'flying'"), "{unknown}");
         assert!(!MissionStatus::Running.is_terminal() && MissionStatus::Failed.is_terminal());

@@ -19,45 +19,11 @@ use sha2::{Digest, Sha256};
 use subtle::ConstantTimeEq;
 
 use crate::error::{ApiError, ErrorCode};
+use crate::role::Role;
 use crate::store::{Store, StoreError, TokenRecord};
 
 /// How often U0 reloads the tokens from the store (a revocation's longest delay).
 pub(crate) const RELOAD_EVERY: Duration = Duration::from_secs(1);
-
-/// What a token may do.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Role {
-    /// Reads every mission and job (REST GETs, gRPC Get/List/Watch): the read-only grant a
-    /// dashboard or an auditor holds.
-    Viewer,
-    /// Creates missions and jobs, and reads and cancels its own (another's is not found).
-    Operator,
-    /// The agent service only: registers, opens its session, streams detections and job results.
-    Worker,
-    /// What an operator does, on every mission and job.
-    Admin,
-}
-
-impl Role {
-    /// Every role, for help texts.
-    pub const ALL: [Role; 4] = [Role::Viewer, Role::Operator, Role::Worker, Role::Admin];
-
-    /// The name stored and typed on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Role::Viewer => "viewer",
-            Role::Operator => "operator",
-            Role::Worker => "worker",
-            Role::Admin => "admin",
-        }
-    }
-
-    /// The role called `name`.
-    pub fn from_name(name: &str) -> Option<Role> {
-        Role::ALL.into_iter().find(|r| r.name() == name)
-    }
-}
 
 /// What a route asks of its caller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -230,7 +196,8 @@ pub(crate) struct Auth {
 
 /// A stored token as U0 holds it; `None` for a row it cannot read.
 fn known(t: TokenRecord) -> Option<(String, Known)> {
-    let (Some(role), Some(secret_hash)) = (Role::from_name(&t.role), unhex(&t.secret_hash)) else {
+    let role = t.role;
+    let Some(secret_hash) = unhex(&t.secret_hash) else {
         tracing::warn!(token = %t.id, "unreadable token row ignored");
         return None;
     };
@@ -295,7 +262,7 @@ pub(crate) async fn create_token(
     let id = hex(&rng.random::<[u8; 6]>());
     let secret = hex(&rng.random::<[u8; 32]>());
     let bound = certificate.map(|c| hex(&c));
-    let record = store.insert_token(&id, name, role.name(), &hex(&sha256(&secret)), bound.as_deref()).await?;
+    let record = store.insert_token(&id, name, role, &hex(&sha256(&secret)), bound.as_deref()).await?;
     Ok((record, format!("kst_{id}_{secret}")))
 }
 
@@ -534,8 +501,5 @@ mod tests {
         }
         assert_eq!(Principal::only_own(Some(&operator)), Some("me"));
         assert_eq!((Principal::only_own(Some(&viewer)), Principal::only_own(Some(&admin))), (None, None));
-        for role in Role::ALL {
-            assert_eq!(Role::from_name(role.name()), Some(role));
-        }
     }
 }

@@ -46,6 +46,7 @@ mod outbox;
 mod paging;
 mod registry;
 mod rest;
+mod role;
 mod runner;
 /// The store is public only to its own benchmark (`--features bench-store`).
 #[cfg(feature = "bench-store")]

@@ -5,7 +5,7 @@
 
 use std::time::Duration;
 
-pub use crate::auth::Role;
+pub use crate::role::Role;
 use crate::store::{Store, StoreError};
 
 /// A token as `kestrel token list` shows it (the secret is never kept, only its hash).
@@ -15,8 +15,8 @@ pub struct TokenInfo {
     pub id: String,
     /// Who or what it is for.
     pub name: String,
-    /// viewer, operator, admin or worker.
-    pub role: String,
+    /// What it may do.
+    pub role: Role,
     /// Creation time, UTC.
     pub created_at: String,
     /// Revocation time, UTC, once revoked.

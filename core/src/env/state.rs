@@ -214,7 +214,7 @@ impl TryFrom<String> for FineStatus {
 
 impl std::fmt::Display for FineStatus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 

@@ -3,6 +3,8 @@
 use super::*;
 use kestrel_core::env::FineStatus;
 
+use crate::role::Role;
+
 /// A bearer token as stored: never the secret, only its hash.
 #[derive(Clone, Debug, FromRow)]
 pub struct TokenRecord {
@@ -10,8 +12,9 @@ pub struct TokenRecord {
     pub id: String,
     /// Who or what it is for.
     pub name: String,
-    /// viewer, operator or worker.
-    pub role: String,
+    /// What it may do (the schema's CHECK admits these names only).
+    #[sqlx(try_from = "String")]
+    pub role: Role,
     /// Hex SHA-256 of the secret.
     pub secret_hash: String,
     /// Creation time, UTC.

@@ -297,7 +297,7 @@ async fn registrations_past_a_tokens_cap_forget_its_oldest_workers_and_no_one_el
         let store = Store::open(&db, Duration::from_secs(3)).await.unwrap();
         let engine = store.engine();
         for token in ["tok-a", "tok-b"] {
-            store.insert_token(token, token, "worker", "hash", None).await.unwrap();
+            store.insert_token(token, token, crate::role::Role::Worker, "hash", None).await.unwrap();
         }
         store.insert_worker("b-0", "other", "{}", "tok-b", 3).await.unwrap();
         let mut forgotten = Vec::new();

@@ -1,6 +1,7 @@
 //! Bearer tokens, stored by hash.
 
 use super::*;
+use crate::role::Role;
 
 impl Store {
     /// Stores a new token's hash, bound to the client certificate with hex SHA-256 `cert_sha256`
@@ -9,7 +10,7 @@ impl Store {
         &self,
         id: &str,
         name: &str,
-        role: &str,
+        role: Role,
         secret_hash: &str,
         cert_sha256: Option<&str>,
     ) -> Result<TokenRecord> {
@@ -20,7 +21,7 @@ impl Store {
             ))
             .bind(id)
             .bind(name)
-            .bind(role)
+            .bind(role.name())
             .bind(secret_hash)
             .bind(cert_sha256)
             .fetch_one(pool)
@@ -42,10 +43,12 @@ impl Store {
     /// One token by its id.
     pub async fn token(&self, id: &str) -> Result<Option<TokenRecord>> {
         on_backend!(self, pool, d, DB => {
-            Ok(sqlx::query_as(d.sql("SELECT id, name, role, secret_hash, created_at, revoked_at, cert_sha256 FROM tokens WHERE id = ?"))
-                .bind(id)
-                .fetch_optional(pool)
-                .await?)
+            Ok(sqlx::query_as(d.sql(
+                "SELECT id, name, role, secret_hash, created_at, revoked_at, cert_sha256 FROM tokens WHERE id = ?",
+            ))
+            .bind(id)
+            .fetch_optional(pool)
+            .await?)
         })
     }
 
