@@ -158,6 +158,14 @@ impl FromStr for PolicyName {
     }
 }
 
+impl TryFrom<String> for PolicyName {
+    type Error = UnknownPolicy;
+
+    fn try_from(name: String) -> Result<Self, UnknownPolicy> {
+        PolicyName::from_name(&name).ok_or(UnknownPolicy(name))
+    }
+}
+
 impl fmt::Display for PolicyName {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.pad(self.name())

@@ -48,7 +48,7 @@ fn ingest(c: &mut Criterion) {
             name: "bench",
             spec_json: "{}",
             seed: 1,
-            policy: "greedy-fine",
+            policy: kestrel_core::policy_name::PolicyName::default(),
             lockstep: true,
             horizon: 1,
             metrics_json: "{}",

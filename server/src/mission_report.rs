@@ -59,7 +59,8 @@ pub struct ReportedMission {
     /// Episode seed.
     pub seed: i64,
     /// Policy flown.
-    pub policy: String,
+    #[schema(schema_with = crate::rest::openapi::policy_name)]
+    pub policy: kestrel_core::policy_name::PolicyName,
     /// UAVs and task points.
     pub uavs: i64,
     /// Task points.
@@ -234,7 +235,7 @@ pub(crate) fn build(inputs: &Inputs<'_>) -> MissionReport {
             step: record.step,
             horizon: record.horizon,
             seed: record.seed,
-            policy: record.policy.clone(),
+            policy: record.policy,
             uavs: record.uavs,
             task_points: record.task_points,
             detections: record.detections,
@@ -275,7 +276,7 @@ pub fn heading(report: &MissionReport) -> String {
         m.uavs,
         m.task_points,
         m.detections,
-        esc(&m.policy),
+        esc(m.policy.name()),
         m.seed
     )
 }

@@ -46,8 +46,9 @@ pub(crate) struct MissionView {
     pub horizon: i64,
     /// Episode seed.
     pub seed: u64,
-    /// Policy.
-    pub policy: String,
+    /// The policy the workers fly.
+    #[schema(schema_with = super::openapi::policy_name)]
+    pub policy: PolicyName,
     /// Lockstep stepping.
     pub lockstep: bool,
     /// Number of UAVs.
@@ -330,7 +331,7 @@ pub(super) fn mission_view(r: &MissionRecord) -> MissionView {
         step: r.step,
         horizon: r.horizon,
         seed: r.seed as u64,
-        policy: r.policy.clone(),
+        policy: r.policy,
         lockstep: r.lockstep,
         uavs: r.uavs,
         task_points: r.task_points,

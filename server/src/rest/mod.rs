@@ -32,6 +32,7 @@ use crate::store::{
     MissionStatus,
 };
 use kestrel_core::env::FineStatus;
+use kestrel_core::policy_name::PolicyName;
 
 pub(crate) use dto::*;
 use jobs::*;

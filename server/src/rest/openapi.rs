@@ -103,6 +103,11 @@ pub(crate) fn job_kind() -> utoipa::openapi::Object {
     named(JobKind::ALL.map(JobKind::name))
 }
 
+/// A policy, by name.
+pub(crate) fn policy_name() -> utoipa::openapi::Object {
+    named(PolicyName::all().map(PolicyName::name))
+}
+
 /// A fine task's status.
 pub(crate) fn fine_status() -> utoipa::openapi::Object {
     named(FineStatus::ALL.map(FineStatus::name))
@@ -130,5 +135,7 @@ mod tests {
         assert_eq!(values("JobView", "kind"), quoted(&JobKind::ALL.map(JobKind::name)));
         assert_eq!(values("CreateJobBody", "kind"), quoted(&JobKind::ALL.map(JobKind::name)));
         assert_eq!(values("TaskView", "status"), quoted(&FineStatus::ALL.map(FineStatus::name)));
+        let policies: Vec<&str> = PolicyName::all().map(PolicyName::name).collect();
+        assert_eq!(values("MissionView", "policy"), quoted(&policies));
     }
 }

@@ -1,6 +1,7 @@
 //! Missions: created (at most once per idempotency key), read, listed and finished.
 
 use super::*;
+use kestrel_core::policy_name::PolicyName;
 
 /// Why a mission was not created.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -31,8 +32,8 @@ pub struct NewMission<'a> {
     pub spec_json: &'a str,
     /// Episode seed.
     pub seed: u64,
-    /// Policy name.
-    pub policy: &'a str,
+    /// The policy the workers fly.
+    pub policy: PolicyName,
     /// Lockstep stepping.
     pub lockstep: bool,
     /// Horizon in steps.
@@ -91,7 +92,7 @@ impl Store {
                 if let Some(row) = existing {
                     let same_request = row.get::<String, _>(1) == m.spec_json
                         && row.get::<i64, _>(2) == m.seed as i64
-                        && row.get::<String, _>(3) == m.policy
+                        && row.get::<String, _>(3) == m.policy.name()
                         && row.get::<bool, _>(4) == m.lockstep;
                     return Ok(Err(NotCreated::Earlier(EarlierMission { id: row.get(0), same_request })));
                 }
@@ -115,7 +116,7 @@ impl Store {
             .bind(m.name)
             .bind(m.spec_json)
             .bind(m.seed as i64)
-            .bind(m.policy)
+            .bind(m.policy.name())
             .bind(m.lockstep)
             .bind(i64::from(m.horizon))
             .bind(spec.uavs.len() as i64)

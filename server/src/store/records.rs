@@ -2,6 +2,7 @@
 
 use super::*;
 use kestrel_core::env::FineStatus;
+use kestrel_core::policy_name::PolicyName;
 
 use crate::role::Role;
 
@@ -44,7 +45,8 @@ pub struct MissionRecord {
     /// Episode seed.
     pub seed: i64,
     /// Policy the workers run.
-    pub policy: String,
+    #[sqlx(try_from = "String")]
+    pub policy: PolicyName,
     /// Whether steps wait for every action.
     pub lockstep: bool,
     /// Where it is in its life.

@@ -54,7 +54,7 @@ async fn insert_m(store: &Store) {
         name: "m",
         spec_json: "{}",
         seed: 1,
-        policy: "greedy-fine",
+        policy: kestrel_core::policy_name::PolicyName::default(),
         lockstep: false,
         horizon: 10,
         metrics_json: "{}",
