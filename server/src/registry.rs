@@ -7,6 +7,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 pub(crate) use crate::outbox::Outbox;
+use kestrel_core::policy_name::PolicyName;
 use kestrel_proto::v1::{self, server_message::Kind};
 
 /// What a worker said it can do.
@@ -85,7 +86,7 @@ struct Lease {
     /// When it lapses without a heartbeat.
     expires: Instant,
     /// The mission's policy, resent with the grant when the holder opens a new session.
-    policy: String,
+    policy: PolicyName,
     /// The mission's fleet size, likewise.
     fleet: u32,
 }
@@ -176,7 +177,7 @@ impl Registry {
         let mut grants: BTreeMap<(String, String, u32), Vec<u32>> = BTreeMap::new();
         for ((mission, uav), lease) in g.leases.iter_mut().filter(|(_, l)| l.worker == worker) {
             lease.expires = now + self.ttl;
-            grants.entry((mission.clone(), lease.policy.clone(), lease.fleet)).or_default().push(*uav);
+            grants.entry((mission.clone(), lease.policy.name().to_string(), lease.fleet)).or_default().push(*uav);
         }
         if let Some(tx) = g.workers.get(worker).and_then(|w| w.outbox.as_ref()) {
             for ((mission_id, policy, fleet), uavs) in grants {
@@ -282,7 +283,7 @@ impl Registry {
     /// Leases every UAV in `uavs` (of a mission of `fleet` UAVs) that has no live lease to a
     /// connected worker that runs `policy` and has room, the one with the most room first, and
     /// tells each worker what it got.
-    pub(crate) fn assign(&self, mission: &str, uavs: &[u32], fleet: u32, policy: &str) {
+    pub(crate) fn assign(&self, mission: &str, uavs: &[u32], fleet: u32, policy: PolicyName) {
         let mut g = self.lock();
         let now = Instant::now();
         let before = g.leases.len();
@@ -309,7 +310,7 @@ impl Registry {
                 .filter(|(_, w)| w.outbox.is_some() && w.last_seen.elapsed() < self.ttl)
                 .filter(|(_, w)| w.suspended_until.is_none_or(|t| t <= now))
                 .filter(|(_, w)| {
-                    w.capabilities.policies.is_empty() || w.capabilities.policies.iter().any(|p| p == policy)
+                    w.capabilities.policies.is_empty() || w.capabilities.policies.iter().any(|p| p == policy.name())
                 })
                 .map(|(id, w)| (id, w.capabilities.max_uavs.saturating_sub(load.get(id).copied().unwrap_or(0))))
                 .filter(|&(_, room)| room > 0)
@@ -317,14 +318,15 @@ impl Registry {
                 .map(|(id, _)| id.clone());
             let Some(worker) = best else { break };
             *load.entry(worker.clone()).or_default() += 1;
-            let lease = Lease { worker: worker.clone(), expires: now + self.ttl, policy: policy.to_string(), fleet };
+            let lease = Lease { worker: worker.clone(), expires: now + self.ttl, policy, fleet };
             g.leases.insert((mission.to_string(), uav), lease);
             granted.entry(worker).or_default().push(uav);
         }
         for (worker, uavs) in granted {
             tracing::info!(mission, %worker, ?uavs, "leased UAVs");
             if let Some(tx) = g.workers.get(&worker).and_then(|w| w.outbox.as_ref()) {
-                let grant = v1::LeaseGrant { mission_id: mission.to_string(), uavs, policy: policy.to_string(), fleet };
+                let grant =
+                    v1::LeaseGrant { mission_id: mission.to_string(), uavs, policy: policy.name().to_string(), fleet };
                 let _ = tx.send(Ok(v1::ServerMessage { kind: Some(Kind::Lease(grant)) }));
             }
         }

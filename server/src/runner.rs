@@ -305,7 +305,7 @@ impl Runner {
         let uavs = Self::all_uavs(n);
         let observations: Vec<v1::Observation> = self.env.observations().iter().map(convert::observation).collect();
         loop {
-            self.registry.assign(&self.id, &uavs, n as u32, self.policy.name());
+            self.registry.assign(&self.id, &uavs, n as u32, self.policy);
             let mut by_worker: BTreeMap<String, Vec<v1::UavObservation>> = BTreeMap::new();
             for uav in 0..n {
                 if actions[uav].is_some() {
@@ -370,7 +370,7 @@ impl Runner {
         let mut asked: Vec<Asked> = vec![None; n];
         let uavs = Self::all_uavs(n);
         loop {
-            self.registry.assign(&self.id, &uavs, n as u32, self.policy.name());
+            self.registry.assign(&self.id, &uavs, n as u32, self.policy);
             for (i, seed, frame) in frames {
                 if !pending[*i] {
                     continue;
