@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::ProgressStyle;
 use kestrel_core::eval::{self, Method, Scenario};
-use kestrel_core::policy_name::PolicyName;
+use kestrel_core::policy_name::{Learner, PolicyName};
 use kestrel_core::{MissionSpec, Preset};
 
 use crate::output;
@@ -79,7 +79,8 @@ pub enum Contender {
 pub fn parse_policy(policy: PolicyName, file: Option<&Path>, scenario: &str) -> Result<Contender> {
     let algo = match policy {
         PolicyName::Rule(m) if file.is_some() => {
-            bail!("--policy-file goes with a learned policy (maddpg, iql, cddpg, mappo), not {m}", m = m.name())
+            let learners: Vec<&str> = Learner::ALL.iter().map(|l| l.name()).collect();
+            bail!("--policy-file goes with a learned policy ({}), not {m}", learners.join(", "), m = m.name())
         }
         PolicyName::Rule(m) => return Ok(Contender::Rule(m)),
         PolicyName::Learned(algo) => algo,

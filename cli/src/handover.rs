@@ -365,7 +365,7 @@ mod tests {
             step: 1,
             horizon: 2,
             seed: 0,
-            policy: kestrel_core::policy_name::PolicyName::default(),
+            policy: "greedy-fine".into(),
             uavs: 1,
             task_points: 1,
             detections: 0,

@@ -49,7 +49,8 @@ pub async fn run(args: TokenArgs) -> Result<()> {
     match args.command {
         TokenCommand::Create { role, name, cert } => {
             let Some(role) = Role::from_name(&role) else {
-                bail!("unknown role '{role}'; choose viewer, operator, admin or worker");
+                let names: Vec<&str> = Role::ALL.iter().map(|r| r.name()).collect();
+                bail!("unknown role '{role}'; choose one of {}", names.join(", "));
             };
             if name.trim().is_empty() || kestrel_core::validation::check_text("name", &name, 200).is_err() {
                 bail!("--name: give 1 to 200 characters, no control or bidirectional characters");

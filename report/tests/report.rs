@@ -10,12 +10,12 @@ use kestrel_core::eval::Method;
 use kestrel_core::policy_name::{Learner, PolicyName};
 use kestrel_core::screening::Screener;
 use kestrel_core::surrogate::CalibratedSurrogate;
+use kestrel_learn::trainer::{self, TrainSpec};
+use kestrel_report::{ReportConfig, ReportError, Row};
 
 /// The paper's method and its rule baseline, as the sweeps name them.
 const MADDPG: PolicyName = PolicyName::Learned(Learner::Maddpg);
 const GREEDY_FINE: PolicyName = PolicyName::Rule(Method::GreedyFine);
-use kestrel_learn::trainer::{self, TrainSpec};
-use kestrel_report::{ReportConfig, ReportError, Row};
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("kestrel-report-{name}-{}", std::process::id()));

@@ -59,8 +59,7 @@ pub struct ReportedMission {
     /// Episode seed.
     pub seed: i64,
     /// Policy flown.
-    #[schema(schema_with = crate::rest::openapi::policy_name)]
-    pub policy: kestrel_core::policy_name::PolicyName,
+    pub policy: String,
     /// UAVs and task points.
     pub uavs: i64,
     /// Task points.
@@ -235,7 +234,7 @@ pub(crate) fn build(inputs: &Inputs<'_>) -> MissionReport {
             step: record.step,
             horizon: record.horizon,
             seed: record.seed,
-            policy: record.policy,
+            policy: record.policy.clone(),
             uavs: record.uavs,
             task_points: record.task_points,
             detections: record.detections,
@@ -276,7 +275,7 @@ pub fn heading(report: &MissionReport) -> String {
         m.uavs,
         m.task_points,
         m.detections,
-        esc(m.policy.name()),
+        esc(&m.policy),
         m.seed
     )
 }

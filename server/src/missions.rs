@@ -285,7 +285,7 @@ impl Missions {
         let Some((rec, spec_json, snapshot)) = self.store.running_mission(id).await? else { return Ok(false) };
         let result: Result<(PolicyName, Environment), String> = (|| {
             let spec = MissionSpec::from_json(&spec_json).map_err(|e| e.to_string())?;
-            let policy = rec.policy;
+            let policy = policy_name(&rec.policy, "policy").map_err(|e| e.message)?;
             let options = policy.options();
             match snapshot {
                 Some(s) => {
@@ -452,7 +452,7 @@ pub(crate) fn to_proto(rec: &MissionRecord) -> v1::Mission {
         step: rec.step as u32,
         horizon: rec.horizon as u32,
         seed: rec.seed as u64,
-        policy: rec.policy.name().to_string(),
+        policy: rec.policy.clone(),
         lockstep: rec.lockstep,
         uavs: rec.uavs as u32,
         task_points: rec.task_points as u32,

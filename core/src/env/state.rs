@@ -194,7 +194,12 @@ impl FineStatus {
 
     /// Its name, as snapshots, the store and REST spell it: `queued`, `active`, `done`, `expired`.
     pub fn name(self) -> &'static str {
-        ["queued", "active", "done", "expired"][self as usize]
+        match self {
+            FineStatus::Queued => "queued",
+            FineStatus::Active => "active",
+            FineStatus::Done => "done",
+            FineStatus::Expired => "expired",
+        }
     }
 
     /// The status called `name`.
@@ -357,6 +362,9 @@ mod tests {
 
     #[test]
     fn a_fine_status_reads_and_writes_as_its_name() {
+        // Snapshots hold these spellings: they must never change.
+        let names: Vec<&str> = FineStatus::ALL.iter().map(|s| s.name()).collect();
+        assert_eq!(names, ["queued", "active", "done", "expired"]);
         for s in FineStatus::ALL {
             assert_eq!(serde_json::to_value(s).unwrap(), s.name());
             assert_eq!(serde_json::from_value::<FineStatus>(s.name().into()).unwrap(), s);

@@ -32,7 +32,7 @@ pub(crate) struct PresetBody {
 
 /// A mission.
 #[derive(Debug, Serialize, ToSchema)]
-pub(crate) struct MissionView {
+pub(crate) struct Mission {
     /// Mission id.
     pub id: String,
     /// Name.
@@ -46,9 +46,8 @@ pub(crate) struct MissionView {
     pub horizon: i64,
     /// Episode seed.
     pub seed: u64,
-    /// The policy the workers fly.
-    #[schema(schema_with = super::openapi::policy_name)]
-    pub policy: PolicyName,
+    /// The name of the policy the workers fly.
+    pub policy: String,
     /// Lockstep stepping.
     pub lockstep: bool,
     /// Number of UAVs.
@@ -73,7 +72,7 @@ pub(crate) struct MissionView {
 #[derive(Serialize, ToSchema)]
 pub(crate) struct MissionList {
     /// Newest first.
-    pub missions: Vec<MissionView>,
+    pub missions: Vec<Mission>,
     /// Pass as `cursor` for the next page; absent on the last.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub next_cursor: Option<i64>,
@@ -83,7 +82,7 @@ pub(crate) struct MissionList {
 #[derive(Serialize, ToSchema)]
 pub(crate) struct JobList {
     /// Newest first.
-    pub jobs: Vec<JobView>,
+    pub jobs: Vec<Job>,
     /// Pass as `cursor` for the next page; absent on the last.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub next_cursor: Option<i64>,
@@ -104,7 +103,7 @@ pub(crate) struct ListParams {
 
 /// A surface element at U0.
 #[derive(Serialize, ToSchema)]
-pub(crate) struct ElementView {
+pub(crate) struct Element {
     /// Task point.
     pub task: i64,
     /// Element index (band * sectors + sector).
@@ -127,12 +126,12 @@ pub(crate) struct ElementView {
 #[derive(Serialize, ToSchema)]
 pub(crate) struct ElementList {
     /// Task point by task point.
-    pub elements: Vec<ElementView>,
+    pub elements: Vec<Element>,
 }
 
 /// A UAV as last committed.
 #[derive(Serialize, ToSchema)]
-pub(crate) struct UavView {
+pub(crate) struct Uav {
     /// UAV index.
     pub uav: i64,
     /// Position [x, y, z], metres in the mission's local frame (x east, y north, z up).
@@ -149,12 +148,12 @@ pub(crate) struct UavView {
 #[derive(Serialize, ToSchema)]
 pub(crate) struct UavList {
     /// By index.
-    pub uavs: Vec<UavView>,
+    pub uavs: Vec<Uav>,
 }
 
 /// One image a UAV took: a waypoint with its camera action, as flight-plan export writes it.
 #[derive(Serialize, Deserialize, ToSchema)]
-pub(crate) struct ShotView {
+pub(crate) struct Shot {
     /// Step it was taken in (its detections carry the same step).
     pub step: i64,
     /// UAV index.
@@ -173,12 +172,12 @@ pub(crate) struct ShotView {
 #[derive(Serialize, Deserialize, ToSchema)]
 pub(crate) struct ShotList {
     /// Every image, as of the last committed step.
-    pub shots: Vec<ShotView>,
+    pub shots: Vec<Shot>,
 }
 
 /// A fine task in U0's queue.
 #[derive(Serialize, ToSchema)]
-pub(crate) struct TaskView {
+pub(crate) struct FineTask {
     /// Id within the mission.
     pub id: i64,
     /// Task point.
@@ -206,12 +205,12 @@ pub(crate) struct TaskView {
 #[derive(Serialize, ToSchema)]
 pub(crate) struct TaskList {
     /// In creation order.
-    pub tasks: Vec<TaskView>,
+    pub tasks: Vec<FineTask>,
 }
 
 /// One stored detection.
 #[derive(Serialize, ToSchema)]
-pub(crate) struct DetectionView {
+pub(crate) struct Detection {
     /// Row id (cursor).
     pub id: i64,
     /// Step.
@@ -234,7 +233,7 @@ pub(crate) struct DetectionView {
 #[derive(Serialize, ToSchema)]
 pub(crate) struct DetectionPage {
     /// Oldest first.
-    pub detections: Vec<DetectionView>,
+    pub detections: Vec<Detection>,
     /// Pass as `cursor` for the next page; absent on the last.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub next_cursor: Option<i64>,
@@ -272,7 +271,7 @@ pub(crate) struct CreateJobBody {
 
 /// A job.
 #[derive(Serialize, ToSchema)]
-pub(crate) struct JobView {
+pub(crate) struct Job {
     /// Job id.
     pub id: String,
     /// What it does.
@@ -306,7 +305,7 @@ pub(crate) struct MetricParams {
 
 /// One job metric.
 #[derive(Serialize, ToSchema)]
-pub(crate) struct MetricView {
+pub(crate) struct Metric {
     /// Step (episode for evaluation jobs).
     pub step: i64,
     /// Stable name, e.g. eval/completion_time.
@@ -319,39 +318,45 @@ pub(crate) struct MetricView {
 #[derive(Serialize, ToSchema)]
 pub(crate) struct MetricList {
     /// In step order.
-    pub metrics: Vec<MetricView>,
+    pub metrics: Vec<Metric>,
 }
 
-pub(super) fn mission_view(r: &MissionRecord) -> MissionView {
-    MissionView {
-        metrics: serde_json::from_str(&r.metrics_json).unwrap_or(serde_json::Value::Null),
-        id: r.id.clone(),
-        name: r.name.clone(),
-        status: r.status,
-        step: r.step,
-        horizon: r.horizon,
-        seed: r.seed as u64,
-        policy: r.policy,
-        lockstep: r.lockstep,
-        uavs: r.uavs,
-        task_points: r.task_points,
-        detections: r.detections as u64,
-        error: r.error.clone(),
-        created_at: r.created_at.clone(),
-        owner: r.owner.clone(),
+/// A stored mission as the API shows it.
+impl From<&MissionRecord> for Mission {
+    fn from(r: &MissionRecord) -> Self {
+        Mission {
+            metrics: serde_json::from_str(&r.metrics_json).unwrap_or(serde_json::Value::Null),
+            id: r.id.clone(),
+            name: r.name.clone(),
+            status: r.status,
+            step: r.step,
+            horizon: r.horizon,
+            seed: r.seed as u64,
+            policy: r.policy.clone(),
+            lockstep: r.lockstep,
+            uavs: r.uavs,
+            task_points: r.task_points,
+            detections: r.detections as u64,
+            error: r.error.clone(),
+            created_at: r.created_at.clone(),
+            owner: r.owner.clone(),
+        }
     }
 }
 
-pub(super) fn job_view(j: JobRecord) -> JobView {
-    JobView {
-        spec: serde_json::from_str(&j.spec_json).unwrap_or(serde_json::Value::Null),
-        result: j.result_json.as_deref().and_then(|r| serde_json::from_str(r).ok()),
-        id: j.id,
-        kind: j.kind,
-        status: j.status,
-        worker_id: j.worker_id,
-        error: j.error,
-        owner: j.owner,
+/// A stored job as the API shows it.
+impl From<JobRecord> for Job {
+    fn from(j: JobRecord) -> Self {
+        Job {
+            spec: serde_json::from_str(&j.spec_json).unwrap_or(serde_json::Value::Null),
+            result: j.result_json.as_deref().and_then(|r| serde_json::from_str(r).ok()),
+            id: j.id,
+            kind: j.kind,
+            status: j.status,
+            worker_id: j.worker_id,
+            error: j.error,
+            owner: j.owner,
+        }
     }
 }
 

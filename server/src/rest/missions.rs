@@ -24,8 +24,8 @@ pub(crate) fn create_request(body: CreateMissionBody, key: Option<String>) -> Re
 /// Creates a mission.
 #[utoipa::path(post, path = "/missions", request_body = CreateMissionBody,
     params(("Idempotency-Key" = Option<String>, Header, description = "Retries with the same key return the first mission")),
-    responses((status = 201, body = MissionView, description = "Created",
-               headers(("Location" = String, description = "The mission's path, /missions/{id}"))), (status = 200, body = MissionView, description = "Already created with this Idempotency-Key"),
+    responses((status = 201, body = Mission, description = "Created",
+               headers(("Location" = String, description = "The mission's path, /missions/{id}"))), (status = 200, body = Mission, description = "Already created with this Idempotency-Key"),
               (status = 400, body = ErrorBody), (status = 409, body = ErrorBody, description = "Idempotency-Key used before for a different request"),
               (status = 413, body = ErrorBody)))]
 pub(super) async fn create_mission(
@@ -40,7 +40,7 @@ pub(super) async fn create_mission(
     let (rec, created) = app.missions.create(req).await?;
     let status = if created { StatusCode::CREATED } else { StatusCode::OK };
     let location = [(axum::http::header::LOCATION, format!("/missions/{}", rec.id))];
-    Ok((status, location, Json(mission_view(&rec))))
+    Ok((status, location, Json(Mission::from(&rec))))
 }
 
 /// Lists missions, newest first.
@@ -55,31 +55,31 @@ pub(super) async fn list_missions(
     let page = Page::from_query(q.cursor, q.limit)?;
     let owner = Principal::only_own(who(&caller));
     let (missions, next_cursor) = page.cut(app.store.missions(page.before, page.fetch(), owner).await?);
-    Ok(Json(MissionList { missions: missions.iter().map(mission_view).collect(), next_cursor }))
+    Ok(Json(MissionList { missions: missions.iter().map(Mission::from).collect(), next_cursor }))
 }
 
 /// One mission: status, progress and metrics.
 #[utoipa::path(get, path = "/missions/{id}", params(("id" = String, Path)),
-    responses((status = 200, body = MissionView), (status = 404, body = ErrorBody)))]
+    responses((status = 200, body = Mission), (status = 404, body = ErrorBody)))]
 pub(super) async fn get_mission(
     State(app): State<Arc<App>>,
     caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
-) -> Result<Json<MissionView>, ApiError> {
+) -> Result<Json<Mission>, ApiError> {
     let id = path_id(id)?;
-    Ok(Json(mission_view(&*find_mission(&app, &id, who(&caller)).await?)))
+    Ok(Json(Mission::from(&*find_mission(&app, &id, who(&caller)).await?)))
 }
 
 /// Cancels a running mission (a finished one is returned as it is).
 #[utoipa::path(delete, path = "/missions/{id}", params(("id" = String, Path)),
-    responses((status = 200, body = MissionView), (status = 404, body = ErrorBody)))]
+    responses((status = 200, body = Mission), (status = 404, body = ErrorBody)))]
 pub(super) async fn cancel_mission(
     State(app): State<Arc<App>>,
     caller: Option<Extension<Principal>>,
     id: Result<Path<String>, PathRejection>,
-) -> Result<Json<MissionView>, ApiError> {
+) -> Result<Json<Mission>, ApiError> {
     let id = path_id(id)?;
-    Ok(Json(mission_view(&app.missions.cancel(&id, who(&caller)).await?)))
+    Ok(Json(Mission::from(&app.missions.cancel(&id, who(&caller)).await?)))
 }
 
 /// The mission's spec as U0 flies it (a preset's generated in full): the world, the fleet, the
@@ -113,7 +113,7 @@ pub(super) async fn mission_tasks(
         .fine_tasks(&id)
         .await?
         .into_iter()
-        .map(|t: FineTaskRecord| TaskView {
+        .map(|t: FineTaskRecord| FineTask {
             cooperators: serde_json::from_str(&t.cooperators).unwrap_or_default(),
             views: serde_json::from_str::<Vec<kestrel_core::env::AcceptedView>>(&t.views_json)
                 .unwrap_or_default()
@@ -196,7 +196,7 @@ pub(super) async fn mission_uavs(
         .uavs(&id)
         .await?
         .into_iter()
-        .map(|u| UavView {
+        .map(|u| Uav {
             uav: u.uav,
             position: [u.x, u.y, u.z],
             energy: u.energy,
@@ -223,7 +223,7 @@ pub(super) async fn mission_shots(
         .shots(&id)
         .await?
         .into_iter()
-        .map(|s| ShotView {
+        .map(|s| Shot {
             step: s.step,
             uav: s.uav,
             position: [s.x, s.y, s.z],
@@ -292,7 +292,7 @@ pub(super) async fn mission_elements(
         .elements(&id)
         .await?
         .into_iter()
-        .map(|e: ElementRecord| ElementView {
+        .map(|e: ElementRecord| Element {
             task: e.task,
             element: e.element,
             class: e.class,
@@ -333,7 +333,7 @@ pub(super) async fn mission_detections(
     let next_cursor = (rows.len() as i64 == limit).then(|| rows.last().map(|r| r.id)).flatten();
     let detections = rows
         .into_iter()
-        .map(|d: DetectionRecord| DetectionView {
+        .map(|d: DetectionRecord| Detection {
             id: d.id,
             step: d.step,
             uav: d.uav,

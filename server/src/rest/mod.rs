@@ -32,7 +32,6 @@ use crate::store::{
     MissionStatus,
 };
 use kestrel_core::env::FineStatus;
-use kestrel_core::policy_name::PolicyName;
 
 pub(crate) use dto::*;
 use jobs::*;

@@ -26,7 +26,7 @@ use super::*;
         readyz,
         metrics
     ),
-    components(schemas(ErrorBody, ApiError, LivenessView, ReportFormat, crate::evidence::ImageView)),
+    components(schemas(ErrorBody, ApiError, Liveness, ReportFormat, crate::evidence::ImageView)),
     modifiers(&BearerAuth),
     security(("bearer" = []))
 )]
@@ -103,11 +103,6 @@ pub(crate) fn job_kind() -> utoipa::openapi::Object {
     named(JobKind::ALL.map(JobKind::name))
 }
 
-/// A policy, by name.
-pub(crate) fn policy_name() -> utoipa::openapi::Object {
-    named(PolicyName::all().map(PolicyName::name))
-}
-
 /// A fine task's status.
 pub(crate) fn fine_status() -> utoipa::openapi::Object {
     named(FineStatus::ALL.map(FineStatus::name))
@@ -130,12 +125,10 @@ mod tests {
                 .collect()
         };
         let quoted = |names: &[&str]| -> Vec<String> { names.iter().map(|n| format!("\"{n}\"")).collect() };
-        assert_eq!(values("MissionView", "status"), quoted(&MissionStatus::ALL.map(MissionStatus::name)));
-        assert_eq!(values("JobView", "status"), quoted(&JobStatus::ALL.map(JobStatus::name)));
-        assert_eq!(values("JobView", "kind"), quoted(&JobKind::ALL.map(JobKind::name)));
+        assert_eq!(values("Mission", "status"), quoted(&MissionStatus::ALL.map(MissionStatus::name)));
+        assert_eq!(values("Job", "status"), quoted(&JobStatus::ALL.map(JobStatus::name)));
+        assert_eq!(values("Job", "kind"), quoted(&JobKind::ALL.map(JobKind::name)));
         assert_eq!(values("CreateJobBody", "kind"), quoted(&JobKind::ALL.map(JobKind::name)));
-        assert_eq!(values("TaskView", "status"), quoted(&FineStatus::ALL.map(FineStatus::name)));
-        let policies: Vec<&str> = PolicyName::all().map(PolicyName::name).collect();
-        assert_eq!(values("MissionView", "policy"), quoted(&policies));
+        assert_eq!(values("FineTask", "status"), quoted(&FineStatus::ALL.map(FineStatus::name)));
     }
 }

@@ -4,7 +4,7 @@ use super::*;
 
 /// What `/readyz` checked.
 #[derive(Serialize, ToSchema)]
-pub(crate) struct ReadinessView {
+pub(crate) struct Readiness {
     /// Every check passed: U0 can serve.
     pub ready: bool,
     /// U0 could take the database's write lock (nothing written).
@@ -19,8 +19,8 @@ pub(crate) struct ReadinessView {
 
 /// Readiness: 200 when the database is writable and its migrations current, else 503. Open.
 #[utoipa::path(get, path = "/readyz", security(()),
-    responses((status = 200, body = ReadinessView), (status = 503, body = ReadinessView)))]
-pub(super) async fn readyz(State(app): State<Arc<App>>) -> (StatusCode, Json<ReadinessView>) {
+    responses((status = 200, body = Readiness), (status = 503, body = Readiness)))]
+pub(super) async fn readyz(State(app): State<Arc<App>>) -> (StatusCode, Json<Readiness>) {
     let r = app.store.readiness().await;
     let mut problems = Vec::new();
     if let Err(e) = &r.writable {
@@ -31,7 +31,7 @@ pub(super) async fn readyz(State(app): State<Arc<App>>) -> (StatusCode, Json<Rea
         Ok(n) => problems.push(format!("{n} of {} migrations applied", r.known)),
         Err(e) => problems.push(format!("migrations unreadable: {e}")),
     }
-    let view = ReadinessView {
+    let view = Readiness {
         ready: problems.is_empty(),
         database_writable: r.writable.is_ok(),
         migrations_applied: r.applied.ok().map(|n| n as u64),
@@ -54,7 +54,7 @@ pub(super) async fn metrics(State(app): State<Arc<App>>) -> Result<Response, Api
 
 /// What `/healthz` checked.
 #[derive(Serialize, ToSchema)]
-pub(crate) struct LivenessView {
+pub(crate) struct Liveness {
     /// U0 answered: its HTTP server and async runtime run, and the worker registry's and the
     /// mission runners' locks were free to take (a deadlock there would hang this answer).
     pub alive: bool,
@@ -70,10 +70,10 @@ pub(crate) struct LivenessView {
 
 /// Liveness: 200 with what it checked; the database is not touched (that is readiness), so a
 /// busy disk does not get U0 restarted. Open.
-#[utoipa::path(get, path = "/healthz", security(()), responses((status = 200, body = LivenessView)))]
-pub(super) async fn healthz(State(app): State<Arc<App>>) -> Json<LivenessView> {
+#[utoipa::path(get, path = "/healthz", security(()), responses((status = 200, body = Liveness)))]
+pub(super) async fn healthz(State(app): State<Arc<App>>) -> Json<Liveness> {
     let workers_connected = app.registry.stats().workers_connected;
-    Json(LivenessView {
+    Json(Liveness {
         alive: true,
         checked: vec![
             "the HTTP server and its async runtime answer",

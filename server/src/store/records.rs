@@ -2,7 +2,6 @@
 
 use super::*;
 use kestrel_core::env::FineStatus;
-use kestrel_core::policy_name::PolicyName;
 
 use crate::role::Role;
 
@@ -44,9 +43,9 @@ pub struct MissionRecord {
     pub name: String,
     /// Episode seed.
     pub seed: i64,
-    /// Policy the workers run.
-    #[sqlx(try_from = "String")]
-    pub policy: PolicyName,
+    /// The name of the policy the workers run, as stored: parsed where the mission is resumed,
+    /// so a name only another build knows fails that mission and not every read of the table.
+    pub policy: String,
     /// Whether steps wait for every action.
     pub lockstep: bool,
     /// Where it is in its life.
