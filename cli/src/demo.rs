@@ -86,7 +86,7 @@ pub async fn demo(args: DemoArgs) -> Result<()> {
         PolicyName::Rule(method) => method.policy(),
         PolicyName::Learned(learner) => {
             let library = kestrel_learn::policy::PolicyLibrary::load(&kestrel_learn::shipped::dir());
-            let (path, policy) = library.pick(learner.name(), spec.uavs.len()).with_context(|| {
+            let (path, policy) = library.pick(learner, spec.uavs.len()).with_context(|| {
                 format!("no shipped {} policy in {}", args.policy, kestrel_learn::shipped::dir().display())
             })?;
             anyhow::ensure!(

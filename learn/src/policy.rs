@@ -12,6 +12,7 @@ use std::path::Path;
 use kestrel_core::Action;
 use kestrel_core::observation::{FEATURES, LocalObservation};
 use kestrel_core::policy::Policy;
+use kestrel_core::policy_name::Learner;
 use serde::{Deserialize, Serialize};
 
 use crate::action_codec::decode_action;
@@ -345,10 +346,10 @@ impl PolicyLibrary {
         algos
     }
 
-    /// The `algo` policy trained for a fleet of `fleet` UAVs, else the one trained for the
+    /// `learner`'s policy trained for a fleet of `fleet` UAVs, else the one trained for the
     /// largest fleet; with its file.
-    pub fn pick(&self, algo: &str, fleet: usize) -> Option<(&Path, &LearnedPolicy)> {
-        let of_algo = self.policies.iter().filter(|(_, p)| p.info.algo == algo);
+    pub fn pick(&self, learner: Learner, fleet: usize) -> Option<(&Path, &LearnedPolicy)> {
+        let of_algo = self.policies.iter().filter(|(_, p)| p.info.algo == learner.name());
         of_algo
             .clone()
             .find(|(_, p)| p.info.n_agents == fleet)

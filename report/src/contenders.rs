@@ -57,12 +57,15 @@ impl Contenders {
             scenario: scenario.name(),
             reason: e.to_string(),
         };
-        if let PolicyName::Rule(rule) = method {
-            let report =
-                eval::evaluate(scenario, rule, self.episodes, self.seed, screener, on_episode).map_err(fail)?;
-            return Ok(Flown::Done(None, report));
-        }
-        let Some((path, learned)) = self.library.pick(method.name(), uavs) else {
+        let learner = match method {
+            PolicyName::Rule(rule) => {
+                let report =
+                    eval::evaluate(scenario, rule, self.episodes, self.seed, screener, on_episode).map_err(fail)?;
+                return Ok(Flown::Done(None, report));
+            }
+            PolicyName::Learned(learner) => learner,
+        };
+        let Some((path, learned)) = self.library.pick(learner, uavs) else {
             return Ok(Flown::Missing(format!("{method}: no policy in {}", self.policies.display())));
         };
         let mut learned = learned.clone();

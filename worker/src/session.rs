@@ -60,7 +60,7 @@ impl MissionPolicy {
         match name {
             PolicyName::Rule(method) => MissionPolicy::Rule(method.policy()),
             PolicyName::Learned(learner) => {
-                match library.pick(learner.name(), grant.fleet as usize).filter(|(_, p)| p.decentralised()) {
+                match library.pick(learner, grant.fleet as usize).filter(|(_, p)| p.decentralised()) {
                     Some((path, p)) => {
                         tracing::info!(mission = %grant.mission_id, file = %path.display(), "flying a learned policy");
                         MissionPolicy::Learned(Box::new(p.clone()))
